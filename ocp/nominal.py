@@ -352,7 +352,8 @@ class Nominal:
     def phase_mask(self, name: str, exclude_boundaries_dt: float = 0.0) -> np.ndarray:
         """Boolean mask of the samples in phase ``name`` (closed interval).
 
-        Samples with ``|t - b| <= exclude_boundaries_dt`` (s) for any interior boundary ``b``
+        Samples with ``|t - b| <= exclude_boundaries_dt`` (s, inclusive to within rounding)
+        for any interior boundary ``b``
         of :meth:`boundaries` are dropped; the grid ends are not boundaries.
         """
         p = self.phase(name)
@@ -366,7 +367,9 @@ class Nominal:
         near = np.zeros(self.t.shape, dtype=bool)
         if dt > 0:
             for b in self.boundaries():
-                near |= np.abs(self.t - b) <= dt
+                # Inclusive to within rounding, so a window of k steps drops the same count
+                # of samples on both sides of b.
+                near |= np.abs(self.t - b) <= dt * (1 + 1e-9)
         return near
 
     def sample(self, name: str, t_query) -> np.ndarray:

@@ -68,7 +68,8 @@ def book_columns(t: np.ndarray) -> tuple[dict, dict]:
     return cols, units
 
 
-def book_nominal(n: int = 8001, method: str = "book", perturb=None, t=None) -> Nominal:
+def book_nominal(n: int = 8001, method: str = "book", perturb=None, t=None,
+                 phases=PHASES) -> Nominal:
     """The undamped book example on ``n`` uniform samples of [0, 4] s (or on grid ``t``).
 
     ``perturb`` maps column names to functions of t added to those columns.
@@ -81,7 +82,7 @@ def book_nominal(n: int = 8001, method: str = "book", perturb=None, t=None) -> N
                 spec_hash="sha256:" + "0" * 64, iterations=1,
                 timings={"setup": 0.125, "solve": 0.1 + 0.2}, residuals={"object_mc": 1.5e-12},
                 messages=("damping neglected",))
-    return Nominal(t=t, columns=cols, units=units, phases=PHASES, space="line",
+    return Nominal(t=t, columns=cols, units=units, phases=phases, space="line",
                    nodes=("arm1", "arm2", "object"), contacts=("arm1", "arm2"), meta=meta)
 
 
