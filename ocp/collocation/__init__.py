@@ -1,0 +1,1 @@
+"""Direct collocation of the nominal: transcription, modes, solvers."""

@@ -1,0 +1,246 @@
+"""The elastic system, written once, symbolically in CasADi.
+
+Nodes are stacked in the internal order (leader, followers, object); each has ``n`` generalized
+coordinates (see :mod:`ocp.rotations` for the conventions).  Everything the methods need is a
+named CasADi ``Function`` of the stacked pose ``Y``:
+
+- ``potential(Y, P, Ps) -> V``: elastic energy, J.
+- ``elastic(Y, P, Ps) -> Fe``: world wrench each node exerts on the network, ``∂V/∂ε`` for the
+  node perturbations ε (translation, then world rotation increment); ``= ∂V/∂Y`` in line/planar.
+- ``damping(Y, nu, P, Ps, dP) -> Fd``: damping wrench from ½ Σ δ̇ᵀ D δ̇ (nu: node twists).
+- ``inertial(Y, nu, dnu) -> Fi``: ``W ν̇ + bias`` (Newton–Euler; zero for massless nodes).
+- ``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``: ``Fi + Fe + Fd − G − col(Fc, 0)`` per node; zero
+  along any nominal (Newton's law of every node).
+- ``twist(Y, dY) -> nu`` and ``twist_dot(Y, dY, ddY) -> dnu``: generalized rates to world twists.
+
+``P``/``Ps`` are the current and the start pose of the rigid reference that carries the unloaded
+state of a *matrix* K in general motion (eqs. (237)–(238), the fictitious unloaded state); ``dP``
+its rate.  The connection potential is frame-invariant, so it ignores them.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import casadi as ca
+import numpy as np
+
+from .linear import connection_matrices, stiffness_damping, unloaded_poses
+from .rotations import left_jacobian, matrix_to_rotvec, planar_matrix, rotvec_to_matrix, skew
+from .spec import POSITION_DIM, Spec, as_array
+
+
+@dataclass(frozen=True)
+class _Node:
+    """Symbolic pose of one node: position, and rotation (planar angle or 3×3 matrix)."""
+
+    p: ca.SX
+    rot: ca.SX
+
+
+def _rotation_matrix(space: str, rot):
+    return planar_matrix(rot) if space == "planar" else rot
+
+
+@dataclass(frozen=True)
+class ElasticModel:
+    """Immutable model of a spec's elastic system (build with :func:`build`)."""
+
+    spec: Spec
+    names: tuple[str, ...]
+    n: int
+    Yu: np.ndarray  # unloaded poses, stacked
+    K: np.ndarray  # linearized stiffness at the unloaded state (twist coordinates)
+    D: np.ndarray
+    G: np.ndarray  # gravity force per node, stacked
+    functions: dict = field(default_factory=dict, repr=False)
+
+    @property
+    def space(self) -> str:
+        return self.spec.space
+
+    @property
+    def size(self) -> int:
+        return self.n * len(self.names)
+
+    def slice(self, name: str) -> slice:
+        j = self.names.index(name)
+        return slice(self.n * j, self.n * j + self.n)
+
+    def __getattr__(self, item):  # model.elastic, model.residual, ...
+        fns = self.__dict__.get("functions", {})
+        if item in fns:
+            return fns[item]
+        raise AttributeError(item)
+
+    @cached_property
+    def object_rotation(self) -> ca.Function:
+        """``object_rotation(Y0) -> R0`` (world rotation of the object, n_pos × n_pos)."""
+        Y0 = ca.SX.sym("Y0", self.n)
+        node = _split(self.space, Y0)
+        R = ca.SX.eye(1) if self.space == "line" else _rotation_matrix(self.space, node.rot)
+        return ca.Function("object_rotation", [Y0], [R], ["Y0"], ["R0"])
+
+
+def _split(space: str, Y):
+    if space == "line":
+        return _Node(Y[0], None)
+    if space == "planar":
+        return _Node(Y[0:2], Y[2])
+    return _Node(Y[0:3], rotvec_to_matrix(Y[3:6]))
+
+
+def _perturbed(space: str, node: _Node, eps):
+    """Node pose moved by a twist increment ε (first order is enough: used for ∂/∂ε at 0)."""
+    if space == "line":
+        return _Node(node.p + eps[0], None)
+    if space == "planar":
+        return _Node(node.p + eps[0:2], node.rot + eps[2])
+    return _Node(node.p + eps[0:3], (ca.SX.eye(3) + skew(eps[3:6])) @ node.rot)
+
+
+def _connection_deltas(spec: Spec, nodes: dict) -> list[tuple[ca.SX, np.ndarray, np.ndarray]]:
+    """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (DESIGN section 2)."""
+    out, obj = [], nodes[spec.object.name]
+    for k, conn in enumerate(spec.elastic.connections):
+        C, D = connection_matrices(spec, k)
+        rho = np.atleast_1d(np.asarray(conn.offset, dtype=float))
+        ci = nodes[conn.contact]
+        if spec.space == "line":
+            delta = ci.p - obj.p - rho[0]
+        elif spec.space == "planar":
+            R0 = planar_matrix(obj.rot)
+            delta = ca.vertcat(R0.T @ (ci.p - obj.p) - rho, ci.rot - obj.rot - float(np.atleast_1d(conn.angle)[0]))
+        else:
+            Phi = rotvec_to_matrix(ca.DM(np.asarray(conn.angle, dtype=float).reshape(3)))
+            rel = Phi.T @ obj.rot.T @ ci.rot
+            delta = ca.vertcat(obj.rot.T @ (ci.p - obj.p) - rho, matrix_to_rotvec(rel))
+        out.append((delta, C, D))
+    return out
+
+
+def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
+    """y_r: displacements from the fictitious unloaded state carried by the reference P (237)."""
+    space, parts = spec.space, []
+    ref, ref_s = _split(space, P), _split(space, Ps)
+    if space == "line":
+        for name in spec.node_names:
+            parts.append(nodes[name].p - (ref.p - ref_s.p) - unloaded[name][0])
+        return ca.vertcat(*parts)
+    if space == "planar":
+        a = ref.rot - ref_s.rot
+        Rr = planar_matrix(a)
+    else:
+        Rr = ref.rot @ ref_s.rot.T
+    for name in spec.node_names:
+        nd, u = nodes[name], unloaded[name]
+        pos = Rr.T @ (nd.p - ref.p) + ref_s.p - u[: POSITION_DIM[space]]
+        if space == "planar":
+            rot = nd.rot - a - u[2]
+        else:
+            rot = matrix_to_rotvec(Rr.T @ nd.rot @ rotvec_to_matrix(ca.DM(u[3:])).T)
+        parts.append(ca.vertcat(pos, rot))
+    return ca.vertcat(*parts)
+
+
+def _mass_matrix(spec: Spec, name: str, R) -> tuple[ca.SX, np.ndarray | None]:
+    """World-frame mass matrix of a node (n × n) and its body inertia (spatial)."""
+    if name == spec.object.name:
+        m, inertia = spec.object.mass, spec.object.inertia
+    else:
+        c = spec.contact(name)
+        m, inertia = c.mass, c.inertia
+    if spec.space == "line":
+        return ca.SX(m), None
+    if spec.space == "planar":
+        return ca.SX(np.diag([m, m, 0.0 if m == 0 else float(np.asarray(inertia))])), None
+    Ib = np.zeros((3, 3)) if m == 0 else as_array(inertia, 3, "inertia", "inertia", False)
+    W = ca.SX.zeros(6, 6)
+    W[:3, :3] = m * np.eye(3)
+    W[3:, 3:] = R @ Ib @ R.T
+    return W, Ib
+
+
+def build(spec: Spec) -> ElasticModel:
+    """Build the named CasADi Functions of the spec's elastic system."""
+    n, names, space = spec.n, spec.node_names, spec.space
+    unloaded = unloaded_poses(spec)
+    Yu = np.concatenate([unloaded[nm] for nm in names])
+    K, D = stiffness_damping(spec, unloaded)
+    G = np.zeros(n * len(names))
+    zdim = POSITION_DIM[space] - 1  # index of z in a node's coordinates
+    for j, nm in enumerate(names):
+        mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
+        G[n * j + zdim] = -mass * spec.gravity
+
+    Y = ca.SX.sym("Y", n * len(names))
+    eps = ca.SX.sym("eps", n * len(names))
+    nu = ca.SX.sym("nu", n * len(names))
+    P, Ps, dP = ca.SX.sym("P", n), ca.SX.sym("Ps", n), ca.SX.sym("dP", n)
+    nodes = {nm: _perturbed(space, _split(space, Y[n * j:n * j + n]), eps[n * j:n * j + n]) for j, nm in enumerate(names)}
+
+    if spec.elastic.kind == "connections":
+        terms = _connection_deltas(spec, nodes)
+        V = sum(0.5 * ca.dot(d, ca.mtimes(ca.DM(C), d)) for d, C, _ in terms)
+        deltas = [(d, Dc) for d, _, Dc in terms]
+    else:
+        y = _matrix_displacement(spec, nodes, unloaded, P, Ps)
+        V = 0.5 * ca.dot(y, ca.mtimes(ca.DM(K), y))
+        deltas = [(y, D)]
+    zero = ca.DM.zeros(eps.shape)
+
+    def at_rest(expr):
+        return ca.substitute(expr, eps, zero)
+
+    Fe = at_rest(ca.gradient(V, eps))
+    Fd = 0
+    for d, Dm in deltas:
+        Jd = ca.jacobian(d, eps)
+        ddot = Jd @ nu + ca.jacobian(d, P) @ dP
+        Fd = Fd + Jd.T @ ca.mtimes(ca.DM(Dm), ddot)
+    Fd = at_rest(Fd) if not isinstance(Fd, int) else ca.SX.zeros(n * len(names))
+    V0 = at_rest(V)
+
+    # kinematics: generalized rates -> world twists, and inertial wrenches (Newton-Euler)
+    dY, ddY, dnu = ca.SX.sym("dY", Y.shape[0]), ca.SX.sym("ddY", Y.shape[0]), ca.SX.sym("dnu", Y.shape[0])
+    tw, Fi = [], []
+    for j, nm in enumerate(names):
+        sl = slice(n * j, n * j + n)
+        node = _split(space, Y[sl])
+        if space == "spatial":
+            tw.append(ca.vertcat(dY[sl][:3], left_jacobian(Y[sl][3:]) @ dY[sl][3:]))
+        else:
+            tw.append(dY[sl])
+        W, Ib = _mass_matrix(spec, nm, None if space != "spatial" else node.rot)
+        f = ca.mtimes(W, dnu[sl])
+        if space == "spatial" and Ib is not None and np.any(Ib):
+            w = nu[sl][3:]
+            f[3:] += ca.cross(w, ca.mtimes(W[3:, 3:], w))
+        Fi.append(f)
+    twist = ca.vertcat(*tw)
+    twist_dot = ca.jtimes(twist, Y, dY) + ca.jtimes(twist, dY, ddY)
+    Fc = ca.SX.sym("Fc", n * (len(names) - 1))
+    Fi = ca.vertcat(*Fi)
+    R = Fi + Fe + Fd - G - ca.vertcat(Fc, ca.SX.zeros(n))
+
+    fns = {
+        "potential": ca.Function("potential", [Y, P, Ps], [V0], ["Y", "P", "Ps"], ["V"]),
+        "elastic": ca.Function("elastic", [Y, P, Ps], [Fe], ["Y", "P", "Ps"], ["Fe"]),
+        "damping": ca.Function("damping", [Y, nu, P, Ps, dP], [Fd], ["Y", "nu", "P", "Ps", "dP"], ["Fd"]),
+        "inertial": ca.Function("inertial", [Y, nu, dnu], [Fi], ["Y", "nu", "dnu"], ["Fi"]),
+        "residual": ca.Function(
+            "residual", [Y, nu, dnu, Fc, P, Ps, dP], [R], ["Y", "nu", "dnu", "Fc", "P", "Ps", "dP"], ["R"]
+        ),
+        "twist": ca.Function("twist", [Y, dY], [twist], ["Y", "dY"], ["nu"]),
+        "twist_dot": ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"]),
+    }
+    return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=G, functions=fns)
+
+
+def rotate_wrench(space: str, R, w):
+    """World wrench of a force/moment ``w`` given in a frame with rotation ``R`` (symbolic)."""
+    if space == "line":
+        return w
+    if space == "planar":
+        return ca.vertcat(R @ w[0:2], w[2])
+    return ca.vertcat(R @ w[0:3], R @ w[3:6])

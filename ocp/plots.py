@@ -1,0 +1,246 @@
+"""Figures of nominals: node trajectories, contact forces, joints, torques, and overlays.
+
+The only module that imports matplotlib, lazily, inside functions.  Figures are
+``matplotlib.figure.Figure`` objects (no pyplot state, rcParams untouched), so this works
+headless and on nominals read back from files.  Every function takes a :class:`Nominal`
+and an optional axes array and returns the figure; phases are shaded alternately, named at
+the top, with dashed lines at the boundaries.
+"""
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ocp.nominal import JOINT_KINDS, Nominal, Phase, atomic_path
+
+_PRETTY_UNITS = {"N*m": "N·m", "m/s^2": "m/s²", "rad/s^2": "rad/s²"}
+_QUANTITY = {"Y": "position", "dY": "velocity", "ddY": "acceleration", "q": "q", "dq": "dq/dt",
+             "ddq": "d²q/dt²", "tau": "τ"}
+_ANGULAR = {"Y": "angle", "dY": "angular velocity", "ddY": "angular acceleration"}
+_TITLES = {"Y": "Node positions Y", "dY": "Node velocities dY/dt",
+           "ddY": "Node accelerations d²Y/dt²", "F": "Contact forces on the elastic network",
+           "q": "Joint positions q", "dq": "Joint velocities dq/dt",
+           "ddq": "Joint accelerations d²q/dt²", "tau": "Driving torques τ"}
+_COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
+           "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+
+
+def _unit(u: str) -> str:
+    return _PRETTY_UNITS.get(u, u)
+
+
+def _ylabel(nom: Nominal, kind: str, group: str, unit: str) -> str:
+    if kind == "F":
+        return (f"moment M_{group[1]}" if group.startswith("r") else f"force F_{group}") + \
+            f" [{_unit(unit)}]"
+    if kind in JOINT_KINDS:
+        return f"{group}: {_QUANTITY[kind]} [{_unit(unit)}]"
+    quantity = _ANGULAR.get(kind) if group.startswith("r") else None
+    return f"{quantity or _QUANTITY.get(kind, kind)} {group} [{_unit(unit)}]"
+
+
+def _groups(names: list[str], units) -> dict[tuple[str, str], list[str]]:
+    """Columns grouped per subplot: by coordinate for nodes/forces, by (arm, unit) for joints."""
+    groups: dict[tuple[str, str], list[str]] = {}
+    for name in names:
+        kind, owner, last = name.split(".", 2)
+        key = (owner, units[name]) if kind in JOINT_KINDS else (last, units[name])
+        groups.setdefault(key, []).append(name)
+    return groups
+
+
+def _grid(n_groups: int, rows_per_group: int, ax, height_ratios=None, width: float = 9.0):
+    """Axes (one column, ``rows_per_group`` per group), figure, whether it is new, top groups.
+
+    A new figure has one column up to 3 groups, else two; ``ax`` is checked for size.
+    """
+    ncols = 1 if n_groups <= 3 else 2
+    nrows = math.ceil(n_groups / ncols) * rows_per_group
+    if ax is not None:
+        axes = np.asarray(ax, dtype=object).reshape(-1)
+        if axes.size < n_groups * rows_per_group:
+            raise ValueError(f"ax: expected at least {n_groups * rows_per_group} axes, got {axes.size}")
+        axes = axes[:n_groups * rows_per_group].reshape(-1, 1)
+        axes[-1, 0].set_xlabel("t [s]")
+        return axes, axes[0, 0].figure, False, {0}
+    from matplotlib.figure import Figure
+    per_group = 2.4 if rows_per_group == 1 else 4.2       # inches: a plot, or plot + difference
+    height = 1.0 + per_group * nrows / rows_per_group
+    fig = Figure(figsize=(width if ncols == 1 else 1.4 * width, min(height, 16.0)), dpi=100,
+                 layout="constrained")
+    ratios = (height_ratios * (nrows // rows_per_group)) if height_ratios else None
+    axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False,
+                        gridspec_kw={"height_ratios": ratios} if ratios else None)
+    # Column-major: group g owns rows [g*rpg, (g+1)*rpg) of column g // groups_per_column.
+    per_col = nrows // rows_per_group
+    ordered = [axes[(g % per_col) * rows_per_group + r, g // per_col]
+               for g in range(n_groups) for r in range(rows_per_group)]
+    for extra in axes.T.reshape(-1)[len(ordered):]:
+        extra.remove()
+    for col in range(ncols):
+        axes[-1, col].set_xlabel("t [s]")
+    if n_groups % ncols and ncols > 1:
+        # The last used axis of a short column gets its own time label.
+        ordered[-1].xaxis.set_tick_params(labelbottom=True)
+        ordered[-1].set_xlabel("t [s]")
+    tops = set(range(0, n_groups, per_col))      # groups heading a figure column
+    return np.array(ordered, dtype=object).reshape(-1, 1), fig, True, tops
+
+
+def _same_series(groups) -> bool:
+    """True if every subplot shows the same owners (then one legend suffices)."""
+    owners = {tuple(n.split(".")[1] for n in cols) for cols in groups.values()}
+    return len(owners) == 1 and all(n.split(".")[0] not in JOINT_KINDS
+                                    for cols in groups.values() for n in cols)
+
+
+def mark_phases(ax, phases: tuple[Phase, ...], names: bool = True) -> None:
+    """Shade every other phase, draw its boundaries, and (``names``) write its name on top."""
+    from matplotlib.transforms import blended_transform_factory
+    top = blended_transform_factory(ax.transData, ax.transAxes)
+    for i, p in enumerate(phases):
+        if i % 2 == 0:
+            ax.axvspan(p.t_start, p.t_end, color="0.93", lw=0, zorder=0)
+        if names:
+            ax.text(0.5 * (p.t_start + p.t_end), 1.02, p.name, transform=top, ha="center",
+                    va="bottom", fontsize=9, color="0.35", clip_on=False)
+    edges = sorted({e for p in phases for e in (p.t_start, p.t_end)})
+    for e in edges[1:-1]:
+        ax.axvline(e, color="0.55", lw=0.8, ls="--", zorder=1)
+
+
+def _finish(fig, nom: Nominal, title: str, own: bool, axes) -> None:
+    if own:
+        m = nom.meta
+        spec = f", spec {m.spec_name}" if m.spec_name else ""
+        fig.suptitle(f"{title} — {m.method} ({m.status.value}{spec})", fontsize=12)
+    for a in axes.reshape(-1):
+        a.grid(True, lw=0.4, alpha=0.6)
+        a.margins(x=0)
+
+
+def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
+    names = list(nom.names(prefix))
+    if not names:
+        raise ValueError(f"no {prefix!r} columns to plot ({what}); columns start with "
+                         f"{sorted({n.split('.')[0] + '.' for n in nom.columns})}")
+    groups = _groups(names, nom.units)
+    axes, fig, own, tops = _grid(len(groups), 1, ax)
+    for i, ((group, unit), cols) in enumerate(groups.items()):
+        a = axes[i, 0]
+        mark_phases(a, nom.phases, names=i in tops)
+        for j, name in enumerate(cols):
+            owner, last = name.split(".", 2)[1:]
+            label = last if kind in JOINT_KINDS else owner + (
+                " (MC)" if owner == nom.nodes[-1] and kind != "F" else "")
+            a.plot(nom.t, nom[name], color=_COLORS[j % len(_COLORS)], lw=1.5, label=label)
+        a.set_ylabel(_ylabel(nom, kind, group, unit))
+        if i == 0 or not _same_series(groups):
+            a.legend(loc="best", fontsize=8, framealpha=0.85)
+    _finish(fig, nom, _TITLES[kind] + ("" if kind in JOINT_KINDS else " (world frame)"), own, axes)
+    return fig
+
+
+def plot_nodes(nom: Nominal, ax=None, kind: str = "Y"):
+    """Trajectory of every node, one subplot per coordinate (book Figs. 27/30).
+
+    ``kind`` is ``"Y"`` (m, rad), ``"dY"`` or ``"ddY"``.  Returns the Figure.
+    """
+    if kind not in ("Y", "dY", "ddY"):
+        raise ValueError(f"kind: expected 'Y', 'dY' or 'ddY', got {kind!r}")
+    return _plot_groups(nom, kind, kind + ".", ax, "node trajectories")
+
+
+def plot_forces(nom: Nominal, ax=None):
+    """World-frame contact forces (N) and moments (N·m), one subplot per coordinate."""
+    return _plot_groups(nom, "F", "F.", ax, "contact forces")
+
+
+def plot_joints(nom: Nominal, ax=None, kind: str = "q"):
+    """Joint trajectories (``kind`` q, dq or ddq), one subplot per arm and unit."""
+    if kind not in ("q", "dq", "ddq"):
+        raise ValueError(f"kind: expected 'q', 'dq' or 'ddq', got {kind!r}")
+    return _plot_groups(nom, kind, kind + ".", ax, "joint trajectories")
+
+
+def plot_torques(nom: Nominal, ax=None):
+    """Driving torques τ (N for prismatic, N·m for revolute joints), one subplot per arm."""
+    return _plot_groups(nom, "tau", "tau.", ax, "driving torques")
+
+
+def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocation"), ax=None):
+    """Overlay of ``a`` (solid) and ``b`` (dashed) per common ``prefix`` column, and b − a below.
+
+    The difference is taken on ``a``'s grid (``b`` linearly interpolated where the grids
+    differ, only inside ``b``'s time span).  Returns the Figure.
+    """
+    names = [n for n in a.names(prefix) if n in b.columns]
+    if not names:
+        raise ValueError(f"no common {prefix!r} columns in the two nominals")
+    kind = prefix.split(".")[0]
+    groups = _groups(names, a.units)
+    axes, fig, own, tops = _grid(len(groups), 2, ax, height_ratios=[2.0, 1.0])
+    same = np.array_equal(a.t, b.t)
+    span = (a.t >= b.t[0]) & (a.t <= b.t[-1])
+    from matplotlib.lines import Line2D
+    for i, ((group, unit), cols) in enumerate(groups.items()):
+        top, bottom = axes[2 * i, 0], axes[2 * i + 1, 0]
+        mark_phases(top, a.phases, names=i in tops)
+        mark_phases(bottom, a.phases, names=False)
+        handles = []
+        for j, name in enumerate(cols):
+            color = _COLORS[j % len(_COLORS)]
+            owner, last = name.split(".", 2)[1:]
+            label = last if kind in JOINT_KINDS else owner
+            # a wide and pale, b thin and dashed on top: both stay visible where they agree.
+            top.plot(a.t, a[name], color=color, lw=3.5, alpha=0.35, solid_capstyle="butt")
+            top.plot(b.t, b[name], color=color, lw=1.2, ls=(0, (5, 3)))
+            diff = b[name] - a[name] if same else np.interp(a.t, b.t, b[name]) - a[name]
+            bottom.plot(a.t[span] if not same else a.t, diff[span] if not same else diff,
+                        color=color, lw=1.2)
+            handles.append(Line2D([], [], color=color, lw=2.0, label=label))
+        handles += [Line2D([], [], color="k", lw=3.5, alpha=0.35, label=labels[0]),
+                    Line2D([], [], color="k", lw=1.2, ls=(0, (5, 3)), label=labels[1])]
+        if i == 0 or not _same_series(groups):
+            top.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
+        top.set_ylabel(_ylabel(a, kind, group, unit))
+        bottom.set_ylabel(f"{labels[1]} − {labels[0]}\n[{_unit(unit)}]", fontsize=9)
+        bottom.axhline(0.0, color="0.3", lw=0.6)
+        bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
+    if own:
+        fig.suptitle(f"{_TITLES.get(kind, prefix)}: {labels[0]} vs {labels[1]}", fontsize=12)
+    for ax_ in axes.reshape(-1):
+        ax_.grid(True, lw=0.4, alpha=0.6)
+        ax_.margins(x=0)
+    return fig
+
+
+def _save(fig, path: Path) -> Path:
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    return path
+
+
+def write_figures(nom: Nominal, out_dir: str | os.PathLike) -> list[Path]:
+    """Write nodes.png, forces.png and, when those columns exist, joints.png and torques.png."""
+    out = Path(out_dir)
+    paths = [_save(plot_nodes(nom), out / "nodes.png"), _save(plot_forces(nom), out / "forces.png")]
+    if nom.names("q."):
+        paths.append(_save(plot_joints(nom), out / "joints.png"))
+    if nom.names("tau."):
+        paths.append(_save(plot_torques(nom), out / "torques.png"))
+    return paths
+
+
+def write_comparison_figures(a: Nominal, b: Nominal, out_dir: str | os.PathLike,
+                             labels=("book", "collocation")) -> list[Path]:
+    """Write overlay_{nodes,forces,joints,torques}.png for the prefixes both nominals have."""
+    out = Path(out_dir)
+    paths = []
+    for prefix, stem in (("Y.", "nodes"), ("F.", "forces"), ("q.", "joints"), ("tau.", "torques")):
+        if any(n in b.columns for n in a.names(prefix)):
+            paths.append(_save(plot_overlay(a, b, prefix, labels), out / f"overlay_{stem}.png"))
+    return paths

@@ -1,0 +1,235 @@
+"""Time profiles of one scalar over one phase, with their derivatives.
+
+Each profile is a frozen pydantic model (the YAML form) that builds a CasADi expression of the
+absolute time ``t`` on a phase ``[t0, t1]``.  Derivatives are obtained by CasADi's symbolic
+differentiation, so the numerical values (``Signal.evaluate``) and the symbolic ones used inside
+a collocation NLP come from one definition.  The ``table`` profile is a C² cubic spline
+(scipy's ``CubicSpline``, not-a-knot) through CSV samples; it is evaluated with scipy
+numerically and as a piecewise polynomial symbolically, with the same coefficients.
+
+YAML forms (``kind`` selects the profile; a bare number means ``hold``)::
+
+    {kind: hold, value: 0.2}
+    {kind: linear, start: 0.2, end: 0.3}
+    {kind: smoothstep, start: 0.2, end: 0.3}        # septic: 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷
+    {kind: exponential, base: -20, end: -100}       # eq. (268): base·(1 + exp(c τ)), c = ln(end/base − 1)/T
+    {kind: sine, offset: 0.3, amplitude: 0.02, period: 1.0, phase: 0.0}
+    {kind: table, file: leader.csv, column: z, time_column: t}
+"""
+from __future__ import annotations
+
+import math
+from functools import cached_property
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import casadi as ca
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
+
+MAX_ORDER = 4  # derivatives up to the 4th: the massive undamped leader needs d⁴/dt⁴ of the object
+
+
+class _Profile(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
+
+    def expr(self, t: ca.SX, t0: float, t1: float) -> ca.SX:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def check(self, t0: float, t1: float) -> None:
+        """Raise ValueError when the profile cannot be used on ``[t0, t1]``."""
+
+    def start_value(self, t0: float, t1: float) -> float:
+        return float(ca.Function("v", [_T], [self.expr(_T, t0, t1)])(t0))
+
+    def end_value(self, t0: float, t1: float) -> float:
+        return float(ca.Function("v", [_T], [self.expr(_T, t0, t1)])(t1))
+
+
+_T = ca.SX.sym("t")
+
+
+def septic(tau):
+    """Septic smoothstep σ(τ) = 35τ⁴ − 84τ⁵ + 70τ⁶ − 20τ⁷ (σ(0)=0, σ(1)=1, zero 1st–3rd derivatives at both ends)."""
+    return tau**4 * (35 - 84 * tau + 70 * tau**2 - 20 * tau**3)
+
+
+class Hold(_Profile):
+    kind: Literal["hold"] = "hold"
+    value: float
+
+    def expr(self, t, t0, t1):
+        return self.value + 0 * t
+
+
+class Linear(_Profile):
+    kind: Literal["linear"]
+    start: float
+    end: float
+
+    def expr(self, t, t0, t1):
+        return self.start + (self.end - self.start) * (t - t0) / (t1 - t0)
+
+
+class Smoothstep(_Profile):
+    kind: Literal["smoothstep"]
+    start: float
+    end: float
+
+    def expr(self, t, t0, t1):
+        return self.start + (self.end - self.start) * septic((t - t0) / (t1 - t0))
+
+
+class Exponential(_Profile):
+    """Eq. (268): ``base (1 + exp(c (t − t0)))`` with ``c = ln(end/base − 1)/(t1 − t0)``.
+
+    Starts at ``2·base`` and reaches ``end`` at ``t1``; the book requires ``c > 0``, i.e.
+    ``end/base > 2`` (same sign, growing magnitude).
+    """
+
+    kind: Literal["exponential"]
+    base: float
+    end: float
+
+    @model_validator(mode="after")
+    def _ratio(self):
+        if self.base == 0 or self.end / self.base <= 2.0:
+            raise ValueError(
+                f"eq. (268) needs end/base > 2 (so that c_f > 0), got end/base = "
+                f"{self.end}/{self.base}" + ("" if self.base == 0 else f" = {self.end / self.base:.6g}")
+            )
+        return self
+
+    def expr(self, t, t0, t1):
+        c = math.log(self.end / self.base - 1.0) / (t1 - t0)
+        return self.base * (1 + ca.exp(c * (t - t0)))
+
+
+class Sine(_Profile):
+    """``offset + amplitude sin(2π (t − t0)/period + phase)`` (phase in rad)."""
+
+    kind: Literal["sine"]
+    offset: float = 0.0
+    amplitude: float
+    period: float = Field(gt=0)
+    phase: float = 0.0
+
+    def expr(self, t, t0, t1):
+        return self.offset + self.amplitude * ca.sin(2 * math.pi * (t - t0) / self.period + self.phase)
+
+
+class Table(_Profile):
+    """C² cubic spline through CSV samples (absolute times).  ``file`` is relative to the spec."""
+
+    kind: Literal["table"]
+    file: str
+    column: str
+    time_column: str = "t"
+    _base_dir: Path = PrivateAttr(default=Path("."))
+
+    def bind(self, base_dir: Path) -> "Table":
+        obj = self.model_copy()
+        obj._base_dir = Path(base_dir)
+        return obj
+
+    @cached_property
+    def spline(self):
+        from scipy.interpolate import CubicSpline
+
+        path = self._base_dir / self.file
+        if not path.is_file():
+            raise ValueError(f"table file {str(path)!r} does not exist")
+        with open(path) as fh:
+            header = [h.strip() for h in fh.readline().strip().split(",")]
+        for name in (self.time_column, self.column):
+            if name not in header:
+                raise ValueError(f"table file {self.file!r} has no column {name!r} (columns: {header})")
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        t = data[:, header.index(self.time_column)]
+        v = data[:, header.index(self.column)]
+        if len(t) < 4 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(v)):
+            raise ValueError(f"table file {self.file!r}: expected >= 4 rows with strictly increasing, finite times")
+        return CubicSpline(t, v, bc_type="not-a-knot")
+
+    def check(self, t0, t1):
+        x = self.spline.x
+        if x[0] > t0 + 1e-12 or x[-1] < t1 - 1e-12:
+            raise ValueError(f"table {self.file!r} covers [{x[0]}, {x[-1]}] s, the phase needs [{t0}, {t1}] s")
+
+    def expr(self, t, t0, t1):
+        sp = self.spline
+        x, c = sp.x, sp.c  # c[k, i]: coefficient of (t - x_i)^(3-k) on [x_i, x_{i+1}]
+        i0 = max(int(np.searchsorted(x, t0, side="right")) - 1, 0)
+        i1 = min(int(np.searchsorted(x, t1, side="left")), len(x) - 1)
+        out = 0
+        for i in range(i0, i1):
+            dt = t - x[i]
+            poly = ((c[0, i] * dt + c[1, i]) * dt + c[2, i]) * dt + c[3, i]
+            lo = -ca.inf if i == i0 else x[i]
+            hi = ca.inf if i == i1 - 1 else x[i + 1]
+            out = out + ca.if_else(ca.logic_and(t >= lo, t < hi), poly, 0)
+        return out
+
+    def numeric(self, t: np.ndarray, order: int) -> np.ndarray:
+        return self.spline(t, order) if order <= 3 else np.zeros_like(t)
+
+
+def _coerce(v):
+    if isinstance(v, (int, float)) and not isinstance(v, bool):
+        return {"kind": "hold", "value": v}
+    return v
+
+
+Profile = Annotated[
+    Union[Hold, Linear, Smoothstep, Exponential, Sine, Table], Field(discriminator="kind")
+]
+
+
+class Signal:
+    """A vector of scalar profiles on one phase, with derivatives up to ``MAX_ORDER``.
+
+    ``profiles[i]`` is the profile of component ``i`` on ``[t0, t1]``.  ``symbolic(t)`` gives the
+    CasADi column of values; ``derivatives(t)`` gives all orders; ``evaluate(t, order)`` gives
+    numbers of shape ``(len(t), n)``.
+    """
+
+    def __init__(self, profiles, t0: float, t1: float):
+        self.profiles = tuple(profiles)
+        self.t0, self.t1 = float(t0), float(t1)
+        self.n = len(self.profiles)
+        self._analytic = [i for i, p in enumerate(self.profiles) if not isinstance(p, Table)]
+
+    def _build(self, profiles):
+        exprs = [p.expr(_T, self.t0, self.t1) for p in profiles]
+        orders = [ca.vertcat(*exprs) if exprs else ca.SX(0, 1)]
+        for _ in range(MAX_ORDER):
+            orders.append(ca.jacobian(orders[-1], _T))
+        return ca.Function("signal", [_T], orders, ["t"], [f"d{k}" for k in range(MAX_ORDER + 1)])
+
+    @cached_property
+    def function(self) -> ca.Function:
+        """``signal(t) -> (d0, ..., d4)``: every derivative order as a CasADi Function."""
+        return self._build(self.profiles)
+
+    @cached_property
+    def _numeric(self) -> ca.Function:
+        return self._build([self.profiles[i] for i in self._analytic])
+
+    def symbolic(self, t, order: int = 0):
+        """CasADi expression (SX or MX) of the ``order``-th derivative at time ``t``."""
+        return self.function(t)[order] if self.n else ca.DM(0, 1)
+
+    def evaluate(self, t, order: int = 0) -> np.ndarray:
+        """Numbers of the ``order``-th derivative, shape ``(len(t), n)``."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.zeros((t.size, self.n))
+        if self._analytic:
+            vals = np.asarray(self._numeric.map(t.size)(t[None, :])[order])
+            out[:, self._analytic] = vals.reshape(len(self._analytic), t.size).T
+        for i, p in enumerate(self.profiles):
+            if isinstance(p, Table):
+                out[:, i] = p.numeric(t, order)
+        return out
+
+
+__all__ = ["Profile", "Signal", "septic", "Hold", "Linear", "Smoothstep", "Exponential", "Sine", "Table", "MAX_ORDER", "_coerce"]

@@ -1,0 +1,117 @@
+"""Rotations and node-pose conventions, symbolic (CasADi) and numeric.
+
+Conventions (the whole project uses them):
+
+- ``planar``: a node pose is (x, z, θ); θ is the rotation about +y, right-handed, so
+  ``R(θ) = [[cos θ, sin θ], [−sin θ, cos θ]]`` maps body (x, z) to world (x, z).  Angles add
+  exactly.
+- ``spatial``: a node pose is (x, y, z, a) with ``a`` the **rotation vector** (axis·angle,
+  ``R = exp([a]×)``), world frame.  Orientation velocities are world angular velocities ω, not
+  rotation-vector rates; ``ω = J_l(a) ȧ`` with the left Jacobian of SO(3).
+- The generalized force that an orientation coordinate carries is always reported as the
+  **world moment** (the dual of ω), never the dual of ȧ.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+_SMALL = 1e-16  # below this |a|², the Taylor branches are exact to machine precision
+
+
+def skew(w):
+    """[w]× for a 3-vector (CasADi or numpy)."""
+    if isinstance(w, np.ndarray):
+        return np.array([[0, -w[2], w[1]], [w[2], 0, -w[0]], [-w[1], w[0], 0]])
+    return ca.vertcat(
+        ca.horzcat(0, -w[2], w[1]), ca.horzcat(w[2], 0, -w[0]), ca.horzcat(-w[1], w[0], 0)
+    )
+
+
+def vee(S):
+    """Inverse of :func:`skew` applied to the skew part of ``S``."""
+    if isinstance(S, np.ndarray):
+        return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
+    return 0.5 * ca.vertcat(S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1])
+
+
+def _coeffs(th2):
+    """sin θ/θ, (1 − cos θ)/θ², (θ − sin θ)/θ³ as CasADi expressions safe at θ = 0."""
+    big = ca.if_else(th2 < _SMALL, 1.0, th2)
+    th = ca.sqrt(big)
+    a = ca.if_else(th2 < _SMALL, 1 - th2 / 6, ca.sin(th) / th)
+    b = ca.if_else(th2 < _SMALL, 0.5 - th2 / 24, (1 - ca.cos(th)) / big)
+    c = ca.if_else(th2 < _SMALL, 1.0 / 6 - th2 / 120, (th - ca.sin(th)) / (big * th))
+    return a, b, c
+
+
+def rotvec_to_matrix(a):
+    """exp([a]×) (Rodrigues), symbolic.  Exact at and away from identity."""
+    th2 = ca.dot(a, a)
+    sa, cb, _ = _coeffs(th2)
+    A = skew(a)
+    return ca.DM.eye(3) + sa * A + cb * (A @ A)
+
+
+def left_jacobian(a):
+    """J_l(a) with ω = J_l(a) ȧ for R = exp([a]×) (world angular velocity)."""
+    th2 = ca.dot(a, a)
+    _, b, c = _coeffs(th2)
+    A = skew(a)
+    return ca.DM.eye(3) + b * A + c * (A @ A)
+
+
+def matrix_to_rotvec(R):
+    """log(R) as a rotation vector, symbolic, for rotation angles in [0, π).
+
+    Uses θ = atan2(|w|, (tr R − 1)/2) with w = vee(R − Rᵀ)/2 = sin θ · axis, so it stays smooth at
+    identity (the deformations it measures are small) and accurate up to θ → π.
+    """
+    w = vee(R)
+    s2 = ca.dot(w, w)
+    c = (R[0, 0] + R[1, 1] + R[2, 2] - 1) / 2
+    s = ca.sqrt(ca.if_else(s2 < _SMALL, 1.0, s2))
+    factor = ca.if_else(s2 < _SMALL, 1 + s2 / 6, ca.atan2(s, c) / s)
+    return factor * w
+
+
+def planar_matrix(theta):
+    """R(θ) acting on (x, z), rotation about +y."""
+    c, s = ca.cos(theta), ca.sin(theta)
+    return ca.vertcat(ca.horzcat(c, s), ca.horzcat(-s, c))
+
+
+# ---------------------------------------------------------------- numeric twins (numpy)
+
+def np_rotvec_to_matrix(a) -> np.ndarray:
+    a = np.asarray(a, dtype=float)
+    th = np.linalg.norm(a)
+    A = skew(a)
+    if th < 1e-8:
+        return np.eye(3) + A + 0.5 * A @ A
+    return np.eye(3) + np.sin(th) / th * A + (1 - np.cos(th)) / th**2 * (A @ A)
+
+
+def np_matrix_to_rotvec(R) -> np.ndarray:
+    R = np.asarray(R, dtype=float)
+    w = vee(R)
+    s = np.linalg.norm(w)
+    c = (np.trace(R) - 1) / 2
+    if s < 1e-8:
+        return w * (1 + s**2 / 6)
+    return np.arctan2(s, c) / s * w
+
+
+def np_planar_matrix(theta) -> np.ndarray:
+    c, s = np.cos(theta), np.sin(theta)
+    return np.array([[c, s], [-s, c]])
+
+
+def np_rpy_to_matrix(rpy) -> np.ndarray:
+    """URDF convention: R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = rpy
+    cr, sr, cp, sp, cy, sy = np.cos(r), np.sin(r), np.cos(p), np.sin(p), np.cos(y), np.sin(y)
+    Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
+    Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
+    Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
+    return Rz @ Ry @ Rx
