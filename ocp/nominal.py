@@ -84,7 +84,11 @@ class Phase:
 
 
 def library_versions() -> dict[str, str]:
-    """Versions of python, numpy, scipy, casadi, pinocchio and ocp; missing packages omitted."""
+    """Versions of python, numpy, scipy, casadi, pinocchio and ocp; missing packages omitted.
+
+    Versions come from the installed distributions (``pin`` for pinocchio, ``ocp-nominals``
+    for ocp) without importing them, else from the module's ``__version__``.
+    """
     found = {"python": platform.python_version()}
     for name, dists in (("numpy", ("numpy",)), ("scipy", ("scipy",)), ("casadi", ("casadi",)),
                         ("pinocchio", ("pin", "pinocchio")), ("ocp", ("ocp-nominals",))):
@@ -98,6 +102,8 @@ def library_versions() -> dict[str, str]:
                 version = getattr(importlib.import_module(name), "__version__", None)
                 if version is not None:
                     found[name] = str(version)
+    # This package itself is always recorded, even when run from an uninstalled source tree.
+    found.setdefault("ocp", "unknown (not installed)")
     return found
 
 

@@ -204,7 +204,7 @@ def test_contract_checks(nom):
 
 def test_versions_recorded(nom):
     v = nom.meta.versions
-    assert {"python", "numpy", "scipy", "casadi"} <= set(v)
+    assert {"python", "numpy", "scipy", "casadi", "ocp"} <= set(v)
     assert v["numpy"] == np.__version__
 
 
