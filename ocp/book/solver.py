@@ -1,0 +1,145 @@
+"""``method: book`` — the stepwise algorithms of sections 5.4.1–5.4.4.
+
+1. The system starts in static equilibrium at ``t_start`` (Steps 1–3: statics with the
+   prescribed node's pose and the followers' start forces as knowns).
+2. Gripping phases (Steps 4–5): the follower forces follow their profiles; the unknown nodes
+   follow from the DAE of :mod:`ocp.book.formulation` (algebraic when massless and undamped,
+   integrated otherwise).
+3. Motion phases, Stage 1 (Steps 4–9): with ``forces: coordinated`` the follower forces come from
+   the rigid transfer of the end-of-gripping loaded state (237), rotated forces (238), gravity
+   correction and the rigid-motion dynamic forces (244); prescribed forces are used as given
+   ("simultaneous change in gripping").  Stage 2 (Step 10): the same DAE with those inputs.
+4. Joint motions and torques (Steps 6–7, 11–12) are added by :mod:`ocp.solve` from the contact
+   trajectories and forces.
+
+Algebraic phases are solved sample by sample with CasADi's Newton rootfinder; phases with
+differential states are integrated with IDAS on the output grid.  Velocities and accelerations
+of algebraic unknowns are exact: they follow from differentiating the equations along the
+solution (implicit-function theorem), with the profiles' symbolic derivatives.
+"""
+from __future__ import annotations
+
+import time
+
+import casadi as ca
+import numpy as np
+
+from ..elastic import ElasticModel, build
+from ..errors import SolveError
+from ..spec import Spec
+from ..trajectory import force_signals, grid, pose_signals
+from .formulation import build_phase, coordinated_forces, solve_rates, total_derivatives
+
+
+def _pack(dae, values: dict, kind_parts) -> np.ndarray:
+    return np.concatenate([values[nm][k] for nm, k, _ in kind_parts]) if kind_parts else np.zeros(0)
+
+
+def _newton(fun: ca.Function, n: int):
+    z, t, xx = ca.SX.sym("z", n), ca.SX.sym("t"), ca.SX.sym("x", 0)
+    res = ca.Function("alg", [z, t], [fun(t, xx, z)])
+    return ca.rootfinder("statics", "newton", res, {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
+
+
+def _initial_state(model: ElasticModel, dae, t0: float) -> dict:
+    """Static equilibrium at ``t0``: all unknown velocities and accelerations zero."""
+    n, names = model.n, dae.unknown
+    Ysym = ca.SX.sym("Y", n * len(names))
+    t = ca.SX.sym("t")
+    vals = {nm: {"Y": Ysym[n * i:n * i + n], "dY": ca.DM.zeros(n), "ddY": ca.DM.zeros(n)} for i, nm in enumerate(names)}
+    x = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.x_parts]) if dae.x_parts else ca.DM(0, 1)
+    z = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.z_parts])
+    rf = ca.rootfinder("initial_statics", "newton", ca.Function("eq", [Ysym, t], [dae.g(t, x, z)]), {"abstol": 1e-13, "max_iter": 100})
+    guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])
+    Y = np.asarray(rf(guess, t0)).ravel()
+    if not np.all(np.isfinite(Y)):
+        raise SolveError(f"book: no static equilibrium found at t = {t0} s")
+    return {nm: {"Y": Y[n * i:n * i + n], "dY": np.zeros(n), "ddY": np.zeros(n)} for i, nm in enumerate(names)}
+
+
+def _solve_phase(model, dae, tt: np.ndarray, state: dict):
+    """x and z on the phase samples ``tt`` (shape (N, nx), (N, nz))."""
+    x0 = _pack(dae, state, dae.x_parts)
+    z0 = _pack(dae, state, dae.z_parts)
+    if dae.nx == 0:
+        rf = _newton(dae.g, dae.nz)
+        Z = np.zeros((tt.size, dae.nz))
+        guess = z0
+        for k, tk in enumerate(tt):  # warm start from the previous sample
+            guess = np.asarray(rf(guess, tk)).ravel()
+            Z[k] = guess
+        return np.zeros((tt.size, 0)), Z
+    t, x, z = ca.SX.sym("t"), ca.SX.sym("x", dae.nx), ca.SX.sym("z", dae.nz)
+    dae_dict = {"t": t, "x": x, "z": z, "ode": dae.ode(t, x, z), "alg": dae.g(t, x, z)}
+    opts = {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 200000, "calc_ic": True}
+    integ = ca.integrator("phase", "idas", dae_dict, float(tt[0]), tt[1:].tolist(), opts)
+    sol = integ(x0=x0, z0=z0)
+    X = np.hstack([x0[:, None], np.asarray(sol["xf"]).reshape(dae.nx, -1)]).T
+    Zf = np.asarray(sol["zf"]).reshape(dae.nz, -1).T
+    # consistent z at the first sample (calc_ic may have moved it): one Newton solve
+    rf = ca.rootfinder("z0", "newton", ca.Function("a", [z, t, x], [dae.g(t, x, z)]), {"abstol": 1e-13})
+    Z0 = np.asarray(rf(z0, tt[0], x0)).ravel()
+    return X, np.vstack([Z0, Zf])
+
+
+def _outputs(dae, tt, X, Z):
+    """All nodes' Y, dY, ddY and the contacts' forces on the phase samples."""
+    N = tt.size
+    dz_terms, ddz_terms = total_derivatives(dae)
+    gz, rhs1 = dz_terms.map(N)(tt[None, :], X.T, Z.T)
+    m = dae.nz
+    gz = np.asarray(gz).reshape(m, N, m).transpose(1, 0, 2)
+    Zd = solve_rates(gz, np.asarray(rhs1).T)
+    rhs2 = np.asarray(ddz_terms.map(N)(tt[None, :], X.T, Z.T, Zd.T)).T
+    Zdd = solve_rates(gz, rhs2)
+    Y, dY, ddY, Fc = (np.asarray(v).T for v in dae.full.map(N)(tt[None, :], X.T, Z.T, Zd.T, Zdd.T))
+    return Y, dY, ddY, Fc
+
+
+def _state_at_end(model, dae, Y, dY, ddY) -> dict:
+    return {nm: {"Y": Y[-1, model.slice(nm)], "dY": dY[-1, model.slice(nm)], "ddY": ddY[-1, model.slice(nm)]} for nm in dae.unknown}
+
+
+def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
+    """Run the book method; return the time grid and stacked arrays (internal node order).
+
+    Returns a dict with ``t`` (N,), ``Y``, ``dY`` (generalized rates), ``ddY``, ``nu``
+    (twists), ``dnu``, ``Fc`` (world contact forces, contacts in internal order) and timings.
+    """
+    model = build(spec) if model is None else model
+    t_all, index = grid(spec)
+    poses, forces = pose_signals(spec), force_signals(spec)
+    size, nc = model.size, model.n * (len(model.names) - 1)
+    out = {k: np.full((t_all.size, size), np.nan) for k in ("Y", "dY", "ddY")}
+    out["Fc"] = np.full((t_all.size, nc), np.nan)
+    ref_start = poses[0].evaluate([spec.t_start])[0]
+    state, F_end, Y_end = None, None, None
+    timings = {}
+    for i, (ph, idx) in enumerate(zip(spec.phases, index)):
+        tic = time.perf_counter()
+        tt = t_all[idx]
+        if ph.kind == "gripping":
+            ref_start = poses[i].evaluate([tt[-1]])[0]  # the motion's reference starts at the end of gripping
+        phase_forces = forces[i]
+        if phase_forces == "coordinated":
+            if Y_end is None:
+                raise SolveError(f"book: phase {ph.name!r} has coordinated forces but no gripping phase precedes it")
+            phase_forces = coordinated_forces(model, poses[i], ref_start, Y_end, F_end)
+        dae = build_phase(model, poses[i], phase_forces, ref_start, ph.kind == "motion")
+        if state is None:
+            state = _initial_state(model, dae, float(tt[0]))
+        X, Z = _solve_phase(model, dae, tt, state)
+        if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Z))):
+            raise SolveError(f"book: phase {ph.name!r} produced non-finite values (first at t = {tt[np.argmax(~np.isfinite(np.hstack([X, Z])).any(axis=1))]:.6g} s)")
+        Y, dY, ddY, Fc = _outputs(dae, tt, X, Z)
+        first = 0 if i == 0 else 1  # the boundary sample belongs to the phase that ends there
+        for key, arr in (("Y", Y), ("dY", dY), ("ddY", ddY), ("Fc", Fc)):
+            out[key][idx[first:]] = arr[first:]
+        state = _state_at_end(model, dae, Y, dY, ddY)
+        if ph.kind == "gripping":  # the end-of-gripping loaded state, carried by Stage 1
+            Y_end = {nm: Y[-1, model.slice(nm)] for nm in model.names}
+            F_end = {nm: Fc[-1, model.slice(nm)] for nm in model.names[:-1]}
+        timings[f"phase.{ph.name}"] = time.perf_counter() - tic
+    nu = np.asarray(model.twist.map(t_all.size)(out["Y"].T, out["dY"].T)).T
+    dnu = np.asarray(model.twist_dot.map(t_all.size)(out["Y"].T, out["dY"].T, out["ddY"].T)).T
+    return {"t": t_all, "nu": nu, "dnu": dnu, "timings": timings, **out}

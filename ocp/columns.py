@@ -1,0 +1,71 @@
+"""From stacked arrays (internal node order) to named nominal columns, and the equilibrium check.
+
+Shared by every method, so that the book and the collocation nominals carry the same columns
+and the same independently recomputed residual.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from .elastic import ElasticModel
+
+_UNITS = {
+    "Y": ("m", "rad"), "dY": ("m/s", "rad/s"), "ddY": ("m/s^2", "rad/s^2"), "F": ("N", "N*m"),
+}
+
+
+def node_columns(model: ElasticModel, Y, nu, dnu, Fc) -> tuple[dict, dict]:
+    """Columns ``Y.<node>.<coord>``, ``dY`` (twists), ``ddY`` (twist rates), ``F.<contact>.<coord>``.
+
+    Nodes are written in spec order (contacts as listed, then the object).
+    """
+    spec, n = model.spec, model.n
+    cols, units = {}, {}
+    order = [*spec.contact_names, spec.object.name]
+    for kind, arr in (("Y", Y), ("dY", nu), ("ddY", dnu)):
+        for nm in order:
+            sl = model.slice(nm)
+            for k, c in enumerate(spec.coords):
+                key = f"{kind}.{nm}.{c}"
+                cols[key] = np.ascontiguousarray(arr[:, sl.start + k])
+                units[key] = _UNITS[kind][c.startswith("r")]
+    for nm in spec.contact_names:
+        sl = model.slice(nm)
+        for k, c in enumerate(spec.coords):
+            key = f"F.{nm}.{c}"
+            cols[key] = np.ascontiguousarray(Fc[:, sl.start + k])
+            units[key] = _UNITS["F"][c.startswith("r")]
+    return cols, units
+
+
+def stacked(model: ElasticModel, nominal, kind: str) -> np.ndarray:
+    """(N, n·nodes) array of a kind (Y, dY, ddY) from a Nominal, internal order."""
+    return np.hstack([nominal.block(kind, nm) for nm in model.names])
+
+
+def equilibrium_residual(model: ElasticModel, nominal, P=None, Ps=None, dP=None) -> dict:
+    """Newton's law of every node recomputed from the nominal's columns.
+
+    Returns the worst absolute residual (N or N·m), the largest force in the nominal and their
+    ratio.  ``P``, ``Ps``, ``dP`` are the matrix-K reference (ignored by connection models).
+    """
+    spec, n = model.spec, model.n
+    Y, nu, dnu = (stacked(model, nominal, k) for k in ("Y", "dY", "ddY"))
+    Fc = np.hstack([nominal.block("F", nm) for nm in model.names[:-1]])
+    N = Y.shape[0]
+    P = np.zeros((N, n)) if P is None else P
+    Ps = P if Ps is None else Ps
+    dP = np.zeros((N, n)) if dP is None else dP
+    R = model.inertial.map(N)(Y.T, nu.T, dnu.T) + model.elastic.map(N)(Y.T, P.T, Ps.T) - model.G[:, None]
+    R = R - np.vstack([Fc.T, np.zeros((n, N))])
+    if spec.damping:
+        R = R + model.damping.map(N)(Y.T, nu.T, P.T, Ps.T, dP.T)
+    R = np.asarray(R).T
+    scale = max(np.abs(Fc).max(), np.abs(model.G).max(), 1e-300)
+    worst = int(np.unravel_index(np.argmax(np.abs(R)), R.shape)[1])
+    return {
+        "equilibrium_max": float(np.abs(R).max()),
+        "equilibrium_relative": float(np.abs(R).max() / scale),
+        "equilibrium_worst_node": model.names[worst // n],
+        "force_scale": float(scale),
+    }
