@@ -1,0 +1,117 @@
+"""``ocp solve / compare / validate / schema / plot``.
+
+Exit codes: 0 success; 1 a method failed or ended other than "solved" (the status and the worst
+violations are printed, ``FAILED.json`` is written); 2 a bad spec or bad arguments.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+from .errors import ModelError, OcpError, SolveError, SpecError
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ocp", description="Nominals of multi-arm robots gripping an elastic object")
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("solve", help="compute the nominal of a spec and write CSV/NPZ/JSON and plots")
+    s.add_argument("spec")
+    s.add_argument("--method", choices=("book", "collocation"), default="book")
+    s.add_argument("--out", required=True, help="output folder")
+    s.add_argument("--solver", choices=("ipopt", "fatrop", "proxqp"), help="collocation solver (overrides the spec)")
+    s.add_argument("--no-plots", action="store_true")
+    s.add_argument("--no-joints", action="store_true", help="skip inverse kinematics and torques")
+    s.add_argument("--verbose", action="store_true", help="show solver progress")
+    c = sub.add_parser("compare", help="solve with both methods and write a difference table and overlay plots")
+    c.add_argument("spec")
+    c.add_argument("--out", required=True)
+    c.add_argument("--solver", choices=("ipopt", "fatrop", "proxqp"))
+    c.add_argument("--no-joints", action="store_true")
+    c.add_argument("--verbose", action="store_true")
+    v = sub.add_parser("validate", help="check a spec file")
+    v.add_argument("spec")
+    sub.add_parser("schema", help="print the JSON Schema of a spec")
+    pl = sub.add_parser("plot", help="(re)draw the figures of a result folder")
+    pl.add_argument("dir")
+    return p
+
+
+def _options(args) -> dict:
+    opts = {}
+    if getattr(args, "solver", None):
+        opts["solver"] = args.solver
+    if getattr(args, "verbose", False):
+        opts["verbose"] = True
+    return opts
+
+
+def _run(spec_path, method, out: Path, joints: bool, plots: bool, options: dict):
+    from . import nominal as nominal_io
+    from .solve import solve
+    from .spec import load
+
+    spec = load(spec_path)
+    try:
+        nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
+    except (SolveError, ModelError) as err:
+        nominal_io.write_failure(out, err, getattr(err, "partial", None))
+        raise
+    nominal_io.write(nom, out)
+    if plots:
+        from .plots import write_figures
+
+        write_figures(nom, out)
+    status = nom.meta.status
+    print(f"{method}: {spec.name}: {status.value}; {len(nom.t)} samples; wrote {out}")
+    for k, v in nom.meta.residuals.items():
+        print(f"  residual {k}: {v:.3g}")
+    return nom
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    try:
+        if args.command == "schema":
+            from .spec import json_schema
+
+            print(json.dumps(json_schema(), indent=2))
+        elif args.command == "validate":
+            from .spec import load
+
+            spec = load(args.spec)
+            print(f"{args.spec}: valid ({spec.space}, {len(spec.contacts)} contacts, {len(spec.phases)} phases, hash {spec.hash[:12]})")
+        elif args.command == "plot":
+            from .nominal import read
+            from .plots import write_figures
+
+            for p in write_figures(read(args.dir), args.dir):
+                print(p)
+        elif args.command == "solve":
+            nom = _run(args.spec, args.method, Path(args.out), not args.no_joints, not args.no_plots, _options(args))
+            return 0 if nom.meta.status.ok else 1
+        elif args.command == "compare":
+            from .compare import compare, write
+            from .plots import write_comparison_figures
+
+            out = Path(args.out)
+            a = _run(args.spec, "book", out / "book", not args.no_joints, True, {})
+            b = _run(args.spec, "collocation", out / "collocation", not args.no_joints, True, _options(args))
+            dt = a.t[1] - a.t[0]
+            cmp_ = compare(a, b, boundary_exclusion=2 * dt, labels=("book", "collocation"))
+            write(cmp_, out)
+            write_comparison_figures(a, b, out)
+            print(cmp_.to_markdown())
+            return 0 if (a.meta.status.ok and b.meta.status.ok) else 1
+    except SpecError as err:
+        print(f"ocp: invalid spec: {err}", file=sys.stderr)
+        return 2
+    except (SolveError, ModelError) as err:
+        status = getattr(err, "status", None)
+        print(f"ocp: failed{f' ({status.value})' if status is not None else ''}: {err}", file=sys.stderr)
+        return 1
+    except (OcpError, FileNotFoundError) as err:
+        print(f"ocp: {err}", file=sys.stderr)
+        return 2
+    return 0

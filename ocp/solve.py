@@ -1,0 +1,96 @@
+"""The one entry point shared by the Python API and the CLI: spec → method → kinematics → nominal."""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from .columns import equilibrium_residual
+from .elastic import build
+from .errors import SolveError
+from .nominal import Nominal
+from .spec import Spec, load
+
+METHODS = ("book", "collocation")
+
+
+def _method(name: str):
+    if name == "book":
+        from . import book
+
+        return book.solve
+    if name == "collocation":
+        from . import collocation
+
+        return collocation.solve
+    raise ValueError(f"unknown method {name!r}; expected one of {METHODS}")
+
+
+def add_joints(spec: Spec, nominal: Nominal) -> Nominal:
+    """Inverse kinematics (258) and torques (259) for every contact that has an arm."""
+    if not any(c.arm is not None for c in spec.contacts):
+        return nominal
+    from .arms import joint_nominal_columns
+
+    tic = time.perf_counter()
+    cols, units, residuals = joint_nominal_columns(spec, nominal)
+    out = nominal.with_columns(cols, units)
+    return out.with_meta(
+        timings={**nominal.meta.timings, "joints": time.perf_counter() - tic},
+        residuals={**nominal.meta.residuals, **residuals},
+    )
+
+
+def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **options) -> Nominal:
+    """Compute the nominal of a spec.
+
+    Parameters
+    ----------
+    spec : Spec or path
+        A validated spec, or the path of a YAML file.
+    method : {"book", "collocation"}
+    joints : bool
+        Add joint motions and torques for contacts with arms.
+    **options
+        Passed to the method (collocation: solver, intervals, ...).
+
+    Raises
+    ------
+    SpecError, ModelError, SolveError
+    """
+    spec = load(spec) if not isinstance(spec, Spec) else spec
+    model = build(spec)
+    nominal = _method(method)(spec, model=model, **options)
+    res = equilibrium_residual(model, nominal, *_reference(spec, model, nominal))
+    nominal = nominal.with_meta(
+        residuals={**nominal.meta.residuals, **{k: v for k, v in res.items() if isinstance(v, float)}},
+        messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
+    )
+    if res["equilibrium_relative"] > 1e-6:
+        raise SolveError(
+            f"{method}: the nominal violates Newton's law: worst residual {res['equilibrium_max']:.3g} "
+            f"(relative {res['equilibrium_relative']:.3g}) at node {res['equilibrium_worst_node']!r}",
+            partial=nominal,
+        )
+    return add_joints(spec, nominal) if joints else nominal
+
+
+def _reference(spec: Spec, model, nominal):
+    """The matrix-K reference (P, Ps, dP) along a nominal: the prescribed node in motion phases."""
+    import numpy as np
+
+    from .trajectory import pose_signals
+
+    if spec.elastic.kind != "matrix":
+        return None, None, None
+    sigs = pose_signals(spec)
+    t = nominal.t
+    P, dP, Ps = (np.zeros((t.size, model.n)) for _ in range(3))
+    ref = sigs[0].evaluate([spec.t_start])[0]
+    for (t0, t1), ph, sig in zip(spec.phase_times(), spec.phases, sigs):
+        mask = (t >= t0) & (t <= t1)
+        if ph.kind == "gripping":
+            ref = sig.evaluate([t1])[0]
+            P[mask], Ps[mask], dP[mask] = ref, ref, 0.0
+        else:
+            P[mask], dP[mask], Ps[mask] = sig.evaluate(t[mask], 0), sig.evaluate(t[mask], 1), ref
+    return P, Ps, dP
