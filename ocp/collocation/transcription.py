@@ -1,0 +1,258 @@
+"""Direct collocation of a multi-phase DAE, independent of any physical model.
+
+The unknowns are ``n_p`` piecewise polynomials ``p(t)`` (degree ``d`` on each mesh interval,
+continuous at mesh points; phase boundaries are mesh points).  On interval ``k`` the polynomial
+interpolates the mesh value ``X_k`` (τ = 0) and the collocation values ``U_k`` (τ_1..τ_d).  A
+phase supplies one named CasADi ``Function``
+
+    path(t, p, dp, ddp, dddp) -> (eq, ineq, cost)
+
+evaluated at every collocation point (``eq == 0``), at the interval start and at every
+collocation point (``ineq_lb <= ineq <= ineq_ub``), with ``cost`` integrated by the scheme's
+quadrature.  Differential states, algebraic states (no continuity needed, but with Radau the
+continuity of an algebraic component is consistent because τ_d = 1) and smooth controls are
+all such polynomials; which is which is the caller's business (its equations).
+
+Layout: variables and constraints are named :class:`Blocks`, arranged stage by stage
+(``[x_0, u_0, x_1, u_1, ..., x_N]`` with ``x_k = X_k`` and ``u_k = U_k``; constraints
+``[gap_0, initial, path_0, gap_1, path_1, ..., final]``, gap_k = X_{k+1} − p_k(1)), the order
+fatrop's block structure needs and what IPOPT does not mind.  The NLP is an MX graph that calls
+one SX interval function per phase through ``Function.map`` (no expand).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable, Optional
+
+import casadi as ca
+import numpy as np
+
+from .blocks import Blocks
+from .coefficients import MAX_DERIVATIVE, Coefficients
+
+Label = tuple[str, str]  # (family, detail): ("object_mc", "coord=z")
+
+
+@dataclass(frozen=True)
+class PhaseDAE:
+    """One phase ``[t0, t1]`` with ``intervals`` mesh intervals and its path Function."""
+
+    name: str
+    t0: float
+    t1: float
+    intervals: int
+    path: ca.Function
+    eq_labels: tuple[Label, ...]
+    ineq_labels: tuple[Label, ...] = ()
+    ineq_lb: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    ineq_ub: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+@dataclass(frozen=True)
+class DAEProblem:
+    """The phases, boundary conditions and guesses of a collocation problem."""
+
+    p_labels: tuple[str, ...]
+    phases: tuple[PhaseDAE, ...]
+    initial: Optional[ca.Function] = None  # (t, p) -> eq at the start
+    initial_labels: tuple[Label, ...] = ()
+    final: Optional[ca.Function] = None  # (t, p) -> eq at the end
+    final_labels: tuple[Label, ...] = ()
+    guess: Optional[Callable[[np.ndarray], np.ndarray]] = None  # times (M,) -> (n_p, M)
+    p_lb: Optional[np.ndarray] = None
+    p_ub: Optional[np.ndarray] = None
+
+    @property
+    def n_p(self) -> int:
+        return len(self.p_labels)
+
+
+def _fmt(label: Label, where: str) -> str:
+    family, detail = label
+    return f"{family}[{where}{', ' + detail if detail else ''}]"
+
+
+class Transcription:
+    """The NLP of a :class:`DAEProblem`: blocks, MX graph, structure, and sampling."""
+
+    def __init__(self, problem: DAEProblem, scheme: str = "radau", degree: int = 3):
+        self.problem = problem
+        self.coef = Coefficients(scheme, degree)
+        self.d = degree
+        self._mesh()
+        self._declare()
+        self._build()
+
+    # ------------------------------------------------------------------ mesh
+    def _mesh(self):
+        t, phase_of, local = [self.problem.phases[0].t0], [], []
+        for i, ph in enumerate(self.problem.phases):
+            if abs(ph.t0 - t[-1]) > 1e-12 * max(1.0, abs(ph.t0)):
+                raise ValueError(f"phase {ph.name!r} starts at {ph.t0} s, expected {t[-1]} s (phases must be contiguous)")
+            edges = np.linspace(ph.t0, ph.t1, ph.intervals + 1)
+            t.extend(edges[1:])
+            phase_of += [i] * ph.intervals
+            local += list(range(ph.intervals))
+        self.t_mesh = np.asarray(t)
+        self.h = np.diff(self.t_mesh)
+        self.phase_of = np.asarray(phase_of)
+        self.local_k = np.asarray(local)
+        self.N = len(self.h)
+        # ineq are checked at the interval start, the collocation points and, if τ_d < 1, the end
+        self.ineq_tau = np.r_[0.0, self.coef.tau[1:], [] if self.coef.includes_end else [1.0]]
+        self.t_colloc = (self.t_mesh[:-1, None] + self.h[:, None] * self.coef.tau[None, 1:])
+
+    # ------------------------------------------------------------------ blocks
+    def _declare(self):
+        pb, n, d, N = self.problem, self.problem.n_p, self.d, self.N
+        V = self.variables = Blocks("variables")
+        lb = -np.inf if pb.p_lb is None else pb.p_lb
+        ub = np.inf if pb.p_ub is None else pb.p_ub
+        V.add("mesh", (n, N + 1), lb, ub, self._guess(self.t_mesh),
+              describe=lambda r, c: f"{pb.p_labels[r]}(t={self.t_mesh[c]:.6g})")
+        colloc_guess = self._guess(self.t_colloc.ravel()).reshape(n, N, d).transpose(0, 2, 1).reshape(n * d, N, order="F")
+        V.add("colloc", (n * d, N), np.tile(np.broadcast_to(lb, (n,)), d), np.tile(np.broadcast_to(ub, (n,)), d),
+              colloc_guess, describe=lambda r, c: f"{pb.p_labels[r % n]}(t={self.t_colloc[c, r // n]:.6g})")
+
+        C = self.constraints = Blocks("constraints")
+        C.add("continuity", (n, N), 0.0, 0.0, describe=lambda r, c: _fmt(("continuity", pb.p_labels[r]), self._where(c, None)))
+        n_init = len(pb.initial_labels) if pb.initial is not None else 0
+        n_final = len(pb.final_labels) if pb.final is not None else 0
+        C.add("initial", (n_init, 1), 0.0, 0.0, describe=lambda r, c: _fmt(pb.initial_labels[r], f"t={self.t_mesh[0]:.6g}"))
+        C.add("final", (n_final, 1), 0.0, 0.0, describe=lambda r, c: _fmt(pb.final_labels[r], f"t={self.t_mesh[-1]:.6g}"))
+        self.path_rows = []
+        for i, ph in enumerate(pb.phases):
+            ne, ni = len(ph.eq_labels), len(ph.ineq_labels)
+            rows = d * ne + len(self.ineq_tau) * ni
+            lo = np.r_[np.zeros(d * ne), np.tile(np.asarray(ph.ineq_lb, float), len(self.ineq_tau))]
+            hi = np.r_[np.zeros(d * ne), np.tile(np.asarray(ph.ineq_ub, float), len(self.ineq_tau))]
+            C.add(f"path@{ph.name}", (rows, ph.intervals), lo, hi, describe=self._path_describer(i))
+            self.path_rows.append(rows)
+        pieces = []
+        for k in range(N):
+            pieces.append(("continuity", k))
+            if k == 0:
+                pieces.append(("initial", 0))
+            pieces.append((f"path@{pb.phases[self.phase_of[k]].name}", int(self.local_k[k])))
+        pieces.append(("final", 0))
+        C.arrange(pieces)
+        vp = []
+        for k in range(N):
+            vp += [("mesh", k), ("colloc", k)]
+        vp.append(("mesh", N))
+        V.arrange(vp)
+        # fatrop's stage structure (nx, nu, ng per stage k = 0..N)
+        self.structure = {
+            "N": N, "nx": [n] * (N + 1), "nu": [n * d] * N + [0],
+            "ng": [self.path_rows[self.phase_of[k]] + (n_init if k == 0 else 0) for k in range(N)] + [n_final],
+        }
+
+    def _where(self, col: int, j: Optional[int]) -> str:
+        ph = self.problem.phases[self.phase_of[col]].name
+        return f"phase={ph}, k={self.local_k[col]}" + ("" if j is None else f", j={j}")
+
+    def _path_describer(self, i: int):
+        ph, d = self.problem.phases[i], self.d
+        ne = len(ph.eq_labels)
+        offset = int(np.flatnonzero(self.phase_of == i)[0]) if ph.intervals else 0
+
+        def describe(r, c):
+            col = offset + c
+            if r < d * ne:
+                return _fmt(ph.eq_labels[r % ne], self._where(col, r // ne + 1))
+            q = r - d * ne
+            ni = len(ph.ineq_labels)
+            return _fmt(ph.ineq_labels[q % ni], self._where(col, None) + f", tau={self.ineq_tau[q // ni]:.4g}")
+
+        return describe
+
+    def _guess(self, t: np.ndarray) -> np.ndarray:
+        n = self.problem.n_p
+        if self.problem.guess is None:
+            return np.zeros((n, len(t)))
+        g = np.asarray(self.problem.guess(np.asarray(t, float)), float)
+        if g.shape != (n, len(t)):
+            raise ValueError(f"guess: expected shape ({n}, {len(t)}), got {g.shape}")
+        return g
+
+    # ------------------------------------------------------------------ graph
+    def interval_function(self, phase: PhaseDAE) -> ca.Function:
+        """``interval(t_k, h, X_k, U_k, X_k+1) -> (gap, path, cost)`` of one phase (SX)."""
+        n, d, coef = self.problem.n_p, self.d, self.coef
+        tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
+        X, U, Xn = ca.SX.sym("X", n), ca.SX.sym("U", n * d), ca.SX.sym("Xn", n)
+        P = ca.horzcat(X, ca.reshape(U, n, d))
+
+        def at(tau_basis):  # [p, dp, ddp, dddp] from basis rows (per unit τ) of orders 0..3
+            return [ca.mtimes(P, ca.DM(tau_basis[r])) / h**r for r in range(MAX_DERIVATIVE + 1)]
+
+        eqs, ineqs, cost = [], [], 0
+        for j in range(d):
+            tj = tk + h * coef.tau[j + 1]
+            vals = at([coef.derivative[r][j] for r in range(MAX_DERIVATIVE + 1)])
+            e, _, c = phase.path(tj, *vals)
+            eqs.append(e)
+            cost = cost + h * coef.weights[j] * c
+        for tau in self.ineq_tau:
+            vals = at([coef.basis([tau], r)[0] for r in range(MAX_DERIVATIVE + 1)])
+            _, q, _ = phase.path(tk + h * tau, *vals)
+            ineqs.append(q)
+        gap = Xn - ca.mtimes(P, ca.DM(coef.end))
+        path = ca.vertcat(*eqs, *ineqs)
+        return ca.Function(f"interval_{phase.name}", [tk, h, X, U, Xn], [gap, path, cost],
+                           ["t_k", "h", "X", "U", "Xn"], ["gap", "path", "cost"])
+
+    def _build(self):
+        pb = self.problem
+        w, v = self.variables.symbols("w")
+        X, U = v["mesh"], v["colloc"]
+        gaps, exprs, costs = [], {}, []
+        for i, ph in enumerate(pb.phases):
+            cols = np.flatnonzero(self.phase_of == i)
+            a, b = int(cols[0]), int(cols[-1]) + 1
+            F = self.interval_function(ph).map(ph.intervals, "serial")
+            gap, path, cost = F(ca.DM(self.t_mesh[a:b]).T, ca.DM(self.h[a:b]).T, X[:, a:b], U[:, a:b], X[:, a + 1:b + 1])
+            gaps.append(gap)
+            exprs[f"path@{ph.name}"] = path
+            costs.append(ca.sum2(cost))
+        exprs["continuity"] = ca.horzcat(*gaps)
+        t0, t1 = self.t_mesh[0], self.t_mesh[-1]
+        exprs["initial"] = pb.initial(t0, X[:, 0]) if pb.initial is not None else ca.MX(0, 1)
+        exprs["final"] = pb.final(t1, X[:, -1]) if pb.final is not None else ca.MX(0, 1)
+        self.w = w
+        self.f = ca.sum1(ca.vertcat(*costs)) if costs else ca.MX(0)
+        self.g = self.constraints.assemble(exprs)
+
+    # ------------------------------------------------------------------ NLP
+    @property
+    def nlp(self) -> dict:
+        return {"x": self.w, "f": self.f, "g": self.g}
+
+    @property
+    def bounds(self) -> dict:
+        return {"lbx": self.variables.lb, "ubx": self.variables.ub, "lbg": self.constraints.lb,
+                "ubg": self.constraints.ub, "x0": self.variables.init}
+
+    @property
+    def square(self) -> bool:
+        """True when the NLP is a square system of equations (no inequality rows, no objective terms)."""
+        return self.variables.size == self.constraints.size and np.array_equal(self.constraints.lb, self.constraints.ub)
+
+    # ------------------------------------------------------------------ sampling
+    def interval_of(self, t) -> np.ndarray:
+        """Interval index of each time; a mesh point belongs to the interval that ends there."""
+        t = np.asarray(t, float)
+        i = np.searchsorted(self.t_mesh, t, side="left") - 1
+        return np.clip(i, 0, self.N - 1)
+
+    def sample(self, w, t, order: int = 0) -> np.ndarray:
+        """``order``-th time derivative of the polynomials at times ``t``: shape (n_p, len(t))."""
+        n, d = self.problem.n_p, self.d
+        vals = self.variables.unpack(w)
+        Xm, Uc = vals["mesh"], vals["colloc"]
+        t = np.atleast_1d(np.asarray(t, float))
+        i = self.interval_of(t)
+        tau = (t - self.t_mesh[i]) / self.h[i]
+        B = self.coef.basis(tau, order) / self.h[i][:, None] ** order  # (M, d+1)
+        P = np.concatenate([Xm[:, i][:, :, None], Uc[:, i].reshape(n, d, -1, order="F").transpose(0, 2, 1)], axis=2)
+        return np.einsum("nmj,mj->nm", P, B)
