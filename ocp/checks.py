@@ -30,6 +30,20 @@ def _names(spec: Spec) -> None:
         seen[c.name] = f"contacts[{i}].name"
     if spec.leader not in spec.contact_names:
         raise SpecError("leader", f"expected one of the contacts {list(spec.contact_names)}, got {spec.leader!r}")
+    if spec.elastic.kind == "connections":
+        conns = spec.elastic.connections
+        for k, conn in enumerate(conns):
+            if conn.contact not in spec.contact_names:
+                raise SpecError(f"elastic.connections[{k}].contact", f"expected one of the contacts {list(spec.contact_names)}, got {conn.contact!r}")
+            first = next(j for j, cn in enumerate(conns) if cn.contact == conn.contact)
+            if first != k:
+                raise SpecError(
+                    f"elastic.connections[{k}].contact",
+                    f"expected exactly one connection per contact, {conn.contact!r} already has elastic.connections[{first}]",
+                )
+        for c in spec.contacts:
+            if not any(conn.contact == c.name for conn in conns):
+                raise SpecError("elastic.connections", f"expected exactly one connection per contact, {c.name!r} has none")
 
 
 def _inertia(value, space: str, path: str) -> None:
@@ -72,17 +86,10 @@ def _psd(M: np.ndarray, path: str, what: str, definite: bool) -> None:
 def _elastic(spec: Spec, poses) -> None:
     n, names = spec.n, spec.node_names
     if spec.elastic.kind == "connections":
-        conns = spec.elastic.connections
-        for k, conn in enumerate(conns):
-            if conn.contact not in spec.contact_names:
-                raise SpecError(f"elastic.connections[{k}].contact", f"expected one of {list(spec.contact_names)}, got {conn.contact!r}")
+        for k in range(len(spec.elastic.connections)):
             C, D = connection_matrices(spec, k)
             _psd(C, f"elastic.connections[{k}].stiffness", "stiffness", definite=True)
             _psd(D, f"elastic.connections[{k}].damping", "damping", definite=False)
-        for i, c in enumerate(spec.contacts):
-            count = sum(conn.contact == c.name for conn in conns)
-            if count != 1:
-                raise SpecError("elastic.connections", f"expected exactly one connection for contact {c.name!r}, got {count}")
         return
     el = spec.elastic
     if sorted(el.order) != sorted(names) or len(el.order) != len(names):
@@ -175,10 +182,11 @@ def _solvability(spec: Spec, poses) -> None:
     K, D = stiffness_damping(spec, poses)
     obj, lead = spec.object.name, spec.leader
     kind = spec.elastic.kind
-    lead_path = (
-        f"elastic.connections[{next(k for k, c in enumerate(spec.elastic.connections) if c.contact == lead)}]"
-        if kind == "connections" else "elastic"
-    )
+    def conn_path(name: str, key: str) -> str:
+        if kind != "connections":
+            return "elastic.D" if key == "damping" else "elastic.K"
+        k = next(k for k, c in enumerate(spec.elastic.connections) if c.contact == name)
+        return f"elastic.connections[{k}].{key}"
 
     def smin(M):
         return np.linalg.svd(M, compute_uv=False).min() if M.size else np.inf
@@ -189,7 +197,7 @@ def _solvability(spec: Spec, poses) -> None:
             s = smin(Dcv)
             if s <= _TOL * max(np.abs(D).max(), 1.0):
                 raise SpecError(
-                    f"{lead_path}.damping" if kind == "connections" else "elastic.D",
+                    conn_path(lead, "damping"),
                     f"the leader {lead!r} has a singular damping block D_cv (smallest singular value {s:.3g}); "
                     "with damping: true and conditions: object its motion comes from the damped object constraint (235), which needs D_cv nonsingular",
                 )
@@ -197,7 +205,7 @@ def _solvability(spec: Spec, poses) -> None:
             s = smin(block(K, spec, [obj], [lead]))
             if s <= _TOL * max(np.abs(K).max(), 1.0):
                 raise SpecError(
-                    f"{lead_path}.stiffness" if kind == "connections" else "elastic.K",
+                    conn_path(lead, "stiffness"),
                     f"the leader {lead!r} has a singular stiffness block c_v (smallest singular value {s:.3g}); the holonomic object constraint (241) needs it nonsingular",
                 )
     if spec.damping:
@@ -206,7 +214,7 @@ def _solvability(spec: Spec, poses) -> None:
                 s = smin(block(D, spec, [name], [name]))
                 if s <= _TOL * max(np.abs(D).max(), 1.0):
                     raise SpecError(
-                        "elastic",
+                        conn_path(name, "damping"),
                         f"the massless follower {name!r} has a singular damping block (smallest singular value {s:.3g}); with damping: true its motion is a first-order ODE that needs it nonsingular",
                     )
 

@@ -95,8 +95,8 @@ class Exponential(_Profile):
     def _ratio(self):
         if self.base == 0 or self.end / self.base <= 2.0:
             raise ValueError(
-                f"eq. (268) needs end/base > 2 (so that c_f > 0), got end/base = "
-                f"{self.end}/{self.base}" + ("" if self.base == 0 else f" = {self.end / self.base:.6g}")
+                "expected end/base > 2 (eq. (268) needs Fs/F0 > 2 so that c_f = ln(Fs/F0 − 1)/T > 0), "
+                f"got end/base = {self.end}/{self.base}" + ("" if self.base == 0 else f" = {self.end / self.base:.6g}")
             )
         return self
 
@@ -118,6 +118,11 @@ class Sine(_Profile):
         return self.offset + self.amplitude * ca.sin(2 * math.pi * (t - t0) / self.period + self.phase)
 
 
+# Splines of table files, keyed by file identity and version.  Kept out of the (frozen) model,
+# whose __dict__ is what pydantic serializes and compares.
+_SPLINES: dict[tuple, object] = {}
+
+
 class Table(_Profile):
     """C² cubic spline through CSV samples (absolute times).  ``file`` is relative to the spec."""
 
@@ -132,35 +137,56 @@ class Table(_Profile):
         obj._base_dir = Path(base_dir)
         return obj
 
-    @cached_property
+    @property
     def spline(self):
-        from scipy.interpolate import CubicSpline
-
+        """The spline through the file's samples (read once per file version)."""
         path = self._base_dir / self.file
         if not path.is_file():
-            raise ValueError(f"table file {str(path)!r} does not exist")
+            raise ValueError(f"expected an existing table file, {str(path)!r} does not exist")
+        st = path.stat()
+        key = (str(path.resolve()), st.st_mtime_ns, st.st_size, self.column, self.time_column)
+        if key not in _SPLINES:
+            _SPLINES[key] = self._read(path)
+        return _SPLINES[key]
+
+    def _read(self, path: Path):
+        from scipy.interpolate import CubicSpline
+
         with open(path) as fh:
             header = [h.strip() for h in fh.readline().strip().split(",")]
         for name in (self.time_column, self.column):
             if name not in header:
-                raise ValueError(f"table file {self.file!r} has no column {name!r} (columns: {header})")
-        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+                raise ValueError(f"expected a column {name!r} in table file {self.file!r}, its columns are {header}")
+        try:
+            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+        except ValueError as err:
+            raise ValueError(f"table file {self.file!r}: expected comma-separated numbers below the header ({err})") from None
         t = data[:, header.index(self.time_column)]
         v = data[:, header.index(self.column)]
-        if len(t) < 4 or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(v)):
+        if len(t) < 4 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(v)):
             raise ValueError(f"table file {self.file!r}: expected >= 4 rows with strictly increasing, finite times")
         return CubicSpline(t, v, bc_type="not-a-knot")
 
     def check(self, t0, t1):
         x = self.spline.x
         if x[0] > t0 + 1e-12 or x[-1] < t1 - 1e-12:
-            raise ValueError(f"table {self.file!r} covers [{x[0]}, {x[-1]}] s, the phase needs [{t0}, {t1}] s")
+            raise ValueError(f"expected table {self.file!r} to cover the phase [{t0:g}, {t1:g}] s, it covers [{x[0]:g}, {x[-1]:g}] s")
+
+    def _pieces(self, t0: float, t1: float) -> tuple[int, int]:
+        """Indices ``i0 ≤ i < i1`` of the spline intervals that meet the phase ``[t0, t1]``.
+
+        The first and last of them extend to ±∞, so a knot at ``t1`` takes the left polynomial:
+        inside a phase its end is a limit from the inside (the 3rd derivative jumps at knots).
+        """
+        x = self.spline.x
+        i0 = max(int(np.searchsorted(x, t0, side="right")) - 1, 0)
+        i1 = min(int(np.searchsorted(x, t1, side="left")), len(x) - 1)
+        return i0, max(i1, i0 + 1)
 
     def expr(self, t, t0, t1):
         sp = self.spline
         x, c = sp.x, sp.c  # c[k, i]: coefficient of (t - x_i)^(3-k) on [x_i, x_{i+1}]
-        i0 = max(int(np.searchsorted(x, t0, side="right")) - 1, 0)
-        i1 = min(int(np.searchsorted(x, t1, side="left")), len(x) - 1)
+        i0, i1 = self._pieces(t0, t1)
         out = 0
         for i in range(i0, i1):
             dt = t - x[i]
@@ -170,14 +196,30 @@ class Table(_Profile):
             out = out + ca.if_else(ca.logic_and(t >= lo, t < hi), poly, 0)
         return out
 
-    def numeric(self, t: np.ndarray, order: int) -> np.ndarray:
-        return self.spline(t, order) if order <= 3 else np.zeros_like(t)
+    def numeric(self, t: np.ndarray, order: int, t0: float | None = None, t1: float | None = None) -> np.ndarray:
+        """The ``order``-th derivative at ``t``; on a phase ``[t0, t1]`` exactly like :meth:`expr`."""
+        t = np.asarray(t, dtype=float)
+        if order > 3:
+            return np.zeros_like(t)
+        sp = self.spline
+        if t0 is None or t1 is None:
+            return sp(t, order)
+        from scipy.interpolate import PPoly
+
+        i0, i1 = self._pieces(t0, t1)
+        return PPoly(sp.c[:, i0:i1], sp.x[i0:i1 + 1], extrapolate=True)(t, order)
+
+
+KINDS = ("hold", "linear", "smoothstep", "exponential", "sine", "table")
 
 
 def _coerce(v):
+    """A bare number means ``hold``; anything but a number or a mapping is refused."""
     if isinstance(v, (int, float)) and not isinstance(v, bool):
         return {"kind": "hold", "value": v}
-    return v
+    if v is None or isinstance(v, (dict, BaseModel)):
+        return v
+    raise ValueError(f"expected a number (held constant) or a profile mapping with kind one of {list(KINDS)}")
 
 
 Profile = Annotated[
@@ -228,7 +270,7 @@ class Signal:
             out[:, self._analytic] = vals.reshape(len(self._analytic), t.size).T
         for i, p in enumerate(self.profiles):
             if isinstance(p, Table):
-                out[:, i] = p.numeric(t, order)
+                out[:, i] = p.numeric(t, order, self.t0, self.t1)
         return out
 
 

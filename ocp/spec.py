@@ -17,8 +17,10 @@ from pydantic import (
     BaseModel,
     BeforeValidator,
     ConfigDict,
+    Discriminator,
     Field,
     PrivateAttr,
+    Tag,
     ValidationError,
 )
 
@@ -137,6 +139,21 @@ class ForceProfiles(CoordProfiles):
     frame: Literal["world", "object"] = "world"
 
 
+def _forces_kind(v) -> str:
+    return "coordinated" if isinstance(v, str) else "explicit"
+
+
+# One branch per input type, so that a bad force profile reports only its own error (a plain
+# union would also report "Input should be 'coordinated'" for every mistake inside the mapping).
+Forces = Annotated[
+    Union[
+        Annotated[Literal["coordinated"], Tag("coordinated")],
+        Annotated[dict[str, ForceProfiles], Tag("explicit")],
+    ],
+    Discriminator(_forces_kind),
+]
+
+
 class PhaseSpec(Strict):
     name: str
     kind: Literal["gripping", "motion"]
@@ -144,7 +161,7 @@ class PhaseSpec(Strict):
     trajectory: CoordProfiles = Field(
         CoordProfiles(), description="object (conditions: object) or leader (conditions: leader) pose; omitted coordinates hold"
     )
-    forces: Union[Literal["coordinated"], dict[str, ForceProfiles]] = Field(
+    forces: Forces = Field(
         description="follower forces (world-frame force/moment the contact applies to the network), or 'coordinated'"
     )
 
@@ -232,28 +249,50 @@ def _phase_profiles(ph: PhaseSpec):
 
 # --------------------------------------------------------------------------- loading
 
-def _loc(loc) -> str:
-    out = ""
-    for part in loc:
-        if isinstance(part, int):
-            out += f"[{part}]"
-        elif part in ("hold", "linear", "smoothstep", "exponential", "sine", "table", "connections", "matrix") and out:
-            continue  # pydantic's union-tag segment: not part of the YAML path
-        else:
-            out += ("." if out else "") + str(part)
+def _loc(loc, data) -> str:
+    """The YAML path of a pydantic error location.
+
+    pydantic puts union-branch tags (a profile's ``kind``, ``explicit`` for follower forces, ...)
+    into ``loc``; they are not part of the YAML.  Walking the input alongside ``loc`` tells them
+    apart from real keys, even when a user names a node like a tag.
+    """
+    out, node = "", data
+    for k, part in enumerate(loc):
+        last = k == len(loc) - 1
+        if isinstance(part, int) and isinstance(node, list) and 0 <= part < len(node):
+            out, node = out + f"[{part}]", node[part]
+        elif isinstance(node, dict) and part in node:
+            out, node = out + ("." if out else "") + str(part), node[part]
+        elif last and isinstance(node, dict) and not _is_tag(part):
+            out += ("." if out else "") + str(part)  # a missing key: name it
+        # anything else is a union tag: skip it
     return out
 
 
-def _from_validation(err: ValidationError) -> SpecError:
+def _is_tag(part) -> bool:
+    return part in _TAGS or (isinstance(part, str) and ("[" in part or part.startswith("function-")))
+
+
+_TAGS = {"hold", "linear", "smoothstep", "exponential", "sine", "table", "connections", "matrix", "coordinated", "explicit"}
+
+
+def _from_validation(err: ValidationError, data) -> SpecError:
     msgs, first = [], None
     for e in err.errors():
-        path = _loc(e["loc"]) or "<root>"
+        path = _loc(e["loc"], data) or "<root>"
         first = first or path
         got = e.get("input")
         got_s = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
         msg = e["msg"].removeprefix("Value error, ")
         if e["type"] == "extra_forbidden":
             msg = "unknown key"
+        elif e["type"] == "missing":
+            msg = "expected this key, it is missing"
+        elif e["type"] == "union_tag_invalid":
+            ctx = e["ctx"]
+            msg, got_s = f"expected {ctx['discriminator'].strip(chr(39))} one of {ctx['expected_tags']}", f" (got {ctx['tag']!r})"
+        elif e["type"] == "union_tag_not_found":
+            msg = f"expected a key {e['ctx']['discriminator']} (which kind of entry this is)"
         msgs.append(f"{path}: {msg}{got_s}")
     return SpecError(first, "; ".join(msgs) if len(msgs) > 1 else msgs[0].split(": ", 1)[1])
 
@@ -265,7 +304,7 @@ def parse(data: dict, base_dir: Path | str = ".", source: str = "") -> Spec:
     try:
         spec = Spec.model_validate(data)
     except ValidationError as err:
-        raise _from_validation(err) from None
+        raise _from_validation(err, data) from None
     spec._base_dir = Path(base_dir)
     spec._source = source
     _bind_tables(spec)
@@ -279,11 +318,13 @@ def load(path: str | Path) -> Spec:
     """Read and validate a YAML spec file."""
     path = Path(path)
     if not path.is_file():
-        raise SpecError("<file>", f"spec file {str(path)!r} does not exist")
+        raise SpecError("<file>", f"expected an existing spec file, {str(path)!r} does not exist")
     try:
         data = yaml.safe_load(path.read_text())
     except yaml.YAMLError as err:
-        raise SpecError("<file>", f"{path}: not valid YAML: {err}") from None
+        raise SpecError("<file>", f"expected a valid YAML file, {str(path)!r} is not: {err}") from None
+    if data is None:
+        raise SpecError("<root>", f"expected a mapping at the top level, {str(path)!r} is empty")
     return parse(data, path.parent, str(path))
 
 
