@@ -242,17 +242,23 @@ class Transcription:
     def interval_of(self, t) -> np.ndarray:
         """Interval index of each time; a mesh point belongs to the interval that ends there."""
         t = np.asarray(t, float)
-        i = np.searchsorted(self.t_mesh, t, side="left") - 1
+        tol = 1e-9 * float(np.min(self.h))  # output grids and the mesh round differently
+        i = np.searchsorted(self.t_mesh, t - tol, side="left") - 1
         return np.clip(i, 0, self.N - 1)
 
     def sample(self, w, t, order: int = 0) -> np.ndarray:
         """``order``-th time derivative of the polynomials at times ``t``: shape (n_p, len(t))."""
+        t = np.atleast_1d(np.asarray(t, float))
+        i = self.interval_of(t)
+        return self.sample_at(w, i, (t - self.t_mesh[i]) / self.h[i], order)
+
+    def sample_at(self, w, i, tau, order: int = 0) -> np.ndarray:
+        """Same on interval(s) ``i`` at unit times ``tau`` (no boundary ambiguity)."""
         n, d = self.problem.n_p, self.d
         vals = self.variables.unpack(w)
         Xm, Uc = vals["mesh"], vals["colloc"]
-        t = np.atleast_1d(np.asarray(t, float))
-        i = self.interval_of(t)
-        tau = (t - self.t_mesh[i]) / self.h[i]
+        i = np.atleast_1d(np.asarray(i, dtype=np.int64))
+        tau = np.broadcast_to(np.asarray(tau, float), i.shape)
         B = self.coef.basis(tau, order) / self.h[i][:, None] ** order  # (M, d+1)
         P = np.concatenate([Xm[:, i][:, :, None], Uc[:, i].reshape(n, d, -1, order="F").transpose(0, 2, 1)], axis=2)
         return np.einsum("nmj,mj->nm", P, B)

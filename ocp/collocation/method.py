@@ -1,0 +1,197 @@
+"""The collocation method: options → transcription → solver → checked Nominal (see the package docstring)."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+from pydantic import ValidationError
+
+from ..errors import SolveError, SpecError
+from ..nominal import Meta, Nominal, Phase, Status
+from ..spec import Spec  # noqa: F401 (type hints)
+from ..trajectory import grid
+from .options import CollocationSpec
+from .problem import ElasticDAE
+from .result import Trajectories, residual_report
+from .solvers import SolverResult
+from .solvers import solve as _solve_nlp
+from .transcription import Transcription
+
+__all__ = ["solve", "run", "Run", "options_for", "mesh_intervals"]
+
+
+def options_for(spec: Spec, **overrides) -> CollocationSpec:
+    """The spec's collocation options with ``overrides`` applied (validated)."""
+    data = {**spec.collocation.model_dump(), **overrides}
+    try:
+        return CollocationSpec.model_validate(data)
+    except ValidationError as err:
+        e = err.errors()[0]
+        path = "collocation." + ".".join(str(p) for p in e["loc"])
+        raise SpecError(path, e["msg"].removeprefix("Value error, ")) from None
+
+
+def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
+    """Intervals per phase: ``opts.intervals`` (default: one per output step) split by duration."""
+    T = spec.t_end - spec.t_start
+    total = opts.intervals or int(round(T / spec.dt))
+    return [max(1, int(round(total * (t1 - t0) / T))) for t0, t1 in spec.phase_times()]
+
+
+@dataclass
+class Run:
+    """Everything one collocation solve produced."""
+
+    spec: Spec
+    opts: CollocationSpec
+    dae: ElasticDAE
+    tr: Transcription
+    result: SolverResult
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def w(self) -> np.ndarray:
+        return self.result.x
+
+    def objective(self, w: np.ndarray | None = None) -> float:
+        """The NLP objective at ``w`` (default: the solution)."""
+        f = ca.Function("f", [self.tr.w], [self.tr.f])
+        return float(f(self.w if w is None else w))
+
+    def violation(self, w: np.ndarray | None = None) -> np.ndarray:
+        """Constraint violation per row (0 inside the bounds), in the rows' physical units."""
+        g = np.asarray(ca.Function("g", [self.tr.w], [self.tr.g])(self.w if w is None else w)).ravel()
+        lb, ub = self.tr.constraints.lb, self.tr.constraints.ub
+        return np.where(np.isnan(g), np.nan, np.maximum(np.maximum(lb - g, g - ub), 0.0))
+
+    def trajectories(self, t) -> Trajectories:
+        return Trajectories(self.dae, self.tr, self.w, t)
+
+    def at_collocation(self) -> Trajectories:
+        tr = self.tr
+        i = np.repeat(np.arange(tr.N), tr.d)
+        tau = np.tile(tr.coef.tau[1:], tr.N)
+        return Trajectories(self.dae, tr, self.w, tr.t_colloc.ravel(), interval=i, tau=tau)
+
+    def variables_from(self, other: "Run") -> np.ndarray:
+        """This run's variables filled from another run's polynomials on the same mesh (by label);
+        free forces this run has and ``other`` lacks are taken from ``other``'s contact forces."""
+        tr, L = self.tr, self.dae.L
+        times = [tr.t_mesh, tr.t_colloc.ravel()]
+        intervals = [None, np.repeat(np.arange(tr.N), tr.d)]
+        taus = [None, np.tile(tr.coef.tau[1:], tr.N)]
+        vals = []
+        for t, i, tau in zip(times, intervals, taus):
+            src = other.tr.sample(other.w, t) if i is None else other.tr.sample_at(other.w, i, tau)
+            out = np.zeros((L.n_p, t.size))
+            for k, lab in enumerate(L.p_labels):
+                if lab in other.dae.L.p_labels:
+                    out[k] = src[other.dae.L.p_labels.index(lab)]
+            if L.n_f and not other.dae.L.n_f:
+                traj = Trajectories(other.dae, other.tr, other.w, t) if i is None else \
+                    Trajectories(other.dae, other.tr, other.w, t, interval=i, tau=tau)
+                out[L.sF] = traj.Fs.T
+            vals.append(out)
+        n, d = L.n_p, tr.d
+        colloc = vals[1].reshape(n, tr.N, d).transpose(0, 2, 1).reshape(n * d, tr.N, order="F")
+        return tr.variables.pack({"mesh": vals[0], "colloc": colloc})
+
+
+def run(spec: Spec, model=None, **overrides) -> Run:
+    """Transcribe and solve; never raises on a solver failure (see :func:`solve`)."""
+    from ..elastic import build
+
+    opts = options_for(spec, **overrides)
+    tic = time.perf_counter()
+    model = model if model is not None else build(spec)
+    dae = ElasticDAE(spec, model, opts)
+    tr = Transcription(dae.problem(mesh_intervals(spec, opts)), opts.scheme, opts.degree)
+    t_build = time.perf_counter() - tic
+    res = _solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
+                     opts.solver_options)
+    timings = {"build": t_build, "solver_setup": res.timings.get("setup", 0.0), "solve": res.timings.get("solve", 0.0)}
+    return Run(spec, opts, dae, tr, res, timings)
+
+
+def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> Nominal | None:
+    from ..columns import node_columns
+
+    spec, model = r.spec, r.dae.model
+    t, _ = grid(spec)
+    traj = r.trajectories(t)
+    cols, units = node_columns(model, traj.Y, traj.nu, traj.dnu, traj.Fc)
+    phases = tuple(Phase(ph.name, t0, t1) for ph, (t0, t1) in zip(spec.phases, spec.phase_times()))
+    meta = Meta(method="collocation", status=status, spec_name=spec.name, spec_hash=spec.hash,
+                iterations=r.result.iterations, timings=r.timings, residuals=residuals, messages=tuple(messages))
+    try:
+        return Nominal(t=t, columns=cols, units=units, phases=phases, space=spec.space,
+                       nodes=(*spec.contact_names, spec.object.name), contacts=spec.contact_names, meta=meta)
+    except ValueError:  # non-finite samples: no partial nominal to hand back
+        return None
+
+
+def solve(spec: Spec, model=None, **overrides) -> Nominal:
+    """The collocation nominal of ``spec`` on its output grid.
+
+    Parameters
+    ----------
+    spec : Spec
+    model : ElasticModel, optional
+        Built from the spec when omitted.
+    **overrides
+        Fields of the ``collocation:`` options (e.g. ``solver="fatrop"``, ``intervals=1000``).
+
+    Returns
+    -------
+    Nominal
+        ``meta.status`` is SOLVED or ACCEPTABLE; ``meta.residuals`` holds the NLP's worst
+        violation and Newton's law recomputed independently at the collocation points and on the
+        output grid (N, N·m), ``meta.timings`` build / solver set-up / solve (s).
+
+    Raises
+    ------
+    SolveError
+        Infeasible, iteration limit, NaN or failure; ``partial`` is the sampled nominal when it
+        is finite, ``status`` the Status, and the message names the worst constraints.
+    """
+    r = run(spec, model, **overrides)
+    status = r.result.status
+    tic = time.perf_counter()
+    viol = r.violation()
+    if not np.all(np.isfinite(viol)) and status in (Status.SOLVED, Status.ACCEPTABLE):
+        status = Status.NAN
+    worst_nlp = r.tr.constraints.worst(viol)
+    residuals = {"nlp.max_violation": float(np.nanmax(viol)) if np.any(np.isfinite(viol)) else 0.0}
+    messages = [r.result.message, "worst NLP rows: " + "; ".join(f"{n} = {v:.3g}" for n, v in worst_nlp)]
+    worst_phys = []
+    if np.all(np.isfinite(r.w)):
+        tc = r.at_collocation()
+        k_of = np.repeat(np.arange(r.tr.N), r.tr.d)
+        j_of = np.tile(np.arange(1, r.tr.d + 1), r.tr.N)
+
+        def label(s):
+            return f"phase={spec.phases[r.tr.phase_of[k_of[s]]].name}, k={r.tr.local_k[k_of[s]]}, j={j_of[s]}"
+
+        rc, worst_phys = residual_report(r.dae, r.tr, tc, "collocation", label)
+        t_out, _ = grid(spec)
+        ro, _ = residual_report(r.dae, r.tr, r.trajectories(t_out), "output")
+        residuals.update(rc)
+        residuals.update(ro)
+        residuals = {k: v for k, v in residuals.items() if np.isfinite(v)}
+        messages.append("worst Newton residuals at collocation points: "
+                        + "; ".join(f"{n} = {v:.3g}" for n, v in worst_phys))
+        if any(not np.isfinite(v) for _, v in worst_phys) and status.ok:
+            status = Status.NAN
+    if r.opts.mode == "optimal":
+        messages.append(f"objective = {r.objective():.12g}")
+    r.timings["residuals"] = time.perf_counter() - tic
+    nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
+    if status not in (Status.SOLVED, Status.ACCEPTABLE):
+        names = ", ".join(f"{n} ({v:.3g})" for n, v in (worst_phys or worst_nlp))
+        raise SolveError(f"collocation ({r.opts.solver}, {r.opts.mode}): {status.value}: {r.result.message}; "
+                         f"worst constraints: {names}", partial=nominal, status=status)
+    if nominal is None:
+        raise SolveError("collocation: the sampled nominal is not finite", partial=None, status=Status.NAN)
+    return nominal

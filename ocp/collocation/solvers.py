@@ -1,0 +1,207 @@
+"""Solver adapters for a :class:`~ocp.collocation.transcription.Transcription`, and their status.
+
+- ``ipopt``: MUMPS; for square feasibility systems MUMPS' permuting/scaling is switched off
+  (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, DESIGN §8).
+- ``fatrop``: the transcription's stage-wise layout is passed as the explicit structure
+  (``structure_detection='manual'``): no quadratic-time auto detection.
+- ``proxqp``: ``casadi.conic`` on the exact QP data; refused unless the problem is
+  linear-quadratic (checked numerically: Jacobian and Hessian constant between two points).
+- ``newton``: square feasibility systems only; Newton's method with one sparse LU per step
+  (scipy's SuperLU) on the constraint Jacobian.
+Every outcome maps onto :class:`ocp.nominal.Status`.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ModelError
+from ..nominal import Status
+from .transcription import Transcription
+
+IPOPT_STATUS = {
+    "Solve_Succeeded": Status.SOLVED,
+    "Solved_To_Acceptable_Level": Status.ACCEPTABLE,
+    "Feasible_Point_Found": Status.ACCEPTABLE,
+    "Infeasible_Problem_Detected": Status.INFEASIBLE,
+    "Maximum_Iterations_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_CpuTime_Exceeded": Status.ITERATION_LIMIT,
+    "Maximum_WallTime_Exceeded": Status.ITERATION_LIMIT,
+    "Invalid_Number_Detected": Status.NAN,
+}
+
+
+def ipopt_status(return_status: str) -> Status:
+    """IPOPT's return status → Status (anything unknown is FAILED)."""
+    return IPOPT_STATUS.get(str(return_status), Status.FAILED)
+
+
+def unified_status(stats: dict) -> Status:
+    """CasADi's unified return status (fatrop, conic solvers) → Status."""
+    if stats.get("success"):
+        return Status.SOLVED
+    uni = str(stats.get("unified_return_status", ""))
+    if "LIMITED" in uni or "MAX_ITER" in uni:
+        return Status.ITERATION_LIMIT
+    if "NAN" in uni.upper() or "INVALID" in uni.upper():
+        return Status.NAN
+    if "INFEASIBLE" in uni.upper():
+        return Status.INFEASIBLE
+    return Status.FAILED
+
+
+@dataclass
+class SolverResult:
+    x: np.ndarray
+    status: Status
+    iterations: int | None
+    timings: dict = field(default_factory=dict)
+    message: str = ""
+
+
+def _finite(x) -> bool:
+    return bool(np.all(np.isfinite(x)))
+
+
+def _finish(x, status, iterations, timings, message) -> SolverResult:
+    x = np.asarray(x, dtype=float).ravel()
+    if not _finite(x):
+        status, message = Status.NAN, f"{message}; the solution has non-finite entries"
+    return SolverResult(x, status, iterations, timings, message)
+
+
+def solve(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
+          extra: dict | None = None) -> SolverResult:
+    """Solve the transcription's NLP with ``solver``; never raises on a solver failure."""
+    extra = dict(extra or {})
+    if solver == "ipopt":
+        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra)
+    if solver == "fatrop":
+        return _fatrop(tr, tol, max_iter, verbose, extra)
+    if solver == "proxqp":
+        return _proxqp(tr, tol, max_iter, verbose, extra)
+    if solver == "newton":
+        return _newton(tr, tol, max_iter, verbose)
+    raise ValueError(f"unknown solver {solver!r}")
+
+
+def _ipopt(tr, feasibility, tol, max_iter, verbose, extra):
+    opts = {"ipopt.tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
+            "ipopt.sb": "yes", "print_time": bool(verbose), "calc_lam_p": False}
+    if feasibility:
+        # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (DESIGN §8)
+        opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
+    if tr.square:
+        opts["ipopt.hessian_approximation"] = "exact"
+    opts.update(extra)
+    tic = time.perf_counter()
+    S = ca.nlpsol("collocation", "ipopt", tr.nlp, opts)
+    setup = time.perf_counter() - tic
+    tic = time.perf_counter()
+    try:
+        r = S(**tr.bounds)
+    except RuntimeError as err:  # an exception inside IPOPT (e.g. a NaN in a callback)
+        return SolverResult(np.full(tr.variables.size, np.nan), Status.NAN if "nan" in str(err).lower() else Status.FAILED,
+                            None, {"setup": setup, "solve": time.perf_counter() - tic}, str(err).splitlines()[-1])
+    st = S.stats()
+    return _finish(r["x"], ipopt_status(st["return_status"]), st.get("iter_count"),
+                   {"setup": setup, "solve": time.perf_counter() - tic}, f"ipopt: {st['return_status']}")
+
+
+def _fatrop(tr, tol, max_iter, verbose, extra):
+    fopts = {"tol": tol, "max_iter": max_iter, "print_level": 5 if verbose else 0}
+    fopts.update({k.removeprefix("fatrop."): v for k, v in extra.items()})
+    opts = {"structure_detection": "manual", **tr.structure, "fatrop": fopts, "print_time": bool(verbose)}
+    tic = time.perf_counter()
+    S = ca.nlpsol("collocation", "fatrop", tr.nlp, opts)
+    setup = time.perf_counter() - tic
+    tic = time.perf_counter()
+    try:
+        r = S(**tr.bounds)
+    except RuntimeError as err:
+        return SolverResult(np.full(tr.variables.size, np.nan), Status.FAILED, None,
+                            {"setup": setup, "solve": time.perf_counter() - tic}, "fatrop: " + str(err).splitlines()[-1])
+    st = S.stats()
+    return _finish(r["x"], unified_status(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
+                   f"fatrop: return status {st.get('return_status')}")
+
+
+def _qp_data(tr):
+    w = tr.w
+    g_f = ca.Function("g", [w], [tr.g, ca.jacobian(tr.g, w)])
+    f_f = ca.Function("f", [w], [tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0]])
+    return g_f, f_f
+
+
+def _proxqp(tr, tol, max_iter, verbose, extra):
+    tic = time.perf_counter()
+    g_f, f_f = _qp_data(tr)
+    x0 = tr.variables.init
+    x1 = x0 + 0.1 * (1.0 + np.abs(x0)) * np.cos(np.arange(x0.size))  # a second, unrelated point
+    (g0, A0), (g1, A1) = g_f(x0), g_f(x1)
+    (_, c0, H0), (_, c1, H1) = f_f(x0), f_f(x1)
+    if abs(ca.norm_inf(A0 - A1)) > 1e-9 * max(1.0, float(ca.norm_inf(A0))) or \
+            abs(ca.norm_inf(H0 - H1)) > 1e-9 * max(1.0, float(ca.norm_inf(H0))):
+        raise ModelError("solver proxqp: the collocation problem is not linear-quadratic (its Jacobian or Hessian "
+                         "changes with the unknowns); use ipopt, fatrop or newton")
+    A, H = ca.sparsify(A0), ca.sparsify(H0)
+    b = np.asarray(g0).ravel() - np.asarray(A @ ca.DM(x0)).ravel()  # g(x) = A x + b
+    c = np.asarray(c0).ravel() - np.asarray(H @ ca.DM(x0)).ravel()
+    opts = {"proxqp": {"eps_abs": tol, "max_iter": max_iter, "verbose": bool(verbose)}, "error_on_fail": False}
+    opts.update(extra)
+    S = ca.conic("collocation", "proxqp", {"h": H.sparsity(), "a": A.sparsity()}, opts)
+    setup = time.perf_counter() - tic
+    tic = time.perf_counter()
+    r = S(h=H, g=c, a=A, lba=tr.constraints.lb - b, uba=tr.constraints.ub - b, lbx=tr.variables.lb, ubx=tr.variables.ub,
+          x0=x0)
+    st = S.stats()
+    return _finish(r["x"], unified_status(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
+                   f"proxqp: {st.get('return_status', '')}")
+
+
+def _newton(tr, tol, max_iter, verbose):
+    if not tr.square:
+        raise ModelError("solver newton: needs a square system (mode: feasibility, no bounds); use ipopt or fatrop")
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    tic = time.perf_counter()
+    F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g, tr.w)])
+    sp = F.sparsity_out(1)
+    colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
+    setup = time.perf_counter() - tic
+    tic = time.perf_counter()
+    x = tr.variables.init.copy()
+    status, it, msg = Status.ITERATION_LIMIT, 0, "newton: iteration limit"
+    for it in range(max_iter + 1):
+        g, J = F(x)
+        g = np.asarray(g).ravel()
+        err = float(np.max(np.abs(g))) if g.size else 0.0
+        if verbose:
+            print(f"newton {it:3d}  max|g| = {err:.3e}")  # noqa: T201 (opt-in progress)
+        if not np.isfinite(err):
+            status, msg = Status.NAN, "newton: non-finite residual"
+            break
+        if err <= tol:
+            status, msg = Status.SOLVED, f"newton: converged, max|g| = {err:.3g}"
+            break
+        if it == max_iter:
+            break
+        Jm = csc_matrix((np.asarray(J.nonzeros()), row, colind), shape=sp.shape)
+        try:
+            dx = splu(Jm).solve(-g)
+        except RuntimeError as err_lu:
+            status, msg = Status.FAILED, f"newton: singular Jacobian ({err_lu})"
+            break
+        x = x + dx
+        if np.max(np.abs(dx)) <= 1e-15 * (1 + np.max(np.abs(x))):
+            g = np.asarray(F(x)[0]).ravel()
+            err = float(np.max(np.abs(g)))
+            status = Status.SOLVED if err <= max(tol, 1e3 * np.finfo(float).eps * (1 + np.max(np.abs(x)))) \
+                else Status.ACCEPTABLE
+            msg = f"newton: step stalled at max|g| = {err:.3g}"
+            break
+    return _finish(x, status, it, {"setup": setup, "solve": time.perf_counter() - tic}, msg)
