@@ -70,16 +70,23 @@ def _solve_phase(model, dae, tt: np.ndarray, state: dict):
             Z[k] = guess
         return np.zeros((tt.size, 0)), Z
     t, x, z = ca.SX.sym("t"), ca.SX.sym("x", dae.nx), ca.SX.sym("z", dae.nz)
-    dae_dict = {"t": t, "x": x, "z": z, "ode": dae.ode(t, x, z), "alg": dae.g(t, x, z)}
-    opts = {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 200000, "calc_ic": True}
-    integ = ca.integrator("phase", "idas", dae_dict, float(tt[0]), tt[1:].tolist(), opts)
-    sol = integ(x0=x0, z0=z0)
+    # The algebraic unknowns are eliminated by a Newton solve inside the right-hand side, so
+    # CVODES integrates an ODE in x alone: robust at phase starts where a prescribed velocity
+    # jumps (the book's motion profile does) and free of IDAS' consistent-initialization issues.
+    rf = ca.rootfinder("algebraic", "newton", ca.Function("a", [z, t, x], [dae.g(t, x, z)]), {"abstol": 1e-13, "error_on_fail": False})
+    z0 = np.asarray(rf(z0, tt[0], x0)).ravel()
+    T, Xs = ca.MX.sym("t"), ca.MX.sym("x", dae.nx)
+    ode = dae.ode(T, Xs, rf(ca.DM(z0), T, Xs))
+    opts = {"abstol": 1e-12, "reltol": 1e-12, "max_num_steps": 500000}
+    integ = ca.integrator("phase", "cvodes", {"t": T, "x": Xs, "ode": ode}, float(tt[0]), tt[1:].tolist(), opts)
+    try:
+        sol = integ(x0=x0)
+    except RuntimeError as err:
+        raise SolveError(f"book: integration of the phase starting at t = {tt[0]:g} s failed: {str(err).splitlines()[-1]}") from None
     X = np.hstack([x0[:, None], np.asarray(sol["xf"]).reshape(dae.nx, -1)]).T
-    Zf = np.asarray(sol["zf"]).reshape(dae.nz, -1).T
-    # consistent z at the first sample (calc_ic may have moved it): one Newton solve
-    rf = ca.rootfinder("z0", "newton", ca.Function("a", [z, t, x], [dae.g(t, x, z)]), {"abstol": 1e-13})
-    Z0 = np.asarray(rf(z0, tt[0], x0)).ravel()
-    return X, np.vstack([Z0, Zf])
+    Z = np.tile(z0, (tt.size, 1))
+    Z = np.asarray(rf.map(tt.size)(Z.T, tt[None, :], X.T)).T
+    return X, Z
 
 
 def _outputs(dae, tt, X, Z):
