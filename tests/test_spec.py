@@ -657,3 +657,24 @@ def test_round_trip_property(mass, z0, f0, ratio, amp):
 
 
 _BOOK = raw("book_linear")
+
+
+# ------------------------------------------------------------------------------------ docs
+
+def _doc_yaml_blocks():
+    text = (MODELS.parent / "docs" / "spec.md").read_text()
+    return [yaml.safe_load(b) for b in re.findall(r"```yaml\n(.*?)```", text, flags=re.S)]
+
+
+def test_docs_book_example_is_the_shipped_file():
+    blocks = [b for b in _doc_yaml_blocks() if isinstance(b, dict) and b.get("name") == "book_linear"]
+    assert blocks == [raw("book_linear")]
+
+
+def test_docs_matrix_example_is_the_book_system():
+    elastic = next(b["elastic"] for b in _doc_yaml_blocks() if b.get("elastic", {}).get("kind") == "matrix")
+    data = raw("book_linear")
+    data["elastic"] = elastic
+    spec = parse(data, base_dir=MODELS)
+    assert spec.elastic.K == book_matrix()["elastic"]["K"]
+    assert spec.elastic.D == book_matrix()["elastic"]["D"]
