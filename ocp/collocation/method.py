@@ -110,7 +110,7 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     tr = Transcription(dae.problem(mesh_intervals(spec, opts)), opts.scheme, opts.degree)
     t_build = time.perf_counter() - tic
     res = _solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
-                     opts.solver_options)
+                     opts.solver_options, opts.optimality_tol)
     timings = {"build": t_build, "solver_setup": res.timings.get("setup", 0.0), "solve": res.timings.get("solve", 0.0)}
     return Run(spec, opts, dae, tr, res, timings)
 

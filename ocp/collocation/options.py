@@ -73,7 +73,10 @@ class CollocationSpec(_Strict):
     intervals: Optional[int] = Field(None, gt=0, description="mesh intervals over the whole horizon; default: one per output step")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["ipopt", "fatrop", "proxqp", "newton"] = "ipopt"
-    tol: float = Field(1e-10, gt=0)
+    tol: float = Field(1e-10, gt=0, description="constraint tolerance (N, m): feasibility systems are solved to it")
+    optimality_tol: float = Field(
+        1e-6, gt=0, description="optimal mode: IPOPT's (scaled) optimality tolerance; the dual residual of a "
+        "weighted objective has a round-off floor far above 'tol'")
     max_iter: int = Field(500, gt=0)
     objective: ObjectiveSpec = ObjectiveSpec()
     bounds: list[ForceBound] = Field(default_factory=list)

@@ -68,19 +68,21 @@ def _finite(x) -> bool:
 
 def _finish(x, status, iterations, timings, message) -> SolverResult:
     x = np.asarray(x, dtype=float).ravel()
+    if iterations is not None and (not isinstance(iterations, (int, np.integer)) or iterations < 0):
+        iterations = None  # some plugins report -1 for "not counted"
     if not _finite(x):
         status, message = Status.NAN, f"{message}; the solution has non-finite entries"
     return SolverResult(x, status, iterations, timings, message)
 
 
 def solve(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
-          extra: dict | None = None) -> SolverResult:
+          extra: dict | None = None, optimality_tol: float = 1e-6) -> SolverResult:
     """Solve the transcription's NLP with ``solver``; never raises on a solver failure."""
     extra = dict(extra or {})
     if solver == "ipopt":
-        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra)
+        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol)
     if solver == "fatrop":
-        return _fatrop(tr, tol, max_iter, verbose, extra)
+        return _fatrop(tr, tol if feasibility else optimality_tol, max_iter, verbose, extra)
     if solver == "proxqp":
         return _proxqp(tr, tol, max_iter, verbose, extra)
     if solver == "newton":
@@ -88,8 +90,8 @@ def solve(tr: Transcription, solver: str, feasibility: bool, tol: float, max_ite
     raise ValueError(f"unknown solver {solver!r}")
 
 
-def _ipopt(tr, feasibility, tol, max_iter, verbose, extra):
-    opts = {"ipopt.tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
+def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
+    opts = {"ipopt.tol": tol if feasibility else optimality_tol, "ipopt.constr_viol_tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
             "ipopt.sb": "yes", "print_time": bool(verbose), "calc_lam_p": False}
     if feasibility:
         # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (DESIGN §8)
