@@ -95,6 +95,9 @@ class ArmFunctions:
         Number of joint coordinates (== number of joint velocities).
     joint_names : tuple of str
         Joint names, in the order of q.
+    prismatic : tuple of bool
+        Per joint: True for a prismatic joint (q in m, tau in N), False for a revolute one
+        (rad, N*m).
     position_lower, position_upper : tuple of float
         URDF joint position limits, rad or m.
     velocity, effort : tuple of float
@@ -121,6 +124,7 @@ class ArmFunctions:
     frame: str
     nq: int
     joint_names: tuple[str, ...]
+    prismatic: tuple[bool, ...]
     position_lower: tuple[float, ...]
     position_upper: tuple[float, ...]
     velocity: tuple[float, ...]
@@ -181,6 +185,7 @@ def build_functions(
         frame=frame,
         nq=int(raw["nq"]),
         joint_names=tuple(raw["joint_names"]),
+        prismatic=tuple(t.startswith("JointModelP") for t in raw["joint_types"]),
         position_lower=tuple(raw["position_lower"]),
         position_upper=tuple(raw["position_upper"]),
         velocity=tuple(raw["velocity"]),

@@ -68,6 +68,10 @@ namespace
     out["nv"] = model.nv;
     std::vector<std::string> joints(model.names.begin() + 1, model.names.end());
     out["joint_names"] = joints;
+    std::vector<std::string> types;
+    for (std::size_t i = 1; i < model.joints.size(); ++i)
+      types.push_back(model.joints[i].shortname());
+    out["joint_types"] = types;
     out["position_lower"] = to_list(model.lowerPositionLimit);
     out["position_upper"] = to_list(model.upperPositionLimit);
     out["velocity"] = to_list(model.velocityLimit);
@@ -99,7 +103,8 @@ NB_MODULE(_pinbridge, m)
   m.def(
     "build", &build, nb::arg("urdf_xml"), nb::arg("frame"),
     nb::arg("gravity") = std::array<double, 3>{0.0, 0.0, -9.81},
-    "Parse URDF text and return a dict with the model's sizes, joint names, limits and the\n"
+    "Parse URDF text and return a dict with the model's sizes, joint names and types (Pinocchio\n"
+    "short names, e.g. JointModelRZ, JointModelPrismaticUnaligned), limits and the\n"
     "serialized casadi.Function objects frame_placement, frame_jacobian, rnea, rnea_wrench,\n"
     "aba and crba for the frame named `frame`.  Raises ValueError on a bad URDF, an unknown\n"
     "frame or joints with nq != nv.");
