@@ -249,37 +249,30 @@ def _phase_profiles(ph: PhaseSpec):
 
 # --------------------------------------------------------------------------- loading
 
-def _loc(loc, data) -> str:
+def _loc(loc, data, missing: bool = False) -> str:
     """The YAML path of a pydantic error location.
 
     pydantic puts union-branch tags (a profile's ``kind``, ``explicit`` for follower forces, ...)
     into ``loc``; they are not part of the YAML.  Walking the input alongside ``loc`` tells them
-    apart from real keys, even when a user names a node like a tag.
+    apart from real keys, even when a user names a node like a tag.  Only a missing key is named
+    although the input does not have it.
     """
     out, node = "", data
     for k, part in enumerate(loc):
-        last = k == len(loc) - 1
         if isinstance(part, int) and isinstance(node, list) and 0 <= part < len(node):
             out, node = out + f"[{part}]", node[part]
         elif isinstance(node, dict) and part in node:
             out, node = out + ("." if out else "") + str(part), node[part]
-        elif last and isinstance(node, dict) and not _is_tag(part):
-            out += ("." if out else "") + str(part)  # a missing key: name it
+        elif missing and k == len(loc) - 1 and isinstance(node, dict):
+            out += ("." if out else "") + str(part)
         # anything else is a union tag: skip it
     return out
-
-
-def _is_tag(part) -> bool:
-    return part in _TAGS or (isinstance(part, str) and ("[" in part or part.startswith("function-")))
-
-
-_TAGS = {"hold", "linear", "smoothstep", "exponential", "sine", "table", "connections", "matrix", "coordinated", "explicit"}
 
 
 def _from_validation(err: ValidationError, data) -> SpecError:
     msgs, first = [], None
     for e in err.errors():
-        path = _loc(e["loc"], data) or "<root>"
+        path = _loc(e["loc"], data, e["type"] == "missing") or "<root>"
         first = first or path
         got = e.get("input")
         got_s = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"

@@ -150,6 +150,12 @@ def test_missing_required_key():
     rejects(data, "object.mass", "expected this key")
 
 
+def test_missing_key_named_like_a_union_tag():
+    data = raw("book_linear")
+    del data["elastic"]["connections"]
+    rejects(data, "elastic.connections", "expected this key, it is missing")
+
+
 def test_not_a_mapping_top_level():
     with pytest.raises(SpecError, match=r"^<root>: expected a mapping at the top level, got list"):
         parse([1, 2], base_dir=MODELS)
