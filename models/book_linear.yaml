@@ -9,10 +9,10 @@ object: {name: object, mass: 25.0, pose: [0.200]}
 contacts:
   - name: arm1
     pose: [0.150]
-    arm: {urdf: urdf/prismatic_1dof.urdf, frame: tool}
+    arm: {urdf: urdf/prismatic_1dof.urdf, frame: contact}
   - name: arm2
     pose: [0.250]
-    arm: {urdf: urdf/prismatic_1dof.urdf, frame: tool}
+    arm: {urdf: urdf/prismatic_1dof.urdf, frame: contact}
 leader: arm1
 elastic:
   kind: connections

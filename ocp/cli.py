@@ -58,6 +58,9 @@ def _run(spec_path, method, out: Path, joints: bool, plots: bool, options: dict)
     except (SolveError, ModelError) as err:
         nominal_io.write_failure(out, err, getattr(err, "partial", None))
         raise
+    except Exception as err:  # a library bug or a numerical back-end failure: still record it
+        nominal_io.write_failure(out, err, None)
+        raise SolveError(f"{method}: unexpected {type(err).__name__}: {err}") from err
     nominal_io.write(nom, out)
     if plots:
         from .plots import write_figures

@@ -49,11 +49,16 @@ def _initial_state(model: ElasticModel, dae, t0: float) -> dict:
     vals = {nm: {"Y": Ysym[n * i:n * i + n], "dY": ca.DM.zeros(n), "ddY": ca.DM.zeros(n)} for i, nm in enumerate(names)}
     x = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.x_parts]) if dae.x_parts else ca.DM(0, 1)
     z = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.z_parts])
-    rf = ca.rootfinder("initial_statics", "newton", ca.Function("eq", [Ysym, t], [dae.g(t, x, z)]), {"abstol": 1e-13, "max_iter": 100})
+    eq = ca.Function("eq", [Ysym, t], [dae.g(t, x, z)])
+    rf = ca.rootfinder("initial_statics", "newton", eq, {"abstol": 1e-13, "max_iter": 100, "error_on_fail": False})
     guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])
     Y = np.asarray(rf(guess, t0)).ravel()
-    if not np.all(np.isfinite(Y)):
-        raise SolveError(f"book: no static equilibrium found at t = {t0} s")
+    res = np.abs(np.asarray(eq(Y, t0))).max() if np.all(np.isfinite(Y)) else np.inf
+    if not res <= _TOL * _force_scale(model):
+        raise SolveError(
+            f"book: no static equilibrium at the start (t = {t0} s): Newton ended with residual {res:.3g} N "
+            "(the prescribed forces may exceed what the connections can carry)"
+        )
     return {nm: {"Y": Y[n * i:n * i + n], "dY": np.zeros(n), "ddY": np.zeros(n)} for i, nm in enumerate(names)}
 
 
@@ -68,6 +73,7 @@ def _solve_phase(model, dae, tt: np.ndarray, state: dict):
         for k, tk in enumerate(tt):  # warm start from the previous sample
             guess = np.asarray(rf(guess, tk)).ravel()
             Z[k] = guess
+        _check(model, dae, tt, np.zeros((tt.size, 0)), Z)
         return np.zeros((tt.size, 0)), Z
     t, x, z = ca.SX.sym("t"), ca.SX.sym("x", dae.nx), ca.SX.sym("z", dae.nz)
     # The algebraic unknowns are eliminated by a Newton solve inside the right-hand side, so
@@ -86,7 +92,27 @@ def _solve_phase(model, dae, tt: np.ndarray, state: dict):
     X = np.hstack([x0[:, None], np.asarray(sol["xf"]).reshape(dae.nx, -1)]).T
     Z = np.tile(z0, (tt.size, 1))
     Z = np.asarray(rf.map(tt.size)(Z.T, tt[None, :], X.T)).T
+    _check(model, dae, tt, X, Z)
     return X, Z
+
+
+_TOL = 1e-9  # equations' residual, relative to the largest force of the system
+
+
+def _force_scale(model) -> float:
+    return max(float(np.abs(model.G).max()), 1.0)
+
+
+def _check(model, dae, tt, X, Z) -> None:
+    """Every sample must satisfy the phase equations; name the first that does not."""
+    G = np.asarray(dae.g.map(tt.size)(tt[None, :], X.T, Z.T)).T
+    bad = ~np.isfinite(G).all(axis=1) | (np.abs(G).max(axis=1) > _TOL * max(_force_scale(model), np.abs(Z).max()))
+    if bad.any():
+        k = int(np.argmax(bad))
+        raise SolveError(
+            f"book: the nominal equations are not satisfied at t = {tt[k]:.6g} s (residual {np.abs(G[k]).max():.3g} N); "
+            "the Newton solve of the algebraic unknowns did not converge there"
+        )
 
 
 def _outputs(dae, tt, X, Z):
