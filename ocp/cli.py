@@ -107,6 +107,9 @@ def main(argv=None) -> int:
             write_comparison_figures(a, b, out)
             print(cmp_.to_markdown())
             return 0 if (a.meta.status.ok and b.meta.status.ok) else 1
+    except BrokenPipeError:  # e.g. `ocp schema | head`
+        sys.stderr.close()
+        return 0
     except SpecError as err:
         print(f"ocp: invalid spec: {err}", file=sys.stderr)
         return 2

@@ -7,7 +7,25 @@ from ..columns import node_columns
 from ..elastic import build
 from ..nominal import Meta, Nominal, Phase, Status
 from ..spec import Spec
+from ..trajectory import pose_signals
 from .solver import solve_arrays
+
+
+def velocity_jumps(spec: Spec, tol: float = 1e-9) -> list[str]:
+    """Messages for phase boundaries where the prescribed pose's velocity jumps.
+
+    The book's own motion profile does this at T_d (a sine starting at full speed): the
+    prescribed node then needs an impulse, and the accelerations at that instant are one-sided.
+    """
+    sigs, out = pose_signals(spec), []
+    who = "object" if spec.conditions == "object" else f"leader {spec.leader!r}"
+    for i in range(1, len(sigs)):
+        t = spec.phases[i - 1].t_end
+        jump = sigs[i].evaluate([t], 1)[0] - sigs[i - 1].evaluate([t], 1)[0]
+        for k, c in enumerate(spec.coords):
+            if abs(jump[k]) > tol:
+                out.append(f"the prescribed {who} velocity {c} jumps by {jump[k]:.6g} at t = {t:g} s (phase {spec.phases[i].name!r} starts moving)")
+    return out
 
 
 def solve(spec: Spec, model=None) -> Nominal:
@@ -21,6 +39,7 @@ def solve(spec: Spec, model=None) -> Nominal:
     meta = Meta(
         method="book", status=Status.SOLVED, spec_name=spec.name, spec_hash=spec.hash,
         timings={"build": t_build, **arr["timings"], "total": time.perf_counter() - tic},
+        messages=tuple(velocity_jumps(spec)),
     )
     return Nominal(
         t=arr["t"], columns=cols, units=units, phases=phases, space=spec.space,
