@@ -311,12 +311,14 @@ def _target(space: str, Y: ca.SX) -> tuple[ca.SX, ca.SX]:
 def _pose_error(space: str, p, R, Y) -> ca.SX:
     """Task error (k,) in the rows of ``_TASK_ROWS[space]``: position (m), then rotation.
 
-    The rotation error is vee of the skew part of R R_t^T (sin(angle) * axis, world axes): smooth
-    everywhere, zero at the target, with derivative the angular Jacobian there.
+    The rotation error of E = R R_t^T is 2 tan(angle / 2) * axis (world axes; twice the Gibbs
+    vector, 2 vee(E - E^T) / (1 + tr E)): smooth, zero only at the target (sin(angle) * axis
+    would also vanish half a turn away), with derivative the angular Jacobian there.
     """
     p_t, R_t = _target(space, Y)
     E = R @ R_t.T
-    rot = 0.5 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    skew_part = ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    rot = 2 * skew_part / (1 + ca.trace(E))
     full = ca.vertcat(p - p_t, rot)
     return ca.vertcat(*[full[i] for i in _TASK_ROWS[space]])
 
@@ -411,7 +413,7 @@ def _pose_residual(space: str, e: np.ndarray) -> np.ndarray:
     pos = np.abs(e[:, :npos]).max(axis=1)
     if space == "line":
         return pos
-    rot = np.arcsin(np.clip(np.linalg.norm(e[:, npos:], axis=1), 0.0, 1.0))
+    rot = 2 * np.arctan(np.linalg.norm(e[:, npos:], axis=1) / 2)  # angle, from 2 tan(angle/2)
     return np.maximum(pos, rot)
 
 
