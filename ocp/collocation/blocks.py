@@ -92,8 +92,8 @@ class Blocks:
         self._owner = np.empty(pos, dtype=np.int64)
         self._local = np.empty(pos, dtype=np.int64)
         for i, b in enumerate(self.blocks.values()):
-            self._owner[b.index.ravel()] = i
-            self._local[b.index.ravel()] = np.arange(b.size)
+            self._owner[b.index.ravel(order="F")] = i
+            self._local[b.index.ravel(order="F")] = np.arange(b.size)  # column-major local index
         self._arranged = True
 
     def _need(self):

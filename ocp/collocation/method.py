@@ -40,6 +40,18 @@ def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
     return [max(1, int(round(total * (t1 - t0) / T))) for t0, t1 in spec.phase_times()]
 
 
+def _output_taus(spec: Spec, intervals: list[int], opts: CollocationSpec) -> np.ndarray:
+    """Unit times of the output samples inside a mesh interval, where bounds are enforced too
+    (only when every phase's interval is the same whole number of output steps)."""
+    if not opts.bounds:
+        return np.zeros(0)
+    ratios = {round((t1 - t0) / n / spec.dt, 9) for (t0, t1), n in zip(spec.phase_times(), intervals)}
+    if len(ratios) != 1 or abs(next(iter(ratios)) - round(next(iter(ratios)))) > 1e-9:
+        return np.zeros(0)
+    r = int(round(next(iter(ratios))))
+    return np.arange(1, r) / r
+
+
 @dataclass
 class Run:
     """Everything one collocation solve produced."""
@@ -107,7 +119,8 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     tic = time.perf_counter()
     model = model if model is not None else build(spec)
     dae = ElasticDAE(spec, model, opts)
-    tr = Transcription(dae.problem(mesh_intervals(spec, opts)), opts.scheme, opts.degree)
+    intervals = mesh_intervals(spec, opts)
+    tr = Transcription(dae.problem(intervals), opts.scheme, opts.degree, _output_taus(spec, intervals, opts))
     t_build = time.perf_counter() - tic
     res = _solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
                      opts.solver_options, opts.optimality_tol)

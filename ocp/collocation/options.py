@@ -73,7 +73,8 @@ class CollocationSpec(_Strict):
     intervals: Optional[int] = Field(None, gt=0, description="mesh intervals over the whole horizon; default: one per output step")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["ipopt", "fatrop", "proxqp", "newton"] = "ipopt"
-    tol: float = Field(1e-10, gt=0, description="constraint tolerance (N, m): feasibility systems are solved to it")
+    tol: float = Field(1e-8, gt=0, description="absolute constraint tolerance (N, N·m, m); rows are Newton residuals of "
+                       "size K·y ~ 1e3 N, so round-off sits near 1e-10 N")
     optimality_tol: float = Field(
         1e-6, gt=0, description="optimal mode: IPOPT's (scaled) optimality tolerance; the dual residual of a "
         "weighted objective has a round-off floor far above 'tol'")

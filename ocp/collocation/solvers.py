@@ -202,8 +202,10 @@ def _newton(tr, tol, max_iter, verbose):
         if np.max(np.abs(dx)) <= 1e-15 * (1 + np.max(np.abs(x))):
             g = np.asarray(F(x)[0]).ravel()
             err = float(np.max(np.abs(g)))
-            status = Status.SOLVED if err <= max(tol, 1e3 * np.finfo(float).eps * (1 + np.max(np.abs(x)))) \
-                else Status.ACCEPTABLE
+            # a stalled step is only a success if the residual is small: never "acceptable" by itself
+            status = Status.SOLVED if err <= tol else Status.ACCEPTABLE if err <= 1e3 * tol else Status.FAILED
+            if not np.isfinite(err):
+                status = Status.NAN
             msg = f"newton: step stalled at max|g| = {err:.3g}"
             break
     return _finish(x, status, it, {"setup": setup, "solve": time.perf_counter() - tic}, msg)

@@ -75,8 +75,9 @@ def _fmt(label: Label, where: str) -> str:
 class Transcription:
     """The NLP of a :class:`DAEProblem`: blocks, MX graph, structure, and sampling."""
 
-    def __init__(self, problem: DAEProblem, scheme: str = "radau", degree: int = 3):
+    def __init__(self, problem: DAEProblem, scheme: str = "radau", degree: int = 3, ineq_tau_extra=()):
         self.problem = problem
+        self._extra = np.asarray(ineq_tau_extra, dtype=float)
         self.coef = Coefficients(scheme, degree)
         self.d = degree
         self._mesh()
@@ -99,7 +100,10 @@ class Transcription:
         self.local_k = np.asarray(local)
         self.N = len(self.h)
         # ineq are checked at the interval start, the collocation points and, if τ_d < 1, the end
-        self.ineq_tau = np.r_[0.0, self.coef.tau[1:], [] if self.coef.includes_end else [1.0]]
+        # (and at the caller's extra unit times, e.g. the output samples inside an interval)
+        base = np.r_[0.0, self.coef.tau[1:], [] if self.coef.includes_end else [1.0]]
+        extra = [x for x in self._extra if np.min(np.abs(base - x)) > 1e-9]
+        self.ineq_tau = np.r_[base, extra]
         self.t_colloc = (self.t_mesh[:-1, None] + self.h[:, None] * self.coef.tau[None, 1:])
 
     # ------------------------------------------------------------------ blocks

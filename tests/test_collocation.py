@@ -1,0 +1,395 @@
+"""Collocation method: closed forms, an independent integrator, convergence order, a known-answer
+OCP, optimal mode, solver agreement, status/NaN handling.  Nothing is compared with saved output."""
+from __future__ import annotations
+
+import math
+import pathlib
+
+import casadi as ca
+import numpy as np
+import pytest
+import yaml
+from scipy.integrate import solve_ivp
+
+from ocp.collocation import solve
+from ocp.collocation.blocks import Blocks
+from ocp.collocation.coefficients import Coefficients
+from ocp.collocation.method import run
+from ocp.collocation.solvers import ipopt_status, unified_status
+from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
+from ocp.errors import SolveError
+from ocp.nominal import Status
+from ocp.spec import load, parse
+
+MODELS = pathlib.Path(__file__).parents[1] / "models"
+
+# DESIGN section 4
+m, cp, ck, dp, dk, s1, s3, g = 25.0, 20e3, 10e3, 500.0, 1000.0, 0.05, 0.05, 9.81
+
+
+def septic(tau, order=0):
+    c = {0: [0, 0, 0, 0, 35, -84, 70, -20]}
+    poly = np.polynomial.Polynomial(c[0])
+    return poly.deriv(order)(tau) if order else poly(tau)
+
+
+def book_object(t):
+    """Y2, dY2, ddY2 of the book's object (DESIGN section 4)."""
+    Y, dY, ddY = (np.zeros_like(t) for _ in range(3))
+    lift = (t > 1.0) & (t <= 2.0)
+    tau = t[lift] - 1.0
+    Y[t <= 1.0] = 0.2
+    Y[lift], dY[lift], ddY[lift] = 0.2 + 0.1 * septic(tau), 0.1 * septic(tau, 1), 0.1 * septic(tau, 2)
+    mo = t > 2.0
+    w = 2 * np.pi
+    Y[mo], dY[mo], ddY[mo] = 0.3 + 0.02 * np.sin(w * (t[mo] - 2)), 0.02 * w * np.cos(w * (t[mo] - 2)), \
+        -0.02 * w**2 * np.sin(w * (t[mo] - 2))
+    return Y, dY, ddY
+
+
+def book_force(t):
+    """F_c2: eq. (268) while gripping, then Fs, then Fs + A_f sin(2π(t − T_d)/T_f)."""
+    cf = math.log(-100.0 / -20.0 - 1.0) / 1.0
+    return np.where(t <= 1.0, -20.0 * (1 + np.exp(cf * t)),
+                    np.where(t <= 2.0, -100.0, -100.0 + 10.0 * np.sin(2 * np.pi * (t - 2.0) / 0.5)))
+
+
+def away(nom, k=2):
+    return ~nom.boundary_mask(k * (nom.t[1] - nom.t[0]))
+
+
+# ------------------------------------------------------------------------ building blocks
+
+def test_coefficients_interpolate_and_integrate_polynomials():
+    for scheme in ("radau", "legendre"):
+        for d in (1, 2, 3, 4, 5):
+            c = Coefficients(scheme, d)
+            poly = np.polynomial.Polynomial(np.arange(1.0, d + 2))  # degree d: reproduced exactly
+            vals = poly(c.tau)
+            for r in range(4):
+                assert np.allclose(c.derivative[r] @ vals, poly.deriv(r)(c.tau[1:]) if r else poly(c.tau[1:]), atol=1e-9)
+            assert np.isclose(c.end @ vals, poly(1.0))
+            exact = 2 * d - 2 if scheme == "radau" else 2 * d - 1  # quadrature exactness
+            q = np.polynomial.Polynomial(np.ones(exact + 1))
+            assert np.isclose(c.weights @ q(c.tau[1:]), q.integ()(1.0), rtol=1e-12)
+            assert c.includes_end == (scheme == "radau")
+
+
+def test_blocks_pack_unpack_by_name_in_any_layout():
+    B = Blocks("variables")
+    B.add("mesh", (2, 4), lb=[-1, -2], init=np.arange(8.0).reshape(2, 4), describe=lambda r, c: f"mesh[c={c}, r={r}]")
+    B.add("colloc", (3, 3), init=100 + np.arange(9.0).reshape(3, 3))
+    B.arrange([("mesh", 0), ("colloc", 0), ("mesh", 1), ("colloc", 1), ("mesh", 2), ("colloc", 2), ("mesh", 3)])
+    v = B.init
+    assert v[:5].tolist() == [0.0, 4.0, 100.0, 103.0, 106.0]  # stage 0: mesh column 0, then colloc column 0
+    back = B.unpack(v)
+    assert np.array_equal(back["mesh"], np.arange(8.0).reshape(2, 4))
+    assert np.array_equal(B.unpack(B.pack({"colloc": np.ones((3, 3))}))["colloc"], np.ones((3, 3)))
+    assert B.lb[B.blocks["mesh"].index[1, 2]] == -2
+    for r in range(2):
+        for c in range(4):
+            assert B.describe(int(B.blocks["mesh"].index[r, c])) == f"mesh[c={c}, r={r}]"
+    assert B.describe(int(B.blocks["colloc"].index[2, 0])) == "colloc[row=2, col=0]"
+    w, views = B.symbols()
+    g = B.assemble({"mesh": views["mesh"] * 2, "colloc": views["colloc"] + 1})
+    assert np.allclose(np.asarray(ca.Function("g", [w], [g])(v)).ravel(), np.where(np.arange(B.size) >= 0, 0, 0)
+                       + B.pack({"mesh": back["mesh"] * 2, "colloc": back["colloc"] + 1}))
+    with pytest.raises(ValueError, match="not fully placed"):
+        B.arrange([("mesh", slice(None))])
+
+
+def test_known_answer_minimum_energy_double_integrator():
+    """min ∫ u², x'' = u, x(0)=v(0)=0, x(1)=1, v(1)=0: u = 6 − 12t, J = 12 (analytic)."""
+    t, p, d1, d2, d3 = ca.SX.sym("t"), *(ca.SX.sym(n, 2) for n in ("p", "dp", "ddp", "dddp"))
+    path = ca.Function("path", [t, p, d1, d2, d3], [d1[0] - p[1], ca.SX(0, 1), d1[1] ** 2])
+    tt = ca.SX.sym("t")
+    pb = DAEProblem(("x", "v"), (PhaseDAE("move", 0.0, 1.0, 10, path, (("kinematics", "x"),)),),
+                    ca.Function("i", [tt, p], [p]), (("initial", "x"), ("initial", "v")),
+                    ca.Function("f", [tt, p], [p - ca.DM([1, 0])]), (("final", "x"), ("final", "v")))
+    tr = Transcription(pb, "radau", 3)
+    for solver, opts in (("ipopt", {"ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}),
+                         ("fatrop", {"structure_detection": "manual", **tr.structure, "fatrop": {"print_level": 0},
+                                     "print_time": False})):
+        S = ca.nlpsol("s", solver, tr.nlp, opts)
+        r = S(**tr.bounds)
+        x = np.asarray(r["x"]).ravel()
+        assert float(r["f"]) == pytest.approx(12.0, rel=1e-9)
+        ts = np.linspace(0, 1, 23)
+        assert np.allclose(tr.sample(x, ts)[0], 3 * ts**2 - 2 * ts**3, atol=1e-10)
+        assert np.allclose(tr.sample(x, ts, 1)[1], 6 - 12 * ts, atol=1e-8)  # u = v'
+
+
+# ------------------------------------------------------------------------ feasibility vs closed forms
+
+def test_book_undamped_closed_form_at_the_books_step():
+    """N = 8000 intervals over 4 s (the book's 0.0005 s), default settings."""
+    nom = solve(load(MODELS / "book_linear.yaml"))
+    assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
+    t = nom.t
+    Y2, _, ddY2 = book_object(t)
+    F2 = book_force(t)
+    F1 = m * (ddY2 + g) - F2
+    ok = away(nom)
+    assert np.abs(nom["Y.object.z"] - Y2).max() < 1e-12
+    assert np.abs(nom["F.arm2.z"] - F2)[ok].max() < 1e-4
+    assert np.abs(nom["F.arm1.z"] - F1)[ok].max() < 1e-4
+    assert np.abs(nom["Y.arm1.z"] - (Y2 - s1 + F1 / cp))[ok].max() < 1e-7
+    assert np.abs(nom["Y.arm2.z"] - (Y2 + s3 + F2 / ck))[ok].max() < 1e-7
+    assert nom["Y.arm1.z"][0] == pytest.approx(0.16426, abs=1e-5)  # DESIGN's sanity values
+    assert nom.meta.residuals["collocation.object_mc"] < 1e-8
+    assert set(nom.meta.timings) >= {"build", "solver_setup", "solve"}
+
+
+def test_book_damped_against_scipy_radau():
+    nom = solve(load(MODELS / "book_linear_damped.yaml"), intervals=2000)
+    assert nom.meta.status is Status.SOLVED
+
+    def rhs(t, y):
+        Y2, dY2, ddY2 = (a[0] for a in book_object(np.array([t])))
+        F2 = book_force(np.array([t]))[0]
+        Y1, Y3 = y
+        dY1 = dY2 + (m * (ddY2 + g) - F2 - cp * (Y1 - Y2 + s1)) / dp
+        dY3 = dY2 + (F2 - ck * (Y3 - Y2 - s3)) / dk
+        return [dY1, dY3]
+
+    F20 = book_force(np.array([0.0]))[0]
+    y = [0.2 - s1 + (m * g - F20) / cp, 0.2 + s3 + F20 / ck]  # equilibrium at rest at t = 0
+    t, Y1, Y3 = nom.t, np.zeros(nom.t.size), np.zeros(nom.t.size)
+    for a, b in ((0.0, 1.0), (1.0, 2.0), (2.0, 4.0)):  # piecewise: the inputs' rates jump at the boundaries
+        sel = (t >= a) & (t <= b)
+        sol = solve_ivp(rhs, (a, b), y, method="Radau", rtol=1e-12, atol=1e-14, t_eval=t[sel])
+        Y1[sel], Y3[sel] = sol.y
+        y = sol.y[:, -1]
+    ok = away(nom)
+    assert np.abs(nom["Y.arm1.z"] - Y1)[ok].max() < 1e-7
+    assert np.abs(nom["Y.arm2.z"] - Y3)[ok].max() < 1e-7
+    Y2, dY2, ddY2 = book_object(t)
+    F1 = m * (ddY2 + g) - book_force(t)
+    assert np.abs(nom["F.arm1.z"] - F1)[ok].max() < 1e-4
+
+
+def planar_closed_form(t):
+    """DESIGN section 4b: contact poses and world wrenches from the object's prescribed motion."""
+    mass, inertia = 10.0, 0.2
+    C1, C2 = np.diag([20e3, 20e3, 200.0]), np.diag([15e3, 15e3, 150.0])
+    rho1, rho2 = np.array([-0.15, 0.0]), np.array([0.15, 0.0])
+    grip = t <= 1.0
+    tau = np.clip(t - 1.0, 0, 2) / 2.0
+    start, end = np.array([0.5, 0.4, 0.0]), np.array([0.6, 0.55, 0.4])
+    q = start[:, None] + (end - start)[:, None] * np.where(grip, 0.0, septic(tau))
+    ddq = (end - start)[:, None] * np.where(grip, 0.0, septic(tau, 2) / 4.0)
+    w2 = np.vstack([np.where(grip, -10 - 50 * septic(np.clip(t, 0, 1)), -60.0), np.full(t.size, 49.05), np.zeros(t.size)])
+    out = {}
+    for k in range(t.size):
+        th = q[2, k]
+        R = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
+        p0 = q[:2, k]
+        d2 = np.linalg.solve(C2, w2[:, k])
+        p2 = p0 + R @ (rho2 + d2[:2])
+        f2, M2 = R @ w2[:2, k], w2[2, k]
+        f1 = mass * (ddq[:2, k] - np.array([0.0, -9.81])) - f2
+        cross = lambda r, f: r[1] * f[0] - r[0] * f[1]  # noqa: E731 (r_z f_x − r_x f_z)
+        # M1 depends on p1 only through r1 × f1: solve the small fixed point by iteration
+        p1 = p0 + R @ rho1
+        for _ in range(50):
+            M1 = inertia * ddq[2, k] - M2 - cross(p2 - p0, f2) - cross(p1 - p0, f1)
+            d1 = np.linalg.solve(C1, np.r_[R.T @ f1, M1])
+            p1 = p0 + R @ (rho1 + d1[:2])
+        out.setdefault("p1", []).append(np.r_[p1, th + d1[2]])
+        out.setdefault("p2", []).append(np.r_[p2, th + d2[2]])
+        out.setdefault("F1", []).append(np.r_[f1, M1])
+        out.setdefault("F2", []).append(np.r_[f2, M2])
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def test_planar_closed_form():
+    nom = solve(load(MODELS / "planar_two_arm.yaml"))
+    assert nom.meta.status is Status.SOLVED
+    ok = away(nom)
+    sel = np.flatnonzero(ok)[::25]
+    ref = planar_closed_form(nom.t[sel])
+    for c_i, name in enumerate(("x", "z", "ry")):
+        assert np.abs(nom[f"Y.arm1.{name}"][sel] - ref["p1"][:, c_i]).max() < 1e-7
+        assert np.abs(nom[f"Y.arm2.{name}"][sel] - ref["p2"][:, c_i]).max() < 1e-7
+        assert np.abs(nom[f"F.arm1.{name}"][sel] - ref["F1"][:, c_i]).max() < 1e-4
+        assert np.abs(nom[f"F.arm2.{name}"][sel] - ref["F2"][:, c_i]).max() < 1e-4
+
+
+def test_leader_conditions_against_scipy():
+    """Leader held, follower force ramps: the massive object is a second-order state."""
+    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
+    data.update(conditions="leader", dt=0.002, name="book_leader")
+    data["phases"] = [{"name": "gripping", "kind": "gripping", "t_end": 1.0, "trajectory": {"z": 0.15},
+                       "forces": {"arm2": {"z": {"kind": "smoothstep", "start": -20.0, "end": -100.0}}}}]
+    spec = parse(data, MODELS)
+    nom = solve(spec, intervals=250)
+
+    def F2(t):
+        return -20.0 - 80.0 * septic(t)
+
+    def rhs(t, y):  # m Ÿ2 = c_p (Y1 − Y2 + s1) + F2 − m g, leader fixed at Y1 = 0.15
+        return [y[1], (cp * (0.15 - y[0] + s1) + F2(t) - m * g) / m]
+
+    y0 = 0.15 + s1 - (m * g - F2(0.0)) / cp
+    sol = solve_ivp(rhs, (0, 1), [y0, 0.0], method="Radau", rtol=1e-12, atol=1e-14, t_eval=nom.t)
+    assert np.abs(nom["Y.object.z"] - sol.y[0]).max() < 1e-7
+    assert np.abs(nom["Y.arm2.z"] - (sol.y[0] + s3 + F2(nom.t) / ck)).max() < 1e-7
+    assert np.abs(nom["F.arm1.z"] - cp * (0.15 - sol.y[0] + s1)).max() < 1e-4
+
+
+# ------------------------------------------------------------------------ convergence order
+
+def _soft_spec():
+    """Line, damped, object held, follower force A sin(ωt): two first-order ODEs with closed forms."""
+    data = yaml.safe_load((MODELS / "book_linear_damped.yaml").read_text())
+    for c in data["elastic"]["connections"]:
+        c.update(stiffness=100.0, damping=100.0)
+    data.update(name="soft", dt=0.01)
+    data["phases"] = [{"name": "hold", "kind": "gripping", "t_end": 2.0, "trajectory": {"z": 0.2},
+                       "forces": {"arm2": {"z": {"kind": "sine", "offset": -50.0, "amplitude": 20.0, "period": 2.0}}}}]
+    return parse(data, MODELS)
+
+
+def _soft_exact(t):
+    a, w, F0, A = 1.0, np.pi, -50.0, 20.0  # a = c/d
+
+    def lin(alpha, beta):  # d y' + c y = alpha + beta sin(ωt), y(0) = alpha/c; here c = d = 100
+        yp = lambda s: alpha / 100 + beta / 100 * (a * np.sin(w * s) - w * np.cos(w * s)) / (a**2 + w**2)  # noqa: E731
+        return yp(t) + (alpha / 100 - yp(0.0)) * np.exp(-a * t)
+
+    return lin(m * g - F0 + 100 * (0.2 - s1), -A), lin(F0 + 100 * (0.2 + s3), A)
+
+
+@pytest.mark.parametrize("d, n", [(2, 8), (3, 4), (4, 3)])
+def test_radau_convergence_order_at_mesh_points(d, n):
+    spec = _soft_spec()
+    errs = []
+    for N in (n, 2 * n):
+        r = run(spec, intervals=N, degree=d)
+        tm = r.tr.t_mesh
+        traj = r.trajectories(tm)
+        Y1, Y3 = _soft_exact(tm)
+        i1, i3 = r.dae.model.slice("arm1").start, r.dae.model.slice("arm2").start
+        errs.append(max(np.abs(traj.Y[:, i1] - Y1).max(), np.abs(traj.Y[:, i3] - Y3).max()))
+    assert errs[1] > 1e-14, "error at round-off level: the ratio would mean nothing"
+    assert errs[0] / errs[1] >= 0.7 * 2 ** (2 * d - 1), errs
+
+
+# ------------------------------------------------------------------------ optimal mode, solvers
+
+PLANAR_BOUNDS = [  # the squeeze stays compressive and limited; the prescribed-force nominal keeps them all
+    {"contact": "arm2", "coord": "x", "frame": "object", "lower": -65.0, "upper": -10.0, "phases": ["transport"]},
+    {"contact": "arm1", "coord": "x", "frame": "object", "lower": 10.0, "phases": ["transport"]},
+    {"contact": "arm2", "coord": "z", "frame": "world", "upper": 69.0, "phases": ["transport"]},
+]
+PLANAR_OBJECTIVE = {"coordination": 1e6, "force_rate": 1e-2}
+
+
+def _object_frame(nom, contact):
+    th = nom["Y.object.ry"]
+    fx, fz = nom[f"F.{contact}.x"], nom[f"F.{contact}.z"]
+    return np.cos(th) * fx - np.sin(th) * fz  # R0ᵀ f, x component
+
+
+@pytest.fixture(scope="module")
+def planar_runs():
+    spec = load(MODELS / "planar_two_arm.yaml")
+    feas = run(spec, intervals=300)
+    opt = {s: run(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, solver=s,
+                  optimality_tol=1e-9) for s in ("ipopt", "fatrop")}
+    return spec, feas, opt
+
+
+def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
+    spec, feas, opt = planar_runs
+    r = opt["ipopt"]
+    assert r.result.status is Status.SOLVED
+    w_feas = r.variables_from(feas)  # the prescribed-force nominal as a point of the optimal NLP
+    assert np.nanmax(r.violation(w_feas)) < 1e-8, "the prescribed-force nominal must be feasible here"
+    assert r.objective() < 0.9 * r.objective(w_feas)
+    # bounds hold at collocation points, interval starts and (h = 10 output steps) every output sample
+    nom = solve(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS)
+    tr_ = nom.t >= 1.0
+    assert -65.0 - 1e-6 <= _object_frame(nom, "arm2")[tr_].min() and _object_frame(nom, "arm2")[tr_].max() <= -10.0 + 1e-6
+    assert _object_frame(nom, "arm1")[tr_].min() >= 10.0 - 1e-6
+    assert nom["F.arm2.z"][tr_].max() <= 69.0 + 1e-6
+    g = np.asarray(ca.Function("g", [r.tr.w], [r.tr.g])(r.w)).ravel()
+    lb, ub = r.tr.constraints.lb, r.tr.constraints.ub
+    rows = np.flatnonzero(lb < ub)
+    active = [r.tr.constraints.describe(int(i)) for i in rows if min(g[i] - lb[i], ub[i] - g[i]) < 1e-6]
+    assert active and all(a.startswith("force_bound[phase=transport") for a in active)  # bounds do bind
+    assert nom.meta.residuals["collocation.object_mc"] < 1e-8
+
+
+def test_ipopt_and_fatrop_agree_on_optimal_planar(planar_runs):
+    spec, _, opt = planar_runs
+    assert opt["fatrop"].result.status is Status.SOLVED
+    t = np.linspace(0.0, 3.0, 301)
+    a, b = opt["ipopt"].trajectories(t), opt["fatrop"].trajectories(t)
+    assert np.abs(a.Y - b.Y).max() < 1e-6
+    assert np.abs(a.Fc - b.Fc).max() < 1e-6 * np.abs(a.Fc).max()
+
+
+def test_solvers_agree_on_book_feasibility():
+    spec = load(MODELS / "book_linear.yaml")
+    noms = {s: solve(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
+    ref = noms["ipopt"]
+    for s, nom in noms.items():
+        assert nom.meta.status is Status.SOLVED, s
+        for c in ("Y.arm1.z", "Y.arm2.z", "F.arm1.z"):
+            assert np.abs(nom[c] - ref[c]).max() < 1e-6, (s, c)
+
+
+def test_planar_feasibility_fatrop_and_newton_agree_with_ipopt():
+    spec = load(MODELS / "planar_two_arm.yaml")
+    noms = {s: solve(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
+    for s in ("fatrop", "newton"):
+        for c in noms["ipopt"].names("Y.") + noms["ipopt"].names("F."):
+            assert np.abs(noms[s][c] - noms["ipopt"][c]).max() < 1e-6, (s, c)
+
+
+# ------------------------------------------------------------------------ status, failures, NaN
+
+def test_status_mapping_keeps_outcomes_apart():
+    assert ipopt_status("Solve_Succeeded") is Status.SOLVED
+    assert ipopt_status("Solved_To_Acceptable_Level") is Status.ACCEPTABLE and not Status.ACCEPTABLE.ok
+    assert ipopt_status("Infeasible_Problem_Detected") is Status.INFEASIBLE
+    assert ipopt_status("Maximum_Iterations_Exceeded") is Status.ITERATION_LIMIT
+    assert ipopt_status("Invalid_Number_Detected") is Status.NAN
+    assert ipopt_status("Restoration_Failed") is Status.FAILED
+    assert unified_status({"success": True}) is Status.SOLVED
+    assert unified_status({"success": False, "unified_return_status": "SOLVER_RET_LIMITED"}) is Status.ITERATION_LIMIT
+
+
+def test_iteration_limit_raises_with_named_constraints():
+    spec = load(MODELS / "planar_two_arm.yaml")
+    with pytest.raises(SolveError, match=r"iteration_limit.*(object_mc|contact_arm2)\[phase=") as err:
+        solve(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
+    assert err.value.status is Status.ITERATION_LIMIT
+    assert err.value.partial is not None and not err.value.partial.meta.status.ok
+
+
+def _book_variant(phases, **changes):
+    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
+    data.update(dt=0.01, phases=phases, **changes)
+    return data
+
+
+@pytest.mark.parametrize("solver", ["ipopt", "newton", "fatrop"])
+def test_a_spec_that_makes_nan_never_reports_success(solver):
+    hold = [{"name": "g", "kind": "gripping", "t_end": 0.1, "trajectory": {"z": 0.2}, "forces": {"arm2": {"z": -20.0}}}]
+    data = _book_variant(hold, gravity=1e300)
+    data["object"]["mass"] = 1e300  # m g overflows: inf enters Newton's law of the object
+    with pytest.raises(SolveError, match=r"nan.*initial_object_mc\[t=0, coord=z\]") as err:
+        solve(parse(data, MODELS), solver=solver)
+    assert err.value.status is Status.NAN and err.value.partial is None
+
+
+def test_newton_stalling_on_a_huge_residual_is_a_failure():
+    hold = [{"name": "g", "kind": "gripping", "t_end": 0.1, "trajectory": {"z": 0.2}, "forces": {"arm2": {"z": -1e300}}}]
+    data = _book_variant(hold)
+    for c in data["elastic"]["connections"]:
+        c["stiffness"] = 1e300  # round-off of K·y is ~1e284 N: no answer can meet the tolerance
+    with pytest.raises(SolveError) as err:
+        solve(parse(data, MODELS), solver="newton")
+    assert not err.value.status.ok and err.value.status is not Status.ACCEPTABLE
