@@ -597,6 +597,8 @@ def _table_spec(tmp_path, file="force.csv", column="f", t=(2.0, 4.0)):
     )
     data = raw("book_linear")
     data["phases"][2]["forces"]["arm2"]["z"] = {"kind": "table", "file": file, "column": column}
+    for c in data["contacts"]:  # parsed relative to tmp_path, where the URDFs are not
+        c.pop("arm", None)
     return data
 
 
