@@ -3,7 +3,11 @@
 - ``ipopt``: MUMPS; for square feasibility systems MUMPS' permuting/scaling is switched off
   (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, DESIGN §8).
 - ``fatrop``: the transcription's stage-wise layout is passed as the explicit structure
-  (``structure_detection='manual'``): no quadratic-time auto detection.
+  (``structure_detection='manual'``).  Measured (book, d = 3): set-up 1.9 s at N = 1000 and
+  118 s at N = 8000 even so -- CasADi's fatrop interface builds its block sparsities in
+  quadratic time -- while its solve takes 0.06 s / 1.1 s.  Use it for N up to ~2000.
+- ``proxqp``: fast on the undamped book problem (0.6 s at N = 8000) but slow to converge on the
+  damped one (45 s at N = 1000).
 - ``proxqp``: ``casadi.conic`` on the exact QP data; refused unless the problem is
   linear-quadratic (checked numerically: Jacobian and Hessian constant between two points).
 - ``newton``: square feasibility systems only; Newton's method with one sparse LU per step
