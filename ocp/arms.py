@@ -467,15 +467,19 @@ def _out_of_reach(arm: Arm, t: float, sigma: float, err: float) -> ModelError:
 
 
 def _first_sample(arm: Arm, kit: _Kit, Y0: np.ndarray, q0: np.ndarray, tol: float):
-    """Levenberg-Marquardt from ``q0`` onto the task manifold at one sample."""
+    """Levenberg-Marquardt from ``q0`` onto the task manifold at one sample.
+
+    Steps are capped at 0.3 (rad or m) so that a far guess does not wander off into another
+    branch; revolute angles end within half a turn of the reference configuration.
+    """
     q, mu = q0.copy(), 1e-3
     e = np.asarray(kit.error_r(q, Y0)).ravel()
-    for _ in range(200):
+    for _ in range(300):
         if np.abs(e).max() < tol * 1e-3:
             break
         J = np.asarray(kit.jac_r(q))
         step = np.linalg.solve(J.T @ J + mu * np.eye(arm.nq), -J.T @ e)
-        q_new = q + step
+        q_new = q + step * min(1.0, 0.3 / max(np.abs(step).max(), 1e-300))
         e_new = np.asarray(kit.error_r(q_new, Y0)).ravel()
         if np.linalg.norm(e_new) < np.linalg.norm(e):
             q, e, mu = q_new, e_new, max(mu / 10, 1e-12)
@@ -483,6 +487,9 @@ def _first_sample(arm: Arm, kit: _Kit, Y0: np.ndarray, q0: np.ndarray, tol: floa
             mu *= 10
             if mu > 1e8:
                 break
+    revolute = ~np.asarray(arm.prismatic)
+    ref = arm.q_reference
+    q[revolute] = ref[revolute] + (q[revolute] - ref[revolute] + np.pi) % (2 * np.pi) - np.pi
     return q
 
 
