@@ -177,3 +177,20 @@ def test_spatial_coordinated_forces_carry_gripping_forces():
         f_end = np.array([nom[f"F.{arm}.{c}"][k_end] for c in ("x", "y", "z")])
         R = np_rotvec_to_matrix([nom[f"Y.object.{c}"][k_end] for c in ("rx", "ry", "rz")])
         assert np.allclose(f_end, R @ f_grip, atol=1e-9)
+
+
+@pytest.mark.parametrize("name", ["book_linear", "planar_two_arm"])
+def test_start_is_the_books_statics_222(name):
+    """With the object held at its unloaded pose the connection model is exactly linear, so the
+    book method's starting state equals the partitioned statics (222) of Steps 1–3."""
+    from ocp.book.solver import statics_at_start
+    from ocp.trajectory import force_signals, pose_signals
+
+    spec = load(MODELS / f"{name}.yaml")
+    model = build(spec)
+    lin = statics_at_start(model, pose_signals(spec)[0], force_signals(spec)[0], 0.0)
+    nom = book.solve(spec, model)
+    for c in spec.contact_names:
+        y = lin.node(c)[0]
+        for k, coord in enumerate(spec.coords):
+            assert nom[f"Y.{c}.{coord}"][0] == pytest.approx(model.Yu[model.slice(c)][k] + y[k], abs=1e-12)

@@ -24,7 +24,9 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..elastic import ElasticModel, build
+from ..elastic import ElasticModel, build, rotate_wrench
+from ..rotations import np_matrix_to_rotvec, np_rotvec_to_matrix
+from . import statics
 from ..errors import SolveError
 from ..spec import Spec
 from ..trajectory import force_signals, grid, pose_signals
@@ -41,8 +43,46 @@ def _newton(fun: ca.Function, n: int):
     return ca.rootfinder("statics", "newton", res, {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
 
 
-def _initial_state(model: ElasticModel, dae, t0: float) -> dict:
-    """Static equilibrium at ``t0``: all unknown velocities and accelerations zero."""
+def statics_at_start(model: ElasticModel, pose, forces, t0: float):
+    """Steps 1–3: the linear statics (217)–(230) at ``t0`` with the book's knowns.
+
+    Object conditions: y_0 and the hovering object force F_e0 = G_0, with the followers' forces
+    F_es = G_s + F_s known — variant (222).  Leader conditions: y_v, F_e0 = G_0 and F_es known —
+    variant (229)–(230).  Returns the :class:`~ocp.book.statics.Statics` in twist coordinates.
+    """
+    spec, n = model.spec, model.n
+    pres = spec.object.name if spec.conditions == "object" else spec.leader
+    Yp = pose.evaluate([t0])[0]
+    y_pres = _increment(spec.space, model.Yu[model.slice(pres)], Yp)
+    R0 = np.asarray(model.object_rotation(Yp if pres == spec.object.name else model.Yu[model.slice(spec.object.name)]))
+    known_F = {spec.object.name: model.G[model.slice(spec.object.name)]}
+    for s in spec.followers:
+        w = forces[s].signal.evaluate([t0])[0]
+        if forces[s].frame == "object":
+            w = np.asarray(rotate_wrench(spec.space, ca.DM(R0), ca.DM(w))).ravel()
+        known_F[s] = model.G[model.slice(s)] + w
+    return statics.solve(model.K, model.names, n, {pres: y_pres}, known_F)
+
+
+def _increment(space: str, Yu: np.ndarray, Y: np.ndarray) -> np.ndarray:
+    """Twist increment taking pose ``Yu`` to ``Y`` (exact for line/planar)."""
+    if space != "spatial":
+        return Y - Yu
+    R = np_rotvec_to_matrix(Y[3:]) @ np_rotvec_to_matrix(Yu[3:]).T
+    return np.r_[Y[:3] - Yu[:3], np_matrix_to_rotvec(R)]
+
+
+def _apply(space: str, Yu: np.ndarray, y: np.ndarray) -> np.ndarray:
+    if space != "spatial":
+        return Yu + y
+    return np.r_[Yu[:3] + y[:3], np_matrix_to_rotvec(np_rotvec_to_matrix(y[3:]) @ np_rotvec_to_matrix(Yu[3:]))]
+
+
+def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> dict:
+    """Static equilibrium at ``t0``: all unknown velocities and accelerations zero.
+
+    Newton on the full nonlinear model, started from the linear statics of Steps 1–3.
+    """
     n, names = model.n, dae.unknown
     Ysym = ca.SX.sym("Y", n * len(names))
     t = ca.SX.sym("t")
@@ -51,7 +91,10 @@ def _initial_state(model: ElasticModel, dae, t0: float) -> dict:
     z = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.z_parts])
     eq = ca.Function("eq", [Ysym, t], [dae.g(t, x, z)])
     rf = ca.rootfinder("initial_statics", "newton", eq, {"abstol": 1e-13, "max_iter": 100, "error_on_fail": False})
-    guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])
+    if guess_statics is None:
+        guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])
+    else:
+        guess = np.concatenate([_apply(model.space, model.Yu[model.slice(nm)], guess_statics.node(nm)[0]) for nm in names])
     Y = np.asarray(rf(guess, t0)).ravel()
     res = np.abs(np.asarray(eq(Y, t0))).max() if np.all(np.isfinite(Y)) else np.inf
     if not res <= _TOL * _force_scale(model):
@@ -160,7 +203,8 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
             phase_forces = coordinated_forces(model, poses[i], ref_start, Y_end, F_end)
         dae = build_phase(model, poses[i], phase_forces, ref_start, ph.kind == "motion")
         if state is None:
-            state = _initial_state(model, dae, float(tt[0]))
+            lin = statics_at_start(model, poses[i], forces[i], float(tt[0]))
+            state = _initial_state(model, dae, float(tt[0]), lin)
         X, Z = _solve_phase(model, dae, tt, state)
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Z))):
             raise SolveError(f"book: phase {ph.name!r} produced non-finite values (first at t = {tt[np.argmax(~np.isfinite(np.hstack([X, Z])).any(axis=1))]:.6g} s)")
