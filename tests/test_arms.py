@@ -330,3 +330,15 @@ def test_joint_columns_names_and_units():
     cols, units = joint_columns(rev, *(np.zeros((2, 3)) for _ in range(4)))
     assert list(cols)[:3] == ["q.arm2.joint1", "q.arm2.joint2", "q.arm2.joint3"]
     assert units["q.arm2.joint1"] == "rad" and units["tau.arm2.joint3"] == "N*m"
+
+
+def test_first_sample_from_a_far_guess_stays_within_half_a_turn_of_the_guess():
+    base = {"xyz": [1.05, 0.0, 0.2], "rpy": [0.0, 0.0, np.pi]}
+    q_true = np.array([-0.35, -1.45, 2.34, 2.25, -1.22, 1.57])
+    target = forward_kinematics(load_arm("a", spec("ur5", base=base), MODELS), "spatial",
+                                q_true[None])
+    q_guess = np.array([0.0, -1.0, 1.6, -2.2, -1.57, 0.0])
+    arm = load_arm("a", spec("ur5", base=base, q_guess=list(q_guess)), MODELS)
+    ik = inverse_kinematics(arm, "spatial", [0.0], target, np.zeros((1, 6)), np.zeros((1, 6)))
+    assert ik.residual < 1e-9
+    assert np.all(np.abs(ik.q[0] - q_guess) <= np.pi + 1e-12)
