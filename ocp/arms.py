@@ -30,7 +30,7 @@ import numpy as np
 
 from .bridge import ArmFunctions, build_functions
 from .errors import ModelError, SpecError
-from .rotations import np_rotvec_to_matrix, np_rpy_to_matrix, rotvec_to_matrix
+from .rotations import np_matrix_to_rotvec, np_rpy_to_matrix, rotvec_to_matrix
 
 __all__ = [
     "Arm", "IKResult", "check_arm_spec", "load_arm", "forward_kinematics", "inverse_kinematics",
@@ -125,7 +125,7 @@ class Arm:
 
     @property
     def q_reference(self) -> np.ndarray:
-        """``q_guess`` if given, else the mid-point of the finite joint limits (0 where infinite)."""
+        """``q_guess`` if given, else the mid-point of the joint limits (0 where infinite)."""
         if self.q_guess is not None:
             return self.q_guess
         lo = np.where(np.isfinite(self.position_lower), self.position_lower, 0.0)
@@ -430,8 +430,6 @@ def forward_kinematics(arm: Arm, space: str, q) -> np.ndarray:
         return p[:, 2:3]
     if space == "planar":
         return np.column_stack([p[:, 0], p[:, 2], np.arctan2(R[:, 0, 2], R[:, 0, 0])])
-    from .rotations import np_matrix_to_rotvec
-
     return np.column_stack([p, np.array([np_matrix_to_rotvec(r) for r in R])])
 
 

@@ -50,11 +50,13 @@ def random_chain_urdf(seed: int, n: int = 5) -> str:
         parts.append(
             f'<link name="l{i}"><inertial><origin xyz="{_v(com)}" rpy="0 0 0"/>'
             f'<mass value="{rng.uniform(0.5, 5.0):.17g}"/>'
-            f'<inertia ixx="{inertia[0, 0]:.17g}" ixy="{inertia[0, 1]:.17g}" ixz="{inertia[0, 2]:.17g}" '
+            f'<inertia ixx="{inertia[0, 0]:.17g}" ixy="{inertia[0, 1]:.17g}" '
+            f'ixz="{inertia[0, 2]:.17g}" '
             f'iyy="{inertia[1, 1]:.17g}" iyz="{inertia[1, 2]:.17g}" izz="{inertia[2, 2]:.17g}"/>'
             f'</inertial></link>')
     tool_xyz = rng.uniform(-0.2, 0.2, 3)
-    parts.append(f'<joint name="tool_joint" type="fixed"><parent link="l{n}"/><child link="tool"/>'
+    parts.append(f'<joint name="tool_joint" type="fixed">'
+                 f'<parent link="l{n}"/><child link="tool"/>'
                  f'<origin xyz="{_v(tool_xyz)}" rpy="0.3 -0.2 0.5"/></joint>')
     parts.append('<link name="tool"/></robot>')
     return "\n".join(parts)
