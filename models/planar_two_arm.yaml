@@ -6,8 +6,12 @@ space: planar
 gravity: 9.81
 object: {name: object, mass: 10.0, inertia: 0.2, pose: [0.5, 0.4, 0.0]}
 contacts:
-  - {name: arm1}
-  - {name: arm2}
+  # planar 3R arms (joints about +y); arm2's base is turned half a turn about z to face arm1
+  - name: arm1
+    arm: {urdf: urdf/planar_3r.urdf, frame: contact, q_guess: [-1.9, 2.0, -0.1]}
+  - name: arm2
+    arm: {urdf: urdf/planar_3r.urdf, frame: contact, base: {xyz: [1.0, 0.0, 0.0], rpy: [0.0, 0.0, 3.141592653589793]},
+          tool_offset: {rpy: [0.0, 0.0, 3.141592653589793]}, q_guess: [-1.9, 2.0, -0.1]}
 leader: arm1
 elastic:
   kind: connections
