@@ -228,4 +228,4 @@ def _arms(spec: Spec) -> None:
     except ImportError:  # the arms layer needs the compiled bridge; without it the solve fails later
         return
     for i, c in arms:
-        check_arm_spec(c.arm, spec.base_dir, f"contacts[{i}].arm")
+        check_arm_spec(c.arm, spec.base_dir, f"contacts[{i}].arm", gravity=spec.gravity)
