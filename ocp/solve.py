@@ -26,8 +26,13 @@ def _method(name: str):
 
 
 def add_joints(spec: Spec, nominal: Nominal) -> Nominal:
-    """Inverse kinematics (258) and torques (259) for every contact that has an arm."""
-    if not any(c.arm is not None for c in spec.contacts):
+    """Inverse kinematics (258) and torques (259) for every contact that has an arm.
+
+    A nominal that already carries every arm's joint columns (collocation with
+    ``joint_space: true``: q, dq, ddq, tau of the NLP solution) is returned as it is.
+    """
+    arms = [c.name for c in spec.contacts if c.arm is not None]
+    if not arms or all(nominal.names(f"q.{nm}.") for nm in arms):
         return nominal
     from .arms import joint_nominal_columns
 

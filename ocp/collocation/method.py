@@ -43,7 +43,8 @@ def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
 def _output_taus(spec: Spec, intervals: list[int], opts: CollocationSpec) -> np.ndarray:
     """Unit times of the output samples inside a mesh interval, where bounds are enforced too
     (only when every phase's interval is the same whole number of output steps)."""
-    if not opts.bounds:
+    limits = opts.joint_space and (opts.limits.position or opts.limits.velocity or opts.limits.torque)
+    if not opts.bounds and not limits:
         return np.zeros(0)
     ratios = {round((t1 - t0) / n / spec.dt, 9) for (t0, t1), n in zip(spec.phase_times(), intervals)}
     if len(ratios) != 1 or abs(next(iter(ratios)) - round(next(iter(ratios)))) > 1e-9:
@@ -135,6 +136,15 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
     t, _ = grid(spec)
     traj = r.trajectories(t)
     cols, units = node_columns(model, traj.Y, traj.nu, traj.dnu, traj.Fc)
+    joints = r.dae.L.joints
+    if joints is not None and np.all(np.isfinite(traj.q)):
+        def force_of(nm):
+            return traj.Fc[:, model.slice(nm)]
+
+        jc, ju, jres = joints.columns(traj.q, traj.dq, traj.ddq, force_of)
+        jres.update(joints.closure_residual(traj.q, lambda nm: traj.Y[:, model.slice(nm)]))
+        cols, units = {**cols, **jc}, {**units, **ju}
+        residuals = {**residuals, **{k: v for k, v in jres.items() if np.isfinite(v)}}
     phases = tuple(Phase(ph.name, t0, t1) for ph, (t0, t1) in zip(spec.phases, spec.phase_times()))
     meta = Meta(method="collocation", status=status, spec_name=spec.name, spec_hash=spec.hash,
                 iterations=r.result.iterations, timings=r.timings, residuals=residuals, messages=tuple(messages))
@@ -143,6 +153,38 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
                        nodes=(*spec.contact_names, spec.object.name), contacts=spec.contact_names, meta=meta)
     except ValueError:  # non-finite samples: no partial nominal to hand back
         return None
+
+
+def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[str, float]]:
+    """The most violated inequality rows (bounds, joint limits) at the returned point, named; where the
+    solver left them satisfied, the ones the equations alone would break (feasibility mode: the
+    equations fix the solution, so their Newton solution tells which limit makes it infeasible)."""
+    C = r.tr.constraints
+    ineq = C.lb != C.ub
+    v = np.where(ineq, np.nan_to_num(viol, nan=np.inf), 0.0)
+    if np.any(v > r.opts.tol):
+        return [(n, x) for n, x in C.worst(v, count) if x > r.opts.tol]
+    if r.opts.mode != "feasibility" or not np.any(ineq):
+        return []
+    try:
+        g = ca.Function("g", [r.tr.w], [r.tr.g, ca.jacobian(r.tr.g, r.tr.w)])
+        x = r.w if np.all(np.isfinite(r.w)) else r.tr.variables.init
+        eq = np.flatnonzero(~ineq)
+        from scipy.sparse import csc_matrix
+        from scipy.sparse.linalg import spsolve
+
+        for _ in range(20):  # Newton on the equations alone (square in feasibility mode)
+            gv, J = g(x)
+            gv = np.asarray(gv).ravel()
+            if np.max(np.abs(gv[eq])) < r.opts.tol:
+                break
+            Js = csc_matrix(J.sparse() if hasattr(J, "sparse") else np.asarray(J))[eq]
+            x = x + spsolve(Js, -gv[eq])
+        gv = np.asarray(g(x)[0]).ravel()
+        v = np.where(ineq, np.maximum(np.maximum(C.lb - gv, gv - C.ub), 0.0), 0.0)
+    except Exception:  # noqa: BLE001 (a diagnostic only: never mask the solver's failure)
+        return []
+    return [(n + " (at the equations' solution)", x) for n, x in C.worst(v, count) if x > r.opts.tol]
 
 
 def solve(spec: Spec, model=None, **overrides) -> Nominal:
@@ -203,8 +245,11 @@ def solve(spec: Spec, model=None, **overrides) -> Nominal:
     nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
     if status not in (Status.SOLVED, Status.ACCEPTABLE):
         names = ", ".join(f"{n} ({v:.3g})" for n, v in (worst_phys or worst_nlp))
+        ineq = _worst_inequalities(r, viol)
+        limits = f"; violated inequalities: {', '.join(f'{n} ({v:.3g})' for n, v in ineq)}" if ineq else ""
+        nlp = ", ".join(f"{n} ({v:.3g})" for n, v in worst_nlp)
         raise SolveError(f"collocation ({r.opts.solver}, {r.opts.mode}): {status.value}: {r.result.message}; "
-                         f"worst constraints: {names}", partial=nominal, status=status)
+                         f"worst constraints: {names}{limits}; worst NLP rows: {nlp}", partial=nominal, status=status)
     if nominal is None:
         raise SolveError("collocation: the sampled nominal is not finite", partial=None, status=Status.NAN)
     return nominal

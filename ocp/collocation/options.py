@@ -12,10 +12,18 @@ Example (YAML)::
       bounds:
         - {contact: arm2, coord: x, frame: object, upper: -10.0}   # squeeze stays compressive
         - {contact: arm1, coord: x, frame: object, lower: 10.0}
+      joint_space: true        # the arms' joints are NLP unknowns (closure (258), torques (259))
+      limits: {position: true, velocity: true, torque: true}      # URDF / spec limits in the NLP
+
+With ``joint_space: true`` every contact with an ``arm:`` carries its joint positions in the NLP
+(q̇, q̈ are their polynomials' rates), tied to the node by the closure (258); the torques (259)
+are symbolic, so ``limits`` (from the URDF, overridden by the arm's ``limits:``) are path
+inequalities (named ``torque_limit[phase=…, k=…, tau=…, arm=arm1, joint=…]``) and the
+``effort`` objective works.  The nominal's q/dq/ddq/tau columns come from the NLP solution.
 
 Every weight multiplies a time integral (s) of a squared quantity in SI units, so a weight's
 unit is the inverse of that integrand's: coordination (m² or rad²)·s, jerk (m/s³)²·s, force
-rate (N/s)²·s, internal force N²·s.
+rate (N/s)²·s, internal force N²·s, effort (N·m or N)²·s.
 """
 from __future__ import annotations
 
@@ -39,7 +47,7 @@ class ObjectiveSpec(_Strict):
     internal_force: float = Field(
         0.0, ge=0, description="∫ |R_0ᵀ F_s − w_s^grip|²: the follower forces, in the object frame, stay at their "
         "end-of-gripping values (internal-force / squeeze tracking)")
-    effort: float = Field(0.0, ge=0, description="∫ |τ|² (joint torques): needs the arm models, not available yet")
+    effort: float = Field(0.0, ge=0, description="∫ |τ|² of every arm's joint torques; needs joint_space")
 
     @property
     def active(self) -> bool:
@@ -65,6 +73,14 @@ class ForceBound(_Strict):
         return self
 
 
+class JointLimits(_Strict):
+    """Which joint limits of the arms enter the NLP (joint_space only); a limit of 0 or ∞ is not given."""
+
+    position: bool = Field(True, description="position_lower <= q <= position_upper (rad or m)")
+    velocity: bool = Field(True, description="|dq| <= velocity (rad/s or m/s)")
+    torque: bool = Field(True, description="|tau| <= effort (N·m or N)")
+
+
 class CollocationSpec(_Strict):
     """Options of the direct-collocation method (see the module docstring)."""
 
@@ -84,6 +100,10 @@ class CollocationSpec(_Strict):
     free_phases: Optional[list[str]] = Field(
         None, description="optimal mode: phases whose follower forces are free (default: every motion phase and "
         "every 'coordinated' phase; gripping phases keep their prescribed squeeze)")
+    joint_space: bool = Field(
+        False, description="the arms' joint positions are NLP unknowns, tied to the contact nodes by the closure "
+        "(258); torques (259), limits and the effort objective then sit inside the NLP")
+    limits: JointLimits = JointLimits()
     verbose: bool = Field(False, description="print the solver's iteration log")
     solver_options: dict[str, float | int | str] = Field(
         default_factory=dict, description="passed to the solver as is (e.g. {'ipopt.linear_solver': 'ma27'})")

@@ -13,6 +13,12 @@ Polynomials ``p = (Y, V, F)``:
   otherwise (no fake masses: an algebraic coordinate is a polynomial pinned at collocation
   points; with Radau its continuity is consistent because τ_d = 1).
 - ``F``: free follower forces (optimal mode only), world frame, continuous in time.
+- ``q``: the arms' joint positions (``joint_space: true``; algebraic, tied to the contact nodes
+  by the closure (258), see :mod:`.joints`).
+- ``C``: the end-of-gripping follower poses and forces (feasibility mode with ``forces:
+  coordinated``): equal to the followers' state during gripping phases, constant (dC/dt = 0)
+  in motion phases, so a coordinated phase's forces (Stage 1, (237), (238), (244)) are
+  functions of the NLP's end-of-gripping state, stage by stage (fatrop's structure holds).
 
 The start is the equilibrium at ``t_start`` with the unknown nodes at rest.
 """
@@ -28,7 +34,9 @@ from ..elastic import ElasticModel, rotate_wrench
 from ..errors import ModelError, SpecError
 from ..rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix
 from ..spec import POSITION_DIM, Spec
+from ..book.formulation import reference_rotation, transport as rigid_transport
 from ..trajectory import force_signals, pose_signals
+from .joints import JointSpace
 from .options import CollocationSpec
 from .transcription import DAEProblem, PhaseDAE
 
@@ -97,12 +105,7 @@ class Layout:
         """Per phase: are the follower forces free (optimal mode) ?"""
         forces = force_signals(self.spec)
         if self.opts.mode == "feasibility":
-            for ph, f in zip(self.spec.phases, forces):
-                if f == "coordinated":
-                    raise ModelError(
-                        f"phase {ph.name!r} has 'coordinated' follower forces: the collocation feasibility mode needs "
-                        "prescribed forces; use collocation.mode: optimal (forces free) or method: book")
-            return [False] * len(forces)
+            return [False] * len(forces)  # 'coordinated' phases: functions of the C block
         names = [ph.name for ph in self.spec.phases]
         if self.opts.free_phases is not None:
             bad = [p for p in self.opts.free_phases if p not in names]
@@ -115,9 +118,32 @@ class Layout:
     def n_f(self) -> int:
         return self.model.n * len(self.spec.followers) if any(self.free) else 0
 
+    @cached_property
+    def coordinated(self) -> list[bool]:
+        """Per phase: 'coordinated' forces computed from the C block (feasibility mode)."""
+        forces = force_signals(self.spec)
+        out = [f == "coordinated" and not fr for f, fr in zip(forces, self.free)]
+        for i, (ph, c) in enumerate(zip(self.spec.phases, out)):
+            if c and not any(p.kind == "gripping" for p in self.spec.phases[:i]):
+                raise ModelError(f"phase {ph.name!r} has coordinated forces but no gripping phase precedes it "
+                                 "(Stage 1 carries the end-of-gripping state)")
+        return out
+
+    @property
+    def n_c(self) -> int:
+        return 2 * self.model.n * len(self.spec.followers) if any(self.coordinated) else 0
+
+    @cached_property
+    def joints(self) -> JointSpace | None:
+        return JointSpace(self.spec, self.opts) if self.opts.joint_space else None
+
+    @property
+    def n_q(self) -> int:
+        return self.joints.n_q if self.joints is not None else 0
+
     @property
     def n_p(self) -> int:
-        return self.n_u + self.n2 + self.n_f
+        return self.n_u + self.n2 + self.n_f + self.n_q + self.n_c
 
     @property
     def sY(self) -> slice:
@@ -129,7 +155,15 @@ class Layout:
 
     @property
     def sF(self) -> slice:
-        return slice(self.n_u + self.n2, self.n_p)
+        return slice(self.n_u + self.n2, self.n_u + self.n2 + self.n_f)
+
+    @property
+    def sQ(self) -> slice:
+        return slice(self.sF.stop, self.sF.stop + self.n_q)
+
+    @property
+    def sC(self) -> slice:
+        return slice(self.sQ.stop, self.n_p)
 
     def coord_label(self, gi: int) -> tuple[str, str]:
         n = self.model.n
@@ -141,7 +175,15 @@ class Layout:
         lab += [f"V.{nm}.{c}" for nm, c in map(self.coord_label, self.y_index[self.order == 2])]
         if self.n_f:
             lab += [f"F.{nm}.{c}" for nm in self.spec.followers for c in self.spec.coords]
+        if self.n_q:
+            lab += list(self.joints.labels)
+        if self.n_c:
+            lab += [f"C.{k}.{nm}.{c}" for k in ("Y", "F") for nm in self.spec.followers for c in self.spec.coords]
         return tuple(lab)
+
+    def c_labels(self, family: str):
+        return [(family, f"node={nm}, coord={c}, of={k}") for k in ("Y", "F") for nm in self.spec.followers
+                for c in self.spec.coords]
 
     def family(self, node: str) -> str:
         return "object_mc" if node == self.spec.object.name else f"contact_{node}"
@@ -171,8 +213,9 @@ class ElasticDAE:
                 raise SpecError(f"{where}.coord", f"expected one of {self.spec.coords} ({self.spec.space}), got {b.coord!r}")
             if b.phases and any(p not in names for p in b.phases):
                 raise SpecError(f"{where}.phases", f"expected phase names from {names}, got {b.phases}")
-        if self.opts.objective.effort > 0:
-            raise ModelError("collocation.objective.effort: torque effort needs the arm models in the NLP (not available yet)")
+        if self.opts.objective.effort > 0 and not self.opts.joint_space:
+            raise ModelError("collocation.objective.effort: the torques are NLP expressions only with "
+                             "collocation.joint_space: true")
 
     def _references(self) -> list[tuple[np.ndarray, bool]]:
         """Per phase: (Ps, moving): the matrix-K reference pose at the end of gripping."""
@@ -216,7 +259,7 @@ class ElasticDAE:
             return p[self.L.sF]
         f = self.forces[i]
         if f == "coordinated":
-            return None
+            return self.coordinated_forces(t, i, p) if self.L.coordinated[i] else None
         parts = []
         for nm in spec.followers:
             if nm not in f:
@@ -225,6 +268,55 @@ class ElasticDAE:
             w = f[nm].signal.symbolic(t, 0)
             parts.append(rotate_wrench(spec.space, self.object_R(Y), w) if f[nm].frame == "object" else w)
         return ca.vertcat(*parts)
+
+    def coordinated_forces(self, t, i, p):
+        """Stage-1 follower forces of phase ``i`` (5.4.3 Steps 4–9) from the C block: the end-of-gripping
+        follower pose carried rigidly with the prescribed node (237), its elastic force rotated (238),
+        gravity kept (the (I − A_rᵀ) G correction) and the rigid motion's inertial force (244) added.
+        ``t`` must be a pure symbol (the rigid motion is differentiated in it)."""
+        spec, m, n, L = self.spec, self.model, self.model.n, self.L
+        space, ref = spec.space, ca.DM(self.references[i][0])
+        P = self.poses[i].symbolic(t, 0)
+        c = p[L.sC]
+        nf = len(spec.followers)
+        cY, cF = c[:n * nf], c[n * nf:]
+        Rr = reference_rotation(space, ref, P)
+        parts = []
+        for j, s in enumerate(spec.followers):
+            sl = m.slice(s)
+            Ys = rigid_transport(space, cY[j * n:(j + 1) * n], ref, P)
+            dYs = ca.jacobian(Ys, t)
+            ddYs = ca.jacobian(dYs, t)
+            place = [(Ys, dYs, ddYs) if nm == s else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
+                     for nm in m.names]
+            Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
+            Fi = m.inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[sl]
+            G = ca.DM(m.G[sl])
+            parts.append(Fi + rotate_wrench(space, Rr, cF[j * n:(j + 1) * n] + G) - G)
+        return ca.vertcat(*parts)
+
+    def grip_copy(self, t, i, Y, p):
+        """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases."""
+        Ys = ca.vertcat(*[Y[self.model.slice(s)] for s in self.spec.followers])
+        return ca.vertcat(Ys, self.follower_forces(t, i, Y, p))
+
+    def force_function(self, i: int) -> ca.Function:
+        """``forces(t, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
+        cache = self.__dict__.setdefault("_force_functions", {})
+        if i not in cache:
+            L = self.L
+            t, p = ca.SX.sym("t"), ca.SX.sym("p", L.n_p)
+            Y, _, _ = self.stacked(t, i, p, None, None, rest=True)
+            cache[i] = ca.Function(f"forces_{i}", [t, p], [self.follower_forces(t, i, Y, p)], ["t", "p"], ["Fs"])
+        return cache[i]
+
+    def contact_force(self, R, Fs, name: str):
+        """Contact force of ``name`` (space coordinates): the leader's own row, or the follower's ``Fs``."""
+        n = self.model.n
+        if name == self.spec.leader:
+            return R[self.model.slice(name)]
+        j = self.spec.followers.index(name)
+        return Fs[j * n:(j + 1) * n]
 
     def balance(self, Y, dY, ddY, Fs, P, Ps, dP):
         """Newton's law of every node with the leader's force left out: R (stacked)."""
@@ -274,6 +366,10 @@ class ElasticDAE:
         eq = [R[L.eq_rows.tolist()], p[L.sV]]
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(t, i, Y, p, prescribed_only=True))
+        if L.n_q:
+            eq.append(L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
+        if L.n_c:
+            eq.append(p[L.sC] - self.grip_copy(t, i, Y, p))
         return ca.Function(f"statics_{i}", [t, p], [ca.vertcat(*eq)], ["t", "p"], ["eq"])
 
     def statics_labels(self, i: int):
@@ -282,6 +378,10 @@ class ElasticDAE:
         lab += [("initial_velocity", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, L.y_index[L.order == 2])]
         if L.n_f and not L.free[i]:
             lab += [("initial_force", f"contact={nm}, coord={c}") for nm in self.spec.followers for c in self.spec.coords]
+        if L.n_q:
+            lab += L.joints.closure_labels("initial_closure")
+        if L.n_c:
+            lab += L.c_labels("initial_grip_state")
         return tuple(lab)
 
     def solve_statics(self, i: int, t: float, guess: np.ndarray) -> np.ndarray:
@@ -289,8 +389,9 @@ class ElasticDAE:
         L = self.L
         st = self.statics_function(i)
         y = ca.SX.sym("y", L.n_u)
-        rest = ca.vertcat(ca.SX.zeros(L.n2), ca.SX(guess[L.sF]) if L.n_f else ca.SX(0, 1))
-        eq = st(t, ca.vertcat(y, rest))[: len(L.eq_rows)]
+        tail = np.array(guess[L.n_u:], dtype=float)  # V = 0; F, q and C as guessed (the rows below ignore q, C)
+        tail[:L.n2] = 0.0
+        eq = st(t, ca.vertcat(y, ca.SX(ca.DM(tail))))[: len(L.eq_rows)]
         rf = ca.rootfinder("statics", "newton", ca.Function("g", [y], [eq]), {"abstol": 1e-12, "max_iter": 50})
         return np.asarray(rf(guess[L.sY])).ravel()
 
@@ -330,6 +431,19 @@ class ElasticDAE:
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(t, i, Y, p, prescribed_only=True))
             eq_lab += [("force_prescribed", f"contact={nm}, coord={c}") for nm in spec.followers for c in spec.coords]
+        if L.n_c:
+            if spec.phases[i].kind == "gripping":
+                eq.append(p[L.sC] - self.grip_copy(t, i, Y, p))
+                eq_lab += L.c_labels("grip_state")
+            else:
+                eq.append(dp[L.sC])
+                eq_lab += L.c_labels("grip_hold")
+        tau = None
+        if L.n_q:
+            J = L.joints
+            eq.append(J.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
+            eq_lab += J.closure_labels()
+            tau = J.torques(p[L.sQ], dp[L.sQ], ddp[L.sQ], lambda nm: self.contact_force(R, Fs, nm))
         # inequalities: contact-force bounds (the leader's force is its own row's balance)
         Fall = ca.vertcat(R[self.model.slice(spec.leader)], Fs)
         R0 = self.object_R(Y)
@@ -346,6 +460,12 @@ class ElasticDAE:
             lab.append(("force_bound", f"contact={spec.contact_names[k]}, coord={b.coord}, frame={b.frame}"))
             lo.append(-np.inf if b.lower is None else b.lower)
             hi.append(np.inf if b.upper is None else b.upper)
+        if L.n_q:
+            rows, jlab, jlo, jhi = L.joints.inequalities(p[L.sQ], dp[L.sQ], tau)
+            ineq += rows
+            lab += jlab
+            lo += jlo
+            hi += jhi
         # objective density
         cost = ca.SX(0)
         if obj.coordination:
@@ -363,6 +483,8 @@ class ElasticDAE:
             w_grip = self.grip_forces_object_frame
             w_now = ca.vertcat(*[rotate_wrench(spec.space, R0.T, Fs[j * n:(j + 1) * n]) for j in range(len(spec.followers))])
             cost += obj.internal_force * ca.sumsqr(w_now - ca.DM(w_grip))
+        if obj.effort:
+            cost += obj.effort * ca.sumsqr(tau)
         fn = ca.Function(f"path_{spec.phases[i].name}", [t, p, dp, ddp, dddp],
                          [ca.vertcat(*eq), ca.vertcat(*ineq) if ineq else ca.SX(0, 1), cost],
                          ["t", "p", "dp", "ddp", "dddp"], ["eq", "ineq", "cost"])
@@ -390,7 +512,49 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ guess
     def guess(self, t: np.ndarray) -> np.ndarray:
-        """Rigid transport of the start equilibrium with the prescribed node; V = 0; F as prescribed."""
+        """Rigid transport of the start equilibrium with the prescribed node; V = 0; F as prescribed;
+        q by the arms' IK of those nodes; C the followers' guessed state at the end of the latest
+        gripping phase (the current one while gripping)."""
+        t = np.asarray(t, dtype=float)
+        L = self.L
+        out = self._guess_nodes(t)
+        ph_of = self._phase_index(t)
+        if L.n_q:
+            Yall = self._stacked_numeric(t, out, ph_of)
+            out[L.sQ] = L.joints.guess({nm: Yall[:, self.model.slice(nm)] for nm in self.spec.contact_names})
+        if L.n_c:
+            tc = t.copy()
+            for i, ph in enumerate(self.spec.phases):
+                if ph.kind == "motion":
+                    before = [k for k in range(i) if self.spec.phases[k].kind == "gripping"]
+                    tc[ph_of == i] = self.poses[before[-1]].t1 if before else self.spec.t_start
+            base = self._guess_nodes(tc)
+            ph_c = self._phase_index(tc)
+            Yc = self._stacked_numeric(tc, base, ph_c)
+            n, nf = self.model.n, len(self.spec.followers)
+            out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, self.model.slice(s)] for s in self.spec.followers]).T
+            for i in np.unique(ph_c):
+                m = ph_c == i
+                fn = self.force_function(int(i)).map(int(m.sum()))
+                out[L.sC.start + n * nf:L.sC.stop, m] = np.asarray(fn(tc[m][None, :], base[:, m]))
+        return out
+
+    def _phase_index(self, t: np.ndarray) -> np.ndarray:
+        bounds = [ph.t_end for ph in self.spec.phases]
+        return np.minimum(np.searchsorted(bounds, t, side="left"), len(bounds) - 1)
+
+    def _stacked_numeric(self, t: np.ndarray, p: np.ndarray, ph_of: np.ndarray) -> np.ndarray:
+        """Stacked node poses (M, size) from p (n_p, M) and the prescribed pose."""
+        L = self.L
+        Y = np.zeros((len(t), self.model.size))
+        Y[:, L.y_index] = p[L.sY].T
+        pres = self.model.slice(L.prescribed)
+        for i in np.unique(ph_of):
+            m = ph_of == i
+            Y[m, pres] = self.poses[int(i)].evaluate(t[m])
+        return Y
+
+    def _guess_nodes(self, t: np.ndarray) -> np.ndarray:
         L = self.L
         g0 = np.zeros(L.n_p)
         g0[L.sY] = self.model.Yu[L.y_index]

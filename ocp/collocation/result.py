@@ -57,9 +57,12 @@ class Trajectories:
             dP[mask] = dY[mask, pres] if moving else 0.0
             if L.free[i]:
                 Fs[mask] = P[0][L.sF][:, mask].T
+            elif L.coordinated[i]:  # Stage-1 forces of the sampled end-of-gripping state (C block)
+                Fs[mask] = np.asarray(dae.force_function(i).map(int(mask.sum()))(tm[None, :], P[0][:, mask])).T
             else:
                 Fs[mask] = self._prescribed(dae, i, tm, Y[mask])
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
+        self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
         N = M
         self.nu = np.asarray(m.twist.map(N)(Y.T, dY.T)).T
         self.dnu = np.asarray(m.twist_dot.map(N)(Y.T, dY.T, ddY.T)).T

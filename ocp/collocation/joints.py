@@ -1,0 +1,231 @@
+"""Joint space of the collocation: the arms' joints as NLP unknowns.
+
+With ``collocation.joint_space: true`` every contact that has an ``arm:`` adds its joint
+positions q to the polynomials of the transcription (algebraic, like a massless node: q̇ and q̈
+are the polynomial's time derivatives).  They are tied to the contact node by the closure (258)
+
+    e(q, Y_c) = 0,   e = (p(q) − p_c,  2 tan(φ/2) u)   in the space's rows,
+
+with ``φ u`` the rotation of ``E = R(q) R_cᵀ`` (world axes; ``2 vee(E − Eᵀ) / (1 + tr E)``: smooth,
+zero only at the target, derivative the angular Jacobian there).  Rows: line z; planar x, z and
+the rotation about y (plus the rotations about x and z for an arm that can leave the plane);
+spatial all six.  The torques (259) ``τ = RNEA(q, q̇, q̈) + Jᵀ F_c`` are the :class:`~ocp.arms.Arm`'s
+symbolic ``torque`` Function, so the limits (URDF, overridden by the spec's ``limits:``) are
+path inequalities and the ``effort`` objective is ``∫ |τ|²``.
+
+A limit of 0 or infinity is read as "not given" (URDF's default for a missing attribute).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from ..arms import Arm, joint_columns, joint_torques_transpose, load_arm, wrench_from_coords
+from ..errors import ModelError
+from ..rotations import np_rotvec_to_matrix, rotvec_to_matrix
+
+# rows of (position error; rotation error) a space constrains, in its coordinates' order
+_ROWS = {"line": (2,), "planar": (0, 2, 4), "spatial": (0, 1, 2, 3, 4, 5)}
+_OUT_OF_PLANE = (3, 5)  # rotation about world x and z: a non-planar arm must be kept in-plane
+
+
+def target(space: str, Y):
+    """Node pose coordinates → (p (3,), R (3, 3)), symbolic; unconstrained parts 0 / identity."""
+    if space == "line":
+        return ca.vertcat(0, 0, Y[0]), ca.DM.eye(3)
+    if space == "planar":
+        c, s = ca.cos(Y[2]), ca.sin(Y[2])
+        return ca.vertcat(Y[0], 0, Y[1]), ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+    return Y[:3], rotvec_to_matrix(Y[3:6])
+
+
+def pose_error(p, R, p_t, R_t):
+    """(position error m; 2 tan(φ/2) u) of a pose against a target, 6 rows (symbolic)."""
+    E = R @ R_t.T
+    skew = ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    return ca.vertcat(p - p_t, 2 * skew / (1 + ca.trace(E)))
+
+
+def wrench(space: str, F):
+    """Contact force in the space's coordinates → world wrench (force; moment), symbolic."""
+    if space == "line":
+        return ca.vertcat(0, 0, F[0], 0, 0, 0)
+    if space == "planar":
+        return ca.vertcat(F[0], 0, F[1], 0, F[2], 0)
+    return F
+
+
+def _given(x) -> np.ndarray:
+    x = np.asarray(x, dtype=float)
+    return np.isfinite(x) & (x > 0)
+
+
+@dataclass(frozen=True, eq=False)
+class ArmSlot:
+    """One arm in the joint block: its rows and the limits that enter the NLP."""
+
+    contact: str
+    arm: Arm
+    offset: int  # first index of its q in the joint block
+    rows: tuple[int, ...]  # rows of pose_error in the closure
+
+    @property
+    def nq(self) -> int:
+        return self.arm.nq
+
+
+class JointSpace:
+    """The arms of a spec inside the collocation (see the module docstring)."""
+
+    def __init__(self, spec, opts):
+        self.spec, self.space = spec, spec.space
+        self.limits = opts.limits
+        slots, offset = [], 0
+        for i, c in enumerate(spec.contacts):
+            if c.arm is None:
+                continue
+            arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
+            rows = _ROWS[self.space]
+            if self.space == "planar" and not self._stays_in_plane(arm):
+                rows = rows + _OUT_OF_PLANE
+            if arm.nq < len(rows):
+                raise ModelError(f"contacts[{i}].arm: arm {c.name!r} has {arm.nq} joints, but its closure (258) in "
+                                 f"{self.space!r} has {len(rows)} rows: it cannot follow the contact")
+            if arm.nq > len(rows) and opts.mode == "feasibility":
+                raise ModelError(f"contacts[{i}].arm: arm {c.name!r} is redundant ({arm.nq} joints, {len(rows)} closure "
+                                 "rows): joint_space in feasibility mode needs as many joints as rows; use mode: optimal "
+                                 "with an objective (e.g. effort) or joint_space: false (IK with its redundancy rule)")
+            slots.append(ArmSlot(c.name, arm, offset, rows))
+            offset += arm.nq
+        if not slots:
+            raise ModelError("collocation.joint_space: no contact has an 'arm:'")
+        self.slots = tuple(slots)
+        self.n_q = offset
+
+    @staticmethod
+    def _stays_in_plane(arm: Arm) -> bool:
+        rng = np.random.default_rng(0)
+        for _ in range(5):
+            q = rng.uniform(-np.pi, np.pi, arm.nq)
+            J = np.asarray(arm.jacobian(q))
+            if np.max(np.abs(J[list(_OUT_OF_PLANE)])) > 1e-12 or np.max(np.abs(J[1])) > 1e-12:
+                return False
+        return True
+
+    # ------------------------------------------------------------------ labels
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(f"q.{s.contact}.{j}" for s in self.slots for j in s.arm.joint_names)
+
+    def closure_labels(self, family: str = "closure"):
+        names = ("x", "y", "z", "rx", "ry", "rz")
+        return [(family, f"arm={s.contact}, coord={names[r]}") for s in self.slots for r in s.rows]
+
+    # ------------------------------------------------------------------ expressions
+    def q_of(self, slot: ArmSlot, q):
+        return q[slot.offset:slot.offset + slot.nq]
+
+    def closure(self, Y_of, q):
+        """Closure rows of every arm; ``Y_of(contact)`` gives the node's coordinates."""
+        out = []
+        for s in self.slots:
+            p, R = s.arm.fk(self.q_of(s, q))
+            e = pose_error(p, R, *target(self.space, Y_of(s.contact)))
+            out += [e[r] for r in s.rows]
+        return ca.vertcat(*out)
+
+    def torques(self, q, dq, ddq, F_of):
+        """Stacked τ (259) of every arm; ``F_of(contact)`` gives its contact force (space coordinates)."""
+        return ca.vertcat(*[s.arm.torque(self.q_of(s, q), self.q_of(s, dq), self.q_of(s, ddq),
+                                         wrench(self.space, F_of(s.contact))) for s in self.slots])
+
+    def inequalities(self, q, dq, tau):
+        """(rows, labels, lower, upper) of the active limits."""
+        rows, lab, lo, hi = [], [], [], []
+        kinds = (("position", q), ("velocity", dq), ("torque", tau))
+        for kind, v in kinds:
+            if not getattr(self.limits, kind):
+                continue
+            for s in self.slots:
+                a = s.arm
+                for j, joint in enumerate(a.joint_names):
+                    k = s.offset + j
+                    if kind == "position":
+                        l, u = a.position_lower[j], a.position_upper[j]
+                        if not (np.isfinite(l) or np.isfinite(u)):
+                            continue
+                    else:
+                        lim = a.velocity_limit[j] if kind == "velocity" else a.effort_limit[j]
+                        if not _given(lim):
+                            continue
+                        l, u = -lim, lim
+                    rows.append(v[k])
+                    lab.append((f"{kind}_limit", f"arm={s.contact}, joint={joint}"))
+                    lo.append(l)
+                    hi.append(u)
+        return rows, lab, lo, hi
+
+    # ------------------------------------------------------------------ numeric
+    def guess(self, Y_nodes: dict) -> np.ndarray:
+        """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails)."""
+        from ..arms import inverse_kinematics
+
+        out = []
+        for s in self.slots:
+            Y = Y_nodes[s.contact]
+            M = Y.shape[0]
+            try:
+                ik = inverse_kinematics(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
+                                        np.zeros_like(Y), tol=1e-6)
+                out.append(ik.q.T)
+            except ModelError:
+                out.append(np.tile(s.arm.q_reference[:, None], (1, M)))
+        return np.vstack(out)
+
+    def columns(self, q, dq, ddq, F_of) -> tuple[dict, dict, dict]:
+        """Nominal columns (as :func:`ocp.arms.joint_columns`) from sampled joint polynomials (M, n_q)
+        and contact forces ``F_of(contact) -> (M, n)``; residuals recomputed independently:
+        ``closure.<arm>`` (pose error, m or rad, numeric FK) and ``torque_check.<arm>`` (RNEA + Jᵀ F)."""
+        cols, units, res = {}, {}, {}
+        for s in self.slots:
+            sl = slice(s.offset, s.offset + s.nq)
+            W = wrench_from_coords(self.space, F_of(s.contact))
+            tau = np.asarray(s.arm.torque.map(q.shape[0])(q[:, sl].T, dq[:, sl].T, ddq[:, sl].T, W.T)).T
+            c, u = joint_columns(s.arm, q[:, sl], dq[:, sl], ddq[:, sl], tau)
+            cols.update(c)
+            units.update(u)
+            res[f"torque_check.{s.contact}"] = float(np.abs(tau - joint_torques_transpose(
+                s.arm, q[:, sl], dq[:, sl], ddq[:, sl], W)).max())
+        return cols, units, res
+
+    def closure_residual(self, q: np.ndarray, Y_of) -> dict:
+        """Largest pose error per arm (m or rad) by numeric FK, all six rows checked where the space fixes them."""
+        out = {}
+        for s in self.slots:
+            sl = slice(s.offset, s.offset + s.nq)
+            M = q.shape[0]
+            p, R = s.arm.fk.map(M)(q[:, sl].T)
+            p = np.asarray(p).T
+            R = np.asarray(R).reshape(3, M, 3).transpose(1, 0, 2)
+            Y = Y_of(s.contact)
+            err = np.zeros(M)
+            for k in range(M):
+                pt, Rt = _np_target(self.space, Y[k])
+                dp = (p[k] - pt)[[r for r in range(3) if r in s.rows or self.space == "spatial"]]
+                E = R[k] @ Rt.T
+                w = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
+                ang = np.arctan2(np.linalg.norm(w), (np.trace(E) - 1) / 2) if self.space != "line" else 0.0
+                err[k] = max(np.abs(dp).max(), ang)
+            out[f"closure.{s.contact}"] = float(err.max())
+        return out
+
+
+def _np_target(space: str, Y):
+    if space == "line":
+        return np.array([0.0, 0.0, Y[0]]), np.eye(3)
+    if space == "planar":
+        c, s = np.cos(Y[2]), np.sin(Y[2])
+        return np.array([Y[0], 0.0, Y[1]]), np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
+    return np.asarray(Y[:3]), np_rotvec_to_matrix(Y[3:6])
