@@ -30,6 +30,11 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--solver", choices=("ipopt", "fatrop", "proxqp", "newton"))
     c.add_argument("--no-joints", action="store_true")
     c.add_argument("--verbose", action="store_true")
+    si = sub.add_parser("simulate", help="forward-simulate arms and object under the nominal torques of a result folder")
+    si.add_argument("spec")
+    si.add_argument("dir", help="a result folder written by `ocp solve` (with joints)")
+    si.add_argument("--kp", type=float, default=0.0, help="joint PD stiffness of the local stabilization (0: open loop)")
+    si.add_argument("--kd", type=float, default=0.0, help="joint PD damping of the local stabilization")
     v = sub.add_parser("validate", help="check a spec file")
     v.add_argument("spec")
     sub.add_parser("schema", help="print the JSON Schema of a spec")
@@ -91,6 +96,20 @@ def main(argv=None) -> int:
 
             for p in write_figures(read(args.dir), args.dir):
                 print(p)
+        elif args.command == "simulate":
+            from . import simulate as sim_mod
+            from .nominal import read
+            from .plots import write_simulation_figure
+            from .spec import load
+
+            spec, nom = load(args.spec), read(args.dir)
+            if nom.meta.spec_hash and nom.meta.spec_hash != spec.hash:
+                raise SpecError("<file>", f"{args.dir} was computed from another spec (hash {nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
+            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd)
+            sim_mod.write(sim, spec, args.dir, args.kp, args.kd)
+            write_simulation_figure(nom, sim, args.dir)
+            for k, v in sim.deviation.items():
+                print(f"  max |{k} − nominal|: {v:.3g}")
         elif args.command == "solve":
             nom = _run(args.spec, args.method, Path(args.out), not args.no_joints, not args.no_plots, _options(args))
             return 0 if nom.meta.status.ok else 1

@@ -218,6 +218,48 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
     return fig
 
 
+def plot_simulation(nom: Nominal, sim, ax=None):
+    """Deviation of a forward simulation (:class:`ocp.simulate.Simulation`) from the nominal.
+
+    One panel per arm (joint deviations q − q_nom, rad or m) and one for the object's pose.
+    """
+    from matplotlib.figure import Figure
+
+    arms = list(sim.q)
+    own = ax is None
+    if own:
+        fig = Figure(figsize=(9.0, 2.2 * (len(arms) + 1)), layout="constrained")
+        axes = np.asarray(fig.subplots(len(arms) + 1, 1, sharex=True)).reshape(-1)
+    else:
+        axes = np.asarray(ax).reshape(-1)
+        fig = axes[0].figure
+    for a_, arm in zip(axes, arms):
+        cols = nom.names(f"q.{arm}.")
+        for j, c in enumerate(cols):
+            a_.plot(sim.t, sim.q[arm][:, j] - nom[c], lw=1.2, label=c.split(".", 2)[2])
+        a_.set_ylabel(f"{arm}: q − q_nom")
+        a_.legend(fontsize=8, loc="best")
+    obj = nom.nodes[-1]
+    for k, c in enumerate(nom.coords):
+        axes[len(arms)].plot(sim.t, sim.Y[obj][:, k] - nom[f"Y.{obj}.{c}"], lw=1.2, label=c)
+    axes[len(arms)].set_ylabel(f"{obj}: Y − Y_nom")
+    axes[len(arms)].legend(fontsize=8, loc="best")
+    axes[-1].set_xlabel("t [s]")
+    for a_ in axes:
+        mark_phases(a_, nom.phases, names=a_ is axes[0])
+        a_.grid(True, lw=0.4, alpha=0.6)
+        a_.margins(x=0)
+        a_.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
+    if own:
+        how = "locally stabilized" if sim.stabilized else "open loop"
+        fig.suptitle(f"Forward simulation under the nominal torques ({how}) — deviation from the {nom.meta.method} nominal", fontsize=11)
+    return fig
+
+
+def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike) -> Path:
+    return _save(plot_simulation(nom, sim), Path(out_dir) / "simulation.png")
+
+
 def _save(fig, path: Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)

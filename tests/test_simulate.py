@@ -1,0 +1,63 @@
+"""Forward simulation of arms + elastic network under the nominal torques (realizability)."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from closed_forms import MODELS
+from ocp.simulate import simulate
+from ocp.solve import solve
+from ocp.spec import load
+
+
+@pytest.fixture(scope="module")
+def planar():
+    spec = load(MODELS / "planar_two_arm.yaml")
+    return spec, solve(spec, method="book")
+
+
+def test_book_gripping_is_reproduced_open_loop():
+    """Until the first kink of the force profile (T_ks = 1 s) the nominal is realizable exactly."""
+    spec = load(MODELS / "book_linear.yaml")
+    nom = solve(spec, method="book")
+    sim = simulate(spec, nom)
+    mask = nom.t <= 1.0
+    for node in ("arm1", "arm2", "object"):
+        assert np.abs(sim.Y[node] - nom.block("Y", node))[mask].max() < 1e-8
+    # after it, the contacts' velocities jump (massless, undamped: Ẏ follows Ḟ): open loop drifts
+    assert sim.deviation["Y.arm1"] > 1e-5
+
+
+def test_planar_open_loop_then_stabilized(planar):
+    spec, nom = planar
+    open_loop = simulate(spec, nom)
+    early = nom.t <= 0.5
+    assert np.abs(open_loop.Y["object"] - nom.block("Y", "object"))[early].max() < 1e-8
+    # gravity makes the free arms unstable: without feedback small errors grow
+    assert open_loop.deviation["Y.object"] > 1e-4
+    stab = simulate(spec, nom, kp=2000.0, kd=100.0)
+    assert max(stab.deviation.values()) < 1e-6
+
+
+def test_stabilization_pulls_a_perturbed_start_back(planar):
+    spec, nom = planar
+    sim = simulate(spec, nom, kp=2000.0, kd=100.0, q_offset={"arm1": [0.01, 0.0, 0.0]})
+    q = np.column_stack([nom[c] for c in nom.names("q.arm1.")])
+    err = np.abs(sim.q["arm1"] - q).max(axis=1)
+    assert err[0] == pytest.approx(0.01, abs=1e-12)
+    assert err[-1] < 1e-4
+
+
+def test_cli_simulate_writes_files(tmp_path):
+    out = tmp_path / "p"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True)  # noqa: E731
+    assert run("solve", MODELS / "planar_two_arm.yaml", "--out", out, "--no-plots").returncode == 0
+    r = run("simulate", MODELS / "planar_two_arm.yaml", out, "--kp", "2000", "--kd", "100")
+    assert r.returncode == 0, r.stderr
+    info = json.loads((out / "simulation.json").read_text())
+    assert info["stabilized"] and max(info["max_deviation"].values()) < 1e-6
+    assert (out / "simulation.png").is_file() and (out / "simulation.csv").is_file()
+    r = run("simulate", MODELS / "book_linear.yaml", out)
+    assert r.returncode == 2 and "another spec" in r.stderr
