@@ -244,12 +244,15 @@ def solve(spec: Spec, model=None, **overrides) -> Nominal:
     r.timings["residuals"] = time.perf_counter() - tic
     nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
     if status not in (Status.SOLVED, Status.ACCEPTABLE):
-        names = ", ".join(f"{n} ({v:.3g})" for n, v in (worst_phys or worst_nlp))
+        def fmt(rows):
+            return ", ".join(f"{n} ({v:.3g})" for n, v in rows)
+
+        # the limits that make it infeasible first: the solver may have moved the violation elsewhere
         ineq = _worst_inequalities(r, viol)
-        limits = f"; violated inequalities: {', '.join(f'{n} ({v:.3g})' for n, v in ineq)}" if ineq else ""
-        nlp = ", ".join(f"{n} ({v:.3g})" for n, v in worst_nlp)
+        limits = f"violated inequalities: {fmt(ineq)}; " if ineq else ""
+        phys = f"; worst Newton residuals: {fmt(worst_phys)}" if worst_phys else ""
         raise SolveError(f"collocation ({r.opts.solver}, {r.opts.mode}): {status.value}: {r.result.message}; "
-                         f"worst constraints: {names}{limits}; worst NLP rows: {nlp}", partial=nominal, status=status)
+                         f"{limits}worst constraints: {fmt(worst_nlp)}{phys}", partial=nominal, status=status)
     if nominal is None:
         raise SolveError("collocation: the sampled nominal is not finite", partial=None, status=Status.NAN)
     return nominal
