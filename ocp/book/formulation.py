@@ -83,7 +83,7 @@ def node_orders(model: ElasticModel) -> dict:
     return orders
 
 
-def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool, start_state=None) -> PhaseDAE:
+def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool) -> PhaseDAE:
     """Symbolic DAE of one phase.
 
     Parameters
@@ -145,7 +145,8 @@ def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool, 
         + [(nm, "ddY", 2) for nm in unknown if orders[nm] == 2]
     x = ca.vertcat(*[sym[nm][k] for nm, k, _ in x_parts]) if x_parts else ca.SX(0, 1)
     z = ca.vertcat(*[sym[nm][k] for nm, k, _ in z_parts])
-    xdot = ca.vertcat(*[sym[nm]["dY" if k == "Y" and o == 1 else ("dY" if k == "Y" else "ddY")] for nm, k, o in x_parts]) if x_parts else ca.SX(0, 1)
+    # ẋ: the rate of each state part (Y -> dY, dY -> ddY)
+    xdot = ca.vertcat(*[sym[nm]["dY" if k == "Y" else "ddY"] for nm, k, _ in x_parts]) if x_parts else ca.SX(0, 1)
     # quantities not in x or z (dY/ddY of order-0 nodes, ddY of order-1 nodes) must not enter g
     free = [sym[nm]["dY"] for nm in unknown if orders[nm] == 0] + [sym[nm]["ddY"] for nm in unknown if orders[nm] < 2]
     for f in free:

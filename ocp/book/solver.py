@@ -33,7 +33,7 @@ from ..trajectory import force_signals, grid, pose_signals
 from .formulation import build_phase, coordinated_forces, solve_rates, total_derivatives
 
 
-def _pack(dae, values: dict, kind_parts) -> np.ndarray:
+def _pack(values: dict, kind_parts) -> np.ndarray:
     return np.concatenate([values[nm][k] for nm, k, _ in kind_parts]) if kind_parts else np.zeros(0)
 
 
@@ -107,8 +107,8 @@ def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> d
 
 def _solve_phase(model, dae, tt: np.ndarray, state: dict):
     """x and z on the phase samples ``tt`` (shape (N, nx), (N, nz))."""
-    x0 = _pack(dae, state, dae.x_parts)
-    z0 = _pack(dae, state, dae.z_parts)
+    x0 = _pack(state, dae.x_parts)
+    z0 = _pack(state, dae.z_parts)
     if dae.nx == 0:
         rf = _newton(dae.g, dae.nz)
         Z = np.zeros((tt.size, dae.nz))
