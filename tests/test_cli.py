@@ -39,6 +39,8 @@ def test_failed_solve_exits_nonzero_and_leaves_nothing_complete(tmp_path):
     data = yaml.safe_load((MODELS / "spatial_three_arm.yaml").read_text())
     # a follower moment of 10 kN·m on a 250 N·m/rad connection: no static equilibrium within |δ| < π
     data["phases"][0]["forces"]["arm2"]["rx"] = 1.0e4
+    for c in data["contacts"]:  # written to tmp_path, where the URDFs are not
+        c.pop("arm")
     spec = tmp_path / "bad.yaml"
     spec.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
