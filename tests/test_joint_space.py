@@ -35,20 +35,16 @@ def book_data(dt: float, effort=None) -> dict:
     return data
 
 
-# The planar example (DESIGN 4b) held by two planar 3R arms: arm1's base at the origin, arm2's at
-# x = 1 m turned half a turn about z (and its tool offset too, so its node frame is again a
-# rotation about +y): both reach the contact poses with the elbows well bent (tests/test_arms.py).
-PLANAR_ARMS = {
-    "arm1": {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": [-1.9, 2.0, -0.1]},
-    "arm2": {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "base": {"xyz": [1.0, 0.0, 0.0], "rpy": [0.0, 0.0, np.pi]},
-             "tool_offset": {"rpy": [0.0, 0.0, np.pi]}, "q_guess": [-1.9, 2.0, -0.1]},
-}
+# The planar example (DESIGN 4b) held by its two planar 3R arms (models/planar_two_arm.yaml):
+# arm1's base at the origin, arm2's at x = 1 m turned half a turn about z (its tool offset too,
+# so its node frame is again a rotation about +y).
+PLANAR = yaml.safe_load((MODELS / "planar_two_arm.yaml").read_text())
+PLANAR_ARMS = {c["name"]: c["arm"] for c in PLANAR["contacts"]}
 
 
 def planar_data(dt: float, effort2=None) -> dict:
     data = yaml.safe_load((MODELS / "planar_two_arm.yaml").read_text())
     data["dt"] = dt
-    data["contacts"] = [{"name": nm, "arm": dict(arm)} for nm, arm in PLANAR_ARMS.items()]
     if effort2 is not None:
         data["contacts"][1]["arm"]["limits"] = {"effort": effort2}
     return data
@@ -110,7 +106,8 @@ def pin_node(arm: dict):
     model = pin.buildModelFromXML((MODELS / arm["urdf"]).read_text())
     base = pin.SE3(pin.rpy.rpyToMatrix(*arm.get("base", {}).get("rpy", [0, 0, 0])),
                    np.array(arm.get("base", {}).get("xyz", [0.0, 0.0, 0.0])))
-    tool = pin.SE3(pin.rpy.rpyToMatrix(*arm.get("tool_offset", {}).get("rpy", [0, 0, 0])), np.zeros(3))
+    tool = pin.SE3(pin.rpy.rpyToMatrix(*arm.get("tool_offset", {}).get("rpy", [0, 0, 0])),
+                   np.array(arm.get("tool_offset", {}).get("xyz", [0.0, 0.0, 0.0])))
     model.gravity.linear = base.rotation.T @ np.array([0.0, 0.0, -G])
     return model, model.createData(), base, tool, model.getFrameId(arm["frame"])
 
@@ -131,7 +128,8 @@ def test_planar_joint_space_matches_numeric_pinocchio(planar):
             np.testing.assert_allclose(oMn.translation[[0, 2]], Y[k, :2], atol=1e-8, rtol=0)
             np.testing.assert_allclose(oMn.rotation, [[c, 0, s], [0, 1, 0], [-s, 0, c]], atol=1e-8, rtol=0)
             Jf = pin.computeFrameJacobian(model, data, q[k], fid, pin.LOCAL_WORLD_ALIGNED)
-            J = np.vstack([base.rotation @ Jf[:3], base.rotation @ Jf[3:]])  # tool offset: rotation only
+            r = data.oMf[fid].rotation @ tool.translation  # node origin seen from the tool frame origin
+            J = np.vstack([base.rotation @ (Jf[:3] - pin.skew(r) @ Jf[3:]), base.rotation @ Jf[3:]])
             W = np.array([F[k, 0], 0.0, F[k, 1], 0.0, F[k, 2], 0.0])
             expected = pin.rnea(model, data, q[k], dq[k], ddq[k]) + J.T @ W
             np.testing.assert_allclose(tau[k], expected, atol=1e-6, rtol=0)
@@ -197,7 +195,7 @@ def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
 def test_coordinated_forces_in_feasibility_mode_agree_with_book():
     """Stage-1 follower forces as functions of the NLP's end-of-gripping state (spatial example)."""
     spec = parse(yaml.safe_load((MODELS / "spatial_three_arm.yaml").read_text()), MODELS)
-    book = pipeline.solve(spec, method="book")
+    book = pipeline.solve(spec, method="book", joints=False)
     nom = solve(spec, intervals=150)
     assert nom.meta.status is Status.SOLVED
     m = away(nom)

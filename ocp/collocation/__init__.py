@@ -5,11 +5,14 @@ Public API
 - :func:`solve` ``(spec, model=None, **overrides) -> Nominal``: method "collocation", sampled on
   the spec's output grid; ``overrides`` are fields of the spec's ``collocation:`` options
   (:class:`~ocp.collocation.options.CollocationSpec`: scheme, degree, intervals, mode, solver,
-  tol, max_iter, objective, bounds, free_phases, verbose, solver_options).
+  tol, max_iter, objective, bounds, free_phases, joint_space, limits, verbose, solver_options).
+  With ``joint_space=True`` the arms' joints are NLP unknowns (:mod:`.joints`) and the nominal's
+  q/dq/ddq/tau columns come from the NLP solution.
 - :func:`run`: the same, returning the :class:`~ocp.collocation.method.Run` (transcription, raw
   solution, objective) before the status check, for benchmarks and extensions.
 - Building blocks: :mod:`.coefficients`, :mod:`.blocks`, :mod:`.transcription` (model-free),
-  :mod:`.problem` (the spec's DAE), :mod:`.solvers`, :mod:`.result`, :mod:`.method`.
+  :mod:`.problem` (the spec's DAE), :mod:`.joints` (the arms in joint space), :mod:`.solvers`,
+  :mod:`.result`, :mod:`.method`.
 
 ``ocp.spec`` imports :mod:`.options` from here, so this package imports its heavy parts lazily.
 """

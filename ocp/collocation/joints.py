@@ -179,10 +179,29 @@ class JointSpace:
             try:
                 ik = inverse_kinematics(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
                                         np.zeros_like(Y), tol=1e-6)
-                out.append(ik.q.T)
+                out.append(self._into_limits(s.arm, ik.q).T)
             except ModelError:
                 out.append(np.tile(s.arm.q_reference[:, None], (1, M)))
         return np.vstack(out)
+
+    def _into_limits(self, arm: Arm, q: np.ndarray) -> np.ndarray:
+        """Revolute joints shifted by whole turns (one per joint, the same at every sample, so FK and
+        smoothness are unchanged) to violate the position limits the least, if they enter the NLP."""
+        if not self.limits.position:
+            return q
+        q = q.copy()
+        for j in range(arm.nq):
+            lo, hi = arm.position_lower[j], arm.position_upper[j]
+            if arm.prismatic[j] or not (np.isfinite(lo) or np.isfinite(hi)):
+                continue
+
+            def violation(k, j=j, lo=lo, hi=hi):
+                v = q[:, j] + 2 * np.pi * k
+                return float(np.sum(np.maximum(lo - v, 0) + np.maximum(v - hi, 0))), abs(k)
+
+            best = min(range(-3, 4), key=violation)
+            q[:, j] += 2 * np.pi * best
+        return q
 
     def columns(self, q, dq, ddq, F_of) -> tuple[dict, dict, dict]:
         """Nominal columns (as :func:`ocp.arms.joint_columns`) from sampled joint polynomials (M, n_q)

@@ -173,6 +173,8 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
         from scipy.sparse import csc_matrix
         from scipy.sparse.linalg import spsolve
 
+        if eq.size != x.size:
+            return []
         for _ in range(20):  # Newton on the equations alone (square in feasibility mode)
             gv, J = g(x)
             gv = np.asarray(gv).ravel()
@@ -181,6 +183,8 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
             Js = csc_matrix(J.sparse() if hasattr(J, "sparse") else np.asarray(J))[eq]
             x = x + spsolve(Js, -gv[eq])
         gv = np.asarray(g(x)[0]).ravel()
+        if not np.max(np.abs(gv[eq])) < 1e3 * r.opts.tol:  # Newton did not converge: no diagnosis
+            return []
         v = np.where(ineq, np.maximum(np.maximum(C.lb - gv, gv - C.ub), 0.0), 0.0)
     except Exception:  # noqa: BLE001 (a diagnostic only: never mask the solver's failure)
         return []
