@@ -7,13 +7,17 @@ space: spatial
 gravity: 9.81
 object: {name: object, mass: 6.0, inertia: [0.05, 0.08, 0.10], pose: [0.5, 0.0, 0.5, 0.0, 0.0, 0.0]}
 contacts:
-  # three UR5s on 0.2 m pedestals, 0.4 m radially outside their contacts, tools facing the object
+  # three UR5s on 0.3 m pedestals, 0.6 m out from the object along their contact directions,
+  # tools pointing at the object; every joint stays inside its URDF limits along the nominal
   - name: arm1
-    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [1.05, 0.0, 0.2], rpy: [0.0, 0.0, 3.141592653589793]}, tool_offset: {rpy: [1.1071487177940904, 1.5707963267948963, -2.0344439357957027]}, q_guess: [-0.3507, -1.4472, 2.3402, -4.0347, -1.2201, 1.5708]}
+    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [1.1, 0.0, 0.3], rpy: [0.0, 0.0, 0.0]},
+          tool_offset: {rpy: [0.0, 1.5707963267948966, 0.0]}, q_guess: [2.84, -1.09, 2.26, 1.98, -1.27, -1.57]}
   - name: arm2
-    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [0.225, 0.47631397208144133, 0.2], rpy: [0.0, 0.0, 5.235987755982988]}, tool_offset: {rpy: [-1.5707963267948966, -0.5235987755982981, 1.5707963267948966]}, q_guess: [-0.3507, -1.4472, 2.3402, -4.0347, -1.2201, 1.5708]}
+    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [0.2, 0.5196152422706632, 0.3], rpy: [0.0, 0.0, 2.0943951023931953]},
+          tool_offset: {rpy: [-1.5707963267948966, -0.5235987755982989, -1.5707963267948966]}, q_guess: [2.84, -1.09, 2.26, 1.98, -1.27, -1.57]}
   - name: arm3
-    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [0.225, -0.47631397208144116, 0.2], rpy: [0.0, 0.0, 7.330382858376184]}, tool_offset: {rpy: [1.5707963267948966, -0.5235987755982991, -1.5707963267948966]}, q_guess: [-0.3507, -1.4472, 2.3402, -4.0347, -1.2201, 1.5708]}
+    arm: {urdf: urdf/ur5.urdf, frame: contact, base: {xyz: [0.2, -0.5196152422706632, 0.3], rpy: [0.0, 0.0, 4.1887902047863905]},
+          tool_offset: {rpy: [1.5707963267948966, -0.5235987755982989, 1.5707963267948966]}, q_guess: [2.84, -1.09, 2.26, 1.98, -1.27, -1.57]}
 leader: arm1
 elastic:
   kind: connections

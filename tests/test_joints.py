@@ -90,3 +90,18 @@ def test_torques_match_numeric_rnea_plus_jacobian_transpose(name):
             J = pin.computeFrameJacobian(model, data, Q[k], fid, pin.LOCAL_WORLD_ALIGNED)
             tau += J.T @ np.r_[Rb.T @ f, Rb.T @ mom]
             assert np.abs(tau - T[k]).max() < 1e-6, (contact, nom.t[k])
+
+
+@pytest.mark.parametrize("name", ["book_linear", "planar_two_arm", "spatial_three_arm"])
+def test_shipped_examples_stay_inside_the_urdf_limits(name):
+    """The shipped nominals are executable: joints and torques within the URDFs' own limits."""
+    spec = load(MODELS / f"{name}.yaml")
+    nom = solve(spec, method="book")
+    for contact in spec.contact_names:
+        model, *_ = _numeric_arm(spec, contact)
+        Q = np.column_stack([nom[c] for c in nom.names(f"q.{contact}.")])
+        dQ = np.column_stack([nom[c] for c in nom.names(f"dq.{contact}.")])
+        T = np.column_stack([nom[c] for c in nom.names(f"tau.{contact}.")])
+        assert np.all(Q >= model.lowerPositionLimit) and np.all(Q <= model.upperPositionLimit), contact
+        assert np.all(np.abs(dQ) <= model.velocityLimit), contact
+        assert np.all(np.abs(T) <= model.effortLimit), contact
