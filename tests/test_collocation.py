@@ -141,8 +141,10 @@ def test_book_undamped_closed_form_at_the_books_step():
 
 
 def test_book_damped_against_scipy_radau():
-    nom = solve(load(MODELS / "book_linear_damped.yaml"), intervals=2000)
-    assert nom.meta.status is Status.SOLVED
+    """The DESIGN §8 problem at the book's own step, N = 8000 over 4 s, default settings (where
+    IPOPT's default MUMPS permuting/scaling fails)."""
+    nom = solve(load(MODELS / "book_linear_damped.yaml"))
+    assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
     def rhs(t, y):
         Y2, dY2, ddY2 = (a[0] for a in book_object(np.array([t])))
