@@ -75,6 +75,10 @@ def _run(spec_path, method, out: Path, joints: bool, plots: bool, options: dict)
     print(f"{method}: {spec.name}: {status.value}; {len(nom.t)} samples; wrote {out}")
     for k, v in nom.meta.residuals.items():
         print(f"  residual {k}: {v:.3g}")
+    for msg in nom.meta.messages:
+        print(f"  note: {msg}")
+    if not status.ok:
+        print(f"ocp: {method} ended {status.value!r}, not 'solved' (see the notes above and {out / 'summary.json'})", file=sys.stderr)
     return nom
 
 
