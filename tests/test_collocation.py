@@ -140,10 +140,11 @@ def test_book_undamped_closed_form_at_the_books_step():
     assert set(nom.meta.timings) >= {"build", "solver_setup", "solve"}
 
 
-def test_book_damped_against_scipy_radau():
+@pytest.mark.parametrize("overrides", [{}, {"scheme": "legendre", "intervals": 2000}], ids=["radau-default", "legendre"])
+def test_book_damped_against_scipy_radau(overrides):
     """The DESIGN §8 problem at the book's own step, N = 8000 over 4 s, default settings (where
-    IPOPT's default MUMPS permuting/scaling fails)."""
-    nom = solve(load(MODELS / "book_linear_damped.yaml"))
+    IPOPT's default MUMPS permuting/scaling fails); and the Legendre (Gauss) scheme."""
+    nom = solve(load(MODELS / "book_linear_damped.yaml"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
     def rhs(t, y):
