@@ -30,8 +30,10 @@ demo: $(STAMP)
 test: $(STAMP)
 	cd tests && ../$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
 
+# Only the bench extra's requirements (read from pyproject.toml like the build requirements above):
+# the package itself is installed by $(STAMP), so `make bench` never re-installs or rebuilds it.
 bench: $(STAMP)
-	$(VPY) -m pip install -q ".[bench]" --no-build-isolation
+	$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['project']['optional-dependencies']['bench']))" | tr -d "'")
 	$(VPY) benchmarks/run.py
 
 clean:

@@ -41,6 +41,8 @@ def _spec(c):
     if "generated" in c:
         kind, m = c["generated"]
         return SP.generated(kind, m)
+    if c.get("on_mesh"):  # output grid = the mesh (dt = T/N)
+        return SP.on_mesh(c["spec"], c["N"])
     return SP.load(c["spec"])
 
 
@@ -96,6 +98,8 @@ def collocation(c, spec, N=None):
             out["diff_book"] = float(max(np.max(np.abs(ref[k] - nom[k])) for k in ref.names() if k.startswith("Y.")))
         if c.get("keep"):
             out["sample"] = {k: nom[k][:: max(1, nom.t.size // 400)].tolist() for k in c["keep"]}
+        if c.get("keep_prefix"):  # every column with these prefixes, on the whole output grid
+            out["columns"] = {k: nom[k].tolist() for p in c["keep_prefix"] for k in nom.names(p)}
     return out
 
 
@@ -153,7 +157,7 @@ def main(case: dict) -> dict:
         if case["kind"] == "book":
             fn(case, spec)
         else:
-            fn({**case, "keep": None, "compare_book": False}, spec, N=40)
+            fn({**case, "keep": None, "keep_prefix": None, "compare_book": False}, spec, N=case.get("warmup_N", 40))
     base = _rss_mb()
     runs = [fn(case, spec) for _ in range(case.get("repeats", 1))]
     return {"case": case, "runs": runs, "rss_base_mb": base, "rss_peak_mb": _peak_mb()}

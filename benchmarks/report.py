@@ -160,6 +160,7 @@ def markdown(data: dict) -> str:
     L += accuracy(data)
     L += rockit(data)
     L += floor(data)
+    L += joint_space(data)
     L += solvers(data)
     L += horizon(data)
     L += arms(data)
@@ -223,7 +224,9 @@ def targets(data) -> list[str]:
                      f"{f_s(t_book)}; no mesh reaches it: best N = {best['case']['N']}, {f_e(med(best, 'err_pos'))} m in "
                      f"{f_s(med(best, 'total'))} | **missed** (accuracy) |")
     # 4. fatrop
-    L.append(f"| fatrop ≥ {T_FATROP}× faster than ipopt on the joint-space spatial example | " + _fatrop_target(data))
+    L.append(f"| fatrop ≥ {T_FATROP}× faster than ipopt on the joint-space spatial example (build + set-up + solve) | "
+             + _fatrop_target(data))
+    L += _lbfgs_row(data)
     # 5. linear growth
     for solver in ("ipopt", "newton", "fatrop", "proxqp"):
         rs = sorted([r for r in data["results"] if r["case"]["group"] == "horizon" and r["case"].get("solver") == solver
@@ -236,35 +239,113 @@ def targets(data) -> list[str]:
     return L + [""]
 
 
+def _js(data, N, solver, variant=None):
+    """The joint-space spatial case at N (variant None = the plain solver, 'lbfgs' = limited-memory IPOPT)."""
+    return find(data, group="joint_space", solver=solver, N=N, variant=variant)
+
+
+def _col_diff(a, b, prefix):
+    """max |a − b| over the columns starting with ``prefix`` on the output grid (first repeats), or None."""
+    ca_, cb = (first_run(r, "columns") for r in (a, b))
+    if not ca_ or not cb:
+        return None
+    keys = [k for k in ca_ if k.startswith(prefix) and k in cb]
+    if not keys:
+        return None
+    import numpy as np
+
+    return float(max(np.max(np.abs(np.asarray(ca_[k]) - np.asarray(cb[k]))) for k in keys))
+
+
+def _js_Ns(data):
+    return sorted({r["case"]["N"] for r in data["results"] if r["case"]["group"] == "joint_space"})
+
+
 def _fatrop_target(data) -> str:
-    js = [r for r in data["results"] if r["case"]["group"] == "joint_space"]
-    head = ("not measured: the joint-space mode exists, but no spatial spec with arms ships (spatial_three_arm has "
-            "none), so there is no joint-space spatial example" if not js else "")
-    out = []
-    for group in ("joint_space", "spatial", "joint_space_planar"):
-        Ns = sorted({r["case"]["N"] for r in data["results"] if r["case"]["group"] == group})
-        for N in Ns:
+    Ns = _js_Ns(data)
+    main, ok = [], None
+    for N in Ns:
+        ip, fa = _js(data, N, "ipopt"), _js(data, N, "fatrop")
+        a, b = ours_total(ip), ours_total(fa)
+        if a and b:
+            dq, dY = _col_diff(ip, fa, "q."), _col_diff(ip, fa, "Y.")
+            main.append(f"N = {N}: ipopt/fatrop = {a / b:.2f}× with set-up ({f_s(a)} vs {f_s(b)}), "
+                        f"{med(ip, 'solve') / med(fa, 'solve'):.2f}× solve only; solutions agree to max |Δq| = "
+                        f"{f_e(dq)} rad, max |ΔY| = {f_e(dY)} m/rad")
+        else:
+            main.append(f"N = {N}: ipopt {status(ip)}, fatrop {status(fa)}")
+    if Ns:
+        N = max(Ns)
+        a, b = ours_total(_js(data, N, "ipopt")), ours_total(_js(data, N, "fatrop"))
+        ok = bool(a and b and a / b >= T_FATROP)
+    subs = []
+    for group in ("spatial", "joint_space_planar"):
+        for N in sorted({r["case"]["N"] for r in data["results"] if r["case"]["group"] == group}):
             ip, fa = find(data, group=group, solver="ipopt", N=N), find(data, group=group, solver="fatrop", N=N)
             a, b = ours_total(ip), ours_total(fa)
-            sa, sb = med(ip, "solve"), med(fa, "solve")
             if a and b:
-                out.append(f"{group} N = {N}: ipopt/fatrop = {a / b:.2f}× with set-up ({f_s(a)} vs {f_s(b)}), "
-                           f"{sa / sb:.2f}× solve only")
-    ok = None
-    if js:
-        N = max(r["case"]["N"] for r in js)
-        a, b = ours_total(find(data, group="joint_space", solver="ipopt", N=N)), ours_total(find(data, group="joint_space", solver="fatrop", N=N))
-        ok = bool(a and b and a / b >= T_FATROP)
-    else:
-        sp = [r for r in data["results"] if r["case"]["group"] == "spatial"]
-        if sp:
-            N = max(r["case"]["N"] for r in sp)
-            a, b = ours_total(find(data, group="spatial", solver="ipopt", N=N)), ours_total(find(data, group="spatial", solver="fatrop", N=N))
-            ok = bool(a and b and a / b >= T_FATROP)
-    txt = "; ".join(x for x in ([head] if head else []) + (["instead, `spatial_three_arm` (optimal mode, node space) "
-                                                             "and the planar example held by two 3R arms (joint space, "
-                                                             "feasibility): " + "; ".join(out)] if out and head else out))
-    return f"{txt} | {'not measured (joint space); spatial: ' if head else ''}{verdict(ok)} |"
+                subs.append(f"{group} N = {N}: {a / b:.2f}× with set-up ({f_s(a)} vs {f_s(b)}), "
+                            f"{med(ip, 'solve') / med(fa, 'solve'):.2f}× solve only")
+    head = (f"`spatial_three_arm` (three UR5s), joint space, feasibility, output grid = mesh (met when ipopt/fatrop "
+            f"≥ {T_FATROP} at the largest N): " + "; ".join(main)
+            if main else "not measured: no joint-space spatial case in this run")
+    tail = ("; substitute measurements (not the target's case; `spatial` = spatial_three_arm in optimal mode, node "
+            "space; `joint_space_planar` = the planar example held by two 3R arms, feasibility): ipopt/fatrop " +
+            "; ".join(subs)) if subs else ""
+    return f"{head}{tail} | {verdict(ok)} |"
+
+
+def _lbfgs_row(data) -> list[str]:
+    parts = []
+    for N in _js_Ns(data):
+        ex, lb, fa = _js(data, N, "ipopt"), _js(data, N, "ipopt", "lbfgs"), _js(data, N, "fatrop")
+        a, b, c = ours_total(ex), ours_total(lb), ours_total(fa)
+        if a and b:
+            parts.append(f"N = {N}: {f_s(b)} (build {f_s(med(lb, 'build'))}, set-up {f_s(med(lb, 'setup'))}, solve "
+                         f"{f_s(med(lb, 'solve'))}) vs exact Hessian {f_s(a)}: {b / a:.2f}× IPOPT's time"
+                         + (f", ipopt(limited-memory)/fatrop = {b / c:.2f}× (fatrop {f_s(c)})" if c else "")
+                         + f"; max |Δq| vs exact = {f_e(_col_diff(ex, lb, 'q.'))} rad, max |ΔY| = {f_e(_col_diff(ex, lb, 'Y.'))} m/rad")
+        elif lb:
+            parts.append(f"N = {N}: {status(lb)}")
+    if not parts:
+        return []
+    return ["| (extra, not a target) IPOPT with `hessian_approximation: limited-memory` on the joint-space spatial "
+            "example, build + set-up + solve | " + "; ".join(parts) + " | – |"]
+
+
+def joint_space(data) -> list[str]:
+    Ns = _js_Ns(data)
+    if not Ns:
+        return []
+    L = ["## The joint-space spatial example (the fatrop target)\n",
+         "`models/spatial_three_arm.yaml` (three UR5 arms), `joint_space: true` (the 18 joint positions are NLP "
+         "unknowns, tied to the contact nodes by the closure; URDF position, velocity and effort limits as path "
+         "inequalities), feasibility mode (the motion phase's `forces: coordinated`), Radau IIA degree 3, tol 1e-8, "
+         "N mesh intervals over the 3 s with the spec's `dt` set to 3 s / N, so the output grid is the mesh "
+         "(`benchmarks/specs.py:on_mesh`).  *ipopt (limited-memory)* = `solver_options: "
+         "{ipopt.hessian_approximation: limited-memory}`.  The last two columns: max over the q.* (rad) and Y.* "
+         "(m, rad) columns on the output grid of |this solver's − exact-Hessian IPOPT's|.\n",
+         "| N | solver | r | build | set-up | solve | build + set-up + solve | ÷ ipopt's | iterations | peak RSS (MB) | max abs Δq vs ipopt | max abs ΔY vs ipopt | status |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for N in Ns:
+        ip = _js(data, N, "ipopt")
+        base = ours_total(ip)
+        for solver, variant, name in (("ipopt", None, "ipopt"), ("fatrop", None, "fatrop"),
+                                      ("ipopt", "lbfgs", "ipopt (limited-memory)")):
+            r = _js(data, N, solver, variant)
+            if r is None:
+                continue
+            if "runs" not in r:
+                L.append(f"| {N} | {name} | 0 | {status(r)} | | | | | | | | | |")
+                continue
+            tot = ours_total(r)
+            same = r is ip
+            L.append(f"| {N} | {name} | {n_rep(r)} | {f_s(med(r, 'build'))} | {f_s(med(r, 'setup'))} | "
+                     f"{f_s(med(r, 'solve'))} | {f_s(tot)} | {f_r(tot / base) if tot and base else '–'} | "
+                     f"{first_run(r, 'iterations') if first_run(r, 'iterations') is not None else '–'} | {f_mb(r)} | "
+                     f"{'–' if same else f_e(_col_diff(ip, r, 'q.'))} | {'–' if same else f_e(_col_diff(ip, r, 'Y.'))} | "
+                     f"{status(r)} |")
+    return L + [""]
 
 
 def accuracy(data) -> list[str]:
@@ -354,8 +435,9 @@ def _solver_rows(data, group, spec=None, **kw):
 
 def solvers(data) -> list[str]:
     L = ["## Solvers: ipopt, fatrop, proxqp (and our Newton/LU) on the same problems\n",
-         "Feasibility mode except the spatial example (its follower forces are `coordinated`, so it needs the optimal "
-         "mode; objective `coordination: 1e6, force_rate: 1e-2` as in the tests).  proxqp needs a linear-quadratic "
+         "Feasibility mode except the node-space spatial rows, which use the optimal mode (objective `coordination: "
+         "1e6, force_rate: 1e-2` as in the tests; the joint-space spatial example in feasibility mode has its own "
+         "section above).  proxqp needs a linear-quadratic "
          "problem (the line and planar feasibility problems are: the rotation is prescribed).\n",
          "| problem | N | solver | r | build | set-up | solve | build + set-up + solve | ÷ ipopt's | iterations | peak RSS (MB) | status |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|"]

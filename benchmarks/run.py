@@ -60,7 +60,17 @@ def plan(quick: bool) -> list[dict]:
         for s in ("ipopt", "fatrop"):
             add("spatial", "collocation", spec="spatial_three_arm", optimal=True, N=N, solver=s,
                 repeats=r2 if N <= 150 else 1, timeout=500)
-    if _has_joint_space():  # no spatial spec with arms ships: the planar one with two 3R arms instead
+    # the fatrop target's case: spatial_three_arm (three UR5s) in joint space, feasibility mode, the
+    # output grid on the mesh (dt = 3 s / N) so q and Y of the solvers are compared at the mesh points;
+    # plus IPOPT with a limited-memory Hessian on the same problem
+    JS = {"spec": "spatial_three_arm", "on_mesh": True, "warmup_N": 6, "keep_prefix": ["q.", "Y."], "timeout": 600}
+    for N in ((30,) if quick else (30, 60)):
+        r = r2 if N <= 30 else 1
+        for s in ("ipopt", "fatrop"):
+            add("joint_space", "collocation", N=N, solver=s, options={"joint_space": True}, repeats=r, **JS)
+        add("joint_space", "collocation", N=N, solver="ipopt", variant="lbfgs", repeats=r, **JS,
+            options={"joint_space": True, "solver_options": {"ipopt.hessian_approximation": "limited-memory"}})
+    if _has_joint_space():  # substitute: the planar example held by two 3R arms
         for N in ((30,) if quick else (60, 120)):
             for s in ("ipopt", "fatrop"):
                 add("joint_space_planar", "collocation", generated=["planar_joint", 2], N=N, solver=s,

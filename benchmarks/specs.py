@@ -22,6 +22,17 @@ def load(name: str):
     return _load(MODELS / f"{name}.yaml")
 
 
+def on_mesh(name: str, N: int):
+    """The shipped spec ``name`` with its output step set to T/N, so the output grid is the mesh of N
+    equal intervals (the joint-space spatial case: q and Y compared at the mesh points)."""
+    from ocp.spec import parse
+
+    d = _raw(name)
+    T = float(d["phases"][-1]["t_end"]) - float(d.get("t_start", 0.0))
+    d["dt"] = T / N
+    return parse(d, base_dir=MODELS, source=f"benchmarks/specs.py:on_mesh({name!r}, {N})")
+
+
 def _raw(name: str) -> dict:
     return yaml.safe_load((MODELS / f"{name}.yaml").read_text())
 
