@@ -223,9 +223,6 @@ def _arms(spec: Spec) -> None:
     arms = [(i, c) for i, c in enumerate(spec.contacts) if c.arm is not None]
     if not arms:
         return
-    try:
-        from .arms import check_arm_spec
-    except ImportError:  # the arms layer needs the compiled bridge; without it the solve fails later
-        return
+    from .arms import check_arm_spec  # needs the compiled bridge: an install without it fails here, loudly
     for i, c in arms:
         check_arm_spec(c.arm, spec.base_dir, f"contacts[{i}].arm", gravity=spec.gravity)
