@@ -35,6 +35,8 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("dir", help="a result folder written by `ocp solve` (with joints)")
     si.add_argument("--kp", type=float, default=0.0, help="joint PD stiffness of the local stabilization (0: open loop)")
     si.add_argument("--kd", type=float, default=0.0, help="joint PD damping of the local stabilization")
+    si.add_argument("--torque-points", type=int, default=None,
+                    help="apply torques joined linearly through K points per phase (2: the book's Step 6a) instead of the nominal ones")
     v = sub.add_parser("validate", help="check a spec file")
     v.add_argument("spec")
     sub.add_parser("schema", help="print the JSON Schema of a spec")
@@ -109,7 +111,7 @@ def main(argv=None) -> int:
             spec, nom = load(args.spec), read(args.dir)
             if nom.meta.spec_hash and nom.meta.spec_hash != spec.hash:
                 raise SpecError("<file>", f"{args.dir} was computed from another spec (hash {nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
-            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd)
+            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
             sim_mod.write(sim, spec, args.dir, args.kp, args.kd)
             write_simulation_figure(nom, sim, args.dir)
             for k, v in sim.deviation.items():

@@ -72,8 +72,30 @@ def _check(spec: Spec, nominal: Nominal) -> None:
             raise ModelError(f"simulate: the nominal has no torques for arm {c.name!r} (solve with joints)")
 
 
+def torque_profile(nominal: Nominal, tau: np.ndarray, points: int | None) -> np.ndarray:
+    """The driving torques the simulation applies, (N, n_tau).
+
+    ``points=None``: the nominal torques at every sample.  ``points=K``: per phase, the nominal
+    torques at K equally spaced instants (end points included) joined linearly — the book's
+    locally stabilized variants: K = 2 is Step 6a, τ(t) = (τ^s − τ^s_0)/(t_s − t_0)·(t − t_0) + τ^s_0;
+    larger K approximates the discrete torques of Step 11a by a time function.
+    """
+    if points is None:
+        return tau
+    if points < 2:
+        raise ValueError(f"torque points: expected at least 2 per phase (the end points), got {points}")
+    t, out = nominal.t, np.empty_like(tau)
+    for ph in nominal.phases:
+        sel = (t >= ph.t_start) & (t <= ph.t_end)
+        knots = np.unique(np.searchsorted(t, np.linspace(ph.t_start, ph.t_end, points)).clip(0, t.size - 1))
+        for j in range(tau.shape[1]):
+            out[sel, j] = np.interp(t[sel], t[knots], tau[knots, j])
+    return out
+
+
 def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
-             q_offset: dict | None = None, model: ElasticModel | None = None) -> Simulation:
+             q_offset: dict | None = None, torque_points: int | None = None,
+             model: ElasticModel | None = None) -> Simulation:
     """Simulate the arms and the object under the nominal torques.
 
     Parameters
@@ -84,6 +106,10 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         Include the connections' damping; default: as in the nominal (``spec.damping``).
     q_offset : dict arm -> array, optional
         Added to the arms' initial joint positions (to see the stabilization at work).
+    torque_points : int, optional
+        Apply the torque profile of :func:`torque_profile` instead of the nominal torques
+        (the book's Steps 4a–7a / 10a–12a); with feedback (kp, kd) this is the locally
+        stabilized system they simulate.
     """
     _check(spec, nominal)
     model = build(spec) if model is None else model
@@ -138,6 +164,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     step = ca.integrator("simulation_step", "cvodes", {"t": s_, "x": x, "p": par, "ode": h * xdot}, 0.0, 1.0, opts)
     series = {kind: np.column_stack([nominal[c.replace("tau.", f"{kind}.", 1)] for a in arms for c in nominal.names(f"tau.{a}.")])
               for kind in ("tau", "q", "dq")}
+    series["tau"] = torque_profile(nominal, series["tau"], torque_points)
     P = np.vstack([np.diff(t)[None, :]] + [np.vstack([series[k][:-1].T, series[k][1:].T]) for k in ("tau", "q", "dq")])
     q0 = series["q"][0].copy()
     k0 = 0

@@ -61,3 +61,23 @@ def test_cli_simulate_writes_files(tmp_path):
     assert (out / "simulation.png").is_file() and (out / "simulation.csv").is_file()
     r = run("simulate", MODELS / "book_linear.yaml", out)
     assert r.returncode == 2 and "another spec" in r.stderr
+
+
+def test_locally_stabilized_torque_profiles_converge_to_the_nominal(planar):
+    """Steps 4a–7a / 10a–12a: torques joined linearly through K points per phase, PD-stabilized.
+
+    Two points (Step 6a) already keep the system near the nominal; more points approach it.
+    """
+    from ocp.simulate import torque_profile
+
+    spec, nom = planar
+    cols = nom.names("tau.arm1.")
+    tau = np.column_stack([nom[c] for c in cols])
+    lin = torque_profile(nom, tau, 2)
+    k = int(np.argmin(np.abs(nom.t - 1.0)))  # end of gripping: the end points are kept exactly
+    assert np.allclose(lin[[0, k, -1]], tau[[0, k, -1]])
+    dev = {K: max(simulate(spec, nom, kp=2000.0, kd=100.0, torque_points=K).deviation.values()) for K in (2, 5, 40)}
+    assert dev[2] < 0.01  # rad / m: the linear profile is a fair approximation, stabilized
+    assert dev[40] < dev[5] < dev[2]
+    with pytest.raises(ValueError, match="at least 2"):
+        torque_profile(nom, tau, 1)
