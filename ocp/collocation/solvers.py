@@ -103,36 +103,34 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
     opts.update(extra)
+    # an exception inside IPOPT (e.g. a NaN in a callback) is NAN when it says so
+    return _nlpsol(tr, "ipopt", opts, lambda st: ipopt_status(st["return_status"]),
+                   lambda st: f"ipopt: {st['return_status']}",
+                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "")
+
+
+def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -> SolverResult:
+    """Set up and call ``nlpsol(plugin)``, timing set-up and solve apart; an exception becomes a result."""
     tic = time.perf_counter()
-    S = ca.nlpsol("collocation", "ipopt", tr.nlp, opts)
+    S = ca.nlpsol("collocation", plugin, tr.nlp, opts)
     setup = time.perf_counter() - tic
     tic = time.perf_counter()
     try:
         r = S(**tr.bounds)
-    except RuntimeError as err:  # an exception inside IPOPT (e.g. a NaN in a callback)
-        return SolverResult(np.full(tr.variables.size, np.nan), Status.NAN if "nan" in str(err).lower() else Status.FAILED,
-                            None, {"setup": setup, "solve": time.perf_counter() - tic}, str(err).splitlines()[-1])
+    except RuntimeError as err:
+        return SolverResult(np.full(tr.variables.size, np.nan), error_status(str(err)), None,
+                            {"setup": setup, "solve": time.perf_counter() - tic}, error_prefix + str(err).splitlines()[-1])
     st = S.stats()
-    return _finish(r["x"], ipopt_status(st["return_status"]), st.get("iter_count"),
-                   {"setup": setup, "solve": time.perf_counter() - tic}, f"ipopt: {st['return_status']}")
+    return _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
+                   describe(st))
 
 
 def _fatrop(tr, tol, max_iter, verbose, extra):
     fopts = {"tol": tol, "max_iter": max_iter, "print_level": 5 if verbose else 0}
     fopts.update({k.removeprefix("fatrop."): v for k, v in extra.items()})
     opts = {"structure_detection": "manual", **tr.structure, "fatrop": fopts, "print_time": bool(verbose)}
-    tic = time.perf_counter()
-    S = ca.nlpsol("collocation", "fatrop", tr.nlp, opts)
-    setup = time.perf_counter() - tic
-    tic = time.perf_counter()
-    try:
-        r = S(**tr.bounds)
-    except RuntimeError as err:
-        return SolverResult(np.full(tr.variables.size, np.nan), Status.FAILED, None,
-                            {"setup": setup, "solve": time.perf_counter() - tic}, "fatrop: " + str(err).splitlines()[-1])
-    st = S.stats()
-    return _finish(r["x"], unified_status(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
-                   f"fatrop: return status {st.get('return_status')}")
+    return _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
+                   lambda text: Status.FAILED, "fatrop: ")
 
 
 def _qp_data(tr):
