@@ -115,3 +115,21 @@ def np_rpy_to_matrix(rpy) -> np.ndarray:
     Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
     return Rz @ Ry @ Rx
+
+
+def np_left_jacobian(a) -> np.ndarray:
+    """Numeric twin of :func:`left_jacobian`: ω = J_l(a) ȧ, accurate at every angle.
+
+    (1 − cos θ)/θ² is taken as 2 sin²(θ/2)/θ² (no cancellation); (θ − sin θ)/θ³ by its Taylor
+    series below θ² = 0.1, where the next term is under 2e-15 of it.
+    """
+    a = np.asarray(a, dtype=float)
+    th2 = float(a @ a)
+    th = np.sqrt(th2)
+    A = skew(a)
+    b = 0.5 if th2 == 0 else 2 * np.sin(th / 2) ** 2 / th2
+    if th2 < 0.1:
+        c = 1 / 6 - th2 / 120 + th2**2 / 5040 - th2**3 / 362880 + th2**4 / 39916800
+    else:
+        c = (th - np.sin(th)) / (th2 * th)
+    return np.eye(3) + b * A + c * (A @ A)

@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation
 from ocp.rotations import (
     left_jacobian,
     matrix_to_rotvec,
+    np_left_jacobian,
     np_matrix_to_rotvec,
     np_planar_matrix,
     np_rotvec_to_matrix,
@@ -90,6 +91,21 @@ def test_left_jacobian_gives_world_angular_velocity(angle):
     Rdot = (sym_exp(a + h * adot) - sym_exp(a - h * adot)) / (2 * h)
     omega = vee(Rdot @ sym_exp(a).T)
     np.testing.assert_allclose(np.asarray(JL(a)) @ adot, omega, atol=1e-8)
+    np.testing.assert_allclose(np_left_jacobian(a) @ adot, omega, atol=1e-8)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-4, 0.3, 0.316, 0.317, 1.0, 3.0])
+def test_numeric_left_jacobian_is_the_closed_form(angle):
+    """I + (1 − cos θ)/θ² A + (θ − sin θ)/θ³ A², its coefficients summed as exact rational
+    series (Σ (−θ²)^k/(2k+2)!, Σ (−θ²)^k/(2k+3)!), across the Taylor switch at θ² = 0.1."""
+    from fractions import Fraction
+
+    a = angle * AXIS
+    A = skew(a)
+    th2 = sum(Fraction(float(x)) ** 2 for x in a)
+    b = float(sum((-th2) ** k / math.factorial(2 * k + 2) for k in range(40)))
+    c = float(sum((-th2) ** k / math.factorial(2 * k + 3) for k in range(40)))
+    np.testing.assert_allclose(np_left_jacobian(a), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=1e-15)
 
 
 def test_skew_vee_inverse():
