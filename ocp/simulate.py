@@ -19,11 +19,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from .arms import load_arm
+from .arms import forward_kinematics, load_arm
 from .elastic import ElasticModel, build
 from .errors import ModelError, SolveError
 from .nominal import Nominal
-from .rotations import left_jacobian, matrix_to_rotvec
+from .space import Space
 from .spec import Spec
 
 
@@ -47,17 +47,6 @@ class Simulation:
             for k, c in enumerate(spec.coords):
                 cols[f"sim.Y.{node}.{c}"] = Y[:, k]
         return cols
-
-
-def _node_coords(space: str, p, R):
-    if space == "line":
-        return p[2]
-    if space == "planar":
-        return ca.vertcat(p[0], p[2], ca.atan2(R[0, 2], R[0, 0]))
-    return ca.vertcat(p, matrix_to_rotvec(R))
-
-
-_ROWS = {"line": [2], "planar": [0, 2, 4], "spatial": [0, 1, 2, 3, 4, 5]}
 
 
 def _check(spec: Spec, nominal: Nominal) -> None:
@@ -114,7 +103,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     _check(spec, nominal)
     model = build(spec) if model is None else model
     damping = spec.damping if damping is None else damping
-    space, n = spec.space, spec.n
+    space, n = Space.of(spec.space), spec.n
     arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
             for i, c in enumerate(spec.contacts)}
     t = nominal.t
@@ -126,8 +115,8 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     for name in model.names[:-1]:
         arm = arms[name]
         p, R = arm.fk(qs[name])
-        Yn.append(_node_coords(space, p, R))
-        nun.append((arm.jacobian(qs[name]) @ dqs[name])[_ROWS[space]])
+        Yn.append(space.pose_of_frame(p, R))
+        nun.append(space.reduce6(arm.jacobian(qs[name]) @ dqs[name]))
     Y = ca.vertcat(*Yn, Y0)
     nu = ca.vertcat(*nun, V0)
     zeros = ca.DM.zeros(n)
@@ -142,7 +131,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     W0 = ca.substitute(ca.jacobian(Fi, dnu)[:, sl0.start:sl0.stop], dnu, zero_acc)
     b0 = ca.substitute(Fi, dnu, zero_acc)
     dV0 = ca.solve(W0, -F[sl0] + model.G[sl0] - b0)
-    dY0 = V0 if space != "spatial" else ca.vertcat(V0[:3], ca.solve(left_jacobian(Y0[3:]), V0[3:]))
+    dY0 = space.rates(Y0, V0)
     # one output interval [t_k, t_k+1] at a time: the nominal inputs vary linearly across it
     nq_all = sum(arm.nq for arm in arms.values())
     s_, h = ca.SX.sym("s"), ca.SX.sym("h")
@@ -153,9 +142,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         sl = slice(k0, k0 + arm.nq)
         k0 += arm.nq
         tau = lerp["tau"][sl] + kp * (lerp["q"][sl] - qs[name]) + kd * (lerp["dq"][sl] - dqs[name])
-        W = ca.SX.zeros(6)
-        for k, row in enumerate(_ROWS[space]):
-            W[row] = F[model.slice(name)][k]
+        W = space.embed6(F[model.slice(name)])
         rhs.append(arm.forward_dynamics(qs[name], dqs[name], tau, W))
     x = ca.vertcat(*[qs[a] for a in arms], *[dqs[a] for a in arms], Y0, V0)
     xdot = ca.vertcat(*[dqs[a] for a in arms], *rhs, dY0, dV0)
@@ -188,9 +175,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         out_dq[a] = X[:, k:k + arm.nq]
         k += arm.nq
     Yobj = X[:, k:k + n]
-    node_fn = ca.Function("nodes", [x], [ca.vertcat(*Yn)])
-    Ynodes = np.asarray(node_fn.map(t.size)(X.T)).T
-    Ysim = {name: Ynodes[:, model.slice(name)] for name in model.names[:-1]}
+    Ysim = {name: forward_kinematics(arms[name], space, out_q[name]) for name in model.names[:-1]}
     Ysim[spec.object.name] = Yobj
     dev = {}
     for a in arms:

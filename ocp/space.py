@@ -32,9 +32,12 @@ import numpy as np
 
 from . import rotations as rot
 
-__all__ = ["Space", "SPACES", "COORDS", "POSITION_DIM", "ROTATION_DIM", "UNITS"]
+__all__ = ["Space", "SPACES", "COORDS", "POSITION_DIM", "ROTATION_DIM", "UNITS", "FRAME_ROWS"]
 
 _CASADI = (ca.SX, ca.MX, ca.DM)
+
+# Names of the rows of a 6-D frame quantity (v; ω) or (force; moment), world axes.
+FRAME_ROWS = ("x", "y", "z", "rx", "ry", "rz")
 
 # Unit of a column kind, (translational coordinate, rotational coordinate).
 UNITS: Mapping[str, tuple[str, str]] = MappingProxyType({

@@ -22,39 +22,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..arms import Arm, joint_columns, joint_torques_transpose, load_arm, wrench_from_coords
+from ..arms import Arm, inverse_kinematics, joint_columns, joint_torques_transpose, load_arm, wrench_from_coords
 from ..errors import ModelError
-from ..rotations import np_rotvec_to_matrix, rotvec_to_matrix
-
-# rows of (position error; rotation error) a space constrains, in its coordinates' order
-_ROWS = {"line": (2,), "planar": (0, 2, 4), "spatial": (0, 1, 2, 3, 4, 5)}
-_OUT_OF_PLANE = (3, 5)  # rotation about world x and z: a non-planar arm must be kept in-plane
-
-
-def target(space: str, Y):
-    """Node pose coordinates → (p (3,), R (3, 3)), symbolic; unconstrained parts 0 / identity."""
-    if space == "line":
-        return ca.vertcat(0, 0, Y[0]), ca.DM.eye(3)
-    if space == "planar":
-        c, s = ca.cos(Y[2]), ca.sin(Y[2])
-        return ca.vertcat(Y[0], 0, Y[1]), ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
-    return Y[:3], rotvec_to_matrix(Y[3:6])
-
-
-def pose_error(p, R, p_t, R_t):
-    """(position error m; 2 tan(φ/2) u) of a pose against a target, 6 rows (symbolic)."""
-    E = R @ R_t.T
-    skew = ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
-    return ca.vertcat(p - p_t, 2 * skew / (1 + ca.trace(E)))
-
-
-def wrench(space: str, F):
-    """Contact force in the space's coordinates → world wrench (force; moment), symbolic."""
-    if space == "line":
-        return ca.vertcat(0, 0, F[0], 0, 0, 0)
-    if space == "planar":
-        return ca.vertcat(F[0], 0, F[1], 0, F[2], 0)
-    return F
+from ..space import FRAME_ROWS, Space
 
 
 def _given(x) -> np.ndarray:
@@ -80,19 +50,19 @@ class JointSpace:
     """The arms of a spec inside the collocation (see the module docstring)."""
 
     def __init__(self, spec, opts):
-        self.spec, self.space = spec, spec.space
+        self.spec, self.space = spec, Space.of(spec.space)
         self.limits = opts.limits
         slots, offset = [], 0
         for i, c in enumerate(spec.contacts):
             if c.arm is None:
                 continue
             arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
-            rows = _ROWS[self.space]
-            if self.space == "planar" and not self._stays_in_plane(arm):
-                rows = rows + _OUT_OF_PLANE
+            rows = self.space.task_rows
+            if self.space.fixed_rows and not self._stays_in_space(arm, self.space):
+                rows = self.space.constrained_rows
             if arm.nq < len(rows):
                 raise ModelError(f"contacts[{i}].arm: arm {c.name!r} has {arm.nq} joints, but its closure (258) in "
-                                 f"{self.space!r} has {len(rows)} rows: it cannot follow the contact")
+                                 f"{self.space.name!r} has {len(rows)} rows: it cannot follow the contact")
             if arm.nq > len(rows) and opts.mode == "feasibility":
                 raise ModelError(f"contacts[{i}].arm: arm {c.name!r} is redundant ({arm.nq} joints, {len(rows)} closure "
                                  "rows): joint_space in feasibility mode needs as many joints as rows; use mode: optimal "
@@ -105,12 +75,15 @@ class JointSpace:
         self.n_q = offset
 
     @staticmethod
-    def _stays_in_plane(arm: Arm) -> bool:
+    def _stays_in_space(arm: Arm, space: Space) -> bool:
+        """Whether the arm's node frame never moves along the 6-D rows outside the space's task
+        rows (planar: y, and the rotations about x and z), at random configurations."""
+        off = [r for r in range(6) if r not in space.task_rows]
         rng = np.random.default_rng(0)
         for _ in range(5):
             q = rng.uniform(-np.pi, np.pi, arm.nq)
             J = np.asarray(arm.jacobian(q))
-            if np.max(np.abs(J[list(_OUT_OF_PLANE)])) > 1e-12 or np.max(np.abs(J[1])) > 1e-12:
+            if np.max(np.abs(J[off])) > 1e-12:
                 return False
         return True
 
@@ -120,8 +93,7 @@ class JointSpace:
         return tuple(f"q.{s.contact}.{j}" for s in self.slots for j in s.arm.joint_names)
 
     def closure_labels(self, family: str = "closure"):
-        names = ("x", "y", "z", "rx", "ry", "rz")
-        return [(family, f"arm={s.contact}, coord={names[r]}") for s in self.slots for r in s.rows]
+        return [(family, f"arm={s.contact}, coord={FRAME_ROWS[r]}") for s in self.slots for r in s.rows]
 
     # ------------------------------------------------------------------ expressions
     def q_of(self, slot: ArmSlot, q):
@@ -132,14 +104,14 @@ class JointSpace:
         out = []
         for s in self.slots:
             p, R = s.arm.fk(self.q_of(s, q))
-            e = pose_error(p, R, *target(self.space, Y_of(s.contact)))
+            e = self.space.pose_error(p, R, Y_of(s.contact))
             out += [e[r] for r in s.rows]
         return ca.vertcat(*out)
 
     def torques(self, q, dq, ddq, F_of):
         """Stacked τ (259) of every arm; ``F_of(contact)`` gives its contact force (space coordinates)."""
         return ca.vertcat(*[s.arm.torque(self.q_of(s, q), self.q_of(s, dq), self.q_of(s, ddq),
-                                         wrench(self.space, F_of(s.contact))) for s in self.slots])
+                                         self.space.embed6(F_of(s.contact))) for s in self.slots])
 
     def inequalities(self, q, dq, tau):
         """(rows, labels, lower, upper) of the active limits."""
@@ -170,8 +142,6 @@ class JointSpace:
     # ------------------------------------------------------------------ numeric
     def guess(self, Y_nodes: dict) -> np.ndarray:
         """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails)."""
-        from ..arms import inverse_kinematics
-
         out = []
         for s in self.slots:
             Y = Y_nodes[s.contact]
@@ -231,20 +201,8 @@ class JointSpace:
             Y = Y_of(s.contact)
             err = np.zeros(M)
             for k in range(M):
-                pt, Rt = _np_target(self.space, Y[k])
-                dp = (p[k] - pt)[[r for r in range(3) if r in s.rows or self.space == "spatial"]]
-                E = R[k] @ Rt.T
-                w = 0.5 * np.array([E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]])
-                ang = np.arctan2(np.linalg.norm(w), (np.trace(E) - 1) / 2) if self.space != "line" else 0.0
-                err[k] = max(np.abs(dp).max(), ang)
+                dp, angle = self.space.pose_distance(p[k], R[k], Y[k])
+                err[k] = max(np.abs(dp).max(), angle)
             out[f"closure.{s.contact}"] = float(err.max())
         return out
 
-
-def _np_target(space: str, Y):
-    if space == "line":
-        return np.array([0.0, 0.0, Y[0]]), np.eye(3)
-    if space == "planar":
-        c, s = np.cos(Y[2]), np.sin(Y[2])
-        return np.array([Y[0], 0.0, Y[1]]), np.array([[c, 0, s], [0, 1, 0], [-s, 0, c]])
-    return np.asarray(Y[:3]), np_rotvec_to_matrix(Y[3:6])

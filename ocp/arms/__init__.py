@@ -1,0 +1,24 @@
+"""Manipulators from URDF: the arm model and limits, inverse kinematics (258), torques (259).
+
+- :mod:`ocp.arms.model`: :class:`Arm` (URDF, limits, node-frame CasADi functions through the
+  compiled bridge), :func:`load_arm`, :func:`check_arm_spec`;
+- :mod:`ocp.arms.ik`: :func:`inverse_kinematics`, :func:`forward_kinematics`;
+- :mod:`ocp.arms.torques`: :func:`joint_torques` and the independent route
+  :func:`joint_torques_transpose`, :func:`wrench_from_coords`;
+- :mod:`ocp.arms.pipeline`: the nominal's joint columns of every arm of a spec.
+
+What depends on the space (task rows, node pose ↔ frame, the pose error) is the
+:class:`ocp.space.Space`'s.  Conventions: world frame, gravity along -z; contact forces ``F``
+are the world wrench (force, then moment, at the node origin) that the contact applies to the
+elastic network, and the tool receives -F.
+"""
+from .ik import IKResult, forward_kinematics, inverse_kinematics
+from .model import Arm, check_arm_spec, load_arm
+from .pipeline import joint_columns, joint_nominal_columns
+from .torques import joint_torques, joint_torques_transpose, wrench_from_coords
+
+__all__ = [
+    "Arm", "IKResult", "check_arm_spec", "load_arm", "forward_kinematics", "inverse_kinematics",
+    "joint_torques", "joint_torques_transpose", "wrench_from_coords", "joint_columns",
+    "joint_nominal_columns",
+]
