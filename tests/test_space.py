@@ -298,3 +298,110 @@ def test_pose_error_against_pinocchio_log():
         pos, ang = S.pose_distance(p_t + dp, dR @ R_t, Y)
         np.testing.assert_allclose(pos, dp[[r for r in S.task_rows if r < 3]], atol=1e-14)
         assert ang == pytest.approx(0.0 if name == "line" else phi, abs=1e-13)
+
+
+# ---------------------------------------------------------------- node poses of the elastic model
+
+def pose_from_T(space: Space, T) -> np.ndarray:
+    """Node pose of a 4×4 frame (independent: scipy for the rotation vector)."""
+    p, R = T[:3, 3], T[:3, :3]
+    if space.name == "line":
+        return p[2:3]
+    if space.name == "planar":
+        return np.array([p[0], p[2], math.atan2(R[0, 2], R[0, 0])])
+    return np.r_[p, Rotation.from_matrix(R).as_rotvec()]
+
+
+def local_frame(space: Space, local) -> np.ndarray:
+    """4×4 of an offset ρ with orientation φ (in the space's coordinates)."""
+    return homogeneous(*world_frame(space, local))
+
+
+@pytest.mark.parametrize("name", list(SPACES))
+def test_compose_and_deformation_against_homogeneous_transforms(name):
+    S = SPACES[name]
+    for _ in range(10):
+        Y0, local, Y = random_pose(S), random_pose(S), random_pose(S)
+        local = local * 0.5
+        rho, phi = local[:S.position_dim], local[S.position_dim:]
+        T0 = homogeneous(*world_frame(S, Y0))
+        if name == "planar":  # angles add exactly (no wrap to (−π, π])
+            ref = np.r_[pose_from_T(S, T0 @ local_frame(S, local))[:2], Y0[2] + phi[0]]
+        else:
+            ref = pose_from_T(S, T0 @ local_frame(S, local))
+        np.testing.assert_allclose(S.compose(Y0, local), ref, atol=1e-12)
+        np.testing.assert_allclose(sym(S.compose, Y0, local), ref, atol=1e-12)
+        # δ: the node's pose in the frame of Y0, minus (ρ, φ); zero at the composed pose
+        np.testing.assert_allclose(S.deformation(S.split(Y0), S.split(S.compose(Y0, local)), rho, phi), 0, atol=1e-12)
+        rel = np.linalg.inv(T0) @ homogeneous(*world_frame(S, Y))
+        if name == "line":
+            expected = rel[2:3, 3] - rho
+        elif name == "planar":
+            expected = np.r_[rel[[0, 2], 3] - rho, Y[2] - Y0[2] - phi[0]]
+        else:
+            Phi = Rotation.from_rotvec(phi)
+            expected = np.r_[rel[:3, 3] - rho, (Phi.inv() * Rotation.from_matrix(rel[:3, :3])).as_rotvec()]
+        np.testing.assert_allclose(S.deformation(S.split(Y0), S.split(Y), rho, phi), expected, atol=1e-12)
+        sym_d = sym(lambda a, b: S.deformation(S.split(a), S.split(b), rho, phi), Y0, Y)
+        np.testing.assert_allclose(sym_d, expected.squeeze(), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(SPACES))
+def test_displacement_undoes_the_reference_motion(name):
+    """(237): the node frame carried back by T(Ps) T(P)⁻¹, then its increment from Yu."""
+    S = SPACES[name]
+    for _ in range(10):
+        Y, P, Ps, Yu = (random_pose(S) for _ in range(4))
+        back = homogeneous(*world_frame(S, Ps)) @ np.linalg.inv(homogeneous(*world_frame(S, P)))
+        T = back @ homogeneous(*world_frame(S, Y))
+        Tu = homogeneous(*world_frame(S, Yu))
+        if name == "line":
+            expected = T[2:3, 3] - Yu
+        elif name == "planar":
+            expected = np.r_[T[[0, 2], 3] - Yu[:2], Y[2] - (P[2] - Ps[2]) - Yu[2]]
+        else:
+            dR = Rotation.from_matrix(T[:3, :3] @ Tu[:3, :3].T).as_rotvec()
+            expected = np.r_[T[:3, 3] - Yu[:3], dR]
+        np.testing.assert_allclose(S.displacement(S.split(Y), P, Ps, Yu), expected, atol=1e-12)
+        got = sym(lambda y, a, b: S.displacement(S.split(y), a, b, Yu), Y, P, Ps)
+        np.testing.assert_allclose(got, expected.squeeze(), atol=1e-12)
+
+
+@pytest.mark.parametrize("name", list(SPACES))
+def test_perturb_is_the_twist_increment_to_first_order(name):
+    """The perturbed node differs from the node moved by the twist increment (transport of the
+    node by a rotation about its own origin, then a translation) by O(|ε|²) only."""
+    S = SPACES[name]
+    Y = random_pose(S)
+    for h in (1e-3, 1e-4):
+        eps = h * RNG.normal(size=S.n)
+        p, o = S.perturb(S.split(Y), eps)
+        exact = S.moved(Y, eps)  # positions add, the rotation increment applied in the world
+        p_e, o_e = S.split(exact)
+        err = np.abs(np.asarray(p) - np.asarray(p_e)).max()
+        if o is not None:
+            err = max(err, np.abs(np.asarray(S.matrix(o)) - np.asarray(S.matrix(o_e))).max())
+            np.testing.assert_allclose(np.asarray(S.matrix(S.split(Y)[1])), np.asarray(S.rotation(Y)).squeeze(), atol=1e-15)
+        assert err <= 2 * h**2 * 10
+
+
+def test_mass_matrix_and_inertial_wrench_against_euler_equations():
+    m, Ib = 2.5, np.array([[0.3, 0.01, 0.0], [0.01, 0.5, 0.02], [0.0, 0.02, 0.4]])
+    S = SPACES["spatial"]
+    R = Rotation.from_rotvec([0.3, -0.2, 0.9]).as_matrix()
+    nu, dnu = RNG.normal(size=6), RNG.normal(size=6)
+    W = np.asarray(ca.DM(S.mass_matrix(m, Ib, ca.DM(R))))
+    Iw = R @ Ib @ R.T
+    np.testing.assert_allclose(W, np.block([[m * np.eye(3), np.zeros((3, 3))], [np.zeros((3, 3)), Iw]]), atol=1e-15)
+    f = S.inertial_wrench(W, nu, dnu)
+    np.testing.assert_allclose(f, np.r_[m * dnu[:3], Iw @ dnu[3:] + np.cross(nu[3:], Iw @ nu[3:])], atol=1e-14)
+    np.testing.assert_allclose(sym(S.inertial_wrench, W, nu, dnu), f, atol=1e-14)
+    # a massless node has no gyroscopic term, also symbolically (no ω × 0ω left in the graph)
+    W0 = S.mass_matrix(0.0, np.zeros((3, 3)), ca.SX.sym("R", 3, 3))
+    w = ca.SX.sym("nu", 6)
+    assert ca.SX(S.inertial_wrench(W0, w, ca.SX.sym("dnu", 6))).is_zero()
+    P = SPACES["planar"]
+    Wp = np.asarray(ca.DM(P.mass_matrix(m, 0.7, None)))
+    np.testing.assert_array_equal(Wp, np.diag([m, m, 0.7]))
+    np.testing.assert_allclose(P.inertial_wrench(Wp, nu[:3], dnu[:3]), [m * dnu[0], m * dnu[1], 0.7 * dnu[2]])
+    assert float(ca.DM(SPACES["line"].mass_matrix(m, None, None))) == m
