@@ -342,3 +342,25 @@ def test_first_sample_from_a_far_guess_stays_within_half_a_turn_of_the_guess():
     ik = inverse_kinematics(arm, "spatial", [0.0], target, np.zeros((1, 6)), np.zeros((1, 6)))
     assert ik.residual < 1e-9
     assert np.all(np.abs(ik.q[0] - q_guess) <= np.pi + 1e-12)
+
+
+def test_a_space_object_and_its_name_give_the_same_kinematics(ur5):
+    """``space`` may be a name or a :class:`~ocp.space.Space`; an unknown name is a ValueError."""
+    from scipy.spatial.transform import Rotation
+
+    from ocp.space import Space
+
+    rng = np.random.default_rng(11)
+    q = UR5_Q0 + 0.2 * rng.normal(size=(20, 6))
+    Y = forward_kinematics(ur5, Space.of("spatial"), q)
+    np.testing.assert_array_equal(Y, forward_kinematics(ur5, "spatial", q))
+    for k in range(0, 20, 5):  # independent: numeric Pinocchio pose, scipy rotation vector
+        oMn = pin_node(UR5, q[k])[2]
+        np.testing.assert_allclose(Y[k, :3], oMn.translation, atol=1e-12)
+        np.testing.assert_allclose(Y[k, 3:], Rotation.from_matrix(oMn.rotation).as_rotvec(), atol=1e-10)
+    zero = np.zeros_like(Y[:3])
+    a = inverse_kinematics(ur5, Space.of("spatial"), np.arange(3.0), Y[:3], zero, zero)
+    b = inverse_kinematics(ur5, "spatial", np.arange(3.0), Y[:3], zero, zero)
+    np.testing.assert_array_equal(a.q, b.q)
+    with pytest.raises(ValueError, match="space: expected one of"):
+        forward_kinematics(ur5, "curved", q)
