@@ -94,8 +94,8 @@ def test_left_jacobian_gives_world_angular_velocity(angle):
     np.testing.assert_allclose(np_left_jacobian(a) @ adot, omega, atol=1e-8)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-4, 0.3, 0.316, 0.317, 1.0, 3.0])
-def test_numeric_left_jacobian_is_the_closed_form(angle):
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-7, 1e-4, 0.3, 0.316, 0.317, 1.0, 3.0])
+def test_left_jacobian_is_the_closed_form(angle):
     """I + (1 − cos θ)/θ² A + (θ − sin θ)/θ³ A², its coefficients summed as exact rational
     series (Σ (−θ²)^k/(2k+2)!, Σ (−θ²)^k/(2k+3)!), across the Taylor switch at θ² = 0.1."""
     from fractions import Fraction
@@ -106,6 +106,11 @@ def test_numeric_left_jacobian_is_the_closed_form(angle):
     b = float(sum((-th2) ** k / math.factorial(2 * k + 2) for k in range(40)))
     c = float(sum((-th2) ** k / math.factorial(2 * k + 3) for k in range(40)))
     np.testing.assert_allclose(np_left_jacobian(a), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=1e-15)
+    # The symbolic one computes (1 − cos θ)/θ², which cancels between its Taylor switch
+    # (θ² = 1e-16) and θ ~ 1e-3: its error there is bounded by ~2 eps/θ (4e-9 at θ = 1e-8).
+    # Kept as it is: the spatial collocation nominal moves by ~1e-9 when it is rewritten.
+    bound = 1e-15 if angle == 0 or angle**2 < 1e-16 else max(1e-15, 4 * np.finfo(float).eps / angle)
+    np.testing.assert_allclose(np.asarray(JL(a)), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=bound)
 
 
 def test_skew_vee_inverse():
