@@ -1,48 +1,151 @@
-"""``ocp solve / compare / validate / schema / plot``.
+"""``ocp solve / compare / simulate / validate / schema / plot``.
 
-Exit codes: 0 success; 1 a method failed or ended other than "solved" (the status and the worst
-violations are printed, ``FAILED.json`` is written); 2 a bad spec or bad arguments.
+Every command that writes (solve, compare, simulate, plot) builds its result in a private
+folder beside the target and swaps it in whole (:mod:`ocp.runfolder`): the folder holds one
+complete run, whose ``summary.json`` (``comparison.json`` for compare) lists every file with
+its SHA-256, or a failed run (``FAILED.json``, with ``nominal.partial.csv`` when there is a
+partial result), never a mix of two runs.
+
+Exit codes:
+
+- 0: success;
+- 1: a method failed or ended other than "solved" ("acceptable", infeasible, iteration limit,
+  NaN): the status and the worst violations are printed and the run is recorded as a failure
+  (``FAILED.json``); also an unexpected error or lack of memory (one line, nothing written);
+- 2: a bad spec, bad arguments or an unusable output folder (an existing file, unwritable,
+  a folder of other files, a result folder whose files don't match its manifest);
+- 3: another run is writing the same output folder (it is named: pid, command, start time);
+- 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM: nothing written, the folder as it was.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
+from . import runfolder
 from .errors import ModelError, OcpError, SolveError, SpecError
+
+SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default; leaves out "(default: None)" of optional values."""
+
+    def _get_help_string(self, action):
+        if action.default is None or action.default is argparse.SUPPRESS:
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _solver_option(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE (e.g. ipopt.max_iter=200), got {text!r}")
+    for kind in (int, float):
+        try:
+            return key.strip(), kind(value)
+        except ValueError:
+            pass
+    return key.strip(), value
+
+
+def _budget(text: str) -> str:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of GB, got {text!r}")
+    return text
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ocp", description="Nominals of multi-arm robots gripping an elastic object")
-    sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("solve", help="compute the nominal of a spec and write CSV/NPZ/JSON and plots")
-    s.add_argument("spec")
-    s.add_argument("--method", choices=("book", "collocation"), default="book")
-    s.add_argument("--out", required=True, help="output folder")
-    s.add_argument("--solver", choices=("ipopt", "fatrop", "proxqp", "newton"), help="collocation solver (overrides the spec)")
-    s.add_argument("--no-plots", action="store_true")
-    s.add_argument("--no-joints", action="store_true", help="skip inverse kinematics and torques")
-    s.add_argument("--verbose", action="store_true", help="show solver progress")
-    c = sub.add_parser("compare", help="solve with both methods and write a difference table and overlay plots")
-    c.add_argument("spec")
-    c.add_argument("--out", required=True)
-    c.add_argument("--solver", choices=("ipopt", "fatrop", "proxqp", "newton"))
-    c.add_argument("--no-joints", action="store_true")
-    c.add_argument("--verbose", action="store_true")
-    si = sub.add_parser("simulate", help="forward-simulate arms and object under the nominal torques of a result folder")
-    si.add_argument("spec")
-    si.add_argument("dir", help="a result folder written by `ocp solve` (with joints)")
-    si.add_argument("--kp", type=float, default=0.0, help="joint PD stiffness of the local stabilization (0: open loop)")
-    si.add_argument("--kd", type=float, default=0.0, help="joint PD damping of the local stabilization")
-    si.add_argument("--torque-points", type=int, default=None,
-                    help="apply torques joined linearly through K points per phase (2: the book's Step 6a) instead of the nominal ones")
-    v = sub.add_parser("validate", help="check a spec file")
-    v.add_argument("spec")
-    sub.add_parser("schema", help="print the JSON Schema of a spec")
-    pl = sub.add_parser("plot", help="(re)draw the figures of a result folder")
-    pl.add_argument("dir")
+    p = argparse.ArgumentParser(prog="ocp", formatter_class=_Formatter,
+                                description="Nominals of multi-arm robots gripping an elastic object",
+                                epilog="exit codes: 0 ok; 1 failed or not 'solved'; 2 bad spec, arguments "
+                                "or output folder; 3 output folder in use; 130/143 interrupted")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name, help_):
+        return sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter)
+
+    def spec_arg(parser):
+        parser.add_argument("spec", help="the spec file (YAML), see docs/spec.md")
+
+    def budget_arg(parser):
+        parser.add_argument("--memory-budget", type=_budget, metavar="GB",
+                            help="memory budget of the size check at load, in GB (sets "
+                            "OCP_MEMORY_BUDGET_GB; default: the spec layer's)")
+
+    def solver_args(parser):
+        parser.add_argument("--solver", choices=SOLVERS,
+                            help="collocation solver (default: the spec's collocation.solver)")
+        parser.add_argument("--solver-option", type=_solver_option, action="append", default=[],
+                            metavar="KEY=VALUE", help="a solver option merged into the spec's "
+                            "collocation.solver_options and checked like it (repeatable; e.g. "
+                            "ipopt.max_iter=200) (default: none)")
+        parser.add_argument("--no-joints", action="store_true",
+                            help="skip inverse kinematics and torques")
+        parser.add_argument("--verbose", action="store_true", help="show the solver's iteration log")
+
+    s = add("solve", "compute the nominal of a spec and write CSV/NPZ/JSON and plots")
+    spec_arg(s)
+    s.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    s.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder, replaced whole by this run (required)")
+    solver_args(s)
+    s.add_argument("--no-plots", action="store_true", help="write no figures")
+    budget_arg(s)
+    c = add("compare", "solve with both methods and write a difference table and overlay plots")
+    spec_arg(c)
+    c.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder (book/, collocation/, comparison.*), replaced whole (required)")
+    solver_args(c)
+    budget_arg(c)
+    si = add("simulate", "forward-simulate arms and object under the nominal torques of a result folder")
+    spec_arg(si)
+    si.add_argument("dir", help="a result folder written by `ocp solve` (with joints); the "
+                    "simulation files are added to it")
+    si.add_argument("--kp", type=float, default=0.0,
+                    help="joint PD stiffness, N·m/rad (revolute) or N/m (prismatic); 0: open loop")
+    si.add_argument("--kd", type=float, default=0.0,
+                    help="joint PD damping, N·m·s/rad (revolute) or N·s/m (prismatic)")
+    si.add_argument("--torque-points", type=int, default=None, metavar="K",
+                    help="apply torques joined linearly through K points per phase (2: the book's "
+                    "Step 6a) (default: the nominal torques at every sample)")
+    si.add_argument("--tolerance", type=float, default=1e-3,
+                    help="largest deviation from the nominal (m or rad) the verdict accepts")
+    budget_arg(si)
+    v = add("validate", "check a spec file")
+    spec_arg(v)
+    budget_arg(v)
+    add("schema", "print the JSON Schema of a spec")
+    pl = add("plot", "(re)draw the figures of a result folder")
+    pl.add_argument("dir", help="a result folder written by `ocp solve`")
     return p
+
+
+def _load(args):
+    """The spec, with ``--memory-budget`` in force and ``--solver-option`` merged and checked."""
+    from .spec import load, parse
+
+    if getattr(args, "memory_budget", None):
+        os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
+    spec = load(args.spec)
+    extra = dict(getattr(args, "solver_option", None) or ())
+    if not extra:
+        return spec
+    data = spec.model_dump(mode="json", exclude_unset=True, by_alias=True)
+    section = data.setdefault("collocation", {})
+    section["solver_options"] = {**section.get("solver_options", {}), **extra}
+    try:
+        return parse(data, spec.base_dir, getattr(spec, "_source", ""))
+    except SpecError as err:
+        given = " ".join(f"{k}={v}" for k, v in extra.items())
+        raise SpecError("--solver-option", f"{given}: {err}") from None
 
 
 def _options(args) -> dict:
@@ -54,95 +157,177 @@ def _options(args) -> dict:
     return opts
 
 
-def _run(spec_path, method, out: Path, joints: bool, plots: bool, options: dict):
+def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, options: dict):
+    """Solve and write the result into ``folder`` (a private run folder, sealed here).
+
+    Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
+    other than "solved": then ``FAILED.json`` (and the partial result) is what ``folder`` holds.
+    """
     from . import nominal as nominal_io
     from .solve import solve
-    from .spec import load
 
-    spec = load(spec_path)
     try:
         nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
     except (SolveError, ModelError) as err:
-        nominal_io.write_failure(out, err, getattr(err, "partial", None))
-        raise
-    except Exception as err:  # a library bug or a numerical back-end failure: still record it
-        nominal_io.write_failure(out, err, None)
-        raise SolveError(f"{method}: unexpected {type(err).__name__}: {err}") from err
-    nominal_io.write(nom, out)
+        runfolder.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
+        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None))
+        runfolder.seal(folder, "FAILED.json")
+        return None, err
+    runfolder.check_interrupted()
+    if not nom.meta.status.ok:
+        err = SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'",
+                         partial=nom, status=nom.meta.status)
+        nominal_io.write_failure_files(folder, err, nom)
+        runfolder.seal(folder, "FAILED.json")
+        return nom, err
+    nominal_io.write_files(nom, folder)
     if plots:
         from .plots import write_figures
 
-        write_figures(nom, out)
-    status = nom.meta.status
-    print(f"{method}: {spec.name}: {status.value}; {len(nom.t)} samples; wrote {out}")
-    for k, v in nom.meta.residuals.items():
-        print(f"  residual {k}: {v:.3g}")
-    for msg in nom.meta.messages:
-        print(f"  note: {msg}")
-    if not status.ok:
-        print(f"ocp: {method} ended {status.value!r}, not 'solved' (see the notes above and {out / 'summary.json'})", file=sys.stderr)
-    return nom
+        write_figures(nom, folder)
+    runfolder.seal(folder, "summary.json")
+    return nom, None
+
+
+def _print_solved(nom, method: str, spec, where: Path) -> None:
+    from .report import solve_lines
+
+    print("\n".join(solve_lines(nom, method, spec.name, where)))
+
+
+def _failed(err: SolveError | ModelError, method: str, spec, where: Path, nom=None) -> None:
+    """Print a failure: the partial result's residuals and notes, then one line on stderr."""
+    if nom is not None:
+        _print_solved(nom, method, spec, where)
+    status = getattr(err, "status", None)
+    print(f"ocp: {method} failed{f' ({status.value})' if status is not None else ''}: {err} "
+          f"(recorded in {where / 'FAILED.json'})", file=sys.stderr)
+
+
+def _solve(args) -> int:
+    spec = _load(args)
+    with runfolder.Run(args.out) as run:
+        nom, err = _solve_into(run.dir, spec, args.method, not args.no_joints, not args.no_plots,
+                               _options(args))
+        out = run.commit("FAILED.json" if err else "summary.json")
+    if err:
+        _failed(err, args.method, spec, out, nom)
+        return 1
+    _print_solved(nom, args.method, spec, out)
+    return 0
+
+
+def _compare(args) -> int:
+    from . import compare as compare_mod
+    from .nominal import write_failure_files
+    from .plots import write_comparison_figures
+
+    spec = _load(args)
+    joints = not args.no_joints
+    with runfolder.Run(args.out) as run:
+        a, ea = _solve_into(run.dir / "book", spec, "book", joints, True, {})
+        b, eb = _solve_into(run.dir / "collocation", spec, "collocation", joints, True, _options(args))
+        if ea or eb:
+            which = [f"{m}: {e}" for m, e in (("book", ea), ("collocation", eb)) if e]
+            write_failure_files(run.dir, SolveError("; ".join(which),
+                                                    status=getattr(ea or eb, "status", None)))
+            out = run.commit("FAILED.json")
+        else:
+            cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
+                                       labels=("book", "collocation"))
+            compare_mod.write(cmp_, run.dir)
+            write_comparison_figures(a, b, run.dir)
+            out = run.commit("comparison.json")
+    for method, nom, err in (("book", a, ea), ("collocation", b, eb)):
+        if err:
+            _failed(err, method, spec, out / method, nom)
+        else:
+            _print_solved(nom, method, spec, out / method)
+    if ea or eb:
+        return 1
+    print(cmp_.to_markdown())
+    return 0
+
+
+def _simulate(args) -> int:
+    from . import simulate as sim_mod
+    from .nominal import read
+    from .plots import write_simulation_figure
+    from .report import simulate_header, simulate_lines, simulation_mode
+
+    spec = _load(args)
+    nom = read(args.dir)
+    if nom.meta.spec_hash and nom.meta.spec_hash != spec.hash:
+        raise SpecError("<file>", f"{args.dir} was computed from another spec (hash "
+                        f"{nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
+    print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
+    with runfolder.Run(args.dir, update=True) as run:
+        sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+        runfolder.check_interrupted()
+        paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
+        png = write_simulation_figure(nom, sim, run.dir,
+                                      simulation_mode(args.kp, args.kd, args.torque_points))
+        out = run.commit("summary.json")
+    files = [out / p.name for p in (paths["csv"], paths["json"], png)]
+    print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    return 0
+
+
+def _plot(args) -> int:
+    from .nominal import read
+    from .plots import write_figures
+
+    nom = read(args.dir)  # names a failed run or a file that does not match the manifest
+    with runfolder.Run(args.dir, update=True) as run:
+        names = [p.name for p in write_figures(nom, run.dir)]
+        out = run.commit("summary.json")
+    for name in names:
+        print(out / name)
+    return 0
+
+
+def _dispatch(args) -> int:
+    if args.command == "schema":
+        from .spec import json_schema
+
+        print(json.dumps(json_schema(), indent=2))
+    elif args.command == "validate":
+        spec = _load(args)
+        print(f"{args.spec}: valid ({spec.space}, {len(spec.contacts)} contacts, "
+              f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
+    else:
+        return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot}[args.command](args)
+    return 0
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     try:
-        if args.command == "schema":
-            from .spec import json_schema
-
-            print(json.dumps(json_schema(), indent=2))
-        elif args.command == "validate":
-            from .spec import load
-
-            spec = load(args.spec)
-            print(f"{args.spec}: valid ({spec.space}, {len(spec.contacts)} contacts, {len(spec.phases)} phases, hash {spec.hash[:12]})")
-        elif args.command == "plot":
-            from .nominal import read
-            from .plots import write_figures
-
-            for p in write_figures(read(args.dir), args.dir):
-                print(p)
-        elif args.command == "simulate":
-            from . import simulate as sim_mod
-            from .nominal import read
-            from .plots import write_simulation_figure
-            from .spec import load
-
-            spec, nom = load(args.spec), read(args.dir)
-            if nom.meta.spec_hash and nom.meta.spec_hash != spec.hash:
-                raise SpecError("<file>", f"{args.dir} was computed from another spec (hash {nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
-            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
-            sim_mod.write(sim, spec, args.dir, args.kp, args.kd)
-            write_simulation_figure(nom, sim, args.dir)
-            for k, v in sim.deviation.items():
-                print(f"  max |{k} − nominal|: {v:.3g}")
-        elif args.command == "solve":
-            nom = _run(args.spec, args.method, Path(args.out), not args.no_joints, not args.no_plots, _options(args))
-            return 0 if nom.meta.status.ok else 1
-        elif args.command == "compare":
-            from .compare import compare, write
-            from .plots import write_comparison_figures
-
-            out = Path(args.out)
-            a = _run(args.spec, "book", out / "book", not args.no_joints, True, {})
-            b = _run(args.spec, "collocation", out / "collocation", not args.no_joints, True, _options(args))
-            dt = a.t[1] - a.t[0]
-            cmp_ = compare(a, b, boundary_exclusion=2 * dt, labels=("book", "collocation"))
-            write(cmp_, out)
-            write_comparison_figures(a, b, out)
-            print(cmp_.to_markdown())
-            return 0 if (a.meta.status.ok and b.meta.status.ok) else 1
+        with runfolder.interrupts():
+            return _dispatch(args)
+    except runfolder.Interrupted as sig:
+        print(f"ocp: interrupted by {sig}; nothing written, the output folder is as it was",
+              file=sys.stderr)
+        return sig.exit_code
     except BrokenPipeError:  # e.g. `ocp schema | head`
         sys.stderr.close()
         return 0
     except SpecError as err:
         print(f"ocp: invalid spec: {err}", file=sys.stderr)
         return 2
-    except (SolveError, ModelError) as err:
-        status = getattr(err, "status", None)
-        print(f"ocp: failed{f' ({status.value})' if status is not None else ''}: {err}", file=sys.stderr)
+    except runfolder.BusyError as err:
+        print(f"ocp: {err}", file=sys.stderr)
+        return runfolder.EXIT_BUSY
+    except (SolveError, ModelError) as err:  # e.g. a simulation that diverged: nothing written
+        print(f"ocp: failed: {err}", file=sys.stderr)
         return 1
     except (OcpError, FileNotFoundError) as err:
         print(f"ocp: {err}", file=sys.stderr)
         return 2
-    return 0
+    except MemoryError:
+        print("ocp: out of memory (lower the problem size or raise --memory-budget); "
+              "nothing written", file=sys.stderr)
+        return 1
+    except Exception as err:  # noqa: BLE001 (a bug: one line, not a traceback; nothing written)
+        print(f"ocp: unexpected {type(err).__name__}: {err}; nothing written", file=sys.stderr)
+        return 1

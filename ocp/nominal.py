@@ -9,8 +9,10 @@ nothing else.  Column names are the contract between modules:
   to the elastic network;
 - ``q.<arm>.<joint>``, ``dq.``, ``ddq.``, ``tau.<arm>.<joint>`` once kinematics are known.
 
-Files are written to a temporary name in the target folder and then ``os.replace``-d, with
-``summary.json`` last: a complete summary means complete files.  Nothing is pickled.
+A result folder holds one complete run or says it doesn't: :func:`write` and
+:func:`write_failure` build the run in a private folder and swap it in whole
+(:mod:`ocp.runfolder`), and ``summary.json`` lists every file with its SHA-256, which
+:func:`read` checks.  Nothing is pickled.
 """
 from __future__ import annotations
 
@@ -20,16 +22,18 @@ import datetime
 import enum
 import importlib
 import importlib.metadata
+import io
 import json
 import math
 import os
 import platform
-import tempfile
 from pathlib import Path
 from types import MappingProxyType
-from typing import Iterator, Mapping
+from typing import Mapping
 
 import numpy as np
+
+from .runfolder import ManifestError, Run, atomic_path, verify, write_json  # noqa: F401 (re-exported)
 
 COORDS: Mapping[str, tuple[str, ...]] = MappingProxyType({
     "line": ("z",),
@@ -45,7 +49,7 @@ _KIND_UNITS = {"Y": ("m", "rad"), "dY": ("m/s", "rad/s"), "ddY": ("m/s^2", "rad/
                "F": ("N", "N*m"), "q": ("m", "rad"), "dq": ("m/s", "rad/s"),
                "ddq": ("m/s^2", "rad/s^2"), "tau": ("N", "N*m")}
 _META_KEY = "__nominal__"
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2  # 2: summary.json carries a manifest of the run's files
 
 
 class Status(str, enum.Enum):
@@ -416,38 +420,30 @@ def _readonly(values, name: str) -> np.ndarray:
 
 # ---------------------------------------------------------------------------- files
 
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
+def csv_text(t: np.ndarray, columns: Mapping[str, np.ndarray]) -> str:
+    """CSV of ``t`` and ``columns`` with a header line.
 
-    The folder is created.  On error the temporary file is removed and ``path`` is untouched.
+    The other columns are written exactly (``%.17g`` round-trips a double).  The time column
+    is rounded to 1e-12 s and written as the shortest decimal that reads back as that double
+    (``0.0005``, not ``0.00050000000000000001``): times are grid points, and a reader should
+    see the grid.  The exact times are in the NPZ.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
+    t_text = [repr(float(x)) for x in np.round(np.asarray(t, dtype=float), 12)]
+    lines = [",".join(["t", *columns])]
+    if columns:
+        buf = io.StringIO()
+        np.savetxt(buf, np.column_stack(list(columns.values())), fmt="%.17g", delimiter=",")
+        lines += [f"{a},{b}" for a, b in zip(t_text, buf.getvalue().splitlines())]
+    else:
+        lines += t_text
+    return "\n".join(lines) + "\n"
 
 
-def write_json(path: str | os.PathLike, data) -> Path:
-    """Write ``data`` as indented JSON (no NaN/inf) atomically; return the path."""
-    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+def write_csv(path: str | os.PathLike, t: np.ndarray, columns: Mapping[str, np.ndarray]) -> Path:
+    """Write :func:`csv_text` to ``path`` atomically; return the path."""
     with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
+        tmp.write_text(csv_text(t, columns), encoding="utf-8")
     return Path(path)
-
-
-def _write_csv(path: Path, t: np.ndarray, columns: Mapping[str, np.ndarray]) -> Path:
-    table = np.column_stack([t, *columns.values()])
-    with atomic_path(path) as tmp:
-        np.savetxt(tmp, table, fmt="%.17g", delimiter=",", comments="",
-                   header=",".join(["t", *columns]))
-    return path
 
 
 def _grid_summary(t: np.ndarray) -> dict:
@@ -458,18 +454,16 @@ def _grid_summary(t: np.ndarray) -> dict:
             "t_start": float(t[0]), "t_end": float(t[-1])}
 
 
-def write(nominal: Nominal, out_dir: str | os.PathLike) -> dict[str, Path]:
-    """Write ``nominal.csv``, ``nominal.npz`` and, last, ``summary.json`` into ``out_dir``.
+def write_files(nominal: Nominal, folder: str | os.PathLike) -> dict[str, Path]:
+    """Write ``nominal.csv``, ``nominal.npz`` and ``summary.json`` into ``folder`` as they are.
 
-    A stale ``FAILED.json``, ``nominal.partial.csv`` or ``summary.json`` is removed first, so a
-    summary present means complete files.  Returns ``{"csv": ..., "npz": ..., "summary": ...}``.
+    The building block of :func:`write` and of the CLI's runs, which write into a private
+    folder and seal the manifest when the run is complete.
+    Returns ``{"csv": ..., "npz": ..., "summary": ...}``.
     """
-    out = Path(out_dir)
+    out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("FAILED.json", "nominal.partial.csv", "summary.json"):
-        with contextlib.suppress(FileNotFoundError):
-            (out / stale).unlink()
-    paths = {"csv": _write_csv(out / "nominal.csv", nominal.t, nominal.columns),
+    paths = {"csv": write_csv(out / "nominal.csv", nominal.t, nominal.columns),
              "npz": out / "nominal.npz"}
     with atomic_path(paths["npz"]) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, t=nominal.t, **nominal.columns,
@@ -485,19 +479,34 @@ def write(nominal: Nominal, out_dir: str | os.PathLike) -> dict[str, Path]:
     return paths
 
 
-def write_failure(out_dir: str | os.PathLike, error: BaseException,
-                  partial: Nominal | Mapping | None = None) -> dict[str, Path]:
-    """Record a failed run in ``out_dir``: ``FAILED.json`` and, if given, the partial result.
+def write(nominal: Nominal, out_dir: str | os.PathLike) -> dict[str, Path]:
+    """Make ``out_dir`` one complete run holding ``nominal``: CSV, NPZ and a sealed summary.
 
-    ``summary.json``, ``nominal.csv`` and ``nominal.npz`` are removed first, so nothing looks
-    complete.  ``partial`` is a :class:`Nominal` or a mapping with ``"t"`` and columns (which
-    may hold NaN, to show where a solve broke); it goes to ``nominal.partial.csv``.
+    The files are written into a private folder beside ``out_dir`` and swapped in whole
+    (:class:`ocp.runfolder.Run`), so whatever was in ``out_dir`` (an earlier run, a failure)
+    is replaced at once.  ``summary.json`` lists every file with its SHA-256 and size.
+    Returns ``{"csv": ..., "npz": ..., "summary": ...}`` (paths inside ``out_dir``).
+
+    Raises
+    ------
+    ocp.runfolder.RunFolderError
+        If ``out_dir`` cannot be used (see :class:`ocp.runfolder.Run`).
     """
-    out = Path(out_dir)
+    with Run(out_dir) as run:
+        names = {k: p.name for k, p in write_files(nominal, run.dir).items()}
+        out = run.commit("summary.json")
+    return {k: out / name for k, name in names.items()}
+
+
+def write_failure_files(folder: str | os.PathLike, error: BaseException,
+                        partial: Nominal | Mapping | None = None) -> dict[str, Path]:
+    """Write ``FAILED.json`` and, if given, ``nominal.partial.csv`` into ``folder`` as they are.
+
+    ``partial`` is a :class:`Nominal` or a mapping with ``"t"`` and columns (which may hold
+    NaN, to show where a solve broke).
+    """
+    out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
-    for stale in ("summary.json", "nominal.csv", "nominal.npz", "nominal.partial.csv"):
-        with contextlib.suppress(FileNotFoundError):
-            (out / stale).unlink()
     paths: dict[str, Path] = {}
     status = getattr(error, "status", None)
     record = {"error_type": type(error).__name__, "message": str(error),
@@ -515,19 +524,38 @@ def write_failure(out_dir: str | os.PathLike, error: BaseException,
     except ValueError:
         record["status"] = Status.FAILED.value
     if partial is not None:
-        paths["partial_csv"] = _write_csv(out / "nominal.partial.csv", t, columns)
+        paths["partial_csv"] = write_csv(out / "nominal.partial.csv", t, columns)
         record["partial_file"] = paths["partial_csv"].name
     paths["failed"] = write_json(out / "FAILED.json", record)
     return paths
 
 
+def write_failure(out_dir: str | os.PathLike, error: BaseException,
+                  partial: Nominal | Mapping | None = None) -> dict[str, Path]:
+    """Make ``out_dir`` a failed run: ``FAILED.json`` and, if given, the partial result.
+
+    Swapped in whole like :func:`write`, so nothing of an earlier run (summary, CSV, figures)
+    survives beside it.  See :func:`write_failure_files` for ``partial``.
+    """
+    with Run(out_dir) as run:
+        names = {k: p.name for k, p in write_failure_files(run.dir, error, partial).items()}
+        out = run.commit("FAILED.json")
+    return {k: out / name for k, name in names.items()}
+
+
 def read(out_dir: str | os.PathLike) -> Nominal:
     """Read the nominal written by :func:`write` in ``out_dir`` (exact round trip).
+
+    Every file listed in the manifest of ``summary.json`` is checked (size and SHA-256)
+    before anything is read.
 
     Raises
     ------
     FileNotFoundError
         If there is no complete result (no ``summary.json``); a ``FAILED.json`` is quoted.
+    ocp.runfolder.ManifestError
+        If a file is missing or does not match the manifest (the file is named), or there is
+        no manifest.
     ValueError
         If ``summary.json`` and ``nominal.npz`` disagree.
     """
@@ -536,10 +564,13 @@ def read(out_dir: str | os.PathLike) -> Nominal:
         failed = out / "FAILED.json"
         why = ""
         if failed.is_file():
-            rec = json.loads(failed.read_text(encoding="utf-8"))
-            why = f": the run failed ({rec.get('error_type')}: {rec.get('message')})"
+            with contextlib.suppress(ValueError, OSError):
+                rec = json.loads(failed.read_text(encoding="utf-8"))
+                why = f": the run failed ({rec.get('error_type')}: {rec.get('message')})"
         raise FileNotFoundError(f"no complete nominal in {out} (summary.json missing){why}")
-    summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
+    summary = verify(out, "summary.json")
+    if "nominal.npz" not in summary["manifest"]:
+        raise ManifestError(f"{out}: the manifest of summary.json does not list nominal.npz")
     with np.load(out / "nominal.npz", allow_pickle=False) as data:
         head = json.loads(str(data[_META_KEY]))
         t = data["t"]

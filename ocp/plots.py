@@ -218,10 +218,12 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
     return fig
 
 
-def plot_simulation(nom: Nominal, sim, ax=None):
+def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None):
     """Deviation of a forward simulation (:class:`ocp.simulate.Simulation`) from the nominal.
 
     One panel per arm (joint deviations q − q_nom, rad or m) and one for the object's pose.
+    ``what`` names what was simulated in the title (e.g. "joint PD, kp = 2000, kd = 100,
+    nominal torques"); default: open loop or locally stabilized.
     """
     from matplotlib.figure import Figure
 
@@ -251,13 +253,16 @@ def plot_simulation(nom: Nominal, sim, ax=None):
         a_.margins(x=0)
         a_.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
     if own:
-        how = "locally stabilized" if sim.stabilized else "open loop"
-        fig.suptitle(f"Forward simulation under the nominal torques ({how}) — deviation from the {nom.meta.method} nominal", fontsize=11)
+        how = what or ("locally stabilized" if sim.stabilized else "open loop")
+        fig.suptitle(f"Forward simulation ({how}): deviation from the {nom.meta.method} nominal",
+                     fontsize=11)
     return fig
 
 
-def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike) -> Path:
-    return _save(plot_simulation(nom, sim), Path(out_dir) / "simulation.png")
+def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike,
+                            what: str | None = None) -> Path:
+    """Write ``simulation.png`` (:func:`plot_simulation`) into ``out_dir``."""
+    return _save(plot_simulation(nom, sim, what=what), Path(out_dir) / "simulation.png")
 
 
 def _save(fig, path: Path) -> Path:

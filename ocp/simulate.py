@@ -201,16 +201,34 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     return Simulation(t=t, q=out_q, dq=out_dq, Y=Ysim, deviation=dev, stabilized=bool(kp or kd))
 
 
-def write(sim: Simulation, spec: Spec, out_dir, kp: float, kd: float) -> dict:
-    """``simulation.csv`` (t, simulated q and node poses) and ``simulation.json`` (deviations)."""
+def write(sim: Simulation, nominal: Nominal, out_dir, kp: float, kd: float,
+          torque_points: int | None = None, tolerance: float = 1e-3) -> dict:
+    """``simulation.csv`` (t, simulated q, dq and node poses) and ``simulation.json``.
+
+    The CSV uses the nominal's own column names (``q.<arm>.<joint>``, ``dq.…``,
+    ``Y.<node>.<coord>``), so a column of one file is compared with the same column of
+    ``nominal.csv``.  The JSON records what was simulated (mode, gains, torque points), the
+    largest deviations (m or rad, with units), the tolerance and the verdict.
+    """
     from pathlib import Path
 
-    from .nominal import atomic_path, write_json
+    from .nominal import write_csv, write_json
+    from .report import deviation_units, verdict
 
     out = Path(out_dir)
-    cols = sim.columns(spec)
-    table = np.column_stack([sim.t, *cols.values()])
-    with atomic_path(out / "simulation.csv") as tmp:
-        np.savetxt(tmp, table, fmt="%.17g", delimiter=",", comments="", header=",".join(["t", *cols]))
-    info = {"stabilized": sim.stabilized, "kp": kp, "kd": kd, "max_deviation": sim.deviation}
-    return {"csv": out / "simulation.csv", "json": write_json(out / "simulation.json", info)}
+    cols = {}
+    for arm, q in sim.q.items():
+        for kind, values in (("q", q), ("dq", sim.dq[arm])):
+            names = nominal.names(f"{kind}.{arm}.")
+            cols.update({name: values[:, j] for j, name in enumerate(names)})
+    for node, Y in sim.Y.items():
+        cols.update({f"Y.{node}.{c}": Y[:, k] for k, c in enumerate(nominal.coords)})
+    ok, sentence = verdict(sim.deviation, tolerance)
+    info = {"mode": "stabilized" if sim.stabilized else "open_loop", "stabilized": sim.stabilized,
+            "kp": kp, "kd": kd, "torque_points": torque_points,
+            "max_deviation": sim.deviation,
+            "units": {k: deviation_units(nominal, k) for k in sim.deviation},
+            "tolerance": tolerance, "follows_nominal": ok, "verdict": sentence,
+            "columns": ["t", *cols]}
+    return {"csv": write_csv(out / "simulation.csv", sim.t, cols),
+            "json": write_json(out / "simulation.json", info)}

@@ -228,7 +228,11 @@ def test_csv_header_and_values(nom, tmp_path):
     assert lines[0] == ",".join(["t", *nom.columns])
     assert len(lines) == nom.t.size + 1
     table = np.loadtxt(tmp_path / "nominal.csv", delimiter=",", skiprows=1)
-    assert np.array_equal(table[:, 0], nom.t)                # %.17g round-trips doubles
+    # t is written as the grid (rounded to 1e-12 s, shortest repr); the NPZ keeps it exact
+    assert np.abs(table[:, 0] - nom.t).max() <= 1e-12
+    times = [ln.split(",", 1)[0] for ln in lines[1:]]
+    assert times[:4] == ["0.0", "0.0005", "0.001", "0.0015"] and times[-1] == "4.0"
+    assert max(len(s) for s in times) <= len("3.9995")       # no float noise anywhere
     for j, name in enumerate(nom.columns, start=1):
         assert np.array_equal(table[:, j], nom[name]), name
 

@@ -1,0 +1,409 @@
+"""Result folders that hold exactly one complete run, or say that they don't.
+
+A run never writes into its target folder.  It writes into a fresh temporary folder beside
+the target (``.<name>.tmp-<hex>``, same file system), lists every file it wrote with its
+SHA-256 and size in the folder's head record (``summary.json``, ``comparison.json`` or
+``FAILED.json``) and then swaps the whole folder in with one rename (an atomic exchange where
+the kernel offers it); the previous folder is moved aside and removed only after the swap.
+A killed, failed or interrupted run therefore leaves either the previous run or its own
+complete one, never a mix, and readers (:func:`verify`) refuse a folder whose files don't
+match its manifest.
+
+Two runs aimed at one folder are kept apart by an ``fcntl`` lock on ``.<name>.lock`` beside
+it; the second is refused with :class:`BusyError`, which names the holder (pid, command,
+start time).  Leftover temporary folders of killed runs are removed by the next run.
+SIGINT and SIGTERM (see :func:`interrupts`) are blocked while a folder is being swapped, so
+a swap is never cut in half.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import datetime
+import errno
+import fcntl
+import hashlib
+import json
+import os
+import re
+import secrets
+import shutil
+import signal
+import sys
+import tempfile
+from pathlib import Path
+from typing import Iterator
+
+from .errors import OcpError
+
+HEADS = ("summary.json", "comparison.json", "FAILED.json")
+EXIT_BUSY = 3
+_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_CHUNK = 1 << 20
+
+
+class RunFolderError(OcpError):
+    """An output folder that cannot be used (an existing file, unwritable, not a run)."""
+
+
+class BusyError(RunFolderError):
+    """Another live run holds the output folder's lock."""
+
+
+class ManifestError(OcpError, ValueError):
+    """A result folder whose files do not match the manifest of its head record."""
+
+
+class Interrupted(BaseException):
+    """SIGINT or SIGTERM arrived; ``signum`` says which.  Not an ``Exception`` on purpose:
+    no ``except Exception`` in a solver adapter may turn it into a solver failure."""
+
+    def __init__(self, signum: int):
+        self.signum = int(signum)
+        super().__init__(signal.Signals(signum).name)
+
+    @property
+    def exit_code(self) -> int:
+        """128 + the signal number (130 for SIGINT, 143 for SIGTERM), as shells report it."""
+        return 128 + self.signum
+
+
+# ------------------------------------------------------------------ file modes, atomic files
+
+def umask() -> int:
+    """The process umask (read without changing it where /proc allows)."""
+    with contextlib.suppress(OSError, ValueError, StopIteration):
+        with open("/proc/self/status", encoding="ascii") as fh:
+            return int(next(ln for ln in fh if ln.startswith("Umask:")).split()[1], 8)
+    old = os.umask(0o022)
+    os.umask(old)
+    return old
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
+
+    The folder is created.  On error the temporary file is removed and ``path`` is untouched.
+    The file gets the mode an ordinary ``open`` would give (0666 less the umask), not
+    ``mkstemp``'s 0600.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, 0o666 & ~umask())
+        os.replace(tmp, path)
+    finally:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+
+
+def write_json(path: str | os.PathLike, data) -> Path:
+    """Write ``data`` as indented JSON (no NaN/inf) atomically; return the path."""
+    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
+    with atomic_path(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
+    return Path(path)
+
+
+# ------------------------------------------------------------------------------- manifests
+
+def digest(path: str | os.PathLike) -> dict:
+    """``{"sha256": hex digest, "size": bytes}`` of a file."""
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        while chunk := fh.read(_CHUNK):
+            h.update(chunk)
+    return {"sha256": h.hexdigest(), "size": os.path.getsize(path)}
+
+
+def manifest(folder: str | os.PathLike, head: str) -> dict[str, dict]:
+    """Digest of every file under ``folder`` but ``head`` itself, by POSIX relative path."""
+    folder = Path(folder)
+    files = sorted(p for p in folder.rglob("*") if p.is_file() and p != folder / head)
+    return {p.relative_to(folder).as_posix(): digest(p) for p in files}
+
+
+def seal(folder: str | os.PathLike, head: str) -> Path:
+    """Add the manifest of ``folder`` to its head record ``head`` (a JSON object)."""
+    path = Path(folder) / head
+    record = json.loads(path.read_text(encoding="utf-8"))
+    record["manifest"] = manifest(folder, head)
+    return write_json(path, record)
+
+
+def verify(folder: str | os.PathLike, head: str = "summary.json") -> dict:
+    """Read the head record of a result folder and check every file of its manifest.
+
+    Returns the record.  Files not in the manifest are ignored.
+
+    Raises
+    ------
+    FileNotFoundError
+        If ``head`` is missing.
+    ManifestError
+        If the record has no manifest, or a listed file is missing or differs (named).
+    """
+    folder = Path(folder)
+    try:
+        record = json.loads((folder / head).read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
+        raise ManifestError(f"{folder / head}: not a readable JSON record ({err})") from None
+    listed = record.get("manifest") if isinstance(record, dict) else None
+    if not isinstance(listed, dict):
+        raise ManifestError(f"{folder / head} has no manifest of its files, so they cannot be "
+                            "checked (written by an older version?); run again to rewrite it")
+    for name, expected in listed.items():
+        path = folder / name
+        if not path.is_file():
+            raise ManifestError(f"{path} is listed in the manifest of {head} but missing: "
+                                "the folder does not hold one complete run")
+        got = digest(path)
+        if got != expected:
+            raise ManifestError(f"{path} does not match the manifest of {head} (size {got['size']} "
+                                f"vs {expected.get('size')} bytes, SHA-256 {got['sha256'][:12]}... vs "
+                                f"{str(expected.get('sha256'))[:12]}...): the folder does not hold "
+                                "one complete run")
+    return record
+
+
+# --------------------------------------------------------------------------------- signals
+
+_received: list[int] = []
+
+
+def _on_signal(signum, frame):
+    _received.append(signum)
+    raise Interrupted(signum)
+
+
+@contextlib.contextmanager
+def interrupts() -> Iterator[None]:
+    """Turn SIGINT and SIGTERM into :class:`Interrupted` inside the block.
+
+    The signal is also recorded, so :func:`check_interrupted` catches one that a native
+    library (CasADi, IPOPT) swallowed and turned into an ordinary failure.
+    """
+    previous = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
+    _received.clear()
+    try:
+        yield
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def check_interrupted() -> None:
+    """Raise :class:`Interrupted` if a signal arrived inside :func:`interrupts`."""
+    if _received:
+        raise Interrupted(_received[0])
+
+
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+# ------------------------------------------------------------------------------ the swap
+
+_RENAME_EXCHANGE = 2
+_AT_FDCWD = -100
+
+
+def _exchange(a: Path, b: Path) -> bool:
+    """Atomically exchange two paths (Linux renameat2); False where not available."""
+    try:
+        fn = ctypes.CDLL(None, use_errno=True).renameat2
+    except (AttributeError, OSError):
+        return False
+    fn.argtypes = [ctypes.c_int, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_uint]
+    if fn(_AT_FDCWD, os.fsencode(a), _AT_FDCWD, os.fsencode(b), _RENAME_EXCHANGE) == 0:
+        return True
+    err = ctypes.get_errno()
+    if err in (errno.EINVAL, errno.ENOSYS, errno.ENOTSUP, errno.EPERM):
+        return False
+    raise OSError(err, os.strerror(err), str(b))
+
+
+def _is_run(folder: Path) -> bool:
+    return any((folder / h).is_file() for h in HEADS)
+
+
+class Run:
+    """A run's private folder, swapped in whole over ``out`` by :meth:`commit`.
+
+    Use as a context manager; leaving the block without :meth:`commit` (an exception, an
+    interrupt) removes the private folder and leaves ``out`` exactly as it was.
+
+    Parameters
+    ----------
+    out : path
+        The target folder.  It may be missing, empty or hold an earlier run; anything else
+        (a file, a folder of other files, the current directory) is refused.
+    update : bool
+        Start from a copy of ``out``'s current run (whose manifest must match) instead of an
+        empty folder: for adding files (figures, a simulation) to a run.
+    command : str, optional
+        What the lock records for a second run to report (default: this process's argv).
+
+    Attributes
+    ----------
+    dir : Path
+        The private folder to write into (valid inside the block).
+
+    Raises
+    ------
+    RunFolderError
+        ``out`` unusable; :class:`BusyError` if another run holds it.
+    """
+
+    def __init__(self, out: str | os.PathLike, update: bool = False, command: str | None = None):
+        self.out = Path(os.path.abspath(out))
+        self.update = update
+        self.command = command if command is not None else " ".join(sys.argv)
+        self.dir: Path | None = None
+        self._lock_fd: int | None = None
+        self._stem = f".{self.out.name}"
+        self._leftover = re.compile(rf"^{re.escape(self._stem)}\.(tmp|old)-[0-9a-f]{{8}}$")
+
+    # -- checks and lock
+    def _check_target(self) -> None:
+        out = self.out
+        if not out.name or out.name in (".", ".."):
+            raise RunFolderError(f"output folder {str(out)!r}: expected a folder name, got a root")
+        if out.exists() and not out.is_dir():
+            raise RunFolderError(f"output folder {str(out)!r}: expected a folder, it is an existing file")
+        with contextlib.suppress(OSError):
+            cwd = Path.cwd().resolve()
+            if out.exists() and (cwd == out.resolve() or out.resolve() in cwd.parents):
+                raise RunFolderError(f"output folder {str(out)!r} is (or holds) the current "
+                                     "directory; choose a folder beside it")
+        if out.is_dir() and not _is_run(out) and any(out.iterdir()):
+            raise RunFolderError(f"output folder {str(out)!r} holds files that are not an ocp run "
+                                 f"(no {', '.join(HEADS)}); a run replaces its folder whole, so "
+                                 "choose a new or empty folder")
+        if self.update and not (out / "summary.json").is_file():
+            raise RunFolderError(f"{str(out)!r}: expected a result folder with summary.json")
+
+    def _lock(self) -> None:
+        path = self.out.parent / f"{self._stem}.lock"
+        try:
+            self.out.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+        except OSError as err:
+            raise RunFolderError(f"output folder {str(self.out)!r}: cannot write beside it "
+                                 f"({err.strerror})") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+            os.close(fd)
+            try:
+                h = json.loads(holder)
+                who = f"pid {h['pid']} ({h['command']}), started {h['started']}"
+            except (ValueError, KeyError, TypeError):
+                who = "a process that has not yet written its name"
+            raise BusyError(f"output folder {str(self.out)!r} is in use by another run: {who}; "
+                            "wait for it to end or choose another folder") from None
+        info = {"pid": os.getpid(), "command": self.command,
+                "started": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, json.dumps(info).encode(), 0)
+        self._lock_fd = fd
+
+    def _unlock(self) -> None:
+        if self._lock_fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._lock_fd, 0)
+            os.close(self._lock_fd)
+            self._lock_fd = None
+
+    def _clean_leftovers(self) -> None:
+        """Remove the temporary folders of dead runs (we hold the lock: no live run owns one).
+
+        A swap killed between its two renames leaves the previous run aside and no target:
+        that folder is put back.
+        """
+        for entry in sorted(self.out.parent.iterdir()):
+            m = self._leftover.match(entry.name)
+            if not m or not entry.is_dir() or entry.is_symlink():
+                continue
+            if m.group(1) == "old" and not self.out.exists():
+                os.rename(entry, self.out)
+            else:
+                shutil.rmtree(entry, ignore_errors=True)
+
+    def _fresh(self, kind: str) -> Path:
+        while True:
+            path = self.out.parent / f"{self._stem}.{kind}-{secrets.token_hex(4)}"
+            try:
+                os.mkdir(path, 0o777)  # the umask applies, as for any folder
+                return path
+            except FileExistsError:
+                continue
+
+    # -- context
+    def __enter__(self) -> "Run":
+        self._check_target()
+        self._lock()
+        try:
+            self._clean_leftovers()
+            if self.update:
+                verify(self.out, "summary.json")
+            self.dir = self._fresh("tmp")
+            if self.update:
+                shutil.copytree(self.out, self.dir, dirs_exist_ok=True, symlinks=True)
+        except OSError as err:
+            self._discard()
+            raise RunFolderError(f"output folder {str(self.out)!r}: cannot prepare a run beside it "
+                                 f"({err.strerror or err})") from None
+        except BaseException:
+            self._discard()
+            raise
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._discard()
+
+    def _discard(self) -> None:
+        with _signals_blocked():
+            if self.dir is not None:
+                shutil.rmtree(self.dir, ignore_errors=True)
+                self.dir = None
+            self._unlock()
+
+    def commit(self, head: str) -> Path:
+        """Seal the private folder's manifest into ``head`` and swap it in over ``out``.
+
+        Raises :class:`Interrupted` instead if a signal arrived during the run (see
+        :func:`interrupts`); ``out`` is then untouched.  Returns ``out``.
+        """
+        if self.dir is None:
+            raise RuntimeError("Run.commit: not inside the run's block, or committed already")
+        seal(self.dir, head)
+        with _signals_blocked():
+            check_interrupted()
+            if self.out.exists():
+                if _exchange(self.dir, self.out):
+                    old = self.dir          # the exchange put the previous run here
+                else:
+                    old = self._fresh("old")
+                    os.rmdir(old)
+                    os.rename(self.out, old)
+                    os.rename(self.dir, self.out)
+            else:
+                os.rename(self.dir, self.out)
+                old = None
+            self.dir = None
+            if old is not None:
+                shutil.rmtree(old, ignore_errors=True)
+        return self.out
