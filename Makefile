@@ -1,6 +1,8 @@
 # make demo  - set up .venv (if needed) and run the main job on the shipped book example
 # make test  - set up .venv (if needed) and run the test suite against the installed package
 # make bench - benchmarks, written to benchmarks/RESULTS.md
+SHELL   := /bin/bash
+.SHELLFLAGS := -o pipefail -c
 PY      ?= python3
 VENV    := .venv
 VPY     := $(VENV)/bin/python
@@ -14,13 +16,26 @@ $(VPY):
 	$(PY) -m venv $(VENV)
 	$(VPY) -m pip install -q --upgrade pip
 
+# make's own CMake build folder, reused across re-installs.  A plain `pip install .` builds in
+# a temporary folder instead (pyproject.toml sets none), so it never shares or spoils this one.
+BUILD_DIR := build/make-{wheel_tag}
+BUILD_LOG := build/make-install.log
+
 # The build requirements are read from pyproject.toml and installed into the venv, so the
-# compiled bridge is built with --no-build-isolation against the very wheels it runs with,
-# and the CMake build directory (build/) is reused across re-installs.
+# compiled bridge is built with --no-build-isolation against the very wheels it runs with.
+# The full pip/CMake log goes to $(BUILD_LOG); the console shows ninja's [k/n] progress.
 $(STAMP): $(VPY) $(SOURCES)
-	$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['build-system']['requires']))" | tr -d "'")
-	$(VPY) -m pip install -q --no-build-isolation ".[test]"
-	touch $(STAMP)
+	@echo "make: installing the build requirements into $(VENV) (pip -q)"
+	@$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['build-system']['requires']))" | tr -d "'")
+	@mkdir -p build
+	@echo "make: building ocp-nominals: compiling the Pinocchio/CasADi bridge ocp._pinbridge (5 C++ files);"
+	@echo "      the first build takes about 1-3 min on 2 cores, later ones seconds (log: $(BUILD_LOG))"
+	@start=$$(date +%s); \
+	$(VPY) -m pip install -v --no-build-isolation --config-settings=build-dir="$(BUILD_DIR)" ".[test]" 2>&1 \
+	  | tee $(BUILD_LOG) | { grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] |^Successfully installed' || true; } \
+	  || { echo "make: pip install failed; the end of $(BUILD_LOG):"; tail -n 40 $(BUILD_LOG); exit 1; }; \
+	echo "make: installed in $$(( $$(date +%s) - start )) s"
+	@touch $(STAMP)
 
 install: $(STAMP)
 

@@ -190,7 +190,7 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
         top, bottom = axes[2 * i, 0], axes[2 * i + 1, 0]
         mark_phases(top, a.phases, names=i in tops)
         mark_phases(bottom, a.phases, names=False)
-        handles = []
+        handles, diffs = [], []
         for j, name in enumerate(cols):
             color = _COLORS[j % len(_COLORS)]
             owner, last = name.split(".", 2)[1:]
@@ -199,9 +199,21 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
             top.plot(a.t, a[name], color=color, lw=3.5, alpha=0.35, solid_capstyle="butt")
             top.plot(b.t, b[name], color=color, lw=1.2, ls=(0, (5, 3)))
             diff = b[name] - a[name] if same else np.interp(a.t, b.t, b[name]) - a[name]
-            bottom.plot(a.t[span] if not same else a.t, diff[span] if not same else diff,
-                        color=color, lw=1.2)
+            diffs.append((color, diff if same else diff[span]))
             handles.append(Line2D([], [], color=color, lw=2.0, label=label))
+        worst = roundoff_difference(a, b, cols, [d for _, d in diffs])
+        if worst is None:
+            for color, diff in diffs:
+                bottom.plot(a.t if same else a.t[span], diff, color=color, lw=1.2)
+        else:
+            # A round-off "barcode" would look like a disagreement: say what it is instead.
+            note = (f"difference at round-off, max {worst:.1g} {_unit(unit)}" if worst > 0
+                    else "no difference (identical)")
+            bottom.text(0.5, 0.5, note,
+                        transform=bottom.transAxes, ha="center", va="center", fontsize=9,
+                        color="0.3")
+            bottom.set_ylim(-1.0, 1.0)
+            bottom.set_yticks([])
         handles += [Line2D([], [], color="k", lw=3.5, alpha=0.35, label=labels[0]),
                     Line2D([], [], color="k", lw=1.2, ls=(0, (5, 3)), label=labels[1])]
         if i == 0 or not _same_series(groups):
@@ -209,13 +221,28 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
         top.set_ylabel(_ylabel(a, kind, group, unit))
         bottom.set_ylabel(f"{labels[1]} − {labels[0]}\n[{_unit(unit)}]", fontsize=9)
         bottom.axhline(0.0, color="0.3", lw=0.6)
-        bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
+        if worst is None:
+            bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
     if own:
         fig.suptitle(f"{_TITLES.get(kind, prefix)}: {labels[0]} vs {labels[1]}", fontsize=12)
     for ax_ in axes.reshape(-1):
         ax_.grid(True, lw=0.4, alpha=0.6)
         ax_.margins(x=0)
     return fig
+
+
+ROUNDOFF = 1e3 * np.finfo(float).eps
+
+
+def roundoff_difference(a: Nominal, b: Nominal, cols, diffs) -> float | None:
+    """max |b − a| over ``cols`` if it is at round-off, else None.
+
+    Round-off: below :data:`ROUNDOFF` (1e3 machine epsilons) times the largest magnitude of
+    the columns in ``a`` and ``b`` (the scale their subtraction can resolve).
+    """
+    worst = max((float(np.abs(d).max()) if d.size else 0.0) for d in diffs)
+    scale = max(max(float(np.abs(a[c]).max()), float(np.abs(b[c]).max())) for c in cols)
+    return worst if worst <= ROUNDOFF * scale else None
 
 
 def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None):

@@ -145,3 +145,23 @@ def test_no_global_matplotlib_state(book, tmp_path):
     plots.write_comparison_figures(book, book, tmp_path)
     assert dict(matplotlib.rcParams) == before
     assert had_pyplot or "matplotlib.pyplot" not in sys.modules
+
+
+def test_roundoff_difference_panel_says_so_instead_of_a_barcode(book):
+    """A difference of a few ulps is written as such; a real one (1e-9 m) is still drawn."""
+    y = book["Y.object.z"]
+    ulps = np.spacing(np.abs(y).max()) * np.where(np.arange(y.size) % 2, 3.0, -2.0)  # alternating
+    tiny = book_nominal(method="collocation", perturb={"Y.object.z": lambda t: ulps})
+    fig = plots.plot_overlay(book, tiny, "Y.")
+    bottom = fig.axes[1]
+    texts = [t.get_text() for t in bottom.texts]
+    worst = float(np.abs(tiny["Y.object.z"] - y).max())
+    assert worst > 0 and texts == [f"difference at round-off, max {worst:.1g} m"]
+    assert not [ln for ln in bottom.get_lines() if len(ln.get_ydata()) == y.size]  # no barcode
+    real = book_nominal(method="collocation", perturb={"Y.object.z": lambda t: 1e-9 * np.sin(t)})
+    bottom = plots.plot_overlay(book, real, "Y.").axes[1]
+    assert not bottom.texts
+    assert any(np.allclose(ln.get_ydata(), 1e-9 * np.sin(book.t), rtol=0, atol=1e-15)
+               for ln in bottom.get_lines() if len(ln.get_ydata()) == y.size)
+    same = plots.plot_overlay(book, book, "F.").axes[1]
+    assert [t.get_text() for t in same.texts] == ["no difference (identical)"]
