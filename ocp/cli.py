@@ -206,7 +206,7 @@ def _failed(err: SolveError | ModelError, method: str, spec, where: Path, nom=No
 
 def _solve(args) -> int:
     spec = _load(args)
-    with runfolder.Run(args.out) as run:
+    with runfolder.Run(args.out, command=args.command_line) as run:
         nom, err = _solve_into(run.dir, spec, args.method, not args.no_joints, not args.no_plots,
                                _options(args))
         out = run.commit("FAILED.json" if err else "summary.json")
@@ -224,7 +224,7 @@ def _compare(args) -> int:
 
     spec = _load(args)
     joints = not args.no_joints
-    with runfolder.Run(args.out) as run:
+    with runfolder.Run(args.out, command=args.command_line) as run:
         a, ea = _solve_into(run.dir / "book", spec, "book", joints, True, {})
         b, eb = _solve_into(run.dir / "collocation", spec, "collocation", joints, True, _options(args))
         if ea or eb:
@@ -261,7 +261,7 @@ def _simulate(args) -> int:
         raise SpecError("<file>", f"{args.dir} was computed from another spec (hash "
                         f"{nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
-    with runfolder.Run(args.dir, update=True) as run:
+    with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
         runfolder.check_interrupted()
         paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
@@ -278,7 +278,7 @@ def _plot(args) -> int:
     from .plots import write_figures
 
     nom = read(args.dir)  # names a failed run or a file that does not match the manifest
-    with runfolder.Run(args.dir, update=True) as run:
+    with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         names = [p.name for p in write_figures(nom, run.dir)]
         out = run.commit("summary.json")
     for name in names:
@@ -301,7 +301,9 @@ def _dispatch(args) -> int:
 
 
 def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = _parser().parse_args(argv)
+    args.command_line = " ".join(["ocp", *argv])  # what a second run is told holds the folder
     try:
         with runfolder.interrupts():
             return _dispatch(args)

@@ -1,0 +1,265 @@
+"""Result folders: one complete run or nothing that looks complete, whatever happens to a run.
+
+In-process tests of :mod:`ocp.runfolder` and :func:`ocp.nominal.read`; subprocess tests of
+``ocp solve`` run concurrently, killed (SIGKILL) at seeded random moments, interrupted (SIGINT,
+SIGTERM), and aimed at unusable folders.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+import signal
+import stat
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from closed_forms import MODELS
+from ocp import runfolder
+from ocp.nominal import read, write, write_failure
+from ocp.runfolder import BusyError, ManifestError, Run, RunFolderError
+from test_nominal import book_nominal
+
+BOOK = MODELS / "book_linear.yaml"
+
+
+@pytest.fixture(scope="module")
+def nom():
+    return book_nominal(n=401)
+
+
+def ocp(*args, **kw):
+    return subprocess.run([sys.executable, "-m", "ocp", *map(str, args)], capture_output=True,
+                          text=True, **kw)
+
+
+def popen(*args):
+    return subprocess.Popen([sys.executable, "-m", "ocp", *map(str, args)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def sha(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def complete(out: Path) -> bool:
+    """True if ``out`` holds one complete run whose manifest matches (independent check)."""
+    summary = json.loads((out / "summary.json").read_text())
+    files = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} - {"summary.json"}
+    return set(summary["manifest"]) == files and all(
+        sha(out / n) == e["sha256"] and (out / n).stat().st_size == e["size"]
+        for n, e in summary["manifest"].items())
+
+
+def looks_complete(out: Path) -> bool:
+    return (out / "summary.json").exists() or (out / "nominal.csv").exists()
+
+
+def leftovers(out: Path) -> list[str]:
+    return sorted(p.name for p in out.parent.iterdir()
+                  if p.name.startswith(f".{out.name}.") and not p.name.endswith(".lock"))
+
+
+# ------------------------------------------------------------------------------ in process
+
+def test_manifest_lists_every_file_and_read_checks_it(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    assert complete(out)
+    assert read(out).equals(nom)
+    # one byte of the CSV changed: refused, the file named
+    csv = out / "nominal.csv"
+    text = csv.read_bytes()
+    csv.write_bytes(text[:-2] + (b"0" if text[-2:-1] != b"0" else b"1") + text[-1:])
+    with pytest.raises(ManifestError, match="nominal.csv does not match the manifest"):
+        read(out)
+    csv.write_bytes(text)
+    assert read(out).equals(nom)
+    (out / "nominal.npz").unlink()
+    with pytest.raises(ManifestError, match="nominal.npz is listed in the manifest of summary.json but missing"):
+        read(out)
+    summary = json.loads((out / "summary.json").read_text())
+    del summary["manifest"]
+    (out / "summary.json").write_text(json.dumps(summary))
+    with pytest.raises(ManifestError, match="no manifest"):
+        read(out)
+
+
+def test_cli_plot_refuses_a_folder_that_does_not_match(tmp_path):
+    out = tmp_path / "p"
+    assert ocp("solve", BOOK, "--out", out, "--no-plots", "--no-joints").returncode == 0
+    npz = out / "nominal.npz"
+    npz.write_bytes(npz.read_bytes() + b"\0")
+    r = ocp("plot", out)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "nominal.npz does not match the manifest" in r.stderr
+    assert not (out / "nodes.png").exists()
+
+
+@pytest.mark.parametrize("mask", [0o022, 0o027, 0o002])
+def test_file_modes_follow_the_umask(nom, tmp_path, mask):
+    old = os.umask(mask)
+    try:
+        out = write(nom, tmp_path / "run")["csv"].parent
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(out.stat().st_mode) == 0o777 & ~mask
+    for name in ("nominal.csv", "nominal.npz", "summary.json"):
+        assert stat.S_IMODE((out / name).stat().st_mode) == 0o666 & ~mask, name
+
+
+def test_a_rerun_replaces_the_whole_folder_and_leaves_nothing_beside_it(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    (out / "nodes.png").write_bytes(b"an earlier run's figure")
+    write_failure(out, RuntimeError("diverged"), {"t": nom.t[:3], "Y.object.z": [0.0, 1.0, np.nan]})
+    assert {p.name for p in out.iterdir()} == {"FAILED.json", "nominal.partial.csv"}
+    failed = runfolder.verify(out, "FAILED.json")
+    assert set(failed["manifest"]) == {"nominal.partial.csv"}
+    write(nom, out)
+    assert {p.name for p in out.iterdir()} == {"nominal.csv", "nominal.npz", "summary.json"}
+    assert leftovers(out) == [] and complete(out)
+
+
+def test_stale_temporary_folders_are_cleaned_and_an_interrupted_swap_is_undone(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    before = sha(out / "summary.json")
+    dead = tmp_path / ".run.tmp-0123abcd"          # a run killed while writing
+    dead.mkdir()
+    (dead / "summary.json").write_text("{}")
+    other = tmp_path / ".run.tmp-x.tmp-0123abcd"   # another target's name: not ours to remove
+    other.mkdir()
+    # a swap killed between its two renames: the previous run aside, no target
+    os.rename(out, tmp_path / ".run.old-89abcdef")
+    with Run(out) as run:
+        assert sha(out / "summary.json") == before      # put back before anything else
+        assert not dead.exists() and other.exists()
+        assert run.dir.parent == tmp_path and run.dir.name.startswith(".run.tmp-")
+    assert leftovers(out) == [other.name] and complete(out)   # left without commit: untouched
+
+
+def test_a_second_run_is_refused_and_told_who_holds_the_folder(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    before = sha(out / "summary.json")
+    with Run(out, command="ocp solve first.yaml"):
+        with pytest.raises(BusyError, match=rf"in use by another run: pid {os.getpid()} \(ocp solve first.yaml\), started 20"):
+            write(nom, out)
+        r = ocp("solve", BOOK, "--out", out, "--no-plots")
+        assert r.returncode == runfolder.EXIT_BUSY == 3
+        assert f"pid {os.getpid()} (ocp solve first.yaml)" in r.stderr and "Traceback" not in r.stderr
+    assert sha(out / "summary.json") == before
+
+
+def test_unusable_targets_are_refused(nom, tmp_path):
+    a_file = tmp_path / "a.txt"
+    a_file.write_text("not a folder")
+    with pytest.raises(RunFolderError, match="it is an existing file"):
+        write(nom, a_file)
+    with pytest.raises(RunFolderError, match="cannot write beside it"):
+        write(nom, a_file / "sub")
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "thesis.tex").write_text("precious")
+    with pytest.raises(RunFolderError, match="not an ocp run"):
+        write(nom, mine)
+    assert (mine / "thesis.tex").read_text() == "precious"
+    assert a_file.read_text() == "not a folder"
+
+
+@pytest.mark.parametrize("where", ["file", "under_file", "foreign"])
+def test_cli_out_unusable_exits_2_without_traceback(tmp_path, where):
+    target = tmp_path / "f"
+    target.write_text("x")
+    out = {"file": target, "under_file": target / "out", "foreign": tmp_path}[where]
+    if where == "foreign":
+        (tmp_path / "notes.txt").write_text("mine")
+    r = ocp("solve", BOOK, "--out", out, "--no-plots")
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert str(out) in r.stderr
+    assert target.read_text() == "x"
+
+
+# ------------------------------------------------------------------------------ processes
+
+def _wait_for_lock(out: Path, proc, timeout=60.0) -> None:
+    """Until the run holds the lock (it has written its name): it is inside its run."""
+    lock = out.parent / f".{out.name}.lock"
+    end = time.monotonic() + timeout
+    while time.monotonic() < end and proc.poll() is None:
+        if lock.exists() and lock.read_text():
+            return
+        time.sleep(0.005)
+    raise AssertionError(f"the run never took the lock (rc {proc.poll()})")
+
+
+def test_two_solves_into_one_folder_at_once(tmp_path):
+    out = tmp_path / "run"
+    procs = [popen("solve", BOOK, "--out", out, "--no-plots") for _ in range(2)]
+    results = [(p.wait(timeout=120), p.stderr.read()) for p in procs]
+    codes = sorted(rc for rc, _ in results)
+    assert codes in ([0, 0], [0, 3]), results       # never a mix, never both writing at once
+    for rc, err in results:
+        if rc == 3:
+            assert "in use by another run: pid" in err and "(ocp solve " in err
+    assert complete(out) and leftovers(out) == []
+    assert read(out).meta.status.value == "solved"
+
+
+def _kill_reruns(tmp_path, n_kills: int, seed: int):
+    out = tmp_path / "run"
+    tic = time.monotonic()
+    assert ocp("solve", BOOK, "--out", out, "--no-plots").returncode == 0
+    duration = time.monotonic() - tic
+    rng = random.Random(seed)
+    outcomes = []
+    for _ in range(n_kills):
+        proc = popen("solve", BOOK, "--out", out, "--no-plots")
+        time.sleep(rng.uniform(0.2, 1.1) * duration)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+        outcomes.append(proc.returncode)
+        if looks_complete(out):
+            assert complete(out), "a folder that looks complete must match its manifest"
+            assert read(out).meta.status.value == "solved"
+    # the next run cleans up after the killed ones
+    assert ocp("solve", BOOK, "--out", out, "--no-plots").returncode == 0
+    assert complete(out) and leftovers(out) == []
+    return outcomes
+
+
+def test_reruns_killed_at_random_moments_leave_one_complete_run(tmp_path):
+    outcomes = _kill_reruns(tmp_path, n_kills=5, seed=7)
+    assert -signal.SIGKILL in outcomes
+
+
+@pytest.mark.slow
+def test_reruns_killed_at_random_moments_long(tmp_path):
+    _kill_reruns(tmp_path, n_kills=25, seed=2026)
+
+
+@pytest.mark.parametrize("sig, code, method", [(signal.SIGINT, 130, "book"),
+                                               (signal.SIGTERM, 143, "collocation")])
+def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig, code, method):
+    out = tmp_path / "run"
+    assert ocp("solve", BOOK, "--out", out, "--no-plots").returncode == 0
+    before = {p.name: sha(p) for p in out.iterdir()}
+    proc = popen("solve", BOOK, "--method", method, "--out", out, "--no-plots")
+    _wait_for_lock(out, proc)
+    time.sleep(0.05)
+    proc.send_signal(sig)
+    rc = proc.wait(timeout=60)
+    err = proc.stderr.read()
+    assert rc == code, err
+    assert err.strip().splitlines() == [err.strip()] and "interrupted" in err
+    assert "Traceback" not in err and "failed" not in err and "worst" not in err
+    assert {p.name: sha(p) for p in out.iterdir()} == before
+    assert not (out / "FAILED.json").exists() and leftovers(out) == []
