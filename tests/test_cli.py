@@ -258,3 +258,25 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     from ocp.runfolder import verify
     assert {"simulation.csv", "simulation.json", "simulation.png"} <= set(verify(out)["manifest"])
     assert read(out).meta.status.value == "solved"
+
+
+def test_compare_is_one_run_and_a_failed_method_replaces_it_whole(tmp_path):
+    from ocp.nominal import read
+    from ocp.runfolder import verify
+
+    out = tmp_path / "cmp"
+    r = ocp("compare", MODELS / "book_linear.yaml", "--out", out, "--no-joints")
+    assert r.returncode == 0, r.stderr
+    listed = set(verify(out, "comparison.json")["manifest"])
+    on_disk = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()} - {"comparison.json"}
+    assert listed == on_disk and {"book/summary.json", "collocation/nominal.npz", "overlay_nodes.png"} <= listed
+    book, colloc = read(out / "book"), read(out / "collocation")   # each sub-run checks on its own
+    assert np.abs(colloc["Y.arm1.z"] - book["Y.arm1.z"]).max() < 1e-6
+    # the collocation stopped at once: the whole comparison is a failed run, nothing of the last
+    r = ocp("compare", MODELS / "book_linear.yaml", "--out", out, "--no-joints",
+            "--solver-option", "ipopt.max_iter=0")
+    assert r.returncode == 1 and "collocation failed (iteration_limit)" in r.stderr
+    assert {p.name for p in out.iterdir()} == {"FAILED.json", "book", "collocation"}
+    assert "collocation:" in verify(out, "FAILED.json")["message"]
+    assert (out / "collocation" / "FAILED.json").is_file() and not (out / "collocation" / "summary.json").exists()
+    assert read(out / "book").meta.status.value == "solved"

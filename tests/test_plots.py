@@ -165,3 +165,17 @@ def test_roundoff_difference_panel_says_so_instead_of_a_barcode(book):
                for ln in bottom.get_lines() if len(ln.get_ydata()) == y.size)
     same = plots.plot_overlay(book, book, "F.").axes[1]
     assert [t.get_text() for t in same.texts] == ["no difference (identical)"]
+
+
+def test_simulation_figure_is_titled_by_what_was_simulated(book):
+    """A stand-in simulation equal to the nominal: zero deviation, the title says the mode."""
+    from types import SimpleNamespace
+
+    q = {arm: np.column_stack([book[c] for c in book.names(f"q.{arm}.")]) for arm in book.contacts}
+    Y = {node: book.block("Y", node) for node in book.nodes}
+    sim = SimpleNamespace(t=book.t, q=q, Y=Y, stabilized=True)
+    fig = plots.plot_simulation(book, sim, what="joint PD, kp = 2000, kd = 100, nominal torques")
+    assert fig._suptitle.get_text() == ("Forward simulation (joint PD, kp = 2000, kd = 100, nominal "
+                                        "torques): deviation from the book nominal")
+    assert all(np.all(ln.get_ydata() == 0) for ax in fig.axes for ln in ax.get_lines()
+               if len(ln.get_ydata()) == book.t.size)
