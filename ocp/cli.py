@@ -308,8 +308,12 @@ def main(argv=None) -> int:
         with runfolder.interrupts():
             return _dispatch(args)
     except runfolder.Interrupted as sig:
-        print(f"ocp: interrupted by {sig}; nothing written, the output folder is as it was",
-              file=sys.stderr)
+        if sig.written is not None:
+            print(f"ocp: interrupted by {sig} after the run was complete; {sig.written} holds it",
+                  file=sys.stderr)
+        else:
+            print(f"ocp: interrupted by {sig}; nothing written, the output folder is as it was",
+                  file=sys.stderr)
         return sig.exit_code
     except BrokenPipeError:  # e.g. `ocp schema | head`
         sys.stderr.close()

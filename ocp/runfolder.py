@@ -58,8 +58,9 @@ class Interrupted(BaseException):
     """SIGINT or SIGTERM arrived; ``signum`` says which.  Not an ``Exception`` on purpose:
     no ``except Exception`` in a solver adapter may turn it into a solver failure."""
 
-    def __init__(self, signum: int):
+    def __init__(self, signum: int, written: Path | None = None):
         self.signum = int(signum)
+        self.written = written  # the run's folder, if the signal came after it was swapped in
         super().__init__(signal.Signals(signum).name)
 
     @property
@@ -267,7 +268,9 @@ class Run:
     """
 
     def __init__(self, out: str | os.PathLike, update: bool = False, command: str | None = None):
-        self.out = Path(os.path.abspath(out))
+        # A symlinked target is followed: the run is built beside (and swapped onto) the real
+        # folder, on its file system, and the link stays.
+        self.out = Path(os.path.realpath(out))
         self.update = update
         self.command = command if command is not None else " ".join(sys.argv)
         self.dir: Path | None = None
@@ -406,4 +409,8 @@ class Run:
             self.dir = None
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
+            # A signal held back during the swap: the run is complete, and the caller is told so.
+            late = signal.sigtimedwait(_SIGNALS, 0)
+        if late is not None:
+            raise Interrupted(late.si_signo, written=self.out)
         return self.out

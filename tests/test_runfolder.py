@@ -263,3 +263,37 @@ def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig
     assert "Traceback" not in err and "failed" not in err and "worst" not in err
     assert {p.name: sha(p) for p in out.iterdir()} == before
     assert not (out / "FAILED.json").exists() and leftovers(out) == []
+
+
+def test_a_signal_during_the_swap_is_held_until_the_run_is_complete(nom, tmp_path):
+    """SIGINT raised while the folder is being swapped: the swap finishes, then the interrupt."""
+    out = tmp_path / "run"
+    write(nom, out)
+    real = runfolder._exchange
+
+    def exchange_then_signal(a, b):
+        os.kill(os.getpid(), signal.SIGINT)   # blocked here: must not cut the swap in half
+        return real(a, b)
+
+    with runfolder.interrupts():
+        runfolder._exchange, saved = exchange_then_signal, real
+        try:
+            with pytest.raises(runfolder.Interrupted) as info:
+                with Run(out) as run:
+                    (run.dir / "summary.json").write_text(json.dumps({"new": True}))
+                    run.commit("summary.json")
+        finally:
+            runfolder._exchange = saved
+    assert info.value.exit_code == 130 and info.value.written == out
+    assert json.loads((out / "summary.json").read_text())["new"] is True and leftovers(out) == []
+
+
+def test_a_symlinked_target_is_followed(nom, tmp_path):
+    real = tmp_path / "disk" / "run"
+    real.parent.mkdir()
+    link = tmp_path / "run"
+    link.symlink_to(real, target_is_directory=True)
+    write(nom, link)
+    write(nom, link)
+    assert link.is_symlink() and complete(real) and read(link).equals(nom)
+    assert leftovers(real) == []
