@@ -13,8 +13,9 @@ SOURCES := pyproject.toml CMakeLists.txt $(shell find ocp src -type f \( -name '
 .PHONY: demo test bench install clean
 
 $(VPY):
-	$(PY) -m venv $(VENV)
-	$(VPY) -m pip install -q --upgrade pip
+	@echo "make: creating $(VENV) with $(PY)"
+	@$(PY) -m venv $(VENV)
+	@$(VPY) -m pip install -q --upgrade pip
 
 # make's own CMake build folder, reused across re-installs.  A plain `pip install .` builds in
 # a temporary folder instead (pyproject.toml sets none), so it never shares or spoils this one.
@@ -29,7 +30,8 @@ $(STAMP): $(VPY) $(SOURCES)
 	@$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['build-system']['requires']))" | tr -d "'")
 	@mkdir -p build
 	@echo "make: building ocp-nominals: compiling the Pinocchio/CasADi bridge ocp._pinbridge (5 C++ files);"
-	@echo "      the first build takes about 1-3 min on 2 cores, later ones seconds (log: $(BUILD_LOG))"
+	@echo "      the first build takes about 1-3 min on an idle 2-core machine, later ones seconds"
+	@echo "      (full log: $(BUILD_LOG))"
 	@start=$$(date +%s); \
 	$(VPY) -m pip install -v --no-build-isolation --config-settings=build-dir="$(BUILD_DIR)" ".[test]" 2>&1 \
 	  | tee $(BUILD_LOG) | { grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] |^Successfully installed' || true; } \

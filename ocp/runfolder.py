@@ -31,6 +31,7 @@ import shutil
 import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Iterator
 
@@ -176,11 +177,13 @@ def verify(folder: str | os.PathLike, head: str = "summary.json") -> dict:
 # --------------------------------------------------------------------------------- signals
 
 _received: list[int] = []
+_held: list[bool] = []
 
 
 def _on_signal(signum, frame):
     _received.append(signum)
-    raise Interrupted(signum)
+    if not _held:  # inside _signals_held() the signal is only recorded, and raised after
+        raise Interrupted(signum)
 
 
 @contextlib.contextmanager
@@ -190,6 +193,9 @@ def interrupts() -> Iterator[None]:
     The signal is also recorded, so :func:`check_interrupted` catches one that a native
     library (CasADi, IPOPT) swallowed and turned into an ordinary failure.
     """
+    if threading.current_thread() is not threading.main_thread():
+        yield  # handlers can only be set from the main thread
+        return
     previous = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
     _received.clear()
     try:
@@ -197,6 +203,7 @@ def interrupts() -> Iterator[None]:
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        _received.clear()
 
 
 def check_interrupted() -> None:
@@ -206,12 +213,22 @@ def check_interrupted() -> None:
 
 
 @contextlib.contextmanager
-def _signals_blocked() -> Iterator[None]:
+def _signals_held() -> Iterator[None]:
+    """SIGINT/SIGTERM inside the block are recorded in ``_received``, never raised in it.
+
+    The signals are blocked in this thread; one delivered to another thread (a BLAS worker)
+    still reaches :func:`_on_signal` in the main thread, which only records it here.
+    """
+    _held.append(True)
     old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
     try:
         yield
     finally:
+        ours = [s for s in _SIGNALS if signal.getsignal(s) is _on_signal]
+        while ours and (info := signal.sigtimedwait(ours, 0)) is not None:
+            _received.append(info.si_signo)
         signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        _held.pop()
 
 
 # ------------------------------------------------------------------------------ the swap
@@ -274,6 +291,7 @@ class Run:
         self.update = update
         self.command = command if command is not None else " ".join(sys.argv)
         self.dir: Path | None = None
+        self.committed = False
         self._lock_fd: int | None = None
         self._stem = f".{self.out.name}"
         self._leftover = re.compile(rf"^{re.escape(self._stem)}\.(tmp|old)-[0-9a-f]{{8}}$")
@@ -378,11 +396,14 @@ class Run:
         self._discard()
 
     def _discard(self) -> None:
-        with _signals_blocked():
+        before = len(_received)
+        with _signals_held():
             if self.dir is not None:
                 shutil.rmtree(self.dir, ignore_errors=True)
                 self.dir = None
             self._unlock()
+        if len(_received) > before:
+            raise Interrupted(_received[before], written=self.out if self.committed else None)
 
     def commit(self, head: str) -> Path:
         """Seal the private folder's manifest into ``head`` and swap it in over ``out``.
@@ -393,7 +414,8 @@ class Run:
         if self.dir is None:
             raise RuntimeError("Run.commit: not inside the run's block, or committed already")
         seal(self.dir, head)
-        with _signals_blocked():
+        before = len(_received)
+        with _signals_held():
             check_interrupted()
             if self.out.exists():
                 if _exchange(self.dir, self.out):
@@ -407,10 +429,10 @@ class Run:
                 os.rename(self.dir, self.out)
                 old = None
             self.dir = None
+            self.committed = True
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
-            # A signal held back during the swap: the run is complete, and the caller is told so.
-            late = signal.sigtimedwait(_SIGNALS, 0)
-        if late is not None:
-            raise Interrupted(late.si_signo, written=self.out)
+        if len(_received) > before:
+            # held back during the swap: the run is complete, and the caller is told so
+            raise Interrupted(_received[before], written=self.out)
         return self.out
