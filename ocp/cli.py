@@ -32,10 +32,10 @@ SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
-    """Shows every option's default; leaves out "(default: None)" of optional values."""
+    """Shows every option's default, unless its help already says it in words."""
 
     def _get_help_string(self, action):
-        if action.default is None or action.default is argparse.SUPPRESS:
+        if action.default in (None, [], argparse.SUPPRESS) or "default" in (action.help or ""):
             return action.help
         return super()._get_help_string(action)
 
