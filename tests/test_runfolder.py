@@ -158,7 +158,7 @@ def test_a_second_run_is_refused_and_told_who_holds_the_folder(nom, tmp_path):
     assert sha(out / "summary.json") == before
 
 
-def test_unusable_targets_are_refused(nom, tmp_path):
+def test_unusable_targets_are_refused(nom, tmp_path, monkeypatch):
     a_file = tmp_path / "a.txt"
     a_file.write_text("not a folder")
     with pytest.raises(RunFolderError, match="it is an existing file"):
@@ -172,6 +172,23 @@ def test_unusable_targets_are_refused(nom, tmp_path):
         write(nom, mine)
     assert (mine / "thesis.tex").read_text() == "precious"
     assert a_file.read_text() == "not a folder"
+    run_dir = write(nom, tmp_path / "here")["csv"].parent
+    monkeypatch.chdir(run_dir)
+    with pytest.raises(RunFolderError, match="current directory"):
+        write(nom, ".")
+    assert complete(run_dir)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into read-only folders")
+def test_cli_unwritable_parent_exits_2(tmp_path):
+    parent = tmp_path / "ro"
+    parent.mkdir()
+    parent.chmod(0o555)
+    try:
+        r = ocp("solve", BOOK, "--out", parent / "out", "--no-plots")
+    finally:
+        parent.chmod(0o755)
+    assert r.returncode == 2 and "cannot write beside it" in r.stderr and "Traceback" not in r.stderr
 
 
 @pytest.mark.parametrize("where", ["file", "under_file", "foreign"])
