@@ -25,7 +25,7 @@ import os
 import sys
 from pathlib import Path
 
-from . import runfolder
+from . import runfolder, signals
 from .errors import ModelError, OcpError, SolveError, SpecError
 
 SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
@@ -169,11 +169,11 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
     try:
         nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
     except (SolveError, ModelError) as err:
-        runfolder.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
+        signals.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
         nominal_io.write_failure_files(folder, err, getattr(err, "partial", None))
         runfolder.seal(folder, "FAILED.json")
         return None, err
-    runfolder.check_interrupted()
+    signals.check_interrupted()
     if not nom.meta.status.ok:
         err = SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'",
                          partial=nom, status=nom.meta.status)
@@ -263,7 +263,7 @@ def _simulate(args) -> int:
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
-        runfolder.check_interrupted()
+        signals.check_interrupted()
         paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
         png = write_simulation_figure(nom, sim, run.dir,
                                       simulation_mode(args.kp, args.kd, args.torque_points))
@@ -305,9 +305,13 @@ def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     args.command_line = " ".join(["ocp", *argv])  # what a second run is told holds the folder
     try:
-        with runfolder.interrupts():
-            return _dispatch(args)
-    except runfolder.Interrupted as sig:
+        with signals.interrupts():
+            try:
+                return _dispatch(args)
+            except Exception:
+                signals.check_interrupted()  # CasADi turns a signal into its own RuntimeError
+                raise
+    except signals.Interrupted as sig:
         if sig.written is not None:
             print(f"ocp: interrupted by {sig} after the run was complete; {sig.written} holds it",
                   file=sys.stderr)

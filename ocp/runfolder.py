@@ -12,8 +12,8 @@ match its manifest.
 Two runs aimed at one folder are kept apart by an ``fcntl`` lock on ``.<name>.lock`` beside
 it; the second is refused with :class:`BusyError`, which names the holder (pid, command,
 start time).  Leftover temporary folders of killed runs are removed by the next run.
-SIGINT and SIGTERM (see :func:`interrupts`) are blocked while a folder is being swapped, so
-a swap is never cut in half.
+SIGINT and SIGTERM (see :mod:`ocp.signals`) are held back while a folder is being swapped,
+so a swap is never cut in half.
 """
 from __future__ import annotations
 
@@ -28,18 +28,16 @@ import os
 import re
 import secrets
 import shutil
-import signal
 import sys
 import tempfile
-import threading
 from pathlib import Path
 from typing import Iterator
 
 from .errors import OcpError
+from .signals import Interrupted, check_interrupted, held, interrupts  # noqa: F401 (re-exported)
 
 HEADS = ("summary.json", "comparison.json", "FAILED.json")
 EXIT_BUSY = 3
-_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _CHUNK = 1 << 20
 
 
@@ -53,21 +51,6 @@ class BusyError(RunFolderError):
 
 class ManifestError(OcpError, ValueError):
     """A result folder whose files do not match the manifest of its head record."""
-
-
-class Interrupted(BaseException):
-    """SIGINT or SIGTERM arrived; ``signum`` says which.  Not an ``Exception`` on purpose:
-    no ``except Exception`` in a solver adapter may turn it into a solver failure."""
-
-    def __init__(self, signum: int, written: Path | None = None):
-        self.signum = int(signum)
-        self.written = written  # the run's folder, if the signal came after it was swapped in
-        super().__init__(signal.Signals(signum).name)
-
-    @property
-    def exit_code(self) -> int:
-        """128 + the signal number (130 for SIGINT, 143 for SIGTERM), as shells report it."""
-        return 128 + self.signum
 
 
 # ------------------------------------------------------------------ file modes, atomic files
@@ -172,63 +155,6 @@ def verify(folder: str | os.PathLike, head: str = "summary.json") -> dict:
                                 f"{str(expected.get('sha256'))[:12]}...): the folder does not hold "
                                 "one complete run")
     return record
-
-
-# --------------------------------------------------------------------------------- signals
-
-_received: list[int] = []
-_held: list[bool] = []
-
-
-def _on_signal(signum, frame):
-    _received.append(signum)
-    if not _held:  # inside _signals_held() the signal is only recorded, and raised after
-        raise Interrupted(signum)
-
-
-@contextlib.contextmanager
-def interrupts() -> Iterator[None]:
-    """Turn SIGINT and SIGTERM into :class:`Interrupted` inside the block.
-
-    The signal is also recorded, so :func:`check_interrupted` catches one that a native
-    library (CasADi, IPOPT) swallowed and turned into an ordinary failure.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield  # handlers can only be set from the main thread
-        return
-    previous = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
-    _received.clear()
-    try:
-        yield
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
-        _received.clear()
-
-
-def check_interrupted() -> None:
-    """Raise :class:`Interrupted` if a signal arrived inside :func:`interrupts`."""
-    if _received:
-        raise Interrupted(_received[0])
-
-
-@contextlib.contextmanager
-def _signals_held() -> Iterator[None]:
-    """SIGINT/SIGTERM inside the block are recorded in ``_received``, never raised in it.
-
-    The signals are blocked in this thread; one delivered to another thread (a BLAS worker)
-    still reaches :func:`_on_signal` in the main thread, which only records it here.
-    """
-    _held.append(True)
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, _SIGNALS)
-    try:
-        yield
-    finally:
-        ours = [s for s in _SIGNALS if signal.getsignal(s) is _on_signal]
-        while ours and (info := signal.sigtimedwait(ours, 0)) is not None:
-            _received.append(info.si_signo)
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
-        _held.pop()
 
 
 # ------------------------------------------------------------------------------ the swap
@@ -396,14 +322,13 @@ class Run:
         self._discard()
 
     def _discard(self) -> None:
-        before = len(_received)
-        with _signals_held():
+        with held() as late:
             if self.dir is not None:
                 shutil.rmtree(self.dir, ignore_errors=True)
                 self.dir = None
             self._unlock()
-        if len(_received) > before:
-            raise Interrupted(_received[before], written=self.out if self.committed else None)
+        if late:
+            raise Interrupted(late[0], written=self.out if self.committed else None)
 
     def commit(self, head: str) -> Path:
         """Seal the private folder's manifest into ``head`` and swap it in over ``out``.
@@ -414,8 +339,7 @@ class Run:
         if self.dir is None:
             raise RuntimeError("Run.commit: not inside the run's block, or committed already")
         seal(self.dir, head)
-        before = len(_received)
-        with _signals_held():
+        with held() as late:
             check_interrupted()
             if self.out.exists():
                 if _exchange(self.dir, self.out):
@@ -432,7 +356,7 @@ class Run:
             self.committed = True
             if old is not None:
                 shutil.rmtree(old, ignore_errors=True)
-        if len(_received) > before:
+        if late:
             # held back during the swap: the run is complete, and the caller is told so
-            raise Interrupted(_received[before], written=self.out)
+            raise Interrupted(late[0], written=self.out)
         return self.out

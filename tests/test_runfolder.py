@@ -263,15 +263,17 @@ def test_reruns_killed_at_random_moments_long(tmp_path):
     _kill_reruns(tmp_path, n_kills=25, seed=2026)
 
 
-@pytest.mark.parametrize("sig, code, method", [(signal.SIGINT, 130, "book"),
-                                               (signal.SIGTERM, 143, "collocation")])
-def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig, code, method):
+@pytest.mark.parametrize("sig, code, method, delay", [
+    (signal.SIGINT, 130, "book", 0.0), (signal.SIGINT, 130, "book", 0.05),
+    (signal.SIGINT, 130, "book", 0.2), (signal.SIGTERM, 143, "collocation", 0.3)])
+def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig, code, method, delay):
+    """Delays after the run took its lock: inside the statics, the phases, the collocation."""
     out = tmp_path / "run"
     assert ocp("solve", BOOK, "--out", out, "--no-plots").returncode == 0
     before = {p.name: sha(p) for p in out.iterdir()}
     proc = popen("solve", BOOK, "--method", method, "--out", out, "--no-plots")
     _wait_for_lock(out, proc)
-    time.sleep(0.05)
+    time.sleep(delay)
     proc.send_signal(sig)
     rc = proc.wait(timeout=60)
     err = proc.stderr.read()
