@@ -1,0 +1,72 @@
+"""3-D animation of a result folder: the arms, the object, the connections and the contact forces.
+
+:func:`animate` reads a nominal (and the ``simulation.csv`` of ``ocp simulate`` beside it, drawn
+solid with the nominal as a ghost), builds one :class:`~ocp.animate.scene.Scene` and writes an
+offline HTML viewer (:mod:`ocp.animate.html`) and, if asked, a video or GIF with a fixed camera
+(:mod:`ocp.animate.video`).  Both show the same samples of the same scene.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+from .scene import Scene, build_scene, pick_samples, read_simulation
+
+__all__ = ["animate", "Scene", "build_scene", "pick_samples", "DEFAULT_FPS"]
+
+DEFAULT_FPS = 30.0
+
+
+def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samples: int | None = None,
+            simulation: bool = True, nominal=None) -> dict[str, Path]:
+    """Write the animation of the result in ``out_dir``.
+
+    Parameters
+    ----------
+    spec : Spec or path
+        The spec the result was computed from (its arms, base placements and object).
+    out_dir : path
+        A result folder written by ``ocp solve`` with joints.
+    html : path, optional
+        The HTML file; ``out_dir/animation.html`` by default.  ``False``: no HTML.
+    video : path, optional
+        A ``.gif`` (Pillow) or ``.mp4`` (ffmpeg) file; none by default.
+    fps : float, optional
+        Drawn frames per second of task time (default 30); ignored when ``samples`` is given.
+    samples : int, optional
+        Number of grid rows drawn, evenly spread, first and last included.
+    simulation : bool, optional
+        Draw ``simulation.csv`` when it exists (the nominal becomes the ghost).
+    nominal : Nominal, optional
+        The nominal of ``out_dir`` if already in memory (it is read otherwise).
+
+    Returns
+    -------
+    dict of str to pathlib.Path
+        ``{"html": ..., "video": ...}``, the files written.
+
+    Raises
+    ------
+    SpecError, ModelError, OcpError
+        Bad spec or options, a result without joints or from another spec, a missing writer.
+    """
+    from ..nominal import read
+    from ..spec import load
+
+    if not hasattr(spec, "contacts"):
+        spec = load(spec)
+    out = Path(out_dir)
+    nom = read(out) if nominal is None else nominal
+    rows = pick_samples(nom.t, fps=DEFAULT_FPS if fps is None and samples is None else fps,
+                        samples=samples)
+    sim = read_simulation(out, nom) if simulation else None
+    scene = build_scene(spec, nom, rows, sim)
+    written = {}
+    if html is not False:
+        from .html import write_html
+
+        written["html"] = write_html(scene, out / "animation.html" if html is None else html)
+    if video:
+        from .video import write_video
+
+        written["video"] = write_video(scene, video)
+    return written

@@ -1,0 +1,302 @@
+"""What an animation shows, as numbers: the scene of a nominal (and of a simulation) per sample.
+
+The scene is computed once and drawn twice, by the HTML viewer and by the video writer, so
+both show the same content.  Everything is in the world frame (m, z up):
+
+- per arm and sample, the *link points*: the arm's base (URDF root frame placed by the spec's
+  ``base``), every joint frame origin (Pinocchio's ``data.oMi`` after
+  ``forwardKinematics``), the tool frame origin and the node (tool frame times the spec's
+  ``tool_offset``); consecutive points are the links drawn;
+- the node frame of every arm (position and rotation), marked as axes;
+- the pose of every node, the object's drawn as an ellipsoid (:func:`object_shape`);
+- the contact forces F (the force each contact applies to the elastic network, N), drawn as
+  arrows from the contact, and the connections as lines from the object's mass centre to
+  each contact.
+
+``line`` and ``planar`` nominals live in the world x-z plane (y = 0): their nodes are placed
+there and the viewers look at that plane.
+"""
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ModelError, SpecError
+from ..nominal import Nominal
+from ..rotations import np_rotvec_to_matrix
+from ..spec import Spec
+
+__all__ = ["Layer", "Scene", "build_scene", "object_shape", "pick_samples", "read_simulation"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Layer:
+    """One motion drawn in the scene (the nominal, or a simulation of it).
+
+    Attributes
+    ----------
+    name : str
+        ``"nominal"`` or ``"simulation"``.
+    links : dict of str to numpy.ndarray, shape (S, P, 3)
+        Per arm, the link points (m) at each of the S samples (base, joints, tool, node).
+    tool : dict of str to numpy.ndarray, shape (S, 4, 4)
+        Per arm, the node frame in the world (homogeneous, m).
+    nodes : dict of str to numpy.ndarray, shape (S, 4, 4)
+        Per node (contacts, then the object), its frame in the world (homogeneous, m).
+    """
+
+    name: str
+    links: dict
+    tool: dict
+    nodes: dict
+
+
+@dataclasses.dataclass(frozen=True)
+class Scene:
+    """Everything an animation draws, at S selected samples of the nominal.
+
+    Attributes
+    ----------
+    name, space : str
+        The spec's name and space.
+    t : numpy.ndarray, shape (S,)
+        Sample times (s), rows of the nominal's grid.
+    rows : numpy.ndarray of int, shape (S,)
+        Their row indices in the nominal.
+    phase : tuple of str
+        Phase name at each sample.
+    layers : tuple of Layer
+        The nominal first; a simulation, when given, second.
+    forces : dict of str to numpy.ndarray, shape (S, 3)
+        Per contact, the nominal's contact force in world axes (N).
+    object_name : str
+    object_axes : numpy.ndarray, shape (3, 3)
+        Columns: the drawn ellipsoid's semi-axes (m) in the object frame.
+    """
+
+    name: str
+    space: str
+    t: np.ndarray
+    rows: np.ndarray
+    phase: tuple
+    layers: tuple
+    forces: dict
+    object_name: str
+    object_axes: np.ndarray
+
+    @property
+    def contacts(self) -> tuple[str, ...]:
+        return tuple(self.forces)
+
+    def extent(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) corners (m) of the box holding every drawn point at every sample."""
+        pts = [p.reshape(-1, 3) for layer in self.layers for p in layer.links.values()]
+        pts += [f[:, :3, 3] for layer in self.layers for f in layer.nodes.values()]
+        allp = np.concatenate(pts)
+        return allp.min(axis=0), allp.max(axis=0)
+
+
+def pick_samples(t: np.ndarray, fps: float | None = None, samples: int | None = None) -> np.ndarray:
+    """Rows of the grid ``t`` (s) to draw: ``samples`` rows evenly spread, or ``fps`` per second.
+
+    Rows are taken from the grid, never interpolated, so that every drawn frame is a row of
+    the nominal.  The first and the last row are always drawn.
+
+    Raises
+    ------
+    SpecError
+        ``samples`` < 2 or more than the grid has, or ``fps`` not positive.
+    """
+    n = len(t)
+    if samples is None:
+        if fps is None or not fps > 0:
+            raise SpecError("--fps", f"expected a positive number of frames per second, got {fps}")
+        samples = min(n, int(round((t[-1] - t[0]) * fps)) + 1)
+    if not 2 <= samples <= n:
+        raise SpecError("--samples", f"expected between 2 and {n} samples (the grid has {n} rows), got {samples}")
+    return np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
+
+
+def object_shape(spec: Spec) -> np.ndarray:
+    """Semi-axes (m) of the drawn object, as the columns of a 3x3 matrix in the object frame.
+
+    The spec gives no shape, only a mass m and an inertia I about the mass centre.  The drawn
+    solid is the uniform ellipsoid of the same mass and inertia (its *equivalent ellipsoid*):
+    along each principal axis, a_i^2 = 5 (tr I / 2 - I_i) / m.  A planar spec gives only I_yy:
+    the sphere with that inertia is drawn.  Without inertia, a sphere of 0.6 times the mean
+    distance of the contacts' unloaded positions (0.05 m when they coincide).
+    """
+    inertia = spec.object.inertia
+    if inertia is None:
+        return np.eye(3) * _fallback_radius(spec)
+    arr = np.asarray(inertia, dtype=float)
+    if arr.ndim == 0:
+        I = np.eye(3) * float(arr)
+    elif arr.ndim == 1:
+        I = np.diag(arr)
+    else:
+        I = 0.5 * (arr + arr.T)
+    moments, axes = np.linalg.eigh(I)
+    # A physical inertia satisfies the triangle inequality; clip so a degenerate one still draws.
+    sq = 5.0 * np.clip(0.5 * moments.sum() - moments, 0.0, None) / spec.object.mass
+    radii = np.sqrt(np.maximum(sq, (0.02 * max(np.sqrt(sq.max()), 0.05)) ** 2))
+    return axes * radii
+
+
+def _fallback_radius(spec: Spec) -> float:
+    elastic = spec.elastic
+    offsets = [np.linalg.norm(np.atleast_1d(c.offset)) for c in getattr(elastic, "connections", [])]
+    mean = float(np.mean(offsets)) if offsets else 0.0
+    return 0.6 * mean if mean > 0 else 0.05
+
+
+def _frames(space: str, Y: np.ndarray) -> np.ndarray:
+    """World frames (S, 4, 4) of node poses Y (S, n) in ``space`` (see the README conventions)."""
+    S = Y.shape[0]
+    T = np.tile(np.eye(4), (S, 1, 1))
+    if space == "line":
+        T[:, 2, 3] = Y[:, 0]
+    elif space == "planar":
+        c, s = np.cos(Y[:, 2]), np.sin(Y[:, 2])
+        T[:, 0, 3], T[:, 2, 3] = Y[:, 0], Y[:, 1]
+        # R_y(theta): the planar R(theta) = [[c, s], [-s, c]] acting on (x, z).
+        T[:, 0, 0], T[:, 0, 2], T[:, 2, 0], T[:, 2, 2] = c, s, -s, c
+    else:
+        T[:, :3, 3] = Y[:, :3]
+        T[:, :3, :3] = [np_rotvec_to_matrix(a) for a in Y[:, 3:6]]
+    return T
+
+
+def _world_forces(space: str, F: np.ndarray) -> np.ndarray:
+    """The translational part (S, 3) of contact wrenches F (S, n), N, world axes."""
+    out = np.zeros((F.shape[0], 3))
+    if space == "line":
+        out[:, 2] = F[:, 0]
+    elif space == "planar":
+        out[:, 0], out[:, 2] = F[:, 0], F[:, 1]
+    else:
+        out[:] = F[:, :3]
+    return out
+
+
+class _Chain:
+    """Numeric Pinocchio model of one arm: link points and node frame at a configuration."""
+
+    def __init__(self, spec: Spec, contact):
+        import pinocchio as pin
+
+        from ..arms import load_arm
+
+        path = f"contacts[{[c.name for c in spec.contacts].index(contact.name)}].arm"
+        arm = load_arm(contact.name, contact.arm, spec.base_dir, spec.gravity, yaml_path=path)
+        self.pin = pin
+        self.arm = arm
+        self.model = pin.buildModelFromUrdf(str(Path(spec.base_dir) / contact.arm.urdf))
+        self.data = self.model.createData()
+        self.frame = self.model.getFrameId(contact.arm.frame)
+        # The nominal's joint order is the arm's; map it onto Pinocchio's configuration vector.
+        order = [self.model.getJointId(j) for j in arm.joint_names]
+        self.idx_q = [self.model.joints[j].idx_q for j in order]
+        if self.model.nq != arm.nq or any(self.model.joints[j].nq != 1 for j in order):
+            raise ModelError(f"animate: arm {arm.name!r}: only 1-DOF joints are drawn")
+        self.base = np.eye(4)
+        self.base[:3, :3], self.base[:3, 3] = arm.base_rotation, arm.base_translation
+        self.offset = np.eye(4)
+        self.offset[:3, :3], self.offset[:3, 3] = arm.tool_rotation, arm.tool_translation
+
+    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Link points (P, 3) and node frame (4, 4), world, m, at arm configuration q (nq,)."""
+        pin = self.pin
+        qp = np.zeros(self.model.nq)
+        qp[self.idx_q] = q
+        pin.forwardKinematics(self.model, self.data, qp)
+        pin.updateFramePlacements(self.model, self.data)
+        joints = [self.base @ self.data.oMi[i].homogeneous for i in range(self.model.njoints)]
+        tool = self.base @ self.data.oMf[self.frame].homogeneous
+        node = tool @ self.offset
+        pts = [T[:3, 3] for T in joints] + [tool[:3, 3], node[:3, 3]]
+        return np.array(pts), node
+
+
+def _arm_layer(name: str, chains: dict, q_of, node_frames: dict) -> Layer:
+    links, tool = {}, {}
+    for arm, chain in chains.items():
+        q = q_of(arm, chain.arm)
+        per = [chain.at(qk) for qk in q]
+        links[arm] = np.array([p for p, _ in per])
+        tool[arm] = np.array([T for _, T in per])
+    return Layer(name=name, links=links, tool=tool, nodes=node_frames)
+
+
+def read_simulation(out_dir, nominal: Nominal) -> dict | None:
+    """The columns of ``simulation.csv`` in ``out_dir`` (written by ``ocp simulate``), or None.
+
+    Raises
+    ------
+    ModelError
+        If the file's grid is not the nominal's.
+    """
+    path = Path(out_dir) / "simulation.csv"
+    if not path.is_file():
+        return None
+    names = path.read_text(encoding="utf-8").split("\n", 1)[0].split(",")
+    table = np.atleast_2d(np.loadtxt(path, delimiter=",", skiprows=1))
+    cols = {n: table[:, k] for k, n in enumerate(names)}
+    if cols["t"].shape != nominal.t.shape or not np.allclose(cols["t"], nominal.t, rtol=0, atol=1e-12):
+        raise ModelError(f"{path}: its time grid is not the nominal's; run `ocp simulate` again")
+    return cols
+
+
+def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict | None = None) -> Scene:
+    """The scene of ``nominal`` (and of ``simulation`` columns, if given) at grid ``rows``.
+
+    Raises
+    ------
+    SpecError
+        The nominal was computed from another spec, or a contact has no arm.
+    ModelError
+        The nominal lacks the joint columns of an arm (solved with ``--no-joints``).
+    """
+    if nominal.meta.spec_hash and nominal.meta.spec_hash != spec.hash:
+        raise SpecError("<file>", f"the nominal was computed from another spec (hash "
+                                  f"{nominal.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
+    rows = np.asarray(rows, dtype=int)
+    chains = {}
+    for k, c in enumerate(spec.contacts):
+        if c.arm is None:
+            raise SpecError(f"contacts[{k}].arm", "expected an arm to animate; this contact has none")
+        if not nominal.names(f"q.{c.name}."):
+            raise ModelError(f"animate: the nominal has no joint columns for arm {c.name!r} "
+                             "(solve without --no-joints)")
+        chains[c.name] = _Chain(spec, c)
+    coords = nominal.coords
+
+    def node_frames(col):
+        return {n: _frames(spec.space, np.column_stack([col(n, c)[rows] for c in coords]))
+                for n in nominal.nodes}
+
+    layers = [_arm_layer(
+        "nominal", chains,
+        lambda a, arm: np.column_stack([nominal[f"q.{a}.{j}"][rows] for j in arm.joint_names]),
+        node_frames(lambda n, c: nominal[f"Y.{n}.{c}"]))]
+    if simulation is not None:
+        layers.append(_arm_layer(
+            "simulation", chains,
+            lambda a, arm: np.column_stack([simulation[f"sim.q.{a}.{j}"][rows] for j in range(arm.nq)]),
+            node_frames(lambda n, c: simulation[f"sim.Y.{n}.{c}"])))
+    forces = {c: _world_forces(spec.space, np.column_stack([nominal[f"F.{c}.{k}"][rows] for k in coords]))
+              for c in nominal.contacts}
+    phase = tuple(_phase_at(nominal, float(t)) for t in nominal.t[rows])
+    return Scene(name=spec.name, space=spec.space, t=np.array(nominal.t[rows]), rows=rows,
+                 phase=phase, layers=tuple(layers), forces=forces,
+                 object_name=nominal.nodes[-1], object_axes=object_shape(spec))
+
+
+def _phase_at(nominal: Nominal, t: float) -> str:
+    # At a boundary the phase that starts there is named (the motion starts at its first row).
+    for p in reversed(nominal.phases):
+        if t >= p.t_start - 1e-12:
+            return p.name
+    return nominal.phases[0].name

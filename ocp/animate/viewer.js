@@ -1,0 +1,183 @@
+// The animation of a nominal in MeshCat's viewer (three.js, orbit camera): see ocp/animate/html.py.
+// Reads the scene embedded in <script id="ocp-scene" type="application/json"> and draws, per
+// sample: the arms' links (cylinders from joint frame to joint frame), joints, the node frames as
+// axes, the object as its equivalent ellipsoid, the connections and the contact-force arrows.
+// All data are in the world frame, z up, m and N.
+(function () {
+  "use strict";
+  const D = JSON.parse(document.getElementById("ocp-scene").textContent);
+  const THREE = MeshCat.THREE;
+  const viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
+  const S = D.t.length;
+  const COLORS = [0x1f77b4, 0xd62728, 0x2ca02c, 0x9467bd, 0xff7f0e, 0x8c564b];
+  const Y_AXIS = new THREE.Vector3(0, 1, 0);
+  const size = Math.max(D.size, 0.1);
+  const linkRadius = 0.012 * size, jointRadius = 0.022 * size;
+
+  function material(color, ghost) {
+    return new THREE.MeshLambertMaterial({
+      color: color, transparent: ghost, opacity: ghost ? 0.3 : 1.0, depthWrite: !ghost });
+  }
+
+  function matrixOf(m16) {  // row-major 4x4 -> THREE.Matrix4
+    const m = new THREE.Matrix4();
+    m.set.apply(m, m16);
+    return m;
+  }
+
+  function placeSegment(mesh, a, b) {
+    const pa = new THREE.Vector3().fromArray(a), pb = new THREE.Vector3().fromArray(b);
+    const d = new THREE.Vector3().subVectors(pb, pa);
+    const len = d.length();
+    mesh.visible = len > 1e-9;
+    if (!mesh.visible) return;
+    mesh.position.addVectors(pa, pb).multiplyScalar(0.5);
+    mesh.quaternion.setFromUnitVectors(Y_AXIS, d.divideScalar(len));
+    mesh.scale.set(1, len, 1);
+  }
+
+  // One drawn motion (the nominal, or a simulation with the nominal as a ghost).
+  function buildLayer(layer, li) {
+    const ghost = layer.ghost;
+    const root = "ocp/" + layer.name;
+    const parts = { arms: {}, nodes: {}, lines: {} };
+    D.arms.forEach((arm, ai) => {
+      const color = COLORS[ai % COLORS.length];
+      const pts0 = layer.links[arm][0];
+      const group = new THREE.Group();
+      const links = [], joints = [];
+      for (let i = 0; i + 1 < pts0.length; i++) {
+        const m = new THREE.Mesh(new THREE.CylinderGeometry(linkRadius, linkRadius, 1, 12),
+                                 material(color, ghost));
+        group.add(m); links.push(m);
+      }
+      for (let i = 1; i + 2 < pts0.length; i++) {
+        const j = new THREE.Mesh(new THREE.SphereGeometry(jointRadius, 16, 12), material(0x444444, ghost));
+        group.add(j); joints.push(j);
+      }
+      viewer.set_object((root + "/" + arm + "/links").split("/"), group);
+      const axes = new THREE.AxesHelper(0.1 * size);
+      axes.matrixAutoUpdate = false;
+      viewer.set_object((root + "/" + arm + "/tool").split("/"), axes);
+      parts.arms[arm] = { links: links, joints: joints, axes: axes };
+    });
+    D.nodes.forEach((node) => {
+      let mesh;
+      if (node === D.object.name) {
+        mesh = new THREE.Mesh(new THREE.SphereGeometry(1, 32, 24),
+          new THREE.MeshLambertMaterial({ color: 0xe0a040, transparent: true,
+                                          opacity: ghost ? 0.15 : 0.55, depthWrite: false }));
+      } else {
+        mesh = new THREE.Mesh(new THREE.SphereGeometry(0.6 * jointRadius, 12, 8), material(0x000000, ghost));
+      }
+      mesh.matrixAutoUpdate = false;
+      viewer.set_object((root + "/nodes/" + node).split("/"), mesh);
+      parts.nodes[node] = mesh;
+    });
+    D.contacts.forEach((c) => {
+      const g = new THREE.BufferGeometry();
+      g.setAttribute("position", new THREE.Float32BufferAttribute([0, 0, 0, 0, 0, 0], 3));
+      const line = new THREE.Line(g, new THREE.LineBasicMaterial({
+        color: 0x555555, transparent: ghost, opacity: ghost ? 0.3 : 1.0 }));
+      line.frustumCulled = false;
+      viewer.set_object((root + "/connections/" + c).split("/"), line);
+      parts.lines[c] = line;
+    });
+    return parts;
+  }
+
+  function buildForces() {
+    const arrows = {};
+    D.contacts.forEach((c, ci) => {
+      const a = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 1, 0xcc0000);
+      viewer.set_object(["ocp", "forces", c], a);
+      arrows[c] = a;
+    });
+    return arrows;
+  }
+
+  const layers = D.layers.map(buildLayer);
+  const arrows = buildForces();
+  const shape = matrixOf(D.object.shape);
+
+  function show(k) {
+    D.layers.forEach((layer, li) => {
+      const parts = layers[li];
+      D.arms.forEach((arm) => {
+        const pts = layer.links[arm][k], p = parts.arms[arm];
+        p.links.forEach((m, i) => placeSegment(m, pts[i], pts[i + 1]));
+        p.joints.forEach((j, i) => j.position.fromArray(pts[i + 1]));
+        p.axes.matrix.copy(matrixOf(layer.tool[arm][k]));
+        p.axes.matrixWorldNeedsUpdate = true;
+      });
+      D.nodes.forEach((node) => {
+        const m = matrixOf(layer.nodes[node][k]);
+        parts.nodes[node].matrix.copy(node === D.object.name ? m.multiply(shape) : m);
+        parts.nodes[node].matrixWorldNeedsUpdate = true;
+      });
+      const o = layer.nodes[D.object.name][k];
+      D.contacts.forEach((c) => {
+        const n = layer.nodes[c][k], pos = parts.lines[c].geometry.attributes.position;
+        pos.setXYZ(0, o[3], o[7], o[11]);
+        pos.setXYZ(1, n[3], n[7], n[11]);
+        pos.needsUpdate = true;
+      });
+    });
+    const base = D.layers[0];
+    D.contacts.forEach((c) => {
+      const f = new THREE.Vector3().fromArray(D.forces[c][k]), n = base.nodes[c][k];
+      const len = f.length() * D.force_scale, a = arrows[c];
+      a.visible = len > 1e-6;
+      if (!a.visible) return;
+      a.position.set(n[3], n[7], n[11]);
+      a.setDirection(f.normalize());
+      a.setLength(len, Math.min(0.3 * len, 0.05 * size), Math.min(0.15 * len, 0.025 * size));
+    });
+    document.getElementById("ocp-time").textContent =
+      "t = " + D.t[k].toFixed(3) + " s   phase: " + D.phase[k];
+    slider.value = k;
+    viewer.set_dirty();
+  }
+
+  // Camera: orbit about the scene's centre; line and planar look at the x-z plane.  Three.js is
+  // y-up and MeshCat turns the scene so that world z is up: world (x, y, z) is (x, z, -y) there.
+  function placeCamera() {
+    const c = D.center, d = D.view.map((v) => v * 1.25 * size);
+    viewer.camera.position.set(c[0] + d[0], c[2] + d[2], -(c[1] + d[1]));
+    viewer.controls.target.set(c[0], c[2], -c[1]);
+    viewer.controls.update();
+  }
+
+  const slider = document.getElementById("ocp-slider");
+  const playButton = document.getElementById("ocp-play");
+  const speed = document.getElementById("ocp-speed");
+  slider.max = S - 1;
+  let playing = false, k = 0, simTime = D.t[0], last = null;
+  slider.addEventListener("input", () => { k = parseInt(slider.value, 10); simTime = D.t[k]; show(k); });
+  playButton.addEventListener("click", () => {
+    playing = !playing;
+    playButton.textContent = playing ? "pause" : "play";
+    last = null;
+  });
+  function tick(now) {
+    requestAnimationFrame(tick);
+    if (!playing) return;
+    if (last !== null) {
+      simTime += (now - last) / 1000 * parseFloat(speed.value);
+      if (simTime > D.t[S - 1]) simTime = D.t[0];
+      let j = 0;
+      while (j + 1 < S && D.t[j + 1] <= simTime) j++;
+      if (j !== k) { k = j; show(k); }
+    }
+    last = now;
+  }
+  document.getElementById("ocp-title").textContent = D.name + " (" + D.space + ")" +
+    (D.layers.length > 1 ? ": simulation solid, nominal as ghost" : ": nominal");
+  document.getElementById("ocp-legend").textContent =
+    "red arrows: contact forces on the object, " + (0.1 / D.force_scale).toPrecision(3) +
+    " N per 10 cm (largest " + D.force_max.toPrecision(3) + " N)";
+  placeCamera();
+  show(0);
+  requestAnimationFrame(tick);
+  window.ocpViewer = { viewer: viewer, show: show, samples: S };
+})();
