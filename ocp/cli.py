@@ -24,6 +24,7 @@ def _parser() -> argparse.ArgumentParser:
     s.add_argument("--no-plots", action="store_true")
     s.add_argument("--no-joints", action="store_true", help="skip inverse kinematics and torques")
     s.add_argument("--verbose", action="store_true", help="show solver progress")
+    s.add_argument("--animate", action="store_true", help="also write OUT/animation.html (see `ocp animate`)")
     c = sub.add_parser("compare", help="solve with both methods and write a difference table and overlay plots")
     c.add_argument("spec")
     c.add_argument("--out", required=True)
@@ -37,6 +38,15 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("--kd", type=float, default=0.0, help="joint PD damping of the local stabilization")
     si.add_argument("--torque-points", type=int, default=None,
                     help="apply torques joined linearly through K points per phase (2: the book's Step 6a) instead of the nominal ones")
+    an = sub.add_parser("animate", help="3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
+    an.add_argument("spec", help="the spec the result was computed from")
+    an.add_argument("dir", help="a result folder written by `ocp solve` (with joints); its simulation.csv is drawn too")
+    an.add_argument("--out", help="HTML file (default DIR/animation.html)")
+    an.add_argument("--video", help="also write FILE.gif (Pillow) or FILE.mp4 (ffmpeg), fixed camera")
+    rate = an.add_mutually_exclusive_group()
+    rate.add_argument("--fps", type=float, help="drawn samples per second of task time (default 30)")
+    rate.add_argument("--samples", type=int, help="number of drawn samples, evenly spread")
+    an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
     v = sub.add_parser("validate", help="check a spec file")
     v.add_argument("spec")
     sub.add_parser("schema", help="print the JSON Schema of a spec")
@@ -118,7 +128,17 @@ def main(argv=None) -> int:
                 print(f"  max |{k} − nominal|: {v:.3g}")
         elif args.command == "solve":
             nom = _run(args.spec, args.method, Path(args.out), not args.no_joints, not args.no_plots, _options(args))
+            if args.animate:
+                from .animate import animate
+
+                print(animate(args.spec, args.out, nominal=nom)["html"])
             return 0 if nom.meta.status.ok else 1
+        elif args.command == "animate":
+            from .animate import animate
+
+            for path in animate(args.spec, args.dir, html=args.out, video=args.video, fps=args.fps,
+                                samples=args.samples, simulation=not args.no_simulation).values():
+                print(path)
         elif args.command == "compare":
             from .compare import compare, write
             from .plots import write_comparison_figures

@@ -64,8 +64,6 @@ def scene_json(scene: Scene) -> dict:
     and ``size`` (m), ``view`` (camera direction).
     """
     lo, hi = scene.extent()
-    size = float(np.max(hi - lo))
-    fmax = max((float(np.max(np.linalg.norm(f, axis=1))) for f in scene.forces.values()), default=0.0)
     shape = np.eye(4)
     shape[:3, :3] = scene.object_axes
     ghost = len(scene.layers) > 1
@@ -80,10 +78,9 @@ def scene_json(scene: Scene) -> dict:
                     "nodes": {n: _rows(T) for n, T in layer.nodes.items()}}
                    for layer in scene.layers],
         "forces": {c: f.tolist() for c, f in scene.forces.items()},
-        # The largest force is drawn 0.3 times the scene's size long.
-        "force_scale": 0.3 * size / fmax if fmax > 0 else 0.0, "force_max": fmax,
+        "force_scale": scene.force_scale(), "force_max": scene.force_max(),
         "object": {"name": scene.object_name, "shape": shape.ravel().tolist()},
-        "center": (0.5 * (lo + hi)).tolist(), "size": size,
+        "center": (0.5 * (lo + hi)).tolist(), "size": scene.size(),
         "view": list(_VIEW_SPATIAL if scene.space == "spatial" else _VIEW_PLANE),
     }
 

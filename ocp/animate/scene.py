@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ModelError, SpecError
+from ..errors import ModelError, OcpError, SpecError
 from ..nominal import Nominal
 from ..rotations import np_rotvec_to_matrix
 from ..spec import Spec
@@ -97,6 +97,20 @@ class Scene:
         allp = np.concatenate(pts)
         return allp.min(axis=0), allp.max(axis=0)
 
+    def size(self) -> float:
+        """The largest side (m) of :meth:`extent`, at least 0.1 m."""
+        lo, hi = self.extent()
+        return max(float(np.max(hi - lo)), 0.1)
+
+    def force_max(self) -> float:
+        """The largest contact force (N) over contacts and samples."""
+        return max((float(np.max(np.linalg.norm(f, axis=1))) for f in self.forces.values()), default=0.0)
+
+    def force_scale(self) -> float:
+        """Length of a force arrow per newton (m/N): the largest is drawn 0.3 :meth:`size` long."""
+        fmax = self.force_max()
+        return 0.3 * self.size() / fmax if fmax > 0 else 0.0
+
 
 def pick_samples(t: np.ndarray, fps: float | None = None, samples: int | None = None) -> np.ndarray:
     """Rows of the grid ``t`` (s) to draw: ``samples`` rows evenly spread, or ``fps`` per second.
@@ -106,16 +120,16 @@ def pick_samples(t: np.ndarray, fps: float | None = None, samples: int | None = 
 
     Raises
     ------
-    SpecError
+    OcpError
         ``samples`` < 2 or more than the grid has, or ``fps`` not positive.
     """
     n = len(t)
     if samples is None:
         if fps is None or not fps > 0:
-            raise SpecError("--fps", f"expected a positive number of frames per second, got {fps}")
+            raise OcpError(f"--fps: expected a positive number of frames per second, got {fps}")
         samples = min(n, int(round((t[-1] - t[0]) * fps)) + 1)
     if not 2 <= samples <= n:
-        raise SpecError("--samples", f"expected between 2 and {n} samples (the grid has {n} rows), got {samples}")
+        raise OcpError(f"--samples: expected between 2 and {n} samples (the grid has {n} rows), got {samples}")
     return np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
 
 

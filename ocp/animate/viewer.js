@@ -9,9 +9,9 @@
   const THREE = MeshCat.THREE;
   const viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
   const S = D.t.length;
-  const COLORS = [0x1f77b4, 0xd62728, 0x2ca02c, 0x9467bd, 0xff7f0e, 0x8c564b];
+  const COLORS = [0x1f77b4, 0x2ca02c, 0x9467bd, 0xff7f0e, 0x8c564b, 0x17becf];
   const Y_AXIS = new THREE.Vector3(0, 1, 0);
-  const size = Math.max(D.size, 0.1);
+  const size = D.size;
   const linkRadius = 0.012 * size, jointRadius = 0.022 * size;
 
   function material(color, ghost) {
@@ -177,7 +177,10 @@
     "red arrows: contact forces on the object, " + (0.1 / D.force_scale).toPrecision(3) +
     " N per 10 cm (largest " + D.force_max.toPrecision(3) + " N)";
   placeCamera();
-  show(0);
+  // "animation.html#sample=K" opens at sample K (links to a moment; screenshots).
+  const m = /sample=(\d+)/.exec(window.location.hash);
+  if (m) { k = Math.min(parseInt(m[1], 10), S - 1); simTime = D.t[k]; }
+  show(k);
   requestAnimationFrame(tick);
   window.ocpViewer = { viewer: viewer, show: show, samples: S };
 })();
