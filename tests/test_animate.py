@@ -244,7 +244,6 @@ def _page_requests(netlog):
                    and not e["params"].get("url", "file:").startswith(("file:", "data:", "blob:"))})
 
 
-@pytest.mark.slow
 def test_chromium_renders_the_animation(results, tmp_path):
     from PIL import Image
 

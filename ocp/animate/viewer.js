@@ -66,7 +66,7 @@
       if (node === D.object.name) {
         mesh = new THREE.Mesh(new THREE.SphereGeometry(1, 32, 24),
           new THREE.MeshLambertMaterial({ color: 0xe0a040, transparent: true,
-                                          opacity: ghost ? 0.15 : 0.55, depthWrite: false }));
+                                          opacity: ghost ? 0.12 : 0.4, depthWrite: false }));
       } else {
         mesh = new THREE.Mesh(new THREE.SphereGeometry(0.6 * jointRadius, 12, 8), material(0x000000, ghost));
       }
@@ -86,10 +86,34 @@
     return parts;
   }
 
+  // A force arrow: a shaft and a cone along the group's y axis, drawn over the translucent object.
+  function arrow() {
+    const mat = new THREE.MeshLambertMaterial({ color: 0xee0000, depthTest: false });
+    const shaft = new THREE.Mesh(new THREE.CylinderGeometry(0.5, 0.5, 1, 10), mat);
+    const head = new THREE.Mesh(new THREE.ConeGeometry(1, 1, 14), mat);
+    const g = new THREE.Group();
+    shaft.renderOrder = head.renderOrder = 10;
+    g.add(shaft); g.add(head);
+    g.userData = { shaft: shaft, head: head };
+    return g;
+  }
+
+  function placeArrow(g, origin, f, len) {
+    g.visible = len > 1e-6;
+    if (!g.visible) return;
+    const headLen = Math.min(0.3 * len, 0.05 * size), r = 0.006 * size;
+    g.position.fromArray(origin);
+    g.quaternion.setFromUnitVectors(Y_AXIS, f.clone().normalize());
+    g.userData.shaft.scale.set(2 * r, len - headLen, 2 * r);
+    g.userData.shaft.position.set(0, 0.5 * (len - headLen), 0);
+    g.userData.head.scale.set(2.5 * r, headLen, 2.5 * r);
+    g.userData.head.position.set(0, len - 0.5 * headLen, 0);
+  }
+
   function buildForces() {
     const arrows = {};
-    D.contacts.forEach((c, ci) => {
-      const a = new THREE.ArrowHelper(new THREE.Vector3(0, 0, 1), new THREE.Vector3(), 1, 0xcc0000);
+    D.contacts.forEach((c) => {
+      const a = arrow();
       viewer.set_object(["ocp", "forces", c], a);
       arrows[c] = a;
     });
@@ -126,12 +150,7 @@
     const base = D.layers[0];
     D.contacts.forEach((c) => {
       const f = new THREE.Vector3().fromArray(D.forces[c][k]), n = base.nodes[c][k];
-      const len = f.length() * D.force_scale, a = arrows[c];
-      a.visible = len > 1e-6;
-      if (!a.visible) return;
-      a.position.set(n[3], n[7], n[11]);
-      a.setDirection(f.normalize());
-      a.setLength(len, Math.min(0.3 * len, 0.05 * size), Math.min(0.15 * len, 0.025 * size));
+      placeArrow(arrows[c], [n[3], n[7], n[11]], f, f.length() * D.force_scale);
     });
     document.getElementById("ocp-time").textContent =
       "t = " + D.t[k].toFixed(3) + " s   phase: " + D.phase[k];
