@@ -78,10 +78,17 @@ class _Refs(html.parser.HTMLParser):
             self.scripts.append(data)
 
 
+def _loads_elsewhere(value: str) -> bool:
+    """A network-relative "//host" reference, or a URL with a scheme other than the in-page ones."""
+    scheme = re.match(r"\s*([A-Za-z][\w+.-]*):", value)
+    return bool(re.match(_REMOTE, value.strip())) or (
+        scheme is not None and scheme.group(1).lower() not in ("data", "blob", "javascript", "about"))
+
+
 def remote_references(text: str) -> list:
     refs = _Refs()
     refs.feed(text)
-    found = [f"<{t} {k}={v!r}>" for t, k, v in refs.loads if re.match(_REMOTE, v.strip()) or ":" in v.split("/")[0]]
+    found = [f"<{t} {k}={v!r}>" for t, k, v in refs.loads if _loads_elsewhere(v)]
     for code in refs.scripts:
         for pat in _FETCHING_CODE:
             found += [m.group(0) for m in re.finditer(pat, code)]
@@ -102,7 +109,9 @@ def test_remote_reference_check_catches_remote_loads():
              '<script>new WebSocket("ws://x"); new WebSocket("//example.com/s");</script>']
     for page in pages:
         assert remote_references(f"<html><body>{page}</body></html>"), page
-    assert remote_references('<a href="#top">x</a><script>var ns = "http://www.w3.org/1999/xhtml";</script>') == []
+    assert remote_references('<a href="#top">x</a><img src="data:image/png;base64,AAAA">'
+                             '<script>var ns = "http://www.w3.org/1999/xhtml";</script>') == []
+    assert remote_references('<img src="file:///etc/x.png">')  # another file is not self-contained
 
 
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
@@ -306,6 +315,20 @@ def test_video_suffix_and_missing_ffmpeg_are_reported(results, tmp_path, monkeyp
     with pytest.raises(OcpError, match="writing MP4 needs ffmpeg"):
         animate(spec, folder, html=False, video=tmp_path / "x.mp4", samples=3)
     assert not (tmp_path / "x.mp4").exists()
+    # reported before any file is written
+    with pytest.raises(OcpError, match="writing MP4 needs ffmpeg"):
+        animate(spec, folder, html=tmp_path / "never.html", video=tmp_path / "x.mp4")
+    assert not (tmp_path / "never.html").exists()
+
+
+def test_mp4_where_ffmpeg_is_installed(results, tmp_path):
+    from matplotlib import animation
+
+    if not animation.writers.is_available("ffmpeg"):
+        pytest.skip("ffmpeg is not installed: MP4 output is unavailable here (GIF is tested above)")
+    spec, folder = results["planar_two_arm"]
+    mp4 = animate(spec, folder, html=False, video=tmp_path / "x.mp4", samples=4)["video"]
+    assert mp4.stat().st_size > 1000 and mp4.read_bytes()[4:8] == b"ftyp"
 
 
 def test_cli_animate_and_solve_animate(results, tmp_path, capsys):

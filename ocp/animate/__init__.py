@@ -54,6 +54,10 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
 
     if not hasattr(spec, "contacts"):
         spec = load(spec)
+    if video:
+        from .video import writer_for
+
+        writer_for(video)  # a bad suffix or a missing ffmpeg is reported before any work
     out = Path(out_dir)
     nom = read(out) if nominal is None else nominal
     rows = pick_samples(nom.t, fps=DEFAULT_FPS if fps is None and samples is None else fps,

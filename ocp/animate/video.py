@@ -16,7 +16,7 @@ from ..errors import OcpError
 from ..nominal import atomic_path
 from .scene import Scene
 
-__all__ = ["write_video", "frame_rate"]
+__all__ = ["write_video", "writer_for", "frame_rate"]
 
 _COLORS = ("tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:cyan")
 # Fixed cameras (elevation, azimuth in degrees): line and planar face their x-z plane from -y.
@@ -29,9 +29,17 @@ def frame_rate(scene: Scene) -> float:
     return max(1.0, (len(scene.t) - 1) / span) if span > 0 else 1.0
 
 
-def _writer(path: Path, fps: float):
+def writer_for(path, fps: float = 1.0):
+    """The matplotlib animation writer for ``path``'s suffix, at ``fps`` frames per second.
+
+    Raises
+    ------
+    OcpError
+        Another suffix than ``.gif``/``.mp4``, or ``.mp4`` without ffmpeg.
+    """
     from matplotlib import animation
 
+    path = Path(path)
     suffix = path.suffix.lower()
     if suffix == ".gif":
         return animation.PillowWriter(fps=fps)
@@ -75,7 +83,7 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
     from matplotlib.figure import Figure
 
     path = Path(path)
-    writer = _writer(path, frame_rate(scene))
+    writer = writer_for(path, frame_rate(scene))
     fig = Figure(figsize=(6.4, 5.4))
     FigureCanvasAgg(fig)
     ax = fig.add_subplot(projection="3d")
