@@ -68,6 +68,9 @@ def _axes_limits(ax, scene: Scene) -> None:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
+    if scene.space != "spatial":  # seen face-on: the depth axis carries nothing
+        ax.set_yticks([])
+        ax.set_ylabel("")
 
 
 def write_video(scene: Scene, path, dpi: int = 100) -> Path:
@@ -99,7 +102,7 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
                 for i, a in enumerate(layer.links)}
         conns = {c: ax.plot([], [], [], "-", color="0.35", lw=1, alpha=alpha)[0] for c in scene.contacts}
         lines.append((layer, arms, conns, alpha))
-    title = fig.suptitle("")
+    title = fig.suptitle("", fontsize=10)
     fig.text(0.02, 0.02, f"arrows: contact forces on the object, {0.1 / scale:.3g} N per 0.1 m"
              if scale else "no contact forces", fontsize=8)
     transient = []
@@ -129,7 +132,7 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
                 transient.append(ax.quiver(*n, *(scale * f[k]), color="crimson", lw=1.5,
                                            arrow_length_ratio=0.25))
         title.set_text(f"{scene.name}: t = {scene.t[k]:.3f} s, phase {scene.phase[k]}"
-                       + (" (simulation; nominal as ghost)" if ghost else ""))
+                       + ("\nsimulation solid, nominal as ghost" if ghost else ""))
         return []
 
     anim = FuncAnimation(fig, draw, frames=len(scene.t), blit=False, repeat=False)
