@@ -131,7 +131,7 @@ def main(argv=None) -> int:
             if args.animate:
                 from .animate import animate
 
-                print(animate(args.spec, args.out, nominal=nom)["html"])
+                print(animate(args.spec, args.out, nominal=nom, simulation=False)["html"])
             return 0 if nom.meta.status.ok else 1
         elif args.command == "animate":
             from .animate import animate

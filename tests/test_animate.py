@@ -17,7 +17,7 @@ from ocp.animate import animate
 from ocp.animate.scene import object_shape, pick_samples
 from ocp.arms import load_arm
 from ocp.cli import main
-from ocp.errors import OcpError, SpecError
+from ocp.errors import ModelError, OcpError, SpecError
 from ocp.nominal import read, write
 from ocp.solve import solve
 from ocp.spec import load
@@ -367,7 +367,16 @@ def test_simulation_is_drawn_with_the_nominal_as_ghost(results, tmp_path):
     ghost, solid = data["layers"]
     assert (ghost["name"], ghost["ghost"], solid["name"], solid["ghost"]) == ("nominal", True, "simulation", False)
     k, row = 2, int(np.flatnonzero(nom.t == data["t"][2])[0])
+    assert not np.array_equal(solid["links"]["arm1"], ghost["links"]["arm1"])
     for c in spec.contacts:
         arm = load_arm(c.name, c.arm, spec.base_dir, spec.gravity)
         p, _ = arm.pose(sim.q[c.name][row])
         np.testing.assert_allclose(solid["links"][c.name][k][-1], p, rtol=0, atol=1e-9)
+    # a simulation file without the columns it needs is reported, not a KeyError
+    header, rest = (run / "simulation.csv").read_text().split("\n", 1)
+    (run / "simulation.csv").write_text(header.replace("sim.q.arm2.0", "sim.q.arm2.zero") + "\n" + rest)
+    with pytest.raises(ModelError, match="simulation.csv lacks the column 'sim.q.arm2.0'"):
+        animate(spec, run, samples=4)
+    # `ocp solve --animate` draws the fresh nominal, never a simulation.csv left from an earlier run
+    assert main(["solve", str(MODELS / "planar_two_arm.yaml"), "--out", str(run), "--no-plots", "--animate"]) == 0
+    assert [layer["name"] for layer in embedded_scene(run / "animation.html")["layers"]] == ["nominal"]

@@ -250,7 +250,8 @@ def read_simulation(out_dir, nominal: Nominal) -> dict | None:
     Raises
     ------
     ModelError
-        If the file's grid is not the nominal's.
+        If the file's grid is not the nominal's.  (A simulation of an earlier nominal on the
+        same grid cannot be told apart: simulate again after solving again.)
     """
     path = Path(out_dir) / "simulation.csv"
     if not path.is_file():
@@ -296,6 +297,12 @@ def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict
         lambda a, arm: np.column_stack([nominal[f"q.{a}.{j}"][rows] for j in arm.joint_names]),
         node_frames(lambda n, c: nominal[f"Y.{n}.{c}"]))]
     if simulation is not None:
+        need = [f"sim.q.{a}.{j}" for a, ch in chains.items() for j in range(ch.arm.nq)]
+        need += [f"sim.Y.{n}.{c}" for n in nominal.nodes for c in coords]
+        missing = [n for n in need if n not in simulation]
+        if missing:
+            raise ModelError(f"animate: simulation.csv lacks the column {missing[0]!r} "
+                             f"({len(missing)} missing); run `ocp simulate` again")
         layers.append(_arm_layer(
             "simulation", chains,
             lambda a, arm: np.column_stack([simulation[f"sim.q.{a}.{j}"][rows] for j in range(arm.nq)]),
