@@ -98,6 +98,8 @@ def _parser() -> argparse.ArgumentParser:
                    help="output folder, replaced whole by this run (required)")
     solver_args(s)
     s.add_argument("--no-plots", action="store_true", help="write no figures")
+    s.add_argument("--animate", action="store_true",
+                   help="also write DIR/animation.html (see `ocp animate`)")
     budget_arg(s)
     c = add("compare", "solve with both methods and write a difference table and overlay plots")
     spec_arg(c)
@@ -119,6 +121,19 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("--tolerance", type=float, default=1e-3,
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
     budget_arg(si)
+    an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
+    spec_arg(an)
+    an.add_argument("dir", help="a result folder written by `ocp solve` (with joints); its "
+                    "simulation.csv is drawn too, the nominal as a ghost")
+    an.add_argument("--out", metavar="FILE.html",
+                    help="HTML file (default: DIR/animation.html, added to the result folder)")
+    an.add_argument("--video", metavar="FILE.gif|FILE.mp4",
+                    help="also write a GIF (Pillow) or MP4 (ffmpeg), fixed camera (default: none)")
+    rate = an.add_mutually_exclusive_group()
+    rate.add_argument("--fps", type=float, help="drawn samples per second of task time (default: 30)")
+    rate.add_argument("--samples", type=int, help="number of drawn samples, evenly spread (default: by --fps)")
+    an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
+    budget_arg(an)
     v = add("validate", "check a spec file")
     spec_arg(v)
     budget_arg(v)
@@ -157,7 +172,8 @@ def _options(args) -> dict:
     return opts
 
 
-def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, options: dict):
+def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, options: dict,
+                animation: bool = False):
     """Solve and write the result into ``folder`` (a private run folder, sealed here).
 
     Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
@@ -185,6 +201,10 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
         from .plots import write_figures
 
         write_figures(nom, folder)
+    if animation:
+        from .animate import animate
+
+        animate(spec, folder, nominal=nom, simulation=False)
     runfolder.seal(folder, "summary.json")
     return nom, None
 
@@ -208,7 +228,7 @@ def _solve(args) -> int:
     spec = _load(args)
     with runfolder.Run(args.out, command=args.command_line) as run:
         nom, err = _solve_into(run.dir, spec, args.method, not args.no_joints, not args.no_plots,
-                               _options(args))
+                               _options(args), animation=args.animate)
         out = run.commit("FAILED.json" if err else "summary.json")
     if err:
         _failed(err, args.method, spec, out, nom)
@@ -286,6 +306,26 @@ def _plot(args) -> int:
     return 0
 
 
+def _animate(args) -> int:
+    from .animate import animate
+    from .nominal import read
+
+    spec = _load(args)
+    options = dict(video=args.video, fps=args.fps, samples=args.samples,
+                   simulation=not args.no_simulation)
+    if args.out:  # a file of its own: the result folder is only read
+        written = animate(spec, args.dir, html=Path(args.out), **options)
+    else:
+        nom = read(args.dir)  # names a failed run or a file that does not match the manifest
+        with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
+            written = animate(spec, run.dir, nominal=nom, **options)
+            out = run.commit("summary.json")
+        written["html"] = out / written["html"].name
+    for path in written.values():
+        print(path)
+    return 0
+
+
 def _dispatch(args) -> int:
     if args.command == "schema":
         from .spec import json_schema
@@ -296,7 +336,8 @@ def _dispatch(args) -> int:
         print(f"{args.spec}: valid ({spec.space}, {len(spec.contacts)} contacts, "
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:
-        return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot}[args.command](args)
+        return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot,
+                "animate": _animate}[args.command](args)
     return 0
 
 
