@@ -1,12 +1,20 @@
-"""Cross-field checks of a parsed spec.  Each failure is a SpecError naming the YAML path."""
+"""Cross-field checks of a parsed spec, in one pass.  Each failure is a SpecError naming the YAML path.
+
+The order matters only in that later checks may assume earlier ones passed: names, sizes,
+the elastic system, phases, solvability, the ``collocation:`` section, the arms' URDFs (the
+only check that needs the compiled bridge, imported then), and last the size budget, which
+counts the arms' joints.
+"""
 from __future__ import annotations
 
 import numpy as np
 
+from .budget import check_budget
+from .checks_collocation import check_collocation
 from .errors import SpecError
 from .linear import block, connection_matrices, rigid_basis, stiffness_damping, unloaded_poses
 from .profiles import Signal, Table
-from .spec import COORDS, Spec, as_array
+from .spec_model import COORDS, Spec, as_array
 
 _TOL = 1e-9
 
@@ -19,7 +27,8 @@ def check_spec(spec: Spec) -> None:
     _elastic(spec, poses)
     _phases(spec)
     _solvability(spec, poses)
-    _arms(spec)
+    check_collocation(spec)
+    check_budget(spec, _arms(spec))
 
 
 def _names(spec: Spec) -> None:
@@ -136,6 +145,9 @@ def _phases(spec: Spec) -> None:
         if ph.forces == "coordinated":
             if ph.kind == "gripping" or i == 0:
                 raise SpecError(f"{path}.forces", "'coordinated' follower forces come from the end-of-gripping state; expected explicit forces in gripping phases")
+            if not any(p.kind == "gripping" for p in spec.phases[:i]):
+                raise SpecError(f"{path}.forces", "'coordinated' follower forces come from the end-of-gripping state (Stage 1); "
+                                                  "expected a gripping phase before this one")
         else:
             for name in ph.forces:
                 if name not in spec.followers:
@@ -219,10 +231,37 @@ def _solvability(spec: Spec, poses) -> None:
                     )
 
 
-def _arms(spec: Spec) -> None:
+def _arms(spec: Spec) -> int:
+    """Check every arm against its URDF; the number of joints of all arms together."""
     arms = [(i, c) for i, c in enumerate(spec.contacts) if c.arm is not None]
     if not arms:
-        return
-    from .arms import check_arm_spec  # needs the compiled bridge: an install without it fails here, loudly
+        return 0
+    from .arms import load_arm  # needs the compiled bridge: an install without it fails here, loudly
+    from .names import NAME_RULE, is_name
+
+    total = 0
     for i, c in arms:
-        check_arm_spec(c.arm, spec.base_dir, f"contacts[{i}].arm", gravity=spec.gravity)
+        arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
+        # the joints name columns (q.<arm>.<joint>) like any node: the same rule
+        bad = [j for j in arm.joint_names if not is_name(j)]
+        if bad:
+            raise SpecError(f"contacts[{i}].arm.urdf", f"joint {bad[0]!r} of the URDF breaks the name rule (joint names "
+                                                      f"become columns q.{c.name}.<joint>): expected {NAME_RULE}")
+        _joint_rows(spec, i, c.name, arm.nq)
+        total += arm.nq
+    return total
+
+
+def _joint_rows(spec: Spec, i: int, name: str, nq: int) -> None:
+    """An arm in the NLP (joint_space) must be able to follow its contact's n coordinates."""
+    opts = spec.collocation
+    if not opts.joint_space:
+        return
+    if nq < spec.n:
+        raise SpecError(f"contacts[{i}].arm", f"arm {name!r} has {nq} joints, but its closure (258) in {spec.space!r} has "
+                                              f"at least {spec.n} rows: with collocation.joint_space it cannot follow the contact")
+    most = {"line": 1, "planar": 5, "spatial": 6}[spec.space]  # planar: + 2 out-of-plane rows at most
+    if nq > most and opts.mode == "feasibility":
+        raise SpecError(f"contacts[{i}].arm", f"arm {name!r} is redundant ({nq} joints, at most {most} closure rows): "
+                                              "collocation.joint_space in feasibility mode needs as many joints as rows; "
+                                              "use mode: optimal with an objective (e.g. effort) or joint_space: false")

@@ -12,7 +12,7 @@ import numpy as np
 
 from .errors import SpecError
 from .rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix, skew
-from .spec import POSITION_DIM, Spec, as_array
+from .spec_model import POSITION_DIM, Spec, as_array
 
 
 def derived_pose(spec: Spec, conn, path: str) -> np.ndarray:

@@ -140,27 +140,32 @@ class Table(_Profile):
     @property
     def spline(self):
         """The spline through the file's samples (read once per file version)."""
+        from .files import read_text  # a regular file with a size cap, UTF-8 (ValueError → SpecError)
+
         path = self._base_dir / self.file
-        if not path.is_file():
+        if not path.exists():
             raise ValueError(f"expected an existing table file, {str(path)!r} does not exist")
         st = path.stat()
         key = (str(path.resolve()), st.st_mtime_ns, st.st_size, self.column, self.time_column)
         if key not in _SPLINES:
-            _SPLINES[key] = self._read(path)
+            _SPLINES[key] = self._read(read_text(path, f"table {self.file!r}", "table file"))
         return _SPLINES[key]
 
-    def _read(self, path: Path):
+    def _read(self, text: str):
+        import io
+
         from scipy.interpolate import CubicSpline
 
-        with open(path) as fh:
-            header = [h.strip() for h in fh.readline().strip().split(",")]
+        header = [h.strip() for h in text.split("\n", 1)[0].strip().split(",")]
         for name in (self.time_column, self.column):
             if name not in header:
                 raise ValueError(f"expected a column {name!r} in table file {self.file!r}, its columns are {header}")
         try:
-            data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+            data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
         except ValueError as err:
             raise ValueError(f"table file {self.file!r}: expected comma-separated numbers below the header ({err})") from None
+        if data.shape[1] != len(header):
+            raise ValueError(f"table file {self.file!r}: expected {len(header)} values per row (the header's columns), got {data.shape[1]}")
         t = data[:, header.index(self.time_column)]
         v = data[:, header.index(self.column)]
         if len(t) < 4 or not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(v)):

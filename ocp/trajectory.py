@@ -10,7 +10,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .profiles import Hold, Signal
-from .spec import Spec
+from .spec_model import Spec
 
 
 def _start_pose(spec: Spec) -> np.ndarray:

@@ -1,0 +1,87 @@
+"""Cross-field checks of the ``collocation:`` section, at load time like every other check.
+
+Each names the YAML path and says what was expected.  The method still makes its own checks
+where the answer needs the built model (an arm redundant for its closure rows in the plane, a
+problem that turns out not to be linear-quadratic for proxqp); everything that can be decided
+from the spec alone is decided here.
+"""
+from __future__ import annotations
+
+from .errors import SpecError
+from .solver_options import check_solver_options
+from .spec_model import Spec
+
+
+def check_collocation(spec: Spec) -> None:
+    """Every check of ``spec.collocation`` against the rest of the spec; the first failure raises."""
+    opts = spec.collocation
+    phases = [ph.name for ph in spec.phases]
+    for i, b in enumerate(opts.bounds):
+        where = f"collocation.bounds[{i}]"
+        if b.contact not in spec.contact_names:
+            raise SpecError(f"{where}.contact", f"expected one of the contacts {list(spec.contact_names)}, got {b.contact!r}")
+        if b.coord not in spec.coords:
+            raise SpecError(f"{where}.coord", f"expected one of {list(spec.coords)} (space {spec.space}), got {b.coord!r}")
+        for k, p in enumerate(b.phases or ()):
+            if p not in phases:
+                raise SpecError(f"{where}.phases[{k}]", f"expected one of the phases {phases}, got {p!r}")
+    if opts.free_phases is not None:
+        if opts.mode != "optimal":
+            raise SpecError("collocation.free_phases", "free follower forces exist only in mode: optimal; "
+                                                       f"expected no free_phases with mode: {opts.mode}")
+        for k, p in enumerate(opts.free_phases):
+            if p not in phases:
+                raise SpecError(f"collocation.free_phases[{k}]", f"expected one of the phases {phases}, got {p!r}")
+    _objective(spec)
+    _solver(spec)
+    if opts.joint_space and not any(c.arm is not None for c in spec.contacts):
+        raise SpecError("collocation.joint_space", "expected at least one contact with an 'arm:' (the joints are the "
+                                                   "NLP unknowns), none has one")
+    check_solver_options(opts.solver, opts.solver_options)
+
+
+def free_phases(spec: Spec) -> list[bool]:
+    """Per phase: are the follower forces free unknowns (optimal mode only)?"""
+    opts = spec.collocation
+    if opts.mode != "optimal":
+        return [False] * len(spec.phases)
+    if opts.free_phases is not None:
+        return [ph.name in opts.free_phases or ph.forces == "coordinated" for ph in spec.phases]
+    return [ph.kind == "motion" or ph.forces == "coordinated" for ph in spec.phases]
+
+
+def _objective(spec: Spec) -> None:
+    opts, obj = spec.collocation, spec.collocation.objective
+    if obj.active and opts.mode != "optimal":
+        raise SpecError("collocation.objective", f"an objective is minimized only in mode: optimal; expected no "
+                                                 f"weights with mode: {opts.mode}")
+    if obj.effort > 0 and not opts.joint_space:
+        raise SpecError("collocation.objective.effort", "the torques are NLP expressions only with "
+                                                        "collocation.joint_space: true; expected joint_space: true or no effort weight")
+    if obj.jerk > 0 and opts.degree < 3:
+        raise SpecError("collocation.objective.jerk", f"the third derivative of a degree-{opts.degree} polynomial is zero; "
+                                                      "expected collocation.degree >= 3 for a jerk weight")
+    if obj.internal_force > 0:
+        free = free_phases(spec)
+        if not any(ph.kind == "gripping" and not f for ph, f in zip(spec.phases, free)):
+            raise SpecError("collocation.objective.internal_force", "the target is the squeeze at the end of a gripping "
+                                                                    "phase with prescribed forces; expected one (not in free_phases)")
+    if opts.mode == "optimal" and not obj.active:
+        raise SpecError("collocation.objective", "mode: optimal minimizes an objective; expected at least one positive "
+                                                 "weight (coordination, jerk, force_rate, internal_force, effort)")
+
+
+def _solver(spec: Spec) -> None:
+    opts = spec.collocation
+    if opts.solver == "newton":
+        if opts.mode != "feasibility" or opts.bounds:
+            raise SpecError("collocation.solver", "newton solves square systems only; expected mode: feasibility and no "
+                                                  "bounds (use ipopt or fatrop)")
+        if opts.joint_space and (opts.limits.position or opts.limits.velocity or opts.limits.torque):
+            raise SpecError("collocation.solver", "newton solves square systems only, and joint limits are inequalities; "
+                                                  "expected limits: {position: false, velocity: false, torque: false} "
+                                                  "with joint_space (or use ipopt or fatrop)")
+    if opts.solver == "proxqp" and (spec.space != "line" or opts.joint_space):
+        what = "joint_space (arm kinematics)" if opts.joint_space else f"space {spec.space} (rotations)"
+        raise SpecError("collocation.solver", f"proxqp solves linear-quadratic problems only, and {what} makes the "
+                                              "collocation problem nonlinear; expected ipopt, fatrop or newton")

@@ -1,0 +1,181 @@
+"""The solver options a spec may set: an allow-list per collocation solver.
+
+``collocation.solver_options`` reaches the solver's own option parser, and some solver options
+touch the file system or load code: IPOPT's ``hsllib``/``pardisolib`` load a shared library,
+``output_file`` truncates a file, ``option_file_name`` reads one, ``linear_solver: ma27`` (and
+the other HSL, Pardiso and SPRAL values) load a library, ``linear_system_scaling: mc19`` too.
+So a spec may set only the options listed here: numbers with their ranges and enumerations with
+their values, none of which names a path or a library.  The same gate serves the command line's
+``--solver-option`` (the CLI re-validates the spec with the override).
+
+Ranges and values are IPOPT's own (``print_options_documentation yes`` of the installed IPOPT
+3.14), fatrop's are the options CasADi's fatrop interface accepts, proxqp's those of CasADi's
+proxqp interface.  Keys are written ``<solver>.<option>``, e.g. ``ipopt.mu_strategy``.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from .errors import SpecError
+
+INF = math.inf
+
+
+@dataclass(frozen=True)
+class Number:
+    """A real or integer option in the interval (lo, hi) or [lo, hi] (``closed`` per end)."""
+
+    lo: float
+    hi: float
+    integer: bool = False
+    closed: tuple[bool, bool] = (True, True)
+
+    def check(self, value, path: str) -> None:
+        kind = "an integer" if self.integer else "a number"
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.integer and not isinstance(value, int)):
+            raise SpecError(path, f"expected {kind}, got {value!r}")
+        if not math.isfinite(value):
+            raise SpecError(path, f"expected a finite number, got {value!r}")
+        lo_ok = value >= self.lo if self.closed[0] else value > self.lo
+        hi_ok = value <= self.hi if self.closed[1] else value < self.hi
+        if not (lo_ok and hi_ok):
+            raise SpecError(path, f"expected {kind} in {self.describe()}, got {value!r}")
+
+    def describe(self) -> str:
+        left = "[" if self.closed[0] else "("
+        right = "]" if self.closed[1] else ")"
+        return f"{left}{self.lo:g}, {self.hi:g}{right}"
+
+
+@dataclass(frozen=True)
+class Choice:
+    """An enumerated option: one of ``values`` (strings, or booleans for ``bool``)."""
+
+    values: tuple
+
+    def check(self, value, path: str) -> None:
+        if value not in self.values or isinstance(value, bool) != isinstance(self.values[0], bool):
+            raise SpecError(path, f"expected one of {list(self.values)}, got {value!r}")
+
+    def describe(self) -> str:
+        return "|".join(str(v) for v in self.values)
+
+
+POS = Number(0.0, INF, closed=(False, False))           # 0 < x < inf
+NONNEG = Number(0.0, INF, closed=(True, False))         # 0 <= x < inf
+COUNT = Number(0, INF, integer=True, closed=(True, False))
+YESNO = Choice(("yes", "no"))
+
+IPOPT: dict[str, Number | Choice] = {
+    # termination
+    "tol": POS, "max_iter": COUNT, "max_wall_time": POS, "max_cpu_time": POS,
+    "dual_inf_tol": POS, "constr_viol_tol": POS, "compl_inf_tol": POS,
+    "acceptable_tol": POS, "acceptable_iter": COUNT, "acceptable_constr_viol_tol": POS,
+    "acceptable_dual_inf_tol": POS, "acceptable_compl_inf_tol": POS, "acceptable_obj_change_tol": NONNEG,
+    "diverging_iterates_tol": POS,
+    # console output (never a file)
+    "print_level": Number(0, 12, integer=True), "print_frequency_iter": Number(1, INF, integer=True, closed=(True, False)),
+    "sb": YESNO, "print_timing_statistics": YESNO, "timing_statistics": YESNO,
+    # Hessian
+    "hessian_approximation": Choice(("exact", "limited-memory")),
+    "limited_memory_max_history": COUNT,
+    "limited_memory_update_type": Choice(("bfgs", "sr1")),
+    "limited_memory_initialization": Choice(("scalar1", "scalar2", "scalar3", "scalar4", "constant")),
+    "hessian_constant": YESNO, "jac_c_constant": YESNO, "jac_d_constant": YESNO,
+    # barrier parameter
+    "mu_strategy": Choice(("monotone", "adaptive")),
+    "mu_oracle": Choice(("probing", "loqo", "quality-function")),
+    "adaptive_mu_globalization": Choice(("kkt-error", "obj-constr-filter", "never-monotone-mode")),
+    "mu_init": POS, "mu_min": POS, "mu_max": POS, "mu_target": NONNEG,
+    "mu_linear_decrease_factor": Number(0.0, 1.0, closed=(False, False)),
+    "mu_superlinear_decrease_power": Number(1.0, 2.0, closed=(False, False)),
+    "barrier_tol_factor": POS, "mehrotra_algorithm": YESNO,
+    # scaling and initialization
+    "nlp_scaling_method": Choice(("none", "gradient-based", "equilibration-based")),
+    "nlp_scaling_max_gradient": POS,
+    "obj_scaling_factor": Number(-INF, INF, closed=(False, False)),
+    "bound_push": POS, "bound_frac": Number(0.0, 0.5, closed=(False, True)),
+    "slack_bound_push": POS, "slack_bound_frac": Number(0.0, 0.5, closed=(False, True)),
+    "bound_relax_factor": NONNEG, "honor_original_bounds": YESNO,
+    "bound_mult_init_val": POS, "bound_mult_init_method": Choice(("constant", "mu-based")),
+    "constr_mult_init_max": NONNEG,
+    "least_square_init_primal": YESNO, "least_square_init_duals": YESNO,
+    "warm_start_init_point": YESNO,
+    "fixed_variable_treatment": Choice(("make_parameter", "make_parameter_nodual", "make_constraint", "relax_bounds")),
+    # step computation and line search
+    "linear_solver": Choice(("mumps",)),
+    "mumps_mem_percent": COUNT, "mumps_pivtol": Number(0.0, 1.0), "mumps_pivtolmax": Number(0.0, 1.0),
+    "mumps_permuting_scaling": Number(0, 7, integer=True), "mumps_pivot_order": Number(0, 7, integer=True),
+    "mumps_scaling": Number(-2, 77, integer=True),
+    "max_soc": COUNT, "watchdog_shortened_iter_trigger": COUNT, "accept_every_trial_step": YESNO,
+    "alpha_for_y": Choice(("primal", "bound-mult", "min", "max", "full", "min-dual-infeas", "safer-min-dual-infeas",
+                           "primal-and-full", "dual-and-full")),
+    "recalc_y": YESNO, "kappa_d": NONNEG, "check_derivatives_for_naninf": YESNO,
+    "expect_infeasible_problem": YESNO, "start_with_resto": YESNO,
+    "required_infeasibility_reduction": Number(0.0, 1.0, closed=(True, False)),
+}
+
+FATROP: dict[str, Number | Choice] = {
+    "tol": POS, "max_iter": COUNT, "acceptable_iter": COUNT, "mu_init": POS,
+    "bound_push": POS, "bound_frac": Number(0.0, 0.5, closed=(False, True)),
+    "print_level": Number(0, 12, integer=True), "linsol_perturbed_mode": Choice((True, False)),
+}
+
+PROXQP: dict[str, Number | Choice] = {
+    "eps_abs": POS, "eps_rel": NONNEG, "max_iter": COUNT, "rho": POS, "mu_eq": POS, "mu_in": POS,
+    "verbose": Choice((True, False)),
+}
+
+#: Allowed options per collocation solver (``newton`` takes none).
+ALLOWED: dict[str, dict[str, Number | Choice]] = {"ipopt": IPOPT, "fatrop": FATROP, "proxqp": PROXQP, "newton": {}}
+
+
+def allowed_names(solver: str) -> list[str]:
+    """The option keys (``<solver>.<option>``) a spec may set for ``solver``."""
+    return [f"{solver}.{k}" for k in sorted(ALLOWED[solver])]
+
+
+def check_solver_options(solver: str, options: dict, yaml_path: str = "collocation.solver_options") -> dict:
+    """Validate solver options against the allow-list of ``solver``.
+
+    Parameters
+    ----------
+    solver : {"ipopt", "fatrop", "proxqp", "newton"}
+        The collocation solver the options are for.
+    options : dict
+        ``{"<solver>.<option>": value}``, as written in the spec or on the command line.
+    yaml_path : str
+        YAML path of the options mapping, for messages.
+
+    Returns
+    -------
+    dict
+        The options, unchanged (keys with their solver prefix).
+
+    Raises
+    ------
+    SpecError
+        An option of another solver, an option not in the allow-list (the message lists the
+        allowed names), or a value of the wrong type or out of range.
+    """
+    if solver not in ALLOWED:
+        raise SpecError("collocation.solver", f"expected one of {sorted(ALLOWED)}, got {solver!r}")
+    table = ALLOWED[solver]
+    for key, value in options.items():
+        path = f"{yaml_path}.{key}"
+        prefix, _, name = str(key).partition(".")
+        if not table:
+            raise SpecError(path, f"solver {solver!r} takes no solver options")
+        if prefix != solver or not name:
+            raise SpecError(path, f"expected an option of the solver in use, written '{solver}.<option>' "
+                                  f"(collocation.solver is {solver!r}), got {key!r}")
+        if name not in table:
+            import difflib
+
+            near = difflib.get_close_matches(name, table, n=1)
+            hint = f"did you mean '{solver}.{near[0]}'? " if near else ""
+            raise SpecError(path, f"not an allowed {solver} option ({hint}options that can touch files or load "
+                                  f"code are refused); allowed: {', '.join(allowed_names(solver))}")
+        table[name].check(value, path)
+    return dict(options)
