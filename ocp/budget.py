@@ -133,7 +133,8 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
                               f"{est['samples']:,} output samples × {est['columns']} columns, about {gb:.3g} GB; "
                               f"use a larger dt or {how}")
     where = "collocation.intervals" if spec.collocation.intervals else "dt"
-    raise SpecError(where, f"expected a problem that fits the memory budget of {lim:.3g} GB: the collocation mesh has "
+    raise SpecError(where, f"expected a problem that fits the memory budget of {lim:.3g} GB: {est['samples']:,} output "
+                           f"samples, and the collocation mesh has "
                            f"{est['intervals']:,} intervals × {spec.collocation.degree + 1} points × "
                            f"{est['unknowns'] + (est['joints'] if spec.collocation.joint_space else 0)} unknowns, about "
                            f"{gb:.3g} GB; use fewer collocation.intervals (default: one per dt) or {how}")
