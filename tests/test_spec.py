@@ -686,3 +686,45 @@ def test_docs_matrix_example_is_the_book_system():
     spec = parse(data, base_dir=MODELS)
     assert spec.elastic.K == book_matrix()["elastic"]["K"]
     assert spec.elastic.D == book_matrix()["elastic"]["D"]
+
+
+def test_spec_layer_imports_no_method_and_no_bridge_without_arms(tmp_path):
+    """Loading a spec without arms needs neither the collocation package nor the compiled bridge."""
+    import subprocess
+    import sys
+
+    data = raw("book_linear")
+    for c in data["contacts"]:
+        del c["arm"]
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code = ("import sys, ocp.spec; ocp.spec.load(sys.argv[1]); "
+            "print(sorted(m for m in sys.modules if m.startswith(('ocp.collocation', 'ocp.bridge', 'ocp._pinbridge', 'ocp.book'))))")
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120,
+                       env={**__import__("os").environ, "PYTHONPATH": str(root)})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def test_spec_layer_has_no_import_circle():
+    """spec → checks → linear/trajectory → spec_model: the lower modules never import ocp.spec."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "ocp"
+    layer = ["spec_model", "checks", "checks_collocation", "linear", "trajectory", "budget", "solver_options", "names",
+             "yamlio", "files", "profiles", "errors", "rotations"]
+    graph = {}
+    for mod in layer:
+        tree = ast.parse((root / f"{mod}.py").read_text())
+        graph[mod] = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 1 and n.module}
+    assert all("spec" not in deps and "collocation" not in deps for deps in graph.values()), graph
+
+    def reach(a, seen):
+        for b in graph.get(a, ()):
+            if b not in seen:
+                seen.add(b)
+                reach(b, seen)
+        return seen
+
+    assert all(m not in reach(m, set()) for m in graph), graph
