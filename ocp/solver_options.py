@@ -9,8 +9,10 @@ their values, none of which names a path or a library.  The same gate serves the
 ``--solver-option`` (the CLI re-validates the spec with the override).
 
 Ranges and values are IPOPT's own (``print_options_documentation yes`` of the installed IPOPT
-3.14), fatrop's are the options CasADi's fatrop interface accepts, proxqp's those of CasADi's
-proxqp interface.  Keys are written ``<solver>.<option>``, e.g. ``ipopt.mu_strategy``.
+3.14), except two upper caps on sizes IPOPT allocates as asked (``limited_memory_max_history``,
+``mumps_mem_percent``); fatrop's are options CasADi's fatrop interface was seen to accept;
+proxqp's those CasADi's proxqp interface reads (``proxqp_interface.cpp``), without
+``backend: dense``, which stores the matrices densely.  Keys are written ``<solver>.<option>``, e.g. ``ipopt.mu_strategy``.
 """
 from __future__ import annotations
 
@@ -79,7 +81,8 @@ IPOPT: dict[str, Number | Choice] = {
     "sb": YESNO, "print_timing_statistics": YESNO, "timing_statistics": YESNO,
     # Hessian
     "hessian_approximation": Choice(("exact", "limited-memory")),
-    "limited_memory_max_history": COUNT,
+    # capped: the history (and MUMPS' workspace below) are allocated as asked
+    "limited_memory_max_history": Number(0, 1000, integer=True),
     "limited_memory_update_type": Choice(("bfgs", "sr1")),
     "limited_memory_initialization": Choice(("scalar1", "scalar2", "scalar3", "scalar4", "constant")),
     "hessian_constant": YESNO, "jac_c_constant": YESNO, "jac_d_constant": YESNO,
@@ -105,7 +108,7 @@ IPOPT: dict[str, Number | Choice] = {
     "fixed_variable_treatment": Choice(("make_parameter", "make_parameter_nodual", "make_constraint", "relax_bounds")),
     # step computation and line search
     "linear_solver": Choice(("mumps",)),
-    "mumps_mem_percent": COUNT, "mumps_pivtol": Number(0.0, 1.0), "mumps_pivtolmax": Number(0.0, 1.0),
+    "mumps_mem_percent": Number(0, 10_000, integer=True), "mumps_pivtol": Number(0.0, 1.0), "mumps_pivtolmax": Number(0.0, 1.0),
     "mumps_permuting_scaling": Number(0, 7, integer=True), "mumps_pivot_order": Number(0, 7, integer=True),
     "mumps_scaling": Number(-2, 77, integer=True),
     "max_soc": COUNT, "watchdog_shortened_iter_trigger": COUNT, "accept_every_trial_step": YESNO,
@@ -122,9 +125,10 @@ FATROP: dict[str, Number | Choice] = {
     "print_level": Number(0, 12, integer=True), "linsol_perturbed_mode": Choice((True, False)),
 }
 
+# backend: dense is refused: it stores the KKT matrices densely (N² memory, past any budget)
 PROXQP: dict[str, Number | Choice] = {
-    "eps_abs": POS, "eps_rel": NONNEG, "max_iter": COUNT, "rho": POS, "mu_eq": POS, "mu_in": POS,
-    "verbose": Choice((True, False)),
+    "eps_abs": POS, "eps_rel": NONNEG, "max_iter": COUNT, "default_rho": POS, "default_mu_eq": POS,
+    "default_mu_in": POS, "verbose": Choice((True, False)),
 }
 
 #: Allowed options per collocation solver (``newton`` takes none).

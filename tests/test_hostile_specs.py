@@ -153,6 +153,8 @@ CASES = [
     ("ipopt_mumps_scaling_78", _opts(ipopt__mumps_scaling=78), "collocation.solver_options.ipopt.mumps_scaling"),
     ("ipopt_pivtol_2", _opts(ipopt__mumps_pivtol=2.0), "collocation.solver_options.ipopt.mumps_pivtol"),
     ("ipopt_bound_frac_1", _opts(ipopt__bound_frac=1.0), "collocation.solver_options.ipopt.bound_frac"),
+    ("ipopt_history_huge", _opts(ipopt__limited_memory_max_history=10**9), "collocation.solver_options.ipopt.limited_memory_max_history"),
+    ("ipopt_mumps_mem_huge", _opts(ipopt__mumps_mem_percent=10**9), "collocation.solver_options.ipopt.mumps_mem_percent"),
     ("ipopt_derivative_test", _opts(ipopt__derivative_test="first-order"), "collocation.solver_options.ipopt.derivative_test"),
     ("other_solver_prefix", _opts(fatrop__tol=1e-6), "collocation.solver_options.fatrop.tol"),
     ("no_prefix", _opts(tol=1e-6), "collocation.solver_options.tol"),
@@ -420,7 +422,14 @@ ALLOWED_RUN = {
 }
 
 
-def test_a_solve_with_every_allowed_option_class_writes_no_file(tmp_path, monkeypatch):
+ALLOWED_FATROP = {"fatrop.tol": 1e-9, "fatrop.max_iter": 200, "fatrop.acceptable_iter": 15, "fatrop.mu_init": 0.1,
+                  "fatrop.bound_push": 0.01, "fatrop.bound_frac": 0.01, "fatrop.print_level": 0}
+ALLOWED_PROXQP = {"proxqp.eps_abs": 1e-9, "proxqp.eps_rel": 0.0, "proxqp.max_iter": 10_000, "proxqp.verbose": False,
+                  "proxqp.default_rho": 1e-6, "proxqp.default_mu_eq": 1e-3, "proxqp.default_mu_in": 1e-1}
+
+
+@pytest.mark.parametrize("solver, options", [("ipopt", ALLOWED_RUN), ("fatrop", ALLOWED_FATROP), ("proxqp", ALLOWED_PROXQP)])
+def test_a_solve_with_every_allowed_option_class_writes_no_file(solver, options, tmp_path, monkeypatch):
     from ocp.solve import solve
 
     work, spec_dir = tmp_path / "work", tmp_path / "spec"
@@ -428,7 +437,7 @@ def test_a_solve_with_every_allowed_option_class_writes_no_file(tmp_path, monkey
     spec_dir.mkdir()
     data = copy.deepcopy(BASE)
     data["dt"] = 0.05  # output grid = mesh (80 intervals over 4 s)
-    data["collocation"] = {"intervals": 80, "solver_options": ALLOWED_RUN}
+    data["collocation"] = {"intervals": 80, "solver": solver, "solver_options": options}
     path = spec_dir / "spec.yaml"
     path.write_text(yaml.safe_dump(data, sort_keys=False))
     monkeypatch.chdir(work)

@@ -728,3 +728,42 @@ def test_spec_layer_has_no_import_circle():
         return seen
 
     assert all(m not in reach(m, set()) for m in graph), graph
+
+
+@pytest.mark.parametrize("text, value", [
+    ("1e3", 1000.0), ("20.0e3", 20000.0), ("-.5", -0.5), ("+3", 3), ("0", 0), ("1.", 1.0), ("true", True), ("False", False),
+    ("yes", "yes"), ("no", "no"), ("on", "on"), ("off", "off"), ("y", "y"), ("1:30", "1:30"), ("0123", "0123"),
+    ("0x1f", "0x1f"), ("1_000", "1_000"), ("2024-01-01", "2024-01-01"), ("~", None), ("null", None),
+])
+def test_strict_reader_uses_yaml_1_2_scalars(text, value):
+    from ocp.yamlio import loads
+
+    got = loads(f"a: {text}\n")["a"]
+    assert got == value and type(got) is type(value)
+
+
+def test_strict_reader_keeps_nan_and_inf_for_the_models_to_refuse():
+    import math
+
+    from ocp.yamlio import loads
+
+    d = loads("a: .nan\nb: -.inf\n")
+    assert math.isnan(d["a"]) and d["b"] == -math.inf
+
+
+def test_with_collocation_revalidates_the_whole_spec():
+    from ocp.spec import with_collocation
+
+    spec = load(MODELS / "book_linear.yaml")
+    lm = with_collocation(spec, solver_options={"ipopt.hessian_approximation": "limited-memory"}, intervals=100)
+    assert lm.collocation.solver_options == {"ipopt.hessian_approximation": "limited-memory"}
+    assert lm.collocation.intervals == 100 and lm.hash != spec.hash
+    both = with_collocation(lm, solver_options={"ipopt.mu_strategy": "adaptive"})
+    assert both.collocation.solver_options == {"ipopt.hessian_approximation": "limited-memory", "ipopt.mu_strategy": "adaptive"}
+    with pytest.raises(SpecError, match=r"^collocation\.solver_options\.ipopt\.hsllib: not an allowed ipopt option"):
+        with_collocation(spec, solver_options={"ipopt.hsllib": "/tmp/libhsl.so"})
+    with pytest.raises(SpecError, match=r"^collocation\.solver_options\.ipopt\.hessian_approximation: expected an option of the solver in use"):
+        with_collocation(both, solver="fatrop")  # the spec's ipopt options do not pass to another solver
+    with pytest.raises(SpecError, match=r"^collocation\.intervals: expected a problem that fits the memory budget"):
+        with_collocation(spec, intervals=10**9)
+    assert with_collocation(spec) == spec
