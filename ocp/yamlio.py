@@ -12,7 +12,8 @@ A spec read that way can mean something else than it says, so this reader:
 - refuses anchors and aliases (``&a``/``*a``, a "billion laughs" expands exponentially) and
   ``<<`` merge keys;
 - refuses nesting deeper than :data:`MAX_DEPTH` before composing, so that no recursion can
-  overflow (a spec nests about eight levels deep);
+  overflow (a spec nests about eight levels deep), and more than :data:`MAX_NODES` nodes, so
+  that reading a spec takes seconds, not minutes;
 - reads at most :data:`MAX_SPEC_BYTES` bytes of UTF-8, with libyaml's C parser where installed.
 
 Every problem is a :class:`~ocp.errors.SpecError`.
@@ -27,9 +28,13 @@ import yaml
 from .errors import SpecError
 from .files import decode, read_bytes
 
-#: Largest spec file read, bytes.  The largest real spec, a condensed FEM stiffness over 100
-#: spatial nodes (600×600 numbers), is about 5 MB.
-MAX_SPEC_BYTES = 16 * 1024 * 1024
+#: Largest spec file read, bytes.
+MAX_SPEC_BYTES = 8 * 1024 * 1024
+#: Most nodes (scalars, mappings, lists) in a spec.  PyYAML resolves every scalar in Python,
+#: ~13 µs per node from parsing to the constructed value, so 400 000 nodes take ~5 s and
+#: ~250 MB; the largest real spec, a condensed FEM stiffness over 100 spatial nodes (600×600
+#: numbers), has 360 000.
+MAX_NODES = 400_000
 #: Deepest nesting of mappings and lists accepted.
 MAX_DEPTH = 64
 
@@ -61,10 +66,17 @@ StrictLoader.add_implicit_resolver(
 
 
 def _check_depth(text: str, where: str) -> None:
-    """Refuse deep nesting from the event stream (libyaml's parser keeps no call stack)."""
-    depth = 0
+    """Refuse deep nesting, too many nodes and aliases from the event stream, before composing
+    (the parser keeps no call stack; the composer and the constructor recurse)."""
+    depth = nodes = 0
     try:
         for event in yaml.parse(text, Loader=StrictLoader):
+            if isinstance(event, (yaml.ScalarEvent, yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                nodes += 1
+                if nodes > MAX_NODES:
+                    line = event.start_mark.line + 1 if event.start_mark else "?"
+                    raise SpecError("<file>", f"expected at most {MAX_NODES:,} values, mappings and lists in a spec, "
+                                              f"{where} has more (line {line})")
             if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
                 depth += 1
                 if depth > MAX_DEPTH:

@@ -251,6 +251,7 @@ CASES = [
     ("merge_key", _text("base: &b {mass: 1.0}\nobject: {<<: *b}\n"), "<file>"),
     ("python_tag", _text("name: !!python/object/apply:os.system ['true']\n"), "<file>"),
     ("huge_spec_file", lambda tmp: Path(_sparse(tmp, "huge.yaml", 20 * 1024 * 1024)), "<file>"),
+    ("too_many_values", _text("name: x\nextra: [" + "1," * 2_000_000 + "1]\n"), "<file>"),
     ("empty_file", _text(""), "<root>"),
     ("top_level_list", _text("- 1\n- 2\n"), "<root>"),
     ("yaml_syntax", _text("name: [unclosed\n"), "<file>"),
@@ -354,7 +355,7 @@ def test_refused_at_load(case, tmp_path):
 CLI_CASES = ["ipopt_hsllib", "ipopt_output_file", "dt_1e-9", "intervals_1e9", "name_comma", "urdf_joint_name",
              "bound_coord_not_in_space", "free_phases_unknown", "newton_optimal", "spec_not_utf8", "deep_flow_list",
              "urdf_proc_self_mem", "urdf_directory", "urdf_fifo", "huge_spec_file", "mass_yes", "mass_true",
-             "dup_top_level", "billion_laughs", "mass_negative", "phases_overlap", "table_proc_self_mem"]
+             "dup_top_level", "billion_laughs", "too_many_values", "mass_negative", "phases_overlap", "table_proc_self_mem"]
 
 
 def _limit():
@@ -375,6 +376,21 @@ def test_cli_validate_exits_2(name, tmp_path):
     out = p.stdout + p.stderr
     assert "Traceback" not in out
     assert case[2] in out
+
+
+def test_the_largest_spec_the_reader_accepts_is_read_within_10_s_and_1_gb(tmp_path):
+    """Just under the reader's node limit, with the cheapest scalars: still read (and refused for its key) in time."""
+    from ocp.yamlio import MAX_NODES
+
+    path = tmp_path / "spec.yaml"
+    path.write_text(_book_text() + "extra: [" + ",".join(["1"] * (MAX_NODES - 500)) + "]\n")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
+    code = "import sys, time; from ocp.spec import load\ntic = time.perf_counter()\ntry:\n    load(sys.argv[1])\n" \
+           "except Exception as e:\n    print(type(e).__name__, getattr(e, 'path', ''), time.perf_counter() - tic)"
+    p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120, env=env,
+                       preexec_fn=_limit)
+    name, where, seconds = p.stdout.split()
+    assert (name, where) == ("SpecError", "extra") and float(seconds) < 10.0, p.stderr
 
 
 def test_memory_budget_comes_from_the_environment_only(tmp_path, monkeypatch):
