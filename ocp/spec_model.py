@@ -1,13 +1,13 @@
 """The spec's data model: frozen pydantic v2 models of every section of a spec file.
 
 This is the bottom of the spec layer: it imports no method and no loader.  The models refuse
-unknown keys, booleans or strings where numbers belong (they are validated in strict mode by
-:func:`ocp.spec.parse`), ``.inf``/``.nan`` and names that break the name rule
-(:mod:`ocp.names`).  Cross-field checks live in :mod:`ocp.checks` and
+unknown keys, booleans where numbers belong and strings where numbers or booleans belong (they
+are validated in strict mode by :func:`ocp.spec.parse`; only a string that YAML 1.2 reads as a
+number, such as PyYAML's ``'20.0e3'``, counts as that number), ``.inf``/``.nan`` and names that
+break the name rule (:mod:`ocp.names`).  Cross-field checks live in :mod:`ocp.checks` and
 :mod:`ocp.checks_collocation`; loading in :mod:`ocp.spec`.
 
 The ``collocation:`` section (options of the collocation method)::
-
 
     collocation:
       scheme: radau            # radau (IIA, stiffly accurate, default) | legendre (Gauss)
@@ -143,7 +143,7 @@ class ContactSpec(Strict):
 
 
 class ConnectionSpec(Strict):
-    """One spring/damper between a contact and the object (DESIGN section 2, variant b)."""
+    """One spring/damper between a contact and the object (docs/spec.md, `kind: connections`)."""
 
     contact: Name
     stiffness: Matrixish = Field(description="C_i in the object frame: scalar (line), diagonal list or n×n")
@@ -158,7 +158,7 @@ class ConnectionsElastic(Strict):
 
 
 class MatrixElastic(Strict):
-    """Full K (and D) over the nodes, in the order ``order`` (DESIGN section 2, variant a)."""
+    """Full K (and D) over the nodes, in the order ``order`` (docs/spec.md, `kind: matrix`)."""
 
     kind: Literal["matrix"]
     order: list[Name]

@@ -22,7 +22,7 @@ from ocp.spec import COORDS, Spec, json_schema, load, parse
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SHIPPED = ["book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm"]
 
-CP, CK, DP, DK = 20e3, 10e3, 500.0, 1000.0  # the book example's springs and dampers (DESIGN 4)
+CP, CK, DP, DK = 20e3, 10e3, 500.0, 1000.0  # the book example's springs and dampers (models/book_linear.yaml, section 5.4.5)
 
 
 def raw(name: str) -> dict:
