@@ -463,3 +463,53 @@ def test_a_solve_with_every_allowed_option_class_writes_no_file(solver, options,
     assert abs(nom["F.arm2.z"][0] - (-40.0)) < 1e-6  # eq. (268) at t = 0: 2·F0 (the book's −40 N)
     assert {p for p in tmp_path.rglob("*")} == before
     assert not list(work.iterdir())
+
+
+def _ipopt_documentation() -> dict:
+    """The installed IPOPT's own option documentation: name → ("num", lo, lo_op, hi_op, hi) or ("enum", values)."""
+    import re
+
+    code = ("import casadi as ca; x = ca.SX.sym('x'); ca.nlpsol('s', 'ipopt', {'x': x, 'f': x**2}, "
+            "{'ipopt.print_options_documentation': 'yes', 'ipopt.print_advanced_options': 'yes', "
+            "'ipopt.print_level': 5})(x0=1)")
+    text = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120).stdout
+    lines = text.splitlines()
+    num = re.compile(r"^(\w+)\s+(\S+)\s+(<=|<)\s+\(\s*\S+\)\s+(<=|<)\s+(\S+)\s*$")
+    enum = re.compile(r'^(\w+)\s+\(".*"\)\s*$')
+    docs = {}
+    for i, line in enumerate(lines):
+        if (m := num.match(line)):
+            docs[m[1]] = ("num", float(m[2]), m[3], m[4], float(m[5]))
+        elif (m := enum.match(line)):
+            values, j = [], i + 1
+            while j < len(lines) and not num.match(lines[j]) and not enum.match(lines[j]):
+                if lines[j].startswith("    - "):
+                    values.append(lines[j].split()[1])
+                j += 1
+            docs[m[1]] = ("enum", values)
+    return docs
+
+
+def test_every_allowed_ipopt_option_is_a_number_or_an_enumeration_per_ipopts_own_documentation():
+    """The allow-list against the installed IPOPT: no free-form string option (a path, a library) is
+    allowed, every enumerated value exists, and every range lies inside IPOPT's."""
+    from ocp.solver_options import IPOPT, Choice, Number
+
+    docs = _ipopt_documentation()
+    assert len(docs) > 200
+    for name, rule in IPOPT.items():
+        if name == "sb":  # undocumented yes/no switch (banner)
+            continue
+        assert name in docs, name
+        kind = docs[name]
+        if isinstance(rule, Choice):
+            assert kind[0] == "enum", name
+            assert set(rule.values) <= set(kind[1]), (name, rule.values, kind[1])
+        else:
+            assert isinstance(rule, Number) and kind[0] == "num", name
+            lo, lo_op, hi_op, hi = kind[1:]
+            assert rule.lo > lo or (rule.lo == lo and (lo_op == "<=" or not rule.closed[0])), (name, rule, kind)
+            assert rule.hi < hi or (rule.hi == hi and (hi_op == "<=" or not rule.closed[1])), (name, rule, kind)
+    # the options that name files or libraries are documented by IPOPT and refused by us
+    for name in ("output_file", "option_file_name", "hsllib", "pardisolib"):
+        assert name in docs and name not in IPOPT
