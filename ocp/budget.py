@@ -25,14 +25,16 @@ collocation, book_linear, N = 8 000                    8 001    32 000 × 10    
 collocation, book_linear, N = 32 000                   80 001   128 000 × 10      646 MB
 collocation, planar_two_arm, N = 3 000                 3 001    12 000 × 30       338 MB
 collocation, spatial_three_arm, N = 300                301      1 200 × 84        531 MB
+collocation, spatial_three_arm, N = 600                601      2 400 × 84        864 MB
+collocation, planar_two_arm, joint space, N = 300      301      1 200 × (30 + 6)  294 MB
 collocation, spatial_three_arm, joint space, N = 30    31       120 × (84 + 18)   923 MB
 collocation, spatial_three_arm, joint space, N = 60    61       240 × (84 + 18)   1 034 MB
 =====================================================  =======  ================  ========
 
 So an output value (one sample of one column) costs ~55 B (about seven float64 copies: the
 method's arrays, the nominal, CSV/NPZ buffers); a node/force unknown at a collocation point
-~0.45 kB in line, ~0.9 kB in planar and ~5 kB in spatial (the SX graph of the rotations, the
-Jacobian and Hessian nonzeros, MUMPS fill); a joint unknown ~27 kB per point (the arm's
+~0.45 kB in line, ~0.9 kB in planar and ~3.3 kB in spatial (the SX graph of the rotations,
+the Jacobian and Hessian nonzeros, MUMPS fill; spatial N = 300 → 600 adds 333 MB); a joint unknown ~27 kB per point (the arm's
 symbolic RNEA and Jacobian) and ~42 MB per joint once (the arms' CasADi functions and their
 derivatives).  The constants below are these slopes × 1.5 to 2.5, so that an allowed run is
 not killed for memory (the estimate of the N = 60 joint-space run is 2.2 GB).
@@ -51,7 +53,7 @@ ENV = "OCP_MEMORY_BUDGET_GB"
 
 _BASE = 150e6            # interpreter, CasADi, Pinocchio, plotting
 _PER_OUTPUT_VALUE = 110.0
-_PER_UNKNOWN = {"line": 1.0e3, "planar": 2.0e3, "spatial": 11e3}  # node/force unknown per collocation point
+_PER_UNKNOWN = {"line": 1.0e3, "planar": 2.0e3, "spatial": 7e3}  # node/force unknown per collocation point
 _PER_JOINT_POINT = 60e3   # joint unknown per collocation point (joint_space)
 _PER_JOINT = 70e6         # symbolic arm functions, per joint (joint_space)
 _PER_JOINT_IK = 10e6      # numeric IK/torque functions, per joint (every method)

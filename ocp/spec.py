@@ -75,33 +75,48 @@ def _loc(loc, data, missing: bool = False) -> str:
     return out
 
 
+def _got(value) -> str:
+    """`` (got …)`` for a scalar input, shortened; nothing for a mapping or a list."""
+    if isinstance(value, (dict, list)) or value is None:
+        return ""
+    text = repr(value)
+    return f" (got {text[:60]}…)" if len(text) > 60 else f" (got {text})"
+
+
+def _message(e: dict) -> tuple[str, str]:
+    """(what was expected, what was got) for one pydantic error."""
+    got = e.get("input")
+    msg, got_s = e["msg"].removeprefix("Value error, "), _got(got)
+    if e["type"] == "extra_forbidden":
+        msg = _unknown_key(e["loc"][-1])
+    elif e["type"] in ("float_type", "int_type", "bool_type") and isinstance(got, (bool, str)):
+        what = {"float_type": "a number", "int_type": "an integer", "bool_type": "true or false"}[e["type"]]
+        msg = f"expected {what}, got {'a boolean' if isinstance(got, bool) else 'a string'}"
+        if isinstance(got, str):
+            msg += (" (yes/no/on/off are strings: write true or false)" if e["type"] == "bool_type" else
+                    " (1:30, 0123, yes and dates are not numbers)")
+    elif e["type"] == "missing":
+        msg = "expected this key, it is missing"
+    elif e["type"] == "union_tag_invalid":
+        ctx = e["ctx"]
+        msg, got_s = f"expected {ctx['discriminator'].strip(chr(39))} one of {ctx['expected_tags']}", f" (got {ctx['tag']!r})"
+    elif e["type"] == "union_tag_not_found":
+        msg = f"expected a key {e['ctx']['discriminator']} (which kind of entry this is)"
+    return msg, got_s
+
+
 def _from_validation(err: ValidationError, data) -> SpecError:
-    msgs, first = [], None
+    """One SpecError for all of pydantic's errors: the first path named once, the alternatives a
+    union tried at that path joined by "or", other paths after it."""
+    by_path: dict[str, list[str]] = {}
     for e in err.errors():
         path = _loc(e["loc"], data, e["type"] == "missing") or "<root>"
-        first = first or path
-        got = e.get("input")
-        got_s = "" if isinstance(got, (dict, list)) or got is None else f" (got {got!r})"
-        msg = e["msg"].removeprefix("Value error, ")
-        if e["type"] == "extra_forbidden":
-            msg = _unknown_key(e["loc"][-1])
-        elif e["type"] in ("float_type", "int_type", "bool_type") and isinstance(got, (bool, str)):
-            what = {"float_type": "a number", "int_type": "an integer", "bool_type": "true or false"}[e["type"]]
-            kind = "a boolean" if isinstance(got, bool) else "a string"
-            msg = f"expected {what}, got {kind}"
-            if isinstance(got, str) and e["type"] != "bool_type":
-                msg += " (write numbers unquoted, e.g. 1.5 or 1.0e3; 1:30 and yes are not numbers)"
-            elif isinstance(got, str):
-                msg += " (yes/no/on/off are strings, write true or false)"
-        elif e["type"] == "missing":
-            msg = "expected this key, it is missing"
-        elif e["type"] == "union_tag_invalid":
-            ctx = e["ctx"]
-            msg, got_s = f"expected {ctx['discriminator'].strip(chr(39))} one of {ctx['expected_tags']}", f" (got {ctx['tag']!r})"
-        elif e["type"] == "union_tag_not_found":
-            msg = f"expected a key {e['ctx']['discriminator']} (which kind of entry this is)"
-        msgs.append(f"{path}: {msg}{got_s}")
-    return SpecError(first, "; ".join(msgs) if len(msgs) > 1 else msgs[0].split(": ", 1)[1])
+        msg, got_s = _message(e)
+        text = msg + got_s
+        if text not in by_path.setdefault(path, []):
+            by_path[path].append(text)
+    (first, msgs), *others = by_path.items()
+    return SpecError(first, "; ".join([" or ".join(msgs)] + [f"{p}: {' or '.join(m)}" for p, m in others]))
 
 
 def parse(data: dict, base_dir: Path | str = ".", source: str = "") -> Spec:

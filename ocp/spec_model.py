@@ -73,7 +73,7 @@ def _number(value):
     """Before strict validation: a boolean is not a number; a number written as a string by a
     YAML 1.1 reader (PyYAML reads ``20.0e3`` as a string) is read as YAML 1.2 reads it."""
     if isinstance(value, bool):
-        raise ValueError("expected a number, got a boolean (true/false)")
+        raise ValueError("expected a number, got a boolean")
     if isinstance(value, str) and NUMBER.fullmatch(value.strip()):
         return float(value)
     return value

@@ -31,10 +31,9 @@ from .files import decode, read_bytes
 #: Largest spec file read, bytes.
 MAX_SPEC_BYTES = 8 * 1024 * 1024
 #: Most nodes (scalars, mappings, lists) in a spec.  PyYAML resolves every scalar in Python,
-#: ~13 µs per node from parsing to the constructed value, so 400 000 nodes take ~5 s and
-#: ~250 MB; the largest real spec, a condensed FEM stiffness over 100 spatial nodes (600×600
-#: numbers), has 360 000.
-MAX_NODES = 400_000
+#: ~12 µs per node from parsing to the constructed value, so 250 000 nodes take ~3 s of CPU
+#: and ~170 MB; a condensed FEM stiffness over 80 spatial nodes (480×480 numbers) has 230 000.
+MAX_NODES = 250_000
 #: Deepest nesting of mappings and lists accepted.
 MAX_DEPTH = 64
 

@@ -385,8 +385,9 @@ def test_the_largest_spec_the_reader_accepts_is_read_within_10_s_and_1_gb(tmp_pa
     path = tmp_path / "spec.yaml"
     path.write_text(_book_text() + "extra: [" + ",".join(["1"] * (MAX_NODES - 500)) + "]\n")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
-    code = "import sys, time; from ocp.spec import load\ntic = time.perf_counter()\ntry:\n    load(sys.argv[1])\n" \
-           "except Exception as e:\n    print(type(e).__name__, getattr(e, 'path', ''), time.perf_counter() - tic)"
+    # CPU time: the machine's load must not decide the test
+    code = "import sys, time; from ocp.spec import load\ntic = time.process_time()\ntry:\n    load(sys.argv[1])\n" \
+           "except Exception as e:\n    print(type(e).__name__, getattr(e, 'path', ''), time.process_time() - tic)"
     p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120, env=env,
                        preexec_fn=_limit)
     name, where, seconds = p.stdout.split()
