@@ -189,7 +189,8 @@ def _read_urdf(arm_spec, base_dir, yaml_path: str) -> str:
     path = Path(base_dir) / str(urdf)
     if not path.is_file():
         raise SpecError(f"{yaml_path}.urdf", f"URDF file not found: {path}")
-    return __import__("ocp.files", fromlist=["read_text"]).read_text(path, f"{yaml_path}.urdf", "URDF file")
+    from .files import read_text  # regular files only, size-capped, UTF-8 (a spec names the path)
+    return read_text(path, f"{yaml_path}.urdf", "URDF file")
 
 
 def _bridge(arm_spec, base_dir, yaml_path: str, gravity: float) -> ArmFunctions:
