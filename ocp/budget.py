@@ -26,6 +26,7 @@ collocation, book_linear, N = 32 000                   80 001   128 000 × 10   
 collocation, planar_two_arm, N = 3 000                 3 001    12 000 × 30       338 MB
 collocation, spatial_three_arm, N = 300                301      1 200 × 84        531 MB
 collocation, spatial_three_arm, N = 600                601      2 400 × 84        864 MB
+collocation, spatial_three_arm, N = 1 500 (its dt)     1 501    6 000 × 84        1 949 MB
 collocation, planar_two_arm, joint space, N = 300      301      1 200 × (30 + 6)  294 MB
 collocation, spatial_three_arm, joint space, N = 30    31       120 × (84 + 18)   923 MB
 collocation, spatial_three_arm, joint space, N = 60    61       240 × (84 + 18)   1 034 MB
@@ -37,7 +38,8 @@ method's arrays, the nominal, CSV/NPZ buffers); a node/force unknown at a colloc
 the Jacobian and Hessian nonzeros, MUMPS fill; spatial N = 300 → 600 adds 333 MB); a joint unknown ~27 kB per point (the arm's
 symbolic RNEA and Jacobian) and ~42 MB per joint once (the arms' CasADi functions and their
 derivatives).  The constants below are these slopes × 1.5 to 2.5, so that an allowed run is
-not killed for memory (the estimate of the N = 60 joint-space run is 2.2 GB).
+not killed for memory (the estimates of the runs above are 1.9 to 3.9 times their peaks: 3.9 GB
+for the spatial N = 1 500 run, 2.1 GB for the joint-space N = 60 one).
 """
 from __future__ import annotations
 

@@ -514,3 +514,20 @@ def test_every_allowed_ipopt_option_is_a_number_or_an_enumeration_per_ipopts_own
     # the options that name files or libraries are documented by IPOPT and refused by us
     for name in ("output_file", "option_file_name", "hsllib", "pardisolib"):
         assert name in docs and name not in IPOPT
+
+
+def test_budget_estimate_bounds_a_measured_solve_from_above():
+    """The size estimate against the peak RSS of a real collocation solve (book example, N = 2000)."""
+    from ocp.budget import estimate
+    from ocp.spec import with_collocation
+
+    code = ("import resource, sys; from ocp.solve import solve; from ocp.spec import load, with_collocation\n"
+            "spec = with_collocation(load(sys.argv[1]), intervals=2000)\n"
+            "solve(spec, method='collocation')\n"
+            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
+    p = subprocess.run([sys.executable, "-c", code, str(MODELS / "book_linear.yaml")], capture_output=True, text=True,
+                       timeout=300, env=env)
+    peak = float(p.stdout.split()[-1])
+    est = estimate(with_collocation(load(MODELS / "book_linear.yaml"), intervals=2000), joints=2)["bytes"]
+    assert peak < est < 5 * peak, (peak, est)
