@@ -141,4 +141,6 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
                            f"samples, and the collocation mesh has "
                            f"{est['intervals']:,} intervals × {spec.collocation.degree + 1} points × "
                            f"{est['unknowns'] + (est['joints'] if spec.collocation.joint_space else 0)} unknowns, about "
-                           f"{gb:.3g} GB; use fewer collocation.intervals (default: one per dt) or {how}")
+                           f"{gb:.3g} GB; " + ("use fewer collocation.intervals" if spec.collocation.intervals else
+                                                 "use a larger dt or set collocation.intervals (the default is one per dt)")
+                           + f", or {how}")
