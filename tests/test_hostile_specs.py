@@ -521,10 +521,11 @@ def test_budget_estimate_bounds_a_measured_solve_from_above():
     from ocp.budget import estimate
     from ocp.spec import with_collocation
 
-    code = ("import resource, sys; from ocp.solve import solve; from ocp.spec import load, with_collocation\n"
+    code = ("import sys; from ocp.solve import solve; from ocp.spec import load, with_collocation\n"
             "spec = with_collocation(load(sys.argv[1]), intervals=2000)\n"
             "solve(spec, method='collocation')\n"
-            "print(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024)")
+            # VmHWM, not ru_maxrss: Linux carries the parent's high-water mark across fork + exec
+            "print(int(open('/proc/self/status').read().split('VmHWM:')[1].split()[0]) * 1024)")
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
     p = subprocess.run([sys.executable, "-c", code, str(MODELS / "book_linear.yaml")], capture_output=True, text=True,
                        timeout=300, env=env)
