@@ -145,7 +145,7 @@ def _parser() -> argparse.ArgumentParser:
 
 def _load(args):
     """The spec, with ``--memory-budget`` in force and ``--solver-option`` merged and checked."""
-    from .spec import load, parse
+    from .spec import load, with_collocation
 
     if getattr(args, "memory_budget", None):
         os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
@@ -153,11 +153,8 @@ def _load(args):
     extra = dict(getattr(args, "solver_option", None) or ())
     if not extra:
         return spec
-    data = spec.model_dump(mode="json", exclude_unset=True, by_alias=True)
-    section = data.setdefault("collocation", {})
-    section["solver_options"] = {**section.get("solver_options", {}), **extra}
     try:
-        return parse(data, spec.base_dir, getattr(spec, "_source", ""))
+        return with_collocation(spec, solver_options=extra)
     except SpecError as err:
         given = " ".join(f"{k}={v}" for k, v in extra.items())
         raise SpecError("--solver-option", f"{given}: {err}") from None

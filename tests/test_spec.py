@@ -22,7 +22,7 @@ from ocp.spec import COORDS, Spec, json_schema, load, parse
 MODELS = Path(__file__).resolve().parent.parent / "models"
 SHIPPED = ["book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm"]
 
-CP, CK, DP, DK = 20e3, 10e3, 500.0, 1000.0  # the book example's springs and dampers (DESIGN 4)
+CP, CK, DP, DK = 20e3, 10e3, 500.0, 1000.0  # the book example's springs and dampers (models/book_linear.yaml, section 5.4.5)
 
 
 def raw(name: str) -> dict:
@@ -686,3 +686,84 @@ def test_docs_matrix_example_is_the_book_system():
     spec = parse(data, base_dir=MODELS)
     assert spec.elastic.K == book_matrix()["elastic"]["K"]
     assert spec.elastic.D == book_matrix()["elastic"]["D"]
+
+
+def test_spec_layer_imports_no_method_and_no_bridge_without_arms(tmp_path):
+    """Loading a spec without arms needs neither the collocation package nor the compiled bridge."""
+    import subprocess
+    import sys
+
+    data = raw("book_linear")
+    for c in data["contacts"]:
+        del c["arm"]
+    path = tmp_path / "spec.yaml"
+    path.write_text(yaml.safe_dump(data))
+    code = ("import sys, ocp.spec; ocp.spec.load(sys.argv[1]); "
+            "print(sorted(m for m in sys.modules if m.startswith(('ocp.collocation', 'ocp.bridge', 'ocp._pinbridge', 'ocp.book'))))")
+    root = Path(__file__).resolve().parents[1]
+    p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120,
+                       env={**__import__("os").environ, "PYTHONPATH": str(root)})
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip() == "[]"
+
+
+def test_spec_layer_has_no_import_circle():
+    """spec → checks → linear/trajectory → spec_model: the lower modules never import ocp.spec."""
+    import ast
+
+    root = Path(__file__).resolve().parents[1] / "ocp"
+    layer = ["spec_model", "checks", "checks_collocation", "linear", "trajectory", "budget", "solver_options", "names",
+             "yamlio", "files", "profiles", "errors", "rotations"]
+    graph = {}
+    for mod in layer:
+        tree = ast.parse((root / f"{mod}.py").read_text())
+        graph[mod] = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 1 and n.module}
+    assert all("spec" not in deps and "collocation" not in deps for deps in graph.values()), graph
+
+    def reach(a, seen):
+        for b in graph.get(a, ()):
+            if b not in seen:
+                seen.add(b)
+                reach(b, seen)
+        return seen
+
+    assert all(m not in reach(m, set()) for m in graph), graph
+
+
+@pytest.mark.parametrize("text, value", [
+    ("1e3", 1000.0), ("20.0e3", 20000.0), ("-.5", -0.5), ("+3", 3), ("0", 0), ("1.", 1.0), ("true", True), ("False", False),
+    ("yes", "yes"), ("no", "no"), ("on", "on"), ("off", "off"), ("y", "y"), ("1:30", "1:30"), ("0123", "0123"),
+    ("0x1f", "0x1f"), ("1_000", "1_000"), ("2024-01-01", "2024-01-01"), ("~", None), ("null", None),
+])
+def test_strict_reader_uses_yaml_1_2_scalars(text, value):
+    from ocp.yamlio import loads
+
+    got = loads(f"a: {text}\n")["a"]
+    assert got == value and type(got) is type(value)
+
+
+def test_strict_reader_keeps_nan_and_inf_for_the_models_to_refuse():
+    import math
+
+    from ocp.yamlio import loads
+
+    d = loads("a: .nan\nb: -.inf\n")
+    assert math.isnan(d["a"]) and d["b"] == -math.inf
+
+
+def test_with_collocation_revalidates_the_whole_spec():
+    from ocp.spec import with_collocation
+
+    spec = load(MODELS / "book_linear.yaml")
+    lm = with_collocation(spec, solver_options={"ipopt.hessian_approximation": "limited-memory"}, intervals=100)
+    assert lm.collocation.solver_options == {"ipopt.hessian_approximation": "limited-memory"}
+    assert lm.collocation.intervals == 100 and lm.hash != spec.hash
+    both = with_collocation(lm, solver_options={"ipopt.mu_strategy": "adaptive"})
+    assert both.collocation.solver_options == {"ipopt.hessian_approximation": "limited-memory", "ipopt.mu_strategy": "adaptive"}
+    with pytest.raises(SpecError, match=r"^collocation\.solver_options\.ipopt\.hsllib: not an allowed ipopt option"):
+        with_collocation(spec, solver_options={"ipopt.hsllib": "/tmp/libhsl.so"})
+    with pytest.raises(SpecError, match=r"^collocation\.solver_options\.ipopt\.hessian_approximation: expected an option of the solver in use"):
+        with_collocation(both, solver="fatrop")  # the spec's ipopt options do not pass to another solver
+    with pytest.raises(SpecError, match=r"^collocation\.intervals: expected a problem that fits the memory budget"):
+        with_collocation(spec, intervals=10**9)
+    assert with_collocation(spec) == spec

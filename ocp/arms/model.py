@@ -168,9 +168,11 @@ def function_name(name: str) -> str:
 def _read_urdf(arm_spec, base_dir, yaml_path: str) -> str:
     urdf = _get(arm_spec, "urdf")
     path = Path(base_dir) / str(urdf)
-    if not path.is_file():
+    if not path.exists():
         raise SpecError(f"{yaml_path}.urdf", f"URDF file not found: {path}")
-    return path.read_text()
+    from ..files import read_text  # regular files only, size-capped, UTF-8 (a spec names the path)
+
+    return read_text(path, f"{yaml_path}.urdf", "URDF file")
 
 
 def _bridge(arm_spec, base_dir, yaml_path: str, gravity: float) -> ArmFunctions:
