@@ -1,0 +1,380 @@
+"""Inverse kinematics (258) with joint limits and redundancy: one QP per step, by proxsuite.
+
+:func:`inverse_kinematics_qp` has the signature and the result of
+:func:`ocp.arms.inverse_kinematics` and can replace it.  It differs where that one is silent:
+joint position and velocity limits are respected (or the sample is reported as blocked), and a
+redundant arm (more joints than movable task rows, e.g. a 7-DOF Panda in ``spatial``) follows a
+two-level hierarchy, the pose first and the posture below it.
+
+Per sample the position is found by Gauss-Newton steps, each a QP in the step ``dq`` (rad or m)::
+
+    min  1/2 |q + dq - q_ref|^2                       (posture, the lower level)
+    s.t. J_r(q) dq = -e_r(q, Y)                        (pose, the upper level: exact)
+         max(lower, q_prev - v_max h) <= q + dq <= min(upper, q_prev + v_max h)
+
+(J_r, e_r: the arm's node Jacobian and pose error on the task rows it can move; h the step to
+the previous sample), repeated until the pose error is below ``polish_tol``.  Its fixed point is
+the configuration nearest to ``q_ref`` on the task manifold within the limits; where no bound is
+active that is :func:`ocp.arms.inverse_kinematics`'s own redundancy rule, and on a non-redundant
+arm the posture has no say.  The first sample, and any sample that this Newton iteration cannot
+close, is reached first by Levenberg-Marquardt steps with the same bounds (pose as a weighted
+least-squares term, the posture 1e-6 below it).
+
+The rates are the exact time derivatives of that q(t): ``dq`` and ``ddq`` solve the position
+problem's KKT conditions differentiated once and twice, posed as the QPs::
+
+    min 1/2 dq^T H_L dq            s.t. J_r dq  = v_r,              |dq| <= v_max
+    min 1/2 ddq^T H_L ddq + c^T ddq s.t. J_r ddq = a_r - dJ_r dq
+
+with H_L = I + d(J_r^T lam)/dq the Lagrangian Hessian (lam the pose multipliers) and c the
+curvature of the differentiated stationarity; a joint held at a position limit keeps dq (ddq)
+pointing inwards.  Every QP is a ``proxsuite.proxqp.dense.QP`` kept per problem size and
+warm-started from the previous sample's primal and dual solution.
+"""
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from proxsuite import proxqp
+
+from .arms import Arm, IKResult
+from .errors import ModelError
+from .rotations import rotvec_to_matrix
+
+__all__ = ["inverse_kinematics_qp"]
+
+# Rows of the 6-vector (v; omega) each space constrains (as ocp.arms): planar adds omega_x,
+# omega_z, which a planar arm cannot move and which are checked, not solved.
+_TASK_ROWS = {"line": (2,), "planar": (0, 2, 4, 3, 5), "spatial": (0, 1, 2, 3, 4, 5)}
+_N = {"line": 1, "planar": 3, "spatial": 6}
+_BIG = 1e20  # proxsuite's convention for an absent bound
+
+
+@dataclass(frozen=True, eq=False)
+class _Task:
+    """CasADi functions of one arm's pose task in one space."""
+
+    U: np.ndarray            # (k, s) basis of the task rows the arm can move
+    error: ca.Function       # (q, Y) -> (e_full (k), e_r (s), J_r (s x nq))
+    hessian: ca.Function     # (q, lam) -> d(J_r^T lam)/dq (nq x nq)
+    rates: ca.Function       # (q, lam, dq, dlam) -> (dJ_r dq (s), c (nq))
+
+
+def _pose_error(space: str, p, R, Y):
+    """Task error in ``_TASK_ROWS[space]``: position (m), then 2 tan(angle/2) axis of R R_t^T,
+    zero only at the target and with derivative the angular Jacobian there."""
+    if space == "line":
+        p_t, R_t = ca.vertcat(0, 0, Y[0]), ca.SX.eye(3)
+    elif space == "planar":
+        c, s = ca.cos(Y[2]), ca.sin(Y[2])
+        p_t = ca.vertcat(Y[0], 0, Y[1])
+        R_t = ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
+    else:
+        p_t, R_t = Y[:3], rotvec_to_matrix(Y[3:6])
+    E = R @ R_t.T
+    rot = 2 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]) / (1 + ca.trace(E))
+    full = ca.vertcat(p - p_t, rot)
+    return ca.vertcat(*[full[i] for i in _TASK_ROWS[space]])
+
+
+@functools.lru_cache(maxsize=64)
+def _task(arm: Arm, space: str) -> _Task:
+    nq, rows = arm.nq, list(_TASK_ROWS[space])
+    q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", _N[space])
+    J_task = arm.jacobian(q)[rows, :]
+    # The rows the arm can move: the column space of its task Jacobian over random poses.
+    jac = ca.Function("J_task", [q], [J_task])
+    rng = np.random.default_rng(0)
+    lo = np.clip(arm.position_lower, -np.pi, np.pi)
+    hi = np.clip(arm.position_upper, -np.pi, np.pi)
+    stacked = np.hstack([np.asarray(jac(lo + (hi - lo) * rng.random(nq))) for _ in range(12)])
+    Us, sv, _ = np.linalg.svd(stacked, full_matrices=False)
+    s = int(np.sum(sv > 1e-9 * max(sv[0], 1.0)))
+    if s > nq:
+        raise ModelError(
+            f"arm {arm.name!r}: its {nq} joints move {s} of the coordinates that the {space!r} "
+            f"space constrains; it cannot follow a general node trajectory")
+    U = Us[:, :s]
+    p, R = arm.fk(q)
+    e_full = _pose_error(space, p, R, Y)
+    J_r = ca.DM(U).T @ J_task
+    lam, dq, dlam = ca.SX.sym("lam", s), ca.SX.sym("dq", nq), ca.SX.sym("dlam", s)
+    Hc = ca.jacobian(J_r.T @ lam, q)
+    # d/dt of the stationarity H_L dq + J_r^T dlam, less the terms in ddq and ddlam.
+    curv = ca.jtimes(Hc @ dq + J_r.T @ dlam, ca.vertcat(q, lam), ca.vertcat(dq, dlam))
+    name = arm.fk.name()
+    return _Task(
+        U=U,
+        error=ca.Function(f"{name}_qp_error", [q, Y], [e_full, ca.DM(U).T @ e_full, J_r],
+                          ["q", "Y"], ["e", "e_r", "J_r"]),
+        hessian=ca.Function(f"{name}_qp_hessian", [q, lam], [Hc], ["q", "lam"], ["H"]),
+        rates=ca.Function(f"{name}_qp_rates", [q, lam, dq, dlam],
+                          [ca.jtimes(J_r @ dq, q, dq), curv],
+                          ["q", "lam", "dq", "dlam"], ["Jdot_dq", "c"]),
+    )
+
+
+def _pose_residual(space: str, e: np.ndarray) -> float:
+    """Pose error (m or rad) of a full task error: max of |position| and rotation angle."""
+    npos = {"line": 1, "planar": 2, "spatial": 3}[space]
+    pos = float(np.abs(e[:npos]).max())
+    if space == "line":
+        return pos
+    return max(pos, 2 * float(np.arctan(np.linalg.norm(e[npos:]) / 2)))
+
+
+class _QP:
+    """A dense proxsuite QP of fixed size, re-used along the samples with warm starts."""
+
+    def __init__(self, n: int, n_eq: int, eps: float):
+        self.qp = proxqp.dense.QP(n, n_eq, 0, True)
+        self.qp.settings.eps_abs = eps
+        self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = 1000
+        self.qp.settings.verbose = False
+        self.ready = False
+
+    def solve(self, H, g, A, b, lo, hi):
+        """Solve; returns (x, y eq. multipliers, z box multipliers) or None if not solved."""
+        args = (H, g, A, b, None, None, None, lo, hi)
+        if self.ready:
+            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self.qp.update(*args, update_preconditioner=True)
+        else:
+            self.qp.init(*args)
+            self.ready = True
+        self.qp.solve()
+        r = self.qp.results
+        if r.info.status != proxqp.PROXQP_SOLVED:
+            self.ready = False  # a failed result is no warm start
+            return None
+        return r.x.copy(), r.y.copy(), r.z.copy()
+
+
+@dataclass
+class _Solver:
+    """The position iterations of one arm along one trajectory."""
+
+    arm: Arm
+    space: str
+    task: _Task
+    q_ref: np.ndarray
+    tol: float
+    polish_tol: float
+
+    def __post_init__(self):
+        s, nq = self.task.U.shape[1], self.arm.nq
+        self.newton = _QP(nq, s, 1e-14)
+        self.lm = _QP(nq, 0, 1e-14)
+
+    def evaluate(self, q, Y):
+        e, e_r, J = self.task.error(q, Y)
+        return np.asarray(e).ravel(), np.asarray(e_r).ravel(), np.asarray(J)
+
+    def lagrangian_hessian(self, q, lam, J) -> np.ndarray:
+        """I + d(J_r^T lam)/dq + J_r^T J_r: the posture problem's Hessian, made convex off the
+        task rows (J_r^T J_r changes no solution of J_r dq = b); I + J_r^T J_r where the
+        curvature makes it indefinite (far from the solution)."""
+        nq = self.arm.nq
+        H = np.eye(nq) + np.asarray(self.task.hessian(q, lam))
+        H = 0.5 * (H + H.T) + J.T @ J
+        if np.linalg.eigvalsh(H)[0] <= 1e-9:
+            return np.eye(nq) + J.T @ J
+        return H
+
+    def polish(self, q, lam, Y, lo, hi, iters: int = 40):
+        """Newton QPs (SQP on the posture problem) from q; (q, lam, z) at closure, or None."""
+        for _ in range(iters):
+            _, e_r, J = self.evaluate(q, Y)
+            H = self.lagrangian_hessian(q, lam, J)
+            sol = self.newton.solve(H, q - self.q_ref + J.T @ e_r, J, -e_r, lo - q, hi - q)
+            if sol is None:
+                return None
+            dq, lam, z = sol
+            q = np.clip(q + dq, lo, hi)
+            if np.abs(dq).max() < 1e-11 and np.abs(e_r).max() < self.polish_tol:
+                return q, lam, z
+        return None
+
+    def reach(self, q, Y, lo, hi, iters: int = 300):
+        """Levenberg-Marquardt QPs from q (steps capped at 0.3); (q, z of the last step)."""
+        nq, mu, z = self.arm.nq, 1e-3, np.zeros(self.arm.nq)
+        _, e_r, J = self.evaluate(q, Y)
+        empty = np.zeros((0, nq)), np.zeros(0)
+        for _ in range(iters):
+            if np.abs(e_r).max() < self.tol * 1e-3:
+                break
+            H = J.T @ J + (mu + 1e-6) * np.eye(nq)
+            g = J.T @ e_r + 1e-6 * (q - self.q_ref)
+            step_lo = np.maximum(lo - q, -0.3)
+            step_hi = np.minimum(hi - q, 0.3)
+            sol = self.lm.solve(H, g, *empty, step_lo, step_hi)
+            if sol is None:
+                mu *= 10
+                continue
+            q_new = np.clip(q + sol[0], lo, hi)
+            _, e_new, J_new = self.evaluate(q_new, Y)
+            if np.linalg.norm(e_new) < np.linalg.norm(e_r):
+                q, e_r, J, z, mu = q_new, e_new, J_new, sol[2], max(mu / 10, 1e-12)
+            else:
+                mu *= 10
+                if mu > 1e8:
+                    break
+        return q, z
+
+
+def _blocked(arm: Arm, t: float, err: float, q, lo, hi, z) -> ModelError:
+    """The error of a sample the bounds keep from its target, naming the binding limit."""
+    at_lo, at_hi = q <= lo + 1e-9, q >= hi - 1e-9
+    held = np.flatnonzero(at_lo | at_hi)
+    if held.size == 0:
+        return ModelError(
+            f"arm {arm.name!r}: inverse kinematics failed at t = {t:.6g} s: pose error "
+            f"{err:.3g} (m/rad) with no joint limit active: the target is out of reach or the "
+            f"arm is at a singularity")
+    j = int(held[np.argmax(np.abs(z[held]))])
+    side = "lower" if at_lo[j] else "upper"
+    bound = lo[j] if at_lo[j] else hi[j]
+    limit = arm.position_lower[j] if side == "lower" else arm.position_upper[j]
+    kind = f"position {side} limit {limit:.6g}" if np.isclose(bound, limit, atol=1e-12) else \
+        f"velocity limit {arm.velocity_limit[j]:.6g} /s"
+    unit = "m" if arm.prismatic[j] else "rad"
+    return ModelError(
+        f"arm {arm.name!r}: inverse kinematics blocked at t = {t:.6g} s: joint "
+        f"{arm.joint_names[j]!r} is held at its {kind} (q = {q[j]:.6g} {unit}); pose error "
+        f"{err:.3g} (m/rad) remains")
+
+
+def _rates(arm, task, q, lam, J, H, at_lo, at_hi, v_r, a_r, qp_v, qp_a):
+    """dq, ddq at one sample: the differentiated KKT conditions as two QPs (H: the
+    Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`)."""
+    vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
+    lo = np.where(at_lo, 0.0, -vmax)
+    hi = np.where(at_hi, 0.0, vmax)
+    sol = qp_v.solve(H, -J.T @ v_r, J, v_r, lo, hi)
+    if sol is None:
+        return None
+    dq, dlam, _ = sol
+    Jdot_dq, c = (np.asarray(x).ravel() for x in task.rates(q, lam, dq, dlam))
+    b = a_r - Jdot_dq
+    pinned = np.abs(dq) < 1e-12
+    lo_a = np.where(at_lo & pinned, 0.0, -_BIG)
+    hi_a = np.where(at_hi & pinned, 0.0, _BIG)
+    sol = qp_a.solve(H, c - J.T @ b, J, b, lo_a, hi_a)
+    return None if sol is None else (dq, sol[0])
+
+
+def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1e-9,
+                          sigma_tol: float = 1e-6, polish_tol: float = 1e-12,
+                          q_reference=None) -> IKResult:
+    """Joint trajectories on a node trajectory (eq. 258) within the joint limits.
+
+    Parameters
+    ----------
+    arm : Arm
+    space : {"line", "planar", "spatial"}
+    t : array_like, shape (N,)
+        Times, s (increasing).
+    Y, dY, ddY : array_like, shape (N, n)
+        Node coordinates and their rates in ``space``'s convention (see :mod:`ocp.arms`).
+    tol : float, optional
+        Largest admissible pose error, m or rad.
+    sigma_tol : float, optional
+        Smallest admissible singular value of the task Jacobian.
+    polish_tol : float, optional
+        Pose error (m or rad, task rows) the Newton QPs close each sample to.
+    q_reference : array_like, shape (nq,), optional
+        Posture of the lower level; default ``arm.q_reference`` (``q_guess``, else the middle
+        of the limits), as :func:`ocp.arms.inverse_kinematics`.  The first sample starts from
+        ``arm.q_guess`` if given, else from it.
+
+    Returns
+    -------
+    IKResult
+        ``(q, dq, ddq, residual)`` as :func:`ocp.arms.inverse_kinematics`.
+
+    Raises
+    ------
+    ModelError
+        A sample the limits block (naming arm, time, joint and limit), out of reach, or at a
+        singular task Jacobian.
+    ValueError
+        Arrays of the wrong shape, unknown space.
+
+    Notes
+    -----
+    The position limits bound q at every sample, the velocity limits bound the mean joint
+    speed from one sample to the next and dq at each sample.  See the module docstring.
+    """
+    if space not in _N:
+        raise ValueError(f"space: expected one of {tuple(_N)}, got {space!r}")
+    n, nq = _N[space], arm.nq
+    t = np.asarray(t, dtype=float).ravel()
+    Y, dY, ddY = (np.asarray(a, dtype=float) for a in (Y, dY, ddY))
+    Y, dY, ddY = (a[:, None] if a.ndim == 1 else a for a in (Y, dY, ddY))
+    for label, a in (("Y", Y), ("dY", dY), ("ddY", ddY)):
+        if a.shape != (len(t), n):
+            raise ValueError(f"{label}: expected shape ({len(t)}, {n}) for space {space!r}, "
+                             f"got {a.shape}")
+    task = _task(arm, space)
+    q_ref = arm.q_reference if q_reference is None else np.asarray(q_reference, float).ravel()
+    if q_ref.shape != (nq,):
+        raise ValueError(f"q_reference: expected {nq} values, got {q_ref.size}")
+    solver = _Solver(arm, space, task, q_ref, tol, polish_tol)
+    lower = np.where(np.isfinite(arm.position_lower), arm.position_lower, -_BIG)
+    upper = np.where(np.isfinite(arm.position_upper), arm.position_upper, _BIG)
+    vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
+    N, s = len(t), task.U.shape[1]
+    q_all, lam_all = np.empty((N, nq)), np.empty((N, s))
+    at_lo, at_hi = np.zeros((N, nq), bool), np.zeros((N, nq), bool)
+    q = np.clip(arm.q_guess if arm.q_guess is not None else q_ref, lower, upper)
+    lam = np.zeros(s)
+    for k in range(N):
+        lo, hi = lower, upper
+        if k > 0:
+            reach = vmax * (t[k] - t[k - 1])
+            lo, hi = np.maximum(lower, q - reach), np.minimum(upper, q + reach)
+        out = solver.polish(q, lam, Y[k], lo, hi) if k > 0 else None
+        if out is None:
+            q_lm, z = solver.reach(q, Y[k], lo, hi)
+            out = solver.polish(q_lm, np.zeros(s), Y[k], lo, hi)
+            if out is None:
+                err = _pose_residual(space, solver.evaluate(q_lm, Y[k])[0])
+                raise _blocked(arm, t[k], err, q_lm, lo, hi, z)
+        q, lam, _ = out
+        q_all[k], lam_all[k] = q, lam
+        at_lo[k], at_hi[k] = q <= lower + 1e-12, q >= upper - 1e-12
+
+    residuals = np.array([_pose_residual(space, solver.evaluate(qk, yk)[0])
+                          for qk, yk in zip(q_all, Y)])
+    bad = np.flatnonzero(~(residuals <= tol))
+    if bad.size:
+        k = int(bad[0])
+        raise ModelError(f"arm {arm.name!r}: inverse kinematics failed at t = {t[k]:.6g} s: pose "
+                         f"error {residuals[k]:.3g} (m/rad) in rows the arm cannot move")
+    for k, qk in enumerate(q_all):
+        sigma = np.linalg.svd(solver.evaluate(qk, Y[k])[2], compute_uv=False).min()
+        if sigma < sigma_tol:
+            raise ModelError(f"arm {arm.name!r}: singular task Jacobian at t = {t[k]:.6g} s "
+                             f"(smallest singular value {sigma:.3g} < {sigma_tol:g})")
+
+    rows = list(_TASK_ROWS[space])
+    pad = np.zeros((N, len(rows) - n))
+    v_r, a_r = np.hstack([dY, pad]) @ task.U, np.hstack([ddY, pad]) @ task.U
+    dq_all, ddq_all = np.empty((N, nq)), np.empty((N, nq))
+    qp_v, qp_a = _QP(nq, s, 1e-14), _QP(nq, s, 1e-14)
+    for k in range(N):
+        J = solver.evaluate(q_all[k], Y[k])[2]
+        H = solver.lagrangian_hessian(q_all[k], lam_all[k], J)
+        out = _rates(arm, task, q_all[k], lam_all[k], J, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
+                     qp_v, qp_a)
+        if out is None:
+            j = int(np.argmax(np.abs(np.linalg.lstsq(J, v_r[k], rcond=None)[0]) / vmax))
+            raise ModelError(
+                f"arm {arm.name!r}: joint velocities blocked at t = {t[k]:.6g} s: joint "
+                f"{arm.joint_names[j]!r} would exceed its velocity limit {vmax[j]:.6g} /s")
+        dq_all[k], ddq_all[k] = out
+    return IKResult(q=q_all, dq=dq_all, ddq=ddq_all, residual=float(residuals.max()))
