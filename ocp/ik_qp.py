@@ -138,19 +138,26 @@ class _QP:
         self.ready = False
 
     def solve(self, H, g, A, b, lo, hi):
-        """Solve; returns (x, y eq. multipliers, z box multipliers) or None if not solved."""
+        """Solve; returns (x, y eq. multipliers, z box multipliers) or None if not solved.
+
+        Warm-started from the previous result; a warm start that does not end solved is
+        retried cold (a stale dual guess can make proxsuite's infeasibility test fire early).
+        """
         args = (H, g, A, b, None, None, None, lo, hi)
         if self.ready:
             self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self.qp.update(*args, update_preconditioner=True)
-        else:
-            self.qp.init(*args)
-            self.ready = True
+            self.qp.solve()
+            if self.qp.results.info.status == proxqp.PROXQP_SOLVED:
+                return self._result()
+        self.qp.settings.initial_guess = proxqp.InitialGuess.EQUALITY_CONSTRAINED_INITIAL_GUESS
+        self.qp.init(*args)
         self.qp.solve()
+        self.ready = self.qp.results.info.status == proxqp.PROXQP_SOLVED
+        return self._result() if self.ready else None
+
+    def _result(self):
         r = self.qp.results
-        if r.info.status != proxqp.PROXQP_SOLVED:
-            self.ready = False  # a failed result is no warm start
-            return None
         return r.x.copy(), r.y.copy(), r.z.copy()
 
 
