@@ -6,30 +6,34 @@ joint position and velocity limits are respected (or the sample is reported as b
 redundant arm (more joints than movable task rows, e.g. a 7-DOF Panda in ``spatial``) follows a
 two-level hierarchy, the pose first and the posture below it.
 
-Per sample the position is found by Gauss-Newton steps, each a QP in the step ``dq`` (rad or m)::
+Per sample the position is found by Newton (SQP) steps, each a QP in the step ``dq`` (rad or m)
+for the posture problem::
 
     min  1/2 |q + dq - q_ref|^2                       (posture, the lower level)
     s.t. J_r(q) dq = -e_r(q, Y)                        (pose, the upper level: exact)
          max(lower, q_prev - v_max h) <= q + dq <= min(upper, q_prev + v_max h)
 
 (J_r, e_r: the arm's node Jacobian and pose error on the task rows it can move; h the step to
-the previous sample), repeated until the pose error is below ``polish_tol``.  Its fixed point is
+the previous sample; the QP's Hessian also carries the task curvature lam . d2e/dq2, lam the
+previous step's pose multipliers), repeated until the pose error is below ``polish_tol``.  Its
+fixed point is
 the configuration nearest to ``q_ref`` on the task manifold within the limits; where no bound is
 active that is :func:`ocp.arms.inverse_kinematics`'s own redundancy rule, and on a non-redundant
 arm the posture has no say.  The first sample, and any sample that this Newton iteration cannot
 close, is reached first by Levenberg-Marquardt steps with the same bounds (pose as a weighted
 least-squares term, the posture 1e-6 below it).
 
-The rates are the exact time derivatives of that q(t): ``dq`` and ``ddq`` solve the position
-problem's KKT conditions differentiated once and twice, posed as the QPs::
+The rates are the exact time derivatives of that q(t).  A velocity-level QP::
 
-    min 1/2 dq^T H_L dq            s.t. J_r dq  = v_r,              |dq| <= v_max
-    min 1/2 ddq^T H_L ddq + c^T ddq s.t. J_r ddq = a_r - dJ_r dq
+    min 1/2 dq^T H dq   s.t.   J_r dq = v_r,   |dq| <= v_max,   dq_j >= 0 (<= 0) on a lower
+                                                                 (upper) position limit
 
-with H_L = I + d(J_r^T lam)/dq the Lagrangian Hessian (lam the pose multipliers) and c the
-curvature of the differentiated stationarity; a joint held at a position limit keeps dq (ddq)
-pointing inwards.  Every QP is a ``proxsuite.proxqp.dense.QP`` kept per problem size and
-warm-started from the previous sample's primal and dual solution.
+(H the posture problem's Lagrangian Hessian, made convex off the task rows) decides which
+joints stay on their limits; with those held, dq and ddq solve the position problem's KKT
+conditions differentiated once and twice (``J_r ddq = a_r - dJ_r dq`` in the task rows), a
+linear solve because the stationarity's Jacobian I + d(J_r^T lam)/dq is not symmetric.  Every
+QP is a ``proxsuite.proxqp.dense.QP`` kept per problem and warm-started from the previous
+sample's primal and dual solution (``WARM_START_WITH_PREVIOUS_RESULT``).
 """
 from __future__ import annotations
 
@@ -144,6 +148,9 @@ class _QP:
         retried cold (a stale dual guess can make proxsuite's infeasibility test fire early).
         """
         args = (H, g, A, b, None, None, None, lo, hi)
+        if not all(np.all(np.isfinite(x)) for x in (H, g, A, b)):
+            self.ready = False  # NaN in: no QP (proxsuite would not return)
+            return None
         if self.ready:
             self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self.qp.update(*args, update_preconditioner=True)
@@ -255,23 +262,39 @@ def _blocked(arm: Arm, t: float, err: float, q, lo, hi, z) -> ModelError:
         f"{err:.3g} (m/rad) remains")
 
 
-def _rates(arm, task, q, lam, J, H, at_lo, at_hi, v_r, a_r, qp_v, qp_a):
-    """dq, ddq at one sample: the differentiated KKT conditions as two QPs (H: the
-    Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`)."""
+def _kkt_solve(G, J, free, top, bottom):
+    """Solve [[G_ff, J_f^T], [J_f, 0]] [x_f; mu] = [top_f; bottom] with x = 0 off ``free``."""
+    nf, s = int(free.sum()), J.shape[0]
+    K = np.block([[G[np.ix_(free, free)], J[:, free].T], [J[:, free], np.zeros((s, s))]])
+    sol = np.linalg.lstsq(K, np.concatenate([top[free], bottom]), rcond=None)[0]
+    x = np.zeros(G.shape[0])
+    x[free] = sol[:nf]
+    return x, sol[nf:]
+
+
+def _rates(arm, task, q, lam, J, H, at_lo, at_hi, v_r, a_r, qp_v):
+    """dq, ddq (and the velocity QP's verdict) at one sample.
+
+    The QP (H: the convexified Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`) finds
+    which joints on a position limit stay there (dq_j = 0) and bounds |dq| by the velocity
+    limits.  With those joints fixed, dq and ddq then solve the position problem's stationarity
+    q - q_ref + J_r^T lam = 0 and the task J_r dq = v_r differentiated once and twice; the
+    stationarity's Jacobian G = I + d(J_r^T lam)/dq is not symmetric (J_r is the geometric
+    Jacobian), so this last step is a linear solve, not a QP.
+    """
+    nq = arm.nq
     vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
     lo = np.where(at_lo, 0.0, -vmax)
     hi = np.where(at_hi, 0.0, vmax)
     sol = qp_v.solve(H, -J.T @ v_r, J, v_r, lo, hi)
     if sol is None:
         return None
-    dq, dlam, _ = sol
+    free = ~((at_lo | at_hi) & (np.abs(sol[0]) < 1e-10))
+    G = np.eye(nq) + np.asarray(task.hessian(q, lam))
+    dq, dlam = _kkt_solve(G, J, free, np.zeros(nq), v_r)
     Jdot_dq, c = (np.asarray(x).ravel() for x in task.rates(q, lam, dq, dlam))
-    b = a_r - Jdot_dq
-    pinned = np.abs(dq) < 1e-12
-    lo_a = np.where(at_lo & pinned, 0.0, -_BIG)
-    hi_a = np.where(at_hi & pinned, 0.0, _BIG)
-    sol = qp_a.solve(H, c - J.T @ b, J, b, lo_a, hi_a)
-    return None if sol is None else (dq, sol[0])
+    ddq, _ = _kkt_solve(G, J, free, -c, a_r - Jdot_dq)
+    return dq, ddq
 
 
 def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1e-9,
@@ -372,14 +395,15 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
     pad = np.zeros((N, len(rows) - n))
     v_r, a_r = np.hstack([dY, pad]) @ task.U, np.hstack([ddY, pad]) @ task.U
     dq_all, ddq_all = np.empty((N, nq)), np.empty((N, nq))
-    qp_v, qp_a = _QP(nq, s, 1e-14), _QP(nq, s, 1e-14)
+    qp_v = _QP(nq, s, 1e-14)
     for k in range(N):
         J = solver.evaluate(q_all[k], Y[k])[2]
         H = solver.lagrangian_hessian(q_all[k], lam_all[k], J)
         out = _rates(arm, task, q_all[k], lam_all[k], J, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
-                     qp_v, qp_a)
-        if out is None:
-            j = int(np.argmax(np.abs(np.linalg.lstsq(J, v_r[k], rcond=None)[0]) / vmax))
+                     qp_v)
+        if out is None or np.any(np.abs(out[0]) > vmax * (1 + 1e-9)):
+            wanted = out[0] if out is not None else np.linalg.lstsq(J, v_r[k], rcond=None)[0]
+            j = int(np.argmax(np.abs(wanted) / vmax))
             raise ModelError(
                 f"arm {arm.name!r}: joint velocities blocked at t = {t[k]:.6g} s: joint "
                 f"{arm.joint_names[j]!r} would exceed its velocity limit {vmax[j]:.6g} /s")

@@ -1,0 +1,211 @@
+"""The limited, redundancy-resolving inverse kinematics of ocp.ik_qp.
+
+References: the unconstrained inverse kinematics of ocp.arms where no limit is active (another
+method: Newton by CasADi's rootfinder with the same redundancy rule), forward kinematics of the
+result, the limits themselves, finite differences in time.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from ocp.arms import forward_kinematics, inverse_kinematics, load_arm
+from ocp.errors import ModelError
+from ocp.ik_qp import inverse_kinematics_qp
+from ocp.solve import solve
+from ocp.spec import ArmSpec, load
+from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
+
+SHOWCASE = MODELS / "two_panda_ur5.yaml"
+PANDAS = ("panda_left", "panda_right")
+
+
+def assert_same(a, b, atol=1e-10):
+    for name, x, y in zip(("q", "dq", "ddq"), a[:3], b[:3]):
+        np.testing.assert_allclose(x, y, atol=atol, rtol=0, err_msg=name)
+
+
+def pose_error(arm, q, Y):
+    """Largest position (m) and rotation (rad) error of the node frame against spatial Y."""
+    err = 0.0
+    for qk, yk in zip(q, Y):
+        p, R = arm.pose(qk)
+        R_t = pin.exp3(yk[3:])
+        err = max(err, np.abs(p - yk[:3]).max(), np.linalg.norm(pin.log3(R_t.T @ R)))
+    return err
+
+
+# ------------------------------------------------------- where no limit is active: as ocp.arms
+
+@pytest.mark.parametrize("name, rho", [("arm1", -0.15), ("arm2", 0.15)])
+def test_reproduces_the_planar_ik(name, rho):
+    arm = load_arm(name, PLANAR[name], MODELS)
+    t, Y, dY, ddY = planar_contact_trajectory(rho, N=800)
+    ref = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
+    got = inverse_kinematics_qp(arm, "planar", t, Y, dY, ddY)
+    assert got.residual < 1e-12
+    assert_same(got, ref)
+
+
+def test_reproduces_the_ur5_ik():
+    arm = load_arm("ur", UR5, MODELS)
+    t, q, dq, ddq, Y, dY, ddY = _ur5_trajectory(arm, N=800)
+    ref = inverse_kinematics(arm, "spatial", t, Y, dY, ddY)
+    got = inverse_kinematics_qp(arm, "spatial", t, Y, dY, ddY)
+    assert_same(got, ref)
+    np.testing.assert_allclose(got.q, q, atol=1e-10)
+
+
+def test_reproduces_the_redundancy_rule_of_a_3r_arm_in_line():
+    arm = load_arm("arm3r", spec("planar_3r", q_guess=[-1.2, 1.5, 0.2]), MODELS)
+    t = np.linspace(0.0, 4.0, 800)
+    z, dz, ddz = 0.4 + 0.1 * np.sin(t), 0.1 * np.cos(t), -0.1 * np.sin(t)
+    assert_same(inverse_kinematics_qp(arm, "line", t, z, dz, ddz),
+                inverse_kinematics(arm, "line", t, z, dz, ddz))
+
+
+def test_reproduces_the_redundancy_rule_of_a_panda():
+    """7 joints, 6 task rows: the posture-nearest configuration, as ocp.arms, when no limit is
+    reached.  The node follows a smooth joint motion around Franka's ready pose (tool offset
+    tilted so that no node orientation is a half turn)."""
+    ready = np.array([0.0, -np.pi / 4, 0.0, -3 * np.pi / 4, 0.0, np.pi / 2, np.pi / 4])
+    arm = load_arm("panda", ArmSpec(urdf="urdf/panda.urdf", frame="contact", q_guess=list(ready),
+                                    tool_offset={"rpy": [0.4, 0.3, 0.2]}), MODELS)
+    t = np.linspace(0.0, 2.0, 400)
+    w = np.array([1.0, 0.7, 1.3, 0.5, 0.9, 1.1, 0.8])
+    q = ready + 0.2 * np.sin(np.outer(t, w))
+    dq, ddq = 0.2 * w * np.cos(np.outer(t, w)), -0.2 * w**2 * np.sin(np.outer(t, w))
+    qs, vs = ca.SX.sym("q", 7), ca.SX.sym("v", 7)
+    acc = ca.Function("acc", [qs, vs], [ca.jtimes(arm.jacobian(qs) @ vs, qs, vs)])
+    J = np.array([np.asarray(arm.jacobian(qk)) for qk in q])
+    Y = forward_kinematics(arm, "spatial", q)
+    dY = np.einsum("nij,nj->ni", J, dq)
+    ddY = np.einsum("nij,nj->ni", J, ddq) + np.asarray(acc.map(len(t))(q.T, dq.T)).T
+    ref = inverse_kinematics(arm, "spatial", t, Y, dY, ddY)
+    assert np.all(ref.q > arm.position_lower + 0.05) and np.all(ref.q < arm.position_upper - 0.05)
+    got = inverse_kinematics_qp(arm, "spatial", t, Y, dY, ddY)
+    assert_same(got, ref)
+    assert np.abs(got.q - q).max() > 1e-3  # posture-nearest, not the joint motion itself
+
+
+# -------------------------------------------------------------------------- the showcase
+
+@pytest.fixture(scope="module")
+def showcase():
+    spec_ = load(SHOWCASE)
+    nominal = solve(spec_, method="book", joints=False)
+    arms = {c.name: load_arm(c.name, c.arm, spec_.base_dir, gravity=spec_.gravity)
+            for c in spec_.contacts}
+    out = {}
+    for name, arm in arms.items():
+        args = (arm, "spatial", nominal.t, nominal.block("Y", name), nominal.block("dY", name),
+                nominal.block("ddY", name))
+        out[name] = (arm, args, inverse_kinematics(*args), inverse_kinematics_qp(*args))
+    return nominal, out
+
+
+def test_showcase_unconstrained_ik_leaves_the_panda_wrist_range(showcase):
+    _, out = showcase
+    for name in PANDAS:
+        arm, _, free, _ = out[name]
+        below = arm.position_lower - free.q
+        assert below[:, 6].max() > 0.1, name  # joint 7 beyond -2.8973 rad by over 0.1 rad
+        assert free.residual < 1e-9
+
+
+def test_showcase_qp_ik_keeps_every_joint_inside_its_limits(showcase):
+    _, out = showcase
+    for name, (arm, args, free, lim) in out.items():
+        assert np.all(lim.q >= arm.position_lower - 1e-12), name
+        assert np.all(lim.q <= arm.position_upper + 1e-12), name
+        assert np.all(np.abs(lim.dq) <= arm.velocity_limit + 1e-12), name
+        assert lim.residual < 1e-9
+        assert pose_error(arm, lim.q, args[3]) < 1e-9, name
+    for name in PANDAS:
+        arm, _, free, lim = out[name]
+        held = np.abs(lim.q[:, 6] - arm.position_lower[6]) < 1e-12
+        assert held.sum() > 50, name  # the limit is active, not merely approached
+        assert np.abs(lim.q - free.q).max() > 0.1  # the redundancy was used
+    # The UR5 (non-redundant, inside its limits): the same joints as ocp.arms.
+    _, _, free, lim = out["ur5"]
+    assert_same(lim, free)
+
+
+def test_showcase_rates_are_the_time_derivatives_of_q(showcase):
+    nominal, out = showcase
+    dt = nominal.t[1] - nominal.t[0]
+    for name in PANDAS:
+        arm, args, _, lim = out[name]
+        # away from the instants a limit engages or releases (q is only C0 there) and the
+        # phase boundary (the nominal's own derivatives jump there)
+        held = np.abs(lim.q - arm.position_lower) < 1e-12
+        switch = np.flatnonzero(np.any(held[1:] != held[:-1], axis=1))
+        keep = np.ones(len(nominal.t), bool)
+        keep[:3], keep[-3:] = False, False
+        for k in switch:
+            keep[max(k - 3, 0):k + 4] = False
+        dq_fd = np.gradient(lim.q, dt, axis=0)
+        ddq_fd = np.gradient(lim.dq, dt, axis=0)
+        scale = np.abs(lim.ddq).max()
+        np.testing.assert_allclose(dq_fd[keep], lim.dq[keep], atol=2e-4 * max(scale, 1))
+        np.testing.assert_allclose(ddq_fd[keep], lim.ddq[keep], atol=2e-2 * max(scale, 1))
+        # exactness on the task rows: J dq = dY
+        J = np.array([np.asarray(arm.jacobian(qk)) for qk in lim.q])
+        np.testing.assert_allclose(np.einsum("nij,nj->ni", J, lim.dq), args[4], atol=1e-9)
+
+
+# --------------------------------------------------------------------------------- errors
+
+def test_a_limit_blocked_sample_names_arm_time_joint_and_limit():
+    """Planar 3R (not redundant in planar): its elbow must pass 1.9 rad; a 1.9 rad limit blocks
+    it at the first sample beyond."""
+    arm = load_arm("arm1", PLANAR["arm1"], MODELS)
+    t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
+    free = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
+    q_lim = float(np.quantile(free.q[:, 1], 0.5))
+    upper = [np.pi, q_lim, np.pi]
+    if free.q[0, 1] > q_lim:  # the elbow descends: block it from below instead
+        tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
+                     limits={"position_lower": [-np.pi, q_lim, -np.pi]})
+        side = "lower"
+        k = int(np.flatnonzero(free.q[:, 1] < q_lim)[0])
+    else:
+        tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1], limits={"position_upper": upper})
+        side = "upper"
+        k = int(np.flatnonzero(free.q[:, 1] > q_lim)[0])
+    arm_t = load_arm("arm1", tight, MODELS)
+    with pytest.raises(ModelError) as info:
+        inverse_kinematics_qp(arm_t, "planar", t, Y, dY, ddY)
+    msg = str(info.value)
+    assert "arm 'arm1'" in msg and f"t = {t[k]:.6g} s" in msg, msg
+    assert f"joint 'joint2'" in msg and f"position {side} limit {q_lim:.6g}" in msg, msg
+
+
+def test_a_velocity_blocked_sample_names_the_velocity_limit():
+    arm = load_arm("arm1", spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
+                                limits={"velocity": [0.05, 0.05, 0.05]}), MODELS)
+    t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
+    with pytest.raises(ModelError, match=r"arm 'arm1'.*t = [0-9.]+ s.*joint 'joint\d'.*"
+                                         r"velocity limit 0\.05"):
+        inverse_kinematics_qp(arm, "planar", t, Y, dY, ddY)
+
+
+def test_out_of_reach_without_an_active_limit():
+    arm = load_arm("ur", UR5, MODELS)
+    t, _, _, _, Y, dY, ddY = _ur5_trajectory(arm, N=100)
+    Y = Y.copy()
+    Y[:, 0] += 3.0
+    with pytest.raises(ModelError, match=r"arm 'ur'.*t = 0 s.*out of reach"):
+        inverse_kinematics_qp(arm, "spatial", t, Y, dY, ddY)
+
+
+def test_shape_errors_are_value_errors():
+    arm = load_arm("ur", UR5, MODELS)
+    with pytest.raises(ValueError, match=r"Y: expected shape \(2, 6\)"):
+        inverse_kinematics_qp(arm, "spatial", [0.0, 1.0], np.zeros((2, 3)), np.zeros((2, 6)),
+                              np.zeros((2, 6)))
+    with pytest.raises(ValueError, match="space"):
+        inverse_kinematics_qp(arm, "cylindrical", [0.0], np.zeros((1, 6)), np.zeros((1, 6)),
+                              np.zeros((1, 6)))
