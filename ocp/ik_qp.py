@@ -64,6 +64,7 @@ class _Task:
     U: np.ndarray            # (k, s) basis of the task rows the arm can move
     error: ca.Function       # (q, Y) -> (e_full (k), e_r (s), J_r (s x nq))
     hessian: ca.Function     # (q, lam) -> d(J_r^T lam)/dq (nq x nq)
+    newton: ca.Function      # (q, Y, lam) -> (e_r, J_r, d(J_r^T lam)/dq): one Newton step's data
     rates: ca.Function       # (q, lam, dq, dlam) -> (dJ_r dq (s), c (nq))
 
 
@@ -115,6 +116,8 @@ def _task(arm: Arm, space: str) -> _Task:
         error=ca.Function(f"{name}_qp_error", [q, Y], [e_full, ca.DM(U).T @ e_full, J_r],
                           ["q", "Y"], ["e", "e_r", "J_r"]),
         hessian=ca.Function(f"{name}_qp_hessian", [q, lam], [Hc], ["q", "lam"], ["H"]),
+        newton=ca.Function(f"{name}_qp_newton", [q, Y, lam], [ca.DM(U).T @ e_full, J_r, Hc],
+                           ["q", "Y", "lam"], ["e_r", "J_r", "H"]),
         rates=ca.Function(f"{name}_qp_rates", [q, lam, dq, dlam],
                           [ca.jtimes(J_r @ dq, q, dq), curv],
                           ["q", "lam", "dq", "dlam"], ["Jdot_dq", "c"]),
@@ -188,13 +191,12 @@ class _Solver:
         e, e_r, J = self.task.error(q, Y)
         return np.asarray(e).ravel(), np.asarray(e_r).ravel(), np.asarray(J)
 
-    def lagrangian_hessian(self, q, lam, J) -> np.ndarray:
-        """I + d(J_r^T lam)/dq + J_r^T J_r: the posture problem's Hessian, made convex off the
-        task rows (J_r^T J_r changes no solution of J_r dq = b); I + J_r^T J_r where the
-        curvature makes it indefinite (far from the solution)."""
+    def lagrangian_hessian(self, Hc, J) -> np.ndarray:
+        """I + sym(Hc) + J_r^T J_r, Hc = d(J_r^T lam)/dq: the posture problem's Hessian, made
+        convex off the task rows (J_r^T J_r changes no solution of J_r dq = b); I + J_r^T J_r
+        where the curvature makes it indefinite (far from the solution)."""
         nq = self.arm.nq
-        H = np.eye(nq) + np.asarray(self.task.hessian(q, lam))
-        H = 0.5 * (H + H.T) + J.T @ J
+        H = np.eye(nq) + 0.5 * (Hc + Hc.T) + J.T @ J
         if np.linalg.eigvalsh(H)[0] <= 1e-9:
             return np.eye(nq) + J.T @ J
         return H
@@ -202,8 +204,9 @@ class _Solver:
     def polish(self, q, lam, Y, lo, hi, iters: int = 40):
         """Newton QPs (SQP on the posture problem) from q; (q, lam, z) at closure, or None."""
         for _ in range(iters):
-            _, e_r, J = self.evaluate(q, Y)
-            H = self.lagrangian_hessian(q, lam, J)
+            e_r, J, Hc = (np.asarray(x) for x in self.task.newton(q, Y, lam))
+            e_r = e_r.ravel()
+            H = self.lagrangian_hessian(Hc, J)
             sol = self.newton.solve(H, q - self.q_ref + J.T @ e_r, J, -e_r, lo - q, hi - q)
             if sol is None:
                 return None
@@ -272,7 +275,7 @@ def _kkt_solve(G, J, free, top, bottom):
     return x, sol[nf:]
 
 
-def _rates(arm, task, q, lam, J, H, at_lo, at_hi, v_r, a_r, qp_v):
+def _rates(arm, task, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
     """dq, ddq (and the velocity QP's verdict) at one sample.
 
     The QP (H: the convexified Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`) finds
@@ -290,7 +293,7 @@ def _rates(arm, task, q, lam, J, H, at_lo, at_hi, v_r, a_r, qp_v):
     if sol is None:
         return None
     free = ~((at_lo | at_hi) & (np.abs(sol[0]) < 1e-10))
-    G = np.eye(nq) + np.asarray(task.hessian(q, lam))
+    G = np.eye(nq) + Hc
     dq, dlam = _kkt_solve(G, J, free, np.zeros(nq), v_r)
     Jdot_dq, c = (np.asarray(x).ravel() for x in task.rates(q, lam, dq, dlam))
     ddq, _ = _kkt_solve(G, J, free, -c, a_r - Jdot_dq)
@@ -398,8 +401,9 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
     qp_v = _QP(nq, s, 1e-14)
     for k in range(N):
         J = solver.evaluate(q_all[k], Y[k])[2]
-        H = solver.lagrangian_hessian(q_all[k], lam_all[k], J)
-        out = _rates(arm, task, q_all[k], lam_all[k], J, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
+        Hc = np.asarray(task.hessian(q_all[k], lam_all[k]))
+        H = solver.lagrangian_hessian(Hc, J)
+        out = _rates(arm, task, q_all[k], lam_all[k], J, Hc, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
                      qp_v)
         if out is None or np.any(np.abs(out[0]) > vmax * (1 + 1e-9)):
             wanted = out[0] if out is not None else np.linalg.lstsq(J, v_r[k], rcond=None)[0]
