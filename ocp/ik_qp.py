@@ -14,8 +14,8 @@ for the posture problem::
          max(lower, q_prev - v_max h) <= q + dq <= min(upper, q_prev + v_max h)
 
 (J_r, e_r: the arm's node Jacobian and pose error on the task rows it can move; h the step to
-the previous sample; the QP's Hessian also carries the task curvature lam . d2e/dq2, lam the
-previous step's pose multipliers), repeated until the pose error is below ``polish_tol``.  Its
+the previous sample; the QP's Hessian also carries the symmetric part of d(J_r^T lam)/dq, lam
+the previous step's pose multipliers), repeated until the pose error is below ``polish_tol``.  Its
 fixed point is
 the configuration nearest to ``q_ref`` on the task manifold within the limits; where no bound is
 active that is :func:`ocp.arms.inverse_kinematics`'s own redundancy rule, and on a non-redundant
@@ -256,9 +256,9 @@ def _blocked(arm: Arm, t: float, err: float, q, lo, hi, z) -> ModelError:
     side = "lower" if at_lo[j] else "upper"
     bound = lo[j] if at_lo[j] else hi[j]
     limit = arm.position_lower[j] if side == "lower" else arm.position_upper[j]
-    kind = f"position {side} limit {limit:.6g}" if np.isclose(bound, limit, atol=1e-12) else \
-        f"velocity limit {arm.velocity_limit[j]:.6g} /s"
     unit = "m" if arm.prismatic[j] else "rad"
+    kind = f"position {side} limit {limit:.6g}" if np.isclose(bound, limit, atol=1e-12) else \
+        f"velocity limit {arm.velocity_limit[j]:.6g} {unit}/s"
     return ModelError(
         f"arm {arm.name!r}: inverse kinematics blocked at t = {t:.6g} s: joint "
         f"{arm.joint_names[j]!r} is held at its {kind} (q = {q[j]:.6g} {unit}); pose error "
@@ -410,6 +410,7 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
             j = int(np.argmax(np.abs(wanted) / vmax))
             raise ModelError(
                 f"arm {arm.name!r}: joint velocities blocked at t = {t[k]:.6g} s: joint "
-                f"{arm.joint_names[j]!r} would exceed its velocity limit {vmax[j]:.6g} /s")
+                f"{arm.joint_names[j]!r} would exceed its velocity limit {vmax[j]:.6g} "
+                f"{'m' if arm.prismatic[j] else 'rad'}/s")
         dq_all[k], ddq_all[k] = out
     return IKResult(q=q_all, dq=dq_all, ddq=ddq_all, residual=float(residuals.max()))

@@ -159,28 +159,20 @@ def test_showcase_rates_are_the_time_derivatives_of_q(showcase):
 # --------------------------------------------------------------------------------- errors
 
 def test_a_limit_blocked_sample_names_arm_time_joint_and_limit():
-    """Planar 3R (not redundant in planar): its elbow must pass 1.9 rad; a 1.9 rad limit blocks
-    it at the first sample beyond."""
+    """Planar 3R (not redundant in planar): its elbow descends from 1.97 to 1.0 rad; a lower
+    limit at the median blocks it at the first sample below."""
     arm = load_arm("arm1", PLANAR["arm1"], MODELS)
     t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
     free = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
-    q_lim = float(np.quantile(free.q[:, 1], 0.5))
-    upper = [np.pi, q_lim, np.pi]
-    if free.q[0, 1] > q_lim:  # the elbow descends: block it from below instead
-        tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
-                     limits={"position_lower": [-np.pi, q_lim, -np.pi]})
-        side = "lower"
-        k = int(np.flatnonzero(free.q[:, 1] < q_lim)[0])
-    else:
-        tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1], limits={"position_upper": upper})
-        side = "upper"
-        k = int(np.flatnonzero(free.q[:, 1] > q_lim)[0])
-    arm_t = load_arm("arm1", tight, MODELS)
+    q_lim = float(np.median(free.q[:, 1]))
+    k = int(np.flatnonzero(free.q[:, 1] < q_lim)[0])
+    tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
+                 limits={"position_lower": [-np.pi, q_lim, -np.pi]})
     with pytest.raises(ModelError) as info:
-        inverse_kinematics_qp(arm_t, "planar", t, Y, dY, ddY)
+        inverse_kinematics_qp(load_arm("arm1", tight, MODELS), "planar", t, Y, dY, ddY)
     msg = str(info.value)
     assert "arm 'arm1'" in msg and f"t = {t[k]:.6g} s" in msg, msg
-    assert f"joint 'joint2'" in msg and f"position {side} limit {q_lim:.6g}" in msg, msg
+    assert "joint 'joint2'" in msg and f"position lower limit {q_lim:.6g}" in msg, msg
 
 
 def test_a_velocity_blocked_sample_names_the_velocity_limit():
@@ -188,7 +180,7 @@ def test_a_velocity_blocked_sample_names_the_velocity_limit():
                                 limits={"velocity": [0.05, 0.05, 0.05]}), MODELS)
     t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
     with pytest.raises(ModelError, match=r"arm 'arm1'.*t = [0-9.]+ s.*joint 'joint\d'.*"
-                                         r"velocity limit 0\.05"):
+                                         r"velocity limit 0\.05 rad/s"):
         inverse_kinematics_qp(arm, "planar", t, Y, dY, ddY)
 
 
