@@ -11,7 +11,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ocp.arms import forward_kinematics, inverse_kinematics, load_arm
+from ocp.arms import (
+    forward_kinematics, inverse_kinematics, joint_torques, joint_torques_transpose, load_arm,
+    wrench_from_coords,
+)
 from ocp.errors import ModelError
 from ocp.ik_qp import inverse_kinematics_qp
 from ocp.solve import solve
@@ -154,6 +157,17 @@ def test_showcase_rates_are_the_time_derivatives_of_q(showcase):
         # exactness on the task rows: J dq = dY
         J = np.array([np.asarray(arm.jacobian(qk)) for qk in lim.q])
         np.testing.assert_allclose(np.einsum("nij,nj->ni", J, lim.dq), args[4], atol=1e-9)
+
+
+def test_showcase_torques_with_the_qp_joints_are_inside_the_effort_limits(showcase):
+    """(259) on the QP joints: the Pandas' 12 N*m wrists and 87 N*m shoulders are not exceeded."""
+    nominal, out = showcase
+    for name, (arm, _, _, lim) in out.items():
+        W = wrench_from_coords("spatial", nominal.block("F", name))
+        tau = joint_torques(arm, lim.q, lim.dq, lim.ddq, W)
+        np.testing.assert_allclose(tau, joint_torques_transpose(arm, lim.q, lim.dq, lim.ddq, W),
+                                   atol=1e-9)
+        assert np.all(np.abs(tau) < arm.effort_limit), name
 
 
 # --------------------------------------------------------------------------------- errors
