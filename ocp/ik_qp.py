@@ -80,7 +80,8 @@ def _pose_error(space: str, p, R, Y):
     else:
         p_t, R_t = Y[:3], rotvec_to_matrix(Y[3:6])
     E = R @ R_t.T
-    rot = 2 * ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1]) / (1 + ca.trace(E))
+    skew_part = ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
+    rot = 2 * skew_part / (1 + ca.trace(E))
     full = ca.vertcat(p - p_t, rot)
     return ca.vertcat(*[full[i] for i in _TASK_ROWS[space]])
 
@@ -276,7 +277,7 @@ def _kkt_solve(G, J, free, top, bottom):
 
 
 def _rates(arm, task, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
-    """dq, ddq (and the velocity QP's verdict) at one sample.
+    """(dq, ddq) at one sample, or None where the velocity QP has no solution.
 
     The QP (H: the convexified Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`) finds
     which joints on a position limit stay there (dq_j = 0) and bounds |dq| by the velocity
@@ -376,6 +377,11 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
             out = solver.polish(q_lm, np.zeros(s), Y[k], lo, hi)
             if out is None:
                 err = _pose_residual(space, solver.evaluate(q_lm, Y[k])[0])
+                if err <= tol:
+                    raise ModelError(
+                        f"arm {arm.name!r}: inverse kinematics at t = {t[k]:.6g} s: the target "
+                        f"is reached (pose error {err:.3g} m/rad) but the posture iterations "
+                        f"did not converge to {polish_tol:g}")
                 raise _blocked(arm, t[k], err, q_lm, lo, hi, z)
         q, lam, _ = out
         q_all[k], lam_all[k] = q, lam
