@@ -61,6 +61,17 @@ def test_reproduces_the_ur5_ik():
     np.testing.assert_allclose(got.q, q, atol=1e-10)
 
 
+def test_prismatic_arm_closed_form():
+    """The book's 1-DOF arm: q = z, dq = dz, ddq = ddz exactly."""
+    arm = load_arm("arm1", spec("prismatic_1dof"), MODELS)
+    t = np.linspace(0.0, 4.0, 801)
+    z, dz, ddz = 0.2 + 0.05 * np.sin(3 * t), 0.15 * np.cos(3 * t), -0.45 * np.sin(3 * t)
+    ik = inverse_kinematics_qp(arm, "line", t, z, dz, ddz)
+    np.testing.assert_allclose(ik.q[:, 0], z, atol=1e-12)
+    np.testing.assert_allclose(ik.dq[:, 0], dz, atol=1e-12)
+    np.testing.assert_allclose(ik.ddq[:, 0], ddz, atol=1e-12)
+
+
 def test_reproduces_the_redundancy_rule_of_a_3r_arm_in_line():
     arm = load_arm("arm3r", spec("planar_3r", q_guess=[-1.2, 1.5, 0.2]), MODELS)
     t = np.linspace(0.0, 4.0, 800)
