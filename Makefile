@@ -8,7 +8,7 @@ VENV    := .venv
 VPY     := $(VENV)/bin/python
 STAMP   := $(VENV)/.ocp-installed
 OUT     ?= out/book_linear
-SOURCES := pyproject.toml CMakeLists.txt $(shell find ocp src -type f \( -name '*.py' -o -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.txt' \) 2>/dev/null)
+SOURCES := pyproject.toml CMakeLists.txt $(shell find ocp src -type f \( -name '*.py' -o -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.txt' -o -name '*.js' \) 2>/dev/null)
 
 .PHONY: demo test bench install clean
 
