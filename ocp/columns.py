@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .elastic import ElasticModel
+from .task import Task
 
 _UNITS = {
     "Y": ("m", "rad"), "dY": ("m/s", "rad/s"), "ddY": ("m/s^2", "rad/s^2"), "F": ("N", "N*m"),
@@ -43,24 +44,16 @@ def stacked(model: ElasticModel, nominal, kind: str) -> np.ndarray:
     return np.hstack([nominal.block(kind, nm) for nm in model.names])
 
 
-def equilibrium_residual(model: ElasticModel, nominal, P=None, Ps=None, dP=None) -> dict:
-    """Newton's law of every node recomputed from the nominal's columns.
+def equilibrium_residual(task: Task, nominal) -> dict:
+    """Newton's law of every node recomputed from the nominal's columns and the task's reference.
 
     Returns the worst absolute residual (N or N·m), the largest force in the nominal and their
-    ratio.  ``P``, ``Ps``, ``dP`` are the matrix-K reference (ignored by connection models).
+    ratio.
     """
-    spec, n = model.spec, model.n
+    model, n = task.model, task.n
     Y, nu, dnu = (stacked(model, nominal, k) for k in ("Y", "dY", "ddY"))
     Fc = np.hstack([nominal.block("F", nm) for nm in model.names[:-1]])
-    N = Y.shape[0]
-    P = np.zeros((N, n)) if P is None else P
-    Ps = P if Ps is None else Ps
-    dP = np.zeros((N, n)) if dP is None else dP
-    R = model.inertial.map(N)(Y.T, nu.T, dnu.T) + model.elastic.map(N)(Y.T, P.T, Ps.T) - model.G[:, None]
-    R = R - np.vstack([Fc.T, np.zeros((n, N))])
-    if spec.damping:
-        R = R + model.damping.map(N)(Y.T, nu.T, P.T, Ps.T, dP.T)
-    R = np.asarray(R).T
+    R = task.residual_on(Y, nu, dnu, Fc, *task.reference_on(nominal.t))
     scale = max(np.abs(Fc).max(), np.abs(model.G).max(), 1e-300)
     worst = int(np.unravel_index(np.argmax(np.abs(R)), R.shape)[1])
     return {

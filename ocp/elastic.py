@@ -9,8 +9,9 @@ named CasADi ``Function`` of the stacked pose ``Y``:
   node perturbations ε (translation, then world rotation increment); ``= ∂V/∂Y`` in line/planar.
 - ``damping(Y, nu, P, Ps, dP) -> Fd``: damping wrench from ½ Σ δ̇ᵀ D δ̇ (nu: node twists).
 - ``inertial(Y, nu, dnu) -> Fi``: ``W ν̇ + bias`` (Newton–Euler; zero for massless nodes).
-- ``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``: ``Fi + Fe + Fd − G − col(Fc, 0)`` per node; zero
-  along any nominal (Newton's law of every node).
+- ``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``: ``Fi + Fe + Fd − G − col(Fc, 0)`` per node, with
+  ``Fd`` only when the spec's ``damping`` puts it in the nominal; zero along any nominal (Newton's
+  law of every node, the one place it is written: :mod:`ocp.task` assembles it from here).
 - ``twist(Y, dY) -> nu`` and ``twist_dot(Y, dY, ddY) -> dnu``: generalized rates to world twists.
 
 ``P``/``Ps`` are the current and the start pose of the rigid reference that carries the unloaded
@@ -221,7 +222,7 @@ def build(spec: Spec) -> ElasticModel:
     twist_dot = ca.jtimes(twist, Y, dY) + ca.jtimes(twist, dY, ddY)
     Fc = ca.SX.sym("Fc", n * (len(names) - 1))
     Fi = ca.vertcat(*Fi)
-    R = Fi + Fe + Fd - G - ca.vertcat(Fc, ca.SX.zeros(n))
+    R = Fi + Fe + (Fd if spec.damping else 0) - G - ca.vertcat(Fc, ca.SX.zeros(n))
 
     fns = {
         "potential": ca.Function("potential", [Y, P, Ps], [V0], ["Y", "P", "Ps"], ["V"]),

@@ -9,19 +9,20 @@ from .elastic import build
 from .errors import SolveError
 from .nominal import Nominal
 from .spec import Spec, load
+from .task import Task
 
 METHODS = ("book", "collocation")
 
 
 def _method(name: str):
     if name == "book":
-        from . import book
+        from .book import solve_book
 
-        return book.solve
+        return solve_book
     if name == "collocation":
-        from . import collocation
+        from .collocation import solve_collocation
 
-        return collocation.solve
+        return solve_collocation
     raise ValueError(f"unknown method {name!r}; expected one of {METHODS}")
 
 
@@ -65,7 +66,7 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     spec = load(spec) if not isinstance(spec, Spec) else spec
     model = build(spec)
     nominal = _method(method)(spec, model=model, **options)
-    res = equilibrium_residual(model, nominal, *_reference(spec, model, nominal))
+    res = equilibrium_residual(Task(model), nominal)
     nominal = nominal.with_meta(
         residuals={**nominal.meta.residuals, **{k: v for k, v in res.items() if isinstance(v, float)}},
         messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
@@ -77,25 +78,3 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
             partial=nominal,
         )
     return add_joints(spec, nominal) if joints else nominal
-
-
-def _reference(spec: Spec, model, nominal):
-    """The matrix-K reference (P, Ps, dP) along a nominal: the prescribed node in motion phases."""
-    import numpy as np
-
-    from .trajectory import pose_signals
-
-    if spec.elastic.kind != "matrix":
-        return None, None, None
-    sigs = pose_signals(spec)
-    t = nominal.t
-    P, dP, Ps = (np.zeros((t.size, model.n)) for _ in range(3))
-    ref = sigs[0].evaluate([spec.t_start])[0]
-    for (t0, t1), ph, sig in zip(spec.phase_times(), spec.phases, sigs):
-        mask = (t >= t0) & (t <= t1)
-        if ph.kind == "gripping":
-            ref = sig.evaluate([t1])[0]
-            P[mask], Ps[mask], dP[mask] = ref, ref, 0.0
-        else:
-            P[mask], dP[mask], Ps[mask] = sig.evaluate(t[mask], 0), sig.evaluate(t[mask], 1), ref
-    return P, Ps, dP

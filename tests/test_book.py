@@ -11,12 +11,13 @@ from closed_forms import (
 from ocp import book
 from ocp.columns import equilibrium_residual
 from ocp.elastic import build
+from ocp.task import Task
 from ocp.spec import load, parse
 
 
 @pytest.fixture(scope="module")
 def undamped():
-    return book.solve(load(MODELS / "book_linear.yaml"))
+    return book.solve_book(load(MODELS / "book_linear.yaml"))
 
 
 def test_book_undamped_closed_form(undamped):
@@ -76,7 +77,7 @@ def _damped_reference(t_eval):
 
 
 def test_book_damped_matches_independent_ode_solve():
-    nom = book.solve(load(MODELS / "book_linear_damped.yaml"))
+    nom = book.solve_book(load(MODELS / "book_linear_damped.yaml"))
     ref = _damped_reference(nom.t)
     assert np.abs(nom["Y.arm1.z"] - ref[0]).max() < 1e-8
     assert np.abs(nom["Y.arm2.z"] - ref[1]).max() < 1e-8
@@ -100,7 +101,7 @@ def test_object_and_leader_conditions_agree(tmp_path, undamped):
         ph["trajectory"] = {"z": {"kind": "table", "file": "leader.csv", "column": "z"}}
     for c in data["contacts"]:
         c.pop("arm")
-    lead = book.solve(parse(data, base_dir=tmp_path))
+    lead = book.solve_book(parse(data, base_dir=tmp_path))
     mask = away_from_boundaries(nom.t, [1.0], 0.01) & (nom.t < 2.0)
     assert np.abs(lead["Y.object.z"] - nom["Y.object.z"])[mask].max() < 1e-6
     assert np.abs(lead["Y.arm2.z"] - nom["Y.arm2.z"])[mask].max() < 1e-6
@@ -113,7 +114,7 @@ def test_massive_connections_match_independent_ode_solve():
     mc = 0.5
     for c in data["contacts"]:
         c["mass"] = mc
-    nom = book.solve(parse(data, base_dir=MODELS))
+    nom = book.solve_book(parse(data, base_dir=MODELS))
 
     def rhs(t, y, a_, b_):
         y1, y3, v3 = y
@@ -144,7 +145,7 @@ def test_massive_connections_match_independent_ode_solve():
 
 
 def test_planar_closed_form():
-    nom = book.solve(load(MODELS / "planar_two_arm.yaml"))
+    nom = book.solve_book(load(MODELS / "planar_two_arm.yaml"))
     ref = planar(nom.t)
     mask = away_from_boundaries(nom.t, [1.0], 1e-9)
     for arm in ("arm1", "arm2"):
@@ -157,8 +158,8 @@ def test_planar_closed_form():
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_equilibrium_residual_planar_spatial(name):
     spec = load(MODELS / f"{name}.yaml")
-    nom = book.solve(spec)
-    res = equilibrium_residual(build(spec), nom)
+    nom = book.solve_book(spec)
+    res = equilibrium_residual(Task(build(spec)), nom)
     assert res["equilibrium_max"] < 1e-8 * res["force_scale"]
     # the object really moves and turns
     assert np.ptp(nom["Y.object.ry" if spec.space == "planar" else "Y.object.rz"]) > 0.3
@@ -167,7 +168,7 @@ def test_equilibrium_residual_planar_spatial(name):
 def test_spatial_coordinated_forces_carry_gripping_forces():
     """Stage 1 rotates the end-of-gripping follower forces with the object (238)."""
     spec = load(MODELS / "spatial_three_arm.yaml")
-    nom = book.solve(spec)
+    nom = book.solve_book(spec)
     from ocp.rotations import np_rotvec_to_matrix
 
     k_grip = int(np.argmin(np.abs(nom.t - 1.0)))
@@ -184,12 +185,11 @@ def test_start_is_the_books_statics_222(name):
     """With the object held at its unloaded pose the connection model is exactly linear, so the
     book method's starting state equals the partitioned statics (222) of Steps 1–3."""
     from ocp.book.solver import statics_at_start
-    from ocp.trajectory import force_signals, pose_signals
 
     spec = load(MODELS / f"{name}.yaml")
     model = build(spec)
-    lin = statics_at_start(model, pose_signals(spec)[0], force_signals(spec)[0], 0.0)
-    nom = book.solve(spec, model)
+    lin = statics_at_start(Task(model), 0.0)
+    nom = book.solve_book(spec, model)
     for c in spec.contact_names:
         y = lin.node(c)[0]
         for k, coord in enumerate(spec.coords):

@@ -11,7 +11,7 @@ import pytest
 import yaml
 from scipy.integrate import solve_ivp
 
-from ocp.collocation import solve
+from ocp.collocation import solve_collocation
 from ocp.collocation.blocks import Blocks
 from ocp.collocation.coefficients import Coefficients
 from ocp.collocation.method import run
@@ -123,7 +123,7 @@ def test_known_answer_minimum_energy_double_integrator():
 
 def test_book_undamped_closed_form_at_the_books_step():
     """N = 8000 intervals over 4 s (the book's 0.0005 s), default settings."""
-    nom = solve(load(MODELS / "book_linear.yaml"))
+    nom = solve_collocation(load(MODELS / "book_linear.yaml"))
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
     t = nom.t
     Y2, _, ddY2 = book_object(t)
@@ -144,7 +144,7 @@ def test_book_undamped_closed_form_at_the_books_step():
 def test_book_damped_against_scipy_radau(overrides):
     """The DESIGN §8 problem at the book's own step, N = 8000 over 4 s, default settings (where
     IPOPT's default MUMPS permuting/scaling fails); and the Legendre (Gauss) scheme."""
-    nom = solve(load(MODELS / "book_linear_damped.yaml"), **overrides)
+    nom = solve_collocation(load(MODELS / "book_linear_damped.yaml"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
     def rhs(t, y):
@@ -206,7 +206,7 @@ def planar_closed_form(t):
 
 
 def test_planar_closed_form():
-    nom = solve(load(MODELS / "planar_two_arm.yaml"))
+    nom = solve_collocation(load(MODELS / "planar_two_arm.yaml"))
     assert nom.meta.status is Status.SOLVED
     ok = away(nom)
     sel = np.flatnonzero(ok)[::25]
@@ -225,7 +225,7 @@ def test_leader_conditions_against_scipy():
     data["phases"] = [{"name": "gripping", "kind": "gripping", "t_end": 1.0, "trajectory": {"z": 0.15},
                        "forces": {"arm2": {"z": {"kind": "smoothstep", "start": -20.0, "end": -100.0}}}}]
     spec = parse(data, MODELS)
-    nom = solve(spec, intervals=250)
+    nom = solve_collocation(spec, intervals=250)
 
     def F2(t):
         return -20.0 - 80.0 * septic(t)
@@ -311,7 +311,7 @@ def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
     assert np.nanmax(r.violation(w_feas)) < 1e-8, "the prescribed-force nominal must be feasible here"
     assert r.objective() < 0.9 * r.objective(w_feas)
     # bounds hold at collocation points, interval starts and (h = 10 output steps) every output sample
-    nom = solve(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS)
+    nom = solve_collocation(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS)
     tr_ = nom.t >= 1.0
     assert -65.0 - 1e-6 <= _object_frame(nom, "arm2")[tr_].min() and _object_frame(nom, "arm2")[tr_].max() <= -10.0 + 1e-6
     assert _object_frame(nom, "arm1")[tr_].min() >= 10.0 - 1e-6
@@ -335,7 +335,7 @@ def test_ipopt_and_fatrop_agree_on_optimal_planar(planar_runs):
 
 def test_solvers_agree_on_book_feasibility():
     spec = load(MODELS / "book_linear.yaml")
-    noms = {s: solve(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
+    noms = {s: solve_collocation(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
     ref = noms["ipopt"]
     for s, nom in noms.items():
         assert nom.meta.status is Status.SOLVED, s
@@ -345,7 +345,7 @@ def test_solvers_agree_on_book_feasibility():
 
 def test_planar_feasibility_fatrop_and_newton_agree_with_ipopt():
     spec = load(MODELS / "planar_two_arm.yaml")
-    noms = {s: solve(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
+    noms = {s: solve_collocation(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
     for s in ("fatrop", "newton"):
         for c in noms["ipopt"].names("Y.") + noms["ipopt"].names("F."):
             assert np.abs(noms[s][c] - noms["ipopt"][c]).max() < 1e-6, (s, c)
@@ -367,7 +367,7 @@ def test_status_mapping_keeps_outcomes_apart():
 def test_iteration_limit_raises_with_named_constraints():
     spec = load(MODELS / "planar_two_arm.yaml")
     with pytest.raises(SolveError, match=r"iteration_limit.*(object_mc|contact_arm2)\[phase=") as err:
-        solve(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
+        solve_collocation(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
     assert err.value.status is Status.ITERATION_LIMIT
     assert err.value.partial is not None and not err.value.partial.meta.status.ok
 
@@ -384,7 +384,7 @@ def test_a_spec_that_makes_nan_never_reports_success(solver):
     data = _book_variant(hold, gravity=1e300)
     data["object"]["mass"] = 1e300  # m g overflows: inf enters Newton's law of the object
     with pytest.raises(SolveError, match=r"nan.*initial_object_mc\[t=0, coord=z\]") as err:
-        solve(parse(data, MODELS), solver=solver)
+        solve_collocation(parse(data, MODELS), solver=solver)
     assert err.value.status is Status.NAN and err.value.partial is None
 
 
@@ -394,5 +394,5 @@ def test_newton_stalling_on_a_huge_residual_is_a_failure():
     for c in data["elastic"]["connections"]:
         c["stiffness"] = 1e300  # round-off of K·y is ~1e284 N: no answer can meet the tolerance
     with pytest.raises(SolveError) as err:
-        solve(parse(data, MODELS), solver="newton")
+        solve_collocation(parse(data, MODELS), solver="newton")
     assert not err.value.status.ok and err.value.status is not Status.ACCEPTABLE

@@ -18,7 +18,7 @@ import pytest
 import yaml
 
 from ocp import solve as pipeline
-from ocp.collocation import solve
+from ocp.collocation import solve_collocation
 from ocp.errors import ModelError, SolveError
 from ocp.nominal import Status
 from ocp.spec import parse
@@ -58,7 +58,7 @@ def away(nom, k=3):
 def planar():
     """Feasibility, mesh points on the output grid (3 s / 150 = dt), so closure holds at every sample."""
     spec = parse(planar_data(0.02), MODELS)
-    return spec, solve(spec, joint_space=True, intervals=150)
+    return spec, solve_collocation(spec, joint_space=True, intervals=150)
 
 
 # ------------------------------------------------------------------------ book example (line)
@@ -92,12 +92,12 @@ def test_book_joint_space_is_closed_form_and_book_method():
 def test_effort_needs_joint_space_and_redundant_arms_need_optimal_mode():
     spec = parse(book_data(0.04), MODELS)
     with pytest.raises(ModelError, match="joint_space: true"):
-        solve(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
+        solve_collocation(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
     data = book_data(0.04)
     for c in data["contacts"]:
         c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact"}
     with pytest.raises(ModelError, match=r"arm 'arm1' is redundant \(3 joints, 1 closure rows\)"):
-        solve(parse(data, MODELS), joint_space=True, intervals=10)
+        solve_collocation(parse(data, MODELS), joint_space=True, intervals=10)
 
 
 # ------------------------------------------------------------------------ planar, numeric Pinocchio
@@ -142,8 +142,8 @@ def test_planar_joint_space_matches_numeric_pinocchio(planar):
 
 def test_joint_space_ipopt_and_fatrop_agree():
     spec = parse(planar_data(0.05), MODELS)
-    a = solve(spec, joint_space=True, intervals=60, solver="ipopt")
-    b = solve(spec, joint_space=True, intervals=60, solver="fatrop")
+    a = solve_collocation(spec, joint_space=True, intervals=60, solver="ipopt")
+    b = solve_collocation(spec, joint_space=True, intervals=60, solver="fatrop")
     assert a.meta.status is Status.SOLVED and b.meta.status is Status.SOLVED
     for name in a.names():
         if name.split(".")[0] in ("q", "dq", "ddq", "tau", "Y", "F"):
@@ -157,7 +157,7 @@ def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
     assert np.abs(feasible["tau.arm2.joint2"]).max() > 39.0
     effort2 = [150.0, 38.0, 40.0]
     spec = parse(planar_data(0.01, effort2=effort2), MODELS)
-    nom = solve(spec, joint_space=True, intervals=60, mode="optimal", objective={"internal_force": 1.0, "effort": 1e-3})
+    nom = solve_collocation(spec, joint_space=True, intervals=60, mode="optimal", objective={"internal_force": 1.0, "effort": 1e-3})
     assert nom.meta.status is Status.SOLVED
     limits = {"arm1": [150.0, 100.0, 40.0], "arm2": effort2}
     for name, eff in limits.items():
@@ -174,7 +174,7 @@ def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
     """arm1 needs about 408 N (DESIGN 4); an effort limit of 100 N cannot hold."""
     spec = parse(book_data(0.04, effort=100.0), MODELS)
     with pytest.raises(SolveError) as err:
-        solve(spec, joint_space=True, intervals=100)
+        solve_collocation(spec, joint_space=True, intervals=100)
     assert err.value.status is Status.INFEASIBLE
     assert re.search(r"torque_limit\[[^\]]*arm=arm1, joint=slide\]", str(err.value))
 
@@ -196,7 +196,7 @@ def test_coordinated_forces_in_feasibility_mode_agree_with_book():
     """Stage-1 follower forces as functions of the NLP's end-of-gripping state (spatial example)."""
     spec = parse(yaml.safe_load((MODELS / "spatial_three_arm.yaml").read_text()), MODELS)
     book = pipeline.solve(spec, method="book", joints=False)
-    nom = solve(spec, intervals=150)
+    nom = solve_collocation(spec, intervals=150)
     assert nom.meta.status is Status.SOLVED
     m = away(nom)
     for name in nom.names("Y."):

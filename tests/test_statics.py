@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from closed_forms import MODELS
-from ocp.book.statics import solve
+from ocp.book.statics import solve_statics
 from ocp.errors import ModelError
 from ocp.linear import block, stiffness_damping
 from ocp.spec import load
@@ -37,7 +37,7 @@ def test_217_all_displacements_known(system):
     spec, K, p, rng, G = system
     y = rng.standard_normal(K.shape[0]) * 1e-3
     y[-spec.n:] = 0.0  # y_0 = 0
-    res = solve(K, spec.node_names, spec.n, _split(spec, y), {})
+    res = solve_statics(K, spec.node_names, spec.n, _split(spec, y), {})
     assert np.allclose(res.Fe, K @ y, rtol=0, atol=1e-9 * np.abs(K).max())
 
 
@@ -46,7 +46,7 @@ def test_218_forces_at_contacts_known(system):
     n, o = spec.n, spec.object.name
     F_ec = rng.standard_normal(K.shape[0] - n) * 10.0
     known_F = {nm: F_ec[n * j:n * j + n] for j, nm in enumerate(spec.node_names[:-1])}
-    res = solve(K, spec.node_names, n, {o: np.zeros(n)}, known_F)
+    res = solve_statics(K, spec.node_names, n, {o: np.zeros(n)}, known_F)
     Kcc = K[:-n, :-n]
     assert np.allclose(res.y[:-n], np.linalg.solve(Kcc, F_ec))  # (218): y_c = A⁻¹ F_ec with y_0 = 0
     assert np.allclose(res.Fe[-n:], K[-n:, :-n] @ res.y[:-n])
@@ -58,7 +58,7 @@ def test_222_object_force_and_follower_forces_known(system):
     n, o, v = spec.n, spec.object.name, spec.leader
     F_es = {nm: rng.standard_normal(n) * 10 for nm in spec.followers}
     F_e0 = G[-n:]
-    res = solve(K, spec.node_names, n, {o: np.zeros(n)}, {**F_es, o: F_e0})
+    res = solve_statics(K, spec.node_names, n, {o: np.zeros(n)}, {**F_es, o: F_e0})
     # (222) from the partition: [A_v A_s; c_v c_s] (y_v, y_s) = (F_es, F_e0)
     lhs = np.block([[p["A_v"], p["A_s"]], [p["c_v"], p["c_s"]]])
     rhs = np.concatenate([*F_es.values(), F_e0])
@@ -79,7 +79,7 @@ def test_227_228_leader_and_followers_displacements_with_object_force(system):
     y_s = rng.standard_normal(n * len(spec.followers)) * 1e-3
     F_e0 = G[-n:]
     known_y = {v: y_v, **{nm: y_s[n * j:n * j + n] for j, nm in enumerate(spec.followers)}}
-    res = solve(K, spec.node_names, n, known_y, {o: F_e0})
+    res = solve_statics(K, spec.node_names, n, known_y, {o: F_e0})
     c0i = np.linalg.inv(p["c_0"])
     y0 = -c0i @ p["c_s"] @ y_s - c0i @ p["c_v"] @ y_v + c0i @ F_e0  # (227)
     F_ev = (p["u_s"] - p["u_0"] @ c0i @ p["c_s"]) @ y_s + (p["u_v"] - p["u_0"] @ c0i @ p["c_v"]) @ y_v + p["u_0"] @ c0i @ F_e0
@@ -96,7 +96,7 @@ def test_229_230_leader_displacement_follower_forces_object_force(system):
     F_es = rng.standard_normal(n * len(spec.followers)) * 10
     F_e0 = G[-n:]
     known_F = {**{nm: F_es[n * j:n * j + n] for j, nm in enumerate(spec.followers)}, o: F_e0}
-    res = solve(K, spec.node_names, n, {v: y_v}, known_F)
+    res = solve_statics(K, spec.node_names, n, {v: y_v}, known_F)
     c0i = np.linalg.inv(p["c_0"])
     S = p["A_s"] - p["A_0"] @ c0i @ p["c_s"]
     T = p["A_v"] - p["A_0"] @ c0i @ p["c_v"]
@@ -113,15 +113,15 @@ def test_forces_only_is_underdetermined(system):
     n = spec.n
     known_F = {nm: np.zeros(n) for nm in spec.node_names}
     with pytest.raises(ModelError, match="singular.*det K = 0"):
-        solve(K, spec.node_names, n, {}, known_F)
+        solve_statics(K, spec.node_names, n, {}, known_F)
 
 
 def test_wrong_count_of_knowns_is_an_error(system):
     spec, K, p, rng, G = system
     n, o, v = spec.n, spec.object.name, spec.leader
     with pytest.raises(ModelError, match="under-determined"):
-        solve(K, spec.node_names, n, {o: np.zeros(n)}, {})
+        solve_statics(K, spec.node_names, n, {o: np.zeros(n)}, {})
     with pytest.raises(ModelError, match="over-determined"):
-        solve(K, spec.node_names, n, {nm: np.zeros(n) for nm in spec.node_names}, {o: np.zeros(n)})
+        solve_statics(K, spec.node_names, n, {nm: np.zeros(n) for nm in spec.node_names}, {o: np.zeros(n)})
     with pytest.raises(ModelError, match="unknown node"):
-        solve(K, spec.node_names, n, {"nobody": np.zeros(n)}, {})
+        solve_statics(K, spec.node_names, n, {"nobody": np.zeros(n)}, {})

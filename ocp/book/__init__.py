@@ -8,6 +8,7 @@ from ..elastic import build
 from ..nominal import Meta, Nominal, Phase, Status
 from ..spec import Spec
 from ..trajectory import pose_signals
+
 from .solver import solve_arrays
 
 
@@ -28,7 +29,7 @@ def velocity_jumps(spec: Spec, tol: float = 1e-9) -> list[str]:
     return out
 
 
-def solve(spec: Spec, model=None) -> Nominal:
+def solve_book(spec: Spec, model=None) -> Nominal:
     """Nominal of ``spec`` by the book's method (joint columns are added by :mod:`ocp.solve`)."""
     tic = time.perf_counter()
     model = build(spec) if model is None else model

@@ -1,4 +1,4 @@
-"""The nominal equations of one phase, as a semi-explicit DAE in the unknown nodes.
+"""The nominal equations of one phase of the :class:`~ocp.task.Task`, as a semi-explicit DAE.
 
 With object conditions (5.4.1/5.4.3) the object pose is prescribed and the contacts are
 unknown; with leader conditions (5.4.2/5.4.4) the leader pose is prescribed and the followers
@@ -7,8 +7,9 @@ prescribed) and of the object — for object conditions that row is the object-M
 (241) without damping, (243) with damping, and it determines the leader.  The leader's contact
 force then follows from the leader's own row.
 
-Each unknown node has an order: 2 if it has mass (its equation holds its acceleration), 1 if
-massless with damping (its velocity), 0 if massless without damping (algebraic).  The DAE is
+Each unknown node has the order the task gives its coordinates (:attr:`ocp.task.Task.order`):
+2 if its row holds its inertia (its acceleration), 1 if damping couples its velocity into the
+equations, 0 otherwise (algebraic).  The DAE is
 
     x = (Y_2, dY_2, Y_1)          differential states
     z = (Y_0, dY_1, ddY_2)        algebraic unknowns, g(t, x, z) = 0  (n·m equations)
@@ -23,36 +24,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..elastic import ElasticModel, rotate_wrench
-from ..rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix
-from ..trajectory import FollowerForce
-
-
-def transport(space: str, Y, P_from, P_to):
-    """Rigid transfer of a node pose ``Y`` by the motion that takes ``P_from`` to ``P_to`` (237).
-
-    The pole is the prescribed node; positions rotate about it, orientations compose (spatial)
-    or add (planar).
-    """
-    if space == "line":
-        return Y + (P_to - P_from)
-    if space == "planar":
-        a = P_to[2] - P_from[2]
-        return ca.vertcat(P_to[0:2] + planar_matrix(a) @ (Y[0:2] - P_from[0:2]), Y[2] + a)
-    Rr = rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
-    return ca.vertcat(P_to[0:3] + Rr @ (Y[0:3] - P_from[0:3]), matrix_to_rotvec(Rr @ rotvec_to_matrix(Y[3:6])))
-
-
-def reference_rotation(space: str, P_from, P_to):
-    if space == "planar":
-        return planar_matrix(P_to[2] - P_from[2])
-    if space == "spatial":
-        return rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
-    return ca.DM(1)
+from ..task import Task
 
 
 @dataclass
-class PhaseDAE:
+class PhaseEquations:
     """CasADi Functions of one phase (see the module docstring for x, z, g)."""
 
     order: dict  # node -> 0, 1 or 2
@@ -66,78 +42,44 @@ class PhaseDAE:
     nz: int
 
 
-def node_orders(model: ElasticModel) -> dict:
-    spec = model.spec
-    orders = {}
-    for name in model.names:
-        is_object = name == spec.object.name
-        if spec.conditions == "object" and is_object or spec.conditions == "leader" and name == spec.leader:
-            continue
-        mass = spec.object.mass if is_object else spec.contact(name).mass
-        if spec.conditions == "object" and name == spec.leader:
-            orders[name] = 1 if spec.damping else 0  # the leader's own mass only enters its force
-        elif mass > 0:
-            orders[name] = 2
-        else:
-            orders[name] = 1 if spec.damping else 0
-    return orders
-
-
-def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool) -> PhaseDAE:
-    """Symbolic DAE of one phase.
+def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None) -> PhaseEquations:
+    """Symbolic DAE of phase ``i`` of the task.
 
     Parameters
     ----------
-    pose : Signal
-        Prescribed pose of the object or the leader.
-    forces : dict follower -> FollowerForce, or a dict follower -> callable(t) -> SX world force
-        (coordinated forces from :func:`coordinated_forces`).
-    ref_start : array (n,)
-        Pose of the prescribed node at the end of gripping (start of the moving unloaded state).
-    ref_active : bool
-        False in gripping: the unloaded state is immobile (reference = identity).
+    task : Task
+    i : int
+        Phase index.
+    grip_end : (Y_end, F_end), optional
+        The end-of-gripping loaded state (node -> pose; contact -> world force, N) that Stage 1
+        carries: needed when the phase's forces are coordinated.
     """
-    spec, n, space = model.spec, model.n, model.space
-    orders = node_orders(model)
+    model, ph = task.model, task.phases[i]
+    spec, n = model.spec, model.n
+    orders = task.node_order()
     unknown = tuple(orders)
-    pres = spec.object.name if spec.conditions == "object" else spec.leader
+    pres = task.prescribed
     t = ca.SX.sym("t")
     sym = {nm: {k: ca.SX.sym(f"{k}_{nm}", n) for k in ("Y", "dY", "ddY")} for nm in unknown}
-    Yp = [pose.symbolic(t, k) for k in range(3)]
+    Yp = [ph.pose.symbolic(t, k) for k in range(3)]
     parts = {"Y": [], "dY": [], "ddY": []}
     for nm in model.names:
         for k, kind in enumerate(("Y", "dY", "ddY")):
             parts[kind].append(Yp[k] if nm == pres else sym[nm][kind])
     Y, dY, ddY = (ca.vertcat(*parts[k]) for k in ("Y", "dY", "ddY"))
-    nu = model.twist(Y, dY)
-    dnu = model.twist_dot(Y, dY, ddY)
-    if ref_active:
-        P, dP = Yp[0], Yp[1]
+    P, Ps, dP = task.reference(i, t)
+    R0 = model.object_rotation(Y[model.slice(spec.object.name)])
+    if ph.source == "coordinated":
+        if grip_end is None:
+            raise ValueError(f"phase {ph.name!r}: coordinated forces need the end-of-gripping state")
+        Y_end, F_end = grip_end
+        Fs = ca.vertcat(*[task.coordinated_force(i, t, s, ca.DM(Y_end[s]), ca.DM(F_end[s])) for s in spec.followers])
     else:
-        P, dP = ca.DM(ref_start), ca.DM.zeros(n)
-    Ps = ca.DM(ref_start)
-    Y0 = Y[model.slice(spec.object.name)]
-    R0 = model.object_rotation(Y0)
-    Fc = []
-    for nm in model.names[:-1]:
-        if nm == spec.leader:
-            Fc.append(ca.SX.zeros(n))
-        else:
-            f = forces[nm]
-            if isinstance(f, FollowerForce):
-                w = f.signal.symbolic(t, 0)
-                Fc.append(rotate_wrench(space, R0, w) if f.frame == "object" else w)
-            else:
-                Fc.append(f(t))
-    Fc = ca.vertcat(*Fc)
-    R = model.inertial(Y, nu, dnu) + model.elastic(Y, P, Ps) - model.G - ca.vertcat(Fc, ca.DM.zeros(n))
-    if spec.damping:
-        R = R + model.damping(Y, nu, P, Ps, dP)
-    rows = [nm for nm in model.names if nm != spec.leader]  # followers' rows and the object's
-    g = ca.vertcat(*[R[model.slice(nm)] for nm in rows])
-    lead = model.slice(spec.leader)
-    F_leader = R[lead]  # with Fc_v = 0 in R, the leader's row is its required contact force
-    Fc_full = ca.vertcat(*[F_leader if nm == spec.leader else Fc[model.slice(nm)] for nm in model.names[:-1]])
+        Fs = task.prescribed_forces(i, t, R0)
+    R = task.balance(Y, dY, ddY, Fs, P, Ps, dP)
+    g = R[task.eq_rows.tolist()]  # followers' rows and the object's
+    F_leader = R[model.slice(spec.leader)]  # with the leader's force left out, its row is that force
+    Fc_full = ca.vertcat(F_leader, Fs)
 
     x_parts = [(nm, "Y", 2) for nm in unknown if orders[nm] == 2] + [(nm, "dY", 2) for nm in unknown if orders[nm] == 2] \
         + [(nm, "Y", 1) for nm in unknown if orders[nm] == 1]
@@ -166,7 +108,7 @@ def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool) 
     outs = [ca.substitute([Y, dY, ddY, Fc_full], subs_from, subs_to) if subs_from else [Y, dY, ddY, Fc_full]][0]
     ins = [t, x, z, zd, zdd]
     names_in = ["t", "x", "z", "zdot", "zddot"]
-    return PhaseDAE(
+    return PhaseEquations(
         order=orders, unknown=unknown, x_parts=x_parts, z_parts=z_parts,
         g=ca.Function("phase_equations", [t, x, z], [g], ["t", "x", "z"], ["g"]),
         ode=ca.Function("phase_ode", [t, x, z], [xdot], ["t", "x", "z"], ["xdot"]),
@@ -175,38 +117,7 @@ def build_phase(model: ElasticModel, pose, forces, ref_start, ref_active: bool) 
     )
 
 
-def coordinated_forces(model: ElasticModel, pose, ref_start, Y_end, F_end):
-    """Follower forces of Stage 1 of the general motion (5.4.3 Steps 4–9, (237), (238), (244)).
-
-    The end-of-gripping loaded state is carried rigidly with the prescribed node; each
-    follower's elastic force rotates with it (238), gravity keeps its direction (the (I − A_rᵀ)G
-    correction), and the follower node's own inertial force of that rigid motion is added
-    (244).  Returns follower -> callable(t) -> world wrench.
-    """
-    spec, n, space = model.spec, model.n, model.space
-    out = {}
-    for s in spec.followers:
-        sl = model.slice(s)
-        Fe_end = F_end[s] + model.G[sl]  # elastic + damping force at the end of gripping (statics)
-
-        def force(t, s=s, sl=sl, Fe_end=Fe_end):
-            P = pose.symbolic(t, 0)
-            Ys = transport(space, ca.DM(Y_end[s]), ca.DM(ref_start), P)
-            dYs = ca.jacobian(Ys, t)
-            ddYs = ca.jacobian(dYs, t)
-            Rr = reference_rotation(space, ca.DM(ref_start), P)
-            Yall = ca.DM(model.Yu)  # only node s carries mass terms here; others are placeholders
-            Yfull = ca.vertcat(*[Ys if nm == s else Yall[model.slice(nm)] for nm in model.names])
-            dYfull = ca.vertcat(*[dYs if nm == s else ca.DM.zeros(n) for nm in model.names])
-            ddYfull = ca.vertcat(*[ddYs if nm == s else ca.DM.zeros(n) for nm in model.names])
-            Fi = model.inertial(Yfull, model.twist(Yfull, dYfull), model.twist_dot(Yfull, dYfull, ddYfull))[sl]
-            return Fi + rotate_wrench(space, Rr, ca.DM(Fe_end)) - model.G[sl]
-
-        out[s] = force
-    return out
-
-
-def total_derivatives(dae: PhaseDAE):
+def total_derivatives(dae: PhaseEquations):
     """Functions giving zdot and zddot along the solution (implicit-function theorem).
 
     d/dt g(t, x, z) = 0  gives  g_z ż = −(g_t + g_x ẋ);  the second derivative along the

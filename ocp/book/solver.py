@@ -13,7 +13,8 @@
    trajectories and forces.
 
 Algebraic phases are solved sample by sample with CasADi's Newton rootfinder; phases with
-differential states are integrated with IDAS on the output grid.  Velocities and accelerations
+differential states are integrated with CVODES on the output grid, the algebraic unknowns
+eliminated by a Newton solve inside the right-hand side.  Velocities and accelerations
 of algebraic unknowns are exact: they follow from differentiating the equations along the
 solution (implicit-function theorem), with the profiles' symbolic derivatives.
 """
@@ -25,12 +26,13 @@ import casadi as ca
 import numpy as np
 
 from ..elastic import ElasticModel, build, rotate_wrench
-from ..rotations import np_matrix_to_rotvec, np_rotvec_to_matrix
-from . import statics
 from ..errors import SolveError
+from ..rotations import np_matrix_to_rotvec, np_rotvec_to_matrix
 from ..spec import Spec
-from ..trajectory import force_signals, grid, pose_signals
-from .formulation import build_phase, coordinated_forces, solve_rates, total_derivatives
+from ..task import Task
+from ..trajectory import grid
+from .formulation import build_phase, solve_rates, total_derivatives
+from .statics import solve_statics
 
 
 def _pack(values: dict, kind_parts) -> np.ndarray:
@@ -43,16 +45,17 @@ def _newton(fun: ca.Function, n: int):
     return ca.rootfinder("statics", "newton", res, {"abstol": 1e-13, "max_iter": 50, "error_on_fail": False})
 
 
-def statics_at_start(model: ElasticModel, pose, forces, t0: float):
+def statics_at_start(task: Task, t0: float):
     """Steps 1–3: the linear statics (217)–(230) at ``t0`` with the book's knowns.
 
     Object conditions: y_0 and the hovering object force F_e0 = G_0, with the followers' forces
     F_es = G_s + F_s known — variant (222).  Leader conditions: y_v, F_e0 = G_0 and F_es known —
     variant (229)–(230).  Returns the :class:`~ocp.book.statics.Statics` in twist coordinates.
     """
-    spec, n = model.spec, model.n
-    pres = spec.object.name if spec.conditions == "object" else spec.leader
-    Yp = pose.evaluate([t0])[0]
+    model, ph = task.model, task.phases[0]
+    spec, n, forces = model.spec, model.n, ph.forces
+    pres = task.prescribed
+    Yp = ph.pose.evaluate([t0])[0]
     y_pres = _increment(spec.space, model.Yu[model.slice(pres)], Yp)
     R0 = np.asarray(model.object_rotation(Yp if pres == spec.object.name else model.Yu[model.slice(spec.object.name)]))
     known_F = {spec.object.name: model.G[model.slice(spec.object.name)]}
@@ -61,7 +64,7 @@ def statics_at_start(model: ElasticModel, pose, forces, t0: float):
         if forces[s].frame == "object":
             w = np.asarray(rotate_wrench(spec.space, ca.DM(R0), ca.DM(w))).ravel()
         known_F[s] = model.G[model.slice(s)] + w
-    return statics.solve(model.K, model.names, n, {pres: y_pres}, known_F)
+    return solve_statics(model.K, model.names, n, {pres: y_pres}, known_F)
 
 
 def _increment(space: str, Yu: np.ndarray, Y: np.ndarray) -> np.ndarray:
@@ -183,28 +186,19 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
     (twists), ``dnu``, ``Fc`` (world contact forces, contacts in internal order) and timings.
     """
     model = build(spec) if model is None else model
+    task = Task(model)
     t_all, index = grid(spec)
-    poses, forces = pose_signals(spec), force_signals(spec)
     size, nc = model.size, model.n * (len(model.names) - 1)
     out = {k: np.full((t_all.size, size), np.nan) for k in ("Y", "dY", "ddY")}
     out["Fc"] = np.full((t_all.size, nc), np.nan)
-    ref_start = poses[0].evaluate([spec.t_start])[0]
-    state, F_end, Y_end = None, None, None
+    state, grip_end = None, None
     timings = {}
-    for i, (ph, idx) in enumerate(zip(spec.phases, index)):
+    for i, (ph, idx) in enumerate(zip(task.phases, index)):
         tic = time.perf_counter()
         tt = t_all[idx]
-        if ph.kind == "gripping":
-            ref_start = poses[i].evaluate([tt[-1]])[0]  # the motion's reference starts at the end of gripping
-        phase_forces = forces[i]
-        if phase_forces == "coordinated":
-            if Y_end is None:
-                raise SolveError(f"book: phase {ph.name!r} has coordinated forces but no gripping phase precedes it")
-            phase_forces = coordinated_forces(model, poses[i], ref_start, Y_end, F_end)
-        dae = build_phase(model, poses[i], phase_forces, ref_start, ph.kind == "motion")
+        dae = build_phase(task, i, grip_end)
         if state is None:
-            lin = statics_at_start(model, poses[i], forces[i], float(tt[0]))
-            state = _initial_state(model, dae, float(tt[0]), lin)
+            state = _initial_state(model, dae, float(tt[0]), statics_at_start(task, float(tt[0])))
         X, Z = _solve_phase(model, dae, tt, state)
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Z))):
             raise SolveError(f"book: phase {ph.name!r} produced non-finite values (first at t = {tt[np.argmax(~np.isfinite(np.hstack([X, Z])).any(axis=1))]:.6g} s)")
@@ -214,8 +208,8 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
             out[key][idx[first:]] = arr[first:]
         state = _state_at_end(model, dae, Y, dY, ddY)
         if ph.kind == "gripping":  # the end-of-gripping loaded state, carried by Stage 1
-            Y_end = {nm: Y[-1, model.slice(nm)] for nm in model.names}
-            F_end = {nm: Fc[-1, model.slice(nm)] for nm in model.names[:-1]}
+            grip_end = ({nm: Y[-1, model.slice(nm)] for nm in model.names},
+                        {nm: Fc[-1, model.slice(nm)] for nm in model.names[:-1]})
         timings[f"phase.{ph.name}"] = time.perf_counter() - tic
     nu = np.asarray(model.twist.map(t_all.size)(out["Y"].T, out["dY"].T)).T
     dnu = np.asarray(model.twist_dot.map(t_all.size)(out["Y"].T, out["dY"].T, out["ddY"].T)).T

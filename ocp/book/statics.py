@@ -45,7 +45,7 @@ class Statics:
         return self.y[sl], self.Fe[sl]
 
 
-def solve(K: np.ndarray, names, n: int, known_y: dict, known_F: dict, rcond: float = 1e-10) -> Statics:
+def solve_statics(K: np.ndarray, names, n: int, known_y: dict, known_F: dict, rcond: float = 1e-10) -> Statics:
     """Solve ``K y = F_e`` for the unknown parts.
 
     Parameters

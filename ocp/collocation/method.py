@@ -15,11 +15,10 @@ from ..trajectory import grid
 from .options import CollocationSpec
 from .problem import ElasticDAE
 from .result import Trajectories, residual_report
-from .solvers import SolverResult
-from .solvers import solve as _solve_nlp
+from .solvers import SolverResult, solve_nlp
 from .transcription import Transcription
 
-__all__ = ["solve", "run", "Run", "options_for", "mesh_intervals"]
+__all__ = ["solve_collocation", "run", "Run", "options_for", "mesh_intervals"]
 
 
 def options_for(spec: Spec, **overrides) -> CollocationSpec:
@@ -113,7 +112,7 @@ class Run:
 
 
 def run(spec: Spec, model=None, **overrides) -> Run:
-    """Transcribe and solve; never raises on a solver failure (see :func:`solve`)."""
+    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`)."""
     from ..elastic import build
 
     opts = options_for(spec, **overrides)
@@ -123,7 +122,7 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     intervals = mesh_intervals(spec, opts)
     tr = Transcription(dae.problem(intervals), opts.scheme, opts.degree, _output_taus(spec, intervals, opts))
     t_build = time.perf_counter() - tic
-    res = _solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
+    res = solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
                      opts.solver_options, opts.optimality_tol)
     timings = {"build": t_build, "solver_setup": res.timings.get("setup", 0.0), "solve": res.timings.get("solve", 0.0)}
     return Run(spec, opts, dae, tr, res, timings)
@@ -191,7 +190,7 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
     return [(n + " (at the equations' solution)", x) for n, x in C.worst(v, count) if x > r.opts.tol]
 
 
-def solve(spec: Spec, model=None, **overrides) -> Nominal:
+def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
     """The collocation nominal of ``spec`` on its output grid.
 
     Parameters

@@ -2,23 +2,15 @@
 
 Everything here is numeric: the polynomials are evaluated with the Lagrange basis
 (:meth:`Transcription.sample`), the prescribed pose and forces with their signals, and Newton's
-law of every node with the model's own ``inertial``/``elastic``/``damping`` Functions, not with
-the NLP's graph.
+law of every node with the task's numeric residual (the model's ``residual`` Function), not
+with the NLP's graph.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ..elastic import rotate_wrench
 from .problem import ElasticDAE
 from .transcription import Transcription
-
-
-def _phase_of(spec, t: np.ndarray) -> np.ndarray:
-    """Phase index per time; a boundary belongs to the phase that ends there."""
-    ends = np.array([ph.t_end for ph in spec.phases])
-    tol = 1e-9 * max(1.0, abs(spec.t_end))
-    return np.minimum(np.searchsorted(ends, t - tol, side="left"), len(ends) - 1)
 
 
 class Trajectories:
@@ -33,7 +25,8 @@ class Trajectories:
             P = [tr.sample(w, t, r) for r in range(3)]
         else:
             P = [tr.sample_at(w, interval, tau, r) for r in range(3)]
-        self.phase = ph = _phase_of(spec, t) if interval is None else tr.phase_of[interval]
+        task = dae.task
+        self.phase = ph = task.phase_of(t) if interval is None else tr.phase_of[interval]
         Y, dY, ddY = (np.zeros((M, m.size)) for _ in range(3))
         o2 = L.order == 2
         yi = L.y_index
@@ -45,51 +38,31 @@ class Trajectories:
         pres = m.slice(L.prescribed)
         Pref, Ps, dP = (np.zeros((M, m.n)) for _ in range(3))
         Fs = np.zeros((M, m.n * len(spec.followers)))
-        for i, sig in enumerate(dae.poses):
+        for tp in task.phases:
+            i, sig = tp.index, tp.pose
             mask = ph == i
             if not np.any(mask):
                 continue
             tm = t[mask]
             Y[mask, pres], dY[mask, pres], ddY[mask, pres] = (sig.evaluate(tm, r) for r in range(3))
-            ref, moving = dae.references[i]
-            Ps[mask] = ref
-            Pref[mask] = Y[mask, pres] if moving else ref
-            dP[mask] = dY[mask, pres] if moving else 0.0
-            if L.free[i]:
+            Ps[mask] = tp.reference
+            Pref[mask] = Y[mask, pres] if tp.moving else tp.reference
+            dP[mask] = dY[mask, pres] if tp.moving else 0.0
+            if tp.source == "free":
                 Fs[mask] = P[0][L.sF][:, mask].T
-            elif L.coordinated[i]:  # Stage-1 forces of the sampled end-of-gripping state (C block)
+            elif tp.source == "coordinated":  # Stage-1 forces of the sampled end-of-gripping state (C block)
                 Fs[mask] = np.asarray(dae.force_function(i).map(int(mask.sum()))(tm[None, :], P[0][:, mask])).T
             else:
-                Fs[mask] = self._prescribed(dae, i, tm, Y[mask])
+                R0 = m.object_rotation.map(int(mask.sum()))(Y[mask][:, m.slice(spec.object.name)].T)
+                Fs[mask] = task.prescribed_forces_on(i, tm, np.asarray(R0))
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
         self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
-        N = M
-        self.nu = np.asarray(m.twist.map(N)(Y.T, dY.T)).T
-        self.dnu = np.asarray(m.twist_dot.map(N)(Y.T, dY.T, ddY.T)).T
-        R = np.asarray(m.inertial.map(N)(Y.T, self.nu.T, self.dnu.T) + m.elastic.map(N)(Y.T, Pref.T, Ps.T)).T - m.G
-        if spec.damping:
-            R = R + np.asarray(m.damping.map(N)(Y.T, self.nu.T, Pref.T, Ps.T, dP.T)).T
-        lead = m.slice(spec.leader)
-        self.Fc = np.hstack([R[:, lead], Fs])  # the leader's force from its own row
-        self.R = R - np.hstack([self.Fc, np.zeros((M, m.n))])  # Newton's law of every node
-
-    @staticmethod
-    def _prescribed(dae, i, t, Y):
-        spec, m = dae.spec, dae.model
-        f = dae.forces[i]
-        out = []
-        R0 = m.object_rotation.map(len(t))(Y[:, m.slice(spec.object.name)].T)
-        for nm in spec.followers:
-            if nm not in f:
-                out.append(np.zeros((len(t), m.n)))
-                continue
-            w = f[nm].signal.evaluate(t)
-            if f[nm].frame == "object":
-                pos = m.n if spec.space == "line" else (2 if spec.space == "planar" else 3)
-                w = np.array([np.asarray(rotate_wrench(spec.space, np.asarray(R0[:, q * pos:(q + 1) * pos]), w[q])).ravel()
-                              for q in range(len(t))])
-            out.append(w)
-        return np.hstack(out)
+        self.nu = np.asarray(m.twist.map(M)(Y.T, dY.T)).T
+        self.dnu = np.asarray(m.twist_dot.map(M)(Y.T, dY.T, ddY.T)).T
+        Fc = np.hstack([np.zeros((M, m.n)), Fs])
+        R = task.residual_on(Y, self.nu, self.dnu, Fc, Pref, Ps, dP)  # the leader's row: its force
+        self.Fc = np.hstack([R[:, m.slice(spec.leader)], Fs])
+        self.R = R - np.hstack([self.Fc - Fc, np.zeros((M, m.n))])  # Newton's law of every node
 
 
 def residual_report(dae: ElasticDAE, tr: Transcription, traj: Trajectories, where: str,

@@ -6,10 +6,10 @@
   (``structure_detection='manual'``).  Measured (book, d = 3): set-up 1.9 s at N = 1000 and
   118 s at N = 8000 even so -- CasADi's fatrop interface builds its block sparsities in
   quadratic time -- while its solve takes 0.06 s / 1.1 s.  Use it for N up to ~2000.
-- ``proxqp``: fast on the undamped book problem (0.6 s at N = 8000) but slow to converge on the
-  damped one (45 s at N = 1000).
 - ``proxqp``: ``casadi.conic`` on the exact QP data; refused unless the problem is
   linear-quadratic (checked numerically: Jacobian and Hessian constant between two points).
+  Fast on the undamped book problem (0.6 s at N = 8000) but slow to converge on the damped one
+  (45 s at N = 1000).
 - ``newton``: square feasibility systems only; Newton's method with one sparse LU per step
   (scipy's SuperLU) on the constraint Jacobian.
 Every outcome maps onto :class:`ocp.nominal.Status`.
@@ -79,7 +79,7 @@ def _finish(x, status, iterations, timings, message) -> SolverResult:
     return SolverResult(x, status, iterations, timings, message)
 
 
-def solve(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
+def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
           extra: dict | None = None, optimality_tol: float = 1e-6) -> SolverResult:
     """Solve the transcription's NLP with ``solver``; never raises on a solver failure."""
     extra = dict(extra or {})

@@ -1,0 +1,86 @@
+"""The collocation's initial guess: the start equilibrium carried rigidly with the prescribed node.
+
+V = 0; prescribed forces as given (free ones held from the previous phase); q by the arms'
+inverse kinematics of the guessed nodes; C the followers' guessed state at the end of the
+latest gripping phase (the current one while gripping).
+"""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from ..task import transport
+
+
+def guess(dae, t: np.ndarray) -> np.ndarray:
+    """Guessed polynomial values ``(n_p, len(t))`` at times ``t`` (s)."""
+    t = np.asarray(t, dtype=float)
+    L, task = dae.L, dae.task
+    out = _nodes(dae, t)
+    ph_of = _phase_index(dae, t)
+    if L.n_q:
+        Yall = _stacked(dae, t, out, ph_of)
+        out[L.sQ] = L.joints.guess({nm: Yall[:, dae.model.slice(nm)] for nm in dae.spec.contact_names})
+    if L.n_c:
+        tc = t.copy()
+        for ph in task.phases:
+            if ph.kind == "motion":
+                before = [q for q in task.phases[:ph.index] if q.kind == "gripping"]
+                tc[ph_of == ph.index] = before[-1].pose.t1 if before else dae.spec.t_start
+        base = _nodes(dae, tc)
+        ph_c = _phase_index(dae, tc)
+        Yc = _stacked(dae, tc, base, ph_c)
+        n, nf = dae.model.n, len(dae.spec.followers)
+        out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, dae.model.slice(s)] for s in dae.spec.followers]).T
+        for i in np.unique(ph_c):
+            m = ph_c == i
+            fn = dae.force_function(int(i)).map(int(m.sum()))
+            out[L.sC.start + n * nf:L.sC.stop, m] = np.asarray(fn(tc[m][None, :], base[:, m]))
+    return out
+
+
+def _phase_index(dae, t: np.ndarray) -> np.ndarray:
+    # a boundary belongs to the phase that ends there (no tolerance: guesses at exact mesh times)
+    bounds = [ph.t1 for ph in dae.task.phases]
+    return np.minimum(np.searchsorted(bounds, t, side="left"), len(bounds) - 1)
+
+
+def _stacked(dae, t: np.ndarray, p: np.ndarray, ph_of: np.ndarray) -> np.ndarray:
+    """Stacked node poses (M, size) from p (n_p, M) and the prescribed pose."""
+    L = dae.L
+    Y = np.zeros((len(t), dae.model.size))
+    Y[:, L.y_index] = p[L.sY].T
+    pres = dae.model.slice(L.prescribed)
+    for i in np.unique(ph_of):
+        m = ph_of == i
+        Y[m, pres] = dae.task.phases[int(i)].pose.evaluate(t[m])
+    return Y
+
+
+def _nodes(dae, t: np.ndarray) -> np.ndarray:
+    L, task, n = dae.L, dae.task, dae.model.n
+    g0 = np.zeros(L.n_p)
+    g0[L.sY] = dae.model.Yu[L.y_index]
+    if L.n_f and not L.free[0]:
+        g0[L.sF] = dae.prescribed_numeric(0, dae.spec.t_start, g0)
+    Y0 = dae.solve_statics(0, dae.spec.t_start, g0)
+    Yp0 = task.phases[0].pose.evaluate([dae.spec.t_start])[0]
+    out = np.zeros((L.n_p, len(t)))
+    a, b, c = ca.SX.sym("a", n), ca.SX.sym("b", n), ca.SX.sym("c", L.n_u)
+    moved = ca.vertcat(*[transport(dae.spec.space, c[j * n:(j + 1) * n], b, a) for j in range(len(L.unknown))])
+    tr = ca.Function("transport", [a, b, c], [moved])
+    ph_of = _phase_index(dae, t)
+    for ph in task.phases:
+        i = ph.index
+        m = ph_of == i
+        if not np.any(m):
+            continue
+        Yp = ph.pose.evaluate(t[m])
+        out[L.sY, m] = np.asarray(tr.map(int(m.sum()))(Yp.T, Yp0, Y0))
+        if L.n_f:
+            if not L.free[i]:
+                for q in np.flatnonzero(m):
+                    out[L.sF, q] = dae.prescribed_numeric(i, t[q], out[:, q].copy())
+            elif i > 0:
+                out[L.sF, m] = out[L.sF, np.flatnonzero(ph_of == i - 1)[-1]][:, None] if np.any(ph_of == i - 1) else 0.0
+    return out

@@ -1,0 +1,288 @@
+"""The phase task: the problem both methods solve, declared once from the spec and the model.
+
+For every phase the task holds the prescribed node (the object, or the leader) and its pose
+signal, the follower-force source (prescribed in its frame, coordinated Stage 1, or free), and
+the reference of the fictitious unloaded state (the prescribed pose at the end of gripping,
+carried rigidly in motion phases, (237)).  Once for the whole problem it classifies the unknown
+coordinates by their differential order and assembles Newton's law of the nodes through the
+model's one ``residual`` Function.
+
+The book (:mod:`ocp.book`) integrates this task; the collocation (:mod:`ocp.collocation`) lays
+it out as an NLP; :mod:`ocp.solve` and :mod:`ocp.columns` check a nominal against it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Literal, Sequence
+
+import casadi as ca
+import numpy as np
+
+from .elastic import ElasticModel, rotate_wrench
+from .errors import ModelError
+from .profiles import Signal
+from .rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix
+from .trajectory import FollowerForce, force_signals, pose_signals
+
+Source = Literal["prescribed", "coordinated", "free"]
+
+
+def transport(space: str, Y, P_from, P_to):
+    """Rigid transfer (237) of one node pose ``Y`` by the motion taking ``P_from`` to ``P_to``.
+
+    The pole is the prescribed node: positions (m) rotate about it, orientations (rad) compose
+    (spatial) or add (planar).  Symbolic (SX/MX/DM).
+    """
+    if space == "line":
+        return Y + (P_to - P_from)
+    if space == "planar":
+        a = P_to[2] - P_from[2]
+        return ca.vertcat(P_to[0:2] + planar_matrix(a) @ (Y[0:2] - P_from[0:2]), Y[2] + a)
+    Rr = rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
+    return ca.vertcat(P_to[0:3] + Rr @ (Y[0:3] - P_from[0:3]), matrix_to_rotvec(Rr @ rotvec_to_matrix(Y[3:6])))
+
+
+def reference_rotation(space: str, P_from, P_to):
+    """Rotation of the rigid motion taking pose ``P_from`` to ``P_to`` (n_pos × n_pos)."""
+    if space == "planar":
+        return planar_matrix(P_to[2] - P_from[2])
+    if space == "spatial":
+        return rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
+    return ca.DM(1)
+
+
+@dataclass(frozen=True)
+class TaskPhase:
+    """One phase of the task.
+
+    Attributes
+    ----------
+    pose : Signal
+        Prescribed pose of the object or the leader (m, rad).
+    forces : dict follower -> FollowerForce, or None
+        The follower forces' signals (None when the spec says ``coordinated``).
+    source : {"prescribed", "coordinated", "free"}
+        Where the follower forces come from in this phase.
+    reference : (n,) array
+        Pose of the prescribed node at the end of the latest gripping phase (the start of the
+        moving unloaded state; the start pose before any gripping).
+    moving : bool
+        True in motion phases: the unloaded state moves with the prescribed node.
+    """
+
+    index: int
+    name: str
+    kind: str
+    t0: float
+    t1: float
+    pose: Signal
+    forces: dict | None
+    source: Source
+    reference: np.ndarray
+    moving: bool
+
+
+class Task:
+    """The nominal-synthesis task of a spec on its elastic model.
+
+    Parameters
+    ----------
+    model : ElasticModel
+    free : sequence of bool, optional
+        Per phase: the follower forces are unknowns of the method (the collocation's optimal
+        mode).  Default: none is free.
+    """
+
+    def __init__(self, model: ElasticModel, free: Sequence[bool] | None = None):
+        spec = model.spec
+        self.model, self.spec, self.space, self.n = model, spec, model.space, model.n
+        poses, forces = pose_signals(spec), force_signals(spec)
+        free = [False] * len(spec.phases) if free is None else list(free)
+        ref = poses[0].evaluate([spec.t_start])[0]
+        phases, gripped = [], False
+        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
+            if ph.kind == "gripping":
+                ref = poses[i].evaluate([t1])[0]
+                gripped = True
+            f = forces[i]
+            source = "free" if free[i] else ("coordinated" if f == "coordinated" else "prescribed")
+            if source == "coordinated" and not gripped:
+                raise ModelError(f"phase {ph.name!r} has coordinated forces but no gripping phase precedes it "
+                                 "(Stage 1 carries the end-of-gripping state)")
+            phases.append(TaskPhase(i, ph.name, ph.kind, t0, t1, poses[i], None if f == "coordinated" else f,
+                                    source, ref.copy(), ph.kind == "motion"))
+        self.phases: tuple[TaskPhase, ...] = tuple(phases)
+
+    # ------------------------------------------------------------------ nodes
+    @cached_property
+    def prescribed(self) -> str:
+        """The node whose pose is given: the object (object conditions) or the leader."""
+        return self.spec.object.name if self.spec.conditions == "object" else self.spec.leader
+
+    @cached_property
+    def unknown(self) -> tuple[str, ...]:
+        """The nodes whose poses the methods find (internal order)."""
+        return tuple(nm for nm in self.model.names if nm != self.prescribed)
+
+    @cached_property
+    def eq_nodes(self) -> tuple[str, ...]:
+        """Nodes whose Newton law is an equation: all but the leader, whose row gives its force."""
+        return tuple(nm for nm in self.model.names if nm != self.spec.leader)
+
+    def rows(self, names) -> np.ndarray:
+        """Indices of the nodes ``names`` in the stacked node vector."""
+        return np.concatenate([np.arange(self.model.slice(nm).start, self.model.slice(nm).stop) for nm in names])
+
+    @cached_property
+    def y_index(self) -> np.ndarray:
+        """Stacked indices of the unknown coordinates."""
+        return self.rows(self.unknown)
+
+    @cached_property
+    def eq_rows(self) -> np.ndarray:
+        """Stacked indices of the equation rows (Newton's law of ``eq_nodes``)."""
+        return self.rows(self.eq_nodes)
+
+    @cached_property
+    def order(self) -> np.ndarray:
+        """Differential order of every unknown coordinate (``y_index`` order).
+
+        2 when its own row is an equation with inertia (its acceleration enters), 1 when the
+        nominal's damping couples its velocity into an equation row, 0 (algebraic) otherwise.
+        """
+        m, n = self.model, self.model.n
+        Y, dnu = ca.SX.sym("Y", m.size), ca.SX.sym("dnu", m.size)
+        W = np.asarray(ca.Function("W", [Y], [ca.jacobian(m.inertial(Y, ca.DM.zeros(m.size), dnu), dnu)])(m.Yu))
+        D = m.D if self.spec.damping else np.zeros_like(m.D)
+        out = []
+        for gi in self.y_index:
+            node = m.names[gi // n]
+            if node in self.eq_nodes and W[gi, gi] > 0:
+                out.append(2)
+            elif np.any(np.abs(D[self.eq_rows, gi]) > 0):
+                out.append(1)
+            else:
+                out.append(0)
+        return np.asarray(out)
+
+    def node_order(self) -> dict[str, int]:
+        """Unknown node -> order, for methods that integrate node by node.
+
+        Raises
+        ------
+        ModelError
+            When a node's coordinates have different orders.
+        """
+        out, n = {}, self.n
+        for j, nm in enumerate(self.unknown):
+            orders = set(self.order[j * n:(j + 1) * n].tolist())
+            if len(orders) != 1:
+                raise ModelError(f"node {nm!r}: its coordinates have different differential orders {sorted(orders)} "
+                                 "(mass without inertia, or damping on some coordinates only)")
+            out[nm] = orders.pop()
+        return out
+
+    # ------------------------------------------------------------------ time
+    def phase_of(self, t) -> np.ndarray:
+        """Phase index of each time (s); a boundary belongs to the phase that ends there."""
+        ends = np.array([ph.t1 for ph in self.phases])
+        tol = 1e-9 * max(1.0, abs(self.spec.t_end))
+        return np.minimum(np.searchsorted(ends, np.asarray(t, float) - tol, side="left"), len(ends) - 1)
+
+    # ------------------------------------------------------------------ reference
+    def reference(self, i: int, t):
+        """Symbolic (P, Ps, dP) of phase ``i`` at time ``t``: the rigid reference of the unloaded state."""
+        ph = self.phases[i]
+        if ph.moving:
+            return ph.pose.symbolic(t, 0), ca.DM(ph.reference), ph.pose.symbolic(t, 1)
+        return ca.DM(ph.reference), ca.DM(ph.reference), ca.DM.zeros(self.n)
+
+    def reference_on(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (P, Ps, dP) at times ``t`` (s), each (len(t), n)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        P, Ps, dP = (np.zeros((t.size, self.n)) for _ in range(3))
+        ph_of = self.phase_of(t)
+        for ph in self.phases:
+            mask = ph_of == ph.index
+            if not np.any(mask):
+                continue
+            Ps[mask] = ph.reference
+            if ph.moving:
+                P[mask], dP[mask] = ph.pose.evaluate(t[mask], 0), ph.pose.evaluate(t[mask], 1)
+            else:
+                P[mask] = ph.reference
+        return P, Ps, dP
+
+    # ------------------------------------------------------------------ follower forces
+    def prescribed_forces(self, i: int, t, R0):
+        """Stacked world wrenches of the followers from their signals (symbolic).
+
+        Object-frame forces rotate with the object (rotation ``R0``); a follower without a
+        signal exerts none.
+        """
+        f = self.phases[i].forces or {}
+        parts = []
+        for nm in self.spec.followers:
+            if nm not in f:
+                parts.append(ca.SX.zeros(self.n))
+                continue
+            w = f[nm].signal.symbolic(t, 0)
+            parts.append(rotate_wrench(self.space, R0, w) if f[nm].frame == "object" else w)
+        return ca.vertcat(*parts)
+
+    def prescribed_forces_on(self, i: int, t: np.ndarray, R0: np.ndarray) -> np.ndarray:
+        """Numeric stacked world wrenches (len(t), n·followers); ``R0`` (pos, pos·len(t)) per sample."""
+        f = self.phases[i].forces or {}
+        pos = self.n if self.space == "line" else (2 if self.space == "planar" else 3)
+        out = []
+        for nm in self.spec.followers:
+            if nm not in f:
+                out.append(np.zeros((len(t), self.n)))
+                continue
+            w = f[nm].signal.evaluate(t)
+            if f[nm].frame == "object":
+                w = np.array([np.asarray(rotate_wrench(self.space, np.asarray(R0[:, q * pos:(q + 1) * pos]), w[q])).ravel()
+                              for q in range(len(t))])
+            out.append(w)
+        return np.hstack(out)
+
+    def coordinated_force(self, i: int, t, name: str, Y_end, F_end):
+        """Stage-1 force of follower ``name`` in phase ``i`` (5.4.3 Steps 4–9), world wrench.
+
+        The follower's end-of-gripping pose ``Y_end`` is carried rigidly with the prescribed
+        node (237), its elastic force ``F_end + G`` rotates with it (238), gravity keeps its
+        direction (the (I − A_rᵀ) G correction) and the inertial force of that rigid motion is
+        added (244).  ``t`` must be a pure symbol (the rigid motion is differentiated in it).
+        """
+        m, n, ph = self.model, self.n, self.phases[i]
+        ref = ca.DM(ph.reference)
+        P = ph.pose.symbolic(t, 0)
+        Ys = transport(self.space, Y_end, ref, P)
+        dYs = ca.jacobian(Ys, t)
+        ddYs = ca.jacobian(dYs, t)
+        Rr = reference_rotation(self.space, ref, P)
+        # only the follower carries mass terms here; the other nodes are placeholders at rest
+        place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
+                 for nm in m.names]
+        Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
+        Fi = m.inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
+        G = ca.DM(m.G[m.slice(name)])
+        return Fi + rotate_wrench(self.space, Rr, F_end + G) - G
+
+    # ------------------------------------------------------------------ Newton's law
+    def balance(self, Y, dY, ddY, Fs, P, Ps, dP):
+        """Newton's law of every node with the leader's force left out (symbolic, stacked).
+
+        ``Y``, ``dY``, ``ddY``: stacked poses and generalized rates; ``Fs``: the followers'
+        world wrenches (N, N·m).  The leader's row is then its required contact force.
+        """
+        m, n = self.model, self.n
+        nu, dnu = m.twist(Y, dY), m.twist_dot(Y, dY, ddY)
+        Fc = ca.vertcat(ca.DM.zeros(n), Fs)
+        return m.residual(Y, nu, dnu, Fc, P, Ps, dP)
+
+    def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
+        """Numeric Newton residual of every node, arrays (N, ·) in, (N, size) out."""
+        N = Y.shape[0]
+        return np.asarray(self.model.residual.map(N)(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T
