@@ -222,7 +222,10 @@ def build(spec: Spec) -> ElasticModel:
     twist_dot = ca.jtimes(twist, Y, dY) + ca.jtimes(twist, dY, ddY)
     Fc = ca.SX.sym("Fc", n * (len(names) - 1))
     Fi = ca.vertcat(*Fi)
-    R = Fi + Fe + (Fd if spec.damping else 0) - G - ca.vertcat(Fc, ca.SX.zeros(n))
+    R = Fi + Fe - G
+    if spec.damping:
+        R = R + Fd
+    R = R - ca.vertcat(Fc, ca.SX.zeros(n))
 
     fns = {
         "potential": ca.Function("potential", [Y, P, Ps], [V0], ["Y", "P", "Ps"], ["V"]),

@@ -35,10 +35,9 @@ def transport(space: str, Y, P_from, P_to):
     (spatial) or add (planar).  Symbolic (SX/MX/DM).
     """
     if space == "line":
-        return Y + (P_to - P_from)
+        return Y + P_to - P_from
     if space == "planar":
-        a = P_to[2] - P_from[2]
-        return ca.vertcat(P_to[0:2] + planar_matrix(a) @ (Y[0:2] - P_from[0:2]), Y[2] + a)
+        return ca.vertcat(P_to[0:2] + planar_matrix(P_to[2] - P_from[2]) @ (Y[0:2] - P_from[0:2]), Y[2] + P_to[2] - P_from[2])
     Rr = rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
     return ca.vertcat(P_to[0:3] + Rr @ (Y[0:3] - P_from[0:3]), matrix_to_rotvec(Rr @ rotvec_to_matrix(Y[3:6])))
 

@@ -1,0 +1,184 @@
+"""The import structure of ``ocp/``: no circle, and no import from a lower layer to a higher one.
+
+Every ``import`` and ``from … import`` of every module counts, at module level or inside a
+function.  The layers (lowest first) are documented in docs/architecture.md; a new module gets
+a line in ``LAYERS``.
+"""
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1] / "ocp"
+
+# (layer name, module names relative to ``ocp``; a trailing ".*" takes a whole package)
+LAYERS = [
+    ("base", ["errors", "rotations", "space", "_pinbridge"]),
+    ("arms and signals", ["profiles", "bridge", "arms", "arms.*", "kinematics", "torques"]),
+    ("spec", ["spec", "spec.*", "checks", "collocation.options"]),
+    ("signals of a spec", ["trajectory", "linear"]),
+    ("model", ["elastic"]),
+    ("task", ["task", "task.*"]),
+    ("results", ["nominal", "columns"]),
+    ("methods", ["book", "book.*", "collocation", "collocation.*"]),
+    ("pipeline", ["solve"]),
+    ("outputs", ["compare", "plots", "simulate"]),
+    ("cli", ["cli", "__main__"]),
+]
+# the two methods share the task and import nothing of each other
+SIBLINGS = [("book", "collocation")]
+# issue 8 item 3 moves these into one bottom layer (spec.py imports nothing above it)
+SPEC_LAYER_FIX = {"spec", "checks"}
+
+
+def _modules() -> dict[str, Path]:
+    out = {}
+    for f in ROOT.rglob("*.py"):
+        parts = list(f.relative_to(ROOT).with_suffix("").parts)
+        if parts[-1] == "__init__":
+            parts = parts[:-1]
+        out[".".join(parts)] = f
+    for f in ROOT.glob("*.so"):  # compiled extensions: leaves
+        out[f.name.split(".")[0]] = f
+    return out
+
+
+MODULES = _modules()
+
+
+def _imports(name: str, path: Path) -> set[str]:
+    """Modules of ``ocp`` that ``name`` imports (relative to ``ocp``)."""
+    if path.suffix != ".py":
+        return set()
+    is_pkg = path.name == "__init__.py"
+    here = name.split(".") if name else []
+    deps = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            deps |= {a.name.removeprefix("ocp.") for a in node.names if a.name.startswith("ocp.")}
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = here if is_pkg else here[:-1]
+                base = base[:len(base) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            elif node.module and (node.module == "ocp" or node.module.startswith("ocp.")):
+                target = node.module.removeprefix("ocp").removeprefix(".")
+            else:
+                continue
+            for a in node.names:
+                cand = f"{target}.{a.name}" if target else a.name
+                deps.add(cand if cand in MODULES else target)
+    deps.discard(name)
+    deps.discard("")
+    return deps
+
+
+GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
+
+
+def _layer(name: str) -> int | None:
+    best = None
+    for i, (_, members) in enumerate(LAYERS):
+        for m in members:
+            if m == name:
+                return i  # an exact entry wins over a package pattern
+            if m.endswith(".*") and name.startswith(m[:-1]):
+                best = i
+    return best
+
+
+def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components with more than one module (Tarjan)."""
+    index, low, stack, on, out, counter = {}, {}, [], set(), [], [0]
+
+    def visit(v):
+        index[v] = low[v] = counter[0]
+        counter[0] += 1
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_the_reader_sees_real_imports():
+    """The import reader itself: known edges of the code base are found (else every test below is vacuous)."""
+    assert "task" in GRAPH["book.formulation"]
+    assert "elastic" in GRAPH["task"]
+    assert {"columns", "task"} <= GRAPH["solve"]
+    assert _upward({"errors": {"cli"}, "cli": {"errors"}}) == ["errors (base) imports cli (cli)"]
+    assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
+
+
+def test_every_module_has_a_layer():
+    missing = sorted(m for m in MODULES if _layer(m) is None)
+    assert not missing, f"modules without a layer in tests/test_layers.py LAYERS: {missing}"
+
+
+def _without_spec_layer_fix(graph):
+    return {m: (set() if m in SPEC_LAYER_FIX else deps) for m, deps in graph.items()}
+
+
+def test_no_import_circle():
+    cycles = _cycles(_without_spec_layer_fix(GRAPH))
+    assert not cycles, f"import circles: {cycles}"
+
+
+@pytest.mark.xfail(reason="issue 8 item 3: spec.py imports checks, which imports trajectory/linear/arms; fixed in the spec layer work",
+                   strict=False)
+def test_no_import_circle_through_the_spec_layer():
+    cycles = _cycles(GRAPH)
+    assert not cycles, f"import circles: {cycles}"
+
+
+def _upward(graph):
+    bad = []
+    for m, deps in sorted(graph.items()):
+        lm = _layer(m)
+        for d in sorted(deps):
+            ld = _layer(d)
+            if lm is not None and ld is not None and ld > lm:
+                bad.append(f"{m} ({LAYERS[lm][0]}) imports {d} ({LAYERS[ld][0]})")
+    return bad
+
+
+def test_no_import_from_a_lower_layer_to_a_higher_one():
+    bad = _upward(_without_spec_layer_fix(GRAPH))
+    assert not bad, "upward imports: " + "; ".join(bad)
+
+
+@pytest.mark.xfail(reason="issue 8 item 3: spec.py/checks.py import modules above the spec layer; fixed in the spec layer work",
+                   strict=False)
+def test_no_upward_import_from_the_spec_layer():
+    bad = _upward({m: GRAPH[m] for m in SPEC_LAYER_FIX if m in GRAPH})
+    assert not bad, "upward imports: " + "; ".join(bad)
+
+
+@pytest.mark.parametrize("a,b", SIBLINGS)
+def test_the_methods_import_nothing_of_each_other(a, b):
+    def inside(m, pkg):
+        return m == pkg or m.startswith(pkg + ".")
+
+    bad = [(m, d) for m, deps in GRAPH.items() for d in deps
+           if (inside(m, a) and inside(d, b)) or (inside(m, b) and inside(d, a))]
+    assert not bad, f"the methods import each other: {bad}"
