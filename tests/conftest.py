@@ -1,0 +1,65 @@
+"""Shared problem factories: the shipped specs, loaded once or as editable data."""
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from ocp.spec import load, parse
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+
+_DATA: dict = {}
+_SPECS: dict = {}
+
+
+def spec_data(name: str) -> dict:
+    """A fresh, editable copy of the YAML data of ``models/<name>.yaml``."""
+    if name not in _DATA:
+        _DATA[name] = yaml.safe_load((MODELS / f"{name}.yaml").read_text())
+    return copy.deepcopy(_DATA[name])
+
+
+def shipped_spec(name: str):
+    """The validated spec ``models/<name>.yaml`` (immutable, loaded once per session)."""
+    if name not in _SPECS:
+        _SPECS[name] = load(MODELS / f"{name}.yaml")
+    return _SPECS[name]
+
+
+def modified_spec(name: str, base_dir=MODELS, **changes):
+    """``models/<name>.yaml`` with top-level fields replaced by ``changes``, validated."""
+    data = spec_data(name)
+    data.update(changes)
+    return parse(data, base_dir)
+
+
+def book_leader_data(dt: float = 0.002) -> dict:
+    """The book example under leader conditions: the leader held at z = 0.15 m for 1 s while the
+    follower force rises by a septic smoothstep from −20 N to −100 N (the object is a massive,
+    undamped second-order state; the follower is algebraic)."""
+    data = spec_data("book_linear")
+    data.update(conditions="leader", dt=dt, name="book_leader")
+    data["phases"] = [{"name": "gripping", "kind": "gripping", "t_end": 1.0, "trajectory": {"z": 0.15},
+                       "forces": {"arm2": {"z": {"kind": "smoothstep", "start": -20.0, "end": -100.0}}}}]
+    return data
+
+
+@pytest.fixture
+def shipped():
+    """``shipped(name)`` -> the validated shipped spec."""
+    return shipped_spec
+
+
+@pytest.fixture
+def modified():
+    """``modified(name, base_dir=MODELS, **changes)`` -> a validated variant of a shipped spec."""
+    return modified_spec
+
+
+@pytest.fixture
+def data_of():
+    """``data_of(name)`` -> editable YAML data of a shipped spec."""
+    return spec_data
