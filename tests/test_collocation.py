@@ -2,13 +2,11 @@
 OCP, optimal mode, solver agreement, status/NaN handling.  Nothing is compared with saved output."""
 from __future__ import annotations
 
-import math
-import pathlib
-
 import casadi as ca
 import numpy as np
 import pytest
-import yaml
+from closed_forms import CK, CP, DK, DP, G, M, MODELS, S1, S3, book_follower_force, book_object, planar, septic
+from conftest import book_leader_data, shipped_spec, spec_data
 from scipy.integrate import solve_ivp
 
 from ocp.collocation import solve_collocation
@@ -19,39 +17,10 @@ from ocp.collocation.solvers import ipopt_status, unified_status
 from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SolveError
 from ocp.nominal import Status
-from ocp.spec import load, parse
+from ocp.spec import parse
 
-MODELS = pathlib.Path(__file__).parents[1] / "models"
-
-# DESIGN section 4
-m, cp, ck, dp, dk, s1, s3, g = 25.0, 20e3, 10e3, 500.0, 1000.0, 0.05, 0.05, 9.81
-
-
-def septic(tau, order=0):
-    c = {0: [0, 0, 0, 0, 35, -84, 70, -20]}
-    poly = np.polynomial.Polynomial(c[0])
-    return poly.deriv(order)(tau) if order else poly(tau)
-
-
-def book_object(t):
-    """Y2, dY2, ddY2 of the book's object (DESIGN section 4)."""
-    Y, dY, ddY = (np.zeros_like(t) for _ in range(3))
-    lift = (t > 1.0) & (t <= 2.0)
-    tau = t[lift] - 1.0
-    Y[t <= 1.0] = 0.2
-    Y[lift], dY[lift], ddY[lift] = 0.2 + 0.1 * septic(tau), 0.1 * septic(tau, 1), 0.1 * septic(tau, 2)
-    mo = t > 2.0
-    w = 2 * np.pi
-    Y[mo], dY[mo], ddY[mo] = 0.3 + 0.02 * np.sin(w * (t[mo] - 2)), 0.02 * w * np.cos(w * (t[mo] - 2)), \
-        -0.02 * w**2 * np.sin(w * (t[mo] - 2))
-    return Y, dY, ddY
-
-
-def book_force(t):
-    """F_c2: eq. (268) while gripping, then Fs, then Fs + A_f sin(2π(t − T_d)/T_f)."""
-    cf = math.log(-100.0 / -20.0 - 1.0) / 1.0
-    return np.where(t <= 1.0, -20.0 * (1 + np.exp(cf * t)),
-                    np.where(t <= 2.0, -100.0, -100.0 + 10.0 * np.sin(2 * np.pi * (t - 2.0) / 0.5)))
+m, cp, ck, dp, dk, s1, s3, g = M, CP, CK, DP, DK, S1, S3, G
+book_force = book_follower_force
 
 
 def away(nom, k=2):
@@ -121,9 +90,10 @@ def test_known_answer_minimum_energy_double_integrator():
 
 # ------------------------------------------------------------------------ feasibility vs closed forms
 
-def test_book_undamped_closed_form_at_the_books_step():
-    """N = 8000 intervals over 4 s (the book's 0.0005 s), default settings."""
-    nom = solve_collocation(load(MODELS / "book_linear.yaml"))
+@pytest.mark.parametrize("intervals", [pytest.param(None, marks=pytest.mark.slow, id="N=8000"), pytest.param(800, id="N=800")])
+def test_book_undamped_closed_form(intervals):
+    """N = 8000 intervals over 4 s (the book's 0.0005 s, default settings), and a coarse mesh."""
+    nom = solve_collocation(shipped_spec("book_linear"), **({} if intervals is None else {"intervals": intervals}))
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
     t = nom.t
     Y2, _, ddY2 = book_object(t)
@@ -140,11 +110,13 @@ def test_book_undamped_closed_form_at_the_books_step():
     assert set(nom.meta.timings) >= {"build", "solver_setup", "solve"}
 
 
-@pytest.mark.parametrize("overrides", [{}, {"scheme": "legendre", "intervals": 2000}], ids=["radau-default", "legendre"])
+@pytest.mark.parametrize("overrides", [pytest.param({}, marks=pytest.mark.slow, id="radau-N=8000"),
+                                       pytest.param({"intervals": 800}, id="radau-N=800"),
+                                       pytest.param({"scheme": "legendre", "intervals": 2000}, id="legendre")])
 def test_book_damped_against_scipy_radau(overrides):
-    """The DESIGN §8 problem at the book's own step, N = 8000 over 4 s, default settings (where
-    IPOPT's default MUMPS permuting/scaling fails); and the Legendre (Gauss) scheme."""
-    nom = solve_collocation(load(MODELS / "book_linear_damped.yaml"), **overrides)
+    """The damped book problem at the book's own step, N = 8000 over 4 s, default settings (where
+    IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre (Gauss) scheme."""
+    nom = solve_collocation(shipped_spec("book_linear_damped"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
     def rhs(t, y):
@@ -171,60 +143,22 @@ def test_book_damped_against_scipy_radau(overrides):
     assert np.abs(nom["F.arm1.z"] - F1)[ok].max() < 1e-4
 
 
-def planar_closed_form(t):
-    """DESIGN section 4b: contact poses and world wrenches from the object's prescribed motion."""
-    mass, inertia = 10.0, 0.2
-    C1, C2 = np.diag([20e3, 20e3, 200.0]), np.diag([15e3, 15e3, 150.0])
-    rho1, rho2 = np.array([-0.15, 0.0]), np.array([0.15, 0.0])
-    grip = t <= 1.0
-    tau = np.clip(t - 1.0, 0, 2) / 2.0
-    start, end = np.array([0.5, 0.4, 0.0]), np.array([0.6, 0.55, 0.4])
-    q = start[:, None] + (end - start)[:, None] * np.where(grip, 0.0, septic(tau))
-    ddq = (end - start)[:, None] * np.where(grip, 0.0, septic(tau, 2) / 4.0)
-    w2 = np.vstack([np.where(grip, -10 - 50 * septic(np.clip(t, 0, 1)), -60.0), np.full(t.size, 49.05), np.zeros(t.size)])
-    out = {}
-    for k in range(t.size):
-        th = q[2, k]
-        R = np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
-        p0 = q[:2, k]
-        d2 = np.linalg.solve(C2, w2[:, k])
-        p2 = p0 + R @ (rho2 + d2[:2])
-        f2, M2 = R @ w2[:2, k], w2[2, k]
-        f1 = mass * (ddq[:2, k] - np.array([0.0, -9.81])) - f2
-        cross = lambda r, f: r[1] * f[0] - r[0] * f[1]  # noqa: E731 (r_z f_x − r_x f_z)
-        # M1 depends on p1 only through r1 × f1: solve the small fixed point by iteration
-        p1 = p0 + R @ rho1
-        for _ in range(50):
-            M1 = inertia * ddq[2, k] - M2 - cross(p2 - p0, f2) - cross(p1 - p0, f1)
-            d1 = np.linalg.solve(C1, np.r_[R.T @ f1, M1])
-            p1 = p0 + R @ (rho1 + d1[:2])
-        out.setdefault("p1", []).append(np.r_[p1, th + d1[2]])
-        out.setdefault("p2", []).append(np.r_[p2, th + d2[2]])
-        out.setdefault("F1", []).append(np.r_[f1, M1])
-        out.setdefault("F2", []).append(np.r_[f2, M2])
-    return {k: np.array(v) for k, v in out.items()}
-
-
 def test_planar_closed_form():
-    nom = solve_collocation(load(MODELS / "planar_two_arm.yaml"))
+    nom = solve_collocation(shipped_spec("planar_two_arm"))
     assert nom.meta.status is Status.SOLVED
     ok = away(nom)
     sel = np.flatnonzero(ok)[::25]
-    ref = planar_closed_form(nom.t[sel])
+    ref = planar(nom.t[sel])
     for c_i, name in enumerate(("x", "z", "ry")):
-        assert np.abs(nom[f"Y.arm1.{name}"][sel] - ref["p1"][:, c_i]).max() < 1e-7
-        assert np.abs(nom[f"Y.arm2.{name}"][sel] - ref["p2"][:, c_i]).max() < 1e-7
-        assert np.abs(nom[f"F.arm1.{name}"][sel] - ref["F1"][:, c_i]).max() < 1e-4
-        assert np.abs(nom[f"F.arm2.{name}"][sel] - ref["F2"][:, c_i]).max() < 1e-4
+        for arm in ("arm1", "arm2"):
+            pose, force = ref[arm]
+            assert np.abs(nom[f"Y.{arm}.{name}"][sel] - pose[:, c_i]).max() < 1e-7
+            assert np.abs(nom[f"F.{arm}.{name}"][sel] - force[:, c_i]).max() < 1e-4
 
 
 def test_leader_conditions_against_scipy():
     """Leader held, follower force ramps: the massive object is a second-order state."""
-    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
-    data.update(conditions="leader", dt=0.002, name="book_leader")
-    data["phases"] = [{"name": "gripping", "kind": "gripping", "t_end": 1.0, "trajectory": {"z": 0.15},
-                       "forces": {"arm2": {"z": {"kind": "smoothstep", "start": -20.0, "end": -100.0}}}}]
-    spec = parse(data, MODELS)
+    spec = parse(book_leader_data(), MODELS)
     nom = solve_collocation(spec, intervals=250)
 
     def F2(t):
@@ -244,7 +178,7 @@ def test_leader_conditions_against_scipy():
 
 def _soft_spec():
     """Line, damped, object held, follower force A sin(ωt): two first-order ODEs with closed forms."""
-    data = yaml.safe_load((MODELS / "book_linear_damped.yaml").read_text())
+    data = spec_data("book_linear_damped")
     for c in data["elastic"]["connections"]:
         c.update(stiffness=100.0, damping=100.0)
     data.update(name="soft", dt=0.01)
@@ -296,7 +230,7 @@ def _object_frame(nom, contact):
 
 @pytest.fixture(scope="module")
 def planar_runs():
-    spec = load(MODELS / "planar_two_arm.yaml")
+    spec = shipped_spec("planar_two_arm")
     feas = run(spec, intervals=300)
     opt = {s: run(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, solver=s,
                   optimality_tol=1e-9) for s in ("ipopt", "fatrop")}
@@ -334,7 +268,7 @@ def test_ipopt_and_fatrop_agree_on_optimal_planar(planar_runs):
 
 
 def test_solvers_agree_on_book_feasibility():
-    spec = load(MODELS / "book_linear.yaml")
+    spec = shipped_spec("book_linear")
     noms = {s: solve_collocation(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
     ref = noms["ipopt"]
     for s, nom in noms.items():
@@ -344,7 +278,7 @@ def test_solvers_agree_on_book_feasibility():
 
 
 def test_planar_feasibility_fatrop_and_newton_agree_with_ipopt():
-    spec = load(MODELS / "planar_two_arm.yaml")
+    spec = shipped_spec("planar_two_arm")
     noms = {s: solve_collocation(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
     for s in ("fatrop", "newton"):
         for c in noms["ipopt"].names("Y.") + noms["ipopt"].names("F."):
@@ -365,7 +299,7 @@ def test_status_mapping_keeps_outcomes_apart():
 
 
 def test_iteration_limit_raises_with_named_constraints():
-    spec = load(MODELS / "planar_two_arm.yaml")
+    spec = shipped_spec("planar_two_arm")
     with pytest.raises(SolveError, match=r"iteration_limit.*(object_mc|contact_arm2)\[phase=") as err:
         solve_collocation(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
     assert err.value.status is Status.ITERATION_LIMIT
@@ -373,7 +307,7 @@ def test_iteration_limit_raises_with_named_constraints():
 
 
 def _book_variant(phases, **changes):
-    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
+    data = spec_data("book_linear")
     data.update(dt=0.01, phases=phases, **changes)
     return data
 
