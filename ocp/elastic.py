@@ -27,7 +27,8 @@ import casadi as ca
 import numpy as np
 
 from .linear import connection_matrices, stiffness_damping, unloaded_poses
-from .rotations import left_jacobian, matrix_to_rotvec, planar_matrix, rotvec_to_matrix, skew
+from .rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix, skew
+from .space import Space
 from .spec import POSITION_DIM, Spec, as_array
 
 
@@ -37,10 +38,6 @@ class _Node:
 
     p: ca.SX
     rot: ca.SX
-
-
-def _rotation_matrix(space: str, rot):
-    return planar_matrix(rot) if space == "planar" else rot
 
 
 @dataclass(frozen=True)
@@ -57,8 +54,9 @@ class ElasticModel:
     functions: dict = field(default_factory=dict, repr=False)
 
     @property
-    def space(self) -> str:
-        return self.spec.space
+    def space(self) -> Space:
+        """The :class:`~ocp.space.Space` of the nodes' coordinates."""
+        return Space.of(self.spec.space)
 
     @property
     def size(self) -> int:
@@ -78,8 +76,7 @@ class ElasticModel:
     def object_rotation(self) -> ca.Function:
         """``object_rotation(Y0) -> R0`` (world rotation of the object, n_pos × n_pos)."""
         Y0 = ca.SX.sym("Y0", self.n)
-        node = _split(self.space, Y0)
-        R = ca.SX.eye(1) if self.space == "line" else _rotation_matrix(self.space, node.rot)
+        R = self.space.rotation(Y0)
         return ca.Function("object_rotation", [Y0], [R], ["Y0"], ["R0"])
 
 
@@ -169,7 +166,7 @@ def build(spec: Spec) -> ElasticModel:
     Yu = np.concatenate([unloaded[nm] for nm in names])
     K, D = stiffness_damping(spec, unloaded)
     G = np.zeros(n * len(names))
-    zdim = POSITION_DIM[space] - 1  # index of z in a node's coordinates
+    zdim = Space.of(space).vertical  # index of z in a node's coordinates
     for j, nm in enumerate(names):
         mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
         G[n * j + zdim] = -mass * spec.gravity
@@ -208,10 +205,7 @@ def build(spec: Spec) -> ElasticModel:
     for j, nm in enumerate(names):
         sl = slice(n * j, n * j + n)
         node = _split(space, Y[sl])
-        if space == "spatial":
-            tw.append(ca.vertcat(dY[sl][:3], left_jacobian(Y[sl][3:]) @ dY[sl][3:]))
-        else:
-            tw.append(dY[sl])
+        tw.append(Space.of(space).twist(Y[sl], dY[sl]))
         W, Ib = _mass_matrix(spec, nm, None if space != "spatial" else node.rot)
         f = ca.mtimes(W, dnu[sl])
         if space == "spatial" and Ib is not None and np.any(Ib):
@@ -239,12 +233,3 @@ def build(spec: Spec) -> ElasticModel:
         "twist_dot": ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"]),
     }
     return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=G, functions=fns)
-
-
-def rotate_wrench(space: str, R, w):
-    """World wrench of a force/moment ``w`` given in a frame with rotation ``R`` (symbolic)."""
-    if space == "line":
-        return w
-    if space == "planar":
-        return ca.vertcat(R @ w[0:2], w[2])
-    return ca.vertcat(R @ w[0:3], R @ w[3:6])

@@ -19,36 +19,12 @@ from typing import Literal, Sequence
 import casadi as ca
 import numpy as np
 
-from .elastic import ElasticModel, rotate_wrench
+from .elastic import ElasticModel
 from .errors import ModelError
 from .profiles import Signal
-from .rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix
-from .trajectory import FollowerForce, force_signals, pose_signals
+from .trajectory import force_signals, pose_signals
 
 Source = Literal["prescribed", "coordinated", "free"]
-
-
-def transport(space: str, Y, P_from, P_to):
-    """Rigid transfer (237) of one node pose ``Y`` by the motion taking ``P_from`` to ``P_to``.
-
-    The pole is the prescribed node: positions (m) rotate about it, orientations (rad) compose
-    (spatial) or add (planar).  Symbolic (SX/MX/DM).
-    """
-    if space == "line":
-        return Y + P_to - P_from
-    if space == "planar":
-        return ca.vertcat(P_to[0:2] + planar_matrix(P_to[2] - P_from[2]) @ (Y[0:2] - P_from[0:2]), Y[2] + P_to[2] - P_from[2])
-    Rr = rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
-    return ca.vertcat(P_to[0:3] + Rr @ (Y[0:3] - P_from[0:3]), matrix_to_rotvec(Rr @ rotvec_to_matrix(Y[3:6])))
-
-
-def reference_rotation(space: str, P_from, P_to):
-    """Rotation of the rigid motion taking pose ``P_from`` to ``P_to`` (n_pos × n_pos)."""
-    if space == "planar":
-        return planar_matrix(P_to[2] - P_from[2])
-    if space == "spatial":
-        return rotvec_to_matrix(P_to[3:6]) @ rotvec_to_matrix(P_from[3:6]).T
-    return ca.DM(1)
 
 
 @dataclass(frozen=True)
@@ -227,13 +203,13 @@ class Task:
                 parts.append(ca.SX.zeros(self.n))
                 continue
             w = f[nm].signal.symbolic(t, 0)
-            parts.append(rotate_wrench(self.space, R0, w) if f[nm].frame == "object" else w)
+            parts.append(self.space.rotate_wrench(R0, w) if f[nm].frame == "object" else w)
         return ca.vertcat(*parts)
 
     def prescribed_forces_on(self, i: int, t: np.ndarray, R0: np.ndarray) -> np.ndarray:
         """Numeric stacked world wrenches (len(t), n·followers); ``R0`` (pos, pos·len(t)) per sample."""
         f = self.phases[i].forces or {}
-        pos = self.n if self.space == "line" else (2 if self.space == "planar" else 3)
+        pos = self.space.position_dim
         out = []
         for nm in self.spec.followers:
             if nm not in f:
@@ -241,7 +217,7 @@ class Task:
                 continue
             w = f[nm].signal.evaluate(t)
             if f[nm].frame == "object":
-                w = np.array([np.asarray(rotate_wrench(self.space, np.asarray(R0[:, q * pos:(q + 1) * pos]), w[q])).ravel()
+                w = np.array([self.space.rotate_wrench(np.asarray(R0[:, q * pos:(q + 1) * pos]), w[q])
                               for q in range(len(t))])
             out.append(w)
         return np.hstack(out)
@@ -257,17 +233,17 @@ class Task:
         m, n, ph = self.model, self.n, self.phases[i]
         ref = ca.DM(ph.reference)
         P = ph.pose.symbolic(t, 0)
-        Ys = transport(self.space, Y_end, ref, P)
+        Ys = self.space.transport(Y_end, ref, P)
         dYs = ca.jacobian(Ys, t)
         ddYs = ca.jacobian(dYs, t)
-        Rr = reference_rotation(self.space, ref, P)
+        Rr = self.space.relative_rotation(ref, P)
         # only the follower carries mass terms here; the other nodes are placeholders at rest
         place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
                  for nm in m.names]
         Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
         Fi = m.inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
         G = ca.DM(m.G[m.slice(name)])
-        return Fi + rotate_wrench(self.space, Rr, F_end + G) - G
+        return Fi + self.space.rotate_wrench(Rr, F_end + G) - G
 
     # ------------------------------------------------------------------ Newton's law
     def balance(self, Y, dY, ddY, Fs, P, Ps, dP):

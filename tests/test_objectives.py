@@ -75,7 +75,7 @@ def test_internal_force_is_the_object_frame_change_of_the_squeeze(planar):
     R0 = rot(th)  # the object's world rotation at θ (as in the closed form's f2 = R0 w2)
     w = w_grip + delta
     Fs = np.r_[R0 @ w[:2], w[2]]
-    term = InternalForce("planar", 3, 1, planar.grip_forces_object_frame)
+    term = InternalForce(planar.model.space, 1, planar.grip_forces_object_frame)
     x = _point(planar, np.random.default_rng(3), Fs=ca.DM(Fs), R0=ca.DM(R0))
     assert _num(term.value(x)) == pytest.approx(np.sum(delta**2), rel=1e-12)
 

@@ -25,9 +25,8 @@ import time
 import casadi as ca
 import numpy as np
 
-from ..elastic import ElasticModel, build, rotate_wrench
+from ..elastic import ElasticModel, build
 from ..errors import SolveError
-from ..rotations import np_matrix_to_rotvec, np_rotvec_to_matrix
 from ..spec import Spec
 from ..task import Task
 from ..trajectory import grid
@@ -56,29 +55,15 @@ def statics_at_start(task: Task, t0: float):
     spec, n, forces = model.spec, model.n, ph.forces
     pres = task.prescribed
     Yp = ph.pose.evaluate([t0])[0]
-    y_pres = _increment(spec.space, model.Yu[model.slice(pres)], Yp)
+    y_pres = model.space.increment(model.Yu[model.slice(pres)], Yp)
     R0 = np.asarray(model.object_rotation(Yp if pres == spec.object.name else model.Yu[model.slice(spec.object.name)]))
     known_F = {spec.object.name: model.G[model.slice(spec.object.name)]}
     for s in spec.followers:
         w = forces[s].signal.evaluate([t0])[0]
         if forces[s].frame == "object":
-            w = np.asarray(rotate_wrench(spec.space, ca.DM(R0), ca.DM(w))).ravel()
+            w = np.asarray(model.space.rotate_wrench(ca.DM(R0), ca.DM(w))).ravel()
         known_F[s] = model.G[model.slice(s)] + w
     return solve_statics(model.K, model.names, n, {pres: y_pres}, known_F)
-
-
-def _increment(space: str, Yu: np.ndarray, Y: np.ndarray) -> np.ndarray:
-    """Twist increment taking pose ``Yu`` to ``Y`` (exact for line/planar)."""
-    if space != "spatial":
-        return Y - Yu
-    R = np_rotvec_to_matrix(Y[3:]) @ np_rotvec_to_matrix(Yu[3:]).T
-    return np.r_[Y[:3] - Yu[:3], np_matrix_to_rotvec(R)]
-
-
-def _apply(space: str, Yu: np.ndarray, y: np.ndarray) -> np.ndarray:
-    if space != "spatial":
-        return Yu + y
-    return np.r_[Yu[:3] + y[:3], np_matrix_to_rotvec(np_rotvec_to_matrix(y[3:]) @ np_rotvec_to_matrix(Yu[3:]))]
 
 
 def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> dict:
@@ -97,7 +82,7 @@ def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> d
     if guess_statics is None:
         guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])
     else:
-        guess = np.concatenate([_apply(model.space, model.Yu[model.slice(nm)], guess_statics.node(nm)[0]) for nm in names])
+        guess = np.concatenate([model.space.moved(model.Yu[model.slice(nm)], guess_statics.node(nm)[0]) for nm in names])
     Y = np.asarray(rf(guess, t0)).ravel()
     res = np.abs(np.asarray(eq(Y, t0))).max() if np.all(np.isfinite(Y)) else np.inf
     if not res <= _TOL * _force_scale(model):

@@ -9,7 +9,6 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..task import transport
 
 
 def guess(dae, t: np.ndarray) -> np.ndarray:
@@ -67,7 +66,7 @@ def _nodes(dae, t: np.ndarray) -> np.ndarray:
     Yp0 = task.phases[0].pose.evaluate([dae.spec.t_start])[0]
     out = np.zeros((L.n_p, len(t)))
     a, b, c = ca.SX.sym("a", n), ca.SX.sym("b", n), ca.SX.sym("c", L.n_u)
-    moved = ca.vertcat(*[transport(dae.spec.space, c[j * n:(j + 1) * n], b, a) for j in range(len(L.unknown))])
+    moved = ca.vertcat(*[dae.model.space.transport(c[j * n:(j + 1) * n], b, a) for j in range(len(L.unknown))])
     tr = ca.Function("transport", [a, b, c], [moved])
     ph_of = _phase_index(dae, t)
     for ph in task.phases:

@@ -13,9 +13,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from ..elastic import rotate_wrench
-from ..rotations import matrix_to_rotvec, rotvec_to_matrix
-from ..task import transport
+from ..space import Space
 
 
 @dataclass(frozen=True)
@@ -38,15 +36,11 @@ class PathPoint:
     tau: Any = None
 
 
-def pose_deviation(space: str, n: int, Y, target):
-    """Stacked pose differences of several nodes (spatial: rotation vector of ``R_targetᵀ R``)."""
-    if space != "spatial":
-        return Y - target
-    parts = []
-    for j in range(Y.shape[0] // n):
-        a, b = Y[j * n:(j + 1) * n], target[j * n:(j + 1) * n]
-        parts += [a[:3] - b[:3], matrix_to_rotvec(rotvec_to_matrix(b[3:]).T @ rotvec_to_matrix(a[3:]))]
-    return ca.vertcat(*parts)
+def pose_deviation(space: Space, Y, target):
+    """Stacked :meth:`~ocp.space.Space.deviation` of several nodes' poses from their targets."""
+    n = space.n
+    return ca.vertcat(*[space.deviation(Y[j * n:(j + 1) * n], target[j * n:(j + 1) * n])
+                        for j in range(Y.shape[0] // n)])
 
 
 class Coordination:
@@ -62,13 +56,13 @@ class Coordination:
         """The unknown nodes' grip poses moved with the prescribed pose ``Yp``."""
         L, n = self.L, self.L.model.n
         Yps = ca.DM(self.Yp_grip)
-        return ca.vertcat(*[transport(L.spec.space, ca.DM(self.Y_grip[j * n:(j + 1) * n]), Yps, Yp)
+        return ca.vertcat(*[L.model.space.transport(ca.DM(self.Y_grip[j * n:(j + 1) * n]), Yps, Yp)
                             for j in range(len(L.unknown))])
 
     def value(self, x: PathPoint):
         L = self.L
         target = self.target(x.Y[L.model.slice(L.prescribed)])
-        return ca.sumsqr(pose_deviation(L.spec.space, L.model.n, x.p[L.sY], target))
+        return ca.sumsqr(pose_deviation(L.model.space, x.p[L.sY], target))
 
 
 class Jerk:
@@ -104,12 +98,12 @@ class InternalForce:
 
     name = "internal_force"
 
-    def __init__(self, space: str, n: int, followers: int, target: np.ndarray):
-        self.space, self.n, self.followers, self.target_w = space, n, followers, np.asarray(target, float)
+    def __init__(self, space: Space, followers: int, target: np.ndarray):
+        self.space, self.followers, self.target_w = space, followers, np.asarray(target, float)
 
     def value(self, x: PathPoint):
-        n = self.n
-        w = ca.vertcat(*[rotate_wrench(self.space, x.R0.T, x.Fs[j * n:(j + 1) * n]) for j in range(self.followers)])
+        n = self.space.n
+        w = ca.vertcat(*[self.space.wrench_in_frame(x.R0, x.Fs[j * n:(j + 1) * n]) for j in range(self.followers)])
         return ca.sumsqr(w - ca.DM(self.target_w))
 
 
@@ -157,7 +151,7 @@ def objective_for(dae) -> Objective:
     if w.force_rate and L.n_f:
         obj.add("force_rate", ForceRate(L), w.force_rate)
     if w.internal_force:
-        obj.add("internal_force", InternalForce(L.spec.space, L.model.n, len(L.spec.followers),
+        obj.add("internal_force", InternalForce(L.model.space, len(L.spec.followers),
                                                 dae.grip_forces_object_frame), w.internal_force)
     if w.effort:
         obj.add("effort", Effort(), w.effort)

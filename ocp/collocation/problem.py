@@ -20,7 +20,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..elastic import ElasticModel, rotate_wrench
+from ..elastic import ElasticModel
 from ..errors import ModelError, SpecError
 from ..spec import Spec
 from ..task import Task
@@ -193,7 +193,7 @@ class ElasticDAE:
         Yall[L.y_index] = Ys
         Yall[self.model.slice(L.prescribed)] = Yp
         R0 = self.model.object_rotation(Yall[self.model.slice(spec.object.name)])
-        return np.concatenate([np.asarray(rotate_wrench(spec.space, ca.DM(R0).T, ca.DM(Fw[j * n:(j + 1) * n]))).ravel()
+        return np.concatenate([np.asarray(self.model.space.wrench_in_frame(ca.DM(R0), ca.DM(Fw[j * n:(j + 1) * n]))).ravel()
                                for j in range(len(spec.followers))])
 
     @cached_property
@@ -253,7 +253,7 @@ class ElasticDAE:
             j = ([spec.leader, *spec.followers]).index(b.contact)
             wf = Fall[j * n:(j + 1) * n]
             if b.frame == "object":
-                wf = rotate_wrench(spec.space, R0.T, wf)
+                wf = self.model.space.wrench_in_frame(R0, wf)
             ineq.append(wf[spec.coords.index(b.coord)])
             lab.append(("force_bound", f"contact={b.contact}, coord={b.coord}, frame={b.frame}"))
             lo.append(-np.inf if b.lower is None else b.lower)
