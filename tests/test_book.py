@@ -1,23 +1,23 @@
 """The book method against the closed forms and independent integrations of DESIGN.md 4 and 4b."""
 import numpy as np
 import pytest
-import yaml
 from scipy.integrate import solve_ivp
 
 from closed_forms import (
     CP, CK, DK, DP, G, M, MODELS, S1, S3, away_from_boundaries, book_follower_force, book_object,
     book_undamped, planar,
 )
+from conftest import shipped_spec, spec_data
 from ocp import book
 from ocp.columns import equilibrium_residual
 from ocp.elastic import build
+from ocp.spec import parse
 from ocp.task import Task
-from ocp.spec import load, parse
 
 
 @pytest.fixture(scope="module")
 def undamped():
-    return book.solve_book(load(MODELS / "book_linear.yaml"))
+    return book.solve_book(shipped_spec("book_linear"))
 
 
 def test_book_undamped_closed_form(undamped):
@@ -77,7 +77,7 @@ def _damped_reference(t_eval):
 
 
 def test_book_damped_matches_independent_ode_solve():
-    nom = book.solve_book(load(MODELS / "book_linear_damped.yaml"))
+    nom = book.solve_book(shipped_spec("book_linear_damped"))
     ref = _damped_reference(nom.t)
     assert np.abs(nom["Y.arm1.z"] - ref[0]).max() < 1e-8
     assert np.abs(nom["Y.arm2.z"] - ref[1]).max() < 1e-8
@@ -95,7 +95,7 @@ def test_object_and_leader_conditions_agree(tmp_path, undamped):
     """
     nom = undamped
     np.savetxt(tmp_path / "leader.csv", np.c_[nom.t, nom["Y.arm1.z"]], delimiter=",", header="t,z", comments="")
-    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
+    data = spec_data("book_linear")
     data["conditions"] = "leader"
     for ph in data["phases"]:
         ph["trajectory"] = {"z": {"kind": "table", "file": "leader.csv", "column": "z"}}
@@ -110,7 +110,7 @@ def test_object_and_leader_conditions_agree(tmp_path, undamped):
 
 def test_massive_connections_match_independent_ode_solve():
     """Lumped connection masses (0.5 kg each), damping on: the follower is second order."""
-    data = yaml.safe_load((MODELS / "book_linear_damped.yaml").read_text())
+    data = spec_data("book_linear_damped")
     mc = 0.5
     for c in data["contacts"]:
         c["mass"] = mc
@@ -145,7 +145,7 @@ def test_massive_connections_match_independent_ode_solve():
 
 
 def test_planar_closed_form():
-    nom = book.solve_book(load(MODELS / "planar_two_arm.yaml"))
+    nom = book.solve_book(shipped_spec("planar_two_arm"))
     ref = planar(nom.t)
     mask = away_from_boundaries(nom.t, [1.0], 1e-9)
     for arm in ("arm1", "arm2"):
@@ -157,7 +157,7 @@ def test_planar_closed_form():
 
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_equilibrium_residual_planar_spatial(name):
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     nom = book.solve_book(spec)
     res = equilibrium_residual(Task(build(spec)), nom)
     assert res["equilibrium_max"] < 1e-8 * res["force_scale"]
@@ -167,7 +167,7 @@ def test_equilibrium_residual_planar_spatial(name):
 
 def test_spatial_coordinated_forces_carry_gripping_forces():
     """Stage 1 rotates the end-of-gripping follower forces with the object (238)."""
-    spec = load(MODELS / "spatial_three_arm.yaml")
+    spec = shipped_spec("spatial_three_arm")
     nom = book.solve_book(spec)
     from ocp.rotations import np_rotvec_to_matrix
 
@@ -186,7 +186,7 @@ def test_start_is_the_books_statics_222(name):
     book method's starting state equals the partitioned statics (222) of Steps 1–3."""
     from ocp.book.solver import statics_at_start
 
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     model = build(spec)
     lin = statics_at_start(Task(model), 0.0)
     nom = book.solve_book(spec, model)

@@ -1,13 +1,13 @@
 """The CasADi elastic model: stiffness, null space, finite differences, frame invariance."""
 import numpy as np
 import pytest
-import yaml
 
 from closed_forms import CK, CP, MODELS
+from conftest import shipped_spec, spec_data
 from ocp.elastic import build
 from ocp.linear import rigid_basis, stiffness_damping, unloaded_poses
 from ocp.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
-from ocp.spec import load, parse
+from ocp.spec import parse
 
 SPECS = ["book_linear", "planar_two_arm", "spatial_three_arm"]
 
@@ -45,7 +45,7 @@ def _stiffness_fd(model, Y, h=1e-6):
 
 @pytest.mark.parametrize("name", SPECS)
 def test_model_stiffness_equals_hand_assembly_and_has_rigid_null_space(name):
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     model = build(spec)
     K_fd = _stiffness_fd(model, model.Yu)
     K_lin, _ = stiffness_damping(spec)
@@ -57,7 +57,7 @@ def test_model_stiffness_equals_hand_assembly_and_has_rigid_null_space(name):
 
 
 def test_book_stiffness_matrix():
-    spec = load(MODELS / "book_linear.yaml")
+    spec = shipped_spec("book_linear")
     K, _ = stiffness_damping(spec)
     order = [spec.node_names.index(nm) for nm in ("arm1", "object", "arm2")]
     K = K[np.ix_(order, order)]
@@ -67,7 +67,7 @@ def test_book_stiffness_matrix():
 
 @pytest.mark.parametrize("name", SPECS)
 def test_small_displacements_give_K_y(name):
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     model = build(spec)
     rng = np.random.default_rng(1)
     y = rng.standard_normal(model.size)
@@ -124,7 +124,7 @@ def _rotate_forces(space, F, n, angle):
     ],
 )
 def test_frame_invariance_of_a_loaded_state(name, angle, shift):
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     model = build(spec)
     Y = _loaded_state(model)
     F = _fe(model, Y)
@@ -139,10 +139,10 @@ def test_frame_invariance_of_a_loaded_state(name, angle, shift):
 
 def _matrix_spec(name):
     """The same system with K given as a matrix (the connection model's linearization)."""
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     K, D = stiffness_damping(spec)
     poses = unloaded_poses(spec)
-    data = yaml.safe_load((MODELS / f"{name}.yaml").read_text())
+    data = spec_data(name)
     data["elastic"] = {"kind": "matrix", "order": list(spec.node_names), "K": K.tolist(), "D": D.tolist()}
     for c in data["contacts"]:
         c["pose"] = poses[c["name"]].tolist()
@@ -169,7 +169,7 @@ def test_matrix_K_co_rotates_with_the_reference(name, angle):
 
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_rigid_motion_dissipates_nothing(name):
-    spec = load(MODELS / f"{name}.yaml")
+    spec = shipped_spec(name)
     model = build(spec)
     Y = _loaded_state(model, seed=5)
     n = spec.n
@@ -190,7 +190,7 @@ def test_rigid_motion_dissipates_nothing(name):
 
 
 def test_spatial_moment_is_the_rotation_derivative_of_the_energy():
-    spec = load(MODELS / "spatial_three_arm.yaml")
+    spec = shipped_spec("spatial_three_arm")
     model = build(spec)
     Y = _loaded_state(model, seed=11, size=5e-2)
     F = _fe(model, Y)

@@ -17,6 +17,7 @@ import pinocchio as pin
 import pytest
 import yaml
 
+from conftest import spec_data
 from ocp import solve as pipeline
 from ocp.collocation import solve_collocation
 from ocp.errors import ModelError, SolveError
@@ -28,7 +29,7 @@ G, M_ARM = 9.81, 12.5
 
 
 def book_data(dt: float, effort=None) -> dict:
-    data = yaml.safe_load((MODELS / "book_linear.yaml").read_text())
+    data = spec_data("book_linear")
     data["dt"] = dt
     if effort is not None:
         data["contacts"][0]["arm"]["limits"] = {"effort": [effort]}
@@ -38,12 +39,12 @@ def book_data(dt: float, effort=None) -> dict:
 # The planar example (DESIGN 4b) held by its two planar 3R arms (models/planar_two_arm.yaml):
 # arm1's base at the origin, arm2's at x = 1 m turned half a turn about z (its tool offset too,
 # so its node frame is again a rotation about +y).
-PLANAR = yaml.safe_load((MODELS / "planar_two_arm.yaml").read_text())
+PLANAR = spec_data("planar_two_arm")
 PLANAR_ARMS = {c["name"]: c["arm"] for c in PLANAR["contacts"]}
 
 
 def planar_data(dt: float, effort2=None) -> dict:
-    data = yaml.safe_load((MODELS / "planar_two_arm.yaml").read_text())
+    data = spec_data("planar_two_arm")
     data["dt"] = dt
     if effort2 is not None:
         data["contacts"][1]["arm"]["limits"] = {"effort": effort2}
@@ -194,7 +195,7 @@ def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
 
 def test_coordinated_forces_in_feasibility_mode_agree_with_book():
     """Stage-1 follower forces as functions of the NLP's end-of-gripping state (spatial example)."""
-    spec = parse(yaml.safe_load((MODELS / "spatial_three_arm.yaml").read_text()), MODELS)
+    spec = parse(spec_data("spatial_three_arm"), MODELS)
     book = pipeline.solve(spec, method="book", joints=False)
     nom = solve_collocation(spec, intervals=150)
     assert nom.meta.status is Status.SOLVED

@@ -2,16 +2,15 @@
 import numpy as np
 import pytest
 
-from closed_forms import MODELS
+from conftest import shipped_spec
 from ocp.book.statics import solve_statics
 from ocp.errors import ModelError
 from ocp.linear import block, stiffness_damping
-from ocp.spec import load
 
 
 @pytest.fixture(scope="module", params=["book_linear", "planar_two_arm", "spatial_three_arm"])
 def system(request):
-    spec = load(MODELS / f"{request.param}.yaml")
+    spec = shipped_spec(request.param)
     K, _ = stiffness_damping(spec)
     v, s, o = spec.leader, list(spec.followers), spec.object.name
     parts = {
