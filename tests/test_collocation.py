@@ -111,7 +111,7 @@ def test_book_undamped_closed_form(intervals):
 
 
 @pytest.mark.parametrize("overrides", [pytest.param({}, marks=pytest.mark.slow, id="radau-N=8000"),
-                                       pytest.param({"intervals": 800}, id="radau-N=800"),
+                                       pytest.param({"intervals": 1600}, id="radau-N=1600"),
                                        pytest.param({"scheme": "legendre", "intervals": 2000}, id="legendre")])
 def test_book_damped_against_scipy_radau(overrides):
     """The damped book problem at the book's own step, N = 8000 over 4 s, default settings (where
