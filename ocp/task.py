@@ -75,16 +75,12 @@ class Task:
         poses, forces = pose_signals(spec), force_signals(spec)
         free = [False] * len(spec.phases) if free is None else list(free)
         ref = poses[0].evaluate([spec.t_start])[0]
-        phases, gripped = [], False
+        phases = []
         for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
             if ph.kind == "gripping":
                 ref = poses[i].evaluate([t1])[0]
-                gripped = True
-            f = forces[i]
+            f = forces[i]  # 'coordinated' only after a gripping phase (checked at load)
             source = "free" if free[i] else ("coordinated" if f == "coordinated" else "prescribed")
-            if source == "coordinated" and not gripped:
-                raise ModelError(f"phase {ph.name!r} has coordinated forces but no gripping phase precedes it "
-                                 "(Stage 1 carries the end-of-gripping state)")
             phases.append(TaskPhase(i, ph.name, ph.kind, t0, t1, poses[i], None if f == "coordinated" else f,
                                     source, ref.copy(), ph.kind == "motion"))
         self.phases: tuple[TaskPhase, ...] = tuple(phases)
