@@ -8,19 +8,15 @@ from __future__ import annotations
 import numpy as np
 
 from .elastic import ElasticModel
+from .space import UNITS
 from .task import Task
-
-_UNITS = {
-    "Y": ("m", "rad"), "dY": ("m/s", "rad/s"), "ddY": ("m/s^2", "rad/s^2"), "F": ("N", "N*m"),
-}
-
 
 def node_columns(model: ElasticModel, Y, nu, dnu, Fc) -> tuple[dict, dict]:
     """Columns ``Y.<node>.<coord>``, ``dY`` (twists), ``ddY`` (twist rates), ``F.<contact>.<coord>``.
 
     Nodes are written in spec order (contacts as listed, then the object).
     """
-    spec, n = model.spec, model.n
+    spec, rotational = model.spec, model.space.rotational
     cols, units = {}, {}
     order = [*spec.contact_names, spec.object.name]
     for kind, arr in (("Y", Y), ("dY", nu), ("ddY", dnu)):
@@ -29,13 +25,13 @@ def node_columns(model: ElasticModel, Y, nu, dnu, Fc) -> tuple[dict, dict]:
             for k, c in enumerate(spec.coords):
                 key = f"{kind}.{nm}.{c}"
                 cols[key] = np.ascontiguousarray(arr[:, sl.start + k])
-                units[key] = _UNITS[kind][c.startswith("r")]
+                units[key] = UNITS[kind][rotational[k]]
     for nm in spec.contact_names:
         sl = model.slice(nm)
         for k, c in enumerate(spec.coords):
             key = f"F.{nm}.{c}"
             cols[key] = np.ascontiguousarray(Fc[:, sl.start + k])
-            units[key] = _UNITS["F"][c.startswith("r")]
+            units[key] = UNITS["F"][rotational[k]]
     return cols, units
 
 

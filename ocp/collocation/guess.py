@@ -39,9 +39,7 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
 
 
 def _phase_index(dae, t: np.ndarray) -> np.ndarray:
-    # a boundary belongs to the phase that ends there (no tolerance: guesses at exact mesh times)
-    bounds = [ph.t1 for ph in dae.task.phases]
-    return np.minimum(np.searchsorted(bounds, t, side="left"), len(bounds) - 1)
+    return dae.task.phase_of(t)
 
 
 def _stacked(dae, t: np.ndarray, p: np.ndarray, ph_of: np.ndarray) -> np.ndarray:
