@@ -15,10 +15,11 @@ ROOT = Path(__file__).resolve().parents[1] / "ocp"
 
 # (layer name, module names relative to ``ocp``; a trailing ".*" takes a whole package)
 LAYERS = [
-    ("base", ["errors", "rotations", "space", "_pinbridge"]),
-    ("arms and signals", ["profiles", "bridge", "arms", "arms.*", "kinematics", "torques"]),
-    ("spec", ["spec", "spec.*", "checks", "collocation.options"]),
+    ("base", ["errors", "rotations", "space", "_pinbridge", "names", "files"]),
+    ("arms and profiles", ["profiles", "bridge", "arms", "arms.*"]),
+    ("spec models", ["spec_model", "yamlio", "solver_options", "collocation.options"]),
     ("signals of a spec", ["trajectory", "linear"]),
+    ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget"]),
     ("model", ["elastic"]),
     ("task", ["task", "task.*"]),
     ("results", ["nominal", "columns"]),
@@ -29,8 +30,10 @@ LAYERS = [
 ]
 # the two methods share the task and import nothing of each other
 SIBLINGS = [("book", "collocation")]
-# issue 8 item 3 moves these into one bottom layer (spec.py imports nothing above it)
-SPEC_LAYER_FIX = {"spec", "checks"}
+# issue 8 item 3 moves the spec models out of spec.py (the loader, which runs the checks), so
+# that the checks, the signals and the linear K read the models and not the loader: until then
+# these edges close the circles spec -> checks -> (linear, trajectory ->) spec
+SPEC_LAYER_FIX = {("checks", "spec"), ("linear", "spec"), ("trajectory", "spec")}
 
 
 def _modules() -> dict[str, Path]:
@@ -136,7 +139,7 @@ def test_every_module_has_a_layer():
 
 
 def _without_spec_layer_fix(graph):
-    return {m: (set() if m in SPEC_LAYER_FIX else deps) for m, deps in graph.items()}
+    return {m: {d for d in deps if (m, d) not in SPEC_LAYER_FIX} for m, deps in graph.items()}
 
 
 def test_no_import_circle():
@@ -144,7 +147,7 @@ def test_no_import_circle():
     assert not cycles, f"import circles: {cycles}"
 
 
-@pytest.mark.xfail(reason="issue 8 item 3: spec.py imports checks, which imports trajectory/linear/arms; fixed in the spec layer work",
+@pytest.mark.xfail(reason="issue 8 item 3: spec.py runs checks, which import spec.py (and linear/trajectory, which import it)",
                    strict=False)
 def test_no_import_circle_through_the_spec_layer():
     cycles = _cycles(GRAPH)
@@ -167,10 +170,10 @@ def test_no_import_from_a_lower_layer_to_a_higher_one():
     assert not bad, "upward imports: " + "; ".join(bad)
 
 
-@pytest.mark.xfail(reason="issue 8 item 3: spec.py/checks.py import modules above the spec layer; fixed in the spec layer work",
+@pytest.mark.xfail(reason="issue 8 item 3: linear.py and trajectory.py import the spec loader, not the spec models",
                    strict=False)
-def test_no_upward_import_from_the_spec_layer():
-    bad = _upward({m: GRAPH[m] for m in SPEC_LAYER_FIX if m in GRAPH})
+def test_no_upward_import_into_the_spec_loader():
+    bad = _upward({m: GRAPH[m] & {d for mm, d in SPEC_LAYER_FIX if mm == m} for m in GRAPH})
     assert not bad, "upward imports: " + "; ".join(bad)
 
 
