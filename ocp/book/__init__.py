@@ -8,7 +8,6 @@ from ..elastic import build
 from ..nominal import Meta, Nominal, Phase, Status
 from ..spec import Spec
 from ..trajectory import pose_signals
-
 from .solver import solve_arrays
 
 
