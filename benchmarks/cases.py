@@ -63,15 +63,15 @@ def _accuracy(nom, c, N=None) -> dict:
 
 
 def book(c, spec):
-    from ocp.book import solve
+    from ocp.book import solve_book
 
     tic = time.perf_counter()
-    nom = solve(spec)
+    nom = solve_book(spec)
     return {"total": time.perf_counter() - tic, **_accuracy(nom, c), "status": nom.meta.status.value}
 
 
 def collocation(c, spec, N=None):
-    from ocp.collocation import solve
+    from ocp.collocation import solve_collocation
     from ocp.errors import SolveError
 
     N = N or c["N"]
@@ -80,7 +80,7 @@ def collocation(c, spec, N=None):
         kw.update(mode="optimal", objective=OBJECTIVE)
     tic = time.perf_counter()
     try:
-        nom = solve(spec, **kw)
+        nom = solve_collocation(spec, **kw)
         status, extra = nom.meta.status.value, {}
     except SolveError as err:
         nom, status, extra = err.partial, err.status.value, {"message": str(err)[:300]}
@@ -92,9 +92,9 @@ def collocation(c, spec, N=None):
         out.update(_accuracy(nom, c, N))
         out["nlp_violation"] = nom.meta.residuals.get("nlp.max_violation")
         if c.get("compare_book"):
-            from ocp.book import solve as book_solve
+            from ocp.book import solve_book
 
-            ref = book_solve(spec)
+            ref = solve_book(spec)
             out["diff_book"] = float(max(np.max(np.abs(ref[k] - nom[k])) for k in ref.names() if k.startswith("Y.")))
         if c.get("keep"):
             out["sample"] = {k: nom[k][:: max(1, nom.t.size // 400)].tolist() for k in c["keep"]}

@@ -1,6 +1,6 @@
-"""Independent high-accuracy reference of the book example (DESIGN.md section 4).
+"""Independent high-accuracy reference of the book example (docs/examples.md, 'Book example').
 
-Written from the fixed numbers of DESIGN.md section 4 only (no ``ocp`` import), so it checks both
+Written from the fixed numbers of docs/examples.md, 'Book example' only (no ``ocp`` import), so it checks both
 methods from outside:
 
 - undamped (``book_linear.yaml``): closed forms

@@ -147,14 +147,14 @@ def markdown(data: dict) -> str:
       "(plugin loading, CasADi caches), then the repeats; tables give the **median** of the repeats (column *r*) and "
       "ratios of medians measured in this same run.")
     w("- Time is wall-clock (`time.perf_counter`).  Ours: *build* = elastic model + DAE + transcription (MX graph), "
-      "*set-up* = `nlpsol`/`conic` construction, *solve* = the solver call, *total* = `ocp.collocation.solve` end to "
-      "end (adds the independent residual check and sampling on the output grid).  Book: `ocp.book.solve` end to end.")
+      "*set-up* = `nlpsol`/`conic` construction, *solve* = the solver call, *total* = `ocp.collocation.solve_collocation` end to "
+      "end (adds the independent residual check and sampling on the output grid).  Book: `ocp.book.solve_book` end to end.")
     w("- Memory is the process's **peak RSS** (`ru_maxrss`; tracemalloc would miss CasADi's C++ allocations), and "
       "Δ = peak − RSS after the warm-up (what the case itself adds).  It includes Python, NumPy, SciPy and CasADi "
       "(~100 MB).")
     w("- Accuracy: max |error| of Y.arm1.z and Y.arm2.z (m) and of F.arm1.z (N) against an independent reference "
-      "(`benchmarks/reference.py`): closed forms without damping; with damping the two first-order ODEs of DESIGN.md "
-      "§4 by scipy `solve_ivp` Radau, rtol 1e-12, atol 1e-14, phase by phase (its own error, estimated against rtol "
+      "(`benchmarks/reference.py`): closed forms without damping; with damping the two first-order ODEs of docs/examples.md "
+      "('Book example') by scipy `solve_ivp` Radau, rtol 1e-12, atol 1e-14, phase by phase (its own error, estimated against rtol "
       "1e-13, is ~1e-13 m).  *grid* = on the 0.0005 s output grid; *mesh* = at the mesh points only.\n")
     L += targets(data)
     L += accuracy(data)

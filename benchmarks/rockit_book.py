@@ -1,4 +1,4 @@
-"""The damped book example as a user would write it in rockit (the peer, DESIGN.md section 8).
+"""The damped book example as a user would write it in rockit (the peer, docs/examples.md, 'Solver notes the defaults rest on').
 
 Same OCP as ``ocp.collocation`` builds from ``models/book_linear_damped.yaml`` in feasibility
 mode: two states Y1, Y3 (first-order ODEs from the damped springs), the leader force from the

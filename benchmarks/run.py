@@ -89,7 +89,7 @@ def plan(quick: bool) -> list[dict]:
 
 
 def _has_joint_space() -> bool:
-    from ocp.collocation.options import CollocationSpec
+    from ocp.spec import CollocationSpec
 
     return "joint_space" in CollocationSpec.model_fields
 

@@ -1,6 +1,6 @@
 # The book's example (Zivanovic & Vukobratovic, section 5.4.5, Fig. 26): three nodes on a
 # vertical line.  arm1 (leader, below) -- spring c_p / damper d_p -- object -- spring c_k /
-# damper d_k -- arm2 (follower, above).  Massless connections.  Numbers: DESIGN.md section 4.
+# damper d_k -- arm2 (follower, above).  Massless connections.  Numbers: docs/examples.md, 'Book example'.
 name: book_linear_damped
 description: Book example 5.4.5, object-MC conditions, damping in the nominal
 space: line

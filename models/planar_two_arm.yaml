@@ -1,4 +1,4 @@
-# Planar two-arm example (DESIGN.md section 4b): the object both translates and rotates, so
+# Planar two-arm example (docs/examples.md, 'Planar example'): the object both translates and rotates, so
 # every method can be checked against its closed form.  (x, z, θ) with θ about +y.
 name: planar_two_arm
 description: Planar two-arm transport with rotation, object-MC conditions, massless connections

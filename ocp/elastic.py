@@ -98,7 +98,7 @@ def _perturbed(space: str, node: _Node, eps):
 
 
 def _connection_deltas(spec: Spec, nodes: dict) -> list[tuple[ca.SX, np.ndarray, np.ndarray]]:
-    """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (DESIGN section 2)."""
+    """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (docs/method.md, 'One model for every method')."""
     out, obj = [], nodes[spec.object.name]
     for k, conn in enumerate(spec.elastic.connections):
         C, D = connection_matrices(spec, k)

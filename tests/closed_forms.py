@@ -1,4 +1,4 @@
-"""Closed-form nominals of the shipped examples (DESIGN.md sections 4 and 4b), written out by hand.
+"""Closed-form nominals of the shipped examples (docs/examples.md, 'Book example' and 'Planar example'), written out by hand.
 
 These are the independent references the tests compare every method against.
 """

@@ -28,7 +28,7 @@ def spec(urdf, **kw):
     return ArmSpec(urdf=f"urdf/{urdf}.urdf", frame="contact", **kw)
 
 
-# The planar example's arms (DESIGN 4b): arm1 at the origin, arm2 mirrored at x = 1 m (yaw pi
+# The planar example's arms (docs/examples.md, 'Planar example'): arm1 at the origin, arm2 mirrored at x = 1 m (yaw pi
 # on the base, yaw pi on the tool offset, so its node frame is again a rotation about +y).
 PLANAR = {
     "arm1": spec("planar_3r", q_guess=[-1.9, 2.0, -0.1]),
@@ -129,7 +129,7 @@ def test_prismatic_arm_torque_closed_form():
     np.testing.assert_allclose(ik.ddq[:, 0], ddz, atol=1e-12)
     tau = joint_torques(arm, ik.q, ik.dq, ik.ddq, wrench_from_coords("line", Fz[:, None]))
     np.testing.assert_allclose(tau[:, 0], 12.5 * (ddz + G) + Fz, atol=1e-9, rtol=0)
-    # DESIGN 4: at t = 0 (gripping, object held) F_c1 = 285.25 N and tau1 ~ 407.9 N.
+    # docs/examples.md, 'Book example': at t = 0 (gripping, object held) F_c1 = 285.25 N and tau1 ~ 407.9 N.
     tau0 = joint_torques(arm, [[0.16426]], [[0.0]], [[0.0]], [[0, 0, 285.25, 0, 0, 0]])
     assert tau0[0, 0] == pytest.approx(407.875, abs=1e-9)
 

@@ -1,4 +1,4 @@
-"""The book method against the closed forms and independent integrations of DESIGN.md 4 and 4b."""
+"""The book method against the closed forms and independent integrations of docs/examples.md ('Book example', 'Planar example')."""
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp

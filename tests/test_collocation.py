@@ -105,7 +105,7 @@ def test_book_undamped_closed_form(intervals):
     assert np.abs(nom["F.arm1.z"] - F1)[ok].max() < 1e-4
     assert np.abs(nom["Y.arm1.z"] - (Y2 - s1 + F1 / cp))[ok].max() < 1e-7
     assert np.abs(nom["Y.arm2.z"] - (Y2 + s3 + F2 / ck))[ok].max() < 1e-7
-    assert nom["Y.arm1.z"][0] == pytest.approx(0.16426, abs=1e-5)  # DESIGN's sanity values
+    assert nom["Y.arm1.z"][0] == pytest.approx(0.16426, abs=1e-5)  # the sanity values of docs/examples.md
     assert nom.meta.residuals["collocation.object_mc"] < 1e-8
     assert set(nom.meta.timings) >= {"build", "solver_setup", "solve"}
 

@@ -36,7 +36,7 @@ def book_data(dt: float, effort=None) -> dict:
     return data
 
 
-# The planar example (DESIGN 4b) held by its two planar 3R arms (models/planar_two_arm.yaml):
+# The planar example (docs/examples.md, 'Planar example') held by its two planar 3R arms (models/planar_two_arm.yaml):
 # arm1's base at the origin, arm2's at x = 1 m turned half a turn about z (its tool offset too,
 # so its node frame is again a rotation about +y).
 PLANAR = spec_data("planar_two_arm")
@@ -79,7 +79,7 @@ def test_book_joint_space_is_closed_form_and_book_method():
             np.testing.assert_allclose(tau, M_ARM * (ddq + G) + F, atol=1e-6, rtol=0)
         if N == 800:
             book = pipeline.solve(spec, method="book")
-            # DESIGN 4 sanity values at t = 0
+            # docs/examples.md, 'Book example' sanity values at t = 0
             assert nom["tau.arm1.slide"][0] == pytest.approx(407.9, abs=0.05)
             assert nom["tau.arm2.slide"][0] == pytest.approx(82.6, abs=0.05)
         m = away(nom)
@@ -172,7 +172,7 @@ def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
 # ------------------------------------------------------------------------ infeasible limits
 
 def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
-    """arm1 needs about 408 N (DESIGN 4); an effort limit of 100 N cannot hold."""
+    """arm1 needs about 408 N (docs/examples.md, 'Book example'); an effort limit of 100 N cannot hold."""
     spec = parse(book_data(0.04, effort=100.0), MODELS)
     with pytest.raises(SolveError) as err:
         solve_collocation(spec, joint_space=True, intervals=100)

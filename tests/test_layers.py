@@ -15,27 +15,21 @@ ROOT = Path(__file__).resolve().parents[1] / "ocp"
 
 # (layer name, module names relative to ``ocp``; a trailing ".*" takes a whole package)
 LAYERS = [
-    ("base", ["errors", "rotations", "space", "_pinbridge", "names", "files"]),
-    ("arms and profiles", ["profiles", "bridge", "arms", "arms.*"]),
-    ("spec models", ["spec_model", "yamlio", "solver_options", "collocation.options"]),
+    ("base", ["errors", "rotations", "space", "space.*", "_pinbridge", "names", "files"]),
+    ("arms and profiles", ["profiles", "bridge", "arms", "arms.*", "ik_qp"]),
+    ("spec models", ["spec_model", "yamlio", "solver_options"]),
     ("signals of a spec", ["trajectory", "linear"]),
     ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget"]),
     ("model", ["elastic"]),
     ("task", ["task", "task.*"]),
-    ("results", ["nominal", "columns"]),
+    ("results", ["signals", "runfolder", "nominal", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve"]),
-    ("outputs", ["compare", "plots", "simulate"]),
+    ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*"]),
     ("cli", ["cli", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other
 SIBLINGS = [("book", "collocation")]
-# issue 8 item 3 moves the spec models out of spec.py (the loader, which runs the checks), so
-# that the checks, the signals and the linear K read the models and not the loader: until then
-# these edges close the circles spec -> checks -> (linear, trajectory ->) spec
-SPEC_LAYER_FIX = {("checks", "spec"), ("linear", "spec"), ("trajectory", "spec")}
-
-
 def _modules() -> dict[str, Path]:
     out = {}
     for f in ROOT.rglob("*.py"):
@@ -138,18 +132,7 @@ def test_every_module_has_a_layer():
     assert not missing, f"modules without a layer in tests/test_layers.py LAYERS: {missing}"
 
 
-def _without_spec_layer_fix(graph):
-    return {m: {d for d in deps if (m, d) not in SPEC_LAYER_FIX} for m, deps in graph.items()}
-
-
 def test_no_import_circle():
-    cycles = _cycles(_without_spec_layer_fix(GRAPH))
-    assert not cycles, f"import circles: {cycles}"
-
-
-@pytest.mark.xfail(reason="issue 8 item 3: spec.py runs checks, which import spec.py (and linear/trajectory, which import it)",
-                   strict=False)
-def test_no_import_circle_through_the_spec_layer():
     cycles = _cycles(GRAPH)
     assert not cycles, f"import circles: {cycles}"
 
@@ -166,14 +149,7 @@ def _upward(graph):
 
 
 def test_no_import_from_a_lower_layer_to_a_higher_one():
-    bad = _upward(_without_spec_layer_fix(GRAPH))
-    assert not bad, "upward imports: " + "; ".join(bad)
-
-
-@pytest.mark.xfail(reason="issue 8 item 3: linear.py and trajectory.py import the spec loader, not the spec models",
-                   strict=False)
-def test_no_upward_import_into_the_spec_loader():
-    bad = _upward({m: GRAPH[m] & {d for mm, d in SPEC_LAYER_FIX if mm == m} for m in GRAPH})
+    bad = _upward(GRAPH)
     assert not bad, "upward imports: " + "; ".join(bad)
 
 

@@ -1,4 +1,4 @@
-"""Tests of ocp.nominal on the book example's closed form (DESIGN.md section 4, no damping).
+"""Tests of ocp.nominal on the book example's closed form (docs/examples.md, 'Book example', no damping).
 
 ``book_nominal`` is the shared analytic factory; test_plots.py and test_compare.py import it.
 """
@@ -94,7 +94,7 @@ def nom() -> Nominal:
 # ---------------------------------------------------------------- the fixture itself
 
 def test_fixture_matches_design_sanity_values(nom):
-    # DESIGN.md section 4: at t = 0 and t = 1.5 s.
+    # docs/examples.md, 'Book example': at t = 0 and t = 1.5 s.
     at = lambda name, tq: float(nom.sample(name, tq))  # noqa: E731
     assert at("F.arm2.z", 0.0) == pytest.approx(-40.0, abs=1e-12)
     assert at("F.arm1.z", 0.0) == pytest.approx(285.25, abs=1e-9)

@@ -4,7 +4,7 @@
      elbow, wrist-to-contact), masses 4.0 / 3.0 / 1.0 kg; each link's inertia is that of a solid
      cylinder of radius 0.03 m centred at the link's mid-point.  The "contact" frame is at the end of
      the third link; its world rotation is R_y(q1 + q2 + q3).  Sized so that two arms with bases
-     1 m apart reach the planar example's contact poses (DESIGN.md section 4b) with the elbows
+     1 m apart reach the planar example's contact poses (docs/examples.md, 'Planar example') with the elbows
      well bent (no singularity). -->
 <robot name="planar_3r">
   <link name="base">

@@ -2,7 +2,7 @@
 <!-- One vertical prismatic joint: the manipulator of the book example (Zivanovic & Vukobratovic,
      section 5.4.5, eqs. (262)-(263)).  The joint axis is +z and the joint sits at the base origin,
      so with the base at the world origin the joint position q equals the z coordinate of the
-     "contact" frame.  The moving link has mass m = 12.5 kg (m1 = m2 in DESIGN.md section 4), so
+     "contact" frame.  The moving link has mass m = 12.5 kg (m1 = m2, docs/examples.md, 'Book example'), so
      tau = m (q'' + g) + F, with F the force the tool applies to the environment along +z. -->
 <robot name="prismatic_1dof">
   <link name="base">

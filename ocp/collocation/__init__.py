@@ -4,7 +4,7 @@ Public API
 ----------
 - :func:`solve_collocation` ``(spec, model=None, **overrides) -> Nominal``: method
   "collocation", sampled on the spec's output grid; ``overrides`` are fields of the spec's
-  ``collocation:`` options (:class:`~ocp.collocation.options.CollocationSpec`: scheme, degree,
+  ``collocation:`` options (:class:`~ocp.spec_model.CollocationSpec`: scheme, degree,
   intervals, mode, solver, tol, max_iter, objective, bounds, free_phases, joint_space, limits,
   verbose, solver_options).  With ``joint_space=True`` the arms' joints are NLP unknowns
   (:mod:`.joints`) and the nominal's q/dq/ddq/tau columns come from the NLP solution.
@@ -15,7 +15,7 @@ Public API
   rows), :mod:`.objectives` (the named objective terms), :mod:`.guess`, :mod:`.joints` (the arms
   in joint space), :mod:`.solvers`, :mod:`.result`, :mod:`.method`.
 
-``ocp.spec`` imports :mod:`.options` from here, so this package imports its heavy parts lazily.
+The package imports its heavy parts lazily.
 """
 from __future__ import annotations
 

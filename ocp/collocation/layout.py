@@ -23,7 +23,7 @@ from ..spec import Spec
 from ..task import Task
 from ..trajectory import force_signals
 from .joints import JointSpace
-from .options import CollocationSpec
+from ..spec_model import CollocationSpec
 
 
 def free_phases(spec: Spec, opts: CollocationSpec) -> list[bool]:

@@ -12,7 +12,7 @@ from ..errors import SolveError, SpecError
 from ..nominal import Meta, Nominal, Phase, Status
 from ..spec import Spec  # noqa: F401 (type hints)
 from ..trajectory import grid
-from .options import CollocationSpec
+from ..spec_model import CollocationSpec
 from .problem import ElasticDAE
 from .result import Trajectories, residual_report
 from .solvers import SolverResult, solve_nlp

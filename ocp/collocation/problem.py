@@ -27,7 +27,7 @@ from ..task import Task
 from . import guess as initial_guess
 from .layout import Layout, free_phases
 from .objectives import PathPoint, objective_for
-from .options import CollocationSpec
+from ..spec_model import CollocationSpec
 from .transcription import DAEProblem, PhaseDAE
 
 

@@ -1,7 +1,7 @@
 """Solver adapters for a :class:`~ocp.collocation.transcription.Transcription`, and their status.
 
 - ``ipopt``: MUMPS; for square feasibility systems MUMPS' permuting/scaling is switched off
-  (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, DESIGN §8).
+  (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, docs/examples.md, 'Solver notes the defaults rest on').
 - ``fatrop``: the transcription's stage-wise layout is passed as the explicit structure
   (``structure_detection='manual'``).  Measured (book, d = 3): set-up 1.9 s at N = 1000 and
   118 s at N = 8000 even so -- CasADi's fatrop interface builds its block sparsities in
@@ -98,7 +98,7 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
     opts = {"ipopt.tol": tol if feasibility else optimality_tol, "ipopt.constr_viol_tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
             "ipopt.sb": "yes", "print_time": bool(verbose), "calc_lam_p": False}
     if feasibility:
-        # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (DESIGN §8)
+        # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (docs/examples.md, 'Solver notes the defaults rest on')
         opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"

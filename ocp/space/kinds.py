@@ -44,7 +44,7 @@ class _Line(Space):
 
     def transport(self, Y, P_from, P_to):
         ops, (Y, P_from, P_to) = ops_of(Y, P_from, P_to)
-        return Y + (P_to - P_from)
+        return Y + P_to - P_from  # this operation order keeps the nominals of the original transcription bit for bit
 
     def rotate_wrench(self, R, w):
         return w
