@@ -14,6 +14,7 @@ from .checks_collocation import check_collocation
 from .errors import SpecError
 from .linear import block, connection_matrices, rigid_basis, stiffness_damping, unloaded_poses
 from .profiles import Signal, Table
+from .space import Space
 from .spec_model import COORDS, Spec, as_array
 
 _TOL = 1e-9
@@ -56,14 +57,14 @@ def _names(spec: Spec) -> None:
 
 
 def _inertia(value, space: str, path: str) -> None:
-    if space == "line":
+    dim = Space.of(space).rotation_dim
+    if dim == 0:
         if value is not None:
             raise SpecError(path, "a line system has no rotation; expected no inertia")
         return
     if value is None:
         raise SpecError(path, "expected an inertia (planar: I_yy; spatial: 3 diagonal values or 3×3), got none")
-    dim = 1 if space == "planar" else 3
-    I = as_array(value, dim, path, "inertia", allow_scalar=(space == "planar"))
+    I = as_array(value, dim, path, "inertia", allow_scalar=(dim == 1))
     if not np.allclose(I, I.T) or np.linalg.eigvalsh(I).min() <= 0:
         raise SpecError(path, "expected a symmetric positive definite inertia (kg·m²)")
 

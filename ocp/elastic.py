@@ -27,17 +27,8 @@ import casadi as ca
 import numpy as np
 
 from .linear import connection_matrices, stiffness_damping, unloaded_poses
-from .rotations import matrix_to_rotvec, planar_matrix, rotvec_to_matrix, skew
 from .space import Space
-from .spec import POSITION_DIM, Spec, as_array
-
-
-@dataclass(frozen=True)
-class _Node:
-    """Symbolic pose of one node: position, and rotation (planar angle or 3×3 matrix)."""
-
-    p: ca.SX
-    rot: ca.SX
+from .spec import Spec, as_array
 
 
 @dataclass(frozen=True)
@@ -80,93 +71,45 @@ class ElasticModel:
         return ca.Function("object_rotation", [Y0], [R], ["Y0"], ["R0"])
 
 
-def _split(space: str, Y):
-    if space == "line":
-        return _Node(Y[0], None)
-    if space == "planar":
-        return _Node(Y[0:2], Y[2])
-    return _Node(Y[0:3], rotvec_to_matrix(Y[3:6]))
-
-
-def _perturbed(space: str, node: _Node, eps):
-    """Node pose moved by a twist increment ε (first order is enough: used for ∂/∂ε at 0)."""
-    if space == "line":
-        return _Node(node.p + eps[0], None)
-    if space == "planar":
-        return _Node(node.p + eps[0:2], node.rot + eps[2])
-    return _Node(node.p + eps[0:3], (ca.SX.eye(3) + skew(eps[3:6])) @ node.rot)
-
-
 def _connection_deltas(spec: Spec, nodes: dict) -> list[tuple[ca.SX, np.ndarray, np.ndarray]]:
     """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (docs/method.md, 'One model for every method')."""
-    out, obj = [], nodes[spec.object.name]
+    space, out, obj = Space.of(spec.space), [], nodes[spec.object.name]
     for k, conn in enumerate(spec.elastic.connections):
         C, D = connection_matrices(spec, k)
-        rho = np.atleast_1d(np.asarray(conn.offset, dtype=float))
-        ci = nodes[conn.contact]
-        if spec.space == "line":
-            delta = ci.p - obj.p - rho[0]
-        elif spec.space == "planar":
-            R0 = planar_matrix(obj.rot)
-            delta = ca.vertcat(R0.T @ (ci.p - obj.p) - rho, ci.rot - obj.rot - float(np.atleast_1d(conn.angle)[0]))
-        else:
-            Phi = rotvec_to_matrix(ca.DM(np.asarray(conn.angle, dtype=float).reshape(3)))
-            rel = Phi.T @ obj.rot.T @ ci.rot
-            delta = ca.vertcat(obj.rot.T @ (ci.p - obj.p) - rho, matrix_to_rotvec(rel))
+        delta = space.deformation(obj, nodes[conn.contact], conn.offset, conn.angle)
         out.append((delta, C, D))
     return out
 
 
 def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
     """y_r: displacements from the fictitious unloaded state carried by the reference P (237)."""
-    space, parts = spec.space, []
-    ref, ref_s = _split(space, P), _split(space, Ps)
-    if space == "line":
-        for name in spec.node_names:
-            parts.append(nodes[name].p - (ref.p - ref_s.p) - unloaded[name][0])
-        return ca.vertcat(*parts)
-    if space == "planar":
-        a = ref.rot - ref_s.rot
-        Rr = planar_matrix(a)
-    else:
-        Rr = ref.rot @ ref_s.rot.T
-    for name in spec.node_names:
-        nd, u = nodes[name], unloaded[name]
-        pos = Rr.T @ (nd.p - ref.p) + ref_s.p - u[: POSITION_DIM[space]]
-        if space == "planar":
-            rot = nd.rot - a - u[2]
-        else:
-            rot = matrix_to_rotvec(Rr.T @ nd.rot @ rotvec_to_matrix(ca.DM(u[3:])).T)
-        parts.append(ca.vertcat(pos, rot))
-    return ca.vertcat(*parts)
+    space = Space.of(spec.space)
+    return ca.vertcat(*[space.displacement(nodes[name], P, Ps, unloaded[name]) for name in spec.node_names])
 
 
-def _mass_matrix(spec: Spec, name: str, R) -> tuple[ca.SX, np.ndarray | None]:
-    """World-frame mass matrix of a node (n × n) and its body inertia (spatial)."""
+def _mass_matrix(spec: Spec, name: str, o) -> ca.SX:
+    """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`)."""
     if name == spec.object.name:
         m, inertia = spec.object.mass, spec.object.inertia
     else:
         c = spec.contact(name)
         m, inertia = c.mass, c.inertia
-    if spec.space == "line":
-        return ca.SX(m), None
-    if spec.space == "planar":
-        return ca.SX(np.diag([m, m, 0.0 if m == 0 else float(np.asarray(inertia))])), None
-    Ib = np.zeros((3, 3)) if m == 0 else as_array(inertia, 3, "inertia", "inertia", False)
-    W = ca.SX.zeros(6, 6)
-    W[:3, :3] = m * np.eye(3)
-    W[3:, 3:] = R @ Ib @ R.T
-    return W, Ib
+    space = Space.of(spec.space)
+    if m == 0:  # a massless node carries no rotational inertia whatever the spec says
+        inertia = np.zeros((3, 3)) if space.rotation_dim == 3 else 0.0
+    elif space.rotation_dim == 3:
+        inertia = as_array(inertia, 3, "inertia", "inertia", False)
+    return space.mass_matrix(m, inertia, o)
 
 
 def build(spec: Spec) -> ElasticModel:
     """Build the named CasADi Functions of the spec's elastic system."""
-    n, names, space = spec.n, spec.node_names, spec.space
+    n, names, space = spec.n, spec.node_names, Space.of(spec.space)
     unloaded = unloaded_poses(spec)
     Yu = np.concatenate([unloaded[nm] for nm in names])
     K, D = stiffness_damping(spec, unloaded)
     G = np.zeros(n * len(names))
-    zdim = Space.of(space).vertical  # index of z in a node's coordinates
+    zdim = space.vertical  # index of z in a node's coordinates
     for j, nm in enumerate(names):
         mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
         G[n * j + zdim] = -mass * spec.gravity
@@ -175,7 +118,7 @@ def build(spec: Spec) -> ElasticModel:
     eps = ca.SX.sym("eps", n * len(names))
     nu = ca.SX.sym("nu", n * len(names))
     P, Ps, dP = ca.SX.sym("P", n), ca.SX.sym("Ps", n), ca.SX.sym("dP", n)
-    nodes = {nm: _perturbed(space, _split(space, Y[n * j:n * j + n]), eps[n * j:n * j + n]) for j, nm in enumerate(names)}
+    nodes = {nm: space.perturb(space.split(Y[n * j:n * j + n]), eps[n * j:n * j + n]) for j, nm in enumerate(names)}
 
     if spec.elastic.kind == "connections":
         terms = _connection_deltas(spec, nodes)
@@ -204,13 +147,9 @@ def build(spec: Spec) -> ElasticModel:
     tw, Fi = [], []
     for j, nm in enumerate(names):
         sl = slice(n * j, n * j + n)
-        node = _split(space, Y[sl])
-        tw.append(Space.of(space).twist(Y[sl], dY[sl]))
-        W, Ib = _mass_matrix(spec, nm, None if space != "spatial" else node.rot)
-        f = ca.mtimes(W, dnu[sl])
-        if space == "spatial" and Ib is not None and np.any(Ib):
-            w = nu[sl][3:]
-            f[3:] += ca.cross(w, ca.mtimes(W[3:, 3:], w))
+        tw.append(space.twist(Y[sl], dY[sl]))
+        W = _mass_matrix(spec, nm, space.split(Y[sl])[1])
+        f = space.inertial_wrench(W, nu[sl], dnu[sl])
         Fi.append(f)
     twist = ca.vertcat(*tw)
     twist_dot = ca.jtimes(twist, Y, dY) + ca.jtimes(twist, dY, ddY)

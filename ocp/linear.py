@@ -11,30 +11,31 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import SpecError
-from .rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix, skew
-from .spec_model import POSITION_DIM, Spec, as_array
+from .rotations import np_rotvec_to_matrix, skew
+from .space import Space
+from .spec_model import Spec, as_array
+
+
+# What a connection's angle φ must be, by the number of rotational coordinates of the space.
+_ANGLE = {1: "one planar angle (rad)", 3: "a rotation vector of 3 values (rad)"}
 
 
 def derived_pose(spec: Spec, conn, path: str) -> np.ndarray:
     """Unloaded contact pose implied by a connection's offset ρ and angle φ (object frame)."""
+    space = Space.of(spec.space)
     p0 = np.asarray(spec.object.pose, dtype=float)
     rho = np.atleast_1d(np.asarray(conn.offset, dtype=float))
     phi = np.atleast_1d(np.asarray(conn.angle, dtype=float))
-    dim = POSITION_DIM[spec.space]
-    if rho.size != dim:
-        raise SpecError(f"{path}.offset", f"expected {dim} value(s) (object-frame offset, m), got {rho.size}")
-    if spec.space == "line":
+    if rho.size != space.position_dim:
+        raise SpecError(f"{path}.offset",
+                        f"expected {space.position_dim} value(s) (object-frame offset, m), got {rho.size}")
+    if space.rotation_dim == 0:
         if np.any(phi != 0):
             raise SpecError(f"{path}.angle", "a line system has no orientation; expected 0 or no angle")
-        return p0 + rho
-    if spec.space == "planar":
-        if phi.size != 1:
-            raise SpecError(f"{path}.angle", f"expected one planar angle (rad), got {phi.size} values")
-        return np.r_[p0[:2] + np_planar_matrix(p0[2]) @ rho, p0[2] + phi[0]]
-    if phi.size != 3:
-        raise SpecError(f"{path}.angle", f"expected a rotation vector of 3 values (rad), got {phi.size}")
-    R0 = np_rotvec_to_matrix(p0[3:])
-    return np.r_[p0[:3] + R0 @ rho, np_matrix_to_rotvec(R0 @ np_rotvec_to_matrix(phi))]
+        phi = phi[:0]
+    elif phi.size != space.rotation_dim:
+        raise SpecError(f"{path}.angle", f"expected {_ANGLE[space.rotation_dim]}, got {phi.size} value(s)")
+    return space.compose(p0, np.r_[rho, phi])
 
 
 def unloaded_poses(spec: Spec) -> dict[str, np.ndarray]:
@@ -57,19 +58,39 @@ def unloaded_poses(spec: Spec) -> dict[str, np.ndarray]:
 
 def rigid_basis(spec: Spec, poses: dict[str, np.ndarray]) -> np.ndarray:
     """Columns: the n rigid-body motions of the unloaded state (twist coordinates, pole at 0)."""
-    n, names = spec.n, spec.node_names
-    N = np.zeros((n * len(names), n))
-    for j, name in enumerate(names):
-        p = poses[name]
-        rows = slice(n * j, n * j + n)
-        if spec.space == "line":
-            N[rows, 0] = 1.0
-        elif spec.space == "planar":
-            N[rows, :] = [[1, 0, p[1]], [0, 1, -p[0]], [0, 0, 1]]
-        else:
-            N[rows, :3] = np.vstack([np.eye(3), np.zeros((3, 3))])
-            N[rows, 3:] = np.vstack([-skew(p[:3]), np.eye(3)])
-    return N
+    space = Space.of(spec.space)
+    return np.vstack([space.rigid_motions(poses[name]) for name in spec.node_names])
+
+
+# B_i is written out by hand per space (not through ocp.space): it is the independent check of
+# the CasADi model, whose Hessian at the unloaded state must equal Σ B_iᵀ C_i B_i (a test).
+def _line_jacobian(B, ci, co, p0, pi) -> None:
+    B[:, ci], B[:, co] = 1.0, -1.0
+
+
+def _planar_jacobian(B, ci, co, p0, pi) -> None:
+    c, s = np.cos(p0[2]), np.sin(p0[2])
+    RT, dRT = np.array([[c, -s], [s, c]]), np.array([[-s, -c], [c, -s]])
+    r = pi[:2] - p0[:2]
+    B[:2, ci.start:ci.start + 2] = RT
+    B[2, ci.start + 2] = 1.0
+    B[:2, co.start:co.start + 2] = -RT
+    B[:2, co.start + 2] = dRT @ r
+    B[2, co.start + 2] = -1.0
+
+
+def _spatial_jacobian(B, ci, co, p0, pi) -> None:
+    R0 = np_rotvec_to_matrix(p0[3:])
+    Phi = R0.T @ np_rotvec_to_matrix(pi[3:])
+    r = pi[:3] - p0[:3]
+    B[:3, ci.start:ci.start + 3] = R0.T
+    B[3:, ci.start + 3:ci.stop] = Phi.T @ R0.T
+    B[:3, co.start:co.start + 3] = -R0.T
+    B[:3, co.start + 3:co.stop] = R0.T @ skew(r)
+    B[3:, co.start + 3:co.stop] = -Phi.T @ R0.T
+
+
+_JACOBIANS = {"line": _line_jacobian, "planar": _planar_jacobian, "spatial": _spatial_jacobian}
 
 
 def connection_jacobian(spec: Spec, contact: str, poses) -> np.ndarray:
@@ -77,28 +98,8 @@ def connection_jacobian(spec: Spec, contact: str, poses) -> np.ndarray:
     n, names = spec.n, spec.node_names
     i, o = names.index(contact), names.index(spec.object.name)
     B = np.zeros((n, n * len(names)))
-    p0, pi = poses[spec.object.name], poses[contact]
     ci, co = slice(n * i, n * i + n), slice(n * o, n * o + n)
-    if spec.space == "line":
-        B[:, ci], B[:, co] = 1.0, -1.0
-    elif spec.space == "planar":
-        c, s = np.cos(p0[2]), np.sin(p0[2])
-        RT, dRT = np.array([[c, -s], [s, c]]), np.array([[-s, -c], [c, -s]])
-        r = pi[:2] - p0[:2]
-        B[:2, ci.start:ci.start + 2] = RT
-        B[2, ci.start + 2] = 1.0
-        B[:2, co.start:co.start + 2] = -RT
-        B[:2, co.start + 2] = dRT @ r
-        B[2, co.start + 2] = -1.0
-    else:
-        R0 = np_rotvec_to_matrix(p0[3:])
-        Phi = R0.T @ np_rotvec_to_matrix(pi[3:])
-        r = pi[:3] - p0[:3]
-        B[:3, ci.start:ci.start + 3] = R0.T
-        B[3:, ci.start + 3:ci.stop] = Phi.T @ R0.T
-        B[:3, co.start:co.start + 3] = -R0.T
-        B[:3, co.start + 3:co.stop] = R0.T @ skew(r)
-        B[3:, co.start + 3:co.stop] = -Phi.T @ R0.T
+    _JACOBIANS[spec.space](B, ci, co, poses[spec.object.name], poses[contact])
     return B
 
 
@@ -106,8 +107,9 @@ def connection_matrices(spec: Spec, k: int):
     """(C_i, D_i) of connection ``k`` as n×n arrays (SpecError on bad shapes)."""
     conn, n = spec.elastic.connections[k], spec.n
     path = f"elastic.connections[{k}]"
-    C = as_array(conn.stiffness, n, f"{path}.stiffness", "stiffness", spec.space == "line")
-    D = as_array(conn.damping, n, f"{path}.damping", "damping", spec.space == "line" or conn.damping == 0.0)
+    scalar = n == 1  # one coordinate: a number is the 1 × 1 matrix
+    C = as_array(conn.stiffness, n, f"{path}.stiffness", "stiffness", scalar)
+    D = as_array(conn.damping, n, f"{path}.damping", "damping", scalar or conn.damping == 0.0)
     return C, D
 
 
