@@ -81,7 +81,7 @@ def scene_json(scene: Scene) -> dict:
         "force_scale": scene.force_scale(), "force_max": scene.force_max(),
         "object": {"name": scene.object_name, "shape": shape.ravel().tolist()},
         "center": (0.5 * (lo + hi)).tolist(), "size": scene.size(),
-        "view": list(_VIEW_SPATIAL if scene.space == "spatial" else _VIEW_PLANE),
+        "view": list(_VIEW_PLANE if scene.face_on else _VIEW_SPATIAL),
     }
 
 

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import ModelError, OcpError, SpecError
 from ..nominal import Nominal
-from ..rotations import np_rotvec_to_matrix
+from ..space import Space
 from ..spec import Spec
 
 __all__ = ["Layer", "Scene", "build_scene", "object_shape", "pick_samples", "read_simulation"]
@@ -89,6 +89,11 @@ class Scene:
     @property
     def contacts(self) -> tuple[str, ...]:
         return tuple(self.forces)
+
+    @property
+    def face_on(self) -> bool:
+        """True when the motion stays in the world x-z plane (no y coordinate): seen from −y."""
+        return "y" not in Space.of(self.space).coords
 
     def extent(self) -> tuple[np.ndarray, np.ndarray]:
         """(lower, upper) corners (m) of the box holding every drawn point at every sample."""
@@ -168,31 +173,16 @@ def _fallback_radius(spec: Spec) -> float:
 
 def _frames(space: str, Y: np.ndarray) -> np.ndarray:
     """World frames (S, 4, 4) of node poses Y (S, n) in ``space`` (see the README conventions)."""
-    S = Y.shape[0]
-    T = np.tile(np.eye(4), (S, 1, 1))
-    if space == "line":
-        T[:, 2, 3] = Y[:, 0]
-    elif space == "planar":
-        c, s = np.cos(Y[:, 2]), np.sin(Y[:, 2])
-        T[:, 0, 3], T[:, 2, 3] = Y[:, 0], Y[:, 1]
-        # R_y(theta): the planar R(theta) = [[c, s], [-s, c]] acting on (x, z).
-        T[:, 0, 0], T[:, 0, 2], T[:, 2, 0], T[:, 2, 2] = c, s, -s, c
-    else:
-        T[:, :3, 3] = Y[:, :3]
-        T[:, :3, :3] = [np_rotvec_to_matrix(a) for a in Y[:, 3:6]]
+    sp = Space.of(space)
+    T = np.tile(np.eye(4), (Y.shape[0], 1, 1))
+    for k, y in enumerate(Y):
+        T[k, :3, 3], T[k, :3, :3] = sp.frame(y)
     return T
 
 
 def _world_forces(space: str, F: np.ndarray) -> np.ndarray:
     """The translational part (S, 3) of contact wrenches F (S, n), N, world axes."""
-    out = np.zeros((F.shape[0], 3))
-    if space == "line":
-        out[:, 2] = F[:, 0]
-    elif space == "planar":
-        out[:, 0], out[:, 2] = F[:, 0], F[:, 1]
-    else:
-        out[:] = F[:, :3]
-    return out
+    return Space.of(space).embed6(F)[:, :3]
 
 
 class _Chain:

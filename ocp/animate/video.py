@@ -19,8 +19,8 @@ from .scene import Scene
 __all__ = ["write_video", "writer_for", "frame_rate"]
 
 _COLORS = ("tab:blue", "tab:green", "tab:purple", "tab:orange", "tab:brown", "tab:cyan")
-# Fixed cameras (elevation, azimuth in degrees): line and planar face their x-z plane from -y.
-_CAMERA = {"spatial": (25.0, -55.0), "planar": (8.0, -90.0), "line": (8.0, -90.0)}
+# Fixed cameras (elevation, azimuth in degrees): a motion in the x-z plane is faced from -y.
+_CAMERA_SPACE, _CAMERA_FACE_ON = (25.0, -55.0), (8.0, -90.0)
 
 
 def frame_rate(scene: Scene) -> float:
@@ -68,7 +68,7 @@ def _axes_limits(ax, scene: Scene) -> None:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.set_zlabel("z [m]")
-    if scene.space != "spatial":  # seen face-on: the depth axis carries nothing
+    if scene.face_on:  # the depth axis carries nothing
         ax.set_yticks([])
         ax.set_ylabel("")
 
@@ -92,7 +92,7 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
     ax = fig.add_subplot(projection="3d")
     _axes_limits(ax, scene)
     size = scene.size()
-    ax.view_init(*_CAMERA[scene.space])
+    ax.view_init(*(_CAMERA_FACE_ON if scene.face_on else _CAMERA_SPACE))
     scale = scene.force_scale()
     ghost = len(scene.layers) > 1
     lines = []
