@@ -18,26 +18,10 @@ from functools import cached_property
 
 import numpy as np
 
-from ..errors import SpecError
 from ..spec import Spec
 from ..task import Task
-from ..trajectory import force_signals
 from .joints import JointSpace
 from ..spec_model import CollocationSpec
-
-
-def free_phases(spec: Spec, opts: CollocationSpec) -> list[bool]:
-    """Per phase: are the follower forces unknowns of the NLP (optimal mode)?"""
-    forces = force_signals(spec)
-    if opts.mode == "feasibility":
-        return [False] * len(forces)  # 'coordinated' phases: functions of the C block
-    names = [ph.name for ph in spec.phases]
-    if opts.free_phases is not None:
-        bad = [p for p in opts.free_phases if p not in names]
-        if bad:
-            raise SpecError("collocation.free_phases", f"unknown phases {bad}; expected names from {names}")
-        return [ph.name in opts.free_phases or f == "coordinated" for ph, f in zip(spec.phases, forces)]
-    return [ph.kind == "motion" or f == "coordinated" for ph, f in zip(spec.phases, forces)]
 
 
 @dataclass

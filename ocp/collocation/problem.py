@@ -20,12 +20,12 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from ..checks_collocation import free_phases
 from ..elastic import ElasticModel
-from ..errors import ModelError, SpecError
 from ..spec import Spec
 from ..task import Task
 from . import guess as initial_guess
-from .layout import Layout, free_phases
+from .layout import Layout
 from .objectives import PathPoint, objective_for
 from ..spec_model import CollocationSpec
 from .transcription import DAEProblem, PhaseDAE
@@ -36,23 +36,10 @@ class ElasticDAE:
 
     def __init__(self, spec: Spec, model: ElasticModel, opts: CollocationSpec):
         self.spec, self.model, self.opts = spec, model, opts
-        self.task = Task(model, free_phases(spec, opts))
+        # the options may carry a caller's overrides of the spec's (options_for): the free phases
+        # follow the options the NLP is built with
+        self.task = Task(model, free_phases(spec.model_copy(update={"collocation": opts})))
         self.L = Layout(self.task, opts)
-        self._check_bounds()
-
-    def _check_bounds(self):
-        names = [ph.name for ph in self.spec.phases]
-        for i, b in enumerate(self.opts.bounds):
-            where = f"collocation.bounds[{i}]"
-            if b.contact not in self.spec.contact_names:
-                raise SpecError(f"{where}.contact", f"expected one of {self.spec.contact_names}, got {b.contact!r}")
-            if b.coord not in self.spec.coords:
-                raise SpecError(f"{where}.coord", f"expected one of {self.spec.coords} ({self.spec.space}), got {b.coord!r}")
-            if b.phases and any(p not in names for p in b.phases):
-                raise SpecError(f"{where}.phases", f"expected phase names from {names}, got {b.phases}")
-        if self.opts.objective.effort > 0 and not self.opts.joint_space:
-            raise ModelError("collocation.objective.effort: the torques are NLP expressions only with "
-                             "collocation.joint_space: true")
 
     # ------------------------------------------------------------------ nodes from p
     def stacked(self, t, i, p, dp, ddp, rest: bool = False):
@@ -181,10 +168,8 @@ class ElasticDAE:
     def grip_forces_object_frame(self) -> np.ndarray:
         """Follower wrenches in the object frame at the end of gripping (internal-force target)."""
         spec, n, L = self.spec, self.model.n, self.L
-        idx = [i for i, ph in enumerate(spec.phases) if ph.kind == "gripping" and not L.free[i]]
-        if not idx:
-            raise ModelError("collocation.objective.internal_force needs a gripping phase with prescribed forces")
-        i = idx[-1]
+        # the spec layer guarantees one (checks_collocation: internal_force needs a prescribed grip)
+        i = [i for i, ph in enumerate(spec.phases) if ph.kind == "gripping" and not L.free[i]][-1]
         Yp, Ys = self.grip_state
         p = np.zeros(L.n_p)
         p[L.sY] = Ys
