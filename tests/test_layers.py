@@ -22,7 +22,7 @@ LAYERS = [
     ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget"]),
     ("model", ["elastic"]),
     ("task", ["task", "task.*"]),
-    ("results", ["signals", "runfolder", "nominal", "columns"]),
+    ("results", ["signals", "runfolder", "nominal", "nominal.*", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*"]),

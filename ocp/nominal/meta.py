@@ -1,0 +1,141 @@
+"""The metadata of a nominal: solver status, phases, timings, residuals, scales, versions."""
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import enum
+import importlib
+import importlib.metadata
+import math
+import platform
+from types import MappingProxyType
+from typing import Mapping
+
+class Status(str, enum.Enum):
+    """Solver outcome.  Only ``SOLVED`` is ok: "acceptable" is kept apart on purpose."""
+
+    SOLVED = "solved"
+    ACCEPTABLE = "acceptable"
+    INFEASIBLE = "infeasible"
+    ITERATION_LIMIT = "iteration_limit"
+    NAN = "nan"
+    FAILED = "failed"
+
+    @property
+    def ok(self) -> bool:
+        """True only for :attr:`SOLVED`."""
+        return self is Status.SOLVED
+
+
+@dataclasses.dataclass(frozen=True)
+class Phase:
+    """A named time interval ``[t_start, t_end]`` (s) of the task, e.g. gripping."""
+
+    name: str
+    t_start: float
+    t_end: float
+
+    def __post_init__(self):
+        object.__setattr__(self, "t_start", float(self.t_start))
+        object.__setattr__(self, "t_end", float(self.t_end))
+        if not (math.isfinite(self.t_start) and math.isfinite(self.t_end)):
+            raise ValueError(f"phase {self.name!r}: times must be finite, got "
+                             f"[{self.t_start}, {self.t_end}]")
+        if not self.t_end > self.t_start:
+            raise ValueError(f"phase {self.name!r}: expected t_end > t_start, got "
+                             f"[{self.t_start}, {self.t_end}] s")
+
+
+def library_versions() -> dict[str, str]:
+    """Versions of python, numpy, scipy, casadi, pinocchio and ocp; missing packages omitted.
+
+    Versions come from the installed distributions (``pin`` for pinocchio, ``ocp-nominals``
+    for ocp) without importing them, else from the module's ``__version__``.
+    """
+    found = {"python": platform.python_version()}
+    for name, dists in (("numpy", ("numpy",)), ("scipy", ("scipy",)), ("casadi", ("casadi",)),
+                        ("pinocchio", ("pin", "pinocchio")), ("ocp", ("ocp-nominals",))):
+        for dist in dists:
+            with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+                found[name] = importlib.metadata.version(dist)
+                break
+        else:
+            # Not installed as a distribution (e.g. run from a source tree): ask the module.
+            with contextlib.suppress(ImportError):
+                version = getattr(importlib.import_module(name), "__version__", None)
+                if version is not None:
+                    found[name] = str(version)
+    # This package itself is always recorded, even when run from an uninstalled source tree.
+    found.setdefault("ocp", "unknown (not installed)")
+    return found
+
+
+def _frozen_floats(name: str, values: Mapping, nonnegative: bool = False) -> Mapping[str, float]:
+    out = {}
+    for key, value in dict(values).items():
+        value = float(value)
+        if not math.isfinite(value) or (nonnegative and value < 0):
+            raise ValueError(f"meta.{name}[{key!r}]: expected a finite"
+                             f"{' non-negative' if nonnegative else ''} number, got {value}")
+        out[str(key)] = value
+    return MappingProxyType(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class Meta:
+    """How a nominal was made.
+
+    Parameters
+    ----------
+    method : str
+        ``"book"``, ``"collocation"``, ...
+    status : Status or str
+        Solver outcome.
+    spec_name, spec_hash : str
+        The spec it was computed from.
+    iterations : int or None
+        Solver iterations, None where there is no iterative solver.
+    timings : mapping of str to float
+        Wall times (s), e.g. ``{"setup": 0.4, "solve": 0.5}``.
+    residuals : mapping of str to float
+        Independently recomputed constraint violations, in physical units (m, N, ...).
+    messages : tuple of str
+        Warnings and notes meant for a person.
+    versions : mapping of str to str
+        Library versions, filled by :func:`library_versions` by default.
+    """
+
+    method: str
+    status: Status
+    spec_name: str = ""
+    spec_hash: str = ""
+    iterations: int | None = None
+    timings: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    residuals: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    messages: tuple[str, ...] = ()
+    versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
+
+    def __post_init__(self):
+        set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
+        set_("status", Status(self.status))
+        if self.iterations is not None:
+            if int(self.iterations) != self.iterations or self.iterations < 0:
+                raise ValueError(f"meta.iterations: expected a non-negative int or None, "
+                                 f"got {self.iterations!r}")
+            set_("iterations", int(self.iterations))
+        set_("timings", _frozen_floats("timings", self.timings, nonnegative=True))
+        set_("residuals", _frozen_floats("residuals", self.residuals))
+        set_("messages", tuple(str(m) for m in self.messages))
+        set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
+
+    def to_dict(self) -> dict:
+        """JSON-ready plain dict (floats keep their exact ``repr``)."""
+        return {"method": self.method, "spec_name": self.spec_name, "spec_hash": self.spec_hash,
+                "status": self.status.value, "iterations": self.iterations,
+                "timings": dict(self.timings), "residuals": dict(self.residuals),
+                "messages": list(self.messages), "versions": dict(self.versions)}
+
+    @classmethod
+    def from_dict(cls, data: Mapping) -> "Meta":
+        """Inverse of :meth:`to_dict`."""
+        return cls(**{**data, "messages": tuple(data.get("messages", ()))})
