@@ -40,11 +40,16 @@ def stacked(model: ElasticModel, nominal, kind: str) -> np.ndarray:
     return np.hstack([nominal.block(kind, nm) for nm in model.names])
 
 
+# Keys of :func:`equilibrium_residual` that are scales a residual is measured against, not residuals.
+SCALES = ("force_scale",)
+
+
 def equilibrium_residual(task: Task, nominal) -> dict:
     """Newton's law of every node recomputed from the nominal's columns and the task's reference.
 
-    Returns the worst absolute residual (N or N·m), the largest force in the nominal and their
-    ratio.
+    Returns the worst absolute residual ``equilibrium_max`` (N or N·m), the node where it is,
+    the scale ``force_scale`` (N: the largest force in the nominal or the largest weight) and
+    their ratio ``equilibrium_relative``.
     """
     model, n = task.model, task.n
     Y, nu, dnu = (stacked(model, nominal, k) for k in ("Y", "dY", "ddY"))

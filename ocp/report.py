@@ -8,18 +8,14 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .nominal import Nominal
-
-_PRETTY = {"N*m": "N·m", "m/s^2": "m/s²", "rad/s^2": "rad/s²"}
-# Scales a residual is measured against: reported with it, never as a residual of its own.
-SCALES = frozenset({"force_scale"})
+from .nominal import PRETTY_UNITS, Nominal
 
 
 def units_of(nom: Nominal, prefix: str) -> str:
     """The units of the columns starting with ``prefix``, e.g. ``"N or N·m"`` ('' if none)."""
     found = []
     for name in nom.names(prefix):
-        u = _PRETTY.get(nom.units[name], nom.units[name])
+        u = PRETTY_UNITS.get(nom.units[name], nom.units[name])
         if u not in found:
             found.append(u)
     return " or ".join(found)
@@ -43,17 +39,15 @@ def residual_unit(nom: Nominal, name: str) -> str:
 
 def solve_lines(nom: Nominal, method: str, spec_name: str, out: Path) -> list[str]:
     """What ``ocp solve`` prints: status, grid, residuals with units, notes."""
-    res = nom.meta.residuals
+    res, scales = nom.meta.residuals, nom.meta.scales
     lines = [f"{method}: {spec_name}: {nom.meta.status.value}; {nom.t.size} samples on "
              f"[{float(nom.t[0]):g}, {float(nom.t[-1]):g}] s; wrote {out}"]
-    width = max((len(k) for k in res if k not in SCALES), default=0)
+    width = max((len(k) for k in res), default=0)
     for k, v in res.items():
-        if k in SCALES:
-            continue
         unit = residual_unit(nom, k)
         extra = ""
-        if k == "equilibrium_relative" and "force_scale" in res:
-            extra = f" of the largest force, {res['force_scale']:.4g} {units_of(nom, 'F.').split(' or ')[0]}"
+        if k == "equilibrium_relative" and "force_scale" in scales:
+            extra = f" of the largest force, {scales['force_scale']:.4g} N"
             unit = ""
         lines.append(f"  residual {k:<{width}}  {v:.3g}{' ' + unit if unit else ''}{extra}")
     lines += [f"  note: {m}" for m in nom.meta.messages]

@@ -4,7 +4,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .columns import equilibrium_residual
+from .columns import SCALES, equilibrium_residual
 from .elastic import build
 from .errors import SolveError
 from .nominal import Nominal
@@ -68,7 +68,9 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     nominal = _method(method)(spec, model=model, **options)
     res = equilibrium_residual(Task(model), nominal)
     nominal = nominal.with_meta(
-        residuals={**nominal.meta.residuals, **{k: v for k, v in res.items() if isinstance(v, float)}},
+        residuals={**nominal.meta.residuals,
+                   **{k: v for k, v in res.items() if isinstance(v, float) and k not in SCALES}},
+        scales={**nominal.meta.scales, **{k: res[k] for k in SCALES}},
         messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
     )
     if res["equilibrium_relative"] > 1e-6:

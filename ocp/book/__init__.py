@@ -5,26 +5,29 @@ import time
 
 from ..columns import node_columns
 from ..elastic import build
-from ..nominal import Meta, Nominal, Phase, Status
+from ..nominal import Meta, Nominal, Phase, Status, with_unit
+from ..space import Space
 from ..spec import Spec
 from ..trajectory import pose_signals
 from .solver import solve_arrays
 
 
 def velocity_jumps(spec: Spec, tol: float = 1e-9) -> list[str]:
-    """Messages for phase boundaries where the prescribed pose's velocity jumps.
+    """Messages for phase boundaries where the prescribed pose's velocity jumps (m/s or rad/s).
 
     The book's own motion profile does this at T_d (a sine starting at full speed): the
     prescribed node then needs an impulse, and the accelerations at that instant are one-sided.
     """
     sigs, out = pose_signals(spec), []
     who = "object" if spec.conditions == "object" else f"leader {spec.leader!r}"
+    units = Space.of(spec.space).units("dY")
     for i in range(1, len(sigs)):
         t = spec.phases[i - 1].t_end
         jump = sigs[i].evaluate([t], 1)[0] - sigs[i - 1].evaluate([t], 1)[0]
         for k, c in enumerate(spec.coords):
             if abs(jump[k]) > tol:
-                out.append(f"the prescribed {who} velocity {c} jumps by {jump[k]:.6g} at t = {t:g} s (phase {spec.phases[i].name!r} starts moving)")
+                out.append(f"the prescribed {who} velocity {c} jumps by {with_unit(jump[k], units[k], '.6g')} "
+                           f"at t = {t:g} s (phase {spec.phases[i].name!r} starts moving)")
     return out
 
 

@@ -21,7 +21,7 @@ from ..space import COORDS  # noqa: F401 (re-exported)
 from .files import (  # noqa: F401
     csv_text, read, write, write_csv, write_failure, write_failure_files, write_files,
 )
-from .meta import Meta, Phase, Status, library_versions  # noqa: F401
+from .meta import PRETTY_UNITS, Meta, Phase, Status, library_versions, with_unit  # noqa: F401
 from .result import (  # noqa: F401
     FORMAT_VERSION, JOINT_KINDS, NODE_KINDS, ROTATIONAL, UNITS, Nominal,
 )

@@ -9,7 +9,28 @@ import importlib.metadata
 import math
 import platform
 from types import MappingProxyType
-from typing import Mapping
+from typing import Mapping, Sequence
+
+# Unit codes of the columns (ASCII) as a person reads them.
+PRETTY_UNITS: Mapping[str, str] = MappingProxyType({"N*m": "N·m", "m/s^2": "m/s²", "rad/s^2": "rad/s²"})
+
+
+def with_unit(value: float, unit: str | Sequence[str] = "", fmt: str = ".3g") -> str:
+    """``value`` and its unit for a message meant for a person, e.g. ``"0.126 m/s"``.
+
+    Parameters
+    ----------
+    value : float
+    unit : str or sequence of str
+        A column unit code (``"m/s"``, ``"N*m"``, ...; ``""`` or ``"1"`` for none), or several
+        when the value may be any of them (a Newton residual row is a force or a moment):
+        they are joined with "or".
+    fmt : str
+        Format of the number.
+    """
+    units = [unit] if isinstance(unit, str) else list(unit)
+    shown = list(dict.fromkeys(PRETTY_UNITS.get(u, u) for u in units if u not in ("", "1")))
+    return f"{value:{fmt}}" + (" " + " or ".join(shown) if shown else "")
 
 class Status(str, enum.Enum):
     """Solver outcome.  Only ``SOLVED`` is ok: "acceptable" is kept apart on purpose."""
@@ -99,6 +120,10 @@ class Meta:
         Wall times (s), e.g. ``{"setup": 0.4, "solve": 0.5}``.
     residuals : mapping of str to float
         Independently recomputed constraint violations, in physical units (m, N, ...).
+    scales : mapping of str to float
+        What residuals are measured against, e.g. ``force_scale`` (N): the largest force in the
+        nominal (or the largest weight), which ``equilibrium_relative`` divides by.  Not a
+        residual.
     messages : tuple of str
         Warnings and notes meant for a person.
     versions : mapping of str to str
@@ -112,6 +137,7 @@ class Meta:
     iterations: int | None = None
     timings: Mapping[str, float] = dataclasses.field(default_factory=dict)
     residuals: Mapping[str, float] = dataclasses.field(default_factory=dict)
+    scales: Mapping[str, float] = dataclasses.field(default_factory=dict)
     messages: tuple[str, ...] = ()
     versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
 
@@ -125,6 +151,7 @@ class Meta:
             set_("iterations", int(self.iterations))
         set_("timings", _frozen_floats("timings", self.timings, nonnegative=True))
         set_("residuals", _frozen_floats("residuals", self.residuals))
+        set_("scales", _frozen_floats("scales", self.scales, nonnegative=True))
         set_("messages", tuple(str(m) for m in self.messages))
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
 
@@ -133,7 +160,7 @@ class Meta:
         return {"method": self.method, "spec_name": self.spec_name, "spec_hash": self.spec_hash,
                 "status": self.status.value, "iterations": self.iterations,
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
-                "messages": list(self.messages), "versions": dict(self.versions)}
+                "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions)}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":
