@@ -65,7 +65,15 @@ def matrix_to_rotvec(R):
     """log(R) as a rotation vector, symbolic, for rotation angles in [0, π).
 
     Uses θ = atan2(|w|, (tr R − 1)/2) with w = vee(R − Rᵀ)/2 = sin θ · axis, so it stays smooth at
-    identity (the deformations it measures are small) and accurate up to θ → π.
+    identity (the deformations it measures are small) and accurate up to π − 1e-6 rad (to about
+    1e-16 / sin θ of the axis).
+
+    Within about 1e-8 rad of a half-turn (|w|² below 1e-16) the identity branch is taken, and the
+    result is ≈ w, almost the zero vector, not θ · axis; at θ = π it is exactly zero.  This is
+    kept: the rotation vector is discontinuous at π (π u and −π u are one rotation), so no smooth
+    expression is right there, and the expression the models are built from must not change
+    (their nominals would).  The poses and deformations it measures stay far from a half-turn;
+    :func:`np_matrix_to_rotvec` is right at and near π.
     """
     w = vee(R)
     s2 = ca.dot(w, w)
@@ -93,10 +101,25 @@ def np_rotvec_to_matrix(a) -> np.ndarray:
 
 
 def np_matrix_to_rotvec(R) -> np.ndarray:
+    """log(R) as a rotation vector θ u, θ in [0, π], numeric; right at and near a half-turn.
+
+    Away from a half-turn, θ = atan2(|w|, (tr R − 1)/2) with w = vee(R − Rᵀ)/2 = sin θ u (the
+    twin of :func:`matrix_to_rotvec`).  Within 1e-3 of π, where w carries too few digits of the
+    axis (none at π), the axis comes from the symmetric part instead:
+    ``(R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ``, its largest column normalized, signed along w.
+    At θ = π exactly both signs are the same rotation; the one of that column is returned.
+    """
     R = np.asarray(R, dtype=float)
     w = vee(R)
     s = np.linalg.norm(w)
     c = (np.trace(R) - 1) / 2
+    if c < 0 and s < 1e-3:  # near a half-turn: the axis from the symmetric part
+        B = 0.5 * (R + R.T) - c * np.eye(3)
+        u = B[:, int(np.argmax(np.diag(B)))]
+        u = u / np.linalg.norm(u)
+        if w @ u < 0:
+            u = -u
+        return np.arctan2(s, c) * u
     if s < 1e-8:
         return w * (1 + s**2 / 6)
     return np.arctan2(s, c) / s * w

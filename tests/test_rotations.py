@@ -173,3 +173,49 @@ def test_composition_matches_scipy(a, b):
 def test_urdf_rpy_is_fixed_axis_xyz(rpy):
     """URDF: R = Rz(yaw) Ry(pitch) Rx(roll), i.e. extrinsic x-y-z."""
     np.testing.assert_allclose(np_rpy_to_matrix(rpy), Rotation.from_euler("xyz", rpy).as_matrix(), atol=1e-13)
+
+
+# ---------------------------------------------------------------- at and near a half-turn
+
+HALF_TURN_AXES = [np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                  AXIS, np.array([-0.6, 0.0, 0.8]), np.array([1.0, 1.0, 1.0]) / math.sqrt(3)]
+NEAR_PI = [math.pi, math.pi - 1e-12, math.pi - 1e-9, math.pi - 1e-6, math.pi - 1e-4, math.pi - 2e-3]
+
+
+def _same_rotation_vector(a, ref, angle):
+    """At a half-turn π u and −π u are one rotation: accept either sign."""
+    if angle == math.pi:
+        return min(np.abs(a - ref).max(), np.abs(a + ref).max())
+    return np.abs(a - ref).max()
+
+
+@pytest.mark.parametrize("axis", HALF_TURN_AXES, ids=lambda u: np.array2string(u, precision=2))
+@pytest.mark.parametrize("angle", NEAR_PI)
+def test_np_log_at_and_near_a_half_turn_matches_scipy(axis, angle):
+    R = Rotation.from_rotvec(angle * axis).as_matrix()
+    ref = Rotation.from_matrix(R).as_rotvec()
+    a = np_matrix_to_rotvec(R)
+    assert np.linalg.norm(a) == pytest.approx(angle, abs=1e-12)
+    assert _same_rotation_vector(a, ref, angle) < 1e-9  # scipy's own digits near π are ~1e-10
+    np.testing.assert_allclose(Rotation.from_rotvec(a).as_matrix(), R, atol=1e-14)
+
+
+def test_np_log_half_turn_of_an_exact_matrix():
+    # diag(1, −1, −1) is exactly the half-turn about x: w = 0, the axis only in the symmetric part
+    a = np_matrix_to_rotvec(np.diag([1.0, -1.0, -1.0]))
+    np.testing.assert_allclose(np.abs(a), [math.pi, 0.0, 0.0], atol=1e-15)
+
+
+@pytest.mark.parametrize("angle", [math.pi - 1e-3, math.pi - 1e-6])
+def test_symbolic_log_near_a_half_turn_matches_scipy(angle):
+    R = Rotation.from_rotvec(angle * AXIS).as_matrix()
+    ref = Rotation.from_matrix(R).as_rotvec()
+    # w = sin θ u holds the axis to ~1e-16 / sin θ
+    np.testing.assert_allclose(sym_log(R), ref, atol=1e-9)
+
+
+@pytest.mark.parametrize("angle", [math.pi - 1e-9, math.pi])
+def test_symbolic_log_within_1e_8_of_a_half_turn_is_about_zero_as_documented(angle):
+    # the documented limit of the symbolic log (its docstring): ≈ w = sin θ u, not θ u
+    R = Rotation.from_rotvec(angle * AXIS).as_matrix() if angle < math.pi else np.diag([1.0, -1.0, -1.0])
+    assert np.linalg.norm(sym_log(R)) < 1e-8
