@@ -1,8 +1,16 @@
-"""``ocp solve / compare / simulate / validate / schema / plot``.
+"""``ocp solve / compare / simulate / animate / validate / schema / plot``.
 
-Every command that writes (solve, compare, simulate, plot) builds its result in a private
-folder beside the target and swaps it in whole (:mod:`ocp.runfolder`): the folder holds one
-complete run, whose ``summary.json`` (``comparison.json`` for compare) lists every file with
+- ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
+- ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
+- ``simulate``: the arms and the object forward under a result folder's nominal torques;
+- ``animate``: a result folder in 3-D, an offline HTML page (optionally a GIF or MP4);
+- ``validate``: load and check a spec, nothing solved;
+- ``schema``: the JSON Schema of a spec file;
+- ``plot``: redraw a result folder's figures from its files.
+
+Every command that writes into a result folder (solve, compare, simulate, plot, and animate
+without ``--out``) builds its result in a private folder beside the target and swaps it in
+whole (:mod:`ocp.runfolder`): the folder holds one complete run, whose ``summary.json`` (``comparison.json`` for compare) lists every file with
 its SHA-256, or a failed run (``FAILED.json``, with ``nominal.partial.csv`` when there is a
 partial result), never a mix of two runs.
 
