@@ -31,3 +31,21 @@ def test_solve_refuses_at_load_with_exit_2(name, tmp_path):
     assert p.returncode == 2, text
     assert case[2] in text and "Traceback" not in text and "unexpected" not in text
     assert not out.exists() or not any(out.iterdir())  # refused before any file was written
+
+
+@pytest.mark.parametrize("overrides, path", [
+    (dict(mode="optimal", objective={"coordination": 1.0}, bounds=[{"contact": "arm9", "coord": "z", "upper": 0.0}]),
+     "collocation.bounds[0].contact"),
+    (dict(mode="optimal", objective={"coordination": 1.0}, free_phases=["nope"]), "collocation.free_phases[0]"),
+    (dict(mode="optimal", objective={"internal_force": 1.0}, free_phases=["gripping", "lifting", "motion"]),
+     "collocation.objective.internal_force"),
+])
+def test_python_overrides_pass_the_same_checks(overrides, path):
+    from ocp.collocation import solve_collocation
+    from ocp.errors import SpecError
+    from ocp.spec import load
+
+    spec = load(ROOT / "models" / "book_linear.yaml")
+    with pytest.raises(SpecError) as info:
+        solve_collocation(spec, intervals=10, **overrides)
+    assert info.value.path == path

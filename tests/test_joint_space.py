@@ -20,7 +20,7 @@ import yaml
 from conftest import spec_data
 from ocp import solve as pipeline
 from ocp.collocation import solve_collocation
-from ocp.errors import ModelError, SolveError
+from ocp.errors import ModelError, SolveError, SpecError
 from ocp.nominal import Status
 from ocp.spec import parse
 
@@ -92,7 +92,8 @@ def test_book_joint_space_is_closed_form_and_book_method():
 
 def test_effort_needs_joint_space_and_redundant_arms_need_optimal_mode():
     spec = parse(book_data(0.04), MODELS)
-    with pytest.raises(ModelError, match="joint_space: true"):
+    # the spec layer's check (checks_collocation), applied to the caller's overrides too
+    with pytest.raises(SpecError, match=r"^collocation\.objective\.effort: .*joint_space: true"):
         solve_collocation(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
     data = book_data(0.04)
     for c in data["contacts"]:

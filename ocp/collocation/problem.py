@@ -20,7 +20,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..checks_collocation import free_phases
+from ..checks_collocation import check_collocation, free_phases
 from ..elastic import ElasticModel
 from ..spec import Spec
 from ..task import Task
@@ -36,9 +36,12 @@ class ElasticDAE:
 
     def __init__(self, spec: Spec, model: ElasticModel, opts: CollocationSpec):
         self.spec, self.model, self.opts = spec, model, opts
-        # the options may carry a caller's overrides of the spec's (options_for): the free phases
-        # follow the options the NLP is built with
-        self.task = Task(model, free_phases(spec.model_copy(update={"collocation": opts})))
+        if opts != spec.collocation:
+            # a caller's overrides of the spec's options (options_for) pass the load-time checks
+            # too, and the free phases follow the options the NLP is built with
+            spec = spec.model_copy(update={"collocation": opts})
+            check_collocation(spec)
+        self.task = Task(model, free_phases(spec))
         self.L = Layout(self.task, opts)
 
     # ------------------------------------------------------------------ nodes from p
