@@ -130,9 +130,10 @@ def _parser() -> argparse.ArgumentParser:
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
     budget_arg(si)
     an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
-    spec_arg(an)
-    an.add_argument("dir", help="a result folder written by `ocp solve` (with joints); its "
-                    "simulation.csv is drawn too, the nominal as a ghost")
+    an.add_argument("paths", nargs="+", metavar="[SPEC] DIR",
+                    help="a result folder written by `ocp solve` (with joints), optionally after "
+                    "the spec it was computed from (default: the spec file its summary.json "
+                    "names); its simulation.csv is drawn too, the nominal as a ghost")
     an.add_argument("--out", metavar="FILE.html",
                     help="HTML file (default: DIR/animation.html, added to the result folder)")
     an.add_argument("--video", metavar="FILE.gif|FILE.mp4",
@@ -315,6 +316,16 @@ def _animate(args) -> int:
     from .animate import animate
     from .nominal import read
 
+    if len(args.paths) > 2:
+        raise SpecError("<arguments>", f"expected [SPEC] DIR, got {len(args.paths)} paths")
+    args.dir = args.paths[-1]
+    if len(args.paths) == 2:
+        args.spec = args.paths[0]
+    else:
+        args.spec = read(args.dir).meta.spec_file
+        if not args.spec:
+            raise SpecError("<arguments>", f"{args.dir}/summary.json names no spec file; give "
+                            "it: ocp animate SPEC DIR")
     spec = _load(args)
     options = dict(video=args.video, fps=args.fps, samples=args.samples,
                    simulation=not args.no_simulation)

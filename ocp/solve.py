@@ -71,6 +71,7 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
         residuals={**nominal.meta.residuals,
                    **{k: v for k, v in res.items() if isinstance(v, float) and k not in SCALES}},
         scales={**nominal.meta.scales, **{k: res[k] for k in SCALES}},
+        spec_file=str(Path(spec._source).resolve()) if getattr(spec, "_source", "") else "",
         messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
     )
     if res["equilibrium_relative"] > 1e-6:

@@ -344,6 +344,17 @@ def test_cli_animate_and_solve_animate(results, tmp_path, capsys):
     assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(run), "--no-plots", "--animate"]) == 0
     data = embedded_scene(run / "animation.html")
     assert data["space"] == "line" and data["arms"] == ["arm1", "arm2"]
+    # `ocp animate DIR`: the spec is the file the result's summary names (its hash is checked)
+    (run / "animation.html").unlink()
+    assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(run), "--no-plots"]) == 0
+    assert read(run).meta.spec_file == str((MODELS / "book_linear.yaml").resolve())
+    assert main(["animate", str(run), "--samples", "3"]) == 0
+    assert len(embedded_scene(run / "animation.html")["t"]) == 3
+    # a nominal that names no spec file needs the spec on the command line
+    bare = tmp_path / "bare"
+    write(read(run).with_meta(spec_file=""), bare)
+    assert main(["animate", str(bare)]) == 2
+    assert "names no spec file" in capsys.readouterr().err
 
 
 def test_contact_without_arm_is_a_spec_error(results):

@@ -206,7 +206,7 @@ def test_help_documents_every_option_with_its_default():
             if isinstance(action, argparse._HelpAction):
                 continue
             assert action.help, f"{name} {action.dest}: no help"
-            shown = " ".join(action.option_strings) or action.dest
+            shown = " ".join(action.option_strings) or action.metavar or action.dest
             assert shown.split()[0] in text, (name, shown)
             if action.option_strings and not action.required:
                 default = action.default

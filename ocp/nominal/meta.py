@@ -114,6 +114,9 @@ class Meta:
         Solver outcome.
     spec_name, spec_hash : str
         The spec it was computed from.
+    spec_file : str
+        The absolute path of that spec's file, when it was read from one ("" otherwise): what
+        ``ocp animate DIR`` and readers of a result folder load again (checked by the hash).
     iterations : int or None
         Solver iterations, None where there is no iterative solver.
     timings : mapping of str to float
@@ -134,6 +137,7 @@ class Meta:
     status: Status
     spec_name: str = ""
     spec_hash: str = ""
+    spec_file: str = ""
     iterations: int | None = None
     timings: Mapping[str, float] = dataclasses.field(default_factory=dict)
     residuals: Mapping[str, float] = dataclasses.field(default_factory=dict)
@@ -158,7 +162,7 @@ class Meta:
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
         return {"method": self.method, "spec_name": self.spec_name, "spec_hash": self.spec_hash,
-                "status": self.status.value, "iterations": self.iterations,
+                "spec_file": self.spec_file, "status": self.status.value, "iterations": self.iterations,
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
                 "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions)}
 
