@@ -16,7 +16,19 @@ def _symbolic(*xs) -> bool:
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class _Line(Space):
+class _AddedAngles(Space):
+    """Spaces whose orientation is at most one angle: increments and motions simply add."""
+
+    def increment(self, Y_from, Y_to):
+        ops, (Y_from, Y_to) = ops_of(Y_from, Y_to)
+        return Y_to - Y_from
+
+    def moved(self, Y, y):
+        ops, (Y, y) = ops_of(Y, y)
+        return Y + y
+
+
+class _Line(_AddedAngles):
     def rotation(self, Y):
         ops, (Y,) = ops_of(Y)
         return ops.eye(1)
@@ -29,14 +41,6 @@ class _Line(Space):
         if _symbolic(p, R):
             return p[2]
         return np.asarray(p, dtype=float)[..., 2:3]
-
-    def increment(self, Y_from, Y_to):
-        ops, (Y_from, Y_to) = ops_of(Y_from, Y_to)
-        return Y_to - Y_from
-
-    def moved(self, Y, y):
-        ops, (Y, y) = ops_of(Y, y)
-        return Y + y
 
     def relative_rotation(self, P_from, P_to):
         ops, _ = ops_of(P_from, P_to)
@@ -76,7 +80,7 @@ class _Line(Space):
 
 
 @dataclass(frozen=True, eq=False, repr=False)
-class _Planar(Space):
+class _Planar(_AddedAngles):
     def rotation(self, Y):
         ops, (Y,) = ops_of(Y)
         return ops.planar(Y[2])
@@ -91,14 +95,6 @@ class _Planar(Space):
             return ca.vertcat(p[0], p[2], ca.atan2(R[0, 2], R[0, 0]))
         p, R = np.asarray(p, dtype=float), np.asarray(R, dtype=float)
         return np.stack([p[..., 0], p[..., 2], np.arctan2(R[..., 0, 2], R[..., 0, 0])], axis=-1)
-
-    def increment(self, Y_from, Y_to):
-        ops, (Y_from, Y_to) = ops_of(Y_from, Y_to)
-        return Y_to - Y_from
-
-    def moved(self, Y, y):
-        ops, (Y, y) = ops_of(Y, y)
-        return Y + y
 
     def relative_rotation(self, P_from, P_to):
         ops, (P_from, P_to) = ops_of(P_from, P_to)
