@@ -134,6 +134,30 @@ def _parser() -> argparse.ArgumentParser:
     rate.add_argument("--samples", type=int, help="number of drawn samples, evenly spread (default: by --fps)")
     an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
     budget_arg(an)
+    sw = add("sweep", "nominals of many variants of a spec (grids or a sample of numeric leaves), "
+             "a table of figures of merit, on a process pool or Dask; see docs/sweep.md")
+    spec_arg(sw)
+    sw.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUES",
+                    help="a swept numeric leaf: PATH=a:b:n (n values from a to b) or PATH=a,b,c; "
+                    "with --sample, PATH=LOW:HIGH (repeatable; required)")
+    sw.add_argument("--sample", metavar="latin:N|random:N",
+                    help="N points of the --set box instead of the grid product (default: the product)")
+    sw.add_argument("--seed", type=int, default=0, help="the sample's seed")
+    sw.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    sw.add_argument("--out", required=True, metavar="DIR",
+                    help="the sweep folder; a rerun into it skips the variants already done (required)")
+    engine = sw.add_mutually_exclusive_group()
+    engine.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask scheduler's workers")
+    engine.add_argument("--dask", choices=("local",), help="run on a Dask LocalCluster on the loopback")
+    sw.add_argument("--workers", type=int, metavar="N",
+                    help="local worker processes (default: the number of cores)")
+    sw.add_argument("--keep", choices=("nominals",), help="also write each variant's full nominal "
+                    "into DIR/nominals/<key>/ (default: the table only)")
+    sw.add_argument("--solver", choices=SOLVERS, help="collocation solver (default: the spec's)")
+    sw.add_argument("--solver-option", type=_solver_option, action="append", default=[],
+                    metavar="KEY=VALUE", help="a solver option merged into every variant's "
+                    "collocation.solver_options (repeatable) (default: none)")
+    budget_arg(sw)
     v = add("validate", "check a spec file")
     spec_arg(v)
     budget_arg(v)
@@ -323,6 +347,32 @@ def _animate(args) -> int:
     return 0
 
 
+def _sweep(args) -> int:
+    from .sweep import parse_sample, parse_set, plan, sweep
+    from .yamlio import load_file
+
+    spec = _load(args)
+    data = load_file(Path(args.spec))
+    if args.solver_option:  # the same merge as --solver-option of solve, on the file's data
+        col = data.setdefault("collocation", {}) or {}
+        data["collocation"] = {**col, "solver_options": {**(col.get("solver_options") or {}),
+                                                         **dict(args.solver_option)}}
+    if args.workers is not None and args.workers < 1:
+        raise SpecError("--workers", f"expected a positive number of workers, got {args.workers}")
+    sample = parse_sample(args.sample)
+    axes = [parse_set(text, box=sample is not None) for text in args.sets]
+    variants = plan(spec, data, axes, args.method, sample, args.seed, _options(args))
+    print(f"sweep: {len(variants)} variants of {spec.name}, each a valid spec")
+    res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
+                workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
+                keep_nominals=args.keep == "nominals", command=args.command_line,
+                report=lambda line: print(line, file=sys.stderr, flush=True),
+                definition={"set": list(args.sets), "sample": args.sample, "seed": args.seed})
+    print(f"{res.folder / 'sweep.csv'}: {len(res.rows)} variants, {res.solved} solved, {res.failed} "
+          f"failed; {res.run} run ({res.skipped} already done) in {res.elapsed:.1f} s on {res.engine}")
+    return 0 if res.failed == 0 else 1
+
+
 def _dispatch(args) -> int:
     if args.command == "schema":
         from .spec import json_schema
@@ -334,7 +384,7 @@ def _dispatch(args) -> int:
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:
         return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot,
-                "animate": _animate}[args.command](args)
+                "animate": _animate, "sweep": _sweep}[args.command](args)
     return 0
 
 

@@ -25,7 +25,7 @@ LAYERS = [
     ("results", ["signals", "runfolder", "nominal", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve"]),
-    ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*"]),
+    ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*"]),
     ("cli", ["cli", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other

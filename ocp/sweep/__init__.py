@@ -1,0 +1,19 @@
+"""Parameter sweeps: many nominals of one spec, on a local process pool or on Dask.
+
+- :mod:`ocp.sweep.paths`: numeric-leaf paths on spec data (``elastic.connections[1].stiffness``);
+- :mod:`ocp.sweep.plan`: grids, lists, their product or a Latin-hypercube / random sample of a
+  box; every variant validated as a spec and hashed;
+- :mod:`ocp.sweep.engines`: the executor seam (ProcessPoolExecutor, Dask distributed) and the
+  worker's :func:`~ocp.sweep.engines.run_variant`;
+- :mod:`ocp.sweep.merit`: the figures of merit of one nominal;
+- :mod:`ocp.sweep.table`: the journal, ``sweep.csv`` / ``sweep.parquet``, the torque envelope;
+- :mod:`ocp.sweep.figures`: figures of merit against each parameter, the envelope;
+- :mod:`ocp.sweep.progress`: done / failed / remaining, rate, time left;
+- :mod:`ocp.sweep.run`: :func:`sweep`, the whole of it.
+
+See ``docs/sweep.md``.
+"""
+from .plan import Axis, Variant, parse_sample, parse_set, plan
+from .run import SweepResult, sweep
+
+__all__ = ["Axis", "Variant", "SweepResult", "parse_sample", "parse_set", "plan", "sweep"]

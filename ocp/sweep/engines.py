@@ -1,0 +1,165 @@
+"""Where the variants run: a local process pool or Dask distributed, behind one executor seam.
+
+Both engines are a :class:`concurrent.futures.Executor` (Dask's through
+``distributed.Client.get_executor``), so the sweep submits :func:`run_variant` and collects
+futures the same way.  A task is plain data: the variant's spec data (a dict), the spec's
+folder, the method and its settings, and where to keep the nominal; a worker parses it into a
+spec itself, so no CasADi object is ever pickled.
+
+Each worker process keeps what outlives one variant: the imports (CasADi, Pinocchio, the
+methods), the compiled bridge's cached URDF models, and a count of the variants it solved per
+structure hash, so that a row says whether its worker was warm (``warm``: it had solved a
+variant of the same structure before).
+"""
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import os
+import signal
+import time
+from concurrent.futures import Executor, ProcessPoolExecutor
+from pathlib import Path
+from typing import Iterator
+
+from ..errors import ModelError, OcpError, SolveError, SpecError
+
+# per worker process: structure hash -> variants solved
+_SOLVED: dict[str, int] = {}
+
+
+def _quiet_worker() -> None:
+    # Ctrl-C goes to the whole process group: the sweep (the parent) handles it once, the
+    # workers must not each print a traceback.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _failure(kind: str, err: BaseException) -> dict:
+    status = getattr(err, "status", None)
+    return {"status": status.value if status is not None else kind, "message": str(err)}
+
+
+def run_variant(task: dict) -> dict:
+    """Solve one variant in this worker and return its row (plain data).
+
+    Parameters
+    ----------
+    task : dict
+        ``data`` (the spec data), ``base_dir``, ``source``, ``method``, ``options`` (passed to
+        the collocation), ``key``, ``structure``, and ``keep``: a folder to write the full
+        nominal into, or None.
+
+    Returns
+    -------
+    dict
+        ``key``, ``status`` (``solved``, a solver status, ``failed``, ``invalid`` or ``error``),
+        ``message``, ``iterations``, ``time`` (s, the solve and the figures of merit), the
+        residual, the figures of merit, ``warm``, ``worker`` (pid), and ``t`` and ``tau``
+        (the torque columns, lists, for the envelope) when solved.
+    """
+    from ..spec import parse
+
+    tic = time.perf_counter()
+    structure = task["structure"]
+    row = {"key": task["key"], "worker": os.getpid(), "warm": _SOLVED.get(structure, 0) > 0}
+    try:
+        spec = parse(task["data"], Path(task["base_dir"]), task.get("source", ""))
+    except SpecError as err:
+        return {**row, "status": "invalid", "message": str(err), "time": time.perf_counter() - tic}
+    try:
+        row.update(_solve(spec, task))
+    except (SolveError, ModelError) as err:
+        row.update(_failure("failed", err))
+    except OcpError as err:
+        row.update(_failure("failed", err))
+    except Exception as err:  # noqa: BLE001 (a bug in one variant must not end the sweep)
+        row.update({"status": "error", "message": f"unexpected {type(err).__name__}: {err}"})
+    _SOLVED[structure] = _SOLVED.get(structure, 0) + 1
+    row["time"] = time.perf_counter() - tic
+    return row
+
+
+def _solve(spec, task: dict) -> dict:
+    from ..elastic import build
+    from ..nominal import write
+    from ..solve import solve
+    from ..task import Task
+    from .merit import figures_of_merit
+
+    method = task["method"]
+    options = task.get("options") or {}
+    nom = solve(spec, method=method, **(options if method == "collocation" else {}))
+    if not nom.meta.status.ok:
+        raise SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
+    out = {
+        "status": "solved", "message": "",
+        "iterations": nom.meta.iterations,
+        "residual": nom.meta.residuals.get("equilibrium_relative"),
+        **figures_of_merit(spec, Task(build(spec)), nom),
+        "t": nom.t.tolist(),
+        "tau": {name: nom[name].tolist() for name in nom.names("tau.")},
+    }
+    if task.get("keep"):
+        write(nom, task["keep"])
+    return out
+
+
+def default_workers() -> int:
+    """The number of cores this process may use."""
+    with contextlib.suppress(AttributeError):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+@contextlib.contextmanager
+def executor(workers: int | None = None, scheduler: str | None = None,
+             dask_local: bool = False) -> Iterator[tuple[Executor, str]]:
+    """An executor for :func:`run_variant` and a line that names it.
+
+    Parameters
+    ----------
+    workers : int, optional
+        Local worker processes (default: the number of cores); with ``dask_local``, the
+        LocalCluster's workers (one thread each).
+    scheduler : str, optional
+        Address of a running Dask scheduler (``tcp://HOST:PORT``): the variants run on its
+        workers, which must import ``ocp`` and see the spec's files and the output folder.
+    dask_local : bool
+        Start a Dask LocalCluster on the loopback (worker processes) for this sweep.
+
+    Raises
+    ------
+    OcpError
+        Dask asked for but not installed, or the scheduler not reachable.
+    """
+    if scheduler is None and not dask_local:
+        n = workers or default_workers()
+        ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked CasADi/BLAS state
+        with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_quiet_worker) as pool:
+            try:
+                yield pool, f"a local pool of {n} worker process{'es' if n > 1 else ''}"
+            except BaseException:
+                pool.shutdown(wait=True, cancel_futures=True)
+                raise
+        return
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise OcpError("Dask is not installed: pip install 'ocp-nominals[dask]' "
+                       "(or run without --scheduler/--dask)") from None
+    with contextlib.ExitStack() as stack:
+        if dask_local:
+            n = workers or default_workers()
+            cluster = stack.enter_context(LocalCluster(
+                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                dashboard_address=None, silence_logs="error"))
+            client = stack.enter_context(Client(cluster))
+            where = f"a Dask LocalCluster of {n} worker process{'es' if n > 1 else ''} on the loopback"
+        else:
+            try:
+                client = stack.enter_context(Client(scheduler, timeout="30s"))
+            except (OSError, TimeoutError) as err:
+                raise OcpError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
+            n = len(client.scheduler_info().get("workers", {}))
+            where = f"the Dask scheduler {scheduler} ({n} worker{'s' if n != 1 else ''} now)"
+        yield client.get_executor(pure=False), where
