@@ -14,6 +14,7 @@ variant of the same structure before).
 from __future__ import annotations
 
 import contextlib
+import logging
 import multiprocessing
 import os
 import signal
@@ -152,7 +153,7 @@ def executor(workers: int | None = None, scheduler: str | None = None,
             n = workers or default_workers()
             cluster = stack.enter_context(LocalCluster(
                 n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=None, silence_logs="error"))
+                dashboard_address=":0", silence_logs=logging.ERROR))
             client = stack.enter_context(Client(cluster))
             where = f"a Dask LocalCluster of {n} worker process{'es' if n > 1 else ''} on the loopback"
         else:

@@ -81,7 +81,12 @@ def _step(node, tok, where: str, path: str):
 
 
 def get_leaf(data: dict, path: str) -> float:
-    """The number at ``path`` in ``data``.
+    """The number at ``path`` in ``data``, as a float (see :func:`leaf_value`)."""
+    return float(leaf_value(data, path))
+
+
+def leaf_value(data: dict, path: str) -> int | float:
+    """The number at ``path`` in ``data``, as stored (an integer leaf stays an integer).
 
     Raises
     ------
@@ -95,7 +100,7 @@ def get_leaf(data: dict, path: str) -> float:
         kind = type(value).__name__ if value is not None else "nothing"
         raise SpecError(path, f"expected a numeric leaf of the spec, got {kind} "
                         f"({str(value)[:40]!r})")
-    return float(value)
+    return value
 
 
 def set_leaf(data: dict, path: str, value: float) -> dict:

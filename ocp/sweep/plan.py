@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..spec import Spec, parse
-from .paths import get_leaf, parse_path, set_leaf, without_leaves
+from .paths import get_leaf, leaf_value, parse_path, set_leaf, without_leaves
 
 SAMPLERS = ("latin", "random")
 
@@ -195,10 +195,10 @@ def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, see
         get_leaf(data, a.path)
     out = []
     for index, values in enumerate(points(axes, sample, seed)):
-        params = dict(zip((a.path for a in axes), values))
         varied = data
-        for path, value in params.items():
-            varied = set_leaf(varied, path, value)
+        for a, value in zip(axes, values):
+            varied = set_leaf(varied, a.path, value)
+        params = {a.path: leaf_value(varied, a.path) for a in axes}  # as the variant's spec has it
         try:
             vspec = parse(varied, spec.base_dir, spec._source)
         except SpecError as err:

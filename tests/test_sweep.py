@@ -1,0 +1,245 @@
+"""Parameter sweeps (ocp.sweep): paths, plans, the engines, the table and a rerun.
+
+The references are independent of the sweep: a single solve of each variant, the closed form
+of the book example (tests/closed_forms.py), the Latin-hypercube strata, hand-made paths.
+"""
+from __future__ import annotations
+
+import json
+import time
+
+import numpy as np
+import pytest
+
+from closed_forms import G, book_follower_force, book_object
+from conftest import MODELS
+from ocp import runfolder
+from ocp.cli import main
+from ocp.errors import SpecError
+from ocp.nominal import read
+from ocp.solve import solve
+from ocp.spec import parse
+from ocp.sweep import parse_sample, parse_set, plan, sweep
+from ocp.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
+from ocp.sweep.plan import points, structure_hash
+from ocp.sweep.progress import Progress
+from ocp.sweep.table import JOURNAL, read_journal, read_table
+from ocp.yamlio import load_file
+
+MERIT = ("status", "max_F.arm1", "max_F.arm2", "max_tau.arm1.slide", "max_tau.arm2.slide",
+         "tau_ratio.arm1.slide", "min_squeeze", "max_deviation", "residual", "spec_hash", "key")
+
+
+def spec_data(name: str) -> dict:
+    """The spec file's data as the CLI reads it (YAML 1.2 numbers: 10.0e3 is a number)."""
+    return load_file(MODELS / f"{name}.yaml")
+
+
+def _book_plan(masses, method="book", data=None):
+    data = spec_data("book_linear") if data is None else data
+    spec = parse(data, MODELS, str(MODELS / "book_linear.yaml"))
+    axes = [parse_set("object.mass=" + ",".join(repr(m) for m in masses))]
+    return spec, plan(spec, data, axes, method)
+
+
+# ---------------------------------------------------------------------------------- paths
+
+def test_paths_address_numeric_leaves():
+    data = spec_data("book_linear")
+    assert parse_path("elastic.connections[1].stiffness") == ("elastic", "connections", 1, "stiffness")
+    assert get_leaf(data, "object.mass") == 25.0
+    assert get_leaf(data, "elastic.connections[1].stiffness") == 10e3
+    assert get_leaf(data, "phases[2].trajectory.z.amplitude") == 0.02
+    assert get_leaf(data, "object.pose[0]") == 0.2
+    out = set_leaf(data, "elastic.connections[0].damping", 750.0)
+    assert out["elastic"]["connections"][0]["damping"] == 750.0
+    assert data["elastic"]["connections"][0]["damping"] == 500.0  # the input is untouched
+    marked = without_leaves(data, ["object.mass"])
+    assert marked["object"]["mass"] == "<swept>" and marked["dt"] == data["dt"]
+
+
+@pytest.mark.parametrize("path, match", [
+    ("object.mas", r"object\.mas: object\.mas is not in the spec \(keys here: mass, name, pose\)"),
+    ("elastic.connections[5].stiffness", r"has 2 entries, so \[5\] names nothing"),
+    ("object.name", r"object\.name: expected a numeric leaf of the spec, got str"),
+    ("object", r"expected a numeric leaf"),
+    ("object..mass", r"expected keys joined by dots"),
+    ("[0].mass", r"expected keys joined by dots"),
+    ("phases.z", r"phases is not a mapping"),
+])
+def test_paths_name_the_bad_path(path, match):
+    with pytest.raises(SpecError, match=match):
+        get_leaf(spec_data("book_linear"), path)
+
+
+# ----------------------------------------------------------------------------------- plans
+
+def test_grids_lists_and_their_product():
+    assert parse_set("object.mass=20:40:5").values == (20.0, 25.0, 30.0, 35.0, 40.0)
+    assert parse_set("a.b=1e3, 2e3,5").values == (1e3, 2e3, 5.0)
+    pts = points([parse_set("a=1,2"), parse_set("b=10:30:3")])
+    assert pts == [(1, 10), (1, 20), (1, 30), (2, 10), (2, 20), (2, 30)]  # the first varies slowest
+
+
+@pytest.mark.parametrize("text, box, match", [
+    ("object.mass", False, r"--set: expected PATH=VALUES"),
+    ("object.mass=20:40", False, r"--set object.mass: expected a:b:n or a list"),
+    ("object.mass=20:40:1", False, r"expected n >= 2"),
+    ("object.mass=20:40:x", False, r"expected a whole count"),
+    ("object.mass=a,b", False, r"expected a number, got 'a'"),
+    ("object.mass=nan", False, r"expected a finite number"),
+    ("object.mass=20:40:3", True, r"expected a box LOW:HIGH"),
+    ("object.mass=40:20", True, r"expected LOW < HIGH"),
+])
+def test_bad_sets_are_named(text, box, match):
+    with pytest.raises(SpecError, match=match):
+        parse_set(text, box=box)
+
+
+def test_latin_hypercube_fills_every_stratum_and_repeats_with_its_seed():
+    axes = [parse_set("a=0:10", box=True), parse_set("b=-1:1", box=True)]
+    n = 16
+    pts = np.array(points(axes, parse_sample(f"latin:{n}"), seed=3))
+    for k, (lo, hi) in enumerate([(0, 10), (-1, 1)]):
+        strata = np.floor((pts[:, k] - lo) / (hi - lo) * n).astype(int)
+        assert sorted(strata) == list(range(n))  # one point in each of the n equal slices
+    assert np.array_equal(pts, np.array(points(axes, ("latin", n), seed=3)))
+    assert not np.array_equal(pts, np.array(points(axes, ("latin", n), seed=4)))
+    rnd = np.array(points(axes, ("random", 50), seed=1))
+    assert rnd.shape == (50, 2) and rnd[:, 0].min() >= 0 and rnd[:, 0].max() <= 10
+    with pytest.raises(SpecError, match=r"--sample: expected latin:N or random:N"):
+        parse_sample("sobol:8")
+    with pytest.raises(SpecError, match=r"positive whole number"):
+        parse_sample("latin:0")
+
+
+def test_every_variant_is_validated_before_anything_runs():
+    data = spec_data("book_linear")
+    spec = parse(data, MODELS)
+    with pytest.raises(SpecError, match=r"^object\.mass: .*\(in the variant object\.mass=-5\)"):
+        plan(spec, data, [parse_set("object.mass=25,-5")], "book")
+    with pytest.raises(SpecError, match=r"--set object\.mass: given twice"):
+        plan(spec, data, [parse_set("object.mass=25"), parse_set("object.mass=30")], "book")
+    _, vs = _book_plan([20.0, 30.0])
+    assert [v.params for v in vs] == [{"object.mass": 20.0}, {"object.mass": 30.0}]
+    assert vs[0].spec_hash == parse(set_leaf(data, "object.mass", 20.0), MODELS).hash
+    assert len({v.key for v in vs}) == 2
+    assert structure_hash(vs[0].data, ["object.mass"]) == structure_hash(vs[1].data, ["object.mass"])
+    assert structure_hash(vs[0].data, []) != structure_hash(vs[1].data, [])
+
+
+def test_progress_counts_rate_and_time_left():
+    now = [0.0]
+    lines = []
+    p = Progress(4, lines.append, clock=lambda: now[0])
+    now[0] = 2.0
+    p.finished(True)
+    now[0] = 4.0
+    p.finished(False)
+    assert p.done == 1 and p.failed == 1 and p.remaining == 2
+    assert lines[-1] == "sweep: 1 done, 1 failed, 2 remaining of 4; 0.50 variants/s, ~4 s left"
+
+
+# ------------------------------------------------------------------------- whole sweeps
+
+def test_mass_sweep_reproduces_single_solves_and_the_closed_form(tmp_path):
+    masses = [20.0, 30.0, 40.0]
+    spec, vs = _book_plan(masses)
+    res = sweep(spec, vs, tmp_path / "sw", workers=2, keep_nominals=True)
+    assert (res.run, res.skipped, res.solved, res.failed) == (3, 0, 3, 0)
+    rows = read_table(tmp_path / "sw")
+    assert [float(r["object.mass"]) for r in rows] == masses
+    runfolder.verify(tmp_path / "sw", "sweep.json")
+    for v, row in zip(vs, rows):
+        single = solve(parse(v.data, MODELS), method="book")
+        kept = read(tmp_path / "sw" / "nominals" / v.key)
+        assert kept.names() == single.names()
+        for name in single.names():
+            np.testing.assert_allclose(kept[name], single[name], rtol=1e-12, atol=1e-12, err_msg=name)
+        np.testing.assert_allclose(float(row["max_F.arm1"]), np.abs(single["F.arm1.z"]).max(), rtol=1e-12)
+        np.testing.assert_allclose(float(row["max_tau.arm1.slide"]),
+                                   np.abs(single["tau.arm1.slide"]).max(), rtol=1e-12)
+        assert float(row["tau_ratio.arm1.slide"]) == pytest.approx(float(row["max_tau.arm1.slide"]) / 2000.0)
+        # F_c1 = m (Ÿ2 + g) − F_c2 (the book example's closed form), its peak over the grid
+        t = single.t
+        f1 = v.params["object.mass"] * (book_object(t)[2] + G) - book_follower_force(t)
+        np.testing.assert_allclose(float(row["max_F.arm1"]), np.abs(f1).max(), rtol=1e-9)
+        # the follower pushes down on the object from above: squeeze = −F_c2, least at t = 0 (40 N)
+        assert float(row["min_squeeze"]) == pytest.approx(np.min(-book_follower_force(t)), rel=1e-12)
+    peaks = np.array([float(r["max_F.arm1"]) for r in rows])
+    assert np.all(np.diff(peaks) > 0.9 * G * np.diff(masses))  # grows with m at about m·(Ÿ2 + g)
+    env = np.load(tmp_path / "sw" / "envelope.npz")
+    names = list(env["names"])
+    k = names.index("tau.arm1.slide")
+    ends = [read(tmp_path / "sw" / "nominals" / v.key)["tau.arm1.slide"] for v in vs]
+    np.testing.assert_array_equal(env["high"][k], np.max(ends, axis=0))
+    np.testing.assert_array_equal(env["low"][k], np.min(ends, axis=0))
+    assert (tmp_path / "sw" / "merit_object.mass.png").is_file() and (tmp_path / "sw" / "envelope.png").is_file()
+
+
+def _coarse_collocation():
+    data = spec_data("book_linear")
+    data["dt"] = 0.01
+    data["collocation"] = {"intervals": 400}
+    return data
+
+
+def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
+    # 3 mesh intervals over 4 s: the nominal violates Newton's law, the variant fails
+    data = _coarse_collocation()
+    spec = parse(data, MODELS)
+    vs = plan(spec, data, [parse_set("collocation.intervals=3,400")], "collocation")
+    lines = []
+    res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=2, report=lines.append)
+    assert (res.solved, res.failed) == (1, 1)
+    rows = {int(r["collocation.intervals"]): r for r in read_table(tmp_path / "sw")}
+    assert rows[3]["status"] == "failed" and "violates Newton's law" in rows[3]["message"]
+    assert rows[400]["status"] == "solved" and rows[400]["message"] == ""
+    assert lines[-1].startswith("sweep: 1 done, 1 failed, 0 remaining of 2")
+    # a rerun with one more variant runs only that one, and says so
+    more = plan(spec, data, [parse_set("collocation.intervals=3,400,200")], "collocation")
+    lines.clear()
+    res2 = sweep(spec, more, tmp_path / "sw", method="collocation", workers=1, report=lines.append)
+    assert (res2.run, res2.skipped, res2.solved, res2.failed) == (1, 2, 2, 1)
+    assert lines[0] == f"sweep: 2 of 3 variants already done in {tmp_path / 'sw'} (by hash), skipped"
+    journal = (tmp_path / "sw" / JOURNAL).read_text().splitlines()
+    assert len(journal) == 3 and len(read_journal(tmp_path / "sw")) == 3
+    assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["skipped"] == 2
+
+
+def test_a_torn_journal_line_is_ignored(tmp_path):
+    (tmp_path / JOURNAL).write_text('{"key": "a", "status": "solved"}\n{"key": "b", "sta')
+    assert list(read_journal(tmp_path)) == ["a"]
+
+
+def test_a_folder_of_other_files_is_refused(tmp_path):
+    (tmp_path / "sw").mkdir()
+    (tmp_path / "sw" / "notes.txt").write_text("mine")
+    spec, vs = _book_plan([25.0])
+    with pytest.raises(runfolder.RunFolderError, match="not a sweep"):
+        sweep(spec, vs, tmp_path / "sw", workers=1)
+
+
+def test_dask_local_cluster_gives_the_process_pool_table(tmp_path):
+    pytest.importorskip("distributed")
+    spec, vs = _book_plan([20.0, 35.0])
+    sweep(spec, vs, tmp_path / "pool", workers=2)
+    tic = time.monotonic()
+    res = sweep(spec, vs, tmp_path / "dask", workers=2, dask_local=True)
+    assert time.monotonic() - tic < 240
+    assert "Dask LocalCluster of 2 worker processes" in res.engine
+    a, b = read_table(tmp_path / "pool"), read_table(tmp_path / "dask")
+    assert [{k: r[k] for k in MERIT} for r in a] == [{k: r[k] for k in MERIT} for r in b]
+    assert all(r["status"] == "solved" for r in b)
+
+
+def test_cli_sweep_and_its_errors(tmp_path, capsys):
+    spec_file = str(MODELS / "book_linear.yaml")
+    assert main(["sweep", spec_file, "--set", "object.mas=20:40:3", "--out", str(tmp_path / "x")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["ocp: invalid spec: object.mas: object.mas is not in the spec (keys here: mass, name, pose)"]
+    assert main(["sweep", spec_file, "--set", "object.mass=20,30", "--out", str(tmp_path / "y"),
+                 "--workers", "1"]) == 0
+    out = capsys.readouterr()
+    assert "2 variants, 2 solved, 0 failed" in out.out and "sweep: 2 done, 0 failed" in out.err
+    assert not (tmp_path / "x").exists()
