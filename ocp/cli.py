@@ -363,11 +363,16 @@ def _sweep(args) -> int:
     axes = [parse_set(text, box=sample is not None) for text in args.sets]
     variants = plan(spec, data, axes, args.method, sample, args.seed, _options(args))
     print(f"sweep: {len(variants)} variants of {spec.name}, each a valid spec")
-    res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
-                workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
-                keep_nominals=args.keep == "nominals", command=args.command_line,
-                report=lambda line: print(line, file=sys.stderr, flush=True),
-                definition={"set": list(args.sets), "sample": args.sample, "seed": args.seed})
+    try:
+        res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
+                    workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
+                    keep_nominals=args.keep == "nominals", command=args.command_line,
+                    report=lambda line: print(line, file=sys.stderr, flush=True),
+                    definition={"set": list(args.sets), "sample": args.sample, "seed": args.seed})
+    except signals.Interrupted as sig:  # the journal keeps what finished: say so, not "nothing written"
+        print(f"ocp: interrupted by {sig}; {Path(args.out) / 'journal.jsonl'} keeps the finished "
+              "variants, and a rerun into the same folder goes on from there", file=sys.stderr)
+        return sig.exit_code
     print(f"{res.folder / 'sweep.csv'}: {len(res.rows)} variants, {res.solved} solved, {res.failed} "
           f"failed; {res.run} run ({res.skipped} already done) in {res.elapsed:.1f} s on {res.engine}")
     return 0 if res.failed == 0 else 1

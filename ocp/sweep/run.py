@@ -6,7 +6,8 @@ whole; it follows the run-folder rules (:mod:`ocp.runfolder`) where they apply:
 - one sweep at a time: the lock ``.DIR.lock`` beside it (a second sweep is refused with
   :class:`ocp.runfolder.BusyError`, which names the first);
 - every finished variant is appended to ``journal.jsonl`` at once, so a killed sweep keeps its
-  finished rows, and a rerun into the same folder skips every variant whose key is there;
+  finished rows, and a rerun into the same folder skips every variant whose key is there
+  (but for an ``error`` row: a lost worker or a bug, which is run again);
 - the table, the envelope and the figures are written atomically, and ``sweep.json`` (the
   head record: the plan, the counts, the timings) lists every file of the folder with its
   SHA-256 (``ocp.runfolder.verify(DIR, "sweep.json")`` checks it).
@@ -110,7 +111,8 @@ def sweep(spec: Spec, variants: list[Variant], out, method: str = "book", option
     started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     with _locked(out, command):
         done = tbl.read_journal(out)
-        todo = [v for v in variants if v.key not in done]
+        # an 'error' (a lost worker, a bug) says nothing of the variant: it runs again
+        todo = [v for v in variants if v.key not in done or done[v.key].get("status") == "error"]
         skipped = len(variants) - len(todo)
         if skipped and report is not None:
             report(f"sweep: {skipped} of {len(variants)} variants already done in {out} (by hash), skipped")
