@@ -137,7 +137,7 @@ def _parser() -> argparse.ArgumentParser:
     sw = add("sweep", "nominals of many variants of a spec (grids or a sample of numeric leaves), "
              "a table of figures of merit, on a process pool or Dask; see docs/sweep.md")
     spec_arg(sw)
-    sw.add_argument("--set", dest="sets", action="append", default=[], metavar="PATH=VALUES",
+    sw.add_argument("--set", dest="sets", action="append", required=True, metavar="PATH=VALUES",
                     help="a swept numeric leaf: PATH=a:b:n (n values from a to b) or PATH=a,b,c; "
                     "with --sample, PATH=LOW:HIGH (repeatable; required)")
     sw.add_argument("--sample", metavar="latin:N|random:N",
@@ -147,8 +147,8 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--out", required=True, metavar="DIR",
                     help="the sweep folder; a rerun into it skips the variants already done (required)")
     engine = sw.add_mutually_exclusive_group()
-    engine.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask scheduler's workers")
-    engine.add_argument("--dask", choices=("local",), help="run on a Dask LocalCluster on the loopback")
+    engine.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask scheduler's workers (default: a local process pool)")
+    engine.add_argument("--dask", choices=("local",), help="run on a Dask LocalCluster on the loopback (default: a local process pool)")
     sw.add_argument("--workers", type=int, metavar="N",
                     help="local worker processes (default: the number of cores)")
     sw.add_argument("--keep", choices=("nominals",), help="also write each variant's full nominal "
