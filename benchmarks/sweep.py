@@ -11,7 +11,9 @@ Measures, in this one run, on the book example swept over the object mass:
 - the per-variant time inside a one-worker sweep after the worker's first variant (the
   ``time`` column of the rows whose worker was warm: parse, solve, joints, figures of merit);
 - the wall time and throughput (variants/s) of the whole sweep with one worker and with two,
-  and their ratio.
+  and their ratio; also in the steady state (after every worker's first variant: no process
+  start, no imports, no table and figures), from the progress reports' times;
+- the machine's load average, since other work on the same cores spoils the ratio.
 
 Pin threads for stable numbers: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``.  Prints a
 Markdown table and writes ``benchmarks/sweep.json``.
@@ -54,11 +56,15 @@ def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str, offset: f
     # distinct masses per run, so no run can reuse another's journal
     axes = [parse_set(f"object.mass={20 + offset}:{40 + offset}:{n}")]
     variants = plan(spec, data, axes, method)
+    stamps = []
     tic = time.perf_counter()
-    res = sweep(spec, variants, tmp / name, method=method, workers=workers)
+    res = sweep(spec, variants, tmp / name, method=method, workers=workers,
+                report=lambda line: stamps.append(time.perf_counter()) if " done, " in line else None)
     wall = time.perf_counter() - tic
     warm = [r["time"] for r in res.rows if r.get("warm")]
-    return wall, res, warm
+    # steady state: from the moment every worker finished its first variant to the last one
+    steady = (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1])
+    return wall, res, warm, steady
 
 
 def main() -> None:
@@ -70,15 +76,20 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cold = cold_solve(tmp, args.method, args.repeats)
-        wall1, res1, warm1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
-        wall2, res2, _ = run_sweep(tmp, "two", args.variants, 2, args.method, 0.5)
+        load0 = os.getloadavg()[0]
+        wall1, res1, warm1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
+        wall2, res2, _, steady2 = run_sweep(tmp, "two", args.variants, 2, args.method, 0.5)
+        load1 = os.getloadavg()[0]
     per_variant = statistics.median(warm1)
     out = {
         "method": args.method, "variants": args.variants, "cold_solve_s": cold,
         "per_variant_warm_s": per_variant, "per_variant_over_cold": per_variant / cold,
-        "one_worker": {"wall_s": wall1, "throughput": args.variants / wall1, "solved": res1.solved},
-        "two_workers": {"wall_s": wall2, "throughput": args.variants / wall2, "solved": res2.solved},
-        "two_over_one": wall1 / wall2,
+        "one_worker": {"wall_s": wall1, "throughput": args.variants / wall1, "steady": steady1,
+                       "solved": res1.solved},
+        "two_workers": {"wall_s": wall2, "throughput": args.variants / wall2, "steady": steady2,
+                        "solved": res2.solved},
+        "two_over_one": wall1 / wall2, "two_over_one_steady": steady2 / steady1,
+        "load_average_1min": [load0, load1],
         "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")},
         "cores": os.cpu_count(),
     }
@@ -88,7 +99,9 @@ def main() -> None:
           f"({per_variant / cold:.2f}× cold) |")
     print(f"| one worker: {args.variants} variants | {wall1:.1f} s, {args.variants / wall1:.2f} variants/s |")
     print(f"| two workers: {args.variants} variants | {wall2:.1f} s, {args.variants / wall2:.2f} variants/s |")
-    print(f"| two workers / one worker throughput | {wall1 / wall2:.2f}× |")
+    print(f"| two workers / one worker throughput | {wall1 / wall2:.2f}× (whole sweep), "
+          f"{steady2 / steady1:.2f}× (steady state: {steady1:.2f} vs {steady2:.2f} variants/s) |")
+    print(f"| 1-minute load average before / after | {load0:.1f} / {load1:.1f} on {os.cpu_count()} cores |")
     (Path(__file__).resolve().parent / "sweep.json").write_text(json.dumps(out, indent=2) + "\n")
 
 

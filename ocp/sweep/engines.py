@@ -23,6 +23,8 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
 from typing import Iterator
 
+import numpy as np
+
 from ..errors import ModelError, OcpError, SolveError, SpecError
 
 # per worker process: structure hash -> variants solved
@@ -56,7 +58,7 @@ def run_variant(task: dict) -> dict:
         ``key``, ``status`` (``solved``, a solver status, ``failed``, ``invalid`` or ``error``),
         ``message``, ``iterations``, ``time`` (s, the solve and the figures of merit), the
         residual, the figures of merit, ``warm``, ``worker`` (pid), and ``t`` and ``tau``
-        (the torque columns, lists, for the envelope) when solved.
+        (the time grid and the torque columns, numpy arrays, for the envelope) when solved.
     """
     from ..spec import parse
 
@@ -97,8 +99,8 @@ def _solve(spec, task: dict) -> dict:
         "iterations": nom.meta.iterations,
         "residual": nom.meta.residuals.get("equilibrium_relative"),
         **figures_of_merit(spec, Task(build(spec)), nom),
-        "t": nom.t.tolist(),
-        "tau": {name: nom[name].tolist() for name in nom.names("tau.")},
+        "t": np.array(nom.t),  # numpy arrays pickle as one buffer each
+        "tau": {name: np.array(nom[name]) for name in nom.names("tau.")},
     }
     if task.get("keep"):
         write(nom, task["keep"])

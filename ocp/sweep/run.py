@@ -131,21 +131,24 @@ def sweep(spec: Spec, variants: list[Variant], out, method: str = "book", option
                             "keep": str(out / "nominals" / v.key) if keep_nominals else None}
                     futures[pool.submit(run_variant, task)] = v
                 last_env = time.monotonic()
-                for fut in as_completed(futures):
-                    v = futures[fut]
-                    try:
-                        result = fut.result()
-                    except Exception as err:  # noqa: BLE001 (a worker that died: this row fails, the sweep goes on)
-                        result = {"status": "error", "message": f"worker lost: {type(err).__name__}: {err}"}
-                    row = _row(v, result)
-                    tbl.append(out, row)
-                    done[v.key] = {k: x for k, x in row.items() if k not in tbl.SERIES}
-                    if row["status"] == "solved" and "tau" in result and v.key not in env.keys:
-                        env.add(v.key, result["t"], result["tau"])
-                    progress.finished(row["status"] == "solved")
-                    if time.monotonic() - last_env > _ENVELOPE_EVERY:
-                        env.write(out)
-                        last_env = time.monotonic()
+                try:
+                    for fut in as_completed(futures):
+                        v = futures[fut]
+                        try:
+                            result = fut.result()
+                        except Exception as err:  # noqa: BLE001 (a worker that died: this row fails, the sweep goes on)
+                            result = {"status": "error", "message": f"worker lost: {type(err).__name__}: {err}"}
+                        row = _row(v, result)
+                        tbl.append(out, row)
+                        done[v.key] = {k: x for k, x in row.items() if k not in tbl.SERIES}
+                        if row["status"] == "solved" and "tau" in result and v.key not in env.keys:
+                            env.add(v.key, result["t"], result["tau"])
+                        progress.finished(row["status"] == "solved")
+                        if time.monotonic() - last_env > _ENVELOPE_EVERY:
+                            env.write(out)
+                            last_env = time.monotonic()
+                finally:  # an interrupted sweep keeps the envelope of what it finished
+                    env.write(out)
         rows = [{**done[v.key], "index": v.index, **v.params} for v in variants]
         written = tbl.write_table(out, rows, params)
         env.write(out)
