@@ -6,7 +6,9 @@ of the book example (tests/closed_forms.py), the Latin-hypercube strata, hand-ma
 from __future__ import annotations
 
 import json
+import os
 import time
+from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 import pytest
@@ -220,17 +222,30 @@ def test_a_folder_of_other_files_is_refused(tmp_path):
         sweep(spec, vs, tmp_path / "sw", workers=1)
 
 
+def _gone(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return True
+    return False
+
+
 def test_dask_local_cluster_gives_the_process_pool_table(tmp_path):
     pytest.importorskip("distributed")
     spec, vs = _book_plan([20.0, 35.0])
     sweep(spec, vs, tmp_path / "pool", workers=2)
-    tic = time.monotonic()
-    res = sweep(spec, vs, tmp_path / "dask", workers=2, dask_local=True)
-    assert time.monotonic() - tic < 240
+    with ThreadPoolExecutor(1) as runner:  # bounded: a cluster that hangs fails the test
+        res = runner.submit(sweep, spec, vs, tmp_path / "dask", workers=2, dask_local=True).result(timeout=240)
     assert "Dask LocalCluster of 2 worker processes" in res.engine
     a, b = read_table(tmp_path / "pool"), read_table(tmp_path / "dask")
     assert [{k: r[k] for k in MERIT} for r in a] == [{k: r[k] for k in MERIT} for r in b]
     assert all(r["status"] == "solved" for r in b)
+    pids = {int(r["worker"]) for r in b}
+    assert os.getpid() not in pids  # worker processes, not threads of this one
+    deadline = time.monotonic() + 30
+    while not all(_gone(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    assert all(_gone(p) for p in pids)  # the cluster is shut down with the sweep
 
 
 def test_cli_sweep_and_its_errors(tmp_path, capsys):
