@@ -56,19 +56,21 @@ def run_variant(task: dict) -> dict:
     -------
     dict
         ``key``, ``status`` (``solved``, a solver status, ``failed``, ``invalid`` or ``error``),
-        ``message``, ``iterations``, ``time`` (s, the solve and the figures of merit), the
+        ``message``, ``iterations``, ``time`` and ``cpu`` (s, wall and this process's CPU time:
+        parsing, the solve, the joints, the figures of merit), the
         residual, the figures of merit, ``warm``, ``worker`` (pid), and ``t`` and ``tau``
         (the time grid and the torque columns, numpy arrays, for the envelope) when solved.
     """
     from ..spec import parse
 
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.process_time()
     structure = task["structure"]
     row = {"key": task["key"], "worker": os.getpid(), "warm": _SOLVED.get(structure, 0) > 0}
     try:
         spec = parse(task["data"], Path(task["base_dir"]), task.get("source", ""))
     except SpecError as err:
-        return {**row, "status": "invalid", "message": str(err), "time": time.perf_counter() - tic}
+        return {**row, "status": "invalid", "message": str(err), "time": time.perf_counter() - tic,
+                "cpu": time.process_time() - cpu}
     try:
         row.update(_solve(spec, task))
     except (SolveError, ModelError) as err:
@@ -78,7 +80,7 @@ def run_variant(task: dict) -> dict:
     except Exception as err:  # noqa: BLE001 (a bug in one variant must not end the sweep)
         row.update({"status": "error", "message": f"unexpected {type(err).__name__}: {err}"})
     _SOLVED[structure] = _SOLVED.get(structure, 0) + 1
-    row["time"] = time.perf_counter() - tic
+    row["time"], row["cpu"] = time.perf_counter() - tic, time.process_time() - cpu
     return row
 
 

@@ -21,7 +21,8 @@ import numpy as np
 from ..runfolder import atomic_path
 
 JOURNAL, TABLE, PARQUET, ENVELOPE = "journal.jsonl", "sweep.csv", "sweep.parquet", "envelope.npz"
-FIXED = ("index", "key", "spec_hash", "status", "message", "iterations", "time", "residual", "warm", "worker")
+FIXED = ("index", "key", "spec_hash", "status", "message", "iterations", "time", "cpu", "residual", "warm",
+         "worker")
 SERIES = ("t", "tau")  # in a worker's row, not in the table
 
 
