@@ -248,6 +248,29 @@ def test_dask_local_cluster_gives_the_process_pool_table(tmp_path):
     assert all(_gone(p) for p in pids)  # the cluster is shut down with the sweep
 
 
+def test_a_running_scheduler_takes_the_variants(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    spec, vs = _book_plan([20.0, 35.0])
+    sweep(spec, vs, tmp_path / "pool", workers=1)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=":0") as cluster:
+        address = cluster.scheduler_address
+        with ThreadPoolExecutor(1) as runner:
+            res = runner.submit(sweep, spec, vs, tmp_path / "tcp", scheduler=address).result(timeout=240)
+    assert res.engine == f"the Dask scheduler {address} (1 worker now)"
+    a, b = read_table(tmp_path / "pool"), read_table(tmp_path / "tcp")
+    assert [{k: r[k] for k in MERIT} for r in a] == [{k: r[k] for k in MERIT} for r in b]
+
+
+def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path):
+    from ocp.sweep.run import _locked
+
+    spec, vs = _book_plan([25.0])
+    with _locked(tmp_path / "sw", "ocp sweep (the first)"):
+        with pytest.raises(runfolder.BusyError, match=r"in use by another run: pid \d+ \(ocp sweep \(the first\)\)"):
+            sweep(spec, vs, tmp_path / "sw", workers=1)
+
+
 def test_cli_sweep_and_its_errors(tmp_path, capsys):
     spec_file = str(MODELS / "book_linear.yaml")
     assert main(["sweep", spec_file, "--set", "object.mas=20:40:3", "--out", str(tmp_path / "x")]) == 2

@@ -25,7 +25,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..errors import ModelError, OcpError, SolveError, SpecError
+from ..errors import OcpError, SolveError, SpecError
 
 # per worker process: structure hash -> variants solved
 _SOLVED: dict[str, int] = {}
@@ -73,9 +73,7 @@ def run_variant(task: dict) -> dict:
                 "cpu": time.process_time() - cpu}
     try:
         row.update(_solve(spec, task))
-    except (SolveError, ModelError) as err:
-        row.update(_failure("failed", err))
-    except OcpError as err:
+    except OcpError as err:  # SolveError, ModelError, an arm out of reach, ...
         row.update(_failure("failed", err))
     except Exception as err:  # noqa: BLE001 (a bug in one variant must not end the sweep)
         row.update({"status": "error", "message": f"unexpected {type(err).__name__}: {err}"})
