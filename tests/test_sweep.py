@@ -281,3 +281,38 @@ def test_cli_sweep_and_its_errors(tmp_path, capsys):
     out = capsys.readouterr()
     assert "2 variants, 2 solved, 0 failed" in out.out and "sweep: 2 done, 0 failed" in out.err
     assert not (tmp_path / "x").exists()
+
+
+def test_cli_latin_sample_stays_in_its_box(tmp_path, capsys):
+    assert main(["sweep", str(MODELS / "book_linear.yaml"), "--set", "object.mass=20:30",
+                 "--set", "elastic.connections[0].stiffness=1.5e4:2.5e4", "--sample", "latin:3",
+                 "--seed", "7", "--out", str(tmp_path / "s"), "--workers", "2"]) == 0
+    rows = read_table(tmp_path / "s")
+    masses = np.array([float(r["object.mass"]) for r in rows])
+    assert len(rows) == 3 and np.all((20 <= masses) & (masses <= 30))
+    assert sorted(np.floor((masses - 20) / 10 * 3).astype(int)) == [0, 1, 2]
+    record = json.loads((tmp_path / "s" / "sweep.json").read_text())
+    assert record["definition"] == {"set": ["object.mass=20:30", "elastic.connections[0].stiffness=1.5e4:2.5e4"],
+                                    "sample": "latin:3", "seed": 7}
+    assert main(["sweep", str(MODELS / "book_linear.yaml"), "--set", "object.mass=20:30:3",
+                 "--sample", "latin:3", "--out", str(tmp_path / "t")]) == 2
+    assert "--set object.mass: expected a box LOW:HIGH for a sample" in capsys.readouterr().err
+
+
+def test_figures_draw_each_merit_and_the_envelope():
+    from ocp.sweep.figures import plot_envelope, plot_merit
+    from ocp.sweep.table import Envelope
+
+    rows = [{"status": "solved", "object.mass": m, "max_F.arm1": 10.0 * m, "min_squeeze": 40.0}
+            for m in (20.0, 30.0)] + [{"status": "failed", "object.mass": 40.0, "message": "x"}]
+    fig = plot_merit(rows, "object.mass", ["object.mass"])
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert [ax.get_ylabel() for ax in shown] == ["max_F.arm1 (N)", "min_squeeze (N)"]
+    assert list(shown[0].lines[0].get_ydata()) == [200.0, 300.0]  # the failed row is not drawn
+    env = Envelope()
+    t = np.linspace(0, 1, 5)
+    env.add("a", t, {"tau.arm1.slide": np.sin(t)})
+    env.add("b", t, {"tau.arm1.slide": np.cos(t)})
+    assert not env.add("c", t[:3], {"tau.arm1.slide": t[:3]})  # another grid: refused, envelope off
+    fig = plot_envelope(env)
+    np.testing.assert_array_equal(fig.axes[0].lines[1].get_ydata(), np.maximum(np.sin(t), np.cos(t)))
