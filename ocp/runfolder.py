@@ -274,6 +274,16 @@ class Run:
             os.close(self._lock_fd)
             self._lock_fd = None
 
+    @contextlib.contextmanager
+    def locked(self):
+        """Hold ``out``'s lock without a private folder: for a folder that grows in place (a
+        sweep's journal), which is never swapped.  Raises :class:`BusyError` like a run."""
+        self._lock()
+        try:
+            yield self
+        finally:
+            self._unlock()
+
     def _clean_leftovers(self) -> None:
         """Remove the temporary folders of dead runs (we hold the lock: no live run owns one).
 

@@ -57,13 +57,9 @@ def _locked(out: Path, command: str):
     if out.is_dir() and any(out.iterdir()) and not ((out / tbl.JOURNAL).is_file() or (out / HEAD).is_file()):
         raise runfolder.RunFolderError(f"output folder {str(out)!r} holds files that are not a sweep "
                                        f"(no {tbl.JOURNAL} or {HEAD}); choose a new or empty folder")
-    run = runfolder.Run(out, command=command)
-    run._lock()  # the lock alone: a sweep folder grows in place, it is not swapped
-    try:
+    with runfolder.Run(out, command=command).locked():  # a sweep folder grows in place
         out.mkdir(parents=True, exist_ok=True)
         yield
-    finally:
-        run._unlock()
 
 
 def _row(v: Variant, result: dict) -> dict:
