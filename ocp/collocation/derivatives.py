@@ -1,0 +1,163 @@
+"""The NLP's first and second derivatives assembled interval by interval.
+
+CasADi's own derivatives of the whole NLP differentiate the mapped interval function as one
+graph: on the joint-space examples the forward derivative Function is ~90× the interval
+function and its forward-over-adjoint Hessian ~100× (set-up seconds, hundreds of MB, and most
+of the solve).  Here each phase's interval is differentiated once, symbolically (SX, pruned):
+
+- the Jacobian of its rows ``(gap, path)`` with respect to ``z = (X_k, U_k, X_k+1)``,
+- the Hessian of its Lagrangian contribution ``λᵀ(gap, path) + σ·cost`` (upper triangle),
+- the gradient of its cost,
+
+each mapped over the phase's intervals; the blocks' nonzeros are scattered into the global
+sparsity by index maps computed once in numpy (an entry two intervals share is summed), so the
+set-up grows linearly with the number of intervals.  The initial and final rows (a few, at one
+mesh point) are differentiated by CasADi directly.
+
+The Functions have the signatures ``nlpsol`` takes as its ``grad_f``, ``jac_g`` and
+``hess_lag`` options::
+
+    grad_f(x, p) -> (f, grad_f_x)
+    jac_g(x, p) -> (g, jac_g_x)
+    hess_lag(x, p, lam_f, lam_g) -> triu_hess_gamma_x_x
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+
+@dataclass
+class _Scatter:
+    """Triplets (one per block entry) → the nonzeros of one global sparsity."""
+
+    sparsity: ca.Sparsity
+    inverse: np.ndarray  # triplet -> its nonzero
+
+    @classmethod
+    def of(cls, rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]) -> "_Scatter":
+        key = cols.astype(np.int64) * shape[0] + rows.astype(np.int64)
+        unique, inverse = np.unique(key, return_inverse=True)  # column-major = CasADi's nonzero order
+        sp = ca.Sparsity.triplet(shape[0], shape[1], (unique % shape[0]).tolist(), (unique // shape[0]).tolist())
+        return cls(sp, inverse)
+
+    def matrix(self, values: ca.MX) -> ca.MX:
+        """The global matrix from the triplets' values (a column, in triplet order)."""
+        nnz = self.sparsity.nnz()
+        if self.inverse.size == nnz:  # every entry once: a permutation
+            order = np.empty(nnz, dtype=np.int64)
+            order[self.inverse] = np.arange(nnz)
+            nz = values[order.tolist()] if nnz else ca.MX(0, 1)
+        else:
+            S = ca.DM(ca.Sparsity.triplet(nnz, self.inverse.size, self.inverse.tolist(),
+                                          list(range(self.inverse.size))), 1.0)
+            nz = ca.mtimes(S, values)
+        return ca.MX(self.sparsity, nz)
+
+
+def _triplet(M) -> tuple[np.ndarray, np.ndarray]:
+    """Row and column of every nonzero of ``M``, in CasADi's nonzero order."""
+    r, c = M.sparsity().get_triplet()
+    return np.asarray(r, dtype=np.int64), np.asarray(c, dtype=np.int64)
+
+
+class IntervalDerivatives:
+    """``grad_f``, ``jac_g`` and ``hess_lag`` of a :class:`~.transcription.Transcription`."""
+
+    def __init__(self, tr):
+        self.tr = tr
+        V, C = tr.variables.blocks, tr.constraints.blocks
+        nx, nc = tr.variables.size, tr.constraints.size
+        x, lam_g, lam_f = tr.w, ca.MX.sym("lam_g", nc), ca.MX.sym("lam_f")  # x: the NLP's own symbol
+        p = ca.MX.sym("p", 0, 1)
+        J_vals, J_rows, J_cols = [], [], []
+        H_vals, H_rows, H_cols = [], [], []
+        G_vals, G_rows = [], []
+        for i, ph in enumerate(tr.problem.phases):
+            ks = np.flatnonzero(tr.phase_of == i)
+            if ks.size == 0:
+                continue
+            zidx = np.vstack([V["mesh"].index[:, ks], V["colloc"].index[:, ks], V["mesh"].index[:, ks + 1]])
+            cidx = np.vstack([C["continuity"].index[:, ks], C[f"path@{ph.name}"].index[:, tr.local_k[ks]]])
+            jac, hess, grad, (jr, jc), (hr, hc), gr = self._interval(tr.interval_function(ph))
+            ni = ks.size
+            Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
+            Lam = ca.reshape(lam_g[cidx.ravel(order="F").tolist()], cidx.shape[0], ni)
+            tk, h = ca.DM(tr.t_mesh[ks]).T, ca.DM(tr.h[ks]).T
+            J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z)))
+            J_rows.append(cidx[jr].ravel(order="F"))
+            J_cols.append(zidx[jc].ravel(order="F"))
+            H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, Lam, lam_f)))
+            a, b = zidx[hr], zidx[hc]
+            H_rows.append(np.minimum(a, b).ravel(order="F"))
+            H_cols.append(np.maximum(a, b).ravel(order="F"))
+            G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z)))
+            G_rows.append(zidx[gr].ravel(order="F"))
+        for name, fun, col in (("initial", tr.problem.initial, 0), ("final", tr.problem.final, tr.N)):
+            if fun is None or C[name].size == 0:
+                continue
+            self._boundary(fun, tr.t_mesh[col], V["mesh"].index[:, col], C[name].index[:, 0], x, lam_g,
+                           (J_vals, J_rows, J_cols), (H_vals, H_rows, H_cols))
+
+        def cat(parts, dtype=np.int64):
+            return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
+
+        self.jac_scatter = _Scatter.of(cat(J_rows), cat(J_cols), (nc, nx))
+        self.hess_scatter = _Scatter.of(cat(H_rows), cat(H_cols), (nx, nx))
+        self.grad_scatter = _Scatter.of(cat(G_rows), np.zeros(sum(r.size for r in G_rows), np.int64), (nx, 1))
+        J = self.jac_scatter.matrix(ca.vertcat(*J_vals) if J_vals else ca.MX(0, 1))
+        H = self.hess_scatter.matrix(ca.vertcat(*H_vals) if H_vals else ca.MX(0, 1))
+        grad_f = ca.densify(self.grad_scatter.matrix(ca.vertcat(*G_vals) if G_vals else ca.MX(0, 1)))
+        f, g = tr.f, tr.g
+        self.jac_g = ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        self.hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [H],
+                                    ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
+        self.grad_f = ca.Function("nlp_grad_f", [x, p], [f, grad_f], ["x", "p"], ["f", "grad_f_x"])
+
+    @staticmethod
+    def _interval(F: ca.Function):
+        """Jacobian, Lagrangian Hessian (upper triangle, local order) and cost gradient of one interval."""
+        tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
+        X, U, Xn = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn")))
+        z = ca.vertcat(X, U, Xn)
+        gap, path, cost = F(tk, h, X, U, Xn)
+        c = ca.vertcat(gap, path)
+        lam, sigma = ca.SX.sym("lam", c.numel()), ca.SX.sym("sigma")
+        Jz = ca.jacobian(c, z)
+        Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, c), z)[0]).T  # upper triangle, local order
+        gz = ca.jacobian(cost, z).T
+        jac = ca.Function("interval_jac", [tk, h, z], [ca.vertcat(*Jz.nonzeros()) if Jz.nnz() else ca.SX(0, 1)])
+        hess = ca.Function("interval_hess", [tk, h, z, lam, sigma],
+                           [ca.vertcat(*Hz.nonzeros()) if Hz.nnz() else ca.SX(0, 1)])
+        grad = ca.Function("interval_grad", [tk, h, z], [ca.vertcat(*gz.nonzeros()) if gz.nnz() else ca.SX(0, 1)])
+        return jac, hess, grad, _triplet(Jz), _triplet(Hz), _triplet(gz)[0]
+
+    @staticmethod
+    def _boundary(fun, t, xidx, cidx, x, lam_g, J_parts, H_parts):
+        """The initial or final rows at one mesh point, differentiated by CasADi (few rows)."""
+        Xs = ca.MX.sym("X", xidx.size)
+        e = fun(t, Xs)
+        lam = ca.MX.sym("lam", e.numel())
+        Je = ca.jacobian(e, Xs)
+        He = ca.triu(ca.hessian(ca.dot(lam, e), Xs)[0])
+        rJ, cJ = _triplet(Je)
+        rH, cH = _triplet(He)
+        Jf = ca.Function("boundary_jac", [Xs], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
+        Hf = ca.Function("boundary_hess", [Xs, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
+        Xg, Lg = x[xidx.tolist()], lam_g[cidx.tolist()]
+        J_parts[0].append(ca.vec(Jf(Xg)))
+        J_parts[1].append(cidx[rJ])
+        J_parts[2].append(xidx[cJ])
+        H_parts[0].append(ca.vec(Hf(Xg, Lg)))
+        a, b = xidx[rH], xidx[cH]
+        H_parts[1].append(np.minimum(a, b))
+        H_parts[2].append(np.maximum(a, b))
+
+    def options(self, hessian: bool = True) -> dict:
+        """``nlpsol`` options handing these derivatives over (the Hessian only when ``hessian``)."""
+        opts = {"jac_g": self.jac_g, "grad_f": self.grad_f}
+        if hessian:
+            opts["hess_lag"] = self.hess_lag
+        return opts
