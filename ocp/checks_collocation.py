@@ -37,7 +37,7 @@ def check_collocation(spec: Spec) -> None:
     if opts.joint_space and not any(c.arm is not None for c in spec.contacts):
         raise SpecError("collocation.joint_space", "expected at least one contact with an 'arm:' (the joints are the "
                                                    "NLP unknowns), none has one")
-    check_solver_options(opts.solver, opts.solver_options)
+    check_solver_options(opts.chosen_solver, opts.solver_options)
 
 
 def free_phases(spec: Spec) -> list[bool]:
@@ -73,14 +73,14 @@ def _objective(spec: Spec) -> None:
 
 def _solver(spec: Spec) -> None:
     opts = spec.collocation
-    if opts.solver == "newton":
-        if opts.mode != "feasibility" or opts.bounds:
-            raise SpecError("collocation.solver", "newton solves square systems only; expected mode: feasibility and no "
-                                                  "bounds (use ipopt or fatrop)")
-        if opts.joint_space and (opts.limits.position or opts.limits.velocity or opts.limits.torque):
-            raise SpecError("collocation.solver", "newton solves square systems only, and joint limits are inequalities; "
-                                                  "expected limits: {position: false, velocity: false, torque: false} "
-                                                  "with joint_space (or use ipopt or fatrop)")
+    # bounds and joint limits do not choose a feasibility solution (its equations are square):
+    # newton checks them on its solution and names each violated one
+    if opts.solver == "newton" and opts.mode != "feasibility":
+        raise SpecError("collocation.solver", "newton solves the square system of mode: feasibility only; expected "
+                                              "mode: feasibility (or solver: ipopt or auto)")
+    if opts.chosen_solver != "ipopt" and opts.hessian != "exact":
+        raise SpecError("collocation.hessian", f"the Hessian is a choice of ipopt's only; expected hessian: exact with "
+                                               f"solver {opts.chosen_solver} (mode {opts.mode})")
     if opts.solver == "proxqp" and (spec.space != "line" or opts.joint_space):
         what = "joint_space (arm kinematics)" if opts.joint_space else f"space {spec.space} (rotations)"
         raise SpecError("collocation.solver", f"proxqp solves linear-quadratic problems only, and {what} makes the "

@@ -263,7 +263,15 @@ class CollocationSpec(Strict):
     degree: int = Field(3, ge=1, le=9)
     intervals: Optional[int] = Field(None, gt=0, description="mesh intervals over the whole horizon; default: one per output step")
     mode: Literal["feasibility", "optimal"] = "feasibility"
-    solver: Literal["ipopt", "fatrop", "proxqp", "newton"] = "ipopt"
+    solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
+        "auto", description="'auto': newton in mode feasibility (a square system; limits and bounds are checked on "
+        "its solution), ipopt in mode optimal")
+    derivatives: Literal["interval", "casadi"] = Field(
+        "interval", description="'interval': each phase's interval differentiated once and its blocks scattered into "
+        "the NLP's sparsity; 'casadi': CasADi's own derivatives of the whole NLP (slower on arms, the reference)")
+    hessian: Literal["exact", "limited-memory", "equality"] = Field(
+        "exact", description="ipopt: the exact Lagrangian Hessian, IPOPT's limited-memory approximation, or the "
+        "Hessian of the cost and the equality rows only (inequality curvature left out)")
     tol: Scalar = Field(1e-8, gt=0, description="absolute constraint tolerance (N, N·m, m); rows are Newton residuals of "
                        "size K·y ~ 1e3 N, so round-off sits near 1e-10 N")
     optimality_tol: Scalar = Field(
@@ -283,6 +291,13 @@ class CollocationSpec(Strict):
     solver_options: dict[str, Union[bool, int, float, str]] = Field(
         default_factory=dict, description="'<solver>.<option>': value, from the allow-list of ocp.solver_options "
         "(e.g. {'ipopt.hessian_approximation': 'limited-memory'}); options that touch files or load code are refused")
+
+    @property
+    def chosen_solver(self) -> str:
+        """The solver that runs: ``solver``, with 'auto' resolved by the mode."""
+        if self.solver != "auto":
+            return self.solver
+        return "newton" if self.mode == "feasibility" else "ipopt"
 
 
 # ---------------------------------------------------------------- the spec

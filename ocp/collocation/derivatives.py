@@ -66,7 +66,9 @@ def _triplet(M) -> tuple[np.ndarray, np.ndarray]:
 class IntervalDerivatives:
     """``grad_f``, ``jac_g`` and ``hess_lag`` of a :class:`~.transcription.Transcription`."""
 
-    def __init__(self, tr):
+    def __init__(self, tr, rows: str = "all", hessian_rows: str = "all"):
+        """``rows``/``hessian_rows``: 'all' constraint rows, or only the 'equality' rows (``lb == ub``) in
+        the Jacobian / in the Lagrangian whose Hessian is taken (the others' multipliers are ignored)."""
         self.tr = tr
         V, C = tr.variables.blocks, tr.constraints.blocks
         nx, nc = tr.variables.size, tr.constraints.size
@@ -81,10 +83,16 @@ class IntervalDerivatives:
                 continue
             zidx = np.vstack([V["mesh"].index[:, ks], V["colloc"].index[:, ks], V["mesh"].index[:, ks + 1]])
             cidx = np.vstack([C["continuity"].index[:, ks], C[f"path@{ph.name}"].index[:, tr.local_k[ks]]])
-            jac, hess, grad, (jr, jc), (hr, hc), gr = self._interval(tr.interval_function(ph))
+            block = C[f"path@{ph.name}"]
+            eq = np.r_[np.ones(tr.problem.n_p, bool), block.lb[:, 0] == block.ub[:, 0]]
+            keep_j = eq if rows == "equality" else np.ones(eq.size, bool)
+            keep_h = eq if hessian_rows == "equality" else np.ones(eq.size, bool)
+            jac, hess, grad, (jr, jc), (hr, hc), gr = self._interval(tr.interval_function(ph), keep_j, keep_h)
+            jr = np.flatnonzero(keep_j)[jr]  # local row among the kept -> among all of the interval's
             ni = ks.size
             Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
-            Lam = ca.reshape(lam_g[cidx.ravel(order="F").tolist()], cidx.shape[0], ni)
+            lidx = cidx[keep_h]
+            Lam = ca.reshape(lam_g[lidx.ravel(order="F").tolist()], lidx.shape[0], ni)
             tk, h = ca.DM(tr.t_mesh[ks]).T, ca.DM(tr.h[ks]).T
             J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z)))
             J_rows.append(cidx[jr].ravel(order="F"))
@@ -95,6 +103,7 @@ class IntervalDerivatives:
             H_cols.append(np.maximum(a, b).ravel(order="F"))
             G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z)))
             G_rows.append(zidx[gr].ravel(order="F"))
+        self.rows = rows
         for name, fun, col in (("initial", tr.problem.initial, 0), ("final", tr.problem.final, tr.N)):
             if fun is None or C[name].size == 0:
                 continue
@@ -117,16 +126,18 @@ class IntervalDerivatives:
         self.grad_f = ca.Function("nlp_grad_f", [x, p], [f, grad_f], ["x", "p"], ["f", "grad_f_x"])
 
     @staticmethod
-    def _interval(F: ca.Function):
-        """Jacobian, Lagrangian Hessian (upper triangle, local order) and cost gradient of one interval."""
+    def _interval(F: ca.Function, keep_j: np.ndarray, keep_h: np.ndarray):
+        """Jacobian of the rows ``keep_j``, Hessian of the cost and the rows ``keep_h`` (upper triangle,
+        local order) and cost gradient of one interval."""
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
         X, U, Xn = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn")))
         z = ca.vertcat(X, U, Xn)
         gap, path, cost = F(tk, h, X, U, Xn)
         c = ca.vertcat(gap, path)
-        lam, sigma = ca.SX.sym("lam", c.numel()), ca.SX.sym("sigma")
-        Jz = ca.jacobian(c, z)
-        Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, c), z)[0]).T  # upper triangle, local order
+        cj, ch = c[np.flatnonzero(keep_j).tolist()], c[np.flatnonzero(keep_h).tolist()]
+        lam, sigma = ca.SX.sym("lam", ch.numel()), ca.SX.sym("sigma")
+        Jz = ca.jacobian(cj, z)
+        Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, ch), z)[0]).T  # upper triangle, local order
         gz = ca.jacobian(cost, z).T
         jac = ca.Function("interval_jac", [tk, h, z], [ca.vertcat(*Jz.nonzeros()) if Jz.nnz() else ca.SX(0, 1)])
         hess = ca.Function("interval_hess", [tk, h, z, lam, sigma],

@@ -32,6 +32,16 @@ def options_for(spec: Spec, **overrides) -> CollocationSpec:
         raise SpecError(path, e["msg"].removeprefix("Value error, ")) from None
 
 
+def solver_path(opts: CollocationSpec) -> str:
+    """What solves the NLP, in words (the nominal's messages carry it to summary.json)."""
+    solver = opts.chosen_solver
+    how = {"newton": "Newton, one sparse LU per step, limits and bounds checked on the solution",
+           "ipopt": f"ipopt, {opts.hessian} Hessian", "fatrop": "fatrop", "proxqp": "proxqp"}[solver]
+    derivs = "CasADi's derivatives of the whole NLP" if opts.derivatives == "casadi" or solver in ("fatrop", "proxqp") \
+        else "interval derivatives"
+    return f"{solver} ({how}; {derivs}){' chosen by solver: auto' if opts.solver == 'auto' else ''}"
+
+
 def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
     """Intervals per phase: ``opts.intervals`` (default: one per output step) split by duration."""
     T = spec.t_end - spec.t_start
@@ -122,8 +132,8 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     intervals = mesh_intervals(spec, opts)
     tr = Transcription(dae.problem(intervals), opts.scheme, opts.degree, _output_taus(spec, intervals, opts))
     t_build = time.perf_counter() - tic
-    res = solve_nlp(tr, opts.solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
-                     opts.solver_options, opts.optimality_tol)
+    res = solve_nlp(tr, opts.chosen_solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
+                    opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)
     timings = {"build": t_build, "solver_setup": res.timings.get("setup", 0.0), "solve": res.timings.get("solve", 0.0)}
     return Run(spec, opts, dae, tr, res, timings)
 
@@ -222,7 +232,7 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         status = Status.NAN
     worst_nlp = r.tr.constraints.worst(viol)
     residuals = {"nlp.max_violation": float(np.nanmax(viol)) if np.any(np.isfinite(viol)) else 0.0}
-    messages = [r.result.message, "worst NLP rows: " + "; ".join(f"{n} = {v:.3g}" for n, v in worst_nlp)]
+    messages = [r.result.message, f"solver path: {solver_path(r.opts)}", "worst NLP rows: " + "; ".join(f"{n} = {v:.3g}" for n, v in worst_nlp)]
     worst_phys = []
     if np.all(np.isfinite(r.w)):
         tc = r.at_collocation()
@@ -254,7 +264,7 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         ineq = _worst_inequalities(r, viol)
         limits = f"violated inequalities: {fmt(ineq)}; " if ineq else ""
         phys = f"; worst Newton residuals: {fmt(worst_phys)}" if worst_phys else ""
-        raise SolveError(f"collocation ({r.opts.solver}, {r.opts.mode}): {status.value}: {r.result.message}; "
+        raise SolveError(f"collocation ({r.opts.chosen_solver}, {r.opts.mode}): {status.value}: {r.result.message}; "
                          f"{limits}worst constraints: {fmt(worst_nlp)}{phys}", partial=nominal, status=status)
     if nominal is None:
         raise SolveError("collocation: the sampled nominal is not finite", partial=None, status=Status.NAN)

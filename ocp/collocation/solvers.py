@@ -24,6 +24,7 @@ import numpy as np
 
 from ..errors import ModelError
 from ..nominal import Status
+from .derivatives import IntervalDerivatives
 from .transcription import Transcription
 
 IPOPT_STATUS = {
@@ -80,21 +81,27 @@ def _finish(x, status, iterations, timings, message) -> SolverResult:
 
 
 def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
-          extra: dict | None = None, optimality_tol: float = 1e-6) -> SolverResult:
-    """Solve the transcription's NLP with ``solver``; never raises on a solver failure."""
+          extra: dict | None = None, optimality_tol: float = 1e-6, derivatives: str = "interval",
+          hessian: str = "exact") -> SolverResult:
+    """Solve the transcription's NLP with ``solver``; never raises on a solver failure.
+
+    ``derivatives``: 'interval' (:mod:`.derivatives`) or 'casadi' (CasADi's AD of the whole NLP);
+    ``hessian`` (ipopt): 'exact', 'limited-memory' or 'equality' (cost and equality rows only).
+    """
     extra = dict(extra or {})
     if solver == "ipopt":
-        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol)
+        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian)
     if solver == "fatrop":
         return _fatrop(tr, tol if feasibility else optimality_tol, max_iter, verbose, extra)
     if solver == "proxqp":
         return _proxqp(tr, tol, max_iter, verbose, extra)
     if solver == "newton":
-        return _newton(tr, tol, max_iter, verbose)
+        return _newton(tr, tol, max_iter, verbose, derivatives)
     raise ValueError(f"unknown solver {solver!r}")
 
 
-def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
+def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, derivatives="interval",
+           hessian="exact"):
     opts = {"ipopt.tol": tol if feasibility else optimality_tol, "ipopt.constr_viol_tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
             "ipopt.sb": "yes", "print_time": bool(verbose), "calc_lam_p": False}
     if feasibility:
@@ -102,6 +109,15 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
         opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
+    if hessian == "limited-memory":
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+    if derivatives == "interval":
+        tic = time.perf_counter()
+        D = IntervalDerivatives(tr, hessian_rows="equality" if hessian == "equality" else "all")
+        opts.update(D.options(hessian=hessian != "limited-memory"))
+        extra = {**extra, "_derivatives_setup": time.perf_counter() - tic}
+    elif hessian == "equality":
+        raise ValueError("hessian 'equality' needs derivatives 'interval'")
     opts.update(extra)
     # an exception inside IPOPT (e.g. a NaN in a callback) is NAN when it says so
     return _nlpsol(tr, "ipopt", opts, lambda st: ipopt_status(st["return_status"]),
@@ -112,8 +128,9 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
 def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -> SolverResult:
     """Set up and call ``nlpsol(plugin)``, timing set-up and solve apart; an exception becomes a result."""
     tic = time.perf_counter()
+    setup = opts.pop("_derivatives_setup", 0.0)
     S = ca.nlpsol("collocation", plugin, tr.nlp, opts)
-    setup = time.perf_counter() - tic
+    setup += time.perf_counter() - tic
     tic = time.perf_counter()
     try:
         r = S(**tr.bounds)
@@ -166,24 +183,39 @@ def _proxqp(tr, tol, max_iter, verbose, extra):
                    f"proxqp: {st.get('return_status', '')}")
 
 
-def _newton(tr, tol, max_iter, verbose):
-    if not tr.square:
-        raise ModelError("solver newton: needs a square system (mode: feasibility, no bounds); use ipopt or fatrop")
+def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
+    """Newton on the equality rows (square in mode feasibility); bounds and limits checked on the solution."""
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
+    C = tr.constraints
+    lb, ub = C.lb, C.ub
+    eq = np.flatnonzero(lb == ub)
+    if eq.size != tr.variables.size:
+        raise ModelError(f"solver newton: needs as many equations as unknowns, got {eq.size} equations for "
+                         f"{tr.variables.size} unknowns (mode: feasibility); use ipopt")
     tic = time.perf_counter()
-    F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g, tr.w)])
+    if derivatives == "interval":
+        F = IntervalDerivatives(tr, rows="equality", hessian_rows="equality").jac_g
+    else:
+        F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])
     sp = F.sparsity_out(1)
     colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
     setup = time.perf_counter() - tic
+
+    def evaluate(x):
+        out = F(x, []) if F.n_in() == 2 else F(x)
+        J = csc_matrix((np.asarray(out[1].nonzeros()), row, colind), shape=sp.shape)
+        return np.asarray(out[0]).ravel(), J[eq] if J.shape[0] != eq.size else J
+
     tic = time.perf_counter()
     x = tr.variables.init.copy()
     status, it, msg = Status.ITERATION_LIMIT, 0, "newton: iteration limit"
+    g = np.full(C.size, np.nan)
     for it in range(max_iter + 1):
-        g, J = F(x)
-        g = np.asarray(g).ravel()
-        err = float(np.max(np.abs(g))) if g.size else 0.0
+        g, Jm = evaluate(x)
+        r = g[eq] - lb[eq]
+        err = float(np.max(np.abs(r))) if r.size else 0.0
         if verbose:
             print(f"newton {it:3d}  max|g| = {err:.3e}")  # noqa: T201 (opt-in progress)
         if not np.isfinite(err):
@@ -194,20 +226,28 @@ def _newton(tr, tol, max_iter, verbose):
             break
         if it == max_iter:
             break
-        Jm = csc_matrix((np.asarray(J.nonzeros()), row, colind), shape=sp.shape)
         try:
-            dx = splu(Jm).solve(-g)
+            dx = splu(Jm.tocsc()).solve(-r)
         except RuntimeError as err_lu:
             status, msg = Status.FAILED, f"newton: singular Jacobian ({err_lu})"
             break
         x = x + dx
         if np.max(np.abs(dx)) <= 1e-15 * (1 + np.max(np.abs(x))):
-            g = np.asarray(F(x)[0]).ravel()
-            err = float(np.max(np.abs(g)))
+            g = evaluate(x)[0]
+            err = float(np.max(np.abs(g[eq] - lb[eq])))
             # a stalled step is only a success if the residual is small: never "acceptable" by itself
             status = Status.SOLVED if err <= tol else Status.ACCEPTABLE if err <= 1e3 * tol else Status.FAILED
             if not np.isfinite(err):
                 status = Status.NAN
             msg = f"newton: step stalled at max|g| = {err:.3g}"
             break
+    if status in (Status.SOLVED, Status.ACCEPTABLE) and eq.size < C.size:
+        # the equations fix the solution: a bound or a joint limit can only be verified on it
+        viol = np.where(np.isnan(g), np.inf, np.maximum(np.maximum(lb - g, g - ub), 0.0))
+        bad = viol > tol
+        if np.any(bad):
+            worst = C.worst(np.where(bad, viol, 0.0), 3)
+            status = Status.INFEASIBLE
+            msg = (f"newton: the equations are solved (max|g| = {err:.3g}) but {int(bad.sum())} limit or bound rows "
+                   "are violated: " + "; ".join(f"{n} by {v:.3g}" for n, v in worst if v > tol))
     return _finish(x, status, it, {"setup": setup, "solve": time.perf_counter() - tic}, msg)
