@@ -294,9 +294,13 @@ class CollocationSpec(Strict):
 
     @property
     def chosen_solver(self) -> str:
-        """The solver that runs: ``solver``, with 'auto' resolved by the mode."""
+        """The solver that runs: ``solver``, with 'auto' resolved by the solver options' prefix
+        (options of one solver ask for it) or else by the mode."""
         if self.solver != "auto":
             return self.solver
+        asked = {str(k).partition(".")[0] for k in self.solver_options}
+        if len(asked) == 1 and next(iter(asked)) in ("ipopt", "fatrop", "proxqp"):
+            return next(iter(asked))
         return "newton" if self.mode == "feasibility" else "ipopt"
 
 
