@@ -3,26 +3,34 @@
 - ``ipopt``: MUMPS; for square feasibility systems MUMPS' permuting/scaling is switched off
   (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, docs/examples.md, 'Solver notes the defaults rest on').
 - ``fatrop``: the transcription's stage-wise layout is passed as the explicit structure
-  (``structure_detection='manual'``).  Measured (book, d = 3): set-up 1.9 s at N = 1000 and
-  118 s at N = 8000 even so -- CasADi's fatrop interface builds its block sparsities in
-  quadratic time -- while its solve takes 0.06 s / 1.1 s.  Use it for N up to ~2000.
+  (``structure_detection='manual'``).  Its set-up grows as N² (CasADi 3.8.2's
+  ``FatropInterface::blocksparsity``): a :class:`FatropSetupWarning` and a note in the result's
+  message when the estimate exceeds 5 s; it takes CasADi's derivatives only.  Use it for N up to ~2000.
 - ``proxqp``: ``casadi.conic`` on the exact QP data; refused unless the problem is
   linear-quadratic (checked numerically: Jacobian and Hessian constant between two points).
   Fast on the undamped book problem (0.6 s at N = 8000) but slow to converge on the damped one
   (45 s at N = 1000).
-- ``newton``: square feasibility systems only; Newton's method with one sparse LU per step
-  (scipy's SuperLU) on the constraint Jacobian.
+- ``newton`` (``auto`` in mode feasibility): Newton's method on the equality rows (square in mode
+  feasibility) with one sparse LU per step (scipy's SuperLU) on their Jacobian; bounds and joint
+  limits are then checked on the solution and each violated row named (status infeasible).
+- ``ipopt`` and ``newton`` take the interval derivatives of :mod:`.derivatives` unless
+  ``derivatives='casadi'``; ipopt's Hessian is exact, limited-memory, or that of the cost and the
+  equality rows only.  Every solve runs with at most ``OCP_SOLVER_THREADS`` (default 1) BLAS/OpenMP
+  threads.
 Every outcome maps onto :class:`ocp.nominal.Status`.
 """
 from __future__ import annotations
 
+import os
 import time
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, SpecError
 from ..nominal import Status
 from .derivatives import IntervalDerivatives
 from .transcription import Transcription
@@ -80,6 +88,37 @@ def _finish(x, status, iterations, timings, message) -> SolverResult:
     return SolverResult(x, status, iterations, timings, message)
 
 
+THREADS_ENV = "OCP_SOLVER_THREADS"
+
+
+def solver_threads() -> int:
+    """BLAS/OpenMP threads inside a solve: ``OCP_SOLVER_THREADS`` (default 1; on 2–4 cores the extra
+    threads busy-spin during function evaluation for no gain)."""
+    raw = os.environ.get(THREADS_ENV, "1")
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise SpecError(THREADS_ENV, f"expected a positive whole number of threads in the environment variable "
+                                     f"{THREADS_ENV}, got {raw!r}")
+    return n
+
+
+@contextmanager
+def _thread_limit():
+    """At most :func:`solver_threads` BLAS/OpenMP threads while solving (threadpoolctl, when installed;
+    without it the command line sets OMP_NUM_THREADS/OPENBLAS_NUM_THREADS before numpy loads)."""
+    n = solver_threads()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(limits=n):
+        yield
+
+
 def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
           extra: dict | None = None, optimality_tol: float = 1e-6, derivatives: str = "interval",
           hessian: str = "exact") -> SolverResult:
@@ -88,7 +127,12 @@ def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max
     ``derivatives``: 'interval' (:mod:`.derivatives`) or 'casadi' (CasADi's AD of the whole NLP);
     ``hessian`` (ipopt): 'exact', 'limited-memory' or 'equality' (cost and equality rows only).
     """
-    extra = dict(extra or {})
+    with _thread_limit():
+        return _solve(tr, solver, feasibility, tol, max_iter, verbose, dict(extra or {}), optimality_tol, derivatives,
+                      hessian)
+
+
+def _solve(tr, solver, feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian):
     if solver == "ipopt":
         return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian)
     if solver == "fatrop":
@@ -142,12 +186,37 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -
                    describe(st))
 
 
+# CasADi 3.8.2's fatrop interface builds its stage block sparsities by repeated assignment into a
+# growing sparse matrix (FatropInterface::blocksparsity): set-up grows as N².  Measured on the book
+# example, whatever the structure option: 0.25 / 0.93 / 3.98 / 19.8 s at N = 500 / 1000 / 2000 / 4000.
+FATROP_SETUP_S_PER_N2 = 1.24e-6
+FATROP_WARN_S = 5.0
+
+
+class FatropSetupWarning(UserWarning):
+    """fatrop's set-up will take long (it grows as the square of the mesh intervals)."""
+
+
+def fatrop_setup_estimate(intervals: int) -> float:
+    """Estimated fatrop set-up time (s) at ``intervals`` mesh intervals (the measured N² law)."""
+    return FATROP_SETUP_S_PER_N2 * float(intervals) ** 2
+
+
 def _fatrop(tr, tol, max_iter, verbose, extra):
+    est = fatrop_setup_estimate(tr.N)
+    note = ""
+    if est > FATROP_WARN_S:
+        note = (f"fatrop: set-up estimated at ~{est:.0f} s for N = {tr.N} intervals (CasADi's fatrop interface "
+                f"builds its block sparsities in O(N²)); ipopt sets up in linear time")
+        warnings.warn(note, FatropSetupWarning, stacklevel=3)
     fopts = {"tol": tol, "max_iter": max_iter, "print_level": 5 if verbose else 0}
     fopts.update({k.removeprefix("fatrop."): v for k, v in extra.items()})
     opts = {"structure_detection": "manual", **tr.structure, "fatrop": fopts, "print_time": bool(verbose)}
-    return _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
-                   lambda text: Status.FAILED, "fatrop: ")
+    res = _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
+                  lambda text: Status.FAILED, "fatrop: ")
+    if note:
+        res.message = f"{res.message}; {note}"
+    return res
 
 
 def _qp_data(tr):
