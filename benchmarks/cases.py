@@ -40,7 +40,7 @@ def _peak_mb() -> float:
 def _spec(c):
     if "generated" in c:
         kind, m = c["generated"]
-        return SP.generated(kind, m)
+        return SP.generated(kind, m, c["N"] if c.get("on_mesh") else None)
     if c.get("on_mesh"):  # output grid = the mesh (dt = T/N)
         return SP.on_mesh(c["spec"], c["N"])
     return SP.load(c["spec"])
@@ -147,7 +147,40 @@ def floor(c, spec, N=None):
             "fill": float((lu.L.nnz + lu.U.nnz) / A.nnz), "residual_after_step": res, "status": "solved"}
 
 
-KINDS = {"book": book, "collocation": collocation, "rockit": rockit, "floor": floor}
+def interval_floor(c, spec, N=None):
+    """The floor of a Newton solve with the interval derivatives: one residual + Jacobian evaluation
+    and one sparse LU with its back-substitution (times the solve's iteration count in the report)."""
+    from scipy.sparse import csc_matrix
+    from scipy.sparse.linalg import splu
+
+    from ocp.collocation.derivatives import IntervalDerivatives
+    from ocp.collocation.method import _output_taus, mesh_intervals, options_for
+    from ocp.collocation.problem import ElasticDAE
+    from ocp.collocation.transcription import Transcription
+    from ocp.elastic import build
+
+    N = N or c["N"]
+    opts = options_for(spec, intervals=N, **c.get("options", {}))
+    iv = mesh_intervals(spec, opts)
+    tr = Transcription(ElasticDAE(spec, build(spec), opts).problem(iv), opts.scheme, opts.degree,
+                       _output_taus(spec, iv, opts))
+    F = IntervalDerivatives(tr, rows="equality", hessian_rows="equality").jac_g
+    eq = np.flatnonzero(tr.constraints.lb == tr.constraints.ub)
+    x0 = tr.variables.init
+    F(x0, [])  # first call: memory pools
+    tic = time.perf_counter()
+    g, J = F(x0, [])
+    sp = J.sparsity()
+    A = csc_matrix((np.asarray(J.nonzeros()), np.asarray(sp.row()), np.asarray(sp.colind())), shape=sp.shape)[eq]
+    t_eval = time.perf_counter() - tic
+    tic = time.perf_counter()
+    splu(A.tocsc()).solve(-np.asarray(g).ravel()[eq])
+    t_lu = time.perf_counter() - tic
+    return {"eval": t_eval, "lu_backsub": t_lu, "step": t_eval + t_lu, "n": int(A.shape[0]), "nnz": int(A.nnz),
+            "status": "solved"}
+
+
+KINDS = {"book": book, "collocation": collocation, "rockit": rockit, "floor": floor, "interval_floor": interval_floor}
 
 
 def main(case: dict) -> dict:

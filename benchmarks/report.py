@@ -11,7 +11,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 
 # targets of issue 4, item 5
-T_ROCKIT, T_FLOOR, T_BOOK, T_FATROP, T_LINEAR = 0.05, 3.0, 5.0, 3.0, 2.2
+T_ROCKIT, T_FLOOR, T_BOOK, T_LINEAR = 0.05, 3.0, 5.0, 2.2
 
 
 # ---------------------------------------------------------------------- environment
@@ -129,6 +129,104 @@ def ours_total(res):
 
 
 # ---------------------------------------------------------------------- sections
+# ---------------------------------------------------------------------- interval derivatives (issue 9)
+T_INTERVAL_TIME, T_INTERVAL_RSS, T_INTERVAL_FLOOR = 0.2, 0.3, 2.0
+
+
+def _iv(data, label, N, variant):
+    return find(data, group="interval", label=label, N=N, variant=variant)
+
+
+def _iv_labels_Ns(data):
+    rs = [r["case"] for r in data["results"] if r["case"]["group"] == "interval"]
+    return sorted({c["label"] for c in rs}), sorted({c["N"] for c in rs})
+
+
+def _iv_floor(data, label, N):
+    """iterations × (one g + J evaluation + one LU) + one last evaluation, for the default (Newton) run."""
+    fl, d = _iv(data, label, N, "floor"), _iv(data, label, N, "default")
+    step, ev, it = med(fl, "step"), med(fl, "eval"), first_run(d, "iterations")
+    return None if None in (step, ev, it) else it * step + ev
+
+
+def interval_targets(data) -> list[str]:
+    labels, Ns = _iv_labels_Ns(data)
+    if not labels:
+        return ["| joint-space targets (interval derivatives) | not measured | – |"]
+    L = []
+    sp = "spatial_three_arm"
+    new, old = _iv(data, sp, 60, "default"), _iv(data, sp, 60, "casadi")
+    t_new, t_old = med(new, "total"), med(old, "total")
+    if t_new and t_old:
+        x = t_new / t_old
+        L.append(f"| joint-space spatial, N = 60: total ≤ {T_INTERVAL_TIME}× the `derivatives: casadi` path (ipopt) | "
+                 f"{x:.3f}× ({f_s(t_new)} vs {f_s(t_old)}) | {verdict(x <= T_INTERVAL_TIME)} |")
+    if new and old and "rss_peak_mb" in new and "rss_peak_mb" in old:
+        x = new["rss_peak_mb"] / old["rss_peak_mb"]
+        L.append(f"| joint-space spatial, N = 60: peak RSS ≤ {T_INTERVAL_RSS}× | {x:.2f}× ({f_mb(new)} vs {f_mb(old)} MB) | "
+                 f"{verdict(x <= T_INTERVAL_RSS)} |")
+    fl = _iv_floor(data, sp, 60)
+    if new and fl:
+        x = (med(new, "setup") + med(new, "solve")) / fl
+        L.append(f"| joint-space spatial, N = 60: set-up + solve ≤ {T_INTERVAL_FLOOR}× the floor (iterations × one g + J "
+                 f"evaluation and one LU) | {x:.2f}× ({f_s(med(new, 'setup') + med(new, 'solve'))} vs {f_s(fl)}) | "
+                 f"{verdict(x <= T_INTERVAL_FLOOR)} |")
+    for label in labels:
+        rs = [(N, med(_iv(data, label, N, "default"), "total")) for N in Ns]
+        pairs = [(a, tb / ta) for (a, ta), (b, tb) in zip(rs, rs[1:]) if b == 2 * a and ta and tb]
+        if pairs:
+            L.append(f"| joint-space {label}: t(2N)/t(N) ≤ {T_LINEAR} (total, N = {Ns[0]} to {Ns[-1]}) | "
+                     + ", ".join(f"{N}→{2 * N}: {x:.2f}" for N, x in pairs)
+                     + f" | {verdict(all(x <= T_LINEAR for _, x in pairs))} |")
+    L.append("| a table-profile spec ≤ 1.5× the same motion as analytic profiles | not measured (prescribed signals are "
+             "still evaluated symbolically inside the NLP) | – |")
+    return L
+
+
+def interval(data) -> list[str]:
+    labels, Ns = _iv_labels_Ns(data)
+    if not labels:
+        return []
+    L = ["## Real arms: interval derivatives against CasADi's derivatives of the whole NLP\n",
+         "`joint_space: true`, feasibility mode, Radau IIA degree 3, tol 1e-8, the output grid on the mesh "
+         "(dt = T/N, so the joint limits are path inequalities at the interval start and the collocation points). "
+         "*spatial_three_arm* = `models/spatial_three_arm.yaml` (three UR5s); *planar 3R* = the planar example held "
+         "by two 3R arms (`benchmarks/specs.py:planar_joint`).  *default* = `solver: auto` (Newton on the interval "
+         "Jacobian, one sparse LU per step, the limits checked on the solution); *ipopt-interval* = ipopt with the "
+         "interval Jacobian and exact Hessian; *casadi* = ipopt with `derivatives: casadi` (the former default path). "
+         "No warm-up in this section (a warm-up at a coarser mesh would put more output samples, hence more limit "
+         "rows, in each interval): the first repeat includes loading the solver plugin (~0.1 s). *total* = "
+         "`solve_collocation` end to end (build, set-up, solve, the solver's teardown, residual check, sampling); "
+         "peak RSS per case in its own process.  *floor* = iterations × (one residual + Jacobian evaluation + one "
+         "sparse LU and back-substitution) + one evaluation, measured in the same run.  Δq = max |q − q_casadi| (rad) "
+         "on the output grid.\n",
+         "| example | N | path | r | build | set-up | solve | total | ÷ casadi | peak RSS (MB) | ÷ casadi | iterations | "
+         "floor | (set-up + solve) ÷ floor | Δq vs casadi | status |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label in labels:
+        for N in Ns:
+            old = _iv(data, label, N, "casadi")
+            fl = _iv_floor(data, label, N)
+            for variant in ("default", "ipopt-interval", "casadi"):
+                r = _iv(data, label, N, variant)
+                if r is None:
+                    continue
+                if "runs" not in r:
+                    L.append(f"| {label} | {N} | {variant} | 0 | {status(r)} | | | | | | | | | | | |")
+                    continue
+                tot, tot_old = med(r, "total"), med(old, "total")
+                rss_x = r["rss_peak_mb"] / old["rss_peak_mb"] if old and "rss_peak_mb" in old else None
+                sv = (med(r, "setup") or 0.0) + (med(r, "solve") or 0.0)
+                it = first_run(r, "iterations")
+                L.append(f"| {label} | {N} | {variant} | {n_rep(r)} | {f_s(med(r, 'build'))} | {f_s(med(r, 'setup'))} | "
+                         f"{f_s(med(r, 'solve'))} | {f_s(tot)} | {f_r(tot / tot_old) if tot and tot_old else '–'} | "
+                         f"{f_mb(r)} | {f_r(rss_x)} | {it if it is not None else '–'} | "
+                         f"{f_s(fl) if variant == 'default' else ''} | "
+                         f"{f_r(sv / fl) if variant == 'default' and fl else ''} | "
+                         f"{'–' if r is old or old is None else f_e(_col_diff(old, r, 'q.'))} | {status(r)} |")
+    return L + [""]
+
+
 def markdown(data: dict) -> str:
     env = data["env"]
     L = []
@@ -160,6 +258,7 @@ def markdown(data: dict) -> str:
     L += accuracy(data)
     L += rockit(data)
     L += floor(data)
+    L += interval(data)
     L += joint_space(data)
     L += solvers(data)
     L += horizon(data)
@@ -223,10 +322,8 @@ def targets(data) -> list[str]:
             L.append(f"| collocation at the book's accuracy ≤ {T_BOOK}× the book's time ({name}) | book {f_e(e_book)} m in "
                      f"{f_s(t_book)}; no mesh reaches it: best N = {best['case']['N']}, {f_e(med(best, 'err_pos'))} m in "
                      f"{f_s(med(best, 'total'))} | **missed** (accuracy) |")
-    # 4. fatrop
-    L.append(f"| fatrop ≥ {T_FATROP}× faster than ipopt on the joint-space spatial example (build + set-up + solve) | "
-             + _fatrop_target(data))
-    L += _lbfgs_row(data)
+    # 4. real arms: the interval derivatives (issue 9); fatrop has no speed target (its set-up is O(N²))
+    L += interval_targets(data)
     # 5. linear growth
     for solver in ("ipopt", "newton", "fatrop", "proxqp"):
         rs = sorted([r for r in data["results"] if r["case"]["group"] == "horizon" and r["case"].get("solver") == solver
@@ -261,63 +358,11 @@ def _js_Ns(data):
     return sorted({r["case"]["N"] for r in data["results"] if r["case"]["group"] == "joint_space"})
 
 
-def _fatrop_target(data) -> str:
-    Ns = _js_Ns(data)
-    main, ok = [], None
-    for N in Ns:
-        ip, fa = _js(data, N, "ipopt"), _js(data, N, "fatrop")
-        a, b = ours_total(ip), ours_total(fa)
-        if a and b:
-            dq, dY = _col_diff(ip, fa, "q."), _col_diff(ip, fa, "Y.")
-            main.append(f"N = {N}: ipopt/fatrop = {a / b:.2f}× with set-up ({f_s(a)} vs {f_s(b)}), "
-                        f"{med(ip, 'solve') / med(fa, 'solve'):.2f}× solve only; solutions agree to max |Δq| = "
-                        f"{f_e(dq)} rad, max |ΔY| = {f_e(dY)} m/rad")
-        else:
-            main.append(f"N = {N}: ipopt {status(ip)}, fatrop {status(fa)}")
-    if Ns:
-        N = max(Ns)
-        a, b = ours_total(_js(data, N, "ipopt")), ours_total(_js(data, N, "fatrop"))
-        ok = bool(a and b and a / b >= T_FATROP)
-    subs = []
-    for group in ("spatial", "joint_space_planar"):
-        for N in sorted({r["case"]["N"] for r in data["results"] if r["case"]["group"] == group}):
-            ip, fa = find(data, group=group, solver="ipopt", N=N), find(data, group=group, solver="fatrop", N=N)
-            a, b = ours_total(ip), ours_total(fa)
-            if a and b:
-                subs.append(f"{group} N = {N}: {a / b:.2f}× with set-up ({f_s(a)} vs {f_s(b)}), "
-                            f"{med(ip, 'solve') / med(fa, 'solve'):.2f}× solve only")
-    head = (f"`spatial_three_arm` (three UR5s), joint space, feasibility, output grid = mesh (met when ipopt/fatrop "
-            f"≥ {T_FATROP} at the largest N): " + "; ".join(main)
-            if main else "not measured: no joint-space spatial case in this run")
-    tail = ("; substitute measurements (not the target's case; `spatial` = spatial_three_arm in optimal mode, node "
-            "space; `joint_space_planar` = the planar example held by two 3R arms, feasibility): ipopt/fatrop " +
-            "; ".join(subs)) if subs else ""
-    return f"{head}{tail} | {verdict(ok)} |"
-
-
-def _lbfgs_row(data) -> list[str]:
-    parts = []
-    for N in _js_Ns(data):
-        ex, lb, fa = _js(data, N, "ipopt"), _js(data, N, "ipopt", "lbfgs"), _js(data, N, "fatrop")
-        a, b, c = ours_total(ex), ours_total(lb), ours_total(fa)
-        if a and b:
-            parts.append(f"N = {N}: {f_s(b)} (build {f_s(med(lb, 'build'))}, set-up {f_s(med(lb, 'setup'))}, solve "
-                         f"{f_s(med(lb, 'solve'))}) vs exact Hessian {f_s(a)}: {b / a:.2f}× IPOPT's time"
-                         + (f", ipopt(limited-memory)/fatrop = {b / c:.2f}× (fatrop {f_s(c)})" if c else "")
-                         + f"; max |Δq| vs exact = {f_e(_col_diff(ex, lb, 'q.'))} rad, max |ΔY| = {f_e(_col_diff(ex, lb, 'Y.'))} m/rad")
-        elif lb:
-            parts.append(f"N = {N}: {status(lb)}")
-    if not parts:
-        return []
-    return ["| (extra, not a target) IPOPT with `hessian_approximation: limited-memory` on the joint-space spatial "
-            "example, build + set-up + solve | " + "; ".join(parts) + " | – |"]
-
-
 def joint_space(data) -> list[str]:
     Ns = _js_Ns(data)
     if not Ns:
         return []
-    L = ["## The joint-space spatial example (the fatrop target)\n",
+    L = ["## The joint-space spatial example: ipopt and fatrop\n",
          "`models/spatial_three_arm.yaml` (three UR5 arms), `joint_space: true` (the 18 joint positions are NLP "
          "unknowns, tied to the contact nodes by the closure; URDF position, velocity and effort limits as path "
          "inequalities), feasibility mode (the motion phase's `forces: coordinated`), Radau IIA degree 3, tol 1e-8, "

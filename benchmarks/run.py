@@ -75,6 +75,20 @@ def plan(quick: bool) -> list[dict]:
             for s in ("ipopt", "fatrop"):
                 add("joint_space_planar", "collocation", generated=["planar_joint", 2], N=N, solver=s,
                     options={"joint_space": True}, repeats=r2 if N <= 60 else 1, timeout=500)
+    # interval derivatives on real arms: the default path (solver auto = newton, interval Jacobian)
+    # against the old one (ipopt on CasADi's derivatives of the whole NLP), ipopt on the interval
+    # derivatives, and the floor (one g + J evaluation and one LU per Newton step)
+    for grp_spec in (JS_SPATIAL, JS_PLANAR):
+        for N in ((30,) if quick else (30, 60, 120, 240)):
+            r = 1 if quick or N >= 120 else r2
+            base = {**grp_spec, "N": N, "repeats": r, "options": {"joint_space": True}, "warmup": False,
+                    "keep_prefix": ["q."]}
+            add("interval", "collocation", solver="auto", variant="default", **base)
+            add("interval", "collocation", solver="ipopt", variant="ipopt-interval", **base)
+            add("interval", "interval_floor", variant="floor", **{**base, "repeats": 3})
+            if N <= (60 if grp_spec is JS_SPATIAL else 240):  # the old path: 2 GB at N = 60 on the spatial one
+                add("interval", "collocation", solver="ipopt", variant="casadi",
+                    **{**base, "options": {"joint_space": True, "derivatives": "casadi"}})
     # arms: m = 2, 3, 4
     for kind, N in (("line", 400 if quick else 2000), ("planar", 200 if quick else 1000)):
         for m in (2, 3, 4):
@@ -86,6 +100,10 @@ def plan(quick: bool) -> list[dict]:
     # the floor: one sparse LU of the constraint Jacobian
     add("floor", "floor", N=800 if quick else 8000, repeats=1 if quick else 5, **D)
     return cases
+
+
+JS_SPATIAL = {"spec": "spatial_three_arm", "on_mesh": True, "warmup_N": 6, "timeout": 900, "label": "spatial_three_arm"}
+JS_PLANAR = {"generated": ["planar_joint", 2], "on_mesh": True, "warmup_N": 6, "timeout": 900, "label": "planar 3R"}
 
 
 def _has_joint_space() -> bool:

@@ -126,12 +126,15 @@ def planar_joint(m: int = 2) -> dict:
     return d
 
 
-def generated(kind: str, m: int):
-    """A validated Spec: ``kind`` is 'line' (damped book example), 'planar' or 'planar_joint'."""
+def generated(kind: str, m: int, N: int | None = None):
+    """A validated Spec: ``kind`` is 'line' (damped book example), 'planar' or 'planar_joint'; with ``N``
+    its output step is T/N (the output grid is the mesh of N equal intervals, like :func:`on_mesh`)."""
     from ocp.spec import parse
 
     data = {"line": line_m, "planar": planar_m, "planar_joint": planar_joint}[kind](m)
-    return parse(data, MODELS, f"benchmarks/specs.py:{kind}_m({m})")
+    if N:
+        data["dt"] = (float(data["phases"][-1]["t_end"]) - float(data.get("t_start", 0.0))) / N
+    return parse(data, MODELS, f"benchmarks/specs.py:{kind}_m({m})" + (f" on a mesh of {N}" if N else ""))
 
 
 def write_all(folder: Path, ms=(2, 3, 4)) -> list[Path]:
