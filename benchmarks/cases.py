@@ -164,7 +164,7 @@ def interval_floor(c, spec, N=None):
     iv = mesh_intervals(spec, opts)
     tr = Transcription(ElasticDAE(spec, build(spec), opts).problem(iv), opts.scheme, opts.degree,
                        _output_taus(spec, iv, opts))
-    F = IntervalDerivatives(tr, rows="equality", hessian_rows="equality").jac_g
+    F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
     eq = np.flatnonzero(tr.constraints.lb == tr.constraints.ub)
     x0 = tr.variables.init
     F(x0, [])  # first call: memory pools

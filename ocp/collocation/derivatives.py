@@ -66,9 +66,10 @@ def _triplet(M) -> tuple[np.ndarray, np.ndarray]:
 class IntervalDerivatives:
     """``grad_f``, ``jac_g`` and ``hess_lag`` of a :class:`~.transcription.Transcription`."""
 
-    def __init__(self, tr, rows: str = "all", hessian_rows: str = "all"):
+    def __init__(self, tr, rows: str = "all", hessian_rows: str | None = "all"):
         """``rows``/``hessian_rows``: 'all' constraint rows, or only the 'equality' rows (``lb == ub``) in
-        the Jacobian / in the Lagrangian whose Hessian is taken (the others' multipliers are ignored)."""
+        the Jacobian / in the Lagrangian whose Hessian is taken (the others' multipliers are ignored);
+        ``hessian_rows=None``: no Hessian and no cost gradient (``hess_lag`` and ``grad_f`` are None)."""
         self.tr = tr
         V, C = tr.variables.blocks, tr.constraints.blocks
         nx, nc = tr.variables.size, tr.constraints.size
@@ -86,17 +87,20 @@ class IntervalDerivatives:
             block = C[f"path@{ph.name}"]
             eq = np.r_[np.ones(tr.problem.n_p, bool), block.lb[:, 0] == block.ub[:, 0]]
             keep_j = eq if rows == "equality" else np.ones(eq.size, bool)
-            keep_h = eq if hessian_rows == "equality" else np.ones(eq.size, bool)
-            jac, hess, grad, (jr, jc), (hr, hc), gr = self._interval(tr.interval_function(ph), keep_j, keep_h)
+            keep_h = None if hessian_rows is None else eq if hessian_rows == "equality" else np.ones(eq.size, bool)
+            jac, (jr, jc), second = self._interval(tr.interval_function(ph), keep_j, keep_h)
             jr = np.flatnonzero(keep_j)[jr]  # local row among the kept -> among all of the interval's
             ni = ks.size
             Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
-            lidx = cidx[keep_h]
-            Lam = ca.reshape(lam_g[lidx.ravel(order="F").tolist()], lidx.shape[0], ni)
             tk, h = ca.DM(tr.t_mesh[ks]).T, ca.DM(tr.h[ks]).T
             J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z)))
             J_rows.append(cidx[jr].ravel(order="F"))
             J_cols.append(zidx[jc].ravel(order="F"))
+            if second is None:
+                continue
+            hess, grad, (hr, hc), gr = second
+            lidx = cidx[keep_h]
+            Lam = ca.reshape(lam_g[lidx.ravel(order="F").tolist()], lidx.shape[0], ni)
             H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, Lam, lam_f)))
             a, b = zidx[hr], zidx[hc]
             H_rows.append(np.minimum(a, b).ravel(order="F"))
@@ -108,7 +112,7 @@ class IntervalDerivatives:
             if fun is None or C[name].size == 0:
                 continue
             self._boundary(fun, tr.t_mesh[col], V["mesh"].index[:, col], C[name].index[:, 0], x, lam_g,
-                           (J_vals, J_rows, J_cols), (H_vals, H_rows, H_cols))
+                           (J_vals, J_rows, J_cols), None if hessian_rows is None else (H_vals, H_rows, H_cols))
 
         def cat(parts, dtype=np.int64):
             return np.concatenate(parts).astype(dtype) if parts else np.zeros(0, dtype)
@@ -117,33 +121,41 @@ class IntervalDerivatives:
         self.hess_scatter = _Scatter.of(cat(H_rows), cat(H_cols), (nx, nx))
         self.grad_scatter = _Scatter.of(cat(G_rows), np.zeros(sum(r.size for r in G_rows), np.int64), (nx, 1))
         J = self.jac_scatter.matrix(ca.vertcat(*J_vals) if J_vals else ca.MX(0, 1))
-        H = self.hess_scatter.matrix(ca.vertcat(*H_vals) if H_vals else ca.MX(0, 1))
-        grad_f = ca.densify(self.grad_scatter.matrix(ca.vertcat(*G_vals) if G_vals else ca.MX(0, 1)))
         f, g = tr.f, tr.g
         self.jac_g = ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        self.hess_lag = self.grad_f = None
+        if hessian_rows is None:
+            return
+        H = self.hess_scatter.matrix(ca.vertcat(*H_vals) if H_vals else ca.MX(0, 1))
+        grad_f = ca.densify(self.grad_scatter.matrix(ca.vertcat(*G_vals) if G_vals else ca.MX(0, 1)))
         self.hess_lag = ca.Function("nlp_hess_l", [x, p, lam_f, lam_g], [H],
                                     ["x", "p", "lam_f", "lam_g"], ["triu_hess_gamma_x_x"])
         self.grad_f = ca.Function("nlp_grad_f", [x, p], [f, grad_f], ["x", "p"], ["f", "grad_f_x"])
 
     @staticmethod
-    def _interval(F: ca.Function, keep_j: np.ndarray, keep_h: np.ndarray):
-        """Jacobian of the rows ``keep_j``, Hessian of the cost and the rows ``keep_h`` (upper triangle,
-        local order) and cost gradient of one interval."""
+    def _interval(F: ca.Function, keep_j: np.ndarray, keep_h: np.ndarray | None):
+        """Jacobian of the rows ``keep_j`` with its local pattern; unless ``keep_h`` is None also the Hessian
+        of the cost and the rows ``keep_h`` (upper triangle, local order) and the cost gradient."""
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
         X, U, Xn = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn")))
         z = ca.vertcat(X, U, Xn)
         gap, path, cost = F(tk, h, X, U, Xn)
         c = ca.vertcat(gap, path)
-        cj, ch = c[np.flatnonzero(keep_j).tolist()], c[np.flatnonzero(keep_h).tolist()]
+
+        def nonzeros(M):
+            return ca.vertcat(*M.nonzeros()) if M.nnz() else ca.SX(0, 1)
+
+        Jz = ca.jacobian(c[np.flatnonzero(keep_j).tolist()], z)
+        jac = ca.Function("interval_jac", [tk, h, z], [nonzeros(Jz)])
+        if keep_h is None:
+            return jac, _triplet(Jz), None
+        ch = c[np.flatnonzero(keep_h).tolist()]
         lam, sigma = ca.SX.sym("lam", ch.numel()), ca.SX.sym("sigma")
-        Jz = ca.jacobian(cj, z)
         Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, ch), z)[0]).T  # upper triangle, local order
         gz = ca.jacobian(cost, z).T
-        jac = ca.Function("interval_jac", [tk, h, z], [ca.vertcat(*Jz.nonzeros()) if Jz.nnz() else ca.SX(0, 1)])
-        hess = ca.Function("interval_hess", [tk, h, z, lam, sigma],
-                           [ca.vertcat(*Hz.nonzeros()) if Hz.nnz() else ca.SX(0, 1)])
-        grad = ca.Function("interval_grad", [tk, h, z], [ca.vertcat(*gz.nonzeros()) if gz.nnz() else ca.SX(0, 1)])
-        return jac, hess, grad, _triplet(Jz), _triplet(Hz), _triplet(gz)[0]
+        hess = ca.Function("interval_hess", [tk, h, z, lam, sigma], [nonzeros(Hz)])
+        grad = ca.Function("interval_grad", [tk, h, z], [nonzeros(gz)])
+        return jac, _triplet(Jz), (hess, grad, _triplet(Hz), _triplet(gz)[0])
 
     @staticmethod
     def _boundary(fun, t, xidx, cidx, x, lam_g, J_parts, H_parts):
@@ -161,6 +173,8 @@ class IntervalDerivatives:
         J_parts[0].append(ca.vec(Jf(Xg)))
         J_parts[1].append(cidx[rJ])
         J_parts[2].append(xidx[cJ])
+        if H_parts is None:
+            return
         H_parts[0].append(ca.vec(Hf(Xg, Lg)))
         a, b = xidx[rH], xidx[cH]
         H_parts[1].append(np.minimum(a, b))
@@ -168,7 +182,9 @@ class IntervalDerivatives:
 
     def options(self, hessian: bool = True) -> dict:
         """``nlpsol`` options handing these derivatives over (the Hessian only when ``hessian``)."""
-        opts = {"jac_g": self.jac_g, "grad_f": self.grad_f}
-        if hessian:
+        opts = {"jac_g": self.jac_g}
+        if self.grad_f is not None:
+            opts["grad_f"] = self.grad_f
+        if hessian and self.hess_lag is not None:
             opts["hess_lag"] = self.hess_lag
         return opts

@@ -157,7 +157,7 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
         opts["ipopt.hessian_approximation"] = "limited-memory"
     if derivatives == "interval":
         tic = time.perf_counter()
-        D = IntervalDerivatives(tr, hessian_rows="equality" if hessian == "equality" else "all")
+        D = IntervalDerivatives(tr, hessian_rows={"equality": "equality", "limited-memory": None}.get(hessian, "all"))
         opts.update(D.options(hessian=hessian != "limited-memory"))
         extra = {**extra, "_derivatives_setup": time.perf_counter() - tic}
     elif hessian == "equality":
@@ -265,7 +265,7 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
                          f"{tr.variables.size} unknowns (mode: feasibility); use ipopt")
     tic = time.perf_counter()
     if derivatives == "interval":
-        F = IntervalDerivatives(tr, rows="equality", hessian_rows="equality").jac_g
+        F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
     else:
         F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])
     sp = F.sparsity_out(1)

@@ -181,7 +181,13 @@ class Transcription:
 
     # ------------------------------------------------------------------ graph
     def interval_function(self, phase: PhaseDAE) -> ca.Function:
-        """``interval(t_k, h, X_k, U_k, X_k+1) -> (gap, path, cost)`` of one phase (SX)."""
+        """``interval(t_k, h, X_k, U_k, X_k+1) -> (gap, path, cost)`` of one phase (SX; built once)."""
+        cache = self.__dict__.setdefault("_interval_cache", {})
+        if phase.name not in cache:
+            cache[phase.name] = self._interval_function(phase)
+        return cache[phase.name]
+
+    def _interval_function(self, phase: PhaseDAE) -> ca.Function:
         n, d, coef = self.problem.n_p, self.d, self.coef
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
         X, U, Xn = ca.SX.sym("X", n), ca.SX.sym("U", n * d), ca.SX.sym("Xn", n)
