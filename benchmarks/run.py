@@ -80,8 +80,10 @@ def plan(quick: bool) -> list[dict]:
     # derivatives, and the floor (one g + J evaluation and one LU per Newton step)
     for grp_spec in (JS_SPATIAL, JS_PLANAR):
         for N in ((30,) if quick else (30, 60, 120, 240)):
-            r = 1 if quick or N >= 120 else r2
-            base = {**grp_spec, "N": N, "repeats": r, "options": {"joint_space": True}, "warmup": False,
+            r = 1 if quick else r2
+            # warm-up at the same mesh: a coarser one would put more output samples, hence more limit
+            # rows, in each interval
+            base = {**grp_spec, "N": N, "repeats": r, "options": {"joint_space": True}, "warmup_N": N,
                     "keep_prefix": ["q."]}
             add("interval", "collocation", solver="auto", variant="default", **base)
             add("interval", "collocation", solver="ipopt", variant="ipopt-interval", **base)
