@@ -153,3 +153,21 @@ def test_newton_names_a_violated_bound_on_its_solution():
     data["collocation"]["bounds"][0]["upper"] = ref["F.arm2.z"].max() + 1.0
     nom = solve_collocation(parse(data, shipped_spec("book_linear").base_dir))
     assert np.abs(nom["F.arm2.z"] - ref["F.arm2.z"]).max() < 1e-9
+
+
+def test_newton_names_a_violated_joint_limit():
+    """A torque limit at half the motion's peak torques: the default path solves the equations, then
+    finds the torque rows violated, names them and ends infeasible."""
+    kw = {"intervals": 30, "joint_space": True}
+    ref = solve_collocation(shipped_spec("planar_two_arm"), **kw)
+    arm = ref.contacts[1] if len(ref.contacts) > 1 else ref.contacts[0]
+    taus = [c for c in ref.names(f"tau.{arm}.")]
+    peak = [float(np.abs(ref[c]).max()) for c in taus]
+    data = spec_data("planar_two_arm")
+    k = [c["name"] for c in data["contacts"]].index(arm)
+    data["contacts"][k]["arm"]["limits"] = {"effort": [0.5 * p for p in peak]}
+    spec = parse(data, shipped_spec("planar_two_arm").base_dir)
+    with pytest.raises(SolveError) as err:
+        solve_collocation(spec, **kw)
+    assert err.value.status == Status.INFEASIBLE
+    assert "newton" in str(err.value) and "torque" in str(err.value).lower() and arm in str(err.value)
