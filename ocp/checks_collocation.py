@@ -78,6 +78,9 @@ def _solver(spec: Spec) -> None:
     if opts.solver == "newton" and opts.mode != "feasibility":
         raise SpecError("collocation.solver", "newton solves the square system of mode: feasibility only; expected "
                                               "mode: feasibility (or solver: ipopt or auto)")
+    if opts.hessian == "equality" and opts.derivatives != "interval":
+        raise SpecError("collocation.hessian", "the equality-rows Hessian is built from the interval derivatives; "
+                                               "expected derivatives: interval with hessian: equality")
     if opts.chosen_solver != "ipopt" and opts.hessian != "exact":
         raise SpecError("collocation.hessian", f"the Hessian is a choice of ipopt's only; expected hessian: exact with "
                                                f"solver {opts.chosen_solver} (mode {opts.mode})")

@@ -215,6 +215,8 @@ CASES = [
     ("optimal_without_objective", _col(mode="optimal"), "collocation.objective"),
     ("newton_optimal", _col(solver="newton", mode="optimal", objective={"coordination": 1.0}), "collocation.solver"),
     ("hessian_for_newton", _col(hessian="limited-memory"), "collocation.hessian"),
+    ("hessian_equality_casadi", _col(solver="ipopt", hessian="equality", derivatives="casadi"), "collocation.hessian"),
+    ("derivatives_unknown", _col(derivatives="numeric"), "collocation.derivatives"),
     ("proxqp_joint_space", _col(solver="proxqp", joint_space=True), "collocation.solver"),
     ("joint_space_without_arms", _both(_del("contacts.0.arm"), _del("contacts.1.arm"), _col(joint_space=True)), "collocation.joint_space"),
     ("degree_10", _col(degree=10), "collocation.degree"),

@@ -155,24 +155,25 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
         opts["ipopt.hessian_approximation"] = "exact"
     if hessian == "limited-memory":
         opts["ipopt.hessian_approximation"] = "limited-memory"
+    derivs_setup = 0.0
     if derivatives == "interval":
         tic = time.perf_counter()
         D = IntervalDerivatives(tr, hessian_rows={"equality": "equality", "limited-memory": None}.get(hessian, "all"))
         opts.update(D.options(hessian=hessian != "limited-memory"))
-        extra = {**extra, "_derivatives_setup": time.perf_counter() - tic}
+        derivs_setup = time.perf_counter() - tic
     elif hessian == "equality":
         raise ValueError("hessian 'equality' needs derivatives 'interval'")
     opts.update(extra)
     # an exception inside IPOPT (e.g. a NaN in a callback) is NAN when it says so
     return _nlpsol(tr, "ipopt", opts, lambda st: ipopt_status(st["return_status"]),
                    lambda st: f"ipopt: {st['return_status']}",
-                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "")
+                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "", derivs_setup)
 
 
-def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -> SolverResult:
-    """Set up and call ``nlpsol(plugin)``, timing set-up and solve apart; an exception becomes a result."""
+def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, setup: float = 0.0) -> SolverResult:
+    """Set up and call ``nlpsol(plugin)``, timing set-up (plus ``setup`` s spent before) and solve apart;
+    an exception becomes a result."""
     tic = time.perf_counter()
-    setup = opts.pop("_derivatives_setup", 0.0)
     S = ca.nlpsol("collocation", plugin, tr.nlp, opts)
     setup += time.perf_counter() - tic
     tic = time.perf_counter()
