@@ -3,27 +3,36 @@
 - ``ipopt``: MUMPS; for square feasibility systems MUMPS' permuting/scaling is switched off
   (with it, MUMPS fails with INFO(1) = −9 from N ≈ 1000 on this KKT structure, docs/examples.md, 'Solver notes the defaults rest on').
 - ``fatrop``: the transcription's stage-wise layout is passed as the explicit structure
-  (``structure_detection='manual'``).  Measured (book, d = 3): set-up 1.9 s at N = 1000 and
-  118 s at N = 8000 even so -- CasADi's fatrop interface builds its block sparsities in
-  quadratic time -- while its solve takes 0.06 s / 1.1 s.  Use it for N up to ~2000.
+  (``structure_detection='manual'``).  Its set-up grows as N² (CasADi 3.8.2's
+  ``FatropInterface::blocksparsity``): a :class:`FatropSetupWarning` and a note in the result's
+  message when the estimate exceeds 5 s; it takes CasADi's derivatives only.  Use it for N up to ~2000.
 - ``proxqp``: ``casadi.conic`` on the exact QP data; refused unless the problem is
   linear-quadratic (checked numerically: Jacobian and Hessian constant between two points).
   Fast on the undamped book problem (0.6 s at N = 8000) but slow to converge on the damped one
   (45 s at N = 1000).
-- ``newton``: square feasibility systems only; Newton's method with one sparse LU per step
-  (scipy's SuperLU) on the constraint Jacobian.
+- ``newton`` (``auto`` in mode feasibility): Newton's method on the equality rows (square in mode
+  feasibility) with one sparse LU per step (scipy's SuperLU) on their Jacobian; bounds and joint
+  limits are then checked on the solution and each violated row named (status infeasible).
+- ``ipopt`` and ``newton`` take the interval derivatives of :mod:`.derivatives` unless
+  ``derivatives='casadi'``; ipopt's Hessian is exact, limited-memory, or that of the cost and the
+  equality rows only.  Every solve runs with at most ``OCP_SOLVER_THREADS`` (default 1) BLAS/OpenMP
+  threads.
 Every outcome maps onto :class:`ocp.nominal.Status`.
 """
 from __future__ import annotations
 
+import os
 import time
+import warnings
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from ..errors import ModelError
+from ..errors import ModelError, SpecError
 from ..nominal import Status
+from .derivatives import IntervalDerivatives
 from .transcription import Transcription
 
 IPOPT_STATUS = {
@@ -79,22 +88,64 @@ def _finish(x, status, iterations, timings, message) -> SolverResult:
     return SolverResult(x, status, iterations, timings, message)
 
 
+THREADS_ENV = "OCP_SOLVER_THREADS"
+
+
+def solver_threads() -> int:
+    """BLAS/OpenMP threads inside a solve: ``OCP_SOLVER_THREADS`` (default 1; on 2–4 cores the extra
+    threads busy-spin during function evaluation for no gain)."""
+    raw = os.environ.get(THREADS_ENV, "1")
+    try:
+        n = int(raw)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise SpecError(THREADS_ENV, f"expected a positive whole number of threads in the environment variable "
+                                     f"{THREADS_ENV}, got {raw!r}")
+    return n
+
+
+@contextmanager
+def _thread_limit():
+    """At most :func:`solver_threads` BLAS/OpenMP threads while solving (threadpoolctl, when installed;
+    without it the command line sets OMP_NUM_THREADS/OPENBLAS_NUM_THREADS before numpy loads)."""
+    n = solver_threads()
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:
+        yield
+        return
+    with threadpool_limits(limits=n):
+        yield
+
+
 def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
-          extra: dict | None = None, optimality_tol: float = 1e-6) -> SolverResult:
-    """Solve the transcription's NLP with ``solver``; never raises on a solver failure."""
-    extra = dict(extra or {})
+          extra: dict | None = None, optimality_tol: float = 1e-6, derivatives: str = "interval",
+          hessian: str = "exact") -> SolverResult:
+    """Solve the transcription's NLP with ``solver``; never raises on a solver failure.
+
+    ``derivatives``: 'interval' (:mod:`.derivatives`) or 'casadi' (CasADi's AD of the whole NLP);
+    ``hessian`` (ipopt): 'exact', 'limited-memory' or 'equality' (cost and equality rows only).
+    """
+    with _thread_limit():
+        return _solve(tr, solver, feasibility, tol, max_iter, verbose, dict(extra or {}), optimality_tol, derivatives,
+                      hessian)
+
+
+def _solve(tr, solver, feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian):
     if solver == "ipopt":
-        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol)
+        return _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian)
     if solver == "fatrop":
         return _fatrop(tr, tol if feasibility else optimality_tol, max_iter, verbose, extra)
     if solver == "proxqp":
         return _proxqp(tr, tol, max_iter, verbose, extra)
     if solver == "newton":
-        return _newton(tr, tol, max_iter, verbose)
+        return _newton(tr, tol, max_iter, verbose, derivatives)
     raise ValueError(f"unknown solver {solver!r}")
 
 
-def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
+def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, derivatives="interval",
+           hessian="exact"):
     opts = {"ipopt.tol": tol if feasibility else optimality_tol, "ipopt.constr_viol_tol": tol, "ipopt.max_iter": max_iter, "ipopt.print_level": 5 if verbose else 0,
             "ipopt.sb": "yes", "print_time": bool(verbose), "calc_lam_p": False}
     if feasibility:
@@ -102,18 +153,29 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6):
         opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
+    if hessian == "limited-memory":
+        opts["ipopt.hessian_approximation"] = "limited-memory"
+    derivs_setup = 0.0
+    if derivatives == "interval":
+        tic = time.perf_counter()
+        D = IntervalDerivatives(tr, hessian_rows={"equality": "equality", "limited-memory": None}.get(hessian, "all"))
+        opts.update(D.options(hessian=hessian != "limited-memory"))
+        derivs_setup = time.perf_counter() - tic
+    elif hessian == "equality":
+        raise ValueError("hessian 'equality' needs derivatives 'interval'")
     opts.update(extra)
     # an exception inside IPOPT (e.g. a NaN in a callback) is NAN when it says so
     return _nlpsol(tr, "ipopt", opts, lambda st: ipopt_status(st["return_status"]),
                    lambda st: f"ipopt: {st['return_status']}",
-                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "")
+                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "", derivs_setup)
 
 
-def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -> SolverResult:
-    """Set up and call ``nlpsol(plugin)``, timing set-up and solve apart; an exception becomes a result."""
+def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, setup: float = 0.0) -> SolverResult:
+    """Set up and call ``nlpsol(plugin)``, timing set-up (plus ``setup`` s spent before) and solve apart;
+    an exception becomes a result."""
     tic = time.perf_counter()
     S = ca.nlpsol("collocation", plugin, tr.nlp, opts)
-    setup = time.perf_counter() - tic
+    setup += time.perf_counter() - tic
     tic = time.perf_counter()
     try:
         r = S(**tr.bounds)
@@ -125,12 +187,37 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix) -
                    describe(st))
 
 
+# CasADi 3.8.2's fatrop interface builds its stage block sparsities by repeated assignment into a
+# growing sparse matrix (FatropInterface::blocksparsity): set-up grows as N².  Measured on the book
+# example, whatever the structure option: 0.25 / 0.93 / 3.98 / 19.8 s at N = 500 / 1000 / 2000 / 4000.
+FATROP_SETUP_S_PER_N2 = 1.24e-6
+FATROP_WARN_S = 5.0
+
+
+class FatropSetupWarning(UserWarning):
+    """fatrop's set-up will take long (it grows as the square of the mesh intervals)."""
+
+
+def fatrop_setup_estimate(intervals: int) -> float:
+    """Estimated fatrop set-up time (s) at ``intervals`` mesh intervals (the measured N² law)."""
+    return FATROP_SETUP_S_PER_N2 * float(intervals) ** 2
+
+
 def _fatrop(tr, tol, max_iter, verbose, extra):
+    est = fatrop_setup_estimate(tr.N)
+    note = ""
+    if est > FATROP_WARN_S:
+        note = (f"fatrop: set-up estimated at ~{est:.0f} s for N = {tr.N} intervals (CasADi's fatrop interface "
+                f"builds its block sparsities in O(N²)); ipopt sets up in linear time")
+        warnings.warn(note, FatropSetupWarning, stacklevel=3)
     fopts = {"tol": tol, "max_iter": max_iter, "print_level": 5 if verbose else 0}
     fopts.update({k.removeprefix("fatrop."): v for k, v in extra.items()})
     opts = {"structure_detection": "manual", **tr.structure, "fatrop": fopts, "print_time": bool(verbose)}
-    return _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
-                   lambda text: Status.FAILED, "fatrop: ")
+    res = _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
+                  lambda text: Status.FAILED, "fatrop: ")
+    if note:
+        res.message = f"{res.message}; {note}"
+    return res
 
 
 def _qp_data(tr):
@@ -166,24 +253,39 @@ def _proxqp(tr, tol, max_iter, verbose, extra):
                    f"proxqp: {st.get('return_status', '')}")
 
 
-def _newton(tr, tol, max_iter, verbose):
-    if not tr.square:
-        raise ModelError("solver newton: needs a square system (mode: feasibility, no bounds); use ipopt or fatrop")
+def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
+    """Newton on the equality rows (square in mode feasibility); bounds and limits checked on the solution."""
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
+    C = tr.constraints
+    lb, ub = C.lb, C.ub
+    eq = np.flatnonzero(lb == ub)
+    if eq.size != tr.variables.size:
+        raise ModelError(f"solver newton: needs as many equations as unknowns, got {eq.size} equations for "
+                         f"{tr.variables.size} unknowns (mode: feasibility); use ipopt")
     tic = time.perf_counter()
-    F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g, tr.w)])
+    if derivatives == "interval":
+        F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
+    else:
+        F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])
     sp = F.sparsity_out(1)
     colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
     setup = time.perf_counter() - tic
+
+    def evaluate(x):
+        out = F(x, []) if F.n_in() == 2 else F(x)
+        J = csc_matrix((np.asarray(out[1].nonzeros()), row, colind), shape=sp.shape)
+        return np.asarray(out[0]).ravel(), J[eq] if J.shape[0] != eq.size else J
+
     tic = time.perf_counter()
     x = tr.variables.init.copy()
     status, it, msg = Status.ITERATION_LIMIT, 0, "newton: iteration limit"
+    g = np.full(C.size, np.nan)
     for it in range(max_iter + 1):
-        g, J = F(x)
-        g = np.asarray(g).ravel()
-        err = float(np.max(np.abs(g))) if g.size else 0.0
+        g, Jm = evaluate(x)
+        r = g[eq] - lb[eq]
+        err = float(np.max(np.abs(r))) if r.size else 0.0
         if verbose:
             print(f"newton {it:3d}  max|g| = {err:.3e}")  # noqa: T201 (opt-in progress)
         if not np.isfinite(err):
@@ -194,20 +296,28 @@ def _newton(tr, tol, max_iter, verbose):
             break
         if it == max_iter:
             break
-        Jm = csc_matrix((np.asarray(J.nonzeros()), row, colind), shape=sp.shape)
         try:
-            dx = splu(Jm).solve(-g)
+            dx = splu(Jm.tocsc()).solve(-r)
         except RuntimeError as err_lu:
             status, msg = Status.FAILED, f"newton: singular Jacobian ({err_lu})"
             break
         x = x + dx
         if np.max(np.abs(dx)) <= 1e-15 * (1 + np.max(np.abs(x))):
-            g = np.asarray(F(x)[0]).ravel()
-            err = float(np.max(np.abs(g)))
+            g = evaluate(x)[0]
+            err = float(np.max(np.abs(g[eq] - lb[eq])))
             # a stalled step is only a success if the residual is small: never "acceptable" by itself
             status = Status.SOLVED if err <= tol else Status.ACCEPTABLE if err <= 1e3 * tol else Status.FAILED
             if not np.isfinite(err):
                 status = Status.NAN
             msg = f"newton: step stalled at max|g| = {err:.3g}"
             break
+    if status in (Status.SOLVED, Status.ACCEPTABLE) and eq.size < C.size:
+        # the equations fix the solution: a bound or a joint limit can only be verified on it
+        viol = np.where(np.isnan(g), np.inf, np.maximum(np.maximum(lb - g, g - ub), 0.0))
+        bad = viol > tol
+        if np.any(bad):
+            worst = C.worst(np.where(bad, viol, 0.0), 3)
+            status = Status.INFEASIBLE
+            msg = (f"newton: the equations are solved (max|g| = {err:.3g}) but {int(bad.sum())} limit or bound rows "
+                   "are violated: " + "; ".join(f"{n} by {v:.3g}" for n, v in worst if v > tol))
     return _finish(x, status, it, {"setup": setup, "solve": time.perf_counter() - tic}, msg)
