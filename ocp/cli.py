@@ -1,9 +1,11 @@
-"""``ocp solve / compare / simulate / animate / validate / schema / plot``.
+"""``ocp solve / compare / simulate / animate / sweep / validate / schema / plot``.
 
 - ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
 - ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
 - ``simulate``: the arms and the object forward under a result folder's nominal torques;
 - ``animate``: a result folder in 3-D, an offline HTML page (optionally a GIF or MP4);
+- ``sweep``: many nominals over a grid or a sample of spec parameters, on a process pool or
+  Dask, one table (docs/sweep.md);
 - ``validate``: load and check a spec, nothing solved;
 - ``schema``: the JSON Schema of a spec file;
 - ``plot``: redraw a result folder's figures from its files.

@@ -29,6 +29,7 @@ import re
 import secrets
 import shutil
 import sys
+import time
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -252,7 +253,12 @@ class Run:
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
-            holder = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+            # the holder writes its name right after taking the lock: give it a moment
+            for _ in range(50):
+                holder = os.pread(fd, 4096, 0).decode("utf-8", "replace")
+                if holder:
+                    break
+                time.sleep(0.02)
             os.close(fd)
             try:
                 h = json.loads(holder)
