@@ -1,4 +1,4 @@
-"""The limited, redundancy-resolving inverse kinematics of ocp.ik_qp.
+"""The limited, redundancy-resolving inverse kinematics of ocp.arms.ik_qp.
 
 References: the unconstrained inverse kinematics of ocp.arms where no limit is active (another
 method: Newton by CasADi's rootfinder with the same redundancy rule), forward kinematics of the
@@ -16,7 +16,8 @@ from ocp.arms import (
     wrench_from_coords,
 )
 from ocp.errors import ModelError
-from ocp.ik_qp import inverse_kinematics_qp
+from ocp.arms import limit_violation, limited_inverse_kinematics
+from ocp.arms.ik_qp import inverse_kinematics_qp
 from ocp.solve import solve
 from ocp.spec import ArmSpec, load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
@@ -179,6 +180,46 @@ def test_showcase_torques_with_the_qp_joints_are_inside_the_effort_limits(showca
         np.testing.assert_allclose(tau, joint_torques_transpose(arm, lim.q, lim.dq, lim.ddq, W),
                                    atol=1e-9)
         assert np.all(np.abs(tau) < arm.effort_limit), name
+
+
+def test_the_pipeline_keeps_every_showcase_joint_inside_its_limits(showcase):
+    """ocp.solve.solve's q columns: the QP IK where the unconstrained IK leaves the Panda wrist
+    range (shown by the fixture's unconstrained solution), the plain IK's joints for the UR5."""
+    nominal, out = showcase
+    full = solve(load(SHOWCASE), method="book")
+    np.testing.assert_array_equal(full.t, nominal.t)
+    for name, (arm, args, free, lim) in out.items():
+        q = np.column_stack([full.columns[f"q.{name}.{j}"] for j in arm.joint_names])
+        dq = np.column_stack([full.columns[f"dq.{name}.{j}"] for j in arm.joint_names])
+        assert np.all(q >= arm.position_lower - 1e-12) and np.all(q <= arm.position_upper + 1e-12)
+        assert np.all(np.abs(dq) <= arm.velocity_limit + 1e-12), name
+        assert pose_error(arm, q, args[3]) < 1e-9, name  # independent FK (Pinocchio's exp3/log3)
+        assert full.meta.residuals[f"joint_limit.{name}"] <= 1e-12
+        if name in PANDAS:
+            assert (arm.position_lower - free.q).max() > 0.1  # what the plain IK would give
+            np.testing.assert_allclose(q, lim.q, atol=1e-10, rtol=0)
+        else:
+            np.testing.assert_allclose(q, free.q, atol=1e-10, rtol=0)
+
+
+def test_limited_ik_reproduces_the_plain_ik_where_no_limit_is_active():
+    arm = load_arm("ur", UR5, MODELS)
+    t, _, _, _, Y, dY, ddY = _ur5_trajectory(arm, N=100)
+    got, route = limited_inverse_kinematics(arm, "spatial", t, Y, dY, ddY)
+    assert route == "newton"
+    assert_same(got, inverse_kinematics_qp(arm, "spatial", t, Y, dY, ddY))
+
+
+def test_limit_violation_measures_position_and_velocity_excess():
+    arm = load_arm("ur", UR5, MODELS)
+    q = np.zeros((2, arm.nq))
+    dq = np.zeros((2, arm.nq))
+    assert limit_violation(arm, q, dq) == 0.0
+    q[1, 2] = arm.position_upper[2] + 0.25
+    dq[0, 4] = -(arm.velocity_limit[4] + 0.5)
+    assert limit_violation(arm, q, dq) == pytest.approx(0.5)
+    dq[0, 4] = 0.0
+    assert limit_violation(arm, q, dq) == pytest.approx(0.25)
 
 
 # --------------------------------------------------------------------------------- errors

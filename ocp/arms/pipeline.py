@@ -5,11 +5,14 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .ik import inverse_kinematics
+from ..errors import ModelError
+from ..space import Space
+from .ik import IKResult, inverse_kinematics
+from .ik_qp import inverse_kinematics_qp
 from .model import Arm, load_arm
 from .torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
 
-__all__ = ["joint_columns", "joint_nominal_columns"]
+__all__ = ["joint_columns", "joint_nominal_columns", "limited_inverse_kinematics", "limit_violation"]
 
 
 def joint_columns(arm: Arm, q, dq, ddq, tau) -> tuple[OrderedDict, dict]:
@@ -36,6 +39,39 @@ def joint_columns(arm: Arm, q, dq, ddq, tau) -> tuple[OrderedDict, dict]:
     return columns, units
 
 
+def limit_violation(arm: Arm, q, dq) -> float:
+    """Largest excess (rad or m, rad/s or m/s) of ``q`` (N, nq) over the position limits and of
+    ``dq`` over the velocity limits; 0 inside them."""
+    q, dq = np.atleast_2d(q), np.atleast_2d(dq)
+    over = np.maximum(np.maximum(arm.position_lower - q, q - arm.position_upper), 0.0)
+    vmax = np.where(np.isfinite(arm.velocity_limit) & (arm.velocity_limit > 0), arm.velocity_limit, np.inf)
+    return float(max(over.max(initial=0.0), np.maximum(np.abs(dq) - vmax, 0.0).max(initial=0.0)))
+
+
+def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw) -> tuple[IKResult, str]:
+    """IK (258) within the joint limits: the unconstrained IK, replaced where it needs to be.
+
+    :func:`~ocp.arms.inverse_kinematics` runs first (Newton, about 3× faster than the QP IK);
+    where its joints leave a position or velocity limit, or it fails (a redundant arm whose
+    posture-nearest branch is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
+    solves the trajectory again with the limits as bounds.  Where no limit is active the two
+    give the same solution (to 1e-10), so the result does not depend on which one ran.
+
+    Returns
+    -------
+    ik : IKResult
+    route : {"newton", "qp"}
+        Which inverse kinematics produced ``ik``.
+    """
+    try:
+        ik = inverse_kinematics(arm, space, t, Y, dY, ddY, **kw)
+        if limit_violation(arm, ik.q, ik.dq) <= 1e-12:
+            return ik, "newton"
+    except ModelError:
+        pass  # the QP IK reports its own, more specific, failure
+    return inverse_kinematics_qp(arm, space, t, Y, dY, ddY, **kw), "qp"
+
+
 def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
     """IK (258) and torques (259) for every contact of ``spec`` that has an arm.
 
@@ -44,7 +80,9 @@ def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
     columns, units : as :func:`joint_columns`, all arms concatenated.
     residuals : dict of str to float
         ``ik.<arm>``: largest pose error (m or rad); ``torque_check.<arm>``: largest
-        difference (N*m or N) between the RNEA-with-wrench torques and RNEA + J^T F.
+        difference (N*m or N) between the RNEA-with-wrench torques and RNEA + J^T F;
+        ``joint_limit.<arm>``: largest excess of q over the position limits and of dq over the
+        velocity limits (rad or m, per s), 0 inside them.
     """
     columns, units, residuals = OrderedDict(), {}, {}
     for i, contact in enumerate(spec.contacts):
@@ -52,9 +90,9 @@ def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
             continue
         arm = load_arm(contact.name, contact.arm, spec.base_dir, gravity=spec.gravity,
                        yaml_path=f"contacts[{i}].arm")
-        ik = inverse_kinematics(arm, spec.space, nominal.t, nominal.block("Y", contact.name),
-                                nominal.block("dY", contact.name),
-                                nominal.block("ddY", contact.name))
+        ik, _ = limited_inverse_kinematics(
+            arm, spec.space, nominal.t, nominal.block("Y", contact.name),
+            nominal.block("dY", contact.name), nominal.block("ddY", contact.name))
         W = wrench_from_coords(spec.space, nominal.block("F", contact.name))
         tau = joint_torques(arm, ik.q, ik.dq, ik.ddq, W)
         check = joint_torques_transpose(arm, ik.q, ik.dq, ik.ddq, W)
@@ -62,5 +100,6 @@ def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
         columns.update(cols)
         units.update(us)
         residuals[f"ik.{arm.name}"] = ik.residual
+        residuals[f"joint_limit.{arm.name}"] = limit_violation(arm, ik.q, ik.dq)
         residuals[f"torque_check.{arm.name}"] = float(np.abs(tau - check).max())
     return columns, units, residuals

@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..arms import Arm, inverse_kinematics, joint_columns, joint_torques_transpose, load_arm, wrench_from_coords
+from ..arms import (Arm, inverse_kinematics, joint_columns, joint_torques_transpose, limited_inverse_kinematics, load_arm,
+                    wrench_from_coords)
 from ..errors import ModelError
 from ..space import FRAME_ROWS, Space
 
@@ -141,14 +142,21 @@ class JointSpace:
 
     # ------------------------------------------------------------------ numeric
     def guess(self, Y_nodes: dict) -> np.ndarray:
-        """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails)."""
+        """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails).
+
+        Where the position limits enter the NLP the IK is
+        :func:`~ocp.arms.limited_inverse_kinematics` (the QP IK where the plain one leaves a limit), so
+        the guess is inside the bounds the solver starts from; the samples are spaced 1 s apart for it.
+        """
         out = []
+        ik_of = (lambda *a, **k: limited_inverse_kinematics(*a, **k)[0]) if self.limits.position \
+            else inverse_kinematics
         for s in self.slots:
             Y = Y_nodes[s.contact]
             M = Y.shape[0]
             try:
-                ik = inverse_kinematics(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
-                                        np.zeros_like(Y), tol=1e-6)
+                ik = ik_of(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
+                           np.zeros_like(Y), tol=1e-6)
                 out.append(self._into_limits(s.arm, ik.q).T)
             except ModelError:
                 out.append(np.tile(s.arm.q_reference[:, None], (1, M)))

@@ -44,16 +44,13 @@ import casadi as ca
 import numpy as np
 from proxsuite import proxqp
 
-from .arms import Arm, IKResult
-from .errors import ModelError
-from .rotations import rotvec_to_matrix
+from ..errors import ModelError
+from ..space import Space
+from .ik import IKResult, _kit, _pose_residual, _task_rates, as_space
+from .model import Arm
 
 __all__ = ["inverse_kinematics_qp"]
 
-# Rows of the 6-vector (v; omega) each space constrains (as ocp.arms): planar adds omega_x,
-# omega_z, which a planar arm cannot move and which are checked, not solved.
-_TASK_ROWS = {"line": (2,), "planar": (0, 2, 4, 3, 5), "spatial": (0, 1, 2, 3, 4, 5)}
-_N = {"line": 1, "planar": 3, "spatial": 6}
 _BIG = 1e20  # proxsuite's convention for an absent bound
 
 
@@ -61,52 +58,22 @@ _BIG = 1e20  # proxsuite's convention for an absent bound
 class _Task:
     """CasADi functions of one arm's pose task in one space."""
 
-    U: np.ndarray            # (k, s) basis of the task rows the arm can move
+    U: np.ndarray            # (k, s) basis of the task rows the arm can move (as ocp.arms.ik)
     error: ca.Function       # (q, Y) -> (e_full (k), e_r (s), J_r (s x nq))
     hessian: ca.Function     # (q, lam) -> d(J_r^T lam)/dq (nq x nq)
     newton: ca.Function      # (q, Y, lam) -> (e_r, J_r, d(J_r^T lam)/dq): one Newton step's data
     rates: ca.Function       # (q, lam, dq, dlam) -> (dJ_r dq (s), c (nq))
 
 
-def _pose_error(space: str, p, R, Y):
-    """Task error in ``_TASK_ROWS[space]``: position (m), then 2 tan(angle/2) axis of R R_t^T,
-    zero only at the target and with derivative the angular Jacobian there."""
-    if space == "line":
-        p_t, R_t = ca.vertcat(0, 0, Y[0]), ca.SX.eye(3)
-    elif space == "planar":
-        c, s = ca.cos(Y[2]), ca.sin(Y[2])
-        p_t = ca.vertcat(Y[0], 0, Y[1])
-        R_t = ca.vertcat(ca.horzcat(c, 0, s), ca.horzcat(0, 1, 0), ca.horzcat(-s, 0, c))
-    else:
-        p_t, R_t = Y[:3], rotvec_to_matrix(Y[3:6])
-    E = R @ R_t.T
-    skew_part = ca.vertcat(E[2, 1] - E[1, 2], E[0, 2] - E[2, 0], E[1, 0] - E[0, 1])
-    rot = 2 * skew_part / (1 + ca.trace(E))
-    full = ca.vertcat(p - p_t, rot)
-    return ca.vertcat(*[full[i] for i in _TASK_ROWS[space]])
-
-
 @functools.lru_cache(maxsize=64)
-def _task(arm: Arm, space: str) -> _Task:
-    nq, rows = arm.nq, list(_TASK_ROWS[space])
-    q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", _N[space])
-    J_task = arm.jacobian(q)[rows, :]
-    # The rows the arm can move: the column space of its task Jacobian over random poses.
-    jac = ca.Function("J_task", [q], [J_task])
-    rng = np.random.default_rng(0)
-    lo = np.clip(arm.position_lower, -np.pi, np.pi)
-    hi = np.clip(arm.position_upper, -np.pi, np.pi)
-    stacked = np.hstack([np.asarray(jac(lo + (hi - lo) * rng.random(nq))) for _ in range(12)])
-    Us, sv, _ = np.linalg.svd(stacked, full_matrices=False)
-    s = int(np.sum(sv > 1e-9 * max(sv[0], 1.0)))
-    if s > nq:
-        raise ModelError(
-            f"arm {arm.name!r}: its {nq} joints move {s} of the coordinates that the {space!r} "
-            f"space constrains; it cannot follow a general node trajectory")
-    U = Us[:, :s]
+def _task(arm: Arm, space: Space) -> _Task:
+    nq, rows = arm.nq, space.constrained_rows
+    q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", space.n)
+    U = _kit(arm, space).U  # raises ModelError if the arm cannot move every row
+    s = U.shape[1]
     p, R = arm.fk(q)
-    e_full = _pose_error(space, p, R, Y)
-    J_r = ca.DM(U).T @ J_task
+    e_full = space.reduce6(space.pose_error(p, R, Y), rows)
+    J_r = ca.DM(U).T @ arm.jacobian(q)[list(rows), :]
     lam, dq, dlam = ca.SX.sym("lam", s), ca.SX.sym("dq", nq), ca.SX.sym("dlam", s)
     Hc = ca.jacobian(J_r.T @ lam, q)
     # d/dt of the stationarity H_L dq + J_r^T dlam, less the terms in ddq and ddlam.
@@ -125,13 +92,9 @@ def _task(arm: Arm, space: str) -> _Task:
     )
 
 
-def _pose_residual(space: str, e: np.ndarray) -> float:
-    """Pose error (m or rad) of a full task error: max of |position| and rotation angle."""
-    npos = {"line": 1, "planar": 2, "spatial": 3}[space]
-    pos = float(np.abs(e[:npos]).max())
-    if space == "line":
-        return pos
-    return max(pos, 2 * float(np.arctan(np.linalg.norm(e[npos:]) / 2)))
+def _residual(space: Space, e: np.ndarray) -> float:
+    """Pose error (m or rad) of one full task error (as :func:`ocp.arms.ik._pose_residual`)."""
+    return float(_pose_residual(space, np.asarray(e)[None, :])[0])
 
 
 class _QP:
@@ -177,7 +140,7 @@ class _Solver:
     """The position iterations of one arm along one trajectory."""
 
     arm: Arm
-    space: str
+    space: Space
     task: _Task
     q_ref: np.ndarray
     tol: float
@@ -301,7 +264,7 @@ def _rates(arm, task, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
     return dq, ddq
 
 
-def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1e-9,
+def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: float = 1e-9,
                           sigma_tol: float = 1e-6, polish_tol: float = 1e-12,
                           q_reference=None) -> IKResult:
     """Joint trajectories on a node trajectory (eq. 258) within the joint limits.
@@ -309,7 +272,7 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
     Parameters
     ----------
     arm : Arm
-    space : {"line", "planar", "spatial"}
+    space : {"line", "planar", "spatial"} or Space
     t : array_like, shape (N,)
         Times, s (increasing).
     Y, dY, ddY : array_like, shape (N, n)
@@ -343,15 +306,14 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
     The position limits bound q at every sample, the velocity limits bound the mean joint
     speed from one sample to the next and dq at each sample.  See the module docstring.
     """
-    if space not in _N:
-        raise ValueError(f"space: expected one of {tuple(_N)}, got {space!r}")
-    n, nq = _N[space], arm.nq
+    space = as_space(space)
+    n, nq = space.n, arm.nq
     t = np.asarray(t, dtype=float).ravel()
     Y, dY, ddY = (np.asarray(a, dtype=float) for a in (Y, dY, ddY))
     Y, dY, ddY = (a[:, None] if a.ndim == 1 else a for a in (Y, dY, ddY))
     for label, a in (("Y", Y), ("dY", dY), ("ddY", ddY)):
         if a.shape != (len(t), n):
-            raise ValueError(f"{label}: expected shape ({len(t)}, {n}) for space {space!r}, "
+            raise ValueError(f"{label}: expected shape ({len(t)}, {n}) for space {space.name!r}, "
                              f"got {a.shape}")
     task = _task(arm, space)
     q_ref = arm.q_reference if q_reference is None else np.asarray(q_reference, float).ravel()
@@ -376,7 +338,7 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
             q_lm, z = solver.reach(q, Y[k], lo, hi)
             out = solver.polish(q_lm, np.zeros(s), Y[k], lo, hi)
             if out is None:
-                err = _pose_residual(space, solver.evaluate(q_lm, Y[k])[0])
+                err = _residual(space, solver.evaluate(q_lm, Y[k])[0])
                 if err <= tol:
                     raise ModelError(
                         f"arm {arm.name!r}: inverse kinematics at t = {t[k]:.6g} s: the target "
@@ -387,7 +349,7 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
         q_all[k], lam_all[k] = q, lam
         at_lo[k], at_hi[k] = q <= lower + 1e-12, q >= upper - 1e-12
 
-    residuals = np.array([_pose_residual(space, solver.evaluate(qk, yk)[0])
+    residuals = np.array([_residual(space, solver.evaluate(qk, yk)[0])
                           for qk, yk in zip(q_all, Y)])
     bad = np.flatnonzero(~(residuals <= tol))
     if bad.size:
@@ -400,9 +362,7 @@ def inverse_kinematics_qp(arm: Arm, space: str, t, Y, dY, ddY, *, tol: float = 1
             raise ModelError(f"arm {arm.name!r}: singular task Jacobian at t = {t[k]:.6g} s "
                              f"(smallest singular value {sigma:.3g} < {sigma_tol:g})")
 
-    rows = list(_TASK_ROWS[space])
-    pad = np.zeros((N, len(rows) - n))
-    v_r, a_r = np.hstack([dY, pad]) @ task.U, np.hstack([ddY, pad]) @ task.U
+    v_r, a_r = _task_rates(space, dY) @ task.U, _task_rates(space, ddY) @ task.U
     dq_all, ddq_all = np.empty((N, nq)), np.empty((N, nq))
     qp_v = _QP(nq, s, 1e-14)
     for k in range(N):
