@@ -142,7 +142,13 @@ def _phases(spec: Spec) -> None:
         if any(p.name == ph.name for p in spec.phases[:i]):
             raise SpecError(f"{path}.name", f"expected unique phase names, {ph.name!r} repeats")
         _profiles(ph.trajectory, coords, f"{path}.trajectory", t0, ph.t_end)
-        if ph.forces == "coordinated":
+        if ph.forces == "distributed":
+            if ph.kind != "motion" or len(spec.contacts) < 3 or spec.conditions != "object":
+                raise SpecError(f"{path}.forces", "'distributed' follower forces share the object's load among m >= 3 "
+                                                  "contacts in a motion phase under conditions: object")
+            if len(spec.distribution.weights) != spec.n:
+                raise SpecError("distribution.weights", f"expected {spec.n} weights, one per coordinate {list(spec.coords)}")
+        if ph.forces in ("coordinated", "distributed"):
             if ph.kind == "gripping" or i == 0:
                 raise SpecError(f"{path}.forces", "'coordinated' follower forces come from the end-of-gripping state; expected explicit forces in gripping phases")
             if not any(p.kind == "gripping" for p in spec.phases[:i]):

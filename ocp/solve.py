@@ -46,6 +46,31 @@ def add_joints(spec: Spec, nominal: Nominal) -> Nominal:
     )
 
 
+def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]]:
+    """``forces: distributed`` phases prescribed by :mod:`ocp.distribution` (not in the collocation's
+    optimal mode, where the follower forces of motion phases are the NLP's own unknowns)."""
+    from .distribution import distributed_phases, distributed_spec
+
+    mode = options.get("mode", spec.collocation.mode)
+    if not distributed_phases(spec) or (method == "collocation" and mode == "optimal"):
+        return spec, []
+
+    def book_with_joints(s: Spec):
+        from .book import solve_book
+
+        model = build(s)
+        return model, add_joints(s, solve_book(s, model=model))
+
+    out, dists = distributed_spec(spec, book_with_joints)
+    notes = []
+    for i, d in dists.items():
+        active = sorted({lab for lab in d.labels if d.active(lab).any()})
+        notes.append(f"phase {spec.phases[i].name!r}: forces distributed by {len(d.t)} QPs in {d.seconds:.3g} s "
+                     f"(object equation {d.residual['object_equation_relative']:.2g} relative, fixed point "
+                     f"{d.residual['fixed_point_change']:.2g}); active bounds: {', '.join(active) or 'none'}")
+    return out, notes
+
+
 def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **options) -> Nominal:
     """Compute the nominal of a spec.
 
@@ -64,8 +89,11 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     SpecError, ModelError, SolveError
     """
     spec = load(spec) if not isinstance(spec, Spec) else spec
+    spec, notes = _distribute(spec, method, options)
     model = build(spec)
     nominal = _method(method)(spec, model=model, **options)
+    if notes:
+        nominal = nominal.with_meta(messages=(*nominal.meta.messages, *notes))
     res = equilibrium_residual(Task(model), nominal)
     nominal = nominal.with_meta(
         residuals={**nominal.meta.residuals, **{k: v for k, v in res.items() if isinstance(v, float)}},

@@ -183,7 +183,7 @@ class ForceProfiles(CoordProfiles):
 
 
 def _forces_kind(v) -> str:
-    return "coordinated" if isinstance(v, str) else "explicit"
+    return ("distributed" if v == "distributed" else "coordinated") if isinstance(v, str) else "explicit"
 
 
 # One branch per input type, so that a bad force profile reports only its own error (a plain
@@ -191,6 +191,7 @@ def _forces_kind(v) -> str:
 Forces = Annotated[
     Union[
         Annotated[Literal["coordinated"], Tag("coordinated")],
+        Annotated[Literal["distributed"], Tag("distributed")],
         Annotated[dict[Name, ForceProfiles], Tag("explicit")],
     ],
     Discriminator(_forces_kind),
@@ -205,7 +206,8 @@ class PhaseSpec(Strict):
         CoordProfiles(), description="object (conditions: object) or leader (conditions: leader) pose; omitted coordinates hold"
     )
     forces: Forces = Field(
-        description="follower forces (world-frame force/moment the contact applies to the network), or 'coordinated'"
+        description="follower forces (world-frame force/moment the contact applies to the network), 'coordinated', "
+                    "or 'distributed' (motion phases, m >= 3 contacts: one QP per output sample, see 'distribution')"
     )
 
 
@@ -285,6 +287,19 @@ class CollocationSpec(Strict):
         "(e.g. {'ipopt.hessian_approximation': 'limited-memory'}); options that touch files or load code are refused")
 
 
+# ---------------------------------------------------------------- load distribution
+
+class DistributionSpec(Strict):
+    """Options of ``forces: distributed`` (the per-sample QP of :mod:`ocp.distribution`)."""
+
+    min_squeeze: Scalar = Field(0.0, ge=0, description="N: every contact's force towards the object's origin is at least this")
+    weights: list[Scalar] = Field(
+        default_factory=lambda: [1.0] * 6, min_length=1, max_length=6,
+        description="per coordinate (forces 1/N², moments 1/(N·m)²), the weights of the followers' deviation from "
+                    "their end-of-gripping object-frame wrenches; one per coordinate of the space",
+    )
+
+
 # ---------------------------------------------------------------- the spec
 
 class Spec(Strict):
@@ -304,6 +319,7 @@ class Spec(Strict):
     t_start: Scalar = 0.0
     phases: list[PhaseSpec] = Field(min_length=1)
     collocation: CollocationSpec = CollocationSpec()
+    distribution: DistributionSpec = DistributionSpec()
     _base_dir: Path = PrivateAttr(default=Path("."))
     _source: str = PrivateAttr(default="")
 
@@ -353,10 +369,10 @@ class Spec(Strict):
     @property
     def hash(self) -> str:
         """SHA-256 of the canonical JSON of the validated spec (and of any table files)."""
-        h = hashlib.sha256(json.dumps(self.model_dump(mode="json"), sort_keys=True).encode())
+        h = hashlib.sha256(json.dumps(self.model_dump(mode="json", warnings=False), sort_keys=True).encode())
         for ph in self.phases:
             for prof in _phase_profiles(ph):
-                if isinstance(prof, Table):
+                if isinstance(prof, Table) and not getattr(prof, "in_memory", False):
                     h.update(read_bytes(self._base_dir / prof.file, f"phases.{ph.name}", "table file"))
         return h.hexdigest()
 

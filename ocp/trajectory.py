@@ -42,10 +42,14 @@ class FollowerForce:
 
 
 def force_signals(spec: Spec) -> list[dict[str, FollowerForce] | str]:
-    """Per phase: follower name -> FollowerForce, or the string 'coordinated'."""
+    """Per phase: follower name -> FollowerForce, or the string 'coordinated'.
+
+    A ``distributed`` phase reads as ``coordinated``: the motion its load distribution starts from
+    (:mod:`ocp.distribution` then prescribes its forces).
+    """
     out = []
     for (t0, t1), ph in zip(spec.phase_times(), spec.phases):
-        if ph.forces == "coordinated":
+        if ph.forces in ("coordinated", "distributed"):
             out.append("coordinated")
             continue
         phase = {}

@@ -1,0 +1,350 @@
+"""Load distribution (``forces: distributed``): the followers' forces by one QP per output sample.
+
+In a motion phase with ``forces: distributed`` (m ≥ 3 contacts) the follower forces are chosen at
+every output sample t_k by the QP, in the followers' world wrenches x = (F_f) (N, N·m)::
+
+    min  ½ Σ_f |W^½ (Q(t_k) F_f − ŵ_f)|²                      (keep the squeeze)
+    s.t. F_L = T_L⁻¹ (b(t_k) − Σ_f T_f F_f)                  (the object's Newton–Euler, closed by the leader)
+         d_cᵀ f_c ≥ s_min            for every contact c     (compressive squeeze)
+         −τ_max ≤ τ₀,c + B_c F_c ≤ τ_max  for every arm        (torque limits, (259) linear in F)
+
+with Q the world → object-frame map of a wrench (the object's rotation), ŵ_f the follower's
+object-frame wrench at the end of the gripping phase before (the spec's desired internal, squeeze,
+forces), W = diag(``distribution.weights``), T_c the transport of a wrench from node c's origin to
+the object's origin, b the object's inertial wrench less its weight, d_c the unit vector from
+contact c's node to the object's origin (f_c its force part), τ₀,c = RNEA(q, q̇, q̈) the arm's
+torques without contact wrench and B_c = J_cᵀ (the node Jacobian; the contact applies F_c to the
+network, the tool receives −F_c).  The leader is eliminated, so the equation holds to rounding;
+each QP is a ``proxsuite.proxqp.dense.QP`` warm-started from the previous sample's solution.
+
+The arm motions (q, q̇, q̈) and the node positions in T_c and d_c are those of the nominal the
+distribution starts from (the phase read as ``coordinated``).  The chosen forces are then fed to the
+book as the phase's prescribed follower forces (a C² spline through the samples); the node motion
+follows from the task as usual, which moves the nodes (and the arms) slightly, so
+:func:`distributed_spec` repeats distribution and book until the forces change by less than
+``tol``.  Contact node masses are left out of the object's equation (exact for massless contacts).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import ClassVar
+
+import numpy as np
+from proxsuite import proxqp
+from pydantic import PrivateAttr
+from scipy.interpolate import CubicSpline
+
+from .arms import load_arm
+from .arms.model import batch
+from .errors import SolveError
+from .profiles import Table
+from .space import Space
+from .spec_model import ForceProfiles, Spec
+
+__all__ = ["Distribution", "distribute", "distributed_phases", "distributed_spec", "object_equation"]
+
+
+def distributed_phases(spec: Spec) -> list[int]:
+    """Indices of the phases with ``forces: distributed``."""
+    return [i for i, ph in enumerate(spec.phases) if ph.forces == "distributed"]
+
+
+def _transport(space: Space, r: np.ndarray) -> np.ndarray:
+    """n × n map of a wrench at a point ``r`` (m, from the object's origin) to the object's origin."""
+    if space.name == "line":
+        return np.eye(1)
+    if space.name == "planar":  # (f_x, f_z, m_y): m_y += r_z f_x − r_x f_z
+        return np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [r[1], -r[0], 1.0]])
+    rx = np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+    return np.block([[np.eye(3), np.zeros((3, 3))], [rx, np.eye(3)]])
+
+
+def object_equation(model, Y, dY, ddY):
+    """The object's Newton–Euler equation ``Σ_c T_c F_c = b`` at every sample.
+
+    Parameters
+    ----------
+    model : ElasticModel
+    Y, dY, ddY : numpy.ndarray, shape (N, n·nodes)
+        Stacked node poses and rates (m, rad; per s, per s²).
+
+    Returns
+    -------
+    T : numpy.ndarray, shape (N, m, n, n)
+        Per contact (spec order) the wrench transport to the object's origin.
+    b : numpy.ndarray, shape (N, n)
+        The object's inertial wrench less its weight (N, N·m).
+    """
+    spec, space, n = model.spec, model.space, model.n
+    N, obj = Y.shape[0], model.slice(spec.object.name)
+    nu = np.asarray(model.twist.map(N)(Y.T, dY.T)).T
+    dnu = np.asarray(model.twist_dot.map(N)(Y.T, dY.T, ddY.T)).T
+    inertial = np.asarray(model.inertial.map(N)(Y.T, nu.T, dnu.T)).T[:, obj]
+    b = inertial - model.G[obj]
+    pos = space.position_dim
+    T = np.empty((N, len(spec.contacts), n, n))
+    for c, contact in enumerate(spec.contacts):
+        r = Y[:, model.slice(contact.name)][:, :pos] - Y[:, obj][:, :pos]
+        for k in range(N):
+            T[k, c] = _transport(space, r[k])
+    return T, b
+
+
+class _WarmQP:
+    """A dense proxsuite QP with inequality rows only, warm-started along the samples."""
+
+    def __init__(self, n: int, n_in: int):
+        self.qp = proxqp.dense.QP(n, 0, n_in)
+        self.qp.settings.eps_abs = 1e-10
+        self.qp.settings.eps_rel = 0.0
+        self.qp.settings.max_iter = 10000
+        self.ready = False
+
+    def solve(self, H, g, C, lo, hi):
+        """(x, z inequality multipliers, iterations), or None if proxsuite did not solve it."""
+        if self.ready:
+            self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
+            self.qp.update(H, g, None, None, C, lo, hi, update_preconditioner=True)
+            self.qp.solve()
+            if self.qp.results.info.status == proxqp.PROXQP_SOLVED:
+                return self._result()
+        self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+        self.qp.init(H, g, None, None, C, lo, hi)
+        self.qp.solve()
+        self.ready = self.qp.results.info.status == proxqp.PROXQP_SOLVED
+        return self._result() if self.ready else None
+
+    def _result(self):
+        r = self.qp.results
+        return r.x.copy(), r.z.copy(), int(r.info.iter)
+
+
+@dataclass
+class Distribution:
+    """The per-sample QP's solution on the samples ``t``.
+
+    Attributes
+    ----------
+    t : numpy.ndarray, shape (N,)
+        Times, s.
+    forces : dict of str to numpy.ndarray, shape (N, n)
+        World wrench of every contact (the leader's from the object's equation), N and N·m.
+    torques : dict of str to numpy.ndarray, shape (N, nq)
+        The arms' torques (259) at those forces, N·m or N (arm-motion of the starting nominal).
+    multipliers : numpy.ndarray, shape (N, rows)
+        The QP's inequality multipliers; ``labels`` names the rows.
+    labels : tuple of str
+        ``squeeze.<contact>`` and ``torque.<contact>.<joint>`` rows.
+    objective : numpy.ndarray, shape (N,)
+        ½ Σ_f |W^½ (Q F_f − ŵ_f)|² at the solution (N², (N·m)² weighted).
+    iterations : numpy.ndarray, shape (N,)
+        proxsuite's iterations per sample.
+    seconds : float
+        Wall time of the QPs.
+    """
+
+    t: np.ndarray
+    forces: dict
+    torques: dict
+    multipliers: np.ndarray
+    labels: tuple
+    objective: np.ndarray
+    iterations: np.ndarray
+    seconds: float
+    residual: dict = field(default_factory=dict)
+
+    def active(self, label: str, tol: float = 1e-9) -> np.ndarray:
+        """Samples where the row ``label`` is active (nonzero multiplier)."""
+        return np.abs(self.multipliers[:, self.labels.index(label)]) > tol
+
+
+def _arm_data(spec: Spec, nominal, space: Space, idx):
+    """Per contact with an arm: (arm, τ₀ (N, nq), B (N, nq, n)) at the nominal's joints."""
+    E = space.embed6(np.eye(space.n))  # (n, 6): space coordinates → world 6-wrench rows
+    out = {}
+    for i, c in enumerate(spec.contacts):
+        if c.arm is None:
+            continue
+        arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
+        q, dq, ddq = (np.column_stack([nominal.columns[f"{k}.{c.name}.{j}"][idx] for j in arm.joint_names])
+                      for k in ("q", "dq", "ddq"))
+        (tau0,) = batch(arm.rnea, q, dq, ddq)
+        (J,) = batch(arm.jacobian, q)
+        J = J.reshape(q.shape[0], 6, arm.nq)
+        out[c.name] = (arm, tau0, np.einsum("nri,sr->nis", J, E))
+    return out
+
+
+def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
+    """The per-sample QP (module docstring) on the output samples of motion phase ``phase``.
+
+    Parameters
+    ----------
+    spec : Spec
+    model : ElasticModel
+    nominal : Nominal
+        The starting nominal with the arms' joint columns (``ocp.solve.add_joints``): its node
+        motion and arm motion enter the object's equation and the torques.
+    phase : int
+        Index of a ``forces: distributed`` phase.
+
+    Raises
+    ------
+    SolveError
+        A sample whose QP has no solution (the squeeze and torque bounds exclude each other),
+        naming the time.
+    """
+    space, n = model.space, model.n
+    opts = spec.distribution
+    names = spec.contact_names
+    followers, leader = spec.followers, names.index(spec.leader)
+    ph, t0, t1 = spec.phases[phase], *spec.phase_times()[phase]
+    idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
+    t = nominal.t[idx]
+    blocks = ("Y", "dY", "ddY")
+    Y, dY, ddY = (np.hstack([nominal.block(b, nm) for nm in model.names])[idx] for b in blocks)
+    T, b = object_equation(model, Y, dY, ddY)
+    obj = model.slice(spec.object.name)
+    pos = space.position_dim
+
+    # desired internal wrenches: the followers' object-frame wrenches at the end of gripping
+    k_grip = int(np.argmin(np.abs(nominal.t - t0)))
+    R_grip = space.frame(nominal.block("Y", spec.object.name)[k_grip])[1]
+    w_hat = {f: np.asarray(space.wrench_in_frame(R_grip, nominal.block("F", f)[k_grip]), float).ravel()
+             for f in followers}
+    Wd = np.diag(np.asarray(opts.weights, float)[:n] if len(opts.weights) >= n else np.ones(n))
+    arms = _arm_data(spec, nominal, space, idx)
+
+    nf = len(followers)
+    nx = n * nf
+    f_slot = {f: names.index(f) for f in followers}
+    labels = [f"squeeze.{c}" for c in names]
+    for c, (arm, _, _) in arms.items():
+        labels += [f"torque.{c}.{j}" for j in arm.joint_names]
+    qp = _WarmQP(nx, len(labels))
+    N = len(t)
+    forces = {c: np.empty((N, n)) for c in names}
+    torques = {c: np.empty((N, a[0].nq)) for c, a in arms.items()}
+    z_all, obj_all, iters = np.empty((N, len(labels))), np.empty(N), np.empty(N, int)
+    tic = time.perf_counter()
+    for k in range(N):
+        R0 = space.frame(Y[k, obj])[1]
+        Q = np.column_stack([np.asarray(space.wrench_in_frame(R0, e), float).ravel() for e in np.eye(n)])
+        # every contact's wrench as F_c = a_c + A_c x (the leader's from the object's equation)
+        TL_inv = np.linalg.inv(T[k, leader])
+        A, a = {}, {}
+        for j, f in enumerate(followers):
+            A[f] = np.zeros((n, nx))
+            A[f][:, j * n:(j + 1) * n] = np.eye(n)
+            a[f] = np.zeros(n)
+        A[spec.leader] = -TL_inv @ np.hstack([T[k, f_slot[f]] for f in followers])
+        a[spec.leader] = TL_inv @ b[k]
+        H = np.zeros((nx, nx))
+        g = np.zeros(nx)
+        for j, f in enumerate(followers):
+            s = slice(j * n, (j + 1) * n)
+            H[s, s] = Q.T @ Wd @ Q
+            g[s] = -Q.T @ Wd @ w_hat[f]
+        rows, lo, hi = [], [], []
+        for c in names:
+            r = Y[k, obj][:pos] - Y[k, model.slice(c)][:pos]
+            d = np.zeros(n)
+            d[:pos] = r / np.linalg.norm(r)
+            rows.append(d @ A[c])
+            lo.append(opts.min_squeeze - d @ a[c])
+            hi.append(1e20)
+        for c, (arm, tau0, B) in arms.items():
+            lim = np.where(np.isfinite(arm.effort_limit) & (arm.effort_limit > 0), arm.effort_limit, 1e20)
+            base = tau0[k] + B[k] @ a[c]
+            rows += list(B[k] @ A[c])
+            lo += list(-lim - base)
+            hi += list(lim - base)
+        sol = qp.solve(H, g, np.array(rows), np.array(lo), np.array(hi))
+        if sol is None:
+            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution has no solution at t = {t[k]:.6g} s: "
+                             f"the squeeze bound {opts.min_squeeze:g} N and the arms' torque limits exclude each other")
+        x, z_all[k], iters[k] = sol
+        for c in names:
+            forces[c][k] = a[c] + A[c] @ x
+        for c, (arm, tau0, B) in arms.items():
+            torques[c][k] = tau0[k] + B[k] @ forces[c][k]
+        obj_all[k] = 0.5 * x @ H @ x + g @ x + 0.5 * sum(w_hat[f] @ Wd @ w_hat[f] for f in followers)
+    seconds = time.perf_counter() - tic
+    lhs = np.einsum("kcij,kcj->ki", T, np.stack([forces[c] for c in names], axis=1))
+    scale = max(float(np.abs(b).max()), max(float(np.abs(F).max()) for F in forces.values()), 1.0)
+    return Distribution(t=t, forces=forces, torques=torques, multipliers=z_all, labels=tuple(labels),
+                        objective=obj_all, iterations=iters, seconds=seconds,
+                        residual={"object_equation_relative": float(np.abs(lhs - b).max() / scale)})
+
+
+class _Samples(Table):
+    """A ``table`` profile whose spline is given in memory: distributed forces fed to the book
+    (no file: the spec's hash is that of the spec that asked for the distribution)."""
+
+    in_memory: ClassVar[bool] = True
+    _given: object = PrivateAttr(default=None)
+
+    @property
+    def spline(self):
+        return self._given
+
+
+def _sampled(name: str, t: np.ndarray, v: np.ndarray) -> _Samples:
+    prof = _Samples.model_construct(kind="table", file=f"<distributed {name}>", column=name, time_column="t")
+    prof._given = CubicSpline(t, v, bc_type="not-a-knot")
+    return prof
+
+
+def with_forces(spec: Spec, phase: int, dist: Distribution) -> Spec:
+    """``spec`` with phase ``phase``'s follower forces prescribed (world frame) as ``dist``'s samples."""
+    forces = {}
+    for f in spec.followers:
+        profs = {c: _sampled(f"F.{f}.{c}", dist.t, dist.forces[f][:, j]) for j, c in enumerate(spec.coords)}
+        forces[f] = ForceProfiles.model_construct(frame="world", **profs)
+    phases = list(spec.phases)
+    phases[phase] = phases[phase].model_copy(update={"forces": forces})
+    out = spec.model_copy(update={"phases": phases})
+    out._base_dir, out._source = spec._base_dir, spec._source
+    return out
+
+
+def distributed_spec(spec: Spec, solve_nominal, tol: float = 1e-6, passes: int = 6):
+    """``spec`` with every distributed phase's follower forces prescribed by :func:`distribute`.
+
+    Parameters
+    ----------
+    spec : Spec
+    solve_nominal : callable
+        ``(spec) -> (model, nominal with joint columns)``: the book with the arms' IK.  First
+        called on ``spec`` itself (a distributed phase read as ``coordinated``), then on the
+        spec with the distributed forces, until they change by less than ``tol`` (relative to
+        the largest force) or after ``passes`` rounds.
+
+    Returns
+    -------
+    spec : Spec
+    distributions : dict of int to Distribution
+        The last round's distribution of each phase (``residual`` also holds
+        ``fixed_point_change``: the last round's relative change of the forces).
+    """
+    model, nominal = solve_nominal(spec)
+    current, dists = spec, {}
+    for _ in range(passes):
+        change = 0.0
+        for i in distributed_phases(spec):
+            d = distribute(spec, model, nominal, i)
+            if i in dists:
+                scale = max(float(np.abs(F).max()) for F in d.forces.values())
+                change = max(change, max(float(np.abs(d.forces[f] - dists[i].forces[f]).max()) for f in spec.followers)
+                             / scale)
+            else:
+                change = np.inf
+            dists[i] = d
+            current = with_forces(current, i, d)
+        for d in dists.values():
+            d.residual["fixed_point_change"] = float(change)
+        if change < tol:
+            break
+        model, nominal = solve_nominal(current)
+    return current, dists
