@@ -96,7 +96,7 @@ class _WarmQP:
 
     def __init__(self, n: int, n_in: int):
         self.qp = proxqp.dense.QP(n, 0, n_in)
-        self.qp.settings.eps_abs = 1e-10
+        self.qp.settings.eps_abs = 1e-12  # an active bound is then met to ~1e-7 of its value
         self.qp.settings.eps_rel = 0.0
         self.qp.settings.max_iter = 10000
         self.ready = False
@@ -154,7 +154,7 @@ class Distribution:
     seconds: float
     residual: dict = field(default_factory=dict)
 
-    def active(self, label: str, tol: float = 1e-9) -> np.ndarray:
+    def active(self, label: str, tol: float = 1e-6) -> np.ndarray:
         """Samples where the row ``label`` is active (nonzero multiplier)."""
         return np.abs(self.multipliers[:, self.labels.index(label)]) > tol
 
@@ -269,7 +269,8 @@ def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
             forces[c][k] = a[c] + A[c] @ x
         for c, (arm, tau0, B) in arms.items():
             torques[c][k] = tau0[k] + B[k] @ forces[c][k]
-        obj_all[k] = 0.5 * x @ H @ x + g @ x + 0.5 * sum(w_hat[f] @ Wd @ w_hat[f] for f in followers)
+        dev = [Q @ forces[f][k] - w_hat[f] for f in followers]
+        obj_all[k] = 0.5 * sum(e @ Wd @ e for e in dev)
     seconds = time.perf_counter() - tic
     lhs = np.einsum("kcij,kcj->ki", T, np.stack([forces[c] for c in names], axis=1))
     scale = max(float(np.abs(b).max()), max(float(np.abs(F).max()) for F in forces.values()), 1.0)

@@ -1,0 +1,146 @@
+"""Load distribution (forces: distributed): the per-sample QP of ocp.distribution on the showcase.
+
+References: the object's Newton–Euler equation written out here by hand (mass, inertia about z,
+cross products; the showcase turns about z only), the book's Stage-1 ``coordinated`` forces
+(where no bound is active the QP's optimum keeps the end-of-gripping squeeze, as Stage 1 does),
+and the torques by Pinocchio's RNEA with the tool wrench (ocp.arms.joint_torques).
+"""
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+
+from conftest import MODELS, spec_data
+from ocp.arms import joint_torques, load_arm, wrench_from_coords
+from ocp.book import solve_book
+from ocp.distribution import distribute
+from ocp.elastic import build
+from ocp.errors import SpecError
+from ocp.solve import add_joints, solve
+from ocp.spec import Spec, parse
+
+SHOWCASE = "two_panda_ur5"
+CONTACTS = ("ur5", "panda_left", "panda_right")
+
+
+def distributed_data(dt=None, **distribution) -> dict:
+    data = copy.deepcopy(spec_data(SHOWCASE))
+    data["phases"][1]["forces"] = "distributed"
+    if dt is not None:
+        data["dt"] = dt
+    if distribution:
+        data["distribution"] = distribution
+    return data
+
+
+def load_data(data) -> Spec:
+    return parse(data, MODELS)
+
+
+@pytest.fixture(scope="module")
+def start():
+    """The starting nominal (the distributed phase read as coordinated) with its joints, the
+    distribution on it, and the indices of its samples."""
+    spec = load_data(distributed_data(min_squeeze=10.0))
+    model = build(spec)
+    nominal = add_joints(spec, solve_book(spec, model=model))
+    idx = np.flatnonzero(nominal.t >= spec.phase_times()[1][0] - 1e-12)
+    return spec, model, nominal, idx, distribute(spec, model, nominal, 1)
+
+
+def hand_object_equation(spec, nominal, idx, forces):
+    """Σ_c (f_c; m_c + r_c × f_c) − (m (a + g e_z); I_z α e_z) per sample, and its scale."""
+    box = spec.object
+    Yo, ddYo = nominal.block("Y", box.name)[idx], nominal.block("ddY", box.name)[idx]
+    total = np.zeros((len(idx), 6))
+    for c in CONTACTS:
+        F = forces[c]
+        r = nominal.block("Y", c)[idx, :3] - Yo[:, :3]
+        total[:, :3] += F[:, :3]
+        total[:, 3:] += F[:, 3:] + np.cross(r, F[:, :3])
+    need = np.zeros_like(total)
+    need[:, :3] = box.mass * ddYo[:, :3]
+    need[:, 2] += box.mass * spec.gravity
+    need[:, 5] = box.inertia[2] * ddYo[:, 5]  # rotation about z only: ω × I ω = 0
+    return total - need, max(np.abs(need).max(), max(np.abs(forces[c]).max() for c in CONTACTS))
+
+
+def test_the_object_equation_holds_at_every_sample_and_every_bound_holds(start):
+    spec, model, nominal, idx, d = start
+    np.testing.assert_array_equal(d.t, nominal.t[idx])
+    residual, scale = hand_object_equation(spec, nominal, idx, d.forces)
+    assert np.abs(residual).max() / scale < 1e-9
+    assert d.residual["object_equation_relative"] < 1e-9
+    box = nominal.block("Y", spec.object.name)[idx, :3]
+    for c in CONTACTS:  # squeeze: the force towards the box's origin is at least 10 N
+        inward = box - nominal.block("Y", c)[idx, :3]
+        inward /= np.linalg.norm(inward, axis=1)[:, None]
+        assert np.all(np.einsum("ki,ki->k", d.forces[c][:, :3], inward) >= 10.0 - 1e-7), c
+    for i, c in enumerate(spec.contacts):
+        arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
+        q, dq, ddq = (np.column_stack([nominal.columns[f"{k}.{c.name}.{j}"][idx] for j in arm.joint_names])
+                      for k in ("q", "dq", "ddq"))
+        tau = joint_torques(arm, q, dq, ddq, wrench_from_coords("spatial", d.forces[c.name]))
+        np.testing.assert_allclose(d.torques[c.name], tau, atol=1e-9)
+        assert np.all(np.abs(tau) <= arm.effort_limit + 1e-7), c.name
+
+
+def test_without_an_active_bound_the_qp_keeps_the_coordinated_squeeze(start):
+    """No bound active: the optimum is the end-of-gripping object-frame wrench of each follower,
+    which the book's Stage-1 forces (massless contacts) also keep."""
+    spec, model, nominal, idx, d = start
+    assert not np.any(np.abs(d.multipliers) > 1e-9)
+    for c in CONTACTS:
+        F = nominal.block("F", c)[idx]
+        np.testing.assert_allclose(d.forces[c], F, atol=1e-8 * np.abs(F).max(), err_msg=c)
+    assert np.all(d.objective < 1e-12)
+
+
+def test_an_active_torque_limit_moves_load_off_the_leader(start):
+    """The UR5's shoulder-lift effort limit set 15 % below what the coordinated forces need: the
+    QP holds it at the limit (multiplier nonzero there) and the Pandas take the rest."""
+    spec, model, nominal, idx, free = start
+    j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
+    need = float(np.abs(free.torques["ur5"][:, j]).max())
+    ur5 = load_arm("ur5", spec.contacts[0].arm, MODELS)
+    effort = ur5.effort_limit.copy()
+    effort[j] = 0.85 * need
+    data = distributed_data(min_squeeze=10.0)
+    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
+    tight = load_data(data)
+    d = distribute(tight, build(tight), nominal, 1)
+    label = f"torque.ur5.{ur5.joint_names[j]}"
+    active = d.active(label)
+    assert active.sum() > 10
+    tau = d.torques["ur5"][:, j]
+    assert np.all(np.abs(tau) <= effort[j] * (1 + 1e-8))
+    np.testing.assert_allclose(np.abs(tau[active]), effort[j], rtol=1e-8)
+    assert d.objective.max() > 1.0 and free.objective.max() < 1e-9  # the squeeze gave way
+    shift = max(np.abs(d.forces[c] - free.forces[c]).max() for c in ("panda_left", "panda_right"))
+    assert shift > 1.0  # N: the Pandas take load off the UR5
+    residual, scale = hand_object_equation(spec, nominal, idx, d.forces)  # the leader still closes it
+    assert np.abs(residual).max() / scale < 1e-9
+
+
+def test_distributed_needs_a_motion_phase_and_three_contacts():
+    data = distributed_data()
+    data["phases"][0]["forces"] = "distributed"
+    with pytest.raises(SpecError, match=r"phases\[0\]\.forces"):
+        load_data(data)
+    data = distributed_data(weights=[1.0, 1.0])
+    with pytest.raises(SpecError, match="distribution.weights"):
+        load_data(data)
+
+
+def test_solve_feeds_the_distributed_forces_to_the_book():
+    """Through ocp.solve.solve (no bound active, on a 0.02 s grid): the book's forces from the
+    distributed phase, the leader's from the whole elastic network, are its Stage-1 forces."""
+    spec = load_data(distributed_data(dt=0.02, min_squeeze=10.0))
+    nominal = solve(spec, method="book")
+    assert any("forces distributed by" in m for m in nominal.meta.messages)
+    ref = solve(load_data({**spec_data(SHOWCASE), "dt": 0.02}), method="book")
+    for c in CONTACTS:
+        F = ref.block("F", c)
+        np.testing.assert_allclose(nominal.block("F", c), F, atol=1e-8 * np.abs(F).max(), err_msg=c)
