@@ -58,6 +58,9 @@ def _objective(spec: Spec) -> None:
     if obj.effort > 0 and not opts.joint_space:
         raise SpecError("collocation.objective.effort", "the torques are NLP expressions only with "
                                                         "collocation.joint_space: true; expected joint_space: true or no effort weight")
+    if obj.posture > 0 and not opts.joint_space:
+        raise SpecError("collocation.objective.posture", "the joints are NLP unknowns only with collocation.joint_space: "
+                                                         "true; expected joint_space: true or no posture weight")
     if obj.jerk > 0 and opts.degree < 3:
         raise SpecError("collocation.objective.jerk", f"the third derivative of a degree-{opts.degree} polynomial is zero; "
                                                       "expected collocation.degree >= 3 for a jerk weight")
@@ -68,7 +71,7 @@ def _objective(spec: Spec) -> None:
                                                                     "phase with prescribed forces; expected one (not in free_phases)")
     if opts.mode == "optimal" and not obj.active:
         raise SpecError("collocation.objective", "mode: optimal minimizes an objective; expected at least one positive "
-                                                 "weight (coordination, jerk, force_rate, internal_force, effort)")
+                                                 "weight (coordination, jerk, force_rate, internal_force, effort, posture)")
 
 
 def _solver(spec: Spec) -> None:

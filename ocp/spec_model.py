@@ -225,10 +225,12 @@ class ObjectiveSpec(Strict):
         0.0, ge=0, description="∫ |R_0ᵀ F_s − w_s^grip|²: the follower forces, in the object frame, stay at their "
         "end-of-gripping values (internal-force / squeeze tracking)")
     effort: Scalar = Field(0.0, ge=0, description="∫ |τ|² of every arm's joint torques; needs joint_space")
+    posture: Scalar = Field(0.0, ge=0, description="∫ |q − q_ref|² of the redundant arms' joints (q_ref: q_guess, else "
+                                                   "the middle of the limits); needs joint_space")
 
     @property
     def active(self) -> bool:
-        return any(getattr(self, k) > 0 for k in ("coordination", "jerk", "force_rate", "internal_force", "effort"))
+        return any(getattr(self, k) > 0 for k in ("coordination", "jerk", "force_rate", "internal_force", "effort", "posture"))
 
 
 class ForceBound(Strict):

@@ -90,15 +90,34 @@ def test_book_joint_space_is_closed_form_and_book_method():
     assert errs[0] < 5e-3 and errs[1] < errs[0] / 3
 
 
-def test_effort_needs_joint_space_and_redundant_arms_need_optimal_mode():
+def test_effort_needs_joint_space():
     spec = parse(book_data(0.04), MODELS)
     with pytest.raises(ModelError, match="joint_space: true"):
         solve_collocation(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
+    with pytest.raises(ModelError, match="posture.*joint_space: true"):
+        solve_collocation(spec, mode="optimal", objective={"posture": 1.0}, intervals=10)
+
+
+def test_redundant_arms_in_feasibility_mode_follow_the_posture_rule():
+    """Planar 3R arms on the line example's vertical contacts (3 joints, 1 closure row): the
+    feasibility NLP minimizes the posture term alone; its joints are, to the collocation's accuracy,
+    the book pipeline's IK redundancy rule (the pointwise nearest configuration to q_ref).  The
+    joint limits are left out of the NLP: the IK knows none of the torque limits that the NLP
+    would otherwise enforce (and these arms' torques exceed)."""
     data = book_data(0.04)
     for c in data["contacts"]:
-        c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact"}
-    with pytest.raises(ModelError, match=r"arm 'arm1' is redundant \(3 joints, 1 closure rows\)"):
-        solve_collocation(parse(data, MODELS), joint_space=True, intervals=10)
+        c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": [0.3, 0.6, -0.4]}
+    spec = parse(data, MODELS)
+    col = pipeline.solve(spec, method="collocation", joint_space=True, intervals=100,
+                         limits={"position": False, "velocity": False, "torque": False})
+    assert col.meta.status is Status.SOLVED
+    book = pipeline.solve(spec, method="book")
+    m = away(col)
+    for a in ("arm1", "arm2"):
+        for j in ("joint1", "joint2", "joint3"):
+            np.testing.assert_allclose(col[f"q.{a}.{j}"][m], book[f"q.{a}.{j}"][m], atol=1e-6, rtol=0,
+                                       err_msg=f"{a}.{j}")
+        assert col.meta.residuals[f"closure.{a}"] < 1e-8
 
 
 # ------------------------------------------------------------------------ planar, numeric Pinocchio

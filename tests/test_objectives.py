@@ -100,3 +100,28 @@ def test_only_weighted_terms_are_registered():
     dae = ElasticDAE(spec, build(spec), options_for(spec, mode="optimal", objective={"jerk": 1.0}))
     assert list(objective_for(dae).terms) == ["jerk"]
     assert objective_for(dae).terms["jerk"].weight == 1.0
+
+
+def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
+    """Planar 3R arms on the line example (redundant: 3 joints, 1 closure row): in feasibility mode
+    the posture term is the only one (the redundancy rule), weight 1."""
+    from conftest import MODELS, spec_data
+    from ocp.collocation.objectives import Posture
+    from ocp.spec import parse
+
+    data = spec_data("book_linear")
+    refs = {"arm1": [0.3, 0.6, -0.4], "arm2": [-0.2, 0.5, 0.1]}
+    for c in data["contacts"]:
+        c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": refs[c["name"]]}
+    spec = parse(data, MODELS)
+    dae = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True))
+    assert list(dae.objective.terms) == ["posture"] and dae.objective.terms["posture"].weight == 1.0
+    q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
+    x = _point(dae, np.random.default_rng(3), q=ca.DM(q))
+    expected = np.sum((q[:3] - refs["arm1"]) ** 2) + np.sum((q[3:] - refs["arm2"]) ** 2)
+    assert _num(Posture(dae.L.joints).value(x)) == pytest.approx(expected, rel=1e-14)
+    # in optimal mode it is switched on by its weight, next to the others
+    opt = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, mode="optimal",
+                                                    objective={"posture": 2.0, "effort": 1e-3}))
+    assert list(opt.objective.terms) == ["effort", "posture"]
+    assert opt.objective.terms["posture"].weight == 2.0

@@ -46,6 +46,11 @@ class ArmSlot:
     def nq(self) -> int:
         return self.arm.nq
 
+    @property
+    def redundant(self) -> bool:
+        """More joints than closure rows: the posture term (:mod:`.objectives`) resolves it."""
+        return self.arm.nq > len(self.rows)
+
 
 class JointSpace:
     """The arms of a spec inside the collocation (see the module docstring)."""
@@ -64,10 +69,6 @@ class JointSpace:
             if arm.nq < len(rows):
                 raise ModelError(f"contacts[{i}].arm: arm {c.name!r} has {arm.nq} joints, but its closure (258) in "
                                  f"{self.space.name!r} has {len(rows)} rows: it cannot follow the contact")
-            if arm.nq > len(rows) and opts.mode == "feasibility":
-                raise ModelError(f"contacts[{i}].arm: arm {c.name!r} is redundant ({arm.nq} joints, {len(rows)} closure "
-                                 "rows): joint_space in feasibility mode needs as many joints as rows; use mode: optimal "
-                                 "with an objective (e.g. effort) or joint_space: false (IK with its redundancy rule)")
             slots.append(ArmSlot(c.name, arm, offset, rows))
             offset += arm.nq
         if not slots:

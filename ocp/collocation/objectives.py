@@ -3,7 +3,8 @@
 Each term is an object with a ``name`` and a ``value(point)``: the integrand (without its
 weight) at one collocation point, a CasADi expression in SI units; :class:`Objective` holds the
 terms with their weights and sums them.  A new term is one class here and one line in
-:func:`objective_for`.
+:func:`objective_for`.  In feasibility mode the only term is :class:`Posture`, and only for
+redundant arms in joint space (their redundancy rule).
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from ..errors import ModelError
 from ..space import Space
 
 
@@ -22,7 +24,8 @@ class PathPoint:
 
     ``p``, ``dp``, ``ddp``, ``dddp``: the polynomials and their time derivatives; ``Y``: the
     stacked node poses (prescribed node included); ``Fs``: the followers' world wrenches (N);
-    ``R0``: the object's rotation; ``tau``: the arms' torques (``joint_space: true``) or None.
+    ``R0``: the object's rotation; ``tau``, ``q``: the arms' torques and joint positions
+    (``joint_space: true``) or None.
     """
 
     t: Any
@@ -34,6 +37,7 @@ class PathPoint:
     Fs: Any
     R0: Any
     tau: Any = None
+    q: Any = None
 
 
 def pose_deviation(space: Space, Y, target):
@@ -116,6 +120,21 @@ class Effort:
         return ca.sumsqr(x.tau)
 
 
+class Posture:
+    """Squared distance (rad², m²) of the redundant arms' joints from their posture ``q_ref``
+    (``q_guess``, else the middle of the limits): the redundancy rule of :mod:`ocp.arms`' IK
+    (the configuration nearest to ``q_ref`` on the task manifold), as an integral."""
+
+    name = "posture"
+
+    def __init__(self, joints):
+        self.slots = [s for s in joints.slots if s.redundant]
+        self.joints = joints
+
+    def value(self, x: PathPoint):
+        return ca.sumsqr(ca.vertcat(*[self.joints.q_of(s, x.q) - ca.DM(s.arm.q_reference) for s in self.slots]))
+
+
 @dataclass(frozen=True)
 class WeightedTerm:
     name: str
@@ -155,4 +174,14 @@ def objective_for(dae) -> Objective:
                                                 dae.grip_forces_object_frame), w.internal_force)
     if w.effort:
         obj.add("effort", Effort(), w.effort)
+    if w.posture and not L.n_q:
+        raise ModelError("collocation.objective.posture: the joints are NLP unknowns only with "
+                         "collocation.joint_space: true")
+    redundant = L.n_q and any(s.redundant for s in L.joints.slots)
+    if w.posture:
+        obj.add("posture", Posture(L.joints), w.posture)
+    elif redundant and dae.opts.mode == "feasibility":
+        # The redundancy rule of feasibility mode: the posture term alone, weight 1 (rad²·s), makes the
+        # underdetermined equations an equality-constrained least-squares NLP.
+        obj.add("posture", Posture(L.joints), 1.0)
     return obj

@@ -235,7 +235,8 @@ class ElasticDAE:
             lab += jlab
             lo += jlo
             hi += jhi
-        cost = self.objective.density(PathPoint(t, p, dp, ddp, dddp, Y, Fs, self.object_R(Y), tau))
+        cost = self.objective.density(PathPoint(t, p, dp, ddp, dddp, Y, Fs, self.object_R(Y), tau,
+                                                p[L.sQ] if L.n_q else None))
         fn = ca.Function(f"path_{spec.phases[i].name}", [t, p, dp, ddp, dddp],
                          [ca.vertcat(*eq), ca.vertcat(*ineq) if ineq else ca.SX(0, 1), cost],
                          ["t", "p", "dp", "ddp", "dddp"], ["eq", "ineq", "cost"])
