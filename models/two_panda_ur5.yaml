@@ -5,8 +5,20 @@
 # flanges further that way.  The posture-nearest inverse kinematics of ocp.arms takes most of the
 # roll on joint 7 and leaves its range (to about -3.01 and -3.24 rad); ocp.ik_qp's limited
 # inverse kinematics holds joint 7 at its limit and rolls with joints 1, 3 and 5 instead (the
-# Panda's seventh degree of freedom).  Position (x, y, z) and orientation as a rotation vector
-# (rx, ry, rz); forces/moments in the object frame.
+# Panda's seventh degree of freedom); `ocp solve` (book or collocation) writes those limited joints.
+# Position (x, y, z) and orientation as a rotation vector (rx, ry, rz); forces/moments in the
+# object frame.
+#
+# Simulation: `ocp simulate models/two_panda_ur5.yaml DIR --kp 2000 --kd 90 --tolerance 0.005`.
+# The nodes and the box stay within 1e-3 m/rad of the nominal; the Panda joints within 5e-3 rad,
+# the worst at t = 2.46 s, when joint 7 reaches its limit and the QP IK's joint rates jump (q is
+# only continuous there; no finite torque reproduces the jump), within 1e-3 rad again a second
+# later.  kp = 2000 N·m/rad is about 20× the Panda shoulder's gravity stiffness; kd = 90 N·m·s/rad
+# damps the wrist joints' response well within one output step.
+#
+# `forces: distributed` in place of `coordinated` shares the load by one proxsuite QP per output
+# sample (see docs/method.md, "Load distribution"); with these limits no bound is active and the
+# result is the coordinated one, benchmarks/distribution.py tightens the UR5's torque limit.
 name: two_panda_ur5
 description: Two Pandas and a UR5 carry a box through a lift and a 0.5 rad turn that drives the Panda wrists onto their limits
 space: spatial

@@ -251,7 +251,7 @@ def _compare(args) -> int:
             out = run.commit("FAILED.json")
         else:
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
-                                       labels=("book", "collocation"))
+                                       labels=("book", "collocation"), spec=spec)
             compare_mod.write(cmp_, run.dir)
             write_comparison_figures(a, b, run.dir)
             out = run.commit("comparison.json")

@@ -155,7 +155,7 @@ class Comparison:
 
 
 def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
-            labels: tuple[str, str] | None = None) -> Comparison:
+            labels: tuple[str, str] | None = None, spec=None) -> Comparison:
     """Differences ``b − a`` of every common column, overall and per phase of ``a``.
 
     Parameters
@@ -167,6 +167,11 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
         Samples within this distance (s) of an interior phase boundary of ``a`` are left out.
     labels : (str, str), optional
         Report names; default the two methods (``"a"``/``"b"`` appended if equal).
+    spec : Spec, optional
+        The spec of both; where it has ``forces: distributed`` phases the notes give each
+        nominal's squeeze deviation (:func:`ocp.distribution.squeeze_deviation`: the load
+        distribution's objective, the collocation's ``internal_force`` term) and the
+        distribution's own note (QPs, time, active bounds).
 
     Raises
     ------
@@ -208,6 +213,8 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
     if not in_span.all():
         notes.append(f"{int((~in_span).sum())} samples of {labels[0]} lie outside "
                      f"{labels[1]}'s time span")
+    if spec is not None:
+        notes += _distribution_notes(spec, a, b, labels)
     side = lambda n: {"method": n.meta.method, "status": n.meta.status.value,  # noqa: E731
                       "spec_hash": n.meta.spec_hash, "N": int(n.t.size)}
     return Comparison(tuple(labels), tuple(rows), a.phases, float(boundary_exclusion),
@@ -215,6 +222,21 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
                       tuple(n for n in a.columns if n not in b.columns),
                       tuple(n for n in b.columns if n not in a.columns),
                       MappingProxyType({"a": side(a), "b": side(b), "notes": tuple(notes)}))
+
+
+def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
+    from .distribution import distributed_phases, squeeze_deviation
+
+    if not distributed_phases(spec):
+        return []
+    out = []
+    for label, nom in zip(labels, (a, b)):
+        dev = squeeze_deviation(spec, nom)
+        how = next((m for m in nom.meta.messages if "forces distributed by" in m), None)
+        out.append(f"{label}: squeeze deviation ∫Σ|W^½(R₀ᵀF_f − ŵ_f)|² dt = "
+                   + ", ".join(f"{v:.6g} in {k!r}" for k, v in dev.items())
+                   + (f" ({how})" if how else f" ({nom.meta.method}: its follower forces are its own)"))
+    return out
 
 
 def write(comparison: Comparison, out_dir: str | os.PathLike) -> dict[str, Path]:

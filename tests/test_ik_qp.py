@@ -182,11 +182,16 @@ def test_showcase_torques_with_the_qp_joints_are_inside_the_effort_limits(showca
         assert np.all(np.abs(tau) < arm.effort_limit), name
 
 
-def test_the_pipeline_keeps_every_showcase_joint_inside_its_limits(showcase):
+@pytest.fixture(scope="module")
+def full_book():
+    return solve(load(SHOWCASE), method="book")
+
+
+def test_the_pipeline_keeps_every_showcase_joint_inside_its_limits(showcase, full_book):
     """ocp.solve.solve's q columns: the QP IK where the unconstrained IK leaves the Panda wrist
     range (shown by the fixture's unconstrained solution), the plain IK's joints for the UR5."""
     nominal, out = showcase
-    full = solve(load(SHOWCASE), method="book")
+    full = full_book
     np.testing.assert_array_equal(full.t, nominal.t)
     for name, (arm, args, free, lim) in out.items():
         q = np.column_stack([full.columns[f"q.{name}.{j}"] for j in arm.joint_names])
@@ -267,3 +272,50 @@ def test_shape_errors_are_value_errors():
     with pytest.raises(ValueError, match="space"):
         inverse_kinematics_qp(arm, "cylindrical", [0.0], np.zeros((1, 6)), np.zeros((1, 6)),
                               np.zeros((1, 6)))
+
+
+# ------------------------------------------------------------ the showcase end to end (0.02 s grid)
+
+@pytest.fixture(scope="module")
+def coarse():
+    from conftest import spec_data
+    from ocp.spec import parse
+
+    return parse({**spec_data("two_panda_ur5"), "dt": 0.02}, MODELS)
+
+
+def _q(nominal, arm):
+    return np.column_stack([nominal.columns[f"q.{arm.name}.{j}"] for j in arm.joint_names])
+
+
+def test_showcase_solves_with_book_and_collocation_inside_the_limits(coarse):
+    book = solve(coarse, method="book")
+    col = solve(coarse, method="collocation")
+    assert col.meta.status.value == "solved"
+    for c in coarse.contacts:
+        arm = load_arm(c.name, c.arm, MODELS, gravity=coarse.gravity)
+        for nom in (book, col):
+            q = _q(nom, arm)
+            assert np.all(q >= arm.position_lower - 1e-12) and np.all(q <= arm.position_upper + 1e-12)
+            assert pose_error(arm, q, nom.block("Y", c.name)) < 1e-9
+        # the two methods' node motions agree closely, and so do the joints the QP IK puts on them
+        np.testing.assert_allclose(_q(col, arm), _q(book, arm), atol=1e-4, rtol=0, err_msg=c.name)
+
+
+def test_showcase_simulation_stabilized_reproduces_the_book_nominal(full_book):
+    """Joint PD kp = 2000 N·m/rad, kd = 90 N·m·s/rad (models/two_panda_ur5.yaml): the nodes and the
+    box follow the nominal to 1e-3 m or rad; the joints to 5e-3 rad at worst, at the instant a Panda
+    wrist reaches its limit (the QP IK's q̇ jumps there, which no finite torque reproduces), and to
+    1e-3 rad again over the last second."""
+    from ocp.simulate import simulate
+
+    book = full_book
+    spec = load(SHOWCASE)
+    sim = simulate(spec, book, kp=2000.0, kd=90.0)
+    assert sim.stabilized
+    assert max(v for k, v in sim.deviation.items() if k.startswith("Y.")) < 1e-3
+    assert max(v for k, v in sim.deviation.items() if k.startswith("q.")) < 5e-3
+    late = book.t >= book.t[-1] - 1.0
+    for c in spec.contacts:
+        arm = load_arm(c.name, c.arm, MODELS)
+        assert np.abs(sim.q[c.name][late] - _q(book, arm)[late]).max() < 1e-3, c.name
