@@ -13,8 +13,8 @@
 # The nodes and the box stay within 1e-3 m/rad of the nominal; the Panda joints within 5e-3 rad,
 # the worst at t = 2.46 s, when joint 7 reaches its limit and the QP IK's joint rates jump (q is
 # only continuous there; no finite torque reproduces the jump), within 1e-3 rad again a second
-# later.  kp = 2000 N·m/rad is about 20× the Panda shoulder's gravity stiffness; kd = 90 N·m·s/rad
-# damps the wrist joints' response well within one output step.
+# later (kp = 400, kd = 40 leave 4.7e-3 rad; kp = 10000, kd = 200 still 2.2e-3 rad: the jump, not
+# the gains, sets the worst deviation).
 #
 # `forces: distributed` in place of `coordinated` shares the load by one proxsuite QP per output
 # sample (see docs/method.md, "Load distribution"); with these limits no bound is active and the

@@ -24,7 +24,7 @@ LAYERS = [
     ("task", ["task", "task.*"]),
     ("results", ["signals", "runfolder", "nominal", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
-    ("pipeline", ["solve"]),
+    ("pipeline", ["solve", "distribution"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*"]),
     ("cli", ["cli", "__main__"]),
 ]

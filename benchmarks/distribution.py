@@ -1,0 +1,100 @@
+"""Benchmark: per-sample QP load distribution against the collocation's optimal mode, same spec.
+
+The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transport phase and the
+UR5's shoulder-lift effort limit lowered to 85 % of what the coordinated forces need there (so the
+torque limit binds and the load must move to the Pandas), on a ``dt`` grid (default 0.02 s).
+Compared, on the same squeeze objective (:func:`ocp.distribution.squeeze_deviation`, N²·s):
+
+- ``distribution``: ``ocp.solve.solve(spec, method="book")``: book on the coordinated reading,
+  the arms' IK, one proxsuite QP per output sample, book again with the chosen forces (repeated
+  to the fixed point); the QP time alone is reported too;
+- ``collocation``: the optimal mode with ``joint_space: true`` (torque limits as path
+  constraints), objective ``internal_force`` (the same deviation, W = 1) plus a small
+  ``posture`` term (the Pandas' redundancy), ipopt.
+
+Usage::
+
+    python benchmarks/distribution.py [--dt 0.02] [--out benchmarks/distribution.json]
+"""
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import os
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from ocp.arms import load_arm  # noqa: E402
+from ocp.distribution import squeeze_deviation  # noqa: E402
+from ocp.solve import solve  # noqa: E402
+from ocp.spec import parse  # noqa: E402
+
+MODELS = ROOT / "models"
+
+
+def case_spec(dt: float, factor: float = 0.85):
+    data = yaml.safe_load((MODELS / "two_panda_ur5.yaml").read_text())
+    data["dt"] = dt
+    data["phases"][1]["forces"] = "distributed"
+    data["distribution"] = {"min_squeeze": 10.0}
+    free = solve(parse(copy.deepcopy(data), MODELS), method="book")
+    spec0 = parse(copy.deepcopy(data), MODELS)
+    ur5 = load_arm("ur5", spec0.contacts[0].arm, MODELS)
+    tau = np.column_stack([free.columns[f"tau.ur5.{j}"] for j in ur5.joint_names])
+    j = int(np.argmax(np.abs(tau).max(axis=0)))
+    effort = ur5.effort_limit.copy()
+    effort[j] = factor * float(np.abs(tau[:, j]).max())
+    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
+    return parse(data, MODELS), ur5.joint_names[j], float(effort[j])
+
+
+def torque_excess(spec, nominal) -> float:
+    """Largest |τ| over the effort limits (N·m), every arm, every sample (0 inside)."""
+    worst = 0.0
+    for c in spec.contacts:
+        arm = load_arm(c.name, c.arm, spec.base_dir)
+        tau = np.column_stack([nominal.columns[f"tau.{c.name}.{j}"] for j in arm.joint_names])
+        worst = max(worst, float(np.max(np.abs(tau) - arm.effort_limit)))
+    return max(worst, 0.0)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--dt", type=float, default=0.02)
+    ap.add_argument("--out", default=str(Path(__file__).with_name("distribution.json")))
+    args = ap.parse_args()
+    spec, joint, limit = case_spec(args.dt)
+    out = {"dt": args.dt, "samples": int(round(spec.t_end / args.dt)) + 1, "limited_joint": f"ur5.{joint}",
+           "effort_limit": limit, "threads": os.environ.get("OMP_NUM_THREADS", "")}
+
+    tic = time.perf_counter()
+    dist = solve(spec, method="book")
+    wall = time.perf_counter() - tic
+    note = next(m for m in dist.meta.messages if "forces distributed by" in m)
+    out["distribution"] = {"seconds": wall, "note": note, "objective": squeeze_deviation(spec, dist),
+                           "torque_excess": torque_excess(spec, dist)}
+
+    opts = {"mode": "optimal", "joint_space": True,
+            "objective": {"internal_force": 1.0, "posture": 1e-3}}
+    tic = time.perf_counter()
+    try:
+        col = solve(spec, method="collocation", **opts)
+        out["collocation"] = {"seconds": time.perf_counter() - tic, "status": col.meta.status.value,
+                              "objective": squeeze_deviation(spec, col), "torque_excess": torque_excess(spec, col)}
+    except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
+        out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
+    Path(args.out).write_text(json.dumps(out, indent=2))
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
