@@ -1,7 +1,7 @@
 """Benchmark: per-sample QP load distribution against the collocation's optimal mode, same spec.
 
 The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transport phase and the
-UR5's shoulder-lift effort limit lowered to 85 % of what the coordinated forces need there (so the
+UR5's most loaded joint's effort limit lowered to 90 % of what the coordinated forces need there (so the
 torque limit binds and the load must move to the Pandas), on a ``dt`` grid (default 0.02 s).
 Compared, on the same squeeze objective (:func:`ocp.distribution.squeeze_deviation`, N²·s):
 
@@ -40,7 +40,7 @@ from ocp.spec import parse  # noqa: E402
 MODELS = ROOT / "models"
 
 
-def case_spec(dt: float, factor: float = 0.85):
+def case_spec(dt: float, factor: float = 0.9):
     data = yaml.safe_load((MODELS / "two_panda_ur5.yaml").read_text())
     data["dt"] = dt
     data["phases"][1]["forces"] = "distributed"

@@ -97,24 +97,34 @@ class _WarmQP:
 
     def __init__(self, n: int, n_in: int):
         self.qp = proxqp.dense.QP(n, 0, n_in)
-        self.qp.settings.eps_abs = 1e-12  # an active bound is then met to ~1e-7 of its value
+        self.eps = 1e-12  # an active bound is then met to ~1e-8 of its value
+        self.qp.settings.eps_abs = self.eps
         self.qp.settings.eps_rel = 0.0
         self.qp.settings.max_iter = 10000
         self.ready = False
 
     def solve(self, H, g, C, lo, hi):
-        """(x, z inequality multipliers, iterations), or None if proxsuite did not solve it."""
+        """(x, z inequality multipliers, iterations), or the proxsuite status if it did not solve.
+
+        Warm-started from the previous sample; then cold; then cold with ε_abs relaxed to 1e-9
+        (10⁻¹² is near rounding for forces of 10² N and can run out of iterations).
+        """
         if self.ready:
             self.qp.settings.initial_guess = proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
             self.qp.update(H, g, None, None, C, lo, hi, update_preconditioner=True)
             self.qp.solve()
             if self.qp.results.info.status == proxqp.PROXQP_SOLVED:
                 return self._result()
-        self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
-        self.qp.init(H, g, None, None, C, lo, hi)
-        self.qp.solve()
-        self.ready = self.qp.results.info.status == proxqp.PROXQP_SOLVED
-        return self._result() if self.ready else None
+        for eps in (self.eps, 1e-9):
+            self.qp.settings.eps_abs = eps
+            self.qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+            self.qp.init(H, g, None, None, C, lo, hi)
+            self.qp.solve()
+            self.ready = self.qp.results.info.status == proxqp.PROXQP_SOLVED
+            self.qp.settings.eps_abs = self.eps
+            if self.ready:
+                return self._result()
+        return self.qp.results.info.status
 
     def _result(self):
         r = self.qp.results
@@ -262,9 +272,11 @@ def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
             lo += list(-lim - base)
             hi += list(lim - base)
         sol = qp.solve(H, g, np.array(rows), np.array(lo), np.array(hi))
-        if sol is None:
-            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution has no solution at t = {t[k]:.6g} s: "
-                             f"the squeeze bound {opts.min_squeeze:g} N and the arms' torque limits exclude each other")
+        if not isinstance(sol, tuple):
+            why = (f"the squeeze bound {opts.min_squeeze:g} N and the arms' torque limits exclude each other"
+                   + ("" if sol == proxqp.PROXQP_PRIMAL_INFEASIBLE else f" (proxsuite: {sol.name}; an infeasible QP "
+                                                                       "can also end this way)"))
+            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution has no solution at t = {t[k]:.6g} s: {why}")
         x, z_all[k], iters[k] = sol
         for c in names:
             forces[c][k] = a[c] + A[c] @ x
