@@ -20,9 +20,8 @@ each QP is a ``proxsuite.proxqp.dense.QP`` warm-started from the previous sample
 The arm motions (q, q̇, q̈) and the node positions in T_c and d_c are those of the nominal the
 distribution starts from (the phase read as ``coordinated``).  The chosen forces are then fed to the
 book as the phase's prescribed follower forces (a C² spline through the samples); the node motion
-follows from the task as usual, which moves the nodes (and the arms) slightly, so
-:func:`distributed_spec` repeats distribution and book until the forces change by less than
-``tol``.  Contact node masses are left out of the object's equation (exact for massless contacts).
+follows from the task as usual, which moves the nodes (and the arms) slightly (see
+:func:`distributed_spec`).  Contact node masses are left out of the object's equation (exact for massless contacts).
 """
 from __future__ import annotations
 
@@ -323,44 +322,35 @@ def with_forces(spec: Spec, phase: int, dist: Distribution) -> Spec:
     return out
 
 
-def distributed_spec(spec: Spec, solve_nominal, tol: float = 1e-6, passes: int = 6):
+def distributed_spec(spec: Spec, solve_nominal):
     """``spec`` with every distributed phase's follower forces prescribed by :func:`distribute`.
 
     Parameters
     ----------
     spec : Spec
     solve_nominal : callable
-        ``(spec) -> (model, nominal with joint columns)``: the book with the arms' IK.  First
-        called on ``spec`` itself (a distributed phase read as ``coordinated``), then on the
-        spec with the distributed forces, until they change by less than ``tol`` (relative to
-        the largest force) or after ``passes`` rounds.
+        ``(spec) -> (model, nominal with joint columns)``: the book with the arms' IK, called
+        once on ``spec`` itself (a distributed phase read as ``coordinated``).
 
     Returns
     -------
     spec : Spec
     distributions : dict of int to Distribution
-        The last round's distribution of each phase (``residual`` also holds
-        ``fixed_point_change``: the last round's relative change of the forces).
+
+    Notes
+    -----
+    One pass, not a fixed point: repeating distribution and book on the new node motion feeds
+    the second derivative of the force spline back into the arms' accelerations (the nodes move
+    with the forces through the springs), and on the showcase with a binding torque limit that
+    loop grows by 10-40× per pass.  The written nominal's torques therefore include the
+    inertial effect of that node motion, which the QP, evaluated on the starting motion, does
+    not see; a torque at its limit in the QP can end slightly beyond it.
     """
     model, nominal = solve_nominal(spec)
     current, dists = spec, {}
-    for _ in range(passes):
-        change = 0.0
-        for i in distributed_phases(spec):
-            d = distribute(spec, model, nominal, i)
-            if i in dists:
-                scale = max(float(np.abs(F).max()) for F in d.forces.values())
-                change = max(change, max(float(np.abs(d.forces[f] - dists[i].forces[f]).max()) for f in spec.followers)
-                             / scale)
-            else:
-                change = np.inf
-            dists[i] = d
-            current = with_forces(current, i, d)
-        for d in dists.values():
-            d.residual["fixed_point_change"] = float(change)
-        if change < tol:
-            break
-        model, nominal = solve_nominal(current)
+    for i in distributed_phases(spec):
+        dists[i] = distribute(spec, model, nominal, i)
+        current = with_forces(current, i, dists[i])
     return current, dists
 
 

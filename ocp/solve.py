@@ -66,8 +66,7 @@ def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]
     for i, d in dists.items():
         active = sorted({lab for lab in d.labels if d.active(lab).any()})
         notes.append(f"phase {spec.phases[i].name!r}: forces distributed by {len(d.t)} QPs in {d.seconds:.3g} s "
-                     f"(object equation {d.residual['object_equation_relative']:.2g} relative, fixed point "
-                     f"{d.residual['fixed_point_change']:.2g}); active bounds: {', '.join(active) or 'none'}")
+                     f"(object equation {d.residual['object_equation_relative']:.2g} relative); active bounds: {', '.join(active) or 'none'}")
     return out, notes
 
 
