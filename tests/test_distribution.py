@@ -144,3 +144,37 @@ def test_solve_feeds_the_distributed_forces_to_the_book():
     for c in CONTACTS:
         F = ref.block("F", c)
         np.testing.assert_allclose(nominal.block("F", c), F, atol=1e-8 * np.abs(F).max(), err_msg=c)
+
+
+def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(start):
+    """An active torque limit: the book nominal with the distributed forces measures (from its own
+    columns) twice the QP's per-sample objective integrated by the trapezoidal rule; the
+    coordinated nominal measures 0; ocp.compare reports both."""
+    from ocp.compare import compare
+    from ocp.distribution import distributed_spec, squeeze_deviation
+
+    spec, model, nominal, idx, free = start
+    j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
+    data = distributed_data(min_squeeze=10.0)
+    effort = load_arm("ur5", spec.contacts[0].arm, MODELS).effort_limit.copy()
+    effort[j] = 0.9 * float(np.abs(free.torques["ur5"][:, j]).max())
+    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
+    tight = load_data(data)
+
+    def book(s):
+        m = build(s)
+        return m, add_joints(s, solve_book(s, model=m))
+
+    prescribed, dists = distributed_spec(tight, book)
+    d = dists[1]
+    written = solve_book(prescribed)
+    got = squeeze_deviation(tight, written)["transport"]
+    assert got > 1e-3
+    # the phase's first sample is the end of gripping (it belongs to the gripping phase): deviation 0
+    # there in the written nominal, while the QP already moves load at that instant
+    qp = d.objective.copy()
+    qp[0] = 0.0
+    assert got == pytest.approx(2 * np.trapezoid(qp, d.t), rel=1e-9)
+    assert abs(squeeze_deviation(tight, nominal)["transport"]) < 1e-12
+    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=tight).info["notes"]
+    assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
