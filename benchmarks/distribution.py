@@ -1,8 +1,9 @@
 """Benchmark: per-sample QP load distribution against the collocation's optimal mode, same spec.
 
 The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transport phase and the
-UR5's most loaded joint's effort limit lowered to 90 % of what the coordinated forces need there (so the
-torque limit binds and the load must move to the Pandas), on a ``dt`` grid (default 0.02 s).
+UR5's most loaded joint's effort limit lowered to 90 % of what the coordinated forces need in the
+transport phase (no lower than the gripping phase's need, whose forces are prescribed), so the
+torque limit binds and the load must move to the Pandas, on a ``dt`` grid (default 0.02 s).
 Compared, on the same squeeze objective (:func:`ocp.distribution.squeeze_deviation`, N²·s):
 
 - ``distribution``: ``ocp.solve.solve(spec, method="book")``: book on the coordinated reading,
@@ -48,10 +49,12 @@ def case_spec(dt: float, factor: float = 0.9):
     free = solve(parse(copy.deepcopy(data), MODELS), method="book")
     spec0 = parse(copy.deepcopy(data), MODELS)
     ur5 = load_arm("ur5", spec0.contacts[0].arm, MODELS)
-    tau = np.column_stack([free.columns[f"tau.ur5.{j}"] for j in ur5.joint_names])
-    j = int(np.argmax(np.abs(tau).max(axis=0)))
+    tau = np.abs(np.column_stack([free.columns[f"tau.ur5.{j}"] for j in ur5.joint_names]))
+    moving = free.t > spec0.phase_times()[1][0]
+    j = int(np.argmax(tau[moving].max(axis=0)))
     effort = ur5.effort_limit.copy()
-    effort[j] = factor * float(np.abs(tau[:, j]).max())
+    # binding in the transport phase only: the gripping phase's forces are prescribed
+    effort[j] = max(factor * float(tau[moving, j].max()), 1.001 * float(tau[~moving, j].max()))
     data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
     return parse(data, MODELS), ur5.joint_names[j], float(effort[j])
 
@@ -64,6 +67,10 @@ def torque_excess(spec, nominal) -> float:
         tau = np.column_stack([nominal.columns[f"tau.{c.name}.{j}"] for j in arm.joint_names])
         worst = max(worst, float(np.max(np.abs(tau) - arm.effort_limit)))
     return max(worst, 0.0)
+
+
+def _dump(out: dict, path: str) -> None:
+    Path(path).write_text(json.dumps(out, indent=2))
 
 
 def main() -> int:
@@ -81,6 +88,8 @@ def main() -> int:
     note = next(m for m in dist.meta.messages if "forces distributed by" in m)
     out["distribution"] = {"seconds": wall, "note": note, "objective": squeeze_deviation(spec, dist),
                            "torque_excess": torque_excess(spec, dist)}
+    out["collocation"] = {"seconds": float("nan"), "status": "not run yet"}
+    _dump(out, args.out)
 
     opts = {"mode": "optimal", "joint_space": True,
             "objective": {"internal_force": 1.0, "posture": 1e-3}}
@@ -91,7 +100,7 @@ def main() -> int:
                               "objective": squeeze_deviation(spec, col), "torque_excess": torque_excess(spec, col)}
     except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
-    Path(args.out).write_text(json.dumps(out, indent=2))
+    _dump(out, args.out)
     print(json.dumps(out, indent=2))
     return 0
 
