@@ -51,10 +51,12 @@ def case_spec(dt: float, factor: float = 0.9):
     ur5 = load_arm("ur5", spec0.contacts[0].arm, MODELS)
     tau = np.abs(np.column_stack([free.columns[f"tau.ur5.{j}"] for j in ur5.joint_names]))
     moving = free.t > spec0.phase_times()[1][0]
-    j = int(np.argmax(tau[moving].max(axis=0)))
+    # binding in the transport phase only (the gripping phase's forces are prescribed): the joint
+    # whose transport need most exceeds such a limit
+    limits = np.maximum(factor * tau[moving].max(axis=0), 1.001 * tau[~moving].max(axis=0))
+    j = int(np.argmax(tau[moving].max(axis=0) / limits))
     effort = ur5.effort_limit.copy()
-    # binding in the transport phase only: the gripping phase's forces are prescribed
-    effort[j] = max(factor * float(tau[moving, j].max()), 1.001 * float(tau[~moving, j].max()))
+    effort[j] = float(limits[j])
     data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
     return parse(data, MODELS), ur5.joint_names[j], float(effort[j])
 
