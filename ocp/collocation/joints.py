@@ -22,7 +22,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..arms import Arm, inverse_kinematics, joint_columns, joint_torques_transpose, load_arm, wrench_from_coords
+from ..arms import (Arm, inverse_kinematics, joint_columns, joint_torques_transpose, limited_inverse_kinematics, load_arm,
+                    wrench_from_coords)
 from ..errors import ModelError
 from ..space import FRAME_ROWS, Space
 
@@ -45,6 +46,11 @@ class ArmSlot:
     def nq(self) -> int:
         return self.arm.nq
 
+    @property
+    def redundant(self) -> bool:
+        """More joints than closure rows: the posture term (:mod:`.objectives`) resolves it."""
+        return self.arm.nq > len(self.rows)
+
 
 class JointSpace:
     """The arms of a spec inside the collocation (see the module docstring)."""
@@ -63,10 +69,6 @@ class JointSpace:
             if arm.nq < len(rows):
                 raise ModelError(f"contacts[{i}].arm: arm {c.name!r} has {arm.nq} joints, but its closure (258) in "
                                  f"{self.space.name!r} has {len(rows)} rows: it cannot follow the contact")
-            if arm.nq > len(rows) and opts.mode == "feasibility":
-                raise ModelError(f"contacts[{i}].arm: arm {c.name!r} is redundant ({arm.nq} joints, {len(rows)} closure "
-                                 "rows): joint_space in feasibility mode needs as many joints as rows; use mode: optimal "
-                                 "with an objective (e.g. effort) or joint_space: false (IK with its redundancy rule)")
             slots.append(ArmSlot(c.name, arm, offset, rows))
             offset += arm.nq
         if not slots:
@@ -141,14 +143,21 @@ class JointSpace:
 
     # ------------------------------------------------------------------ numeric
     def guess(self, Y_nodes: dict) -> np.ndarray:
-        """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails)."""
+        """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails).
+
+        Where the position limits enter the NLP the IK is
+        :func:`~ocp.arms.limited_inverse_kinematics` (the QP IK where the plain one leaves a limit), so
+        the guess is inside the bounds the solver starts from; the samples are spaced 1 s apart for it.
+        """
         out = []
+        ik_of = (lambda *a, **k: limited_inverse_kinematics(*a, **k)[0]) if self.limits.position \
+            else inverse_kinematics
         for s in self.slots:
             Y = Y_nodes[s.contact]
             M = Y.shape[0]
             try:
-                ik = inverse_kinematics(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
-                                        np.zeros_like(Y), tol=1e-6)
+                ik = ik_of(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
+                           np.zeros_like(Y), tol=1e-6)
                 out.append(self._into_limits(s.arm, ik.q).T)
             except ModelError:
                 out.append(np.tile(s.arm.q_reference[:, None], (1, M)))
