@@ -95,7 +95,7 @@ def test_effort_needs_joint_space():
     # the spec layer's check (checks_collocation), applied to the caller's overrides too
     with pytest.raises(SpecError, match=r"^collocation\.objective\.effort: .*joint_space: true"):
         solve_collocation(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
-    with pytest.raises(ModelError, match="posture.*joint_space: true"):
+    with pytest.raises(SpecError, match=r"^collocation\.objective\.posture: .*joint_space: true"):
         solve_collocation(spec, mode="optimal", objective={"posture": 1.0}, intervals=10)
 
 

@@ -32,6 +32,12 @@ def options_for(spec: Spec, **overrides) -> CollocationSpec:
         raise SpecError(path, e["msg"].removeprefix("Value error, ")) from None
 
 
+def _redundant(dae) -> bool:
+    """Some arm in the NLP has more joints than closure rows (its posture term is the objective)."""
+    L = dae.L
+    return bool(L.n_q) and any(s.redundant for s in L.joints.slots)
+
+
 def solver_path(opts: CollocationSpec) -> str:
     """What solves the NLP, in words (the nominal's messages carry it to summary.json)."""
     solver = opts.chosen_solver
@@ -129,6 +135,10 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     tic = time.perf_counter()
     model = model if model is not None else build(spec)
     dae = ElasticDAE(spec, model, opts)
+    if opts.solver == "auto" and opts.chosen_solver == "newton" and _redundant(dae):
+        # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
+        opts = opts.model_copy(update={"solver": "ipopt"})
+        dae.opts = opts
     intervals = mesh_intervals(spec, opts)
     tr = Transcription(dae.problem(intervals), opts.scheme, opts.degree, _output_taus(spec, intervals, opts))
     t_build = time.perf_counter() - tic

@@ -174,9 +174,6 @@ def objective_for(dae) -> Objective:
                                                 dae.grip_forces_object_frame), w.internal_force)
     if w.effort:
         obj.add("effort", Effort(), w.effort)
-    if w.posture and not L.n_q:
-        raise ModelError("collocation.objective.posture: the joints are NLP unknowns only with "
-                         "collocation.joint_space: true")
     redundant = L.n_q and any(s.redundant for s in L.joints.slots)
     if w.posture:
         obj.add("posture", Posture(L.joints), w.posture)
