@@ -26,7 +26,7 @@ LAYERS = [
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve", "distribution"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*"]),
-    ("cli", ["cli", "__main__"]),
+    ("cli", ["cli", "cli_parser", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other
 SIBLINGS = [("book", "collocation")]

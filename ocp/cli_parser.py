@@ -1,0 +1,143 @@
+"""The ``ocp`` command line: every subcommand, option, default and help text (see :mod:`ocp.cli`)."""
+from __future__ import annotations
+
+import argparse
+
+SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
+
+
+class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
+    """Shows every option's default, unless its help already says it in words."""
+
+    def _get_help_string(self, action):
+        if action.default in (None, [], argparse.SUPPRESS) or "default" in (action.help or ""):
+            return action.help
+        return super()._get_help_string(action)
+
+
+def _solver_option(text: str) -> tuple[str, object]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"expected KEY=VALUE (e.g. ipopt.max_iter=200), got {text!r}")
+    for kind in (int, float):
+        try:
+            return key.strip(), kind(value)
+        except ValueError:
+            pass
+    return key.strip(), value
+
+
+def _budget(text: str) -> str:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a positive number of GB, got {text!r}")
+    return text
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="ocp", formatter_class=_Formatter,
+                                description="Nominals of multi-arm robots gripping an elastic object",
+                                epilog="exit codes: 0 ok; 1 failed or not 'solved'; 2 bad spec, arguments "
+                                "or output folder; 3 output folder in use; 130/143 interrupted")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def add(name, help_):
+        return sub.add_parser(name, help=help_, description=help_, formatter_class=_Formatter)
+
+    def spec_arg(parser):
+        parser.add_argument("spec", help="the spec file (YAML), see docs/spec.md")
+
+    def budget_arg(parser):
+        parser.add_argument("--memory-budget", type=_budget, metavar="GB",
+                            help="memory budget of the size check at load, in GB (sets "
+                            "OCP_MEMORY_BUDGET_GB; default: the spec layer's)")
+
+    def solver_args(parser):
+        parser.add_argument("--solver", choices=SOLVERS,
+                            help="collocation solver (default: the spec's collocation.solver)")
+        parser.add_argument("--solver-option", type=_solver_option, action="append", default=[],
+                            metavar="KEY=VALUE", help="a solver option merged into the spec's "
+                            "collocation.solver_options and checked like it (repeatable; e.g. "
+                            "ipopt.max_iter=200) (default: none)")
+        parser.add_argument("--no-joints", action="store_true",
+                            help="skip inverse kinematics and torques")
+        parser.add_argument("--verbose", action="store_true", help="show the solver's iteration log")
+
+    s = add("solve", "compute the nominal of a spec and write CSV/NPZ/JSON and plots")
+    spec_arg(s)
+    s.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    s.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder, replaced whole by this run (required)")
+    solver_args(s)
+    s.add_argument("--no-plots", action="store_true", help="write no figures")
+    s.add_argument("--animate", action="store_true",
+                   help="also write DIR/animation.html (see `ocp animate`)")
+    budget_arg(s)
+    c = add("compare", "solve with both methods and write a difference table and overlay plots")
+    spec_arg(c)
+    c.add_argument("--out", required=True, metavar="DIR",
+                   help="output folder (book/, collocation/, comparison.*), replaced whole (required)")
+    solver_args(c)
+    budget_arg(c)
+    si = add("simulate", "forward-simulate arms and object under the nominal torques of a result folder")
+    spec_arg(si)
+    si.add_argument("dir", help="a result folder written by `ocp solve` (with joints); the "
+                    "simulation files are added to it")
+    si.add_argument("--kp", type=float, default=0.0,
+                    help="joint PD stiffness, N·m/rad (revolute) or N/m (prismatic); 0: open loop")
+    si.add_argument("--kd", type=float, default=0.0,
+                    help="joint PD damping, N·m·s/rad (revolute) or N·s/m (prismatic)")
+    si.add_argument("--torque-points", type=int, default=None, metavar="K",
+                    help="apply torques joined linearly through K points per phase (2: the book's "
+                    "Step 6a) (default: the nominal torques at every sample)")
+    si.add_argument("--tolerance", type=float, default=1e-3,
+                    help="largest deviation from the nominal (m or rad) the verdict accepts")
+    budget_arg(si)
+    an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
+    an.add_argument("paths", nargs="+", metavar="[SPEC] DIR",
+                    help="a result folder written by `ocp solve` (with joints), optionally after "
+                    "the spec it was computed from (default: the spec file its summary.json "
+                    "names); its simulation.csv is drawn too, the nominal as a ghost")
+    an.add_argument("--out", metavar="FILE.html",
+                    help="HTML file (default: DIR/animation.html, added to the result folder)")
+    an.add_argument("--video", metavar="FILE.gif|FILE.mp4",
+                    help="also write a GIF (Pillow) or MP4 (ffmpeg), fixed camera (default: none)")
+    rate = an.add_mutually_exclusive_group()
+    rate.add_argument("--fps", type=float, help="drawn samples per second of task time (default: 30)")
+    rate.add_argument("--samples", type=int, help="number of drawn samples, evenly spread (default: by --fps)")
+    an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
+    budget_arg(an)
+    sw = add("sweep", "nominals of many variants of a spec (grids or a sample of numeric leaves), "
+             "a table of figures of merit, on a process pool or Dask; see docs/sweep.md")
+    spec_arg(sw)
+    sw.add_argument("--set", dest="sets", action="append", required=True, metavar="PATH=VALUES",
+                    help="a swept numeric leaf: PATH=a:b:n (n values from a to b) or PATH=a,b,c; "
+                    "with --sample, PATH=LOW:HIGH (repeatable; required)")
+    sw.add_argument("--sample", metavar="latin:N|random:N",
+                    help="N points of the --set box instead of the grid product (default: the product)")
+    sw.add_argument("--seed", type=int, default=0, help="the sample's seed")
+    sw.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    sw.add_argument("--out", required=True, metavar="DIR",
+                    help="the sweep folder; a rerun into it skips the variants already done (required)")
+    engine = sw.add_mutually_exclusive_group()
+    engine.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on a Dask scheduler's workers (default: a local process pool)")
+    engine.add_argument("--dask", choices=("local",), help="run on a Dask LocalCluster on the loopback (default: a local process pool)")
+    sw.add_argument("--workers", type=int, metavar="N",
+                    help="local worker processes (default: the number of cores)")
+    sw.add_argument("--keep", choices=("nominals",), help="also write each variant's full nominal "
+                    "into DIR/nominals/<key>/ (default: the table only)")
+    sw.add_argument("--solver", choices=SOLVERS, help="collocation solver (default: the spec's)")
+    sw.add_argument("--solver-option", type=_solver_option, action="append", default=[],
+                    metavar="KEY=VALUE", help="a solver option merged into every variant's "
+                    "collocation.solver_options (repeatable) (default: none)")
+    budget_arg(sw)
+    v = add("validate", "check a spec file")
+    spec_arg(v)
+    budget_arg(v)
+    add("schema", "print the JSON Schema of a spec")
+    pl = add("plot", "(re)draw the figures of a result folder")
+    pl.add_argument("dir", help="a result folder written by `ocp solve`")
+    return p
