@@ -8,6 +8,7 @@ from the spec alone is decided here.
 from __future__ import annotations
 
 from .errors import SpecError
+from .space import Space
 from .solver_options import check_solver_options
 from .spec_model import Spec
 
@@ -87,7 +88,7 @@ def _solver(spec: Spec) -> None:
     if opts.chosen_solver != "ipopt" and opts.hessian != "exact":
         raise SpecError("collocation.hessian", f"the Hessian is a choice of ipopt's only; expected hessian: exact with "
                                                f"solver {opts.chosen_solver} (mode {opts.mode})")
-    if opts.solver == "proxqp" and (spec.space != "line" or opts.joint_space):
+    if opts.solver == "proxqp" and (Space.of(spec.space).rotation_dim or opts.joint_space):
         what = "joint_space (arm kinematics)" if opts.joint_space else f"space {spec.space} (rotations)"
         raise SpecError("collocation.solver", f"proxqp solves linear-quadratic problems only, and {what} makes the "
                                               "collocation problem nonlinear; expected ipopt, fatrop or newton")
