@@ -26,6 +26,25 @@ def as_space(space: str | Space) -> Space:
     return space if isinstance(space, Space) else Space.of(space)
 
 
+def task_samples(space, t, Y, dY, ddY):
+    """``(Space, t, Y, dY, ddY)`` as float arrays, a row per sample, each of the space's width.
+
+    Raises
+    ------
+    ValueError
+        An array of the wrong shape, or an unknown space.
+    """
+    space = as_space(space)
+    t = np.asarray(t, dtype=float).ravel()
+    Y, dY, ddY = (np.asarray(a, dtype=float) for a in (Y, dY, ddY))
+    Y, dY, ddY = (a[:, None] if a.ndim == 1 else a for a in (Y, dY, ddY))
+    for label, a in (("Y", Y), ("dY", dY), ("ddY", ddY)):
+        if a.shape != (len(t), space.n):
+            raise ValueError(f"{label}: expected shape ({len(t)}, {space.n}) for space {space.name!r}, "
+                             f"got {a.shape}")
+    return space, t, Y, dY, ddY
+
+
 def _task_rates(space: Space, dY: np.ndarray) -> np.ndarray:
     """Node velocities or accelerations (N, n) as constrained rows (N, k): the fixed rows are 0."""
     return np.column_stack([dY, np.zeros((dY.shape[0], len(space.fixed_rows)))])
@@ -221,15 +240,7 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
     consistent with q; dq is the minimum-norm solution of J dq = dY corrected by the
     null-space motion that keeps q nearest to q_ref.
     """
-    space = as_space(space)
-    n = space.n
-    t = np.asarray(t, dtype=float).ravel()
-    Y, dY, ddY = (np.asarray(a, dtype=float) for a in (Y, dY, ddY))
-    Y, dY, ddY = (a[:, None] if a.ndim == 1 else a for a in (Y, dY, ddY))
-    for label, a in (("Y", Y), ("dY", dY), ("ddY", ddY)):
-        if a.shape != (len(t), n):
-            raise ValueError(f"{label}: expected shape ({len(t)}, {n}) for space {space.name!r}, "
-                             f"got {a.shape}")
+    space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
     kit = _kit(arm, space)
     N, nq = len(t), arm.nq
     q_ref = arm.q_reference

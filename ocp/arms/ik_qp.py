@@ -46,7 +46,7 @@ from proxsuite import proxqp
 
 from ..errors import ModelError
 from ..space import Space
-from .ik import IKResult, _kit, _pose_residual, _task_rates, as_space
+from .ik import IKResult, _kit, _pose_residual, _task_rates, as_space, task_samples
 from .model import Arm
 
 __all__ = ["inverse_kinematics_qp"]
@@ -306,15 +306,8 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     The position limits bound q at every sample, the velocity limits bound the mean joint
     speed from one sample to the next and dq at each sample.  See the module docstring.
     """
-    space = as_space(space)
+    space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
     n, nq = space.n, arm.nq
-    t = np.asarray(t, dtype=float).ravel()
-    Y, dY, ddY = (np.asarray(a, dtype=float) for a in (Y, dY, ddY))
-    Y, dY, ddY = (a[:, None] if a.ndim == 1 else a for a in (Y, dY, ddY))
-    for label, a in (("Y", Y), ("dY", dY), ("ddY", ddY)):
-        if a.shape != (len(t), n):
-            raise ValueError(f"{label}: expected shape ({len(t)}, {n}) for space {space.name!r}, "
-                             f"got {a.shape}")
     task = _task(arm, space)
     q_ref = arm.q_reference if q_reference is None else np.asarray(q_reference, float).ravel()
     if q_ref.shape != (nq,):
