@@ -267,8 +267,5 @@ def _joint_rows(spec: Spec, i: int, name: str, nq: int) -> None:
     if nq < spec.n:
         raise SpecError(f"contacts[{i}].arm", f"arm {name!r} has {nq} joints, but its closure (258) in {spec.space!r} has "
                                               f"at least {spec.n} rows: with collocation.joint_space it cannot follow the contact")
-    most = len(Space.of(spec.space).constrained_rows)  # planar: + 2 out-of-plane rows at most
-    if nq > most and opts.mode == "feasibility":
-        raise SpecError(f"contacts[{i}].arm", f"arm {name!r} is redundant ({nq} joints, at most {most} closure rows): "
-                                              "collocation.joint_space in feasibility mode needs as many joints as rows; "
-                                              "use mode: optimal with an objective (e.g. effort) or joint_space: false")
+    # more joints than closure rows is fine: the posture term resolves the redundancy
+    # (docs/method.md, "Redundant arms in joint space")

@@ -114,14 +114,14 @@ def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
     for c in data["contacts"]:
         c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": refs[c["name"]]}
     spec = parse(data, MODELS)
-    dae = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True))
+    dae = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, intervals=40))
     assert list(dae.objective.terms) == ["posture"] and dae.objective.terms["posture"].weight == 1.0
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     x = _point(dae, np.random.default_rng(3), q=ca.DM(q))
     expected = np.sum((q[:3] - refs["arm1"]) ** 2) + np.sum((q[3:] - refs["arm2"]) ** 2)
     assert _num(Posture(dae.L.joints).value(x)) == pytest.approx(expected, rel=1e-14)
     # in optimal mode it is switched on by its weight, next to the others
-    opt = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, mode="optimal",
+    opt = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, mode="optimal", intervals=40,
                                                     objective={"posture": 2.0, "effort": 1e-3}))
     assert list(opt.objective.terms) == ["effort", "posture"]
     assert opt.objective.terms["posture"].weight == 2.0

@@ -6,11 +6,10 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-from pydantic import ValidationError
 
-from ..errors import SolveError, SpecError
+from ..errors import SolveError
 from ..nominal import Meta, Nominal, Phase, Status
-from ..spec import Spec  # noqa: F401 (type hints)
+from ..spec import Spec, with_collocation
 from ..trajectory import grid
 from ..spec_model import CollocationSpec
 from .problem import ElasticDAE
@@ -22,14 +21,9 @@ __all__ = ["solve_collocation", "run", "Run", "options_for", "mesh_intervals"]
 
 
 def options_for(spec: Spec, **overrides) -> CollocationSpec:
-    """The spec's collocation options with ``overrides`` applied (validated)."""
-    data = {**spec.collocation.model_dump(), **overrides}
-    try:
-        return CollocationSpec.model_validate(data)
-    except ValidationError as err:
-        e = err.errors()[0]
-        path = "collocation." + ".".join(str(p) for p in e["loc"])
-        raise SpecError(path, e["msg"].removeprefix("Value error, ")) from None
+    """The spec's collocation options with ``overrides`` applied, through the spec layer's one
+    gate (:func:`ocp.spec.with_collocation`: the models, every cross-field check, the budget)."""
+    return with_collocation(spec, **overrides).collocation if overrides else spec.collocation
 
 
 def _redundant(dae) -> bool:

@@ -20,7 +20,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
-from ..checks_collocation import check_collocation, free_phases
+from ..checks_collocation import free_phases
 from ..elastic import ElasticModel
 from ..spec import Spec
 from ..task import Task
@@ -37,10 +37,9 @@ class ElasticDAE:
     def __init__(self, spec: Spec, model: ElasticModel, opts: CollocationSpec):
         self.spec, self.model, self.opts = spec, model, opts
         if opts != spec.collocation:
-            # a caller's overrides of the spec's options (options_for) pass the load-time checks
-            # too, and the free phases follow the options the NLP is built with
+            # options from options_for (checked there like the file's); the free phases follow
+            # the options the NLP is built with
             spec = spec.model_copy(update={"collocation": opts})
-            check_collocation(spec)
         self.task = Task(model, free_phases(spec))
         self.L = Layout(self.task, opts)
 
