@@ -165,9 +165,14 @@ class Task:
     def reference(self, i: int, t):
         """Symbolic (P, Ps, dP) of phase ``i`` at time ``t``: the rigid reference of the unloaded state."""
         ph = self.phases[i]
-        if ph.moving:
-            return ph.pose.symbolic(t, 0), ca.DM(ph.reference), ph.pose.symbolic(t, 1)
-        return ca.DM(ph.reference), ca.DM(ph.reference), ca.DM.zeros(self.n)
+        return self.reference_at(i, ph.pose.symbolic(t, 0), ph.pose.symbolic(t, 1), ca.DM(ph.reference))
+
+    def reference_at(self, i: int, P, dP, Ps):
+        """(P, Ps, dP) of phase ``i`` from the prescribed pose ``P``, its rate ``dP`` and the
+        end-of-gripping pose ``Ps`` (numbers or symbols): carried in motion phases, at rest else."""
+        if self.phases[i].moving:
+            return P, Ps, dP
+        return Ps, Ps, 0 * dP
 
     def reference_on(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Numeric (P, Ps, dP) at times ``t`` (s), each (len(t), n)."""
@@ -193,12 +198,18 @@ class Task:
         signal exerts none.
         """
         f = self.phases[i].forces or {}
+        return self.prescribed_forces_from(i, {nm: f[nm].signal.symbolic(t, 0) for nm in f}, R0)
+
+    def prescribed_forces_from(self, i: int, signals: dict, R0):
+        """Stacked world wrenches of the followers from their signals' values ``signals``
+        (follower -> wrench in the signal's frame; numbers or symbols)."""
+        f = self.phases[i].forces or {}
         parts = []
         for nm in self.spec.followers:
             if nm not in f:
                 parts.append(ca.SX.zeros(self.n))
                 continue
-            w = f[nm].signal.symbolic(t, 0)
+            w = signals[nm]
             parts.append(self.space.rotate_wrench(R0, w) if f[nm].frame == "object" else w)
         return ca.vertcat(*parts)
 
@@ -226,12 +237,21 @@ class Task:
         direction (the (I − A_rᵀ) G correction) and the inertial force of that rigid motion is
         added (244).  ``t`` must be a pure symbol (the rigid motion is differentiated in it).
         """
-        m, n, ph = self.model, self.n, self.phases[i]
-        ref = ca.DM(ph.reference)
-        P = ph.pose.symbolic(t, 0)
-        Ys = self.space.transport(Y_end, ref, P)
-        dYs = ca.jacobian(Ys, t)
-        ddYs = ca.jacobian(dYs, t)
+        ph = self.phases[i]
+        P, dP, ddP = (ph.pose.symbolic(t, r) for r in range(3))
+        return self.coordinated_force_at(i, name, Y_end, F_end, P, dP, ddP, ca.DM(ph.reference))
+
+    def coordinated_force_at(self, i: int, name: str, Y_end, F_end, P, dP, ddP, Ps):
+        """:meth:`coordinated_force` from the prescribed pose ``P`` and its first two rates (numbers
+        or symbols) and the end-of-gripping pose ``Ps``: the rigid motion's rates by the chain rule."""
+        m, n = self.model, self.n
+        Pv = ca.SX.sym("P", n)
+        ref = Ps
+        Ys_of = self.space.transport(Y_end, ref, Pv)
+        Jp = ca.jacobian(Ys_of, Pv)
+        dYs_of = ca.mtimes(Jp, dP)
+        ddYs_of = ca.mtimes(ca.jacobian(dYs_of, Pv), dP) + ca.mtimes(Jp, ddP)
+        Ys, dYs, ddYs = (ca.substitute(e, Pv, P) for e in (Ys_of, dYs_of, ddYs_of))
         Rr = self.space.relative_rotation(ref, P)
         # only the follower carries mass terms here; the other nodes are placeholders at rest
         place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))

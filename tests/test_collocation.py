@@ -250,7 +250,7 @@ def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
     assert -65.0 - 1e-6 <= _object_frame(nom, "arm2")[tr_].min() and _object_frame(nom, "arm2")[tr_].max() <= -10.0 + 1e-6
     assert _object_frame(nom, "arm1")[tr_].min() >= 10.0 - 1e-6
     assert nom["F.arm2.z"][tr_].max() <= 69.0 + 1e-6
-    g = np.asarray(ca.Function("g", [r.tr.w], [r.tr.g])(r.w)).ravel()
+    g = np.asarray(r.tr.fn("g", r.tr.g)(r.w)).ravel()
     lb, ub = r.tr.constraints.lb, r.tr.constraints.ub
     rows = np.flatnonzero(lb < ub)
     active = [r.tr.constraints.describe(int(i)) for i in rows if min(g[i] - lb[i], ub[i] - g[i]) < 1e-6]

@@ -130,7 +130,7 @@ def test_constraint_rows_at_a_random_point_are_the_defects(case, scheme):
     assert dae.L.n_p == n_p and tr.variables.size == n_p * (1 + 3) * intervals + n_p
     rng = np.random.default_rng(7)
     w = rng.normal(0.2, 0.05, tr.variables.size)  # an arbitrary point, far from any solution
-    g = np.asarray(ca.Function("g", [tr.w], [tr.g])(w)).ravel()
+    g = np.asarray(tr.fn("g", tr.g)(w)).ravel()
     ref = _defects(spec, scheme, intervals, w, n_p, newton, initial)
     assert g.shape == ref.shape
     scale = np.maximum(np.abs(ref), 1.0)

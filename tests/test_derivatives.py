@@ -72,17 +72,18 @@ def test_interval_derivatives_equal_casadi_ad_at_random_points(case):
     D = IntervalDerivatives(tr)
     rng = np.random.default_rng(7)
     w, lam_g, lam_f = tr.w, ca.MX.sym("lam_g", tr.constraints.size), ca.MX.sym("lam_f")
-    ref_J = ca.Function("J", [w], [ca.jacobian(tr.g, w)])
-    ref_H = ca.Function("H", [w, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * tr.f + ca.dot(lam_g, tr.g), w)[0])])
-    ref_grad = ca.Function("grad", [w], [ca.gradient(tr.f, w)])
+    ref_J = tr.fn("J", ca.jacobian(tr.g, w))
+    hess = ca.Function("H", [w, tr.par, lam_f, lam_g], [ca.triu(ca.hessian(lam_f * tr.f + ca.dot(lam_g, tr.g), w)[0])])
+    ref_grad = tr.fn("grad", ca.gradient(tr.f, w))
+    par = tr.parameter_values()
     for _ in range(2):
         x = tr.variables.init + 0.05 * rng.standard_normal(tr.variables.size) * (1 + np.abs(tr.variables.init))
         lg, lf = rng.standard_normal(tr.constraints.size), rng.uniform(0.5, 2.0)
-        g, J = D.jac_g(x, [])
-        assert np.abs(np.asarray(g).ravel() - np.asarray(ca.Function("g", [w], [tr.g])(x)).ravel()).max() == 0.0
+        g, J = D.jac_g(x, par)
+        assert np.abs(np.asarray(g).ravel() - np.asarray(tr.fn("g", tr.g)(x)).ravel()).max() == 0.0
         assert _max_rel(J, ref_J(x)) < 1e-10
-        assert _max_rel(D.hess_lag(x, [], lf, lg), ref_H(x, lf, lg)) < 1e-10
-        f, grad = D.grad_f(x, [])
+        assert _max_rel(D.hess_lag(x, par, lf, lg), hess(x, par, lf, lg)) < 1e-10
+        f, grad = D.grad_f(x, par)
         assert _max_rel(grad, ref_grad(x)) < 1e-10
     # not vacuous: the Jacobian has every structural entry of CasADi's
     assert D.jac_g.sparsity_out(1).nnz() >= ref_J.sparsity_out(0).nnz() > 0
@@ -98,8 +99,8 @@ def test_equality_rows_hessian_leaves_out_exactly_the_inequality_multipliers():
     x = tr.variables.init + 0.05 * rng.standard_normal(tr.variables.size)
     lg = rng.standard_normal(C.size)
     full = IntervalDerivatives(tr).hess_lag
-    assert _max_rel(D.hess_lag(x, [], 1.3, lg), full(x, [], 1.3, lg * eq)) < 1e-10
-    assert _max_rel(D.hess_lag(x, [], 1.3, lg), full(x, [], 1.3, lg)) > 1e-6  # the limits do curve
+    assert _max_rel(D.hess_lag(x, tr.parameter_values(), 1.3, lg), full(x, tr.parameter_values(), 1.3, lg * eq)) < 1e-10
+    assert _max_rel(D.hess_lag(x, tr.parameter_values(), 1.3, lg), full(x, tr.parameter_values(), 1.3, lg)) > 1e-6  # the limits do curve
 
 
 def _same_nominal(a, b):

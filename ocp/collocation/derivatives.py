@@ -74,7 +74,7 @@ class IntervalDerivatives:
         V, C = tr.variables.blocks, tr.constraints.blocks
         nx, nc = tr.variables.size, tr.constraints.size
         x, lam_g, lam_f = tr.w, ca.MX.sym("lam_g", nc), ca.MX.sym("lam_f")  # x: the NLP's own symbol
-        p = ca.MX.sym("p", 0, 1)
+        p = tr.par
         J_vals, J_rows, J_cols = [], [], []
         H_vals, H_rows, H_cols = [], [], []
         G_vals, G_rows = [], []
@@ -93,7 +93,8 @@ class IntervalDerivatives:
             ni = ks.size
             Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
             tk, h = ca.DM(tr.t_mesh[ks]).T, ca.DM(tr.h[ks]).T
-            J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z)))
+            S, theta = tr.phase_parameters(i, p)
+            J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z, S, theta)))
             J_rows.append(cidx[jr].ravel(order="F"))
             J_cols.append(zidx[jc].ravel(order="F"))
             if second is None:
@@ -101,17 +102,20 @@ class IntervalDerivatives:
             hess, grad, (hr, hc), gr = second
             lidx = cidx[keep_h]
             Lam = ca.reshape(lam_g[lidx.ravel(order="F").tolist()], lidx.shape[0], ni)
-            H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, Lam, lam_f)))
+            H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, S, theta, Lam, lam_f)))
             a, b = zidx[hr], zidx[hc]
             H_rows.append(np.minimum(a, b).ravel(order="F"))
             H_cols.append(np.maximum(a, b).ravel(order="F"))
-            G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z)))
+            G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z, S, theta)))
             G_rows.append(zidx[gr].ravel(order="F"))
         self.rows = rows
-        for name, fun, col in (("initial", tr.problem.initial, 0), ("final", tr.problem.final, tr.N)):
-            if fun is None or C[name].size == 0:
+        pb = tr.problem
+        boundary = (("initial", None if pb.initial is None else tr.initial_rows, 0),
+                    ("final", None if pb.final is None else (lambda X, P: pb.final(tr.t_mesh[-1], X)), tr.N))
+        for name, rows_of, col in boundary:
+            if rows_of is None or C[name].size == 0:
                 continue
-            self._boundary(fun, tr.t_mesh[col], V["mesh"].index[:, col], C[name].index[:, 0], x, lam_g,
+            self._boundary(rows_of, V["mesh"].index[:, col], C[name].index[:, 0], x, p, lam_g,
                            (J_vals, J_rows, J_cols), None if hessian_rows is None else (H_vals, H_rows, H_cols))
 
         def cat(parts, dtype=np.int64):
@@ -137,45 +141,45 @@ class IntervalDerivatives:
         """Jacobian of the rows ``keep_j`` with its local pattern; unless ``keep_h`` is None also the Hessian
         of the cost and the rows ``keep_h`` (upper triangle, local order) and the cost gradient."""
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
-        X, U, Xn = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn")))
+        X, U, Xn, S, th = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn"), (5, "S"), (6, "theta")))
         z = ca.vertcat(X, U, Xn)
-        gap, path, cost = F(tk, h, X, U, Xn)
+        gap, path, cost = F(tk, h, X, U, Xn, S, th)
         c = ca.vertcat(gap, path)
 
         def nonzeros(M):
             return ca.vertcat(*M.nonzeros()) if M.nnz() else ca.SX(0, 1)
 
         Jz = ca.jacobian(c[np.flatnonzero(keep_j).tolist()], z)
-        jac = ca.Function("interval_jac", [tk, h, z], [nonzeros(Jz)])
+        jac = ca.Function("interval_jac", [tk, h, z, S, th], [nonzeros(Jz)])
         if keep_h is None:
             return jac, _triplet(Jz), None
         ch = c[np.flatnonzero(keep_h).tolist()]
         lam, sigma = ca.SX.sym("lam", ch.numel()), ca.SX.sym("sigma")
         Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, ch), z)[0]).T  # upper triangle, local order
         gz = ca.jacobian(cost, z).T
-        hess = ca.Function("interval_hess", [tk, h, z, lam, sigma], [nonzeros(Hz)])
-        grad = ca.Function("interval_grad", [tk, h, z], [nonzeros(gz)])
+        hess = ca.Function("interval_hess", [tk, h, z, S, th, lam, sigma], [nonzeros(Hz)])
+        grad = ca.Function("interval_grad", [tk, h, z, S, th], [nonzeros(gz)])
         return jac, _triplet(Jz), (hess, grad, _triplet(Hz), _triplet(gz)[0])
 
     @staticmethod
-    def _boundary(fun, t, xidx, cidx, x, lam_g, J_parts, H_parts):
-        """The initial or final rows at one mesh point, differentiated by CasADi (few rows)."""
-        Xs = ca.MX.sym("X", xidx.size)
-        e = fun(t, Xs)
+    def _boundary(rows_of, xidx, cidx, x, p, lam_g, J_parts, H_parts):
+        """The initial or final rows ``rows_of(X, par)`` at one mesh point, differentiated by CasADi (few rows)."""
+        Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
+        e = rows_of(Xs, Ps)
         lam = ca.MX.sym("lam", e.numel())
         Je = ca.jacobian(e, Xs)
         He = ca.triu(ca.hessian(ca.dot(lam, e), Xs)[0])
         rJ, cJ = _triplet(Je)
         rH, cH = _triplet(He)
-        Jf = ca.Function("boundary_jac", [Xs], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
-        Hf = ca.Function("boundary_hess", [Xs, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
+        Jf = ca.Function("boundary_jac", [Xs, Ps], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
+        Hf = ca.Function("boundary_hess", [Xs, Ps, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
         Xg, Lg = x[xidx.tolist()], lam_g[cidx.tolist()]
-        J_parts[0].append(ca.vec(Jf(Xg)))
+        J_parts[0].append(ca.vec(Jf(Xg, p)))
         J_parts[1].append(cidx[rJ])
         J_parts[2].append(xidx[cJ])
         if H_parts is None:
             return
-        H_parts[0].append(ca.vec(Hf(Xg, Lg)))
+        H_parts[0].append(ca.vec(Hf(Xg, p, Lg)))
         a, b = xidx[rH], xidx[cH]
         H_parts[1].append(np.minimum(a, b))
         H_parts[2].append(np.maximum(a, b))

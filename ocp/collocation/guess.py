@@ -33,8 +33,7 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
         out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, dae.model.slice(s)] for s in dae.spec.followers]).T
         for i in np.unique(ph_c):
             m = ph_c == i
-            fn = dae.force_function(int(i)).map(int(m.sum()))
-            out[L.sC.start + n * nf:L.sC.stop, m] = np.asarray(fn(tc[m][None, :], base[:, m]))
+            out[L.sC.start + n * nf:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
     return out
 
 

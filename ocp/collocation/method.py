@@ -79,12 +79,12 @@ class Run:
 
     def objective(self, w: np.ndarray | None = None) -> float:
         """The NLP objective at ``w`` (default: the solution)."""
-        f = ca.Function("f", [self.tr.w], [self.tr.f])
+        f = self.tr.fn("f", self.tr.f)
         return float(f(self.w if w is None else w))
 
     def violation(self, w: np.ndarray | None = None) -> np.ndarray:
         """Constraint violation per row (0 inside the bounds), in the rows' physical units."""
-        g = np.asarray(ca.Function("g", [self.tr.w], [self.tr.g])(self.w if w is None else w)).ravel()
+        g = np.asarray(self.tr.fn("g", self.tr.g)(self.w if w is None else w)).ravel()
         lb, ub = self.tr.constraints.lb, self.tr.constraints.ub
         return np.where(np.isnan(g), np.nan, np.maximum(np.maximum(lb - g, g - ub), 0.0))
 
@@ -180,7 +180,7 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
     if r.opts.mode != "feasibility" or not np.any(ineq):
         return []
     try:
-        g = ca.Function("g", [r.tr.w], [r.tr.g, ca.jacobian(r.tr.g, r.tr.w)])
+        g = r.tr.fn("g", r.tr.g, ca.jacobian(r.tr.g, r.tr.w))
         x = r.w if np.all(np.isfinite(r.w)) else r.tr.variables.init
         eq = np.flatnonzero(~ineq)
         from scipy.sparse import csc_matrix

@@ -43,12 +43,41 @@ class ElasticDAE:
         self.task = Task(model, free_phases(spec))
         self.L = Layout(self.task, opts)
 
+    # ------------------------------------------------------------------ prescribed signals
+    def signal_parts(self, i: int) -> tuple[tuple[str, int], ...]:
+        """(name, size) of the pieces of phase ``i``'s signal vector ``s``: the prescribed pose and
+        its first two rates, the end-of-gripping pose ``Ps`` (237) and the followers' force signals
+        (in their own frames).  These are known functions of time, so the NLP gets them as numbers
+        at its collocation points (:meth:`signals_on`), not as expressions of ``t``."""
+        n, ph = self.model.n, self.task.phases[i]
+        parts = [("P", n), ("dP", n), ("ddP", n), ("Ps", n)]
+        parts += [(f"W:{nm}", n) for nm in (ph.forces or {})]
+        return tuple(parts)
+
+    def n_signals(self, i: int) -> int:
+        return sum(k for _, k in self.signal_parts(i))
+
+    def signals_on(self, i: int, t, theta=None) -> np.ndarray:
+        """Phase ``i``'s signal vectors at times ``t`` (s): shape (n_signals, len(t))."""
+        t = np.atleast_1d(np.asarray(t, float))
+        ph = self.task.phases[i]
+        rows = [ph.pose.evaluate(t, r).T for r in range(3)]
+        rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
+        rows += [f.signal.evaluate(t).T for f in (ph.forces or {}).values()]
+        return np.vstack(rows)
+
+    def _signals(self, i: int, s) -> dict:
+        out, k = {}, 0
+        for name, size in self.signal_parts(i):
+            out[name] = s[k:k + size]
+            k += size
+        return out
+
     # ------------------------------------------------------------------ nodes from p
-    def stacked(self, t, i, p, dp, ddp, rest: bool = False):
-        """Y, dY, ddY (stacked, internal order) of phase ``i`` at time ``t`` from p and its rates."""
+    def stacked(self, i, s, p, dp, ddp, rest: bool = False):
+        """Y, dY, ddY (stacked, internal order) of phase ``i`` from its signals ``s``, p and p's rates."""
         L, m = self.L, self.model
-        sig = self.task.phases[i].pose
-        Yp, dYp, ddYp = (sig.symbolic(t, r) for r in range(3))
+        sig = self._signals(i, s)
         pres = m.slice(L.prescribed)
         o2 = np.flatnonzero(L.order == 2)
         dYu = ca.SX(p[L.sY]) * 0 if rest else ca.vertcat(*[p[L.sV][list(o2).index(k)] if L.order[k] == 2 else dp[k]
@@ -57,52 +86,68 @@ class ElasticDAE:
                                                              for k in range(L.n_u)])
         Y, dY, ddY = (ca.SX.zeros(m.size) for _ in range(3))
         Y[L.y_index.tolist()], dY[L.y_index.tolist()], ddY[L.y_index.tolist()] = p[L.sY], dYu, ddYu
-        Y[pres], dY[pres], ddY[pres] = Yp, dYp, ddYp
+        Y[pres], dY[pres], ddY[pres] = sig["P"], sig["dP"], sig["ddP"]
         return Y, dY, ddY
 
     def object_R(self, Y):
         return self.model.object_rotation(Y[self.model.slice(self.spec.object.name)])
 
+    def reference(self, i: int, s):
+        """(P, Ps, dP) of phase ``i``'s rigid reference from its signals (:meth:`ocp.task.Task.reference_at`)."""
+        sig = self._signals(i, s)
+        return self.task.reference_at(i, sig["P"], sig["dP"], sig["Ps"])
+
     # ------------------------------------------------------------------ follower forces
-    def follower_forces(self, t, i, Y, p, prescribed_only: bool = False):
+    def follower_forces(self, i, s, Y, p, prescribed_only: bool = False):
         """Stacked world wrenches of the followers: free (from p), coordinated (C block) or prescribed."""
         source = self.task.phases[i].source
         if source == "free" and not prescribed_only:
             return p[self.L.sF]
         if source == "coordinated":
-            return self.coordinated_forces(t, i, p)
+            return self.coordinated_forces(i, s, p)
         if source == "free":
             return None
-        return self.task.prescribed_forces(i, t, self.object_R(Y))
+        sig = self._signals(i, s)
+        W = {nm[2:]: v for nm, v in sig.items() if nm.startswith("W:")}
+        return self.task.prescribed_forces_from(i, W, self.object_R(Y))
 
-    def coordinated_forces(self, t, i, p):
-        """Stage-1 follower forces of phase ``i`` from the C block (``t`` a pure symbol)."""
+    def coordinated_forces(self, i, s, p):
+        """Stage-1 follower forces of phase ``i`` from the C block and the signals ``s``."""
         n, nf, L = self.model.n, len(self.spec.followers), self.L
+        sig = self._signals(i, s)
         c = p[L.sC]
         cY, cF = c[:n * nf], c[n * nf:]
-        return ca.vertcat(*[self.task.coordinated_force(i, t, s, cY[j * n:(j + 1) * n], cF[j * n:(j + 1) * n])
-                            for j, s in enumerate(self.spec.followers)])
+        return ca.vertcat(*[self.task.coordinated_force_at(i, f, cY[j * n:(j + 1) * n], cF[j * n:(j + 1) * n],
+                                                           sig["P"], sig["dP"], sig["ddP"], sig["Ps"])
+                            for j, f in enumerate(self.spec.followers)])
 
-    def grip_copy(self, t, i, Y, p):
+    def grip_copy(self, i, s, Y, p):
         """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases."""
-        Ys = ca.vertcat(*[Y[self.model.slice(s)] for s in self.spec.followers])
-        return ca.vertcat(Ys, self.follower_forces(t, i, Y, p))
+        Ys = ca.vertcat(*[Y[self.model.slice(f)] for f in self.spec.followers])
+        return ca.vertcat(Ys, self.follower_forces(i, s, Y, p))
 
     def force_function(self, i: int) -> ca.Function:
-        """``forces(t, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
+        """``forces(s, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
         cache = self.__dict__.setdefault("_force_functions", {})
         if i not in cache:
-            t, p = ca.SX.sym("t"), ca.SX.sym("p", self.L.n_p)
-            Y, _, _ = self.stacked(t, i, p, None, None, rest=True)
-            cache[i] = ca.Function(f"forces_{i}", [t, p], [self.follower_forces(t, i, Y, p)], ["t", "p"], ["Fs"])
+            s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
+            Y, _, _ = self.stacked(i, s, p, None, None, rest=True)
+            cache[i] = ca.Function(f"forces_{i}", [s, p], [self.follower_forces(i, s, Y, p)], ["s", "p"], ["Fs"])
         return cache[i]
+
+    def forces_on(self, i: int, t, p) -> np.ndarray:
+        """:meth:`force_function` at times ``t`` (s) for the numeric ``p`` (n_p, len(t)): (n·followers, len(t))."""
+        t = np.atleast_1d(np.asarray(t, float))
+        return np.asarray(self.force_function(i).map(t.size)(self.signals_on(i, t), p))
 
     def prescribed_numeric(self, i, t, p) -> np.ndarray:
         """The prescribed follower wrenches of phase ``i`` at time ``t`` (s) for the numeric ``p``."""
-        tt, pp = ca.SX.sym("t"), ca.SX.sym("p", self.L.n_p)
-        Y, _, _ = self.stacked(tt, i, pp, None, None, rest=True)
-        f = ca.Function("f", [tt, pp], [self.follower_forces(tt, i, Y, pp, prescribed_only=True)])
-        return np.asarray(f(t, p)).ravel()
+        cache = self.__dict__.setdefault("_prescribed_functions", {})
+        if i not in cache:
+            s, pp = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
+            Y, _, _ = self.stacked(i, s, pp, None, None, rest=True)
+            cache[i] = ca.Function("f", [s, pp], [self.follower_forces(i, s, Y, pp, prescribed_only=True)])
+        return np.asarray(cache[i](self.signals_on(i, [t])[:, 0], p)).ravel()
 
     def contact_force(self, R, Fs, name: str):
         """Contact force of ``name`` (space coordinates): the leader's own row, or the follower's ``Fs``."""
@@ -114,20 +159,27 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ statics
     def statics_function(self, i: int) -> ca.Function:
-        """``statics(t, p) -> eq``: equilibrium of phase ``i`` with the unknown nodes at rest."""
+        """``statics(s, p) -> eq``: equilibrium of phase ``i`` with the unknown nodes at rest (signals ``s``)."""
         L = self.L
-        t, p = ca.SX.sym("t"), ca.SX.sym("p", L.n_p)
-        Y, dY, ddY = self.stacked(t, i, p, None, None, rest=True)
-        Fs = self.follower_forces(t, i, Y, p)  # free phase: p's F (then fixed by the objective)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.task.reference(i, t))
+        s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", L.n_p)
+        Y, dY, ddY = self.stacked(i, s, p, None, None, rest=True)
+        Fs = self.follower_forces(i, s, Y, p)  # free phase: p's F (then fixed by the objective)
+        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
         eq = [R[L.eq_rows.tolist()], p[L.sV]]
         if L.n_f and not L.free[i]:
-            eq.append(p[L.sF] - self.follower_forces(t, i, Y, p, prescribed_only=True))
+            eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
         if L.n_q:
             eq.append(L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
         if L.n_c:
-            eq.append(p[L.sC] - self.grip_copy(t, i, Y, p))
-        return ca.Function(f"statics_{i}", [t, p], [ca.vertcat(*eq)], ["t", "p"], ["eq"])
+            eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
+        return ca.Function(f"statics_{i}", [s, p], [ca.vertcat(*eq)], ["s", "p"], ["eq"])
+
+    def initial_function(self) -> ca.Function:
+        """``initial(t, p, s, theta) -> eq``: the statics at the start, the form :class:`DAEProblem` takes."""
+        st = self.statics_function(0)
+        t, p, s = ca.SX.sym("t"), ca.SX.sym("p", self.L.n_p), ca.SX.sym("s", self.n_signals(0))
+        theta = ca.SX.sym("theta", 0)
+        return ca.Function("initial", [t, p, s, theta], [st(s, p)], ["t", "p", "s", "theta"], ["eq"])
 
     def statics_labels(self, i: int):
         L = self.L
@@ -148,7 +200,7 @@ class ElasticDAE:
         y = ca.SX.sym("y", L.n_u)
         tail = np.array(guess[L.n_u:], dtype=float)  # V = 0; F, q and C as guessed (the rows below ignore q, C)
         tail[:L.n2] = 0.0
-        eq = st(t, ca.vertcat(y, ca.SX(ca.DM(tail))))[: len(L.eq_rows)]
+        eq = st(self.signals_on(i, [t])[:, 0], ca.vertcat(y, ca.SX(ca.DM(tail))))[: len(L.eq_rows)]
         rf = ca.rootfinder("statics", "newton", ca.Function("g", [y], [eq]), {"abstol": 1e-12, "max_iter": 50})
         return np.asarray(rf(guess[L.sY])).ravel()
 
@@ -192,19 +244,20 @@ class ElasticDAE:
         L, spec, n = self.L, self.spec, self.model.n
         t = ca.SX.sym("t")
         p, dp, ddp, dddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp", "dddp"))
-        Y, dY, ddY = self.stacked(t, i, p, dp, ddp)
-        Fs = self.follower_forces(t, i, Y, p)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.task.reference(i, t))
+        s, theta = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("theta", 0)
+        Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
+        Fs = self.follower_forces(i, s, Y, p)
+        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
         o2 = L.y_index[L.order == 2]
         eq = [R[L.eq_rows.tolist()], dp[L.sY][np.flatnonzero(L.order == 2).tolist()] - p[L.sV]]
         eq_lab = [(L.family(nm), f"coord={c}") for nm, c in map(L.coord_label, L.eq_rows)]
         eq_lab += [("kinematics", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, o2)]
         if L.n_f and not L.free[i]:
-            eq.append(p[L.sF] - self.follower_forces(t, i, Y, p, prescribed_only=True))
+            eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
             eq_lab += [("force_prescribed", f"contact={nm}, coord={c}") for nm in spec.followers for c in spec.coords]
         if L.n_c:
             if spec.phases[i].kind == "gripping":
-                eq.append(p[L.sC] - self.grip_copy(t, i, Y, p))
+                eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
                 eq_lab += L.c_labels("grip_state")
             else:
                 eq.append(dp[L.sC])
@@ -224,9 +277,9 @@ class ElasticDAE:
             hi += jhi
         cost = self.objective.density(PathPoint(t, p, dp, ddp, dddp, Y, Fs, self.object_R(Y), tau,
                                                 p[L.sQ] if L.n_q else None))
-        fn = ca.Function(f"path_{spec.phases[i].name}", [t, p, dp, ddp, dddp],
+        fn = ca.Function(f"path_{spec.phases[i].name}", [t, p, dp, ddp, dddp, s, theta],
                          [ca.vertcat(*eq), ca.vertcat(*ineq) if ineq else ca.SX(0, 1), cost],
-                         ["t", "p", "dp", "ddp", "dddp"], ["eq", "ineq", "cost"])
+                         ["t", "p", "dp", "ddp", "dddp", "s", "theta"], ["eq", "ineq", "cost"])
         return fn, eq_lab, lab, np.asarray(lo, float), np.asarray(hi, float)
 
     def _force_bounds(self, i, R, Fs, Y):
@@ -257,6 +310,12 @@ class ElasticDAE:
         phases = []
         for i, ((t0, t1), ph) in enumerate(zip(self.spec.phase_times(), self.spec.phases)):
             fn, eq_lab, in_lab, lo, hi = self.path_function(i)
-            phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi))
-        return DAEProblem(self.L.p_labels, tuple(phases), self.statics_function(0), self.statics_labels(0),
-                          guess=self.guess)
+            phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
+                                   signals=self._signal_source(i)))
+        return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
+                          guess=self.guess, initial_signals=self._signal_source(0))
+
+    def _signal_source(self, i: int):
+        def signals(t, theta=None):
+            return self.signals_on(i, t, theta)
+        return signals

@@ -51,7 +51,7 @@ class Trajectories:
             if tp.source == "free":
                 Fs[mask] = P[0][L.sF][:, mask].T
             elif tp.source == "coordinated":  # Stage-1 forces of the sampled end-of-gripping state (C block)
-                Fs[mask] = np.asarray(dae.force_function(i).map(int(mask.sum()))(tm[None, :], P[0][:, mask])).T
+                Fs[mask] = dae.forces_on(i, tm, P[0][:, mask]).T
             else:
                 R0 = m.object_rotation.map(int(mask.sum()))(Y[mask][:, m.slice(spec.object.name)].T)
                 Fs[mask] = task.prescribed_forces_on(i, tm, np.asarray(R0))

@@ -222,8 +222,8 @@ def _fatrop(tr, tol, max_iter, verbose, extra):
 
 def _qp_data(tr):
     w = tr.w
-    g_f = ca.Function("g", [w], [tr.g, ca.jacobian(tr.g, w)])
-    f_f = ca.Function("f", [w], [tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0]])
+    g_f = tr.fn("g", tr.g, ca.jacobian(tr.g, w))
+    f_f = tr.fn("f", tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0])
     return g_f, f_f
 
 
@@ -268,13 +268,14 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
     if derivatives == "interval":
         F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
     else:
-        F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])
+        F = tr.fn("newton", tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w))
     sp = F.sparsity_out(1)
+    par = tr.parameter_values()
     colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
     setup = time.perf_counter() - tic
 
     def evaluate(x):
-        out = F(x, []) if F.n_in() == 2 else F(x)
+        out = F(x, par) if F.n_in() == 2 else F(x)
         J = csc_matrix((np.asarray(out[1].nonzeros()), row, colind), shape=sp.shape)
         return np.asarray(out[0]).ravel(), J[eq] if J.shape[0] != eq.size else J
 

@@ -7,6 +7,11 @@ phase supplies one named CasADi ``Function``
 
     path(t, p, dp, ddp, dddp) -> (eq, ineq, cost)
 
+or, with known signals and parameters, ``path(t, p, dp, ddp, dddp, s, theta)``, where ``s`` are
+numbers the phase computes at each point (a prescribed pose, its rates: known functions of time)
+and ``theta`` constants of the model; both are the NLP's parameter vector (:attr:`Transcription.par`,
+values :meth:`Transcription.parameter_values`), so the NLP holds no expression of ``t`` for
+them and a new ``theta`` needs no new graph.  The path is
 evaluated at every collocation point (``eq == 0``), at the interval start and at every
 collocation point (``ineq_lb <= ineq <= ineq_ub``), with ``cost`` integrated by the scheme's
 quadrature.  Differential states, algebraic states (no continuity needed, but with Radau the
@@ -46,6 +51,12 @@ class PhaseDAE:
     ineq_labels: tuple[Label, ...] = ()
     ineq_lb: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ineq_ub: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    # times (M,), theta -> (n_s, M): the phase's known signals (the path's ``s`` input) as numbers
+    signals: Optional[Callable] = None
+
+    @property
+    def n_signals(self) -> int:
+        return self.path.size1_in(5) if self.path.n_in() == 7 else 0
 
 
 @dataclass(frozen=True)
@@ -61,6 +72,8 @@ class DAEProblem:
     guess: Optional[Callable[[np.ndarray], np.ndarray]] = None  # times (M,) -> (n_p, M)
     p_lb: Optional[np.ndarray] = None
     p_ub: Optional[np.ndarray] = None
+    initial_signals: Optional[Callable] = None  # like PhaseDAE.signals, for ``initial(t, p, s, theta)``
+    theta: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the paths' ``theta`` values
 
     @property
     def n_p(self) -> int:
@@ -81,6 +94,7 @@ class Transcription:
         self.coef = Coefficients(scheme, degree)
         self.d = degree
         self._mesh()
+        self._parameters()
         self._declare()
         self._build()
 
@@ -105,6 +119,58 @@ class Transcription:
         extra = [x for x in self._extra if np.min(np.abs(base - x)) > 1e-9]
         self.ineq_tau = np.r_[base, extra]
         self.t_colloc = (self.t_mesh[:-1, None] + self.h[:, None] * self.coef.tau[None, 1:])
+        self.signal_tau = np.r_[self.coef.tau[1:], self.ineq_tau]  # where an interval reads its signals
+
+    # ------------------------------------------------------------------ parameters
+    def _parameters(self):
+        """The NLP's parameter vector: theta, the initial row's signals, then each phase's signals
+        at its intervals' signal points (a (n_s · points, intervals) block, column by column)."""
+        pb = self.problem
+        self.n_theta = int(np.asarray(pb.theta).size)
+        self.n_s0 = pb.initial.size1_in(2) if pb.initial is not None and pb.initial.n_in() == 4 else 0
+        k = self.n_theta + self.n_s0
+        self.signal_slices = []
+        for ph in pb.phases:
+            size = ph.n_signals * self.signal_tau.size * ph.intervals
+            self.signal_slices.append(slice(k, k + size))
+            k += size
+        self.par = ca.MX.sym("par", k)
+
+    def parameter_values(self, theta=None) -> np.ndarray:
+        """Numeric parameter vector for ``theta`` (default: the problem's): the signals evaluated."""
+        if theta is None:
+            if getattr(self, "_par_values", None) is None:
+                self._par_values = self.parameter_values(self.problem.theta)
+            return self._par_values
+        pb = self.problem
+        theta = np.asarray(theta, float).ravel()
+        out = [theta]
+        if self.n_s0:
+            out.append(np.asarray(pb.initial_signals(np.array([self.t_mesh[0]]), theta), float).ravel())
+        for i, ph in enumerate(pb.phases):
+            if not ph.n_signals:
+                continue
+            cols = np.flatnonzero(self.phase_of == i)
+            t = (self.t_mesh[cols][:, None] + self.h[cols][:, None] * self.signal_tau[None, :]).ravel()
+            S = np.asarray(ph.signals(t, theta), float)  # (n_s, intervals * points)
+            out.append(S.reshape(ph.n_signals, cols.size, self.signal_tau.size).transpose(0, 2, 1).ravel(order="F"))
+        return np.concatenate(out) if out else np.zeros(0)
+
+    def phase_parameters(self, i: int, par) -> tuple:
+        """(S, theta) of phase ``i`` from the parameter vector ``par`` (one column of S per interval)."""
+        ph = self.problem.phases[i]
+        S = ca.reshape(par[self.signal_slices[i]], ph.n_signals * self.signal_tau.size, ph.intervals)
+        return S, par[:self.n_theta]
+
+    def initial_parameters(self, par) -> tuple:
+        return par[self.n_theta:self.n_theta + self.n_s0], par[:self.n_theta]
+
+    def fn(self, name: str, *outputs) -> ca.Function:
+        """``name(w) -> outputs``: a Function of the unknowns alone, the parameters at their values."""
+        F = ca.Function(f"{name}_wp", [self.w, self.par], list(outputs))
+        w = ca.MX.sym("w", self.w.numel())
+        res = F(w, ca.DM(self.parameter_values()))
+        return ca.Function(name, [w], list(res) if isinstance(res, (list, tuple)) else [res])
 
     # ------------------------------------------------------------------ blocks
     def _declare(self):
@@ -191,26 +257,40 @@ class Transcription:
         n, d, coef = self.problem.n_p, self.d, self.coef
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
         X, U, Xn = ca.SX.sym("X", n), ca.SX.sym("U", n * d), ca.SX.sym("Xn", n)
+        ns = phase.n_signals
+        S, theta = ca.SX.sym("S", ns * self.signal_tau.size), ca.SX.sym("theta", self.n_theta)
         P = ca.horzcat(X, ca.reshape(U, n, d))
 
         def at(tau_basis):  # [p, dp, ddp, dddp] from basis rows (per unit τ) of orders 0..3
             return [ca.mtimes(P, ca.DM(tau_basis[r])) / h**r for r in range(MAX_DERIVATIVE + 1)]
 
+        def path(t, vals, point):  # the point's signals and theta, when the path takes them
+            if phase.path.n_in() == 5:
+                return phase.path(t, *vals)
+            return phase.path(t, *vals, S[point * ns:(point + 1) * ns], theta)
+
         eqs, ineqs, cost = [], [], 0
         for j in range(d):
             tj = tk + h * coef.tau[j + 1]
             vals = at([coef.derivative[r][j] for r in range(MAX_DERIVATIVE + 1)])
-            e, _, c = phase.path(tj, *vals)
+            e, _, c = path(tj, vals, j)
             eqs.append(e)
             cost = cost + h * coef.weights[j] * c
-        for tau in self.ineq_tau:
+        for q, tau in enumerate(self.ineq_tau):
             vals = at([coef.basis([tau], r)[0] for r in range(MAX_DERIVATIVE + 1)])
-            _, q, _ = phase.path(tk + h * tau, *vals)
-            ineqs.append(q)
+            _, g, _ = path(tk + h * tau, vals, d + q)
+            ineqs.append(g)
         gap = Xn - ca.mtimes(P, ca.DM(coef.end))
-        path = ca.vertcat(*eqs, *ineqs)
-        return ca.Function(f"interval_{phase.name}", [tk, h, X, U, Xn], [gap, path, cost],
-                           ["t_k", "h", "X", "U", "Xn"], ["gap", "path", "cost"])
+        out = ca.vertcat(*eqs, *ineqs)
+        return ca.Function(f"interval_{phase.name}", [tk, h, X, U, Xn, S, theta], [gap, out, cost],
+                           ["t_k", "h", "X", "U", "Xn", "S", "theta"], ["gap", "path", "cost"])
+
+    def initial_rows(self, X0, par):
+        """The initial rows at the first mesh point (``X0``: its values) with the parameters ``par``."""
+        pb = self.problem
+        if pb.initial.n_in() == 4:
+            return pb.initial(self.t_mesh[0], X0, *self.initial_parameters(par))
+        return pb.initial(self.t_mesh[0], X0)
 
     def _build(self):
         pb = self.problem
@@ -221,13 +301,15 @@ class Transcription:
             cols = np.flatnonzero(self.phase_of == i)
             a, b = int(cols[0]), int(cols[-1]) + 1
             F = self.interval_function(ph).map(ph.intervals, "serial")
-            gap, path, cost = F(ca.DM(self.t_mesh[a:b]).T, ca.DM(self.h[a:b]).T, X[:, a:b], U[:, a:b], X[:, a + 1:b + 1])
+            S, theta = self.phase_parameters(i, self.par)
+            gap, path, cost = F(ca.DM(self.t_mesh[a:b]).T, ca.DM(self.h[a:b]).T, X[:, a:b], U[:, a:b],
+                                X[:, a + 1:b + 1], S, theta)
             gaps.append(gap)
             exprs[f"path@{ph.name}"] = path
             costs.append(ca.sum2(cost))
         exprs["continuity"] = ca.horzcat(*gaps)
-        t0, t1 = self.t_mesh[0], self.t_mesh[-1]
-        exprs["initial"] = pb.initial(t0, X[:, 0]) if pb.initial is not None else ca.MX(0, 1)
+        t1 = self.t_mesh[-1]
+        exprs["initial"] = self.initial_rows(X[:, 0], self.par) if pb.initial is not None else ca.MX(0, 1)
         exprs["final"] = pb.final(t1, X[:, -1]) if pb.final is not None else ca.MX(0, 1)
         self.w = w
         self.f = ca.sum1(ca.vertcat(*costs)) if costs else ca.MX(0)
@@ -236,12 +318,12 @@ class Transcription:
     # ------------------------------------------------------------------ NLP
     @property
     def nlp(self) -> dict:
-        return {"x": self.w, "f": self.f, "g": self.g}
+        return {"x": self.w, "p": self.par, "f": self.f, "g": self.g}
 
     @property
     def bounds(self) -> dict:
         return {"lbx": self.variables.lb, "ubx": self.variables.ub, "lbg": self.constraints.lb,
-                "ubg": self.constraints.ub, "x0": self.variables.init}
+                "ubg": self.constraints.ub, "x0": self.variables.init, "p": self.parameter_values()}
 
     @property
     def square(self) -> bool:
