@@ -66,10 +66,11 @@ def _triplet(M) -> tuple[np.ndarray, np.ndarray]:
 class IntervalDerivatives:
     """``grad_f``, ``jac_g`` and ``hess_lag`` of a :class:`~.transcription.Transcription`."""
 
-    def __init__(self, tr, rows: str = "all", hessian_rows: str | None = "all"):
+    def __init__(self, tr, rows: str = "all", hessian_rows: str | None = "all", parameters: bool = False):
         """``rows``/``hessian_rows``: 'all' constraint rows, or only the 'equality' rows (``lb == ub``) in
         the Jacobian / in the Lagrangian whose Hessian is taken (the others' multipliers are ignored);
-        ``hessian_rows=None``: no Hessian and no cost gradient (``hess_lag`` and ``grad_f`` are None)."""
+        ``hessian_rows=None``: no Hessian and no cost gradient (``hess_lag`` and ``grad_f`` are None);
+        ``parameters``: also ``jac_g_p(x, p) -> ∂g/∂p`` (the same rows, by the NLP's parameter vector)."""
         self.tr = tr
         V, C = tr.variables.blocks, tr.constraints.blocks
         nx, nc = tr.variables.size, tr.constraints.size
@@ -78,6 +79,7 @@ class IntervalDerivatives:
         J_vals, J_rows, J_cols = [], [], []
         H_vals, H_rows, H_cols = [], [], []
         G_vals, G_rows = [], []
+        P_vals, P_rows, P_cols = [], [], []
         for i, ph in enumerate(tr.problem.phases):
             ks = np.flatnonzero(tr.phase_of == i)
             if ks.size == 0:
@@ -97,6 +99,14 @@ class IntervalDerivatives:
             J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z, S, theta)))
             J_rows.append(cidx[jr].ravel(order="F"))
             J_cols.append(zidx[jc].ravel(order="F"))
+            if parameters:
+                pjac, (pr, pc) = self._parameter_block(tr.interval_function(ph), keep_j)
+                n_s = pjac.size1_in(3)
+                pidx = np.vstack([tr.signal_slices[i].start + np.arange(n_s)[:, None] + n_s * tr.local_k[ks][None, :],
+                                  np.repeat(np.arange(tr.n_theta)[:, None], ni, axis=1)])
+                P_vals.append(ca.vec(pjac.map(ni, "serial")(tk, h, Z, S, theta)))
+                P_rows.append(cidx[np.flatnonzero(keep_j)[pr]].ravel(order="F"))
+                P_cols.append(pidx[pc].ravel(order="F"))
             if second is None:
                 continue
             hess, grad, (hr, hc), gr = second
@@ -127,6 +137,14 @@ class IntervalDerivatives:
         J = self.jac_scatter.matrix(ca.vertcat(*J_vals) if J_vals else ca.MX(0, 1))
         f, g = tr.f, tr.g
         self.jac_g = ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        self.jac_g_p = None
+        if parameters:
+            rows_of = tr.initial_rows if tr.problem.initial is not None and C["initial"].size else None
+            if rows_of is not None:
+                self._boundary_p(rows_of, V["mesh"].index[:, 0], C["initial"].index[:, 0], x, p, (P_vals, P_rows, P_cols))
+            self.par_scatter = _Scatter.of(cat(P_rows), cat(P_cols), (nc, p.numel()))
+            Jp = self.par_scatter.matrix(ca.vertcat(*P_vals) if P_vals else ca.MX(0, 1))
+            self.jac_g_p = ca.Function("nlp_jac_g_p", [x, p], [Jp], ["x", "p"], ["jac_g_p"])
         self.hess_lag = self.grad_f = None
         if hessian_rows is None:
             return
@@ -160,6 +178,27 @@ class IntervalDerivatives:
         hess = ca.Function("interval_hess", [tk, h, z, S, th, lam, sigma], [nonzeros(Hz)])
         grad = ca.Function("interval_grad", [tk, h, z, S, th], [nonzeros(gz)])
         return jac, _triplet(Jz), (hess, grad, _triplet(Hz), _triplet(gz)[0])
+
+    @staticmethod
+    def _parameter_block(F: ca.Function, keep_j: np.ndarray):
+        """Jacobian of the rows ``keep_j`` with respect to the interval's signals and theta, with its pattern."""
+        tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
+        X, U, Xn, S, th = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn"), (5, "S"), (6, "theta")))
+        gap, path, _ = F(tk, h, X, U, Xn, S, th)
+        Jp = ca.jacobian(ca.vertcat(gap, path)[np.flatnonzero(keep_j).tolist()], ca.vertcat(S, th))
+        nz = ca.vertcat(*Jp.nonzeros()) if Jp.nnz() else ca.SX(0, 1)
+        return ca.Function("interval_jac_p", [tk, h, ca.vertcat(X, U, Xn), S, th], [nz]), _triplet(Jp)
+
+    @staticmethod
+    def _boundary_p(rows_of, xidx, cidx, x, p, parts):
+        """∂(initial rows)/∂p at the first mesh point (few rows, by CasADi)."""
+        Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
+        Je = ca.jacobian(rows_of(Xs, Ps), Ps)
+        r, c = _triplet(Je)
+        f = ca.Function("boundary_jac_p", [Xs, Ps], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
+        parts[0].append(ca.vec(f(x[xidx.tolist()], p)))
+        parts[1].append(cidx[r])
+        parts[2].append(c)
 
     @staticmethod
     def _boundary(rows_of, xidx, cidx, x, p, lam_g, J_parts, H_parts):

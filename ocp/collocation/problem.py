@@ -282,6 +282,25 @@ class ElasticDAE:
                          ["t", "p", "dp", "ddp", "dddp", "s", "theta"], ["eq", "ineq", "cost"])
         return fn, eq_lab, lab, np.asarray(lo, float), np.asarray(hi, float)
 
+    def sample_function(self, i: int) -> ca.Function:
+        """``sample(p, dp, ddp, s, theta) -> (Y, nu, dnu, Fc)`` of phase ``i``: the stacked poses, twists,
+        twist rates and contact forces (the leader's from its own row) at one point, from the
+        polynomials' values and rates there and the point's signals.  What the nominal's node columns
+        are made of, as one Function, so that their derivatives come from CasADi's forward mode."""
+        cache = self.__dict__.setdefault("_sample_functions", {})
+        if i not in cache:
+            L, m = self.L, self.model
+            p, dp, ddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp"))
+            s, theta = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("theta", 0)
+            Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
+            Fs = self.follower_forces(i, s, Y, p)
+            R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
+            Fc = ca.vertcat(R[m.slice(self.spec.leader)], Fs)
+            cache[i] = ca.Function(f"sample_{i}", [p, dp, ddp, s, theta],
+                                   [Y, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
+                                   ["p", "dp", "ddp", "s", "theta"], ["Y", "nu", "dnu", "Fc"])
+        return cache[i]
+
     def _force_bounds(self, i, R, Fs, Y):
         """Contact-force bound rows of phase ``i`` (the leader's force is its own row's balance)."""
         spec, n = self.spec, self.model.n

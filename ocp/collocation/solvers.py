@@ -26,6 +26,7 @@ import time
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Optional
 
 import casadi as ca
 import numpy as np
@@ -73,6 +74,8 @@ class SolverResult:
     iterations: int | None
     timings: dict = field(default_factory=dict)
     message: str = ""
+    lam_g: Optional[np.ndarray] = None  # constraint multipliers, where the solver reports them
+    lam_x: Optional[np.ndarray] = None
 
 
 def _finite(x) -> bool:
@@ -183,8 +186,10 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, s
         return SolverResult(np.full(tr.variables.size, np.nan), error_status(str(err)), None,
                             {"setup": setup, "solve": time.perf_counter() - tic}, error_prefix + str(err).splitlines()[-1])
     st = S.stats()
-    return _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
-                   describe(st))
+    res = _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
+                  describe(st))
+    res.lam_g, res.lam_x = (np.asarray(r[k], float).ravel() for k in ("lam_g", "lam_x"))
+    return res
 
 
 # CasADi 3.8.2's fatrop interface builds its stage block sparsities by repeated assignment into a

@@ -156,6 +156,16 @@ class Transcription:
             out.append(S.reshape(ph.n_signals, cols.size, self.signal_tau.size).transpose(0, 2, 1).ravel(order="F"))
         return np.concatenate(out) if out else np.zeros(0)
 
+    def set_parameters(self, values=None, theta=None) -> None:
+        """Make ``values`` (a whole parameter vector), or the one of ``theta``, the NLP's current
+        parameters: what :attr:`bounds`, :meth:`fn` and the solvers use from now on (no new graph)."""
+        if values is None:
+            values = self.parameter_values(self.problem.theta if theta is None else theta)
+        values = np.asarray(values, float).ravel()
+        if values.size != self.par.numel():
+            raise ValueError(f"parameters: expected {self.par.numel()} values, got {values.size}")
+        self._par_values = values
+
     def phase_parameters(self, i: int, par) -> tuple:
         """(S, theta) of phase ``i`` from the parameter vector ``par`` (one column of S per interval)."""
         ph = self.problem.phases[i]
