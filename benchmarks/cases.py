@@ -41,6 +41,8 @@ def _spec(c):
     if "generated" in c:
         kind, m = c["generated"]
         return SP.generated(kind, m, c["N"] if c.get("on_mesh") else None)
+    if c.get("table"):  # the same motion through table profiles
+        return SP.tabled(c["spec"])
     if c.get("on_mesh"):  # output grid = the mesh (dt = T/N)
         return SP.on_mesh(c["spec"], c["N"])
     return SP.load(c["spec"])

@@ -132,6 +132,7 @@ def ours_total(res):
 # ---------------------------------------------------------------------- sections
 # ---------------------------------------------------------------------- interval derivatives (issue 9)
 T_INTERVAL_TIME, T_INTERVAL_RSS, T_INTERVAL_FLOOR = 0.2, 0.3, 2.0
+T_TABLE = 1.5
 
 
 def _iv(data, label, N, variant):
@@ -179,8 +180,16 @@ def interval_targets(data) -> list[str]:
             L.append(f"| joint-space {label}: t(2N)/t(N) ≤ {T_LINEAR} (total, N = {Ns[0]} to {Ns[-1]}) | "
                      + ", ".join(f"{N}→{2 * N}: {x:.2f}" for N, x in pairs)
                      + f" | {verdict(all(x <= T_LINEAR for _, x in pairs))} |")
-    L.append("| a table-profile spec ≤ 1.5× the same motion as analytic profiles | not measured (prescribed signals are "
-             "still evaluated symbolically inside the NLP) | – |")
+    for ref in ("undamped", "damped"):
+        a = find(data, group="table", variant="analytic", reference=ref)
+        b = find(data, group="table", variant="table", reference=ref)
+        if med(a, "total") and med(b, "total"):
+            x = med(b, "total") / med(a, "total")
+            L.append(f"| a table-profile spec ≤ {T_TABLE}× the same motion as analytic profiles (book example, {ref}, "
+                     f"N = {a['case'].get('N')}) | {x:.2f}× ({f_s(med(b, 'total'))} vs {f_s(med(a, 'total'))}) | "
+                     f"{verdict(x <= T_TABLE)} |")
+        else:
+            L.append(f"| a table-profile spec ≤ {T_TABLE}× the same motion as analytic profiles ({ref}) | not measured | – |")
     return L
 
 

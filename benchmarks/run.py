@@ -91,6 +91,11 @@ def plan(quick: bool) -> list[dict]:
             if N <= (60 if grp_spec is JS_SPATIAL else 240):  # the old path: 2 GB at N = 60 on the spatial one
                 add("interval", "collocation", solver="ipopt", variant="casadi",
                     **{**base, "options": {"joint_space": True, "derivatives": "casadi"}})
+    # prescribed signals as numbers: the book example's motion as table profiles against the analytic ones
+    for S in (U, D):
+        for tb in (False, True):
+            add("table", "collocation", N=800 if quick else 4000, solver="auto", table=tb,
+                variant="table" if tb else "analytic", repeats=r3, **S)
     # arms: m = 2, 3, 4
     for kind, N in (("line", 400 if quick else 2000), ("planar", 200 if quick else 1000)):
         for m in (2, 3, 4):

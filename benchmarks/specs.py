@@ -33,6 +33,40 @@ def on_mesh(name: str, N: int):
     return parse(d, base_dir=MODELS, source=f"benchmarks/specs.py:on_mesh({name!r}, {N})")
 
 
+def tabled(name: str, folder: Path | None = None):
+    """The shipped spec ``name`` with every analytic pose profile of its phases replaced by a
+    ``table`` profile through samples of it (every 1 ms, a CSV in ``folder``, default a temporary
+    one): the same motion to the spline's error (about 1e-9 m on the book example), known only as
+    numbers."""
+    import tempfile
+
+    import numpy as np
+
+    from ocp.spec import parse
+    from ocp.trajectory import pose_signals
+
+    folder = Path(tempfile.mkdtemp(prefix="ocp-table-")) if folder is None else Path(folder)
+    d = _raw(name)
+    spec = parse(copy.deepcopy(d), base_dir=MODELS)
+    for i, (ph, sig, (t0, t1)) in enumerate(zip(d["phases"], pose_signals(spec), spec.phase_times())):
+        given = ph.get("trajectory") or {}
+        keys = [c for c, v in given.items() if isinstance(v, dict) and v.get("kind") not in (None, "hold")]
+        if not keys:
+            continue
+        t = np.linspace(t0, t1, int(round((t1 - t0) / 0.001)) + 1)
+        vals = sig.evaluate(t)
+        cols = {c: vals[:, spec.coords.index(c)] for c in keys}
+        path = folder / f"{name}_phase{i}.csv"
+        path.write_text("t," + ",".join(keys) + "\n" + "\n".join(
+            f"{a:.12g}," + ",".join(f"{cols[c][q]:.17g}" for c in keys) for q, a in enumerate(t)) + "\n")
+        for c in keys:
+            given[c] = {"kind": "table", "file": str(path), "column": c}
+    for c in d["contacts"]:
+        if "arm" in c and "urdf" in c["arm"]:
+            c["arm"]["urdf"] = str(MODELS / c["arm"]["urdf"])
+    return parse(d, base_dir=folder, source=f"benchmarks/specs.py:tabled({name!r})")
+
+
 def _raw(name: str) -> dict:
     return yaml.safe_load((MODELS / f"{name}.yaml").read_text())
 
