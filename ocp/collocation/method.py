@@ -228,7 +228,12 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         Infeasible, iteration limit, NaN or failure; ``partial`` is the sampled nominal when it
         is finite, ``status`` the Status, and the message names the worst constraints.
     """
-    r = run(spec, model, **overrides)
+    return nominal_of(run(spec, model, **overrides))
+
+
+def nominal_of(r: Run) -> Nominal:
+    """The checked nominal of a run (see :func:`solve_collocation`, which is ``nominal_of(run(...))``)."""
+    spec = r.spec
     status = r.result.status
     tic = time.perf_counter()
     viol = r.violation()

@@ -53,6 +53,8 @@ class PhaseDAE:
     ineq_ub: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # times (M,), theta -> (n_s, M): the phase's known signals (the path's ``s`` input) as numbers
     signals: Optional[Callable] = None
+    # times (M,), theta -> (n_s, M, n_theta): their derivatives in theta (None: they do not depend on it)
+    signal_jacobian: Optional[Callable] = None
 
     @property
     def n_signals(self) -> int:
@@ -73,6 +75,7 @@ class DAEProblem:
     p_lb: Optional[np.ndarray] = None
     p_ub: Optional[np.ndarray] = None
     initial_signals: Optional[Callable] = None  # like PhaseDAE.signals, for ``initial(t, p, s, theta)``
+    initial_signal_jacobian: Optional[Callable] = None
     theta: np.ndarray = field(default_factory=lambda: np.zeros(0))  # the paths' ``theta`` values
 
     @property
@@ -155,6 +158,29 @@ class Transcription:
             S = np.asarray(ph.signals(t, theta), float)  # (n_s, intervals * points)
             out.append(S.reshape(ph.n_signals, cols.size, self.signal_tau.size).transpose(0, 2, 1).ravel(order="F"))
         return np.concatenate(out) if out else np.zeros(0)
+
+    def parameter_jacobian(self, theta=None) -> np.ndarray:
+        """∂(parameter vector)/∂theta at ``theta`` (default: the problem's): (n_par, n_theta), dense.
+
+        The theta rows are the identity; the signal rows are the phases' signal derivatives."""
+        pb = self.problem
+        theta = np.asarray(pb.theta if theta is None else theta, float).ravel()
+        k = theta.size
+        out = np.zeros((self.par.numel(), k))
+        out[:k] = np.eye(k)
+        if not k:
+            return out
+        if self.n_s0 and pb.initial_signal_jacobian is not None:
+            out[k:k + self.n_s0] = np.asarray(pb.initial_signal_jacobian(np.array([self.t_mesh[0]]), theta))[:, 0, :]
+        for i, ph in enumerate(pb.phases):
+            if not ph.n_signals or ph.signal_jacobian is None:
+                continue
+            cols = np.flatnonzero(self.phase_of == i)
+            t = (self.t_mesh[cols][:, None] + self.h[cols][:, None] * self.signal_tau[None, :]).ravel()
+            dS = np.asarray(ph.signal_jacobian(t, theta), float)  # (n_s, intervals * points, k)
+            dS = dS.reshape(ph.n_signals, cols.size, self.signal_tau.size, k).transpose(0, 2, 1, 3)
+            out[self.signal_slices[i]] = np.stack([dS[..., j].ravel(order="F") for j in range(k)], axis=1)
+        return out
 
     def set_parameters(self, values=None, theta=None) -> None:
         """Make ``values`` (a whole parameter vector), or the one of ``theta``, the NLP's current
