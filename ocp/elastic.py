@@ -17,6 +17,12 @@ named CasADi ``Function`` of the stacked pose ``Y``:
 ``P``/``Ps`` are the current and the start pose of the rigid reference that carries the unloaded
 state of a *matrix* K in general motion (eqs. (237)–(238), the fictitious unloaded state); ``dP``
 its rate.  The connection potential is frame-invariant, so it ignores them.
+
+With parameters ``theta`` (:func:`ocp.parameters.parameters_of`), ``build`` also writes the
+same system with those spec leaves as CasADi symbols: ``model.parametric[name]`` is the Function
+``name`` with one trailing input ``theta``, ``model.parametric_G`` the gravity wrenches and
+``model.parametric_Yu`` the unloaded poses, SX in ``theta.symbol``.  The numeric Functions stay
+the spec's numbers (and their speed).
 """
 from __future__ import annotations
 
@@ -27,8 +33,11 @@ import casadi as ca
 import numpy as np
 
 from .linear import connection_matrices, stiffness_damping, unloaded_poses
+from .parameters import Parameters
+from .rotations import rotvec_to_matrix
 from .space import Space
 from .spec import Spec, as_array
+from .trajectory import unloaded_parametric
 
 
 @dataclass(frozen=True)
@@ -43,6 +52,10 @@ class ElasticModel:
     D: np.ndarray
     G: np.ndarray  # gravity force per node, stacked
     functions: dict = field(default_factory=dict, repr=False)
+    theta: Parameters | None = None
+    parametric: dict = field(default_factory=dict, repr=False)  # name -> Function(..., theta)
+    parametric_G: ca.SX | None = field(default=None, repr=False)  # gravity wrenches in theta.symbol
+    parametric_Yu: ca.SX | None = field(default=None, repr=False)  # unloaded poses in theta.symbol
 
     @property
     def space(self) -> Space:
@@ -71,14 +84,76 @@ class ElasticModel:
         return ca.Function("object_rotation", [Y0], [R], ["Y0"], ["R0"])
 
 
-def _connection_deltas(spec: Spec, nodes: dict) -> list[tuple[ca.SX, np.ndarray, np.ndarray]]:
+class _Numbers:
+    """The spec's numbers the model is written in: numeric, or affine SX in ``theta`` where a parameter enters."""
+
+    def __init__(self, spec: Spec, theta: Parameters | None):
+        self.spec, self.theta, self.space = spec, theta, Space.of(spec.space)
+
+    def get(self, key: tuple, numeric):
+        return numeric if self.theta is None else self.theta.affine(key, numeric)
+
+    def touches(self, key: tuple) -> bool:
+        return self.theta is not None and self.theta.touches(key)
+
+    def mass(self, name: str):
+        spec = self.spec
+        m = spec.object.mass if name == spec.object.name else spec.contact(name).mass
+        return self.get(("mass", name), m)
+
+    def gravity(self):
+        return self.get(("gravity",), self.spec.gravity)
+
+
+def _connection_deltas(spec: Spec, nodes: dict, num: _Numbers) -> list[tuple]:
     """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (docs/method.md, 'One model for every method')."""
-    space, out, obj = Space.of(spec.space), [], nodes[spec.object.name]
+    space, out, obj = num.space, [], nodes[spec.object.name]
     for k, conn in enumerate(spec.elastic.connections):
         C, D = connection_matrices(spec, k)
-        delta = space.deformation(obj, nodes[conn.contact], conn.offset, conn.angle)
+        C, D = num.get(("stiffness", k), C), num.get(("damping", k), D)
+        node = nodes[conn.contact]
+        if num.touches(("offset", k)) or num.touches(("angle", k)):
+            delta = _parametric_deformation(spec, k, obj, node, num)
+        else:
+            delta = space.deformation(obj, node, conn.offset, conn.angle)
         out.append((delta, C, D))
     return out
+
+
+def _parametric_deformation(spec: Spec, k: int, obj, node, num: _Numbers):
+    """δ_k with a symbolic offset ρ or angle φ (``Space.deformation`` takes numbers).
+
+    Its translational rows ``R0ᵀ(p − p0) − ρ`` are affine in ρ; its rotational rows are
+    affine in φ with one rotational coordinate (``o − o0 − φ``); in space the relative
+    rotation ``log(Φᵀ R0ᵀ R)`` is that of the node against the object frame turned by Φ.
+    """
+    space, conn = num.space, spec.elastic.connections[k]
+    pos, rdim = space.position_dim, space.rotation_dim
+    rho0 = np.atleast_1d(np.asarray(conn.offset, dtype=float))
+    phi0 = np.atleast_1d(np.asarray(conn.angle, dtype=float))[:rdim]
+    rho, phi = num.get(("offset", k), rho0), num.get(("angle", k), phi0)
+    base = space.deformation(obj, node, np.zeros(pos), conn.angle)
+    parts = [base[:pos] - rho]
+    if rdim == 1:
+        parts.append(base[pos:] - (phi - phi0))
+    elif rdim == 3:
+        p0, R0 = obj
+        turned = (p0, R0 @ rotvec_to_matrix(phi))
+        parts.append(space.deformation(turned, node, np.zeros(pos), np.zeros(3))[pos:])
+    return ca.vertcat(*parts)
+
+
+def _matrix_KD(spec: Spec, K: np.ndarray, D: np.ndarray, num: _Numbers):
+    """K, D of ``kind: matrix`` in the internal order, symbolic where a parameter enters."""
+    if not (num.touches(("K",)) or num.touches(("D",))):
+        return K, D
+    n, names, el = spec.n, spec.node_names, spec.elastic
+    perm = np.concatenate([np.arange(n) + n * el.order.index(nm) for nm in names]).tolist()
+    Ks = num.get(("K",), np.asarray(el.K, dtype=float))
+    Ds = num.get(("D",), np.zeros_like(K) if el.D is None else np.asarray(el.D, dtype=float))
+    Ks = Ks[perm, perm] if isinstance(Ks, ca.SX) else K
+    Ds = Ds[perm, perm] if isinstance(Ds, ca.SX) else D
+    return Ks, Ds
 
 
 def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
@@ -87,47 +162,95 @@ def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
     return ca.vertcat(*[space.displacement(nodes[name], P, Ps, unloaded[name]) for name in spec.node_names])
 
 
-def _mass_matrix(spec: Spec, name: str, o) -> ca.SX:
-    """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`)."""
+def _mass_matrix(spec: Spec, name: str, o, num: _Numbers) -> ca.SX:
+    """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`).
+
+    With parameters it is ``W_spec + Σ (θ_j − v_j) W(E_j)``: the mass matrix is linear in the
+    mass and in the inertia entries, and ``Space.mass_matrix`` gives each part.
+    """
     if name == spec.object.name:
         m, inertia = spec.object.mass, spec.object.inertia
     else:
         c = spec.contact(name)
         m, inertia = c.mass, c.inertia
-    space = Space.of(spec.space)
+    space = num.space
+    none = np.zeros((3, 3)) if space.rotation_dim == 3 else 0.0
     if m == 0:  # a massless node carries no rotational inertia whatever the spec says
-        inertia = np.zeros((3, 3)) if space.rotation_dim == 3 else 0.0
+        inertia = none
     elif space.rotation_dim == 3:
         inertia = as_array(inertia, 3, "inertia", "inertia", False)
-    return space.mass_matrix(m, inertia, o)
+    W = space.mass_matrix(m, inertia, o)
+    if num.theta is not None:
+        for d, _ in num.theta.terms(("mass", name)):
+            W = W + d * space.mass_matrix(1.0, none, o)
+        for d, E in num.theta.terms(("inertia", name)):
+            W = W + d * space.mass_matrix(0.0, E if space.rotation_dim == 3 else float(E.ravel()[0]), o)
+    return W
 
 
-def build(spec: Spec) -> ElasticModel:
-    """Build the named CasADi Functions of the spec's elastic system."""
-    n, names, space = spec.n, spec.node_names, Space.of(spec.space)
+def build(spec: Spec, theta: Parameters | None = None) -> ElasticModel:
+    """Build the named CasADi Functions of the spec's elastic system.
+
+    Parameters
+    ----------
+    spec : Spec
+    theta : Parameters, optional
+        Spec leaves to write as symbols too (:func:`ocp.parameters.parameters_of`): the model
+        then also carries ``parametric``, ``parametric_G`` and ``parametric_Yu``.
+    """
+    n, names = spec.n, spec.node_names
     unloaded = unloaded_poses(spec)
     Yu = np.concatenate([unloaded[nm] for nm in names])
     K, D = stiffness_damping(spec, unloaded)
-    G = np.zeros(n * len(names))
-    zdim = space.vertical  # index of z in a node's coordinates
-    for j, nm in enumerate(names):
-        mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
-        G[n * j + zdim] = -mass * spec.gravity
+    fns, G = _functions(spec, _Numbers(spec, None), unloaded, K, D)
+    if theta is None:
+        return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
+                            functions=fns)
+    num = _Numbers(spec, theta)
+    pfns, pG = _functions(spec, num, unloaded, K, D)
+    pY = unloaded_parametric(spec, theta)
+    return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
+                        functions=fns, theta=theta, parametric=pfns, parametric_G=ca.SX(pG),
+                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]))
 
-    Y = ca.SX.sym("Y", n * len(names))
-    eps = ca.SX.sym("eps", n * len(names))
-    nu = ca.SX.sym("nu", n * len(names))
+
+_PARAMETRIC = ("potential", "elastic", "damping", "inertial", "residual")
+
+
+def _functions(spec: Spec, num: _Numbers, unloaded: dict, K: np.ndarray, D: np.ndarray):
+    """The named Functions (numeric, or with a trailing ``theta`` input) and the gravity wrenches."""
+    n, names, space = spec.n, spec.node_names, num.space
+    symbolic = num.theta is not None
+    size = n * len(names)
+    zdim = space.vertical  # index of z in a node's coordinates
+    if symbolic:
+        G = ca.SX.zeros(size)
+        for j, nm in enumerate(names):
+            G[n * j + zdim] = -num.mass(nm) * num.gravity()
+    else:
+        G = np.zeros(size)
+        for j, nm in enumerate(names):
+            mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
+            G[n * j + zdim] = -mass * spec.gravity
+
+    Y = ca.SX.sym("Y", size)
+    eps = ca.SX.sym("eps", size)
+    nu = ca.SX.sym("nu", size)
     P, Ps, dP = ca.SX.sym("P", n), ca.SX.sym("Ps", n), ca.SX.sym("dP", n)
     nodes = {nm: space.perturb(space.split(Y[n * j:n * j + n]), eps[n * j:n * j + n]) for j, nm in enumerate(names)}
 
+    def mat(M):
+        return M if isinstance(M, ca.SX) else ca.DM(M)
+
     if spec.elastic.kind == "connections":
-        terms = _connection_deltas(spec, nodes)
-        V = sum(0.5 * ca.dot(d, ca.mtimes(ca.DM(C), d)) for d, C, _ in terms)
+        terms = _connection_deltas(spec, nodes, num)
+        V = sum(0.5 * ca.dot(d, ca.mtimes(mat(C), d)) for d, C, _ in terms)
         deltas = [(d, Dc) for d, _, Dc in terms]
     else:
+        Km, Dm = _matrix_KD(spec, K, D, num)
         y = _matrix_displacement(spec, nodes, unloaded, P, Ps)
-        V = 0.5 * ca.dot(y, ca.mtimes(ca.DM(K), y))
-        deltas = [(y, D)]
+        V = 0.5 * ca.dot(y, ca.mtimes(mat(Km), y))
+        deltas = [(y, Dm)]
     zero = ca.DM.zeros(eps.shape)
 
     def at_rest(expr):
@@ -138,8 +261,8 @@ def build(spec: Spec) -> ElasticModel:
     for d, Dm in deltas:
         Jd = ca.jacobian(d, eps)
         ddot = Jd @ nu + ca.jacobian(d, P) @ dP
-        Fd = Fd + Jd.T @ ca.mtimes(ca.DM(Dm), ddot)
-    Fd = at_rest(Fd) if not isinstance(Fd, int) else ca.SX.zeros(n * len(names))
+        Fd = Fd + Jd.T @ ca.mtimes(mat(Dm), ddot)
+    Fd = at_rest(Fd) if not isinstance(Fd, int) else ca.SX.zeros(size)
     V0 = at_rest(V)
 
     # kinematics: generalized rates -> world twists, and inertial wrenches (Newton-Euler)
@@ -148,7 +271,7 @@ def build(spec: Spec) -> ElasticModel:
     for j, nm in enumerate(names):
         sl = slice(n * j, n * j + n)
         tw.append(space.twist(Y[sl], dY[sl]))
-        W = _mass_matrix(spec, nm, space.split(Y[sl])[1])
+        W = _mass_matrix(spec, nm, space.split(Y[sl])[1], num)
         f = space.inertial_wrench(W, nu[sl], dnu[sl])
         Fi.append(f)
     twist = ca.vertcat(*tw)
@@ -160,15 +283,19 @@ def build(spec: Spec) -> ElasticModel:
         R = R + Fd
     R = R - ca.vertcat(Fc, ca.SX.zeros(n))
 
-    fns = {
-        "potential": ca.Function("potential", [Y, P, Ps], [V0], ["Y", "P", "Ps"], ["V"]),
-        "elastic": ca.Function("elastic", [Y, P, Ps], [Fe], ["Y", "P", "Ps"], ["Fe"]),
-        "damping": ca.Function("damping", [Y, nu, P, Ps, dP], [Fd], ["Y", "nu", "P", "Ps", "dP"], ["Fd"]),
-        "inertial": ca.Function("inertial", [Y, nu, dnu], [Fi], ["Y", "nu", "dnu"], ["Fi"]),
-        "residual": ca.Function(
-            "residual", [Y, nu, dnu, Fc, P, Ps, dP], [R], ["Y", "nu", "dnu", "Fc", "P", "Ps", "dP"], ["R"]
-        ),
-        "twist": ca.Function("twist", [Y, dY], [twist], ["Y", "dY"], ["nu"]),
-        "twist_dot": ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"]),
+    signatures = {
+        "potential": ([Y, P, Ps], V0, ["Y", "P", "Ps"], "V"),
+        "elastic": ([Y, P, Ps], Fe, ["Y", "P", "Ps"], "Fe"),
+        "damping": ([Y, nu, P, Ps, dP], Fd, ["Y", "nu", "P", "Ps", "dP"], "Fd"),
+        "inertial": ([Y, nu, dnu], Fi, ["Y", "nu", "dnu"], "Fi"),
+        "residual": ([Y, nu, dnu, Fc, P, Ps, dP], R, ["Y", "nu", "dnu", "Fc", "P", "Ps", "dP"], "R"),
     }
-    return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=G, functions=fns)
+    if symbolic:
+        th = num.theta.symbol
+        fns = {name: ca.Function(name, [*ins, th], [out], [*labels, "theta"], [oname])
+               for name, (ins, out, labels, oname) in signatures.items()}
+        return fns, G
+    fns = {name: ca.Function(name, ins, [out], labels, [oname]) for name, (ins, out, labels, oname) in signatures.items()}
+    fns["twist"] = ca.Function("twist", [Y, dY], [twist], ["Y", "dY"], ["nu"])
+    fns["twist_dot"] = ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"])
+    return fns, G

@@ -101,7 +101,8 @@ class Exponential(_Profile):
         return self
 
     def expr(self, t, t0, t1):
-        c = math.log(self.end / self.base - 1.0) / (t1 - t0)
+        ratio = self.end / self.base - 1.0
+        c = (math.log(ratio) if isinstance(ratio, float) else ca.log(ratio)) / (t1 - t0)
         return self.base * (1 + ca.exp(c * (t - t0)))
 
 
@@ -232,26 +233,57 @@ Profile = Annotated[
 ]
 
 
+class _With:
+    """A profile read with some of its numbers replaced (symbols of the parameters ``theta``)."""
+
+    def __init__(self, profile, fields: dict):
+        self._profile, self._fields = profile, fields
+
+    def expr(self, t, t0, t1):
+        return type(self._profile).expr(self, t, t0, t1)
+
+    def __getattr__(self, name):
+        fields = self.__dict__["_fields"]
+        return fields[name] if name in fields else getattr(self.__dict__["_profile"], name)
+
+
 class Signal:
     """A vector of scalar profiles on one phase, with derivatives up to ``MAX_ORDER``.
 
     ``profiles[i]`` is the profile of component ``i`` on ``[t0, t1]``.  ``symbolic(t)`` gives the
     CasADi column of values; ``derivatives(t)`` gives all orders; ``evaluate(t, order)`` gives
     numbers of shape ``(len(t), n)``.
+
+    Parameters
+    ----------
+    profiles : sequence of profiles
+    t0, t1 : float
+        The phase, s.
+    theta : casadi.SX, optional
+        The parameters' column (``Parameters.symbol``); with it, :meth:`parametric` gives the
+        signal as an expression of ``(t, theta)``.
+    fields : sequence of dict, optional
+        Per component, the profile numbers that are expressions of ``theta`` (field name ->
+        SX); the others keep the profile's numbers.
     """
 
-    def __init__(self, profiles, t0: float, t1: float):
+    def __init__(self, profiles, t0: float, t1: float, theta: ca.SX | None = None, fields=None):
         self.profiles = tuple(profiles)
         self.t0, self.t1 = float(t0), float(t1)
         self.n = len(self.profiles)
         self._analytic = [i for i, p in enumerate(self.profiles) if not isinstance(p, Table)]
+        self.theta = theta
+        self.fields = tuple(fields) if fields is not None else tuple({} for _ in self.profiles)
 
-    def _build(self, profiles):
+    def _orders(self, profiles):
         exprs = [p.expr(_T, self.t0, self.t1) for p in profiles]
         orders = [ca.vertcat(*exprs) if exprs else ca.SX(0, 1)]
         for _ in range(MAX_ORDER):
             orders.append(ca.jacobian(orders[-1], _T))
-        return ca.Function("signal", [_T], orders, ["t"], [f"d{k}" for k in range(MAX_ORDER + 1)])
+        return orders
+
+    def _build(self, profiles):
+        return ca.Function("signal", [_T], self._orders(profiles), ["t"], [f"d{k}" for k in range(MAX_ORDER + 1)])
 
     @cached_property
     def function(self) -> ca.Function:
@@ -262,9 +294,26 @@ class Signal:
     def _numeric(self) -> ca.Function:
         return self._build([self.profiles[i] for i in self._analytic])
 
+    @cached_property
+    def parametric_function(self) -> ca.Function:
+        """``signal_theta(t, theta) -> (d0, ..., d4)`` (ValueError without ``theta``)."""
+        if self.theta is None:
+            raise ValueError("expected a signal built with parameters theta")
+        profs = [_With(p, f) if f else p for p, f in zip(self.profiles, self.fields)]
+        return ca.Function("signal_theta", [_T, self.theta], self._orders(profs), ["t", "theta"],
+                           [f"d{k}" for k in range(MAX_ORDER + 1)])
+
     def symbolic(self, t, order: int = 0):
         """CasADi expression (SX or MX) of the ``order``-th derivative at time ``t``."""
         return self.function(t)[order] if self.n else ca.DM(0, 1)
+
+    def parametric(self, t, order: int = 0, theta=None):
+        """The ``order``-th derivative at ``t`` in the parameters: an expression of ``(t, theta)``.
+
+        ``theta`` defaults to the signal's own symbol; any value or symbol of its shape (SX,
+        MX, numbers) may be given instead.
+        """
+        return self.parametric_function(t, self.theta if theta is None else theta)[order]
 
     def evaluate(self, t, order: int = 0) -> np.ndarray:
         """Numbers of the ``order``-th derivative, shape ``(len(t), n)``."""

@@ -44,6 +44,8 @@ class TaskPhase:
         moving unloaded state; the start pose before any gripping).
     moving : bool
         True in motion phases: the unloaded state moves with the prescribed node.
+    reference_theta : casadi.SX or None
+        ``reference`` as an expression of the model's parameters (when the model has them).
     """
 
     index: int
@@ -56,6 +58,7 @@ class TaskPhase:
     source: Source
     reference: np.ndarray
     moving: bool
+    reference_theta: ca.SX | None = None  # ``reference`` in the model's parameters (theta.symbol)
 
 
 class Task:
@@ -67,23 +70,51 @@ class Task:
     free : sequence of bool, optional
         Per phase: the follower forces are unknowns of the method (the collocation's optimal
         mode).  Default: none is free.
+
+    Notes
+    -----
+    When ``model.theta`` is set (:func:`ocp.elastic.build` with parameters) the phase signals are
+    parametric too, and ``balance``, ``prescribed_forces`` and ``coordinated_force`` take a
+    ``theta`` keyword (a symbol or value of ``theta``'s shape) that writes them in the
+    parameters; without it they are the spec's numbers, as without parameters.
     """
 
     def __init__(self, model: ElasticModel, free: Sequence[bool] | None = None):
         spec = model.spec
         self.model, self.spec, self.space, self.n = model, spec, model.space, model.n
-        poses, forces = pose_signals(spec), force_signals(spec)
+        self.theta = model.theta
+        poses, forces = pose_signals(spec, self.theta), force_signals(spec, self.theta)
         free = [False] * len(spec.phases) if free is None else list(free)
         ref = poses[0].evaluate([spec.t_start])[0]
+        ref_theta = None if self.theta is None else poses[0].parametric(spec.t_start, 0)
         phases = []
         for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
             if ph.kind == "gripping":
                 ref = poses[i].evaluate([t1])[0]
+                ref_theta = None if self.theta is None else poses[i].parametric(t1, 0)
             f = forces[i]  # 'coordinated' only after a gripping phase (checked at load)
             source = "free" if free[i] else ("coordinated" if f == "coordinated" else "prescribed")
             phases.append(TaskPhase(i, ph.name, ph.kind, t0, t1, poses[i], None if f == "coordinated" else f,
-                                    source, ref.copy(), ph.kind == "motion"))
+                                    source, ref.copy(), ph.kind == "motion", ref_theta))
         self.phases: tuple[TaskPhase, ...] = tuple(phases)
+
+    # ------------------------------------------------------------------ parameters
+    def _theta(self, theta):
+        """The parameters' symbol or value to write in, checked against the model's ``theta``."""
+        if self.theta is None:
+            raise ValueError("expected a model built with parameters (ocp.elastic.build(spec, theta)) for a theta keyword")
+        return theta
+
+    @cached_property
+    def _reference_fns(self) -> tuple[ca.Function, ...]:
+        th = self.theta.symbol
+        return tuple(ca.Function(f"reference_{ph.index}", [th], [ca.SX(ph.reference_theta)], ["theta"], ["Ps"])
+                     for ph in self.phases)
+
+    @cached_property
+    def _gravity_fn(self) -> ca.Function:
+        th = self.theta.symbol
+        return ca.Function("G_theta", [th], [self.model.parametric_G], ["theta"], ["G"])
 
     # ------------------------------------------------------------------ nodes
     @cached_property
@@ -169,6 +200,19 @@ class Task:
             return ph.pose.symbolic(t, 0), ca.DM(ph.reference), ph.pose.symbolic(t, 1)
         return ca.DM(ph.reference), ca.DM(ph.reference), ca.DM.zeros(self.n)
 
+    def reference_parametric(self, i: int, t, theta=None):
+        """(P, Ps, dP) of phase ``i`` at time ``t`` in the parameters (default ``theta.symbol``).
+
+        ``Ps`` is the prescribed pose at the end of the latest gripping phase, which depends on
+        that phase's profile numbers (and on the start pose, through held coordinates).
+        """
+        ph = self.phases[i]
+        theta = self.theta.symbol if self._theta(theta) is None else theta
+        Ps = self._reference_fns[i](theta)
+        if ph.moving:
+            return ph.pose.parametric(t, 0, theta), Ps, ph.pose.parametric(t, 1, theta)
+        return Ps, Ps, ca.DM.zeros(self.n)
+
     def reference_on(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Numeric (P, Ps, dP) at times ``t`` (s), each (len(t), n)."""
         t = np.atleast_1d(np.asarray(t, float))
@@ -186,11 +230,11 @@ class Task:
         return P, Ps, dP
 
     # ------------------------------------------------------------------ follower forces
-    def prescribed_forces(self, i: int, t, R0):
+    def prescribed_forces(self, i: int, t, R0, theta=None):
         """Stacked world wrenches of the followers from their signals (symbolic).
 
         Object-frame forces rotate with the object (rotation ``R0``); a follower without a
-        signal exerts none.
+        signal exerts none.  With ``theta``: in the parameters.
         """
         f = self.phases[i].forces or {}
         parts = []
@@ -198,7 +242,8 @@ class Task:
             if nm not in f:
                 parts.append(ca.SX.zeros(self.n))
                 continue
-            w = f[nm].signal.symbolic(t, 0)
+            sig = f[nm].signal
+            w = sig.symbolic(t, 0) if theta is None else sig.parametric(t, 0, self._theta(theta))
             parts.append(self.space.rotate_wrench(R0, w) if f[nm].frame == "object" else w)
         return ca.vertcat(*parts)
 
@@ -218,17 +263,26 @@ class Task:
             out.append(w)
         return np.hstack(out)
 
-    def coordinated_force(self, i: int, t, name: str, Y_end, F_end):
+    def coordinated_force(self, i: int, t, name: str, Y_end, F_end, theta=None):
         """Stage-1 force of follower ``name`` in phase ``i`` (5.4.3 Steps 4–9), world wrench.
 
         The follower's end-of-gripping pose ``Y_end`` is carried rigidly with the prescribed
         node (237), its elastic force ``F_end + G`` rotates with it (238), gravity keeps its
         direction (the (I − A_rᵀ) G correction) and the inertial force of that rigid motion is
         added (244).  ``t`` must be a pure symbol (the rigid motion is differentiated in it).
+        With ``theta``: in the parameters (``Y_end``, ``F_end`` then given in them too).
         """
         m, n, ph = self.model, self.n, self.phases[i]
-        ref = ca.DM(ph.reference)
-        P = ph.pose.symbolic(t, 0)
+        if theta is None:
+            ref, P, G = ca.DM(ph.reference), ph.pose.symbolic(t, 0), ca.DM(m.G[m.slice(name)])
+            inertial = m.inertial
+        else:
+            theta = self._theta(theta)
+            ref, P = self._reference_fns[i](theta), ph.pose.parametric(t, 0, theta)
+            G = self._gravity_fn(theta)[m.slice(name)]
+
+            def inertial(Y, nu, dnu):
+                return m.parametric["inertial"](Y, nu, dnu, theta)
         Ys = self.space.transport(Y_end, ref, P)
         dYs = ca.jacobian(Ys, t)
         ddYs = ca.jacobian(dYs, t)
@@ -237,20 +291,22 @@ class Task:
         place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
                  for nm in m.names]
         Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
-        Fi = m.inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
-        G = ca.DM(m.G[m.slice(name)])
+        Fi = inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
         return Fi + self.space.rotate_wrench(Rr, F_end + G) - G
 
     # ------------------------------------------------------------------ Newton's law
-    def balance(self, Y, dY, ddY, Fs, P, Ps, dP):
+    def balance(self, Y, dY, ddY, Fs, P, Ps, dP, theta=None):
         """Newton's law of every node with the leader's force left out (symbolic, stacked).
 
         ``Y``, ``dY``, ``ddY``: stacked poses and generalized rates; ``Fs``: the followers'
-        world wrenches (N, N·m).  The leader's row is then its required contact force.
+        world wrenches (N, N·m).  The leader's row is then its required contact force.  With
+        ``theta``: the model's parametric residual at those parameters.
         """
         m, n = self.model, self.n
         nu, dnu = m.twist(Y, dY), m.twist_dot(Y, dY, ddY)
         Fc = ca.vertcat(ca.DM.zeros(n), Fs)
+        if theta is not None:
+            return m.parametric["residual"](Y, nu, dnu, Fc, P, Ps, dP, self._theta(theta))
         return m.residual(Y, nu, dnu, Fc, P, Ps, dP)
 
     def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
