@@ -29,7 +29,21 @@ def check_spec(spec: Spec) -> None:
     _phases(spec)
     _solvability(spec, poses)
     check_collocation(spec)
+    _sensitivity(spec)
     check_budget(spec, _arms(spec))
+
+
+def _sensitivity(spec: Spec) -> None:
+    """Every ``sensitivity.wrt`` path is a parameter (:func:`ocp.parameters.parameters_of`)."""
+    from .parameters import parameters_of
+
+    for i, path in enumerate(spec.sensitivity.wrt):
+        try:
+            parameters_of(spec, [path])
+        except SpecError as err:
+            raise SpecError(f"sensitivity.wrt[{i}]", f"{path!r}: {err.message}") from None
+    if len(set(spec.sensitivity.wrt)) != len(spec.sensitivity.wrt):
+        raise SpecError("sensitivity.wrt", "expected each path once")
 
 
 def _names(spec: Spec) -> None:

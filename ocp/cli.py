@@ -1,9 +1,11 @@
-"""``ocp solve / compare / simulate / animate / sweep / validate / schema / plot``.
+"""``ocp solve / compare / simulate / animate / sensitivity / sweep / validate / schema / plot``.
 
 - ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
 - ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
 - ``simulate``: the arms and the object forward under a result folder's nominal torques;
 - ``animate``: a result folder in 3-D, an offline HTML page (optionally a GIF or MP4);
+- ``sensitivity``: a nominal and its derivatives in spec parameters (``sensitivity.csv``,
+  band figures, which uncertainty moves the torques most);
 - ``sweep``: many nominals over a grid or a sample of spec parameters, on a process pool or
   Dask, one table (docs/sweep.md);
 - ``validate``: load and check a spec, nothing solved;
@@ -260,6 +262,45 @@ def _sweep(args) -> int:
     return 0 if res.failed == 0 else 1
 
 
+def _sensitivity(args) -> int:
+    from . import nominal as nominal_io
+    from .sensitivity import sensitivities
+    from .sensitivity.files import write_sensitivity_files
+
+    spec = _load(args)
+    wrt = list(args.wrt) or list(spec.sensitivity.wrt)
+    if not wrt:
+        raise SpecError("--wrt", "expected at least one parameter path (--wrt object.mass), or sensitivity.wrt in the spec")
+    delta = spec.sensitivity.delta if args.delta is None else args.delta
+    if not delta > 0:
+        raise SpecError("--delta", f"expected a positive fraction, got {delta}")
+    for i, path in enumerate(args.wrt):
+        try:
+            from .parameters import parameters_of
+
+            parameters_of(spec, [path])
+        except SpecError as err:
+            raise SpecError(f"--wrt {path}", err.message) from None
+    with runfolder.Run(args.out, command=args.command_line) as run:
+        try:
+            nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
+                                      **(_options(args) if args.method == "collocation" else {}))
+        except (SolveError, ModelError) as err:
+            signals.check_interrupted()
+            nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None))
+            out = run.commit("FAILED.json")
+            _failed(err, args.method, spec, out, getattr(err, "partial", None))
+            return 1
+        signals.check_interrupted()
+        write_sensitivity_files(nom, sens, run.dir, plots=not args.no_plots)
+        out = run.commit("summary.json")
+    _print_solved(nom, args.method, spec, out)
+    print(f"sensitivities in {len(sens.parameters)} parameters ({sens.timings['total']:.3g} s): "
+          f"{out / 'sensitivity.csv'}")
+    print("\n".join(sens.lines()))
+    return 0
+
+
 def _dispatch(args) -> int:
     if args.command == "schema":
         from .spec import json_schema
@@ -271,7 +312,7 @@ def _dispatch(args) -> int:
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:
         return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot,
-                "animate": _animate, "sweep": _sweep}[args.command](args)
+                "animate": _animate, "sweep": _sweep, "sensitivity": _sensitivity}[args.command](args)
     return 0
 
 

@@ -134,6 +134,21 @@ def _parser() -> argparse.ArgumentParser:
                     metavar="KEY=VALUE", help="a solver option merged into every variant's "
                     "collocation.solver_options (repeatable) (default: none)")
     budget_arg(sw)
+    se = add("sensitivity", "the nominal and its derivatives in spec parameters (masses, stiffnesses, "
+             "offsets, profile numbers): sensitivity.csv, band figures, the torque ranking")
+    spec_arg(se)
+    se.add_argument("--wrt", action="append", default=[], metavar="PATH",
+                    help="a spec leaf to differentiate in, e.g. object.mass or "
+                    "'elastic.connections[0].stiffness' (repeatable) (default: the spec's sensitivity.wrt)")
+    se.add_argument("--delta", type=float, default=None,
+                    help="δp of the bands and the ranking, a fraction of each value (default: the spec's "
+                    "sensitivity.delta, 0.1)")
+    se.add_argument("--method", choices=("book", "collocation"), default="collocation", help="the method")
+    se.add_argument("--out", required=True, metavar="DIR",
+                    help="output folder, replaced whole by this run (required)")
+    solver_args(se)
+    se.add_argument("--no-plots", action="store_true", help="write no figures")
+    budget_arg(se)
     v = add("validate", "check a spec file")
     spec_arg(v)
     budget_arg(v)

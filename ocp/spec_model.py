@@ -321,6 +321,17 @@ class DistributionSpec(Strict):
     )
 
 
+# ---------------------------------------------------------------- sensitivities
+
+class SensitivitySpec(Strict):
+    """What ``ocp sensitivity`` differentiates the nominal in, unless the command line says (docs/spec.md)."""
+
+    wrt: list[str] = Field(default_factory=list, description="spec leaf paths (object.mass, "
+                           "elastic.connections[0].stiffness, phases[2].trajectory.z.amplitude, ...)")
+    delta: Scalar = Field(0.1, gt=0, description="δp of the bands and the ranking: this fraction of each "
+                          "parameter's value (this value in SI units where the parameter is 0)")
+
+
 # ---------------------------------------------------------------- the spec
 
 class Spec(Strict):
@@ -341,6 +352,7 @@ class Spec(Strict):
     phases: list[PhaseSpec] = Field(min_length=1)
     collocation: CollocationSpec = CollocationSpec()
     distribution: DistributionSpec = DistributionSpec()
+    sensitivity: SensitivitySpec = SensitivitySpec()
     _base_dir: Path = PrivateAttr(default=Path("."))
     _source: str = PrivateAttr(default="")
 

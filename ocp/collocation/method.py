@@ -121,13 +121,16 @@ class Run:
         return tr.variables.pack({"mesh": vals[0], "colloc": colloc})
 
 
-def run(spec: Spec, model=None, **overrides) -> Run:
-    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`)."""
+def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
+    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
+
+    ``parameters`` (:class:`ocp.parameters.Parameters`): spec leaves the NLP takes as parameters
+    (its ``theta``) instead of numbers, for sensitivities and re-solves; ignored with ``model``."""
     from ..elastic import build
 
     opts = options_for(spec, **overrides)
     tic = time.perf_counter()
-    model = model if model is not None else build(spec)
+    model = model if model is not None else build(spec, theta=parameters)
     dae = ElasticDAE(spec, model, opts)
     if opts.solver == "auto" and opts.chosen_solver == "newton" and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt

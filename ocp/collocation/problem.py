@@ -42,6 +42,10 @@ class ElasticDAE:
             spec = spec.model_copy(update={"collocation": opts})
         self.task = Task(model, free_phases(spec))
         self.L = Layout(self.task, opts)
+        # the model's parameters (None: a model of numbers); ``th`` the symbol the paths take
+        self.theta = model.theta if getattr(model, "theta", None) is not None and len(model.theta) else None
+        self.th = self.theta.symbol if self.theta is not None else ca.SX.sym("theta", 0)
+        self._kw = {"theta": self.th} if self.theta is not None else {}
 
     # ------------------------------------------------------------------ prescribed signals
     def signal_parts(self, i: int) -> tuple[tuple[str, int], ...]:
@@ -57,9 +61,41 @@ class ElasticDAE:
     def n_signals(self, i: int) -> int:
         return sum(k for _, k in self.signal_parts(i))
 
-    def signals_on(self, i: int, t, theta=None) -> np.ndarray:
-        """Phase ``i``'s signal vectors at times ``t`` (s): shape (n_signals, len(t))."""
+    def signal_function(self, i: int) -> ca.Function:
+        """``signals(t, theta) -> s`` of phase ``i`` in the model's parameters (one time)."""
+        cache = self.__dict__.setdefault("_signal_functions", {})
+        if i not in cache:
+            t, th, ph = ca.SX.sym("t"), self.th, self.task.phases[i]
+            rows = [ph.pose.parametric(t, r, th) for r in range(3)]
+            rows.append(self.task.reference_parametric(i, t, th)[1])
+            rows += [f.signal.parametric(t, 0, th) for f in (ph.forces or {}).values()]
+            s = ca.vertcat(*rows)
+            cache[i] = ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
+        return cache[i]
+
+    def _moves_signals(self, theta) -> bool:
+        """``theta`` differs from the spec's numbers in a leaf that enters a signal."""
+        if self.theta is None or theta is None:
+            return False
+        kinds = np.array([p.kind == "signal" for p in self.theta.items])
+        return bool(np.any(kinds & (np.asarray(theta, float).ravel() != self.theta.values)))
+
+    def signal_jacobian_on(self, i: int, t, theta=None) -> np.ndarray:
+        """∂s/∂theta of phase ``i`` at times ``t`` (s): shape (n_signals, len(t), len(theta))."""
         t = np.atleast_1d(np.asarray(t, float))
+        k = 0 if self.theta is None else len(self.theta)
+        if not k or not any(p.kind == "signal" for p in self.theta.items):
+            return np.zeros((self.n_signals(i), t.size, k))
+        theta = self.theta.values if theta is None else np.asarray(theta, float)
+        ds = np.asarray(self.signal_function(i).map(t.size)(t[None, :], theta)[1])  # (n_s, M·k), column blocks
+        return ds.reshape(self.n_signals(i), t.size, k)  # the map puts the k columns of each time side by side
+
+    def signals_on(self, i: int, t, theta=None) -> np.ndarray:
+        """Phase ``i``'s signal vectors at times ``t`` (s): shape (n_signals, len(t)); at the spec's
+        numbers, or at the parameters ``theta`` (values)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        if self._moves_signals(theta):
+            return np.asarray(self.signal_function(i).map(t.size)(t[None, :], np.asarray(theta, float))[0])
         ph = self.task.phases[i]
         rows = [ph.pose.evaluate(t, r).T for r in range(3)]
         rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
@@ -118,7 +154,7 @@ class ElasticDAE:
         c = p[L.sC]
         cY, cF = c[:n * nf], c[n * nf:]
         return ca.vertcat(*[self.task.coordinated_force_at(i, f, cY[j * n:(j + 1) * n], cF[j * n:(j + 1) * n],
-                                                           sig["P"], sig["dP"], sig["ddP"], sig["Ps"])
+                                                           sig["P"], sig["dP"], sig["ddP"], sig["Ps"], **self._kw)
                             for j, f in enumerate(self.spec.followers)])
 
     def grip_copy(self, i, s, Y, p):
@@ -132,13 +168,19 @@ class ElasticDAE:
         if i not in cache:
             s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
             Y, _, _ = self.stacked(i, s, p, None, None, rest=True)
-            cache[i] = ca.Function(f"forces_{i}", [s, p], [self.follower_forces(i, s, Y, p)], ["s", "p"], ["Fs"])
+            cache[i] = ca.Function(f"forces_{i}", [s, p, self.th], [self.follower_forces(i, s, Y, p)],
+                                   ["s", "p", "theta"], ["Fs"])
         return cache[i]
+
+    @property
+    def theta_values(self) -> np.ndarray:
+        """The model's parameters at the spec's numbers (empty without parameters)."""
+        return self.theta.values if self.theta is not None else np.zeros(0)
 
     def forces_on(self, i: int, t, p) -> np.ndarray:
         """:meth:`force_function` at times ``t`` (s) for the numeric ``p`` (n_p, len(t)): (n·followers, len(t))."""
         t = np.atleast_1d(np.asarray(t, float))
-        return np.asarray(self.force_function(i).map(t.size)(self.signals_on(i, t), p))
+        return np.asarray(self.force_function(i).map(t.size)(self.signals_on(i, t), p, self.theta_values))
 
     def prescribed_numeric(self, i, t, p) -> np.ndarray:
         """The prescribed follower wrenches of phase ``i`` at time ``t`` (s) for the numeric ``p``."""
@@ -146,8 +188,8 @@ class ElasticDAE:
         if i not in cache:
             s, pp = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
             Y, _, _ = self.stacked(i, s, pp, None, None, rest=True)
-            cache[i] = ca.Function("f", [s, pp], [self.follower_forces(i, s, Y, pp, prescribed_only=True)])
-        return np.asarray(cache[i](self.signals_on(i, [t])[:, 0], p)).ravel()
+            cache[i] = ca.Function("f", [s, pp, self.th], [self.follower_forces(i, s, Y, pp, prescribed_only=True)])
+        return np.asarray(cache[i](self.signals_on(i, [t])[:, 0], p, self.theta_values)).ravel()
 
     def contact_force(self, R, Fs, name: str):
         """Contact force of ``name`` (space coordinates): the leader's own row, or the follower's ``Fs``."""
@@ -164,7 +206,7 @@ class ElasticDAE:
         s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", L.n_p)
         Y, dY, ddY = self.stacked(i, s, p, None, None, rest=True)
         Fs = self.follower_forces(i, s, Y, p)  # free phase: p's F (then fixed by the objective)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
+        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
         eq = [R[L.eq_rows.tolist()], p[L.sV]]
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
@@ -172,14 +214,13 @@ class ElasticDAE:
             eq.append(L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
         if L.n_c:
             eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
-        return ca.Function(f"statics_{i}", [s, p], [ca.vertcat(*eq)], ["s", "p"], ["eq"])
+        return ca.Function(f"statics_{i}", [s, p, self.th], [ca.vertcat(*eq)], ["s", "p", "theta"], ["eq"])
 
     def initial_function(self) -> ca.Function:
         """``initial(t, p, s, theta) -> eq``: the statics at the start, the form :class:`DAEProblem` takes."""
         st = self.statics_function(0)
         t, p, s = ca.SX.sym("t"), ca.SX.sym("p", self.L.n_p), ca.SX.sym("s", self.n_signals(0))
-        theta = ca.SX.sym("theta", 0)
-        return ca.Function("initial", [t, p, s, theta], [st(s, p)], ["t", "p", "s", "theta"], ["eq"])
+        return ca.Function("initial", [t, p, s, self.th], [st(s, p, self.th)], ["t", "p", "s", "theta"], ["eq"])
 
     def statics_labels(self, i: int):
         L = self.L
@@ -200,7 +241,7 @@ class ElasticDAE:
         y = ca.SX.sym("y", L.n_u)
         tail = np.array(guess[L.n_u:], dtype=float)  # V = 0; F, q and C as guessed (the rows below ignore q, C)
         tail[:L.n2] = 0.0
-        eq = st(self.signals_on(i, [t])[:, 0], ca.vertcat(y, ca.SX(ca.DM(tail))))[: len(L.eq_rows)]
+        eq = st(self.signals_on(i, [t])[:, 0], ca.vertcat(y, ca.SX(ca.DM(tail))), self.theta_values)[: len(L.eq_rows)]
         rf = ca.rootfinder("statics", "newton", ca.Function("g", [y], [eq]), {"abstol": 1e-12, "max_iter": 50})
         return np.asarray(rf(guess[L.sY])).ravel()
 
@@ -244,10 +285,10 @@ class ElasticDAE:
         L, spec, n = self.L, self.spec, self.model.n
         t = ca.SX.sym("t")
         p, dp, ddp, dddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp", "dddp"))
-        s, theta = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("theta", 0)
+        s, theta = ca.SX.sym("s", self.n_signals(i)), self.th
         Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
         Fs = self.follower_forces(i, s, Y, p)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
+        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
         o2 = L.y_index[L.order == 2]
         eq = [R[L.eq_rows.tolist()], dp[L.sY][np.flatnonzero(L.order == 2).tolist()] - p[L.sV]]
         eq_lab = [(L.family(nm), f"coord={c}") for nm, c in map(L.coord_label, L.eq_rows)]
@@ -291,10 +332,10 @@ class ElasticDAE:
         if i not in cache:
             L, m = self.L, self.model
             p, dp, ddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp"))
-            s, theta = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("theta", 0)
+            s, theta = ca.SX.sym("s", self.n_signals(i)), self.th
             Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
             Fs = self.follower_forces(i, s, Y, p)
-            R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s))
+            R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
             Fc = ca.vertcat(R[m.slice(self.spec.leader)], Fs)
             cache[i] = ca.Function(f"sample_{i}", [p, dp, ddp, s, theta],
                                    [Y, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
@@ -330,11 +371,13 @@ class ElasticDAE:
         for i, ((t0, t1), ph) in enumerate(zip(self.spec.phase_times(), self.spec.phases)):
             fn, eq_lab, in_lab, lo, hi = self.path_function(i)
             phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
-                                   signals=self._signal_source(i)))
+                                   signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True)))
+        theta = self.theta_values
         return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
-                          guess=self.guess, initial_signals=self._signal_source(0))
+                          guess=self.guess, initial_signals=self._signal_source(0),
+                          initial_signal_jacobian=self._signal_source(0, True), theta=theta)
 
-    def _signal_source(self, i: int):
+    def _signal_source(self, i: int, jacobian: bool = False):
         def signals(t, theta=None):
-            return self.signals_on(i, t, theta)
+            return self.signal_jacobian_on(i, t, theta) if jacobian else self.signals_on(i, t, theta)
         return signals
