@@ -91,6 +91,18 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     spec, notes = _distribute(spec, method, options)
     model = build(spec)
     nominal = _method(method)(spec, model=model, **options)
+    return checked(spec, model, nominal, method, notes, joints)
+
+
+def checked(spec: Spec, model, nominal: Nominal, method: str, notes=(), joints: bool = True) -> Nominal:
+    """A method's nominal with Newton's law recomputed independently (``equilibrium_*`` residuals,
+    refused above 1e-6 relative), the spec file recorded, and the joints added.
+
+    Raises
+    ------
+    SolveError
+        The nominal violates Newton's law (``partial`` holds it).
+    """
     if notes:
         nominal = nominal.with_meta(messages=(*nominal.meta.messages, *notes))
     res = equilibrium_residual(Task(model), nominal)

@@ -289,14 +289,6 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
     (e,) = batch(kit.error, q, Y)
     residual = float(_pose_residual(space, e).max())
 
-    Xd, Xdd = _rates(kit, space, X, dY, ddY)
-    return IKResult(q=q.copy(), dq=Xd[:, :nq].copy(), ddq=Xdd[:, :nq].copy(), residual=residual)
-
-
-def _rates(kit: _Kit, space: Space, X: np.ndarray, dY: np.ndarray, ddY: np.ndarray):
-    """(Ẋ, Ẍ) of the IK's unknowns X (N, ·) along node rates dY, ddY: ``Gx Ẋ = (0, v_r)``,
-    ``Gx Ẍ + C = (0, a_r)``, the time derivatives of the IK's equations."""
-    N = X.shape[0]
     U = kit.U
     v_r = _task_rates(space, dY) @ U
     a_r = _task_rates(space, ddY) @ U
@@ -308,21 +300,5 @@ def _rates(kit: _Kit, space: Space, X: np.ndarray, dY: np.ndarray, ddY: np.ndarr
     _, C = batch(kit.rates, X, Xd)
     rhs_a = (np.hstack([zeros, a_r]) if kit.redundant else a_r) - C
     Xdd = np.linalg.solve(Gx, rhs_a[..., None])[..., 0]
-    return Xd, Xdd
-
-
-def ik_states(arm: Arm, space: str | Space, q, dY, ddY) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The IK's unknowns X (q, and the multipliers λ of a redundant arm's posture rule), their
-    rates and accelerations at the joint positions ``q`` (N, nq) of a solved IK."""
-    space = as_space(space)
-    kit = _kit(arm, space)
-    q = np.atleast_2d(np.asarray(q, float))
-    if kit.redundant:
-        J = np.asarray(batch(kit.jac_r, q)[0]).reshape(q.shape[0], kit.U.shape[1], arm.nq)
-        lam = np.stack([np.linalg.lstsq(J[k].T, -(q[k] - arm.q_reference), rcond=None)[0] for k in range(q.shape[0])])
-        X = np.hstack([q, lam])
-    else:
-        X = q
-    dY, ddY = (np.atleast_2d(np.asarray(a, float)) for a in (dY, ddY))
-    return (X, *_rates(kit, space, X, dY, ddY))
+    return IKResult(q=q.copy(), dq=Xd[:, :nq].copy(), ddq=Xdd[:, :nq].copy(), residual=residual)
 

@@ -132,7 +132,13 @@ def sensitivities(spec: Spec, wrt, method: str = "collocation", delta: float = 0
 
     from .joints import with_joint_sensitivities
 
+    from ..distribution import distributed_phases
+    from ..errors import ModelError
+
     theta = parameters_of(spec, list(wrt))
+    if distributed_phases(spec):
+        raise ModelError("sensitivities of a spec with 'forces: distributed' phases are not available: the "
+                         "per-sample load-distribution QPs are not differentiated")
     tic = time.perf_counter()
     if method == "collocation":
         from .collocation import collocation_sensitivities

@@ -9,7 +9,10 @@ def book_node_sensitivities(spec: Spec, theta: Parameters):
     """(nominal, ∂columns/∂θ as (M, k) arrays, units) of the book method."""
     from ..book import solve_book
     from ..book.sensitivity import book_sensitivities
+    from ..elastic import build
+    from ..solve import checked
 
-    nominal = solve_book(spec)
+    model = build(spec)
+    nominal = checked(spec, model, solve_book(spec, model=model), "book", joints=False)  # as ocp solve checks it
     columns = book_sensitivities(spec, theta)
     return nominal, columns, {c: nominal.units[c] for c in columns}

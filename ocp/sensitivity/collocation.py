@@ -21,8 +21,10 @@ def collocation_sensitivities(spec: Spec, theta: Parameters, **options):
     from ..collocation.method import nominal_of, run
     from ..collocation.sensitivity import node_sensitivities, solution_sensitivity
 
+    from ..solve import checked
+
     r = run(spec, parameters=theta, **options)
-    nominal = nominal_of(r)  # raises SolveError unless solved or acceptable
+    nominal = checked(spec, r.dae.model, nominal_of(r), "collocation", joints=False)  # as ocp solve checks it
     if not nominal.meta.status.ok:
         raise SolveError(f"collocation ended {nominal.meta.status.value!r}: no sensitivities of an unsolved nominal",
                          partial=nominal, status=nominal.meta.status)

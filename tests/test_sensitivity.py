@@ -1,0 +1,162 @@
+"""Sensitivities of nominals against fourth-order central differences of full re-solves, and closed forms.
+
+The reference for ``∂c/∂p`` is ``(−c(p+2h) + 8c(p+h) − 8c(p−h) + c(p−2h)) / 12h`` of four
+complete solves of the spec with the leaf changed (``h`` = 1e-3 of the value): truncation
+O(h⁴), and the solver's noise divided by ``h`` only.  A column is compared where the parameter
+moves it at all: ``|∂c/∂p| · |p|`` at least 1e-6 of the column's range (a 100 % change of the
+parameter moving it by a part per million); there ``max |error| / max |∂c/∂p|`` must be below
+1e-5.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import MODELS
+from ocp.cli import main
+from ocp.errors import SpecError
+from ocp.sensitivity import sensitivities
+from ocp.solve import solve
+from ocp.spec import load, parse
+from ocp.sweep.paths import set_leaf
+from ocp.yamlio import load_file
+
+COLL = {"intervals": 200, "tol": 1e-10}
+
+
+def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h: float = 1e-3):
+    """(nominal, sensitivity, {path: (worst relative error, column, compared columns)})."""
+    options = COLL if options is None and method == "collocation" else (options or {})
+    data = load_file(MODELS / f"{name}.yaml")
+    if data["elastic"]["kind"] == "connections":  # contact poses follow the offsets (a changed offset moves them)
+        for c in data["contacts"]:
+            c.pop("pose", None)
+    spec = parse(data, base_dir=MODELS)
+    nom, sens = sensitivities(spec, paths, method=method, **options)
+    out = {}
+    for j, p in enumerate(sens.parameters.items):
+        h = rel_h * max(abs(p.value), 1e-2)
+        sols = {s: solve(parse(set_leaf(data, p.path, p.value + s * h), base_dir=MODELS), method=method, **options)
+                for s in (-2, -1, 1, 2)}
+        worst, compared = (0.0, ""), 0
+        for c, d in sens.columns.items():
+            fd = (-sols[2][c] + 8 * sols[1][c] - 8 * sols[-1][c] + sols[-2][c]) / (12 * h)
+            span = float(np.ptp(nom[c])) or float(np.abs(nom[c]).max())
+            if np.abs(fd).max() * max(abs(p.value), 1e-2) < 1e-6 * span or np.abs(fd).max() == 0:
+                continue
+            compared += 1
+            err = float(np.abs(d[:, j] - fd).max() / np.abs(fd).max())
+            worst = max(worst, (err, c))
+        out[p.path] = (*worst, compared)
+    return nom, sens, out
+
+
+def _assert_fd(result, tol=1e-5):
+    bad = {path: (f"{err:.2e}", col) for path, (err, col, compared) in result.items() if not err < tol}
+    assert not bad, f"off by more than {tol:g} relative: {bad}"
+    assert all(compared > 0 for _, _, compared in result.values()), "a parameter moved no column"
+
+
+LINE = ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[1].offset", "gravity",
+        "phases[2].trajectory.z.amplitude", "phases[2].trajectory.z.period",
+        "phases[0].forces.arm2.z.base", "phases[0].forces.arm2.z.end", "phases[2].forces.arm2.z.offset"]
+
+
+def test_collocation_line_every_kind_against_central_differences():
+    nom, sens, res = _fd_worst("book_linear", LINE)
+    _assert_fd(res)
+    assert "tau.arm1.slide" in sens.columns  # the joints' and torques' too
+
+
+def test_collocation_line_damping_against_central_differences():
+    _, _, res = _fd_worst("book_linear_damped", ["elastic.connections[0].damping", "elastic.connections[1].damping",
+                                                 "object.mass"])
+    _assert_fd(res)
+
+
+PLANAR = ["object.mass", "object.inertia", "elastic.connections[1].offset[0]", "elastic.connections[0].angle",
+          "elastic.connections[0].stiffness[2]", "phases[1].trajectory.ry.end", "phases[0].forces.arm2.x.end"]
+
+
+def test_collocation_planar_against_central_differences():
+    _, _, res = _fd_worst("planar_two_arm", PLANAR, options={"intervals": 600, "tol": 1e-10})
+    _assert_fd(res)
+
+
+@pytest.mark.slow
+def test_collocation_spatial_against_central_differences():
+    _, _, res = _fd_worst("spatial_three_arm", ["object.mass", "object.inertia[2]",
+                                                "elastic.connections[2].stiffness[1]",
+                                                "elastic.connections[0].angle[2]", "phases[0].forces.arm2.x.end"])
+    _assert_fd(res)
+
+
+def test_collocation_spatial_one_parameter():
+    _, _, res = _fd_worst("spatial_three_arm", ["object.mass"], options={"intervals": 300, "tol": 1e-10})
+    _assert_fd(res)
+
+
+def test_book_example_closed_forms():
+    """Book example, no damping, object conditions (docs/examples.md).  The leader is massless and
+    the object's motion prescribed, so the object's law gives F_c1 = m (Ÿ2 + g) − F_c2 with F_c2
+    prescribed: ∂F_c1/∂m = Ÿ2 + g on the whole grid.  The leader's spring carries F_c1, whatever
+    c_p: F_c1 = c_p (Y1 − Y2 − s1) (the force arm1 exerts on the network, s1 its unloaded offset),
+    so Y1 = Y2 + s1 + F_c1 / c_p and, F_c1 held, ∂Y1/∂c_p = −F_c1 / c_p²; Y2 and F_c1 do not move."""
+    spec = load(MODELS / "book_linear.yaml")
+    nom, sens = sensitivities(spec, ["object.mass", "elastic.connections[0].stiffness"], method="collocation")
+    ddY2 = nom["ddY.object.z"]
+    assert np.allclose(sens.columns["F.arm1.z"][:, 0], ddY2 + spec.gravity, rtol=0, atol=1e-9 * (1 + np.abs(ddY2).max()))
+    cp, F1 = 20.0e3, nom["F.arm1.z"]
+    assert np.allclose(sens.columns["Y.arm1.z"][:, 1], -F1 / cp**2, rtol=1e-9, atol=1e-15)
+    assert np.abs(sens.columns["F.arm1.z"][:, 1]).max() < 1e-9
+    assert np.abs(sens.columns["Y.object.z"][:, 1]).max() == 0.0
+
+
+def test_summary_ranks_the_torque_effects():
+    spec = load(MODELS / "book_linear.yaml")
+    _, sens = sensitivities(spec, ["object.mass", "elastic.connections[1].stiffness"], delta=0.1,
+                            method="collocation", intervals=400)
+    s = sens.summary()
+    assert [r["path"] for r in s["ranking"]] == ["object.mass", "elastic.connections[1].stiffness"]
+    # |∂τ1/∂m| · δm: the slide carries the object's weight and inertia, τ1 = F1 + m1 (Ÿ1 + g)
+    effect = s["largest_torque_effect"]["object.mass"]["tau.arm1.slide"]
+    assert effect == pytest.approx(np.abs(sens.columns["tau.arm1.slide"][:, 0]).max() * 2.5, rel=1e-12)
+    units = {c["name"]: c["unit"] for c in s["columns"]}
+    assert units["d(F.arm1.z)/d(object.mass)"] == "N/kg"
+    assert units["d(Y.arm1.z)/d(elastic.connections[1].stiffness)"] == "m/(N/m)"
+
+
+def test_a_structural_or_unknown_leaf_is_a_spec_error_naming_it():
+    spec = load(MODELS / "spatial_three_arm.yaml")
+    for path in ("contacts[1].mass", "dt", "object.masss", "phases[0].t_end"):
+        with pytest.raises(SpecError) as err:
+            sensitivities(spec, [path])
+        assert err.value.path == path
+
+
+def test_cli_writes_the_csv_the_bands_and_the_ranking(tmp_path, capsys):
+    out = tmp_path / "s"
+    rc = main(["sensitivity", str(MODELS / "book_linear.yaml"), "--wrt", "object.mass", "--delta", "0.2",
+               "--out", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "object.mass ± 5 kg: largest torque change" in text
+    import json
+
+    from ocp.nominal import read
+
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["sensitivity"]["parameters"][0] == {"path": "object.mass", "value": 25.0, "unit": "kg",
+                                                       "kind": "model", "delta": 5.0}
+    assert (out / "sensitivity_object_mass.png").stat().st_size > 10_000
+    read(out)  # the manifest covers sensitivity.csv and the figures
+    head = (out / "sensitivity.csv").read_text().splitlines()[0].split(",")
+    assert head[0] == "t" and "d(F.arm1.z)/d(object.mass)" in head and "d(tau.arm2.slide)/d(object.mass)" in head
+
+
+def test_cli_bad_path_is_exit_2_naming_it(tmp_path, capsys):
+    rc = main(["sensitivity", str(MODELS / "book_linear.yaml"), "--wrt", "object.volume", "--out", str(tmp_path / "x")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "object.volume" in err and "Traceback" not in err
+    assert not (tmp_path / "x").exists()
