@@ -42,7 +42,8 @@ class PhaseEquations:
     nz: int
 
 
-def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None) -> PhaseEquations:
+def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
+                p: ca.SX | None = None, theta: ca.SX | None = None) -> PhaseEquations:
     """Symbolic DAE of phase ``i`` of the task.
 
     Parameters
@@ -52,7 +53,13 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None) -
         Phase index.
     grip_end : (Y_end, F_end), optional
         The end-of-gripping loaded state (node -> pose; contact -> world force, N) that Stage 1
-        carries: needed when the phase's forces are coordinated.
+        carries: needed when the phase's forces are coordinated (numbers, or symbols in ``p``).
+    p : casadi.SX, optional
+        With a task on a parametric model: the parameter column of the DAE (it holds
+        ``theta`` and any symbols of ``grip_end``); every Function then takes it as a trailing
+        input ``p``, and the phase is written in ``theta`` (:class:`~ocp.task.Task` keywords).
+    theta : casadi.SX, optional
+        The model parameters' part of ``p`` (required with ``p``).
     """
     model, ph = task.model, task.phases[i]
     spec, n = model.spec, model.n
@@ -61,22 +68,23 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None) -
     pres = task.prescribed
     t = ca.SX.sym("t")
     sym = {nm: {k: ca.SX.sym(f"{k}_{nm}", n) for k in ("Y", "dY", "ddY")} for nm in unknown}
-    Yp = [ph.pose.symbolic(t, k) for k in range(3)]
+    Yp = [ph.pose.symbolic(t, k) if p is None else ph.pose.parametric(t, k, theta) for k in range(3)]
     parts = {"Y": [], "dY": [], "ddY": []}
     for nm in model.names:
         for k, kind in enumerate(("Y", "dY", "ddY")):
             parts[kind].append(Yp[k] if nm == pres else sym[nm][kind])
     Y, dY, ddY = (ca.vertcat(*parts[k]) for k in ("Y", "dY", "ddY"))
-    P, Ps, dP = task.reference(i, t)
+    P, Ps, dP = task.reference(i, t) if p is None else task.reference_parametric(i, t, theta)
     R0 = model.object_rotation(Y[model.slice(spec.object.name)])
     if ph.source == "coordinated":
         if grip_end is None:
             raise ValueError(f"phase {ph.name!r}: coordinated forces need the end-of-gripping state")
         Y_end, F_end = grip_end
-        Fs = ca.vertcat(*[task.coordinated_force(i, t, s, ca.DM(Y_end[s]), ca.DM(F_end[s])) for s in spec.followers])
+        Fs = ca.vertcat(*[task.coordinated_force(i, t, s, _column(Y_end[s]), _column(F_end[s]), theta=theta)
+                          for s in spec.followers])
     else:
-        Fs = task.prescribed_forces(i, t, R0)
-    R = task.balance(Y, dY, ddY, Fs, P, Ps, dP)
+        Fs = task.prescribed_forces(i, t, R0, theta=theta)
+    R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)
     g = R[task.eq_rows.tolist()]  # followers' rows and the object's
     F_leader = R[model.slice(spec.leader)]  # with the leader's force left out, its row is that force
     Fc_full = ca.vertcat(F_leader, Fs)
@@ -106,15 +114,21 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None) -
             subs_from.append(sym[nm]["ddY"])
             subs_to.append(zd[sl])
     outs = [ca.substitute([Y, dY, ddY, Fc_full], subs_from, subs_to) if subs_from else [Y, dY, ddY, Fc_full]][0]
-    ins = [t, x, z, zd, zdd]
-    names_in = ["t", "x", "z", "zdot", "zddot"]
+    extra, extra_names = ([], []) if p is None else ([p], ["p"])
+    ins = [t, x, z, zd, zdd, *extra]
+    names_in = ["t", "x", "z", "zdot", "zddot", *extra_names]
     return PhaseEquations(
         order=orders, unknown=unknown, x_parts=x_parts, z_parts=z_parts,
-        g=ca.Function("phase_equations", [t, x, z], [g], ["t", "x", "z"], ["g"]),
-        ode=ca.Function("phase_ode", [t, x, z], [xdot], ["t", "x", "z"], ["xdot"]),
+        g=ca.Function("phase_equations", [t, x, z, *extra], [g], ["t", "x", "z", *extra_names], ["g"]),
+        ode=ca.Function("phase_ode", [t, x, z, *extra], [xdot], ["t", "x", "z", *extra_names], ["xdot"]),
         full=ca.Function("phase_nodes", ins, outs, names_in, ["Y", "dY", "ddY", "Fc"]),
         nx=x.shape[0], nz=z.shape[0],
     )
+
+
+def _column(v):
+    """A state of the end of gripping as a CasADi column (numbers, or symbols of ``p``)."""
+    return v if isinstance(v, (ca.SX, ca.MX)) else ca.DM(v)
 
 
 def total_derivatives(dae: PhaseEquations):

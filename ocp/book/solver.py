@@ -164,11 +164,14 @@ def _state_at_end(model, dae, Y, dY, ddY) -> dict:
     return {nm: {"Y": Y[-1, model.slice(nm)], "dY": dY[-1, model.slice(nm)], "ddY": ddY[-1, model.slice(nm)]} for nm in dae.unknown}
 
 
-def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
+def solve_arrays(spec: Spec, model: ElasticModel | None = None, record: list | None = None) -> dict:
     """Run the book method; return the time grid and stacked arrays (internal node order).
 
     Returns a dict with ``t`` (N,), ``Y``, ``dY`` (generalized rates), ``ddY``, ``nu``
     (twists), ``dnu``, ``Fc`` (world contact forces, contacts in internal order) and timings.
+    With a list ``record``, each phase's solution is appended to it as a dict: ``idx`` (its
+    output samples), ``X``, ``Z`` (states and algebraic unknowns on them) and ``grip_end``
+    (the end-of-gripping state it was given): what :mod:`ocp.book.sensitivity` differentiates.
     """
     model = build(spec) if model is None else model
     task = Task(model)
@@ -188,6 +191,8 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None) -> dict:
         if not (np.all(np.isfinite(X)) and np.all(np.isfinite(Z))):
             raise SolveError(f"book: phase {ph.name!r} produced non-finite values (first at t = {tt[np.argmax(~np.isfinite(np.hstack([X, Z])).any(axis=1))]:.6g} s)")
         Y, dY, ddY, Fc = _outputs(dae, tt, X, Z)
+        if record is not None:
+            record.append({"idx": idx, "X": X, "Z": Z, "grip_end": grip_end})
         first = 0 if i == 0 else 1  # the boundary sample belongs to the phase that ends there
         for key, arr in (("Y", Y), ("dY", dY), ("ddY", ddY), ("Fc", Fc)):
             out[key][idx[first:]] = arr[first:]

@@ -1,0 +1,153 @@
+"""The book nominal's derivatives in spec leaves (ocp.book.sensitivity) against independent references.
+
+References: central finite differences of full book re-solves of specs with the leaf moved,
+and closed forms of the book example.  Each parameter kind is checked on the line, planar and
+spatial examples on a coarse output grid (fast); the shipped grids are ``slow``.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from closed_forms import MODELS
+from conftest import book_leader_data, spec_data
+from ocp.book import solve_book
+from ocp.book.sensitivity import book_sensitivities
+from ocp.parameters import parameters_of
+from ocp.paths import holder, parse_path
+from ocp.spec import parse
+from ocp.sweep.paths import set_leaf
+
+
+def _dump(spec) -> dict:
+    return spec.model_dump(mode="json", warnings=False)
+
+
+def _variant(data: dict, path: str, value: float):
+    """The spec with one leaf set (a bare number of the YAML is a hold's value); a contact pose
+    given next to a moved offset follows it."""
+    tokens = parse_path(path)
+    if isinstance(holder(data, tokens, path)[tokens[-1]], dict):
+        path += ".value"
+    out = set_leaf(data, path, value)
+    if path.startswith("elastic.connections") and (".offset" in path or ".angle" in path):
+        k = int(path.split("connections[")[1].split("]")[0])
+        contact = out["elastic"]["connections"][k]["contact"]
+        for c in out["contacts"]:
+            if c["name"] == contact:
+                c["pose"] = None
+    return parse(out, MODELS)
+
+
+def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) -> None:
+    """Every column's derivative within ``rel`` of the central difference of two re-solves.
+
+    A column's tolerance is ``rel`` times the largest difference quotient of the columns of
+    its kind and unit (``ddY`` in m/s², ...), plus the re-solves' noise: the integrator's and
+    Newton's tolerances (1e-12) make each re-solve exact to about 1e-12 of the columns' size,
+    which the difference quotient divides by the step (allowed ten times over).
+    """
+    spec = parse(data, MODELS)
+    theta = parameters_of(spec, paths)
+    S = book_sensitivities(spec, theta)
+    nominal = solve_book(spec)
+    assert set(S) == {k for k in nominal.columns if k.split(".")[0] in ("Y", "dY", "ddY", "F")}
+    dump = _dump(spec)
+    for j, path in enumerate(paths):
+        v = theta.values[j]
+        h = 1e-5 * max(abs(v), 1.0)
+        hi, lo = solve_book(_variant(dump, path, v + h)), solve_book(_variant(dump, path, v - h))
+        fd = {k: (hi.columns[k] - lo.columns[k]) / (2 * h) for k in S}
+        groups: dict = {}
+        for k in S:
+            groups.setdefault((k.split(".")[0], nominal.units[k]), []).append(k)
+        for keys in groups.values():
+            scale = max(np.abs(fd[k]).max() for k in keys)
+            noise = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
+            for k in keys:
+                err = np.abs(S[k][:, j] - fd[k]).max()
+                assert err <= rel * scale + noise, (path, k, err, scale, noise)
+        assert max(np.abs(fd[k]).max() for k in S) > 0  # the leaf moves the nominal
+
+
+def _coarse(name: str, dt: float) -> dict:
+    data = spec_data(name)
+    data["dt"] = dt
+    return data
+
+
+def _rotated_spatial(dt: float) -> dict:
+    """The spatial example turned by 0.3 rad about z at the start: its rotation vectors then stay
+    away from the identity, where the rotation maps' derivatives lose digits (see the report in
+    the docs' Parameters section)."""
+    data = _coarse("spatial_three_arm", dt)
+    data["object"]["pose"][5] = 0.3
+    grip, move = data["phases"]
+    grip["trajectory"]["rz"] = 0.3
+    move["trajectory"]["rz"] = {"kind": "smoothstep", "start": 0.3, "end": 0.8}
+    # the connections' frames turn with the object: offsets in the object frame are unchanged,
+    # the followers' object-frame forces too; the contact poses are derived
+    return data
+
+
+CASES = {
+    "line": (lambda dt: _coarse("book_linear", dt), 0.01,
+             ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[1].offset", "gravity",
+              "phases[2].trajectory.z.amplitude", "phases[2].trajectory.z.period", "phases[0].forces.arm2.z.base",
+              "phases[2].forces.arm2.z.amplitude"]),
+    "line_damped": (lambda dt: _coarse("book_linear_damped", dt), 0.01,
+                    ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[1].damping",
+                     "elastic.connections[1].offset", "phases[2].trajectory.z.period", "gravity"]),
+    "line_leader": (lambda dt: book_leader_data(dt), 0.01,
+                    ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[0].offset",
+                     "phases[0].forces.arm2.z.end", "phases[0].trajectory.z.value", "gravity"]),
+    "planar": (lambda dt: _coarse("planar_two_arm", dt), 0.01,
+               ["object.mass", "object.inertia", "elastic.connections[1].stiffness[2]",
+                "phases[0].forces.arm2.z", "elastic.connections[0].offset[1]", "elastic.connections[1].angle",
+                "phases[1].trajectory.ry.end", "phases[0].forces.arm2.x.end", "gravity"]),
+    "spatial": (_rotated_spatial, 0.02,
+                ["object.mass", "object.inertia[2]", "elastic.connections[1].stiffness[3]",
+                 "elastic.connections[0].offset[1]", "elastic.connections[2].angle[0]", "phases[1].trajectory.rz.end",
+                 "phases[0].forces.arm2.x.end", "gravity"]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_book_sensitivities_equal_differences_of_re_solves(case):
+    make, dt, paths = CASES[case]
+    _check_against_differences(make(dt), paths)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_book_sensitivities_on_the_shipped_grids(case):
+    make, _, paths = CASES[case]
+    data = make(0.01)
+    data["dt"] = (book_leader_data() if case == "line_leader" else spec_data(
+        {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
+         "spatial": "spatial_three_arm"}[case]))["dt"]
+    _check_against_differences(data, paths[:3])
+
+
+@pytest.mark.parametrize("dt", [0.01, pytest.param(None, marks=pytest.mark.slow)])
+def test_book_example_closed_forms(dt):
+    """The book example without damping, object conditions, massless contacts.
+
+    The contacts carry no mass, so the object's Newton law with both connection forces is
+    ``m (Ÿ2 + g) = F_c1 + F_c2``: ``F_c1 = m (Ÿ2 + g) − F_c2`` with Ÿ2 prescribed and F_c2
+    prescribed, hence ``∂F_c1/∂m = Ÿ2 + g`` and ``∂F_c1/∂c_p = 0``.  The massless leader's
+    own law is ``F_c1 = c_p δ1`` with δ1 = Y1 − Y2 − s1 (the spring's stretch, s1 its offset),
+    so ``Y1 = Y2 + s1 + F_c1/c_p`` and, F_c1 held, ``∂Y1/∂c_p = −F_c1/c_p²``.
+    """
+    data = spec_data("book_linear")
+    if dt is not None:
+        data["dt"] = dt
+    spec = parse(data, MODELS)
+    theta = parameters_of(spec, ["object.mass", "elastic.connections[0].stiffness"])
+    S = book_sensitivities(spec, theta)
+    nom = solve_book(spec)
+    g, cp = spec.gravity, spec.elastic.connections[0].stiffness
+    Fc1, ddY2 = nom.columns["F.arm1.z"], nom.columns["ddY.object.z"]
+    np.testing.assert_allclose(S["F.arm1.z"][:, 0], ddY2 + g, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(S["F.arm1.z"][:, 1], 0.0, atol=1e-12 * np.abs(Fc1).max())
+    np.testing.assert_allclose(S["Y.arm1.z"][:, 1], -Fc1 / cp**2, rtol=1e-9, atol=1e-15)
