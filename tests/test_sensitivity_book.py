@@ -43,9 +43,10 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     """Every column's derivative within ``rel`` of the central difference of two re-solves.
 
     A column's tolerance is ``rel`` times the largest difference quotient of the columns of
-    its kind and unit (``ddY`` in m/s², ...), plus the re-solves' noise: the integrator's and
-    Newton's tolerances (1e-12) make each re-solve exact to about 1e-12 of the columns' size,
-    which the difference quotient divides by the step (allowed ten times over).
+    its kind and unit (``ddY`` in m/s², ...), plus the difference quotient's own uncertainty:
+    the re-solves are exact to their tolerances (1e-12), which the quotient divides by the
+    step, and it has an O(h²) truncation; both show in how it changes from step h to 2h, and
+    the first is at most about 1e-11 of the columns' size over h.
     """
     spec = parse(data, MODELS)
     theta = parameters_of(spec, paths)
@@ -56,17 +57,19 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     for j, path in enumerate(paths):
         v = theta.values[j]
         h = 1e-5 * max(abs(v), 1.0)
-        hi, lo = solve_book(_variant(dump, path, v + h)), solve_book(_variant(dump, path, v - h))
-        fd = {k: (hi.columns[k] - lo.columns[k]) / (2 * h) for k in S}
+        sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-2 * h, -h, h, 2 * h)}
+        fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in S}
+        fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in S}
         groups: dict = {}
         for k in S:
             groups.setdefault((k.split(".")[0], nominal.units[k]), []).append(k)
         for keys in groups.values():
             scale = max(np.abs(fd[k]).max() for k in keys)
-            noise = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
+            floor = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
             for k in keys:
                 err = np.abs(S[k][:, j] - fd[k]).max()
-                assert err <= rel * scale + noise, (path, k, err, scale, noise)
+                unc = np.abs(fd[k] - fd2[k]).max()
+                assert err <= rel * scale + 2 * unc + floor, (path, k, err, scale, unc, floor)
         assert max(np.abs(fd[k]).max() for k in S) > 0  # the leaf moves the nominal
 
 
