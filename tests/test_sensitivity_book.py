@@ -154,3 +154,40 @@ def test_book_example_closed_forms(dt):
     np.testing.assert_allclose(S["F.arm1.z"][:, 0], ddY2 + g, rtol=1e-9, atol=1e-9)
     np.testing.assert_allclose(S["F.arm1.z"][:, 1], 0.0, atol=1e-12 * np.abs(Fc1).max())
     np.testing.assert_allclose(S["Y.arm1.z"][:, 1], -Fc1 / cp**2, rtol=1e-9, atol=1e-15)
+
+
+JOINT_CASES = {
+    "book_linear": ["object.mass", "elastic.connections[0].stiffness", "gravity"],
+    "planar_two_arm": ["object.mass", "elastic.connections[0].offset[1]", "phases[1].trajectory.ry.end", "gravity"],
+    "spatial_three_arm": ["object.mass", "elastic.connections[0].offset[1]", "phases[1].trajectory.rz.end", "gravity"],
+}
+
+
+@pytest.mark.parametrize("name", sorted(JOINT_CASES))
+def test_joint_chain_equals_differences_of_re_solved_joints(name):
+    """d(q, dq, ddq, tau)/dθ from the node derivatives (IK and RNEA Jacobians, and gravity's
+    direct pull on the arms' links) = central differences of full re-solves with joints."""
+    from ocp.sensitivity_joints import joint_sensitivities
+    from ocp.solve import solve
+
+    data = _coarse(name, 0.02)
+    spec = parse(data, MODELS)
+    paths = JOINT_CASES[name]
+    theta = parameters_of(spec, paths)
+    nominal = solve(spec, method="book")
+    D = joint_sensitivities(spec, nominal, book_sensitivities(spec, theta), theta)
+    assert set(D) == {k for k in nominal.columns if k.split(".")[0] in ("q", "dq", "ddq", "tau")}
+    dump = _dump(spec)
+    for j, path in enumerate(paths):
+        v = theta.values[j]
+        h = 1e-5 * max(abs(v), 1.0)
+        sols = {s: solve(_variant(dump, path, v + s), method="book") for s in (-2 * h, -h, h, 2 * h)}
+        for kind in ("q", "dq", "ddq", "tau"):
+            keys = [k for k in D if k.split(".")[0] == kind]
+            fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in keys}
+            fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in keys}
+            scale = max(np.abs(fd[k]).max() for k in keys)
+            floor = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
+            for k in keys:
+                err = np.abs(D[k][:, j] - fd[k]).max()
+                assert err <= 1e-5 * scale + 2 * np.abs(fd[k] - fd2[k]).max() + floor, (path, k, err, scale)
