@@ -81,8 +81,8 @@ def _coarse(name: str, dt: float) -> dict:
 
 def _rotated_spatial(dt: float) -> dict:
     """The spatial example turned by 0.3 rad about z at the start: its rotation vectors then stay
-    away from the identity, where the rotation maps' derivatives lose digits (see the report in
-    the docs' Parameters section)."""
+    away from the identity, where the rotation maps' derivatives lose digits (docs/method.md,
+    'Parameters and sensitivities')."""
     data = _coarse("spatial_three_arm", dt)
     data["object"]["pose"][5] = 0.3
     grip, move = data["phases"]
