@@ -24,8 +24,9 @@ LAYERS = [
     ("task", ["task", "task.*"]),
     ("results", ["signals", "runfolder", "nominal", "nominal.*", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
-    ("pipeline", ["solve", "distribution", "sensitivity_joints"]),
-    ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*"]),
+    ("pipeline", ["solve", "distribution"]),
+    ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*",
+                 "sensitivity", "sensitivity.*"]),
     ("cli", ["cli", "cli_parser", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other

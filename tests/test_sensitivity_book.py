@@ -167,7 +167,7 @@ JOINT_CASES = {
 def test_joint_chain_equals_differences_of_re_solved_joints(name):
     """d(q, dq, ddq, tau)/dθ from the node derivatives (IK and RNEA Jacobians, and gravity's
     direct pull on the arms' links) = central differences of full re-solves with joints."""
-    from ocp.sensitivity_joints import joint_sensitivities
+    from ocp.sensitivity.joints import joint_sensitivities
     from ocp.solve import solve
 
     data = _coarse(name, 0.02)
