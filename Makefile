@@ -51,6 +51,7 @@ test: $(STAMP)
 # the package itself is installed by $(STAMP), so `make bench` never re-installs or rebuilds it.
 bench: $(STAMP)
 	$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['project']['optional-dependencies']['bench']))" | tr -d "'")
+	$(VPY) benchmarks/sensitivity.py
 	$(VPY) benchmarks/run.py
 
 clean:

@@ -7,6 +7,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -274,6 +275,7 @@ def markdown(data: dict) -> str:
     L += horizon(data)
     L += arms(data)
     L += distribution()
+    L += sensitivity_section()
     L += failures(data)
     return "\n".join(L) + "\n"
 
@@ -560,6 +562,16 @@ def arms(data) -> list[str]:
     L.append("\nThe last but one column: max over the node columns Y.* on the output grid (m, rad), a check that both "
              "methods solved the generated problem.\n")
     return L + [""]
+
+
+def sensitivity_section(path: Path = ROOT / "benchmarks" / "sensitivity.json") -> list[str]:
+    """The section of ``benchmarks/sensitivity.py`` (its own run, read from its JSON file)."""
+    if not path.exists():
+        return []
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import sensitivity
+
+    return sensitivity.markdown(json.loads(path.read_text()))
 
 
 def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list[str]:

@@ -320,7 +320,10 @@ class Signal:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.zeros((t.size, self.n))
         if self._analytic:
-            vals = np.asarray(self._numeric.map(t.size)(t[None, :])[order])
+            maps = self.__dict__.setdefault("_maps", {})  # a map is a new Function: one per size
+            if t.size not in maps:
+                maps[t.size] = self._numeric.map(t.size)
+            vals = np.asarray(maps[t.size](t[None, :])[order])
             out[:, self._analytic] = vals.reshape(len(self._analytic), t.size).T
         for i, p in enumerate(self.profiles):
             if isinstance(p, Table):

@@ -123,19 +123,24 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
     phase = dae.task.phase_of(t)
     theta0 = np.asarray(tr.problem.theta, float)
     dtheta = np.zeros((theta0.size, k)) if dtheta is None else np.asarray(dtheta, float).reshape(theta0.size, k)
+    sizes = [size, size, size, n_c]
     for i in np.unique(phase):
         mask = phase == i
         tm = t[mask]
         M = int(mask.sum())
         vals = [tr.sample(run.w, tm, r) for r in range(3)]
         s = dae.signals_on(int(i), tm)
-        F = dae.sample_function(int(i))
-        nominal = F.map(M)(*vals, s, theta0)
-        Ff = F.forward(1).map(M)
+        # one Jacobian per sample, then every direction at once: seeds (k, M, inputs)
+        J = np.asarray(dae._mapped(dae.sample_jacobian(int(i)), M)(*vals, s, theta0))  # (outputs, M·inputs)
+        n_in = J.shape[1] // M
+        J = J.reshape(J.shape[0], M, n_in)
         ds = np.zeros((s.shape[0], M, k)) if ds_of is None else ds_of(int(i), tm)
-        for j in range(k):
-            seeds = [tr.sample(dw[:, j], tm, r) for r in range(3)]
-            d = Ff(*vals, s, theta0, *nominal, *seeds, ds[:, :, j], dtheta[:, j])
-            for name, arr in zip(("Y", "nu", "dnu", "Fc"), d):
-                out[name][j, mask] = np.asarray(arr).T
+        seeds = np.concatenate([np.stack([tr.sample(dw[:, j], tm, r).T for j in range(k)]) for r in range(3)]
+                               + [ds.transpose(2, 1, 0), np.broadcast_to(dtheta.T[:, None, :], (k, M, theta0.size))],
+                               axis=2)  # (k, M, inputs)
+        d = np.einsum("omi,kmi->kmo", J, seeds)
+        start = 0
+        for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
+            out[name][:, mask] = d[:, :, start:start + width]
+            start += width
     return out
