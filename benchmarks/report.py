@@ -155,7 +155,7 @@ def _iv_floor(data, label, N):
 def interval_targets(data) -> list[str]:
     labels, Ns = _iv_labels_Ns(data)
     if not labels:
-        return ["| joint-space targets (interval derivatives) | not measured | – |"]
+        return ["| joint-space targets (interval derivatives) | not measured | – |", *table_targets(data)]
     L = []
     sp = "spatial_three_arm"
     new, old = _iv(data, sp, 60, "default"), _iv(data, sp, 60, "casadi")
@@ -181,6 +181,11 @@ def interval_targets(data) -> list[str]:
             L.append(f"| joint-space {label}: t(2N)/t(N) ≤ {T_LINEAR} (total, N = {Ns[0]} to {Ns[-1]}) | "
                      + ", ".join(f"{N}→{2 * N}: {x:.2f}" for N, x in pairs)
                      + f" | {verdict(all(x <= T_LINEAR for _, x in pairs))} |")
+    return L + table_targets(data)
+
+
+def table_targets(data) -> list[str]:
+    L = []
     for ref in ("undamped", "damped"):
         a = find(data, group="table", variant="analytic", reference=ref)
         b = find(data, group="table", variant="table", reference=ref)
@@ -192,6 +197,22 @@ def interval_targets(data) -> list[str]:
         else:
             L.append(f"| a table-profile spec ≤ {T_TABLE}× the same motion as analytic profiles ({ref}) | not measured | – |")
     return L
+
+
+def mumps(data) -> list[str]:
+    rows = [r for r in data["results"] if r["case"].get("group") == "mumps"]
+    if not rows:
+        return []
+    L = ["## MUMPS ordering: its default against AMD (`ipopt.mumps_pivot_order: 0`)\n",
+         "ipopt on `spatial_three_arm` in joint space (feasibility, the output grid on the mesh), interval derivatives; "
+         "*solve* = ipopt's own solve time (medians).  AMD would be made the default where it measures faster.\n",
+         "| Hessian | ordering | N | solve (s) | total (s) | iterations | status |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c = r["case"]
+        hess, _, amd = c["variant"].partition(", ")
+        L.append(f"| {hess} | {'AMD' if amd else 'default'} | {c['N']} | {f_s(med(r, 'solve'))} | {f_s(med(r, 'total'))} | "
+                 f"{first_run(r, 'iterations') if 'runs' in r else '–'} | {status(r)} |")
+    return L + [""]
 
 
 def interval(data) -> list[str]:
@@ -270,6 +291,7 @@ def markdown(data: dict) -> str:
     L += rockit(data)
     L += floor(data)
     L += interval(data)
+    L += mumps(data)
     L += joint_space(data)
     L += solvers(data)
     L += horizon(data)

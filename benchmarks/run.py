@@ -91,6 +91,13 @@ def plan(quick: bool) -> list[dict]:
             if N <= (60 if grp_spec is JS_SPATIAL else 240):  # the old path: 2 GB at N = 60 on the spatial one
                 add("interval", "collocation", solver="ipopt", variant="casadi",
                     **{**base, "options": {"joint_space": True, "derivatives": "casadi"}})
+    # MUMPS' ordering: its default against AMD (mumps_pivot_order 0), ipopt on the joint-space spatial example
+    for hess in ("exact", "limited-memory"):
+        for order in (None, 0):
+            so = {} if order is None else {"ipopt.mumps_pivot_order": order}
+            add("mumps", "collocation", N=30 if quick else 60, solver="ipopt", variant=f"{hess}{'' if order is None else ', AMD'}",
+                options={"joint_space": True, "hessian": hess, "solver_options": so}, repeats=1 if quick else r2,
+                **{**JS_SPATIAL, "warmup_N": 30 if quick else 60})
     # prescribed signals as numbers: the book example's motion as table profiles against the analytic ones
     for S in (U, D):
         for tb in (False, True):
