@@ -41,6 +41,8 @@ def _spec(c):
     if "generated" in c:
         kind, m = c["generated"]
         return SP.generated(kind, m, c["N"] if c.get("on_mesh") else None)
+    if c.get("table"):  # the same motion through table profiles
+        return SP.tabled(c["spec"])
     if c.get("on_mesh"):  # output grid = the mesh (dt = T/N)
         return SP.on_mesh(c["spec"], c["N"])
     return SP.load(c["spec"])
@@ -126,7 +128,7 @@ def floor(c, spec, N=None):
     tr = Transcription(ElasticDAE(spec, build(spec), opts).problem(mesh_intervals(spec, opts)), opts.scheme, opts.degree)
     t_build = time.perf_counter() - tic
     tic = time.perf_counter()
-    F = ca.Function("jac_g", [tr.w], [tr.g, ca.jacobian(tr.g, tr.w)])
+    F = tr.fn("jac_g", tr.g, ca.jacobian(tr.g, tr.w))
     t_jacfun = time.perf_counter() - tic
     x0 = tr.variables.init
     tic = time.perf_counter()

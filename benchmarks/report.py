@@ -7,6 +7,7 @@ import os
 import platform
 import statistics
 import subprocess
+import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -132,6 +133,7 @@ def ours_total(res):
 # ---------------------------------------------------------------------- sections
 # ---------------------------------------------------------------------- interval derivatives (issue 9)
 T_INTERVAL_TIME, T_INTERVAL_RSS, T_INTERVAL_FLOOR = 0.2, 0.3, 2.0
+T_TABLE = 1.5
 
 
 def _iv(data, label, N, variant):
@@ -153,7 +155,7 @@ def _iv_floor(data, label, N):
 def interval_targets(data) -> list[str]:
     labels, Ns = _iv_labels_Ns(data)
     if not labels:
-        return ["| joint-space targets (interval derivatives) | not measured | – |"]
+        return ["| joint-space targets (interval derivatives) | not measured | – |", *table_targets(data)]
     L = []
     sp = "spatial_three_arm"
     new, old = _iv(data, sp, 60, "default"), _iv(data, sp, 60, "casadi")
@@ -179,9 +181,38 @@ def interval_targets(data) -> list[str]:
             L.append(f"| joint-space {label}: t(2N)/t(N) ≤ {T_LINEAR} (total, N = {Ns[0]} to {Ns[-1]}) | "
                      + ", ".join(f"{N}→{2 * N}: {x:.2f}" for N, x in pairs)
                      + f" | {verdict(all(x <= T_LINEAR for _, x in pairs))} |")
-    L.append("| a table-profile spec ≤ 1.5× the same motion as analytic profiles | not measured (prescribed signals are "
-             "still evaluated symbolically inside the NLP) | – |")
+    return L + table_targets(data)
+
+
+def table_targets(data) -> list[str]:
+    L = []
+    for ref in ("undamped", "damped"):
+        a = find(data, group="table", variant="analytic", reference=ref)
+        b = find(data, group="table", variant="table", reference=ref)
+        if med(a, "total") and med(b, "total"):
+            x = med(b, "total") / med(a, "total")
+            L.append(f"| a table-profile spec ≤ {T_TABLE}× the same motion as analytic profiles (book example, {ref}, "
+                     f"N = {a['case'].get('N')}) | {x:.2f}× ({f_s(med(b, 'total'))} vs {f_s(med(a, 'total'))}) | "
+                     f"{verdict(x <= T_TABLE)} |")
+        else:
+            L.append(f"| a table-profile spec ≤ {T_TABLE}× the same motion as analytic profiles ({ref}) | not measured | – |")
     return L
+
+
+def mumps(data) -> list[str]:
+    rows = [r for r in data["results"] if r["case"].get("group") == "mumps"]
+    if not rows:
+        return []
+    L = ["## MUMPS ordering: its default against AMD (`ipopt.mumps_pivot_order: 0`)\n",
+         "ipopt on `spatial_three_arm` in joint space (feasibility, the output grid on the mesh), interval derivatives; "
+         "*solve* = ipopt's own solve time (medians).  AMD would be made the default where it measures faster.\n",
+         "| Hessian | ordering | N | solve (s) | total (s) | iterations | status |", "|---|---|---|---|---|---|---|"]
+    for r in rows:
+        c = r["case"]
+        hess, _, amd = c["variant"].partition(", ")
+        L.append(f"| {hess} | {'AMD' if amd else 'default'} | {c['N']} | {f_s(med(r, 'solve'))} | {f_s(med(r, 'total'))} | "
+                 f"{first_run(r, 'iterations') if 'runs' in r else '–'} | {status(r)} |")
+    return L + [""]
 
 
 def interval(data) -> list[str]:
@@ -260,11 +291,13 @@ def markdown(data: dict) -> str:
     L += rockit(data)
     L += floor(data)
     L += interval(data)
+    L += mumps(data)
     L += joint_space(data)
     L += solvers(data)
     L += horizon(data)
     L += arms(data)
     L += distribution()
+    L += sensitivity_section()
     L += failures(data)
     return "\n".join(L) + "\n"
 
@@ -551,6 +584,16 @@ def arms(data) -> list[str]:
     L.append("\nThe last but one column: max over the node columns Y.* on the output grid (m, rad), a check that both "
              "methods solved the generated problem.\n")
     return L + [""]
+
+
+def sensitivity_section(path: Path = ROOT / "benchmarks" / "sensitivity.json") -> list[str]:
+    """The section of ``benchmarks/sensitivity.py`` (its own run, read from its JSON file)."""
+    if not path.exists():
+        return []
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import sensitivity
+
+    return sensitivity.markdown(json.loads(path.read_text()))
 
 
 def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list[str]:

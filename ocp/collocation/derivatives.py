@@ -66,18 +66,20 @@ def _triplet(M) -> tuple[np.ndarray, np.ndarray]:
 class IntervalDerivatives:
     """``grad_f``, ``jac_g`` and ``hess_lag`` of a :class:`~.transcription.Transcription`."""
 
-    def __init__(self, tr, rows: str = "all", hessian_rows: str | None = "all"):
+    def __init__(self, tr, rows: str = "all", hessian_rows: str | None = "all", parameters: bool = False):
         """``rows``/``hessian_rows``: 'all' constraint rows, or only the 'equality' rows (``lb == ub``) in
         the Jacobian / in the Lagrangian whose Hessian is taken (the others' multipliers are ignored);
-        ``hessian_rows=None``: no Hessian and no cost gradient (``hess_lag`` and ``grad_f`` are None)."""
+        ``hessian_rows=None``: no Hessian and no cost gradient (``hess_lag`` and ``grad_f`` are None);
+        ``parameters``: also ``jac_g_p(x, p) -> ∂g/∂p`` (the same rows, by the NLP's parameter vector)."""
         self.tr = tr
         V, C = tr.variables.blocks, tr.constraints.blocks
         nx, nc = tr.variables.size, tr.constraints.size
         x, lam_g, lam_f = tr.w, ca.MX.sym("lam_g", nc), ca.MX.sym("lam_f")  # x: the NLP's own symbol
-        p = ca.MX.sym("p", 0, 1)
+        p = tr.par
         J_vals, J_rows, J_cols = [], [], []
         H_vals, H_rows, H_cols = [], [], []
         G_vals, G_rows = [], []
+        P_vals, P_rows, P_cols = [], [], []
         for i, ph in enumerate(tr.problem.phases):
             ks = np.flatnonzero(tr.phase_of == i)
             if ks.size == 0:
@@ -93,25 +95,37 @@ class IntervalDerivatives:
             ni = ks.size
             Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
             tk, h = ca.DM(tr.t_mesh[ks]).T, ca.DM(tr.h[ks]).T
-            J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z)))
+            S, theta = tr.phase_parameters(i, p)
+            J_vals.append(ca.vec(jac.map(ni, "serial")(tk, h, Z, S, theta)))
             J_rows.append(cidx[jr].ravel(order="F"))
             J_cols.append(zidx[jc].ravel(order="F"))
+            if parameters:
+                pjac, (pr, pc) = self._parameter_block(tr.interval_function(ph), keep_j)
+                n_s = pjac.size1_in(3)
+                pidx = np.vstack([tr.signal_slices[i].start + np.arange(n_s)[:, None] + n_s * tr.local_k[ks][None, :],
+                                  np.repeat(np.arange(tr.n_theta)[:, None], ni, axis=1)])
+                P_vals.append(ca.vec(pjac.map(ni, "serial")(tk, h, Z, S, theta)))
+                P_rows.append(cidx[np.flatnonzero(keep_j)[pr]].ravel(order="F"))
+                P_cols.append(pidx[pc].ravel(order="F"))
             if second is None:
                 continue
             hess, grad, (hr, hc), gr = second
             lidx = cidx[keep_h]
             Lam = ca.reshape(lam_g[lidx.ravel(order="F").tolist()], lidx.shape[0], ni)
-            H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, Lam, lam_f)))
+            H_vals.append(ca.vec(hess.map(ni, "serial")(tk, h, Z, S, theta, Lam, lam_f)))
             a, b = zidx[hr], zidx[hc]
             H_rows.append(np.minimum(a, b).ravel(order="F"))
             H_cols.append(np.maximum(a, b).ravel(order="F"))
-            G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z)))
+            G_vals.append(ca.vec(grad.map(ni, "serial")(tk, h, Z, S, theta)))
             G_rows.append(zidx[gr].ravel(order="F"))
         self.rows = rows
-        for name, fun, col in (("initial", tr.problem.initial, 0), ("final", tr.problem.final, tr.N)):
-            if fun is None or C[name].size == 0:
+        pb = tr.problem
+        boundary = (("initial", None if pb.initial is None else tr.initial_rows, 0),
+                    ("final", None if pb.final is None else (lambda X, P: pb.final(tr.t_mesh[-1], X)), tr.N))
+        for name, rows_of, col in boundary:
+            if rows_of is None or C[name].size == 0:
                 continue
-            self._boundary(fun, tr.t_mesh[col], V["mesh"].index[:, col], C[name].index[:, 0], x, lam_g,
+            self._boundary(rows_of, V["mesh"].index[:, col], C[name].index[:, 0], x, p, lam_g,
                            (J_vals, J_rows, J_cols), None if hessian_rows is None else (H_vals, H_rows, H_cols))
 
         def cat(parts, dtype=np.int64):
@@ -123,6 +137,14 @@ class IntervalDerivatives:
         J = self.jac_scatter.matrix(ca.vertcat(*J_vals) if J_vals else ca.MX(0, 1))
         f, g = tr.f, tr.g
         self.jac_g = ca.Function("nlp_jac_g", [x, p], [g, J], ["x", "p"], ["g", "jac_g_x"])
+        self.jac_g_p = None
+        if parameters:
+            rows_of = tr.initial_rows if tr.problem.initial is not None and C["initial"].size else None
+            if rows_of is not None:
+                self._boundary_p(rows_of, V["mesh"].index[:, 0], C["initial"].index[:, 0], x, p, (P_vals, P_rows, P_cols))
+            self.par_scatter = _Scatter.of(cat(P_rows), cat(P_cols), (nc, p.numel()))
+            Jp = self.par_scatter.matrix(ca.vertcat(*P_vals) if P_vals else ca.MX(0, 1))
+            self.jac_g_p = ca.Function("nlp_jac_g_p", [x, p], [Jp], ["x", "p"], ["jac_g_p"])
         self.hess_lag = self.grad_f = None
         if hessian_rows is None:
             return
@@ -137,45 +159,66 @@ class IntervalDerivatives:
         """Jacobian of the rows ``keep_j`` with its local pattern; unless ``keep_h`` is None also the Hessian
         of the cost and the rows ``keep_h`` (upper triangle, local order) and the cost gradient."""
         tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
-        X, U, Xn = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn")))
+        X, U, Xn, S, th = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn"), (5, "S"), (6, "theta")))
         z = ca.vertcat(X, U, Xn)
-        gap, path, cost = F(tk, h, X, U, Xn)
+        gap, path, cost = F(tk, h, X, U, Xn, S, th)
         c = ca.vertcat(gap, path)
 
         def nonzeros(M):
             return ca.vertcat(*M.nonzeros()) if M.nnz() else ca.SX(0, 1)
 
         Jz = ca.jacobian(c[np.flatnonzero(keep_j).tolist()], z)
-        jac = ca.Function("interval_jac", [tk, h, z], [nonzeros(Jz)])
+        jac = ca.Function("interval_jac", [tk, h, z, S, th], [nonzeros(Jz)])
         if keep_h is None:
             return jac, _triplet(Jz), None
         ch = c[np.flatnonzero(keep_h).tolist()]
         lam, sigma = ca.SX.sym("lam", ch.numel()), ca.SX.sym("sigma")
         Hz = ca.tril(ca.hessian(sigma * cost + ca.dot(lam, ch), z)[0]).T  # upper triangle, local order
         gz = ca.jacobian(cost, z).T
-        hess = ca.Function("interval_hess", [tk, h, z, lam, sigma], [nonzeros(Hz)])
-        grad = ca.Function("interval_grad", [tk, h, z], [nonzeros(gz)])
+        hess = ca.Function("interval_hess", [tk, h, z, S, th, lam, sigma], [nonzeros(Hz)])
+        grad = ca.Function("interval_grad", [tk, h, z, S, th], [nonzeros(gz)])
         return jac, _triplet(Jz), (hess, grad, _triplet(Hz), _triplet(gz)[0])
 
     @staticmethod
-    def _boundary(fun, t, xidx, cidx, x, lam_g, J_parts, H_parts):
-        """The initial or final rows at one mesh point, differentiated by CasADi (few rows)."""
-        Xs = ca.MX.sym("X", xidx.size)
-        e = fun(t, Xs)
+    def _parameter_block(F: ca.Function, keep_j: np.ndarray):
+        """Jacobian of the rows ``keep_j`` with respect to the interval's signals and theta, with its pattern."""
+        tk, h = ca.SX.sym("t_k"), ca.SX.sym("h")
+        X, U, Xn, S, th = (ca.SX.sym(nm, F.size1_in(j)) for j, nm in ((2, "X"), (3, "U"), (4, "Xn"), (5, "S"), (6, "theta")))
+        gap, path, _ = F(tk, h, X, U, Xn, S, th)
+        Jp = ca.jacobian(ca.vertcat(gap, path)[np.flatnonzero(keep_j).tolist()], ca.vertcat(S, th))
+        nz = ca.vertcat(*Jp.nonzeros()) if Jp.nnz() else ca.SX(0, 1)
+        return ca.Function("interval_jac_p", [tk, h, ca.vertcat(X, U, Xn), S, th], [nz]), _triplet(Jp)
+
+    @staticmethod
+    def _boundary_p(rows_of, xidx, cidx, x, p, parts):
+        """∂(initial rows)/∂p at the first mesh point (few rows, by CasADi)."""
+        Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
+        Je = ca.jacobian(rows_of(Xs, Ps), Ps)
+        r, c = _triplet(Je)
+        f = ca.Function("boundary_jac_p", [Xs, Ps], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
+        parts[0].append(ca.vec(f(x[xidx.tolist()], p)))
+        parts[1].append(cidx[r])
+        parts[2].append(c)
+
+    @staticmethod
+    def _boundary(rows_of, xidx, cidx, x, p, lam_g, J_parts, H_parts):
+        """The initial or final rows ``rows_of(X, par)`` at one mesh point, differentiated by CasADi (few rows)."""
+        Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
+        e = rows_of(Xs, Ps)
         lam = ca.MX.sym("lam", e.numel())
         Je = ca.jacobian(e, Xs)
         He = ca.triu(ca.hessian(ca.dot(lam, e), Xs)[0])
         rJ, cJ = _triplet(Je)
         rH, cH = _triplet(He)
-        Jf = ca.Function("boundary_jac", [Xs], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
-        Hf = ca.Function("boundary_hess", [Xs, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
+        Jf = ca.Function("boundary_jac", [Xs, Ps], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
+        Hf = ca.Function("boundary_hess", [Xs, Ps, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
         Xg, Lg = x[xidx.tolist()], lam_g[cidx.tolist()]
-        J_parts[0].append(ca.vec(Jf(Xg)))
+        J_parts[0].append(ca.vec(Jf(Xg, p)))
         J_parts[1].append(cidx[rJ])
         J_parts[2].append(xidx[cJ])
         if H_parts is None:
             return
-        H_parts[0].append(ca.vec(Hf(Xg, Lg)))
+        H_parts[0].append(ca.vec(Hf(Xg, p, Lg)))
         a, b = xidx[rH], xidx[cH]
         H_parts[1].append(np.minimum(a, b))
         H_parts[2].append(np.maximum(a, b))

@@ -79,12 +79,12 @@ class Run:
 
     def objective(self, w: np.ndarray | None = None) -> float:
         """The NLP objective at ``w`` (default: the solution)."""
-        f = ca.Function("f", [self.tr.w], [self.tr.f])
+        f = self.tr.fn("f", self.tr.f)
         return float(f(self.w if w is None else w))
 
     def violation(self, w: np.ndarray | None = None) -> np.ndarray:
         """Constraint violation per row (0 inside the bounds), in the rows' physical units."""
-        g = np.asarray(ca.Function("g", [self.tr.w], [self.tr.g])(self.w if w is None else w)).ravel()
+        g = np.asarray(self.tr.fn("g", self.tr.g)(self.w if w is None else w)).ravel()
         lb, ub = self.tr.constraints.lb, self.tr.constraints.ub
         return np.where(np.isnan(g), np.nan, np.maximum(np.maximum(lb - g, g - ub), 0.0))
 
@@ -121,13 +121,16 @@ class Run:
         return tr.variables.pack({"mesh": vals[0], "colloc": colloc})
 
 
-def run(spec: Spec, model=None, **overrides) -> Run:
-    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`)."""
+def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
+    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
+
+    ``parameters`` (:class:`ocp.parameters.Parameters`): spec leaves the NLP takes as parameters
+    (its ``theta``) instead of numbers, for sensitivities and re-solves; ignored with ``model``."""
     from ..elastic import build
 
     opts = options_for(spec, **overrides)
     tic = time.perf_counter()
-    model = model if model is not None else build(spec)
+    model = model if model is not None else build(spec, theta=parameters)
     dae = ElasticDAE(spec, model, opts)
     if opts.solver == "auto" and opts.chosen_solver == "newton" and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
@@ -180,7 +183,7 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
     if r.opts.mode != "feasibility" or not np.any(ineq):
         return []
     try:
-        g = ca.Function("g", [r.tr.w], [r.tr.g, ca.jacobian(r.tr.g, r.tr.w)])
+        g = r.tr.fn("g", r.tr.g, ca.jacobian(r.tr.g, r.tr.w))
         x = r.w if np.all(np.isfinite(r.w)) else r.tr.variables.init
         eq = np.flatnonzero(~ineq)
         from scipy.sparse import csc_matrix
@@ -228,7 +231,12 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         Infeasible, iteration limit, NaN or failure; ``partial`` is the sampled nominal when it
         is finite, ``status`` the Status, and the message names the worst constraints.
     """
-    r = run(spec, model, **overrides)
+    return nominal_of(run(spec, model, **overrides))
+
+
+def nominal_of(r: Run) -> Nominal:
+    """The checked nominal of a run (see :func:`solve_collocation`, which is ``nominal_of(run(...))``)."""
+    spec = r.spec
     status = r.result.status
     tic = time.perf_counter()
     viol = r.violation()

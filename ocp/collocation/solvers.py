@@ -26,6 +26,7 @@ import time
 import warnings
 from contextlib import contextmanager
 from dataclasses import dataclass, field
+from typing import Optional
 
 import casadi as ca
 import numpy as np
@@ -73,6 +74,8 @@ class SolverResult:
     iterations: int | None
     timings: dict = field(default_factory=dict)
     message: str = ""
+    lam_g: Optional[np.ndarray] = None  # constraint multipliers, where the solver reports them
+    lam_x: Optional[np.ndarray] = None
 
 
 def _finite(x) -> bool:
@@ -183,8 +186,10 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, s
         return SolverResult(np.full(tr.variables.size, np.nan), error_status(str(err)), None,
                             {"setup": setup, "solve": time.perf_counter() - tic}, error_prefix + str(err).splitlines()[-1])
     st = S.stats()
-    return _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
-                   describe(st))
+    res = _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
+                  describe(st))
+    res.lam_g, res.lam_x = (np.asarray(r[k], float).ravel() for k in ("lam_g", "lam_x"))
+    return res
 
 
 # CasADi 3.8.2's fatrop interface builds its stage block sparsities by repeated assignment into a
@@ -222,8 +227,8 @@ def _fatrop(tr, tol, max_iter, verbose, extra):
 
 def _qp_data(tr):
     w = tr.w
-    g_f = ca.Function("g", [w], [tr.g, ca.jacobian(tr.g, w)])
-    f_f = ca.Function("f", [w], [tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0]])
+    g_f = tr.fn("g", tr.g, ca.jacobian(tr.g, w))
+    f_f = tr.fn("f", tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0])
     return g_f, f_f
 
 
@@ -268,13 +273,14 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
     if derivatives == "interval":
         F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
     else:
-        F = ca.Function("newton", [tr.w], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])
+        F = tr.fn("newton", tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w))
     sp = F.sparsity_out(1)
+    par = tr.parameter_values()
     colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
     setup = time.perf_counter() - tic
 
     def evaluate(x):
-        out = F(x, []) if F.n_in() == 2 else F(x)
+        out = F(x, par) if F.n_in() == 2 else F(x)
         J = csc_matrix((np.asarray(out[1].nonzeros()), row, colind), shape=sp.shape)
         return np.asarray(out[0]).ravel(), J[eq] if J.shape[0] != eq.size else J
 
