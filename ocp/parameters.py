@@ -192,7 +192,6 @@ def _node(spec, tokens):
 def _classify(spec: Spec, data: dict, path: str, tokens: tuple):
     """(Parameter, quantity key, pattern, canonical id) of one path."""
     space = Space.of(spec.space)
-    n = spec.n
     head = tokens[0]
     value = None
     if head == "phases":

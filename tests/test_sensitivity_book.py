@@ -14,29 +14,12 @@ from conftest import book_leader_data, spec_data
 from ocp.book import solve_book
 from ocp.book.sensitivity import book_sensitivities
 from ocp.parameters import parameters_of
-from ocp.paths import holder, parse_path
 from ocp.spec import parse
-from ocp.sweep.paths import set_leaf
+from test_parameters import _matrix_data, _variant
 
 
 def _dump(spec) -> dict:
     return spec.model_dump(mode="json", warnings=False)
-
-
-def _variant(data: dict, path: str, value: float):
-    """The spec with one leaf set (a bare number of the YAML is a hold's value); a contact pose
-    given next to a moved offset follows it."""
-    tokens = parse_path(path)
-    if isinstance(holder(data, tokens, path)[tokens[-1]], dict):
-        path += ".value"
-    out = set_leaf(data, path, value)
-    if path.startswith("elastic.connections") and (".offset" in path or ".angle" in path):
-        k = int(path.split("connections[")[1].split("]")[0])
-        contact = out["elastic"]["connections"][k]["contact"]
-        for c in out["contacts"]:
-            if c["name"] == contact:
-                c["pose"] = None
-    return parse(out, MODELS)
 
 
 def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) -> None:
@@ -56,7 +39,7 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     dump = _dump(spec)
     for j, path in enumerate(paths):
         v = theta.values[j]
-        h = 1e-5 * max(abs(v), 1.0)
+        h = 1e-5 * max(abs(v), 1.0, _matrix_scale(dump, path))
         sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-2 * h, -h, h, 2 * h)}
         fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in S}
         fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in S}
@@ -71,6 +54,11 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
                 unc = np.abs(fd[k] - fd2[k]).max()
                 assert err <= rel * scale + 2 * unc + floor, (path, k, err, scale, unc, floor)
         assert max(np.abs(fd[k]).max() for k in S) > 0  # the leaf moves the nominal
+
+
+def _matrix_scale(data: dict, path: str) -> float:
+    """The largest entry of the matrix K or D a path names (1 for other leaves): its step's scale."""
+    return float(np.abs(data["elastic"][path[8]]).max()) if path.startswith(("elastic.K", "elastic.D")) else 1.0
 
 
 def _coarse(name: str, dt: float) -> dict:
@@ -108,6 +96,8 @@ CASES = {
                ["object.mass", "object.inertia", "elastic.connections[1].stiffness[2]",
                 "phases[0].forces.arm2.z", "elastic.connections[0].offset[1]", "elastic.connections[1].angle",
                 "phases[1].trajectory.ry.end", "phases[0].forces.arm2.x.end", "gravity"]),
+    "matrix": (lambda dt: {**_matrix_data("planar_two_arm"), "dt": dt}, 0.02,
+               ["elastic.K[2][2]", "elastic.K[0][3]", "object.mass"]),
     "spatial": (_rotated_spatial, 0.02,
                 ["object.mass", "object.inertia[2]", "elastic.connections[1].stiffness[3]",
                  "elastic.connections[0].offset[1]", "elastic.connections[2].angle[0]", "phases[1].trajectory.rz.end",
@@ -128,7 +118,7 @@ def test_book_sensitivities_on_the_shipped_grids(case):
     data = make(0.01)
     data["dt"] = (book_leader_data() if case == "line_leader" else spec_data(
         {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
-         "spatial": "spatial_three_arm"}[case]))["dt"]
+         "matrix": "planar_two_arm", "spatial": "spatial_three_arm"}[case]))["dt"]
     _check_against_differences(data, paths[:3])
 
 
@@ -191,3 +181,14 @@ def test_joint_chain_equals_differences_of_re_solved_joints(name):
             for k in keys:
                 err = np.abs(D[k][:, j] - fd[k]).max()
                 assert err <= 1e-5 * scale + 2 * np.abs(fd[k] - fd2[k]).max() + floor, (path, k, err, scale)
+
+
+def test_a_distributed_load_is_refused_with_its_path():
+    from ocp.errors import SpecError
+
+    data = spec_data("two_panda_ur5")
+    data["phases"][1]["forces"] = "distributed"
+    spec = parse(data, MODELS)
+    with pytest.raises(SpecError) as err:
+        book_sensitivities(spec, parameters_of(spec, ["object.mass"]))
+    assert err.value.path == "phases[1].forces" and "distributed" in str(err.value)

@@ -25,6 +25,7 @@ import numpy as np
 
 from ..columns import node_columns
 from ..elastic import build
+from ..errors import SpecError
 from ..parameters import Parameters
 from ..spec import Spec
 from ..task import Task
@@ -48,7 +49,17 @@ def book_sensitivities(spec: Spec, theta: Parameters) -> dict[str, np.ndarray]:
         Keyed by the nominal's column names (``Y.<node>.<coord>``, ``dY``, ``ddY`` as twists
         and their rates, ``F.<contact>.<coord>``); the unit of an entry is the column's unit
         over the parameter's unit.
+
+    Raises
+    ------
+    SpecError
+        A phase with ``forces: distributed`` (its forces come from a per-sample QP, which is
+        not differentiated here), or a parameter that the signals refuse.
     """
+    for i, ph in enumerate(spec.phases):
+        if ph.forces == "distributed":
+            raise SpecError(f"phases[{i}].forces", "expected prescribed or coordinated forces: the sensitivities "
+                            "of a distributed load (its per-sample QP) are not available")
     model = build(spec, theta)
     record: list = []
     arr = solve_arrays(spec, model, record)
@@ -115,7 +126,7 @@ def _batched(fn: ca.Function, N: int, *args) -> list[np.ndarray]:
     res = res if isinstance(res, (list, tuple)) else [res]
     out = []
     for k, r in enumerate(res):
-        r = np.asarray(r)
+        r = r.tocsc().toarray()  # through the structural nonzeros: the Jacobians are sparse
         rows, c = fn.size1_out(k), fn.size2_out(k)
         out.append(r.reshape(rows, N, c).transpose(1, 0, 2))
     return out
