@@ -126,9 +126,18 @@ def _batched(fn: ca.Function, N: int, *args) -> list[np.ndarray]:
     res = res if isinstance(res, (list, tuple)) else [res]
     out = []
     for k, r in enumerate(res):
-        r = r.tocsc().toarray()  # through the structural nonzeros: the Jacobians are sparse
+        r = _dense(r)
         rows, c = fn.size1_out(k), fn.size2_out(k)
         out.append(r.reshape(rows, N, c).transpose(1, 0, 2))
+    return out
+
+
+def _dense(r: ca.DM) -> np.ndarray:
+    """A DM as a numpy array, read through its structural nonzeros (the Jacobians are sparse)."""
+    sp = r.sparsity()
+    out = np.zeros(r.shape)
+    cols = np.repeat(np.arange(r.shape[1]), np.diff(np.asarray(sp.colind())))
+    out[np.asarray(sp.row(), dtype=int), cols] = np.asarray(r.nonzeros())
     return out
 
 
