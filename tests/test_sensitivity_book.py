@@ -15,7 +15,7 @@ from ocp.book import solve_book
 from ocp.book.sensitivity import book_sensitivities
 from ocp.parameters import parameters_of
 from ocp.spec import parse
-from test_parameters import _matrix_data, _variant
+from test_parameters import _massive_planar_data, _matrix_data, _variant
 
 
 def _dump(spec) -> dict:
@@ -28,8 +28,9 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     A column's tolerance is ``rel`` times the largest difference quotient of the columns of
     its kind and unit (``ddY`` in m/s², ...), plus the difference quotient's own uncertainty:
     the re-solves are exact to their tolerances (1e-12), which the quotient divides by the
-    step, and it has an O(h²) truncation; both show in how it changes from step h to 2h, and
-    the first is at most about 1e-11 of the columns' size over h.
+    step, and it has an O(h²) truncation; both show in how it changes from step h to 10h (the
+    noise shrinks tenfold, the truncation, about 1e-8 relative at 10h, grows a hundredfold),
+    and the first is at most about 1e-11 of the columns' size over h.
     """
     spec = parse(data, MODELS)
     theta = parameters_of(spec, paths)
@@ -40,9 +41,9 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     for j, path in enumerate(paths):
         v = theta.values[j]
         h = 1e-5 * max(abs(v), 1.0, _matrix_scale(dump, path))
-        sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-2 * h, -h, h, 2 * h)}
+        sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-10 * h, -h, h, 10 * h)}
         fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in S}
-        fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in S}
+        fd2 = {k: (sols[10 * h].columns[k] - sols[-10 * h].columns[k]) / (20 * h) for k in S}
         groups: dict = {}
         for k in S:
             groups.setdefault((k.split(".")[0], nominal.units[k]), []).append(k)
@@ -81,6 +82,15 @@ def _rotated_spatial(dt: float) -> dict:
     return data
 
 
+def _massive(data: dict, dt: float, i: int, **contact) -> dict:
+    """``data`` with contact ``i`` massive: a second-order node whose states CVODES integrates
+    (a heavy one: a light contact on its stiff connection rings at hundreds of rad/s, where the
+    re-solves' own integration error dominates their difference quotients)."""
+    data["dt"] = dt
+    data["contacts"][i].update(contact)
+    return data
+
+
 CASES = {
     "line": (lambda dt: _coarse("book_linear", dt), 0.01,
              ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[1].offset", "gravity",
@@ -96,6 +106,11 @@ CASES = {
                ["object.mass", "object.inertia", "elastic.connections[1].stiffness[2]",
                 "phases[0].forces.arm2.z", "elastic.connections[0].offset[1]", "elastic.connections[1].angle",
                 "phases[1].trajectory.ry.end", "phases[0].forces.arm2.x.end", "gravity"]),
+    "planar_massive": (lambda dt: _massive(_massive_planar_data(), dt, 1, mass=5.0, inertia=0.05), 0.01,
+                       ["contacts[1].mass", "contacts[1].inertia", "object.mass", "elastic.connections[1].stiffness[0]"]),
+    "spatial_massive": (lambda dt: _massive(_rotated_spatial(dt), dt, 2, mass=3.0,
+                                            inertia=[[0.2, 0.01, 0.0], [0.01, 0.3, 0.0], [0.0, 0.0, 0.4]]), 0.02,
+                        ["contacts[2].mass", "contacts[2].inertia[2][2]", "contacts[2].inertia[0][1]"]),
     "matrix": (lambda dt: {**_matrix_data("planar_two_arm"), "dt": dt}, 0.02,
                ["elastic.K[2][2]", "elastic.K[0][3]", "object.mass"]),
     "spatial": (_rotated_spatial, 0.02,
@@ -118,7 +133,8 @@ def test_book_sensitivities_on_the_shipped_grids(case):
     data = make(0.01)
     data["dt"] = (book_leader_data() if case == "line_leader" else spec_data(
         {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
-         "matrix": "planar_two_arm", "spatial": "spatial_three_arm"}[case]))["dt"]
+         "planar_massive": "planar_two_arm", "matrix": "planar_two_arm", "spatial": "spatial_three_arm",
+         "spatial_massive": "spatial_three_arm"}[case]))["dt"]
     _check_against_differences(data, paths[:3])
 
 
@@ -171,11 +187,11 @@ def test_joint_chain_equals_differences_of_re_solved_joints(name):
     for j, path in enumerate(paths):
         v = theta.values[j]
         h = 1e-5 * max(abs(v), 1.0)
-        sols = {s: solve(_variant(dump, path, v + s), method="book") for s in (-2 * h, -h, h, 2 * h)}
+        sols = {s: solve(_variant(dump, path, v + s), method="book") for s in (-10 * h, -h, h, 10 * h)}
         for kind in ("q", "dq", "ddq", "tau"):
             keys = [k for k in D if k.split(".")[0] == kind]
             fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in keys}
-            fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in keys}
+            fd2 = {k: (sols[10 * h].columns[k] - sols[-10 * h].columns[k]) / (20 * h) for k in keys}
             scale = max(np.abs(fd[k]).max() for k in keys)
             floor = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
             for k in keys:
