@@ -135,7 +135,12 @@ def test_book_sensitivities_on_the_shipped_grids(case):
         {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
          "planar_massive": "planar_two_arm", "matrix": "planar_two_arm", "spatial": "spatial_three_arm",
          "spatial_massive": "spatial_three_arm"}[case]))["dt"]
-    _check_against_differences(data, paths[:3])
+    # A massive contact on its stiff connection rings (about 55 rad/s here) over the whole run:
+    # on the fine grid the integrations' own error (CVODES, tolerances 1e-12, the re-solves'
+    # and the forward sensitivities' alike) reaches a few 1e-5 of its acceleration's derivative
+    # (tightening the sensitivities' tolerances to 1e-14 moves them by 2.5e-5 relative).
+    rel = 1e-4 if case == "planar_massive" else 1e-5
+    _check_against_differences(data, paths[:3], rel)
 
 
 @pytest.mark.parametrize("dt", [0.01, pytest.param(None, marks=pytest.mark.slow)])
