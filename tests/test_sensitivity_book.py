@@ -14,29 +14,12 @@ from conftest import book_leader_data, spec_data
 from ocp.book import solve_book
 from ocp.book.sensitivity import book_sensitivities
 from ocp.parameters import parameters_of
-from ocp.paths import holder, parse_path
 from ocp.spec import parse
-from ocp.sweep.paths import set_leaf
+from test_parameters import _massive_planar_data, _matrix_data, _variant
 
 
 def _dump(spec) -> dict:
     return spec.model_dump(mode="json", warnings=False)
-
-
-def _variant(data: dict, path: str, value: float):
-    """The spec with one leaf set (a bare number of the YAML is a hold's value); a contact pose
-    given next to a moved offset follows it."""
-    tokens = parse_path(path)
-    if isinstance(holder(data, tokens, path)[tokens[-1]], dict):
-        path += ".value"
-    out = set_leaf(data, path, value)
-    if path.startswith("elastic.connections") and (".offset" in path or ".angle" in path):
-        k = int(path.split("connections[")[1].split("]")[0])
-        contact = out["elastic"]["connections"][k]["contact"]
-        for c in out["contacts"]:
-            if c["name"] == contact:
-                c["pose"] = None
-    return parse(out, MODELS)
 
 
 def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) -> None:
@@ -45,8 +28,9 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     A column's tolerance is ``rel`` times the largest difference quotient of the columns of
     its kind and unit (``ddY`` in m/s², ...), plus the difference quotient's own uncertainty:
     the re-solves are exact to their tolerances (1e-12), which the quotient divides by the
-    step, and it has an O(h²) truncation; both show in how it changes from step h to 2h, and
-    the first is at most about 1e-11 of the columns' size over h.
+    step, and it has an O(h²) truncation; both show in how it changes from step h to 10h (the
+    noise shrinks tenfold, the truncation, about 1e-8 relative at 10h, grows a hundredfold),
+    and the first is at most about 1e-11 of the columns' size over h.
     """
     spec = parse(data, MODELS)
     theta = parameters_of(spec, paths)
@@ -56,10 +40,10 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
     dump = _dump(spec)
     for j, path in enumerate(paths):
         v = theta.values[j]
-        h = 1e-5 * max(abs(v), 1.0)
-        sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-2 * h, -h, h, 2 * h)}
+        h = 1e-5 * max(abs(v), 1.0, _matrix_scale(dump, path))
+        sols = {s: solve_book(_variant(dump, path, v + s)) for s in (-10 * h, -h, h, 10 * h)}
         fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in S}
-        fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in S}
+        fd2 = {k: (sols[10 * h].columns[k] - sols[-10 * h].columns[k]) / (20 * h) for k in S}
         groups: dict = {}
         for k in S:
             groups.setdefault((k.split(".")[0], nominal.units[k]), []).append(k)
@@ -71,6 +55,11 @@ def _check_against_differences(data: dict, paths: list[str], rel: float = 1e-5) 
                 unc = np.abs(fd[k] - fd2[k]).max()
                 assert err <= rel * scale + 2 * unc + floor, (path, k, err, scale, unc, floor)
         assert max(np.abs(fd[k]).max() for k in S) > 0  # the leaf moves the nominal
+
+
+def _matrix_scale(data: dict, path: str) -> float:
+    """The largest entry of the matrix K or D a path names (1 for other leaves): its step's scale."""
+    return float(np.abs(data["elastic"][path[8]]).max()) if path.startswith(("elastic.K", "elastic.D")) else 1.0
 
 
 def _coarse(name: str, dt: float) -> dict:
@@ -93,6 +82,15 @@ def _rotated_spatial(dt: float) -> dict:
     return data
 
 
+def _massive(data: dict, dt: float, i: int, **contact) -> dict:
+    """``data`` with contact ``i`` massive: a second-order node whose states CVODES integrates
+    (a heavy one: a light contact on its stiff connection rings at hundreds of rad/s, where the
+    re-solves' own integration error dominates their difference quotients)."""
+    data["dt"] = dt
+    data["contacts"][i].update(contact)
+    return data
+
+
 CASES = {
     "line": (lambda dt: _coarse("book_linear", dt), 0.01,
              ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[1].offset", "gravity",
@@ -108,6 +106,13 @@ CASES = {
                ["object.mass", "object.inertia", "elastic.connections[1].stiffness[2]",
                 "phases[0].forces.arm2.z", "elastic.connections[0].offset[1]", "elastic.connections[1].angle",
                 "phases[1].trajectory.ry.end", "phases[0].forces.arm2.x.end", "gravity"]),
+    "planar_massive": (lambda dt: _massive(_massive_planar_data(), dt, 1, mass=5.0, inertia=0.05), 0.01,
+                       ["contacts[1].mass", "contacts[1].inertia", "object.mass", "elastic.connections[1].stiffness[0]"]),
+    "spatial_massive": (lambda dt: _massive(_rotated_spatial(dt), dt, 2, mass=3.0,
+                                            inertia=[[0.2, 0.01, 0.0], [0.01, 0.3, 0.0], [0.0, 0.0, 0.4]]), 0.02,
+                        ["contacts[2].mass", "contacts[2].inertia[2][2]", "contacts[2].inertia[0][1]"]),
+    "matrix": (lambda dt: {**_matrix_data("planar_two_arm"), "dt": dt}, 0.02,
+               ["elastic.K[2][2]", "elastic.K[0][3]", "object.mass"]),
     "spatial": (_rotated_spatial, 0.02,
                 ["object.mass", "object.inertia[2]", "elastic.connections[1].stiffness[3]",
                  "elastic.connections[0].offset[1]", "elastic.connections[2].angle[0]", "phases[1].trajectory.rz.end",
@@ -128,8 +133,14 @@ def test_book_sensitivities_on_the_shipped_grids(case):
     data = make(0.01)
     data["dt"] = (book_leader_data() if case == "line_leader" else spec_data(
         {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
-         "spatial": "spatial_three_arm"}[case]))["dt"]
-    _check_against_differences(data, paths[:3])
+         "planar_massive": "planar_two_arm", "matrix": "planar_two_arm", "spatial": "spatial_three_arm",
+         "spatial_massive": "spatial_three_arm"}[case]))["dt"]
+    # A massive contact on its stiff connection rings (about 55 rad/s here) over the whole run:
+    # on the fine grid the integrations' own error (CVODES, tolerances 1e-12, the re-solves'
+    # and the forward sensitivities' alike) reaches a few 1e-5 of its acceleration's derivative
+    # (tightening the sensitivities' tolerances to 1e-14 moves them by 2.5e-5 relative).
+    rel = 1e-4 if case == "planar_massive" else 1e-5
+    _check_against_differences(data, paths[:3], rel)
 
 
 @pytest.mark.parametrize("dt", [0.01, pytest.param(None, marks=pytest.mark.slow)])
@@ -181,13 +192,24 @@ def test_joint_chain_equals_differences_of_re_solved_joints(name):
     for j, path in enumerate(paths):
         v = theta.values[j]
         h = 1e-5 * max(abs(v), 1.0)
-        sols = {s: solve(_variant(dump, path, v + s), method="book") for s in (-2 * h, -h, h, 2 * h)}
+        sols = {s: solve(_variant(dump, path, v + s), method="book") for s in (-10 * h, -h, h, 10 * h)}
         for kind in ("q", "dq", "ddq", "tau"):
             keys = [k for k in D if k.split(".")[0] == kind]
             fd = {k: (sols[h].columns[k] - sols[-h].columns[k]) / (2 * h) for k in keys}
-            fd2 = {k: (sols[2 * h].columns[k] - sols[-2 * h].columns[k]) / (4 * h) for k in keys}
+            fd2 = {k: (sols[10 * h].columns[k] - sols[-10 * h].columns[k]) / (20 * h) for k in keys}
             scale = max(np.abs(fd[k]).max() for k in keys)
             floor = 1e-11 * max(np.abs(nominal.columns[k]).max() for k in keys) / h
             for k in keys:
                 err = np.abs(D[k][:, j] - fd[k]).max()
                 assert err <= 1e-5 * scale + 2 * np.abs(fd[k] - fd2[k]).max() + floor, (path, k, err, scale)
+
+
+def test_a_distributed_load_is_refused_with_its_path():
+    from ocp.errors import SpecError
+
+    data = spec_data("two_panda_ur5")
+    data["phases"][1]["forces"] = "distributed"
+    spec = parse(data, MODELS)
+    with pytest.raises(SpecError) as err:
+        book_sensitivities(spec, parameters_of(spec, ["object.mass"]))
+    assert err.value.path == "phases[1].forces" and "distributed" in str(err.value)
