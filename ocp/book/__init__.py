@@ -36,7 +36,13 @@ def solve_book(spec: Spec, model=None) -> Nominal:
     tic = time.perf_counter()
     model = build(spec) if model is None else model
     t_build = time.perf_counter() - tic
-    arr = solve_arrays(spec, model)
+    return nominal_of_arrays(spec, model, solve_arrays(spec, model), {"build": t_build}, tic)
+
+
+def nominal_of_arrays(spec: Spec, model, arr: dict, timings: dict | None = None, tic: float | None = None) -> Nominal:
+    """The book nominal of :func:`ocp.book.solver.solve_arrays`' arrays (``timings``: more to record)."""
+    tic = time.perf_counter() if tic is None else tic
+    t_build = (timings or {}).get("build", 0.0)
     cols, units = node_columns(model, arr["Y"], arr["nu"], arr["dnu"], arr["Fc"])
     phases = tuple(Phase(ph.name, t0, t1) for ph, (t0, t1) in zip(spec.phases, spec.phase_times()))
     meta = Meta(

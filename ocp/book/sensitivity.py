@@ -34,7 +34,7 @@ from .formulation import build_phase
 from .solver import solve_arrays
 
 
-def book_sensitivities(spec: Spec, theta: Parameters) -> dict[str, np.ndarray]:
+def book_sensitivities(spec: Spec, theta: Parameters, return_arrays: bool = False):
     """``d(column)/d(θ)`` of the book nominal's node columns on the output grid.
 
     Parameters
@@ -49,6 +49,9 @@ def book_sensitivities(spec: Spec, theta: Parameters) -> dict[str, np.ndarray]:
         Keyed by the nominal's column names (``Y.<node>.<coord>``, ``dY``, ``ddY`` as twists
         and their rates, ``F.<contact>.<coord>``); the unit of an entry is the column's unit
         over the parameter's unit.
+
+    With ``return_arrays``: ``(derivatives, arrays, model)``, the book's own arrays of the same
+    solve (:func:`ocp.book.solver.solve_arrays`) and the model, for the nominal.
 
     Raises
     ------
@@ -85,7 +88,8 @@ def book_sensitivities(spec: Spec, theta: Parameters) -> dict[str, np.ndarray]:
             grip = {nm: (out["Y"][-1][model.slice(nm)], out["Fc"][-1][model.slice(nm)]) for nm in model.names[:-1]}
     cols = [node_columns(model, d["Y"][..., j], d["nu"][..., j], d["dnu"][..., j], d["Fc"][..., j])[0]
             for j in range(nth)]
-    return {key: np.stack([c[key] for c in cols], axis=1) for key in cols[0]} if cols else {}
+    out = {key: np.stack([c[key] for c in cols], axis=1) for key in cols[0]} if cols else {}
+    return (out, arr, model) if return_arrays else out
 
 
 def _phase_parameters(task: Task, ph, theta: Parameters, grip_end, grip):

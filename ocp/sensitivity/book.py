@@ -7,12 +7,11 @@ from ..spec import Spec
 
 def book_node_sensitivities(spec: Spec, theta: Parameters):
     """(nominal, ∂columns/∂θ as (M, k) arrays, units) of the book method."""
-    from ..book import solve_book
+    from ..book import nominal_of_arrays
     from ..book.sensitivity import book_sensitivities
-    from ..elastic import build
     from ..solve import checked
 
-    model = build(spec)
-    nominal = checked(spec, model, solve_book(spec, model=model), "book", joints=False)  # as ocp solve checks it
-    columns = book_sensitivities(spec, theta)
+    # one book solve: its arrays make the nominal (the model in theta has the spec's numeric Functions)
+    columns, arrays, model = book_sensitivities(spec, theta, return_arrays=True)
+    nominal = checked(spec, model, nominal_of_arrays(spec, model, arrays), "book", joints=False)  # as ocp solve
     return nominal, columns, {c: nominal.units[c] for c in columns}
