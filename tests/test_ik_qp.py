@@ -17,7 +17,7 @@ from ocp.arms import (
 )
 from ocp.errors import ModelError
 from ocp.arms import limit_violation, limited_inverse_kinematics
-from ocp.arms.ik_qp import inverse_kinematics_qp
+from ocp.arms.ik_qp import MARGIN, _Margin, inverse_kinematics_qp, within_margins
 from ocp.solve import solve
 from ocp.spec import ArmSpec, load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
@@ -140,8 +140,12 @@ def test_showcase_qp_ik_keeps_every_joint_inside_its_limits(showcase):
         assert pose_error(arm, lim.q, args[3]) < 1e-9, name
     for name in PANDAS:
         arm, _, free, lim = out[name]
-        held = np.abs(lim.q[:, 6] - arm.position_lower[6]) < 1e-12
-        assert held.sum() > 50, name  # the limit is active, not merely approached
+        # joint 7 enters the barrier zone (5 % of its 5.79 rad range) for over a second and is
+        # stopped strictly inside the limit, where the plain IK goes 0.1 rad beyond it
+        width = MARGIN * (arm.position_upper[6] - arm.position_lower[6])
+        inside = lim.q[:, 6] - arm.position_lower[6]
+        assert (inside < width).sum() > 250, name
+        assert 0.0 < inside.min() < 0.5 * width, name
         assert np.abs(lim.q - free.q).max() > 0.1  # the redundancy was used
     # The UR5 (non-redundant, inside its limits): the same joints as ocp.arms.
     _, _, free, lim = out["ur5"]
@@ -149,26 +153,58 @@ def test_showcase_qp_ik_keeps_every_joint_inside_its_limits(showcase):
 
 
 def test_showcase_rates_are_the_time_derivatives_of_q(showcase):
+    """Everywhere, also where joint 7 enters its limit's margin and slows down (the barrier makes
+    q a C2 function of time): dq and ddq against central differences of q and dq, and no jump of
+    dq or ddq from one sample to the next larger than the next derivative allows."""
     nominal, out = showcase
     dt = nominal.t[1] - nominal.t[0]
     for name in PANDAS:
         arm, args, _, lim = out[name]
-        # away from the instants a limit engages or releases (q is only C0 there) and the
-        # phase boundary (the nominal's own derivatives jump there)
-        held = np.abs(lim.q - arm.position_lower) < 1e-12
-        switch = np.flatnonzero(np.any(held[1:] != held[:-1], axis=1))
-        keep = np.ones(len(nominal.t), bool)
-        keep[:3], keep[-3:] = False, False
-        for k in switch:
-            keep[max(k - 3, 0):k + 4] = False
+        # the phase boundary excluded (the nominal's own derivatives jump there)
+        keep = np.abs(nominal.t - 1.0) > 3.5 * dt
+        keep[:2], keep[-2:] = False, False
         dq_fd = np.gradient(lim.q, dt, axis=0)
         ddq_fd = np.gradient(lim.dq, dt, axis=0)
-        scale = np.abs(lim.ddq).max()
-        np.testing.assert_allclose(dq_fd[keep], lim.dq[keep], atol=2e-4 * max(scale, 1))
-        np.testing.assert_allclose(ddq_fd[keep], lim.ddq[keep], atol=2e-2 * max(scale, 1))
+        np.testing.assert_allclose(dq_fd[keep], lim.dq[keep], atol=1e-4 * np.abs(lim.dq).max())
+        np.testing.assert_allclose(ddq_fd[keep], lim.ddq[keep], atol=1e-3 * np.abs(lim.ddq).max())
+        step = keep[1:] & keep[:-1]
+        assert np.abs(np.diff(lim.dq, axis=0))[step].max() < 1.5 * dt * np.abs(lim.ddq).max(), name
+        jerk = np.abs(np.gradient(lim.ddq, dt, axis=0))[keep].max()
+        assert np.abs(np.diff(lim.ddq, axis=0))[step].max() < 1.5 * dt * jerk, name
+        assert jerk < 20.0, name  # rad/s^3: no step of the joint accelerations anywhere
         # exactness on the task rows: J dq = dY
         J = np.array([np.asarray(arm.jacobian(qk)) for qk in lim.q])
         np.testing.assert_allclose(np.einsum("nij,nj->ni", J, lim.dq), args[4], atol=1e-9)
+
+
+def test_margin_barrier_derivatives_and_smooth_entry():
+    """The barrier's three derivatives against central differences of its value's integral
+    relation (d beta = beta' dq, ...), zero with them at the margin's edge, infinite at the limit."""
+    arm = load_arm("p", load(SHOWCASE).contacts[1].arm, MODELS)
+    m = _Margin.of(arm, MARGIN)
+    j, lo = 6, arm.position_lower[6]
+    width = m.delta[j]
+    assert width == pytest.approx(0.05 * (arm.position_upper[j] - lo))
+    h = 1e-6
+    for frac in (0.05, 0.3, 0.7, 0.95):
+        q = arm.q_reference.copy()
+        q[j] = lo + frac * width
+        qp, qm = q.copy(), q.copy()
+        qp[j] += h
+        qm[j] -= h
+        d = m.derivatives(q)
+        dp, dm = m.derivatives(qp), m.derivatives(qm)
+        for k in (1, 2):
+            fd = (dp[k - 1][j] - dm[k - 1][j]) / (2 * h)
+            assert d[k][j] == pytest.approx(fd, rel=1e-6, abs=1e-9), (frac, k)
+        assert np.all(d[0][np.arange(7) != j] == 0.0)  # the other joints sit outside their margins
+    edge = arm.q_reference.copy()
+    edge[j] = lo + width * (1 - 1e-7)
+    d = [abs(x[j]) for x in m.derivatives(edge)]
+    assert d[0] < 1e-18 and d[1] < 1e-12 and d[2] < 1e-5  # C2 entry ((1 - u)^4): ddq continuous
+    edge[j] = lo + 1e-9 * width
+    assert m.derivatives(edge)[0][j] > 1e6  # pushes away from the limit
+    assert within_margins(arm, arm.q_reference[None, :]) and not within_margins(arm, edge[None, :])
 
 
 def test_showcase_torques_with_the_qp_joints_are_inside_the_effort_limits(showcase):
@@ -302,20 +338,44 @@ def test_showcase_solves_with_book_and_collocation_inside_the_limits(coarse):
         np.testing.assert_allclose(_q(col, arm), _q(book, arm), atol=1e-4, rtol=0, err_msg=c.name)
 
 
-def test_showcase_simulation_stabilized_reproduces_the_book_nominal(full_book):
-    """Joint PD kp = 2000 N·m/rad, kd = 90 N·m·s/rad (models/two_panda_ur5.yaml): the nodes and the
-    box follow the nominal to 1e-3 m or rad; the joints to 5e-3 rad at worst, at the instant a Panda
-    wrist reaches its limit (the QP IK's q̇ jumps there, which no finite torque reproduces), and to
-    1e-3 rad again over the last second."""
+def test_showcase_simulations_of_book_and_collocation_follow_their_nominals(coarse):
+    """The fast twin of the CLI test below, on the 0.02 s grid: joint PD kp = 2000 N·m/rad,
+    kd = 90 N·m·s/rad keep the arms and the box of both methods' nominals within 1e-4 m or rad
+    (ocp simulate's default tolerance is 1e-3), Panda wrist limit included."""
     from ocp.simulate import simulate
 
-    book = full_book
-    spec = load(SHOWCASE)
-    sim = simulate(spec, book, kp=2000.0, kd=90.0)
-    assert sim.stabilized
-    assert max(v for k, v in sim.deviation.items() if k.startswith("Y.")) < 1e-3
-    assert max(v for k, v in sim.deviation.items() if k.startswith("q.")) < 5e-3
-    late = book.t >= book.t[-1] - 1.0
-    for c in spec.contacts:
-        arm = load_arm(c.name, c.arm, MODELS)
-        assert np.abs(sim.q[c.name][late] - _q(book, arm)[late]).max() < 1e-3, c.name
+    for method in ("book", "collocation"):
+        nom = solve(coarse, method=method)
+        sim = simulate(coarse, nom, kp=2000.0, kd=90.0)
+        assert sim.stabilized
+        worst = max(sim.deviation.values())
+        assert worst < 1e-4, (method, sim.deviation)
+
+
+def test_showcase_simulation_passes_the_default_tolerance_through_the_cli(tmp_path):
+    """`ocp solve` then `ocp simulate --kp 2000 --kd 90` on models/two_panda_ur5.yaml as shipped
+    (0.004 s grid), default tolerance: the verdict is that the simulation follows the nominal,
+    every joint within 1e-5 rad (the joint rates no longer jump where a Panda wrist nears its
+    limit, so no finite-torque defect remains for the simulation to show)."""
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "showcase"
+    run = lambda *a: subprocess.run([sys.executable, "-m", "ocp", *map(str, a)],  # noqa: E731
+                                    capture_output=True, text=True)
+    r = run("solve", SHOWCASE, "--out", out)
+    assert r.returncode == 0, r.stderr
+    r = run("simulate", SHOWCASE, out, "--kp", "2000", "--kd", "90")
+    assert r.returncode == 0, r.stderr
+    rec = json.loads((out / "simulation.json").read_text())
+    assert rec["tolerance"] == 1e-3 and rec["follows_nominal"] is True, rec
+
+    def table(name):
+        with open(out / name) as f:
+            head = f.readline().strip().split(",")
+        return dict(zip(head, np.loadtxt(out / name, delimiter=",", skiprows=1).T))
+
+    sim, nom = table("simulation.csv"), table("nominal.csv")
+    q = [n for n in sim if n.startswith("q.")]
+    assert len(q) == 20 and max(np.abs(sim[n] - nom[n]).max() for n in q) < 1e-5

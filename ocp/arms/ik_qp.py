@@ -49,9 +49,10 @@ from ..space import Space
 from .ik import IKResult, _kit, _pose_residual, _task_rates, as_space, task_samples
 from .model import Arm
 
-__all__ = ["inverse_kinematics_qp"]
+__all__ = ["MARGIN", "inverse_kinematics_qp", "within_margins"]
 
 _BIG = 1e20  # proxsuite's convention for an absent bound
+MARGIN = 0.05  # default width of the position limits' barrier zone, a fraction of the range
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,6 +96,71 @@ def _task(arm: Arm, space: Space) -> _Task:
 def _residual(space: Space, e: np.ndarray) -> float:
     """Pose error (m or rad) of one full task error (as :func:`ocp.arms.ik._pose_residual`)."""
     return float(_pose_residual(space, np.asarray(e)[None, :])[0])
+
+
+@dataclass(frozen=True)
+class _Margin:
+    """The position limits as a smooth barrier inside a margin of each finite limit.
+
+    ``beta(q) = w sum_j phi(u_j)``, ``u_j`` the distance of q_j to its nearer limit in units of
+    the margin ``delta_j`` and ``phi(u) = (1 - u)^4 / u`` for u < 1 (0 beyond): zero with its
+    first three derivatives where a joint enters the margin, infinite at the limit.  The
+    posture problem's minimizer is then a C2 function of the task (q, dq and ddq continuous in
+    time), so a joint slows down before its limit instead of stopping on it with a jump of its
+    rate (a hard bound that switches on).
+    ``w = delta^2`` gives the barrier the posture term's units (rad^2 or m^2).
+    """
+
+    lower: np.ndarray   # (nq,) limits, +-_BIG where not given
+    upper: np.ndarray
+    delta: np.ndarray   # (nq,) margins (rad or m), 0 where a joint has no finite range
+
+    @classmethod
+    def of(cls, arm: Arm, fraction: float) -> "_Margin":
+        lo, hi = arm.position_lower, arm.position_upper
+        finite = np.isfinite(lo) & np.isfinite(hi) & (hi > lo)
+        delta = np.where(finite, fraction * np.where(finite, hi - lo, 0.0), 0.0)
+        return cls(np.where(finite, lo, -_BIG), np.where(finite, hi, _BIG), delta)
+
+    def _sides(self, q):
+        """Per joint: u (distance / margin), and the sign s of du/dq (lower side +1, upper -1)."""
+        on = self.delta > 0
+        d = np.where(on, self.delta, 1.0)
+        lo_side = (q - self.lower) <= (self.upper - q)
+        u = np.where(lo_side, (q - self.lower) / d, (self.upper - q) / d)
+        return np.where(on & (u < 1.0), u, 1.0), np.where(lo_side, 1.0, -1.0) / d
+
+    def derivatives(self, q):
+        """(d beta/dq, d2 beta/dq2, d3 beta/dq3), each (nq,): the barrier is separable."""
+        u, s = self._sides(q)
+        w = self.delta ** 2
+        a = 1.0 - u
+        d1 = -4 * a ** 3 / u - a ** 4 / u ** 2
+        d2 = 12 * a ** 2 / u + 8 * a ** 3 / u ** 2 + 2 * a ** 4 / u ** 3
+        d3 = -24 * a / u - 36 * a ** 2 / u ** 2 - 24 * a ** 3 / u ** 3 - 6 * a ** 4 / u ** 4
+        return w * d1 * s, w * d2 * s ** 2, w * d3 * s ** 3
+
+    def interior(self, q):
+        """q moved strictly inside the limits (a barrier is not defined on them)."""
+        eps = 1e-9 * np.maximum(self.delta, 1e-300)
+        return np.where(self.delta > 0, np.clip(q, self.lower + eps, self.upper - eps), q)
+
+    def step_bounds(self, q):
+        """Fraction-to-the-boundary step bounds: a Newton step keeps 1 % of the distance."""
+        on = self.delta > 0
+        return (np.where(on, -0.99 * (q - self.lower), -_BIG), np.where(on, 0.99 * (self.upper - q), _BIG))
+
+    def inside(self, q) -> bool:
+        """Whether no joint of q (N, nq) enters its margin."""
+        u, _ = self._sides(np.atleast_2d(q))
+        return bool(np.all(u >= 1.0))
+
+
+def within_margins(arm: Arm, q, margin: float = MARGIN) -> bool:
+    """Whether no joint of ``q`` (N, nq; rad or m) enters the barrier zone of its position
+    limits (``margin``, a fraction of the range), where :func:`inverse_kinematics_qp` and the
+    posture-nearest inverse kinematics of :mod:`ocp.arms` part."""
+    return _Margin.of(arm, margin).inside(q)
 
 
 class _QP:
@@ -145,6 +211,7 @@ class _Solver:
     q_ref: np.ndarray
     tol: float
     polish_tol: float
+    margin: _Margin
 
     def __post_init__(self):
         s, nq = self.task.U.shape[1], self.arm.nq
@@ -155,27 +222,32 @@ class _Solver:
         e, e_r, J = self.task.error(q, Y)
         return np.asarray(e).ravel(), np.asarray(e_r).ravel(), np.asarray(J)
 
-    def lagrangian_hessian(self, Hc, J) -> np.ndarray:
-        """I + sym(Hc) + J_r^T J_r, Hc = d(J_r^T lam)/dq: the posture problem's Hessian, made
-        convex off the task rows (J_r^T J_r changes no solution of J_r dq = b); I + J_r^T J_r
-        where the curvature makes it indefinite (far from the solution)."""
-        nq = self.arm.nq
-        H = np.eye(nq) + 0.5 * (Hc + Hc.T) + J.T @ J
+    def lagrangian_hessian(self, q, Hc, J) -> np.ndarray:
+        """I + B + sym(Hc) + J_r^T J_r, Hc = d(J_r^T lam)/dq, B the margin barrier's (diagonal)
+        Hessian: the posture problem's Hessian, made convex off the task rows (J_r^T J_r changes
+        no solution of J_r dq = b); I + B + J_r^T J_r where the curvature makes it indefinite
+        (far from the solution)."""
+        base = np.eye(self.arm.nq) + np.diag(self.margin.derivatives(q)[1]) + J.T @ J
+        H = base + 0.5 * (Hc + Hc.T)
         if np.linalg.eigvalsh(H)[0] <= 1e-9:
-            return np.eye(nq) + J.T @ J
+            return base
         return H
 
-    def polish(self, q, lam, Y, lo, hi, iters: int = 40):
-        """Newton QPs (SQP on the posture problem) from q; (q, lam, z) at closure, or None."""
+    def polish(self, q, lam, Y, lo, hi, iters: int = 60):
+        """Newton QPs (SQP on the posture problem with the margin barrier) from q; (q, lam, z) at
+        closure, or None."""
+        q = self.margin.interior(q)
         for _ in range(iters):
             e_r, J, Hc = (np.asarray(x) for x in self.task.newton(q, Y, lam))
             e_r = e_r.ravel()
-            H = self.lagrangian_hessian(Hc, J)
-            sol = self.newton.solve(H, q - self.q_ref + J.T @ e_r, J, -e_r, lo - q, hi - q)
+            H = self.lagrangian_hessian(q, Hc, J)
+            g = q - self.q_ref + self.margin.derivatives(q)[0] + J.T @ e_r
+            b_lo, b_hi = self.margin.step_bounds(q)
+            sol = self.newton.solve(H, g, J, -e_r, np.maximum(lo - q, b_lo), np.minimum(hi - q, b_hi))
             if sol is None:
                 return None
             dq, lam, z = sol
-            q = np.clip(q + dq, lo, hi)
+            q = self.margin.interior(np.clip(q + dq, lo, hi))
             if np.abs(dq).max() < 1e-11 and np.abs(e_r).max() < self.polish_tol:
                 return q, lam, z
         return None
@@ -239,15 +311,15 @@ def _kkt_solve(G, J, free, top, bottom):
     return x, sol[nf:]
 
 
-def _rates(arm, task, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
+def _rates(arm, task, margin, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
     """(dq, ddq) at one sample, or None where the velocity QP has no solution.
 
     The QP (H: the convexified Lagrangian Hessian of :meth:`_Solver.lagrangian_hessian`) finds
     which joints on a position limit stay there (dq_j = 0) and bounds |dq| by the velocity
     limits.  With those joints fixed, dq and ddq then solve the position problem's stationarity
-    q - q_ref + J_r^T lam = 0 and the task J_r dq = v_r differentiated once and twice; the
-    stationarity's Jacobian G = I + d(J_r^T lam)/dq is not symmetric (J_r is the geometric
-    Jacobian), so this last step is a linear solve, not a QP.
+    q - q_ref + d beta/dq + J_r^T lam = 0 (beta the margin barrier) and the task J_r dq = v_r
+    differentiated once and twice; the stationarity's Jacobian G = I + B + d(J_r^T lam)/dq is not
+    symmetric (J_r is the geometric Jacobian), so this last step is a linear solve, not a QP.
     """
     nq = arm.nq
     vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
@@ -257,16 +329,17 @@ def _rates(arm, task, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
     if sol is None:
         return None
     free = ~((at_lo | at_hi) & (np.abs(sol[0]) < 1e-10))
-    G = np.eye(nq) + Hc
+    _, b2, b3 = margin.derivatives(q)
+    G = np.eye(nq) + np.diag(b2) + Hc
     dq, dlam = _kkt_solve(G, J, free, np.zeros(nq), v_r)
     Jdot_dq, c = (np.asarray(x).ravel() for x in task.rates(q, lam, dq, dlam))
-    ddq, _ = _kkt_solve(G, J, free, -c, a_r - Jdot_dq)
+    ddq, _ = _kkt_solve(G, J, free, -c - b3 * dq ** 2, a_r - Jdot_dq)
     return dq, ddq
 
 
 def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: float = 1e-9,
                           sigma_tol: float = 1e-6, polish_tol: float = 1e-12,
-                          q_reference=None) -> IKResult:
+                          q_reference=None, margin: float = MARGIN) -> IKResult:
     """Joint trajectories on a node trajectory (eq. 258) within the joint limits.
 
     Parameters
@@ -287,6 +360,9 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
         Posture of the lower level; default ``arm.q_reference`` (``q_guess``, else the middle
         of the limits), as :func:`ocp.arms.inverse_kinematics`.  The first sample starts from
         ``arm.q_guess`` if given, else from it.
+    margin : float, optional
+        Width of the zone inside each finite position limit where the barrier acts, as a
+        fraction of the joint's range (0.05: 0.29 rad on a Panda's wrist).
 
     Returns
     -------
@@ -312,7 +388,9 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     q_ref = arm.q_reference if q_reference is None else np.asarray(q_reference, float).ravel()
     if q_ref.shape != (nq,):
         raise ValueError(f"q_reference: expected {nq} values, got {q_ref.size}")
-    solver = _Solver(arm, space, task, q_ref, tol, polish_tol)
+    if not 0.0 < margin < 0.5:
+        raise ValueError(f"margin: expected a fraction of the joint range in (0, 0.5), got {margin}")
+    solver = _Solver(arm, space, task, q_ref, tol, polish_tol, _Margin.of(arm, margin))
     lower = np.where(np.isfinite(arm.position_lower), arm.position_lower, -_BIG)
     upper = np.where(np.isfinite(arm.position_upper), arm.position_upper, _BIG)
     vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
@@ -361,8 +439,8 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     for k in range(N):
         J = solver.evaluate(q_all[k], Y[k])[2]
         Hc = np.asarray(task.hessian(q_all[k], lam_all[k]))
-        H = solver.lagrangian_hessian(Hc, J)
-        out = _rates(arm, task, q_all[k], lam_all[k], J, Hc, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
+        H = solver.lagrangian_hessian(q_all[k], Hc, J)
+        out = _rates(arm, task, solver.margin, q_all[k], lam_all[k], J, Hc, H, at_lo[k], at_hi[k], v_r[k], a_r[k],
                      qp_v)
         if out is None or np.any(np.abs(out[0]) > vmax * (1 + 1e-9)):
             wanted = out[0] if out is not None else np.linalg.lstsq(J, v_r[k], rcond=None)[0]

@@ -8,7 +8,7 @@ import numpy as np
 from ..errors import ModelError
 from ..space import Space
 from .ik import IKResult, inverse_kinematics
-from .ik_qp import inverse_kinematics_qp
+from .ik_qp import MARGIN, inverse_kinematics_qp, within_margins
 from .model import Arm, load_arm
 from .torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
 
@@ -52,10 +52,11 @@ def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw
     """IK (258) within the joint limits: the unconstrained IK, replaced where it needs to be.
 
     :func:`~ocp.arms.inverse_kinematics` runs first (Newton, about 3× faster than the QP IK);
-    where its joints leave a position or velocity limit, or it fails (a redundant arm whose
-    posture-nearest branch is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
-    solves the trajectory again with the limits as bounds.  Where no limit is active the two
-    give the same solution (to 1e-10), so the result does not depend on which one ran.
+    where its joints enter the margin of a position limit (``margin``, a fraction of the range,
+    where the QP IK's barrier acts) or leave a velocity limit, or it fails (a redundant arm
+    whose posture-nearest branch is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
+    solves the trajectory again.  Outside the margins the two give the same solution (to
+    1e-10), so the result does not depend on which one ran.
 
     Returns
     -------
@@ -63,13 +64,14 @@ def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw
     route : {"newton", "qp"}
         Which inverse kinematics produced ``ik``.
     """
+    margin = kw.pop("margin", MARGIN)
     try:
         ik = inverse_kinematics(arm, space, t, Y, dY, ddY, **kw)
-        if limit_violation(arm, ik.q, ik.dq) <= 1e-12:
+        if limit_violation(arm, ik.q, ik.dq) <= 1e-12 and within_margins(arm, ik.q, margin):
             return ik, "newton"
     except ModelError:
         pass  # the QP IK reports its own, more specific, failure
-    return inverse_kinematics_qp(arm, space, t, Y, dY, ddY, **kw), "qp"
+    return inverse_kinematics_qp(arm, space, t, Y, dY, ddY, margin=margin, **kw), "qp"
 
 
 def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
