@@ -203,7 +203,7 @@ def test_margin_barrier_derivatives_and_smooth_entry():
     d = [abs(x[j]) for x in m.derivatives(edge)]
     assert d[0] < 1e-18 and d[1] < 1e-12 and d[2] < 1e-5  # C2 entry ((1 - u)^4): ddq continuous
     edge[j] = lo + 1e-9 * width
-    assert m.derivatives(edge)[0][j] > 1e6  # pushes away from the limit
+    assert m.derivatives(edge)[0][j] < -1e6  # falls steeply as q leaves the limit: pushes it away
     assert within_margins(arm, arm.q_reference[None, :]) and not within_margins(arm, edge[None, :])
 
 
