@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.arms import load_arm  # noqa: E402
-from ocp.distribution import squeeze_deviation  # noqa: E402
+from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation  # noqa: E402
 from ocp.solve import solve  # noqa: E402
 from ocp.spec import parse  # noqa: E402
 

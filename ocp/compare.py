@@ -169,7 +169,7 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
         Report names; default the two methods (``"a"``/``"b"`` appended if equal).
     spec : Spec, optional
         The spec of both; where it has ``forces: distributed`` phases the notes give each
-        nominal's squeeze deviation (:func:`ocp.distribution.squeeze_deviation`: the load
+        nominal's squeeze deviation (:func:`ocp.distribution_measures.squeeze_deviation`: the load
         distribution's objective, the collocation's ``internal_force`` term) and the
         distribution's own note (QPs, time, active bounds).
 
@@ -225,7 +225,12 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
 
 
 def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
-    from .distribution import distributed_phases, squeeze_deviation
+    """Per nominal, in N²·s: its squeeze deviation, and the per-sample QP's optimum on its own
+    motion (one problem: a nominal within the limits cannot be below it); the arms' rate
+    consistency says whether its torques are those of a motion the arms can make."""
+    from .distribution import distributed_phases
+    from .distribution_measures import on_own_motion, rate_consistency, squeeze_deviation
+    from .errors import OcpError
 
     if not distributed_phases(spec):
         return []
@@ -233,9 +238,21 @@ def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
     for label, nom in zip(labels, (a, b)):
         dev = squeeze_deviation(spec, nom)
         how = next((m for m in nom.meta.messages if "forces distributed by" in m), None)
-        out.append(f"{label}: squeeze deviation ∫Σ|W^½(R₀ᵀF_f − ŵ_f)|² dt = "
-                   + ", ".join(f"{v:.6g} in {k!r}" for k, v in dev.items())
-                   + (f" ({how})" if how else f" ({nom.meta.method}: its follower forces are its own)"))
+        line = (f"{label}: squeeze deviation ∫Σ|W^½(R₀ᵀF_f − ŵ_f)|² dt = "
+                + ", ".join(f"{v:.6g} N²·s in {k!r}" for k, v in dev.items())
+                + (f" ({how})" if how else f" ({nom.meta.method}: its follower forces are its own)"))
+        if any(nom.names(f"q.{c.name}.") for c in spec.contacts if c.arm is not None):
+            try:
+                qp = on_own_motion(spec, nom)
+                line += "; the per-sample QP on its own motion: " + ", ".join(
+                    f"{d.deviation:.6g} N²·s in {k!r}" for k, d in qp.items())
+            except OcpError as err:  # the QP may have no solution on another method's motion
+                line += f"; the per-sample QP on its own motion: none ({err})"
+            rates = rate_consistency(spec, nom)
+            worst = max(rates, key=rates.get)
+            line += (f"; accelerations against the rates' derivatives: worst {rates[worst]:.3g} "
+                     f"in {worst!r} (m/s², rad/s²)")
+        out.append(line)
     return out
 
 

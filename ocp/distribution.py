@@ -41,8 +41,7 @@ from .profiles import Table
 from .space import Space
 from .spec_model import ForceProfiles, Spec
 
-__all__ = ["Distribution", "distribute", "distributed_phases", "distributed_spec", "object_equation",
-           "squeeze_deviation"]
+__all__ = ["Distribution", "distribute", "distributed_phases", "distributed_spec", "object_equation"]
 
 
 def distributed_phases(spec: Spec) -> list[int]:
@@ -167,6 +166,13 @@ class Distribution:
     def active(self, label: str, tol: float = 1e-6) -> np.ndarray:
         """Samples where the row ``label`` is active (nonzero multiplier)."""
         return np.abs(self.multipliers[:, self.labels.index(label)]) > tol
+
+    @property
+    def deviation(self) -> float:
+        """∫ Σ_f (Q F_f − ŵ_f)ᵀ W (Q F_f − ŵ_f) dt, N²·s: twice the per-sample objective,
+        trapezoidal rule on ``t``; the unit and the integral of
+        :func:`ocp.distribution_measures.squeeze_deviation`."""
+        return float(np.trapezoid(2.0 * self.objective, self.t))
 
 
 def _arm_data(spec: Spec, nominal, space: Space, idx):
@@ -352,30 +358,3 @@ def distributed_spec(spec: Spec, solve_nominal):
         dists[i] = distribute(spec, model, nominal, i)
         current = with_forces(current, i, dists[i])
     return current, dists
-
-
-def squeeze_deviation(spec: Spec, nominal) -> dict[str, float]:
-    """∫ Σ_f (Q F_f − ŵ_f)ᵀ W (Q F_f − ŵ_f) dt over each distributed phase of any nominal of ``spec``.
-
-    The objective of the load distribution (twice the QP's, integrated by the trapezoidal rule on
-    the nominal's grid) and, with W = 1, the collocation's ``internal_force`` term: ŵ_f is read from
-    the nominal itself (the followers' object-frame wrenches at the phase's start, the end of
-    gripping), so two nominals of the same spec are measured alike.  N²·s (and (N·m)²·s).
-    """
-    space = Space.of(spec.space)
-    n = space.n
-    W = np.diag(np.asarray(spec.distribution.weights, float)[:n])
-    out = {}
-    for i in distributed_phases(spec):
-        t0, t1 = spec.phase_times()[i]
-        idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
-        Yo = nominal.block("Y", spec.object.name)
-        dens = np.zeros(len(idx))
-        for f in spec.followers:
-            F = nominal.block("F", f)
-            w_hat = np.asarray(space.wrench_in_frame(space.frame(Yo[idx[0]])[1], F[idx[0]]), float).ravel()
-            for m, k in enumerate(idx):
-                e = np.asarray(space.wrench_in_frame(space.frame(Yo[k])[1], F[k]), float).ravel() - w_hat
-                dens[m] += e @ W @ e
-        out[spec.phases[i].name] = float(np.trapezoid(dens, nominal.t[idx]))
-    return out

@@ -151,7 +151,8 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(start):
     columns) twice the QP's per-sample objective integrated by the trapezoidal rule; the
     coordinated nominal measures 0; ocp.compare reports both."""
     from ocp.compare import compare
-    from ocp.distribution import distributed_spec, squeeze_deviation
+    from ocp.distribution import distributed_spec
+    from ocp.distribution_measures import squeeze_deviation
 
     spec, model, nominal, idx, free = start
     j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
@@ -178,3 +179,89 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(start):
     assert abs(squeeze_deviation(tight, nominal)["transport"]) < 1e-12
     notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=tight).info["notes"]
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
+
+
+# ------------------------------------------- the per-sample QP against the collocation's optimal mode
+
+def pan_limited_spec(dt: float):
+    """The showcase, transport distributed, on a ``dt`` grid, the UR5's shoulder pan effort limit
+    set to 90 % of what the coordinated forces need in the transport phase (the benchmark's case:
+    the pan torque is the squeeze's moment about the UR5's vertical base axis)."""
+    data = distributed_data(dt=dt, min_squeeze=10.0)
+    free = solve(load_data(data), method="book")
+    spec = load_data(data)
+    ur5 = load_arm("ur5", spec.contacts[0].arm, MODELS)
+    moving = free.t > spec.phase_times()[1][0]
+    effort = ur5.effort_limit.copy()
+    effort[0] = 0.9 * float(np.abs(free.columns["tau.ur5.shoulder_pan_joint"][moving]).max())
+    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
+    return load_data(data), float(effort[0])
+
+
+def test_collocation_and_per_sample_qp_are_one_problem_and_the_gap_is_the_accelerations():
+    """Same spec, the pan limit binding (0.05 s grid), both reported in N²·s.  One problem: the
+    book's written nominal measures (squeeze_deviation) what the QP reaches on its motion, and on
+    the collocation's own node and joint motion the QP is, sample by sample, at or below the
+    collocation's deviation.  The collocation's value is explained by its accelerations: when
+    they are the derivatives of its rates, the two agree (5 %); when they are not, the motion that
+    its forces really give (the book with them prescribed: nodes, IK, torques) takes the UR5 past
+    its pan limit, the QP on that motion reaches the book's value again, and the inertial torque
+    of the collocation's own q̈ is what kept its written torques within the limit."""
+    from types import SimpleNamespace
+
+    from ocp.compare import compare
+    from ocp.distribution import with_forces
+    from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation
+
+    spec, limit = pan_limited_spec(0.05)
+    book = solve(spec, method="book")
+    col = solve(spec, method="collocation", mode="optimal", joint_space=True,
+                objective={"internal_force": 1.0, "posture": 1e-3})
+    dev_book = squeeze_deviation(spec, book)["transport"]
+    dev_col = squeeze_deviation(spec, col)["transport"]
+    assert dev_book > 0.1  # N²·s: the limit binds
+    assert on_own_motion(spec, book)["transport"].deviation == pytest.approx(dev_book, rel=1e-2)
+
+    own = on_own_motion(spec, col)["transport"]
+    idx = np.flatnonzero(col.t >= spec.phase_times()[1][0] - 1e-12)
+    density = np.zeros(len(idx))
+    for f in ("panda_left", "panda_right"):
+        w = np.array([np.concatenate([R.T @ x[:3], R.T @ x[3:]])
+                      for R, x in zip((box_rotation(col, k) for k in idx), col.block("F", f)[idx])])
+        density += ((w - w[0]) ** 2).sum(axis=1)
+    assert np.all(2 * own.objective <= density + 1e-9)
+    tau_col = col.columns["tau.ur5.shoulder_pan_joint"][idx]
+    assert np.all(np.abs(tau_col) <= limit * (1 + 1e-6))  # within the limit on its own q̈
+
+    forces = SimpleNamespace(t=col.t[idx], forces={f: col.block("F", f)[idx] for f in spec.followers})
+    real = solve(with_forces(spec, 1, forces), method="book")
+    tau_real = real.columns["tau.ur5.shoulder_pan_joint"][idx]
+    assert max(rate_consistency(spec, book).values()) < 1.0
+    if max(rate_consistency(spec, col).values()) < 1.0:  # m/s², rad/s²: a motion the system makes
+        assert dev_col == pytest.approx(dev_book, rel=5e-2)
+        assert np.all(np.abs(tau_real) <= limit * (1 + 1e-3))
+    else:
+        assert dev_col < 0.5 * dev_book
+        excess = float(np.max(np.abs(tau_real) - limit))
+        assert excess > 0.05 * limit  # N·m: its forces on the motion they give break the limit
+        assert on_own_motion(spec, real)["transport"].deviation == pytest.approx(dev_book, rel=2e-2)
+        arm = load_arm("ur5", spec.contacts[0].arm, MODELS, gravity=spec.gravity)
+        q, dq = (np.column_stack([col.columns[f"{k}.ur5.{j}"][idx] for j in arm.joint_names]) for k in ("q", "dq"))
+        static = joint_torques(arm, q, dq, np.zeros_like(q), wrench_from_coords("spatial", col.block("F", "ur5")[idx]))
+        assert float(np.min(tau_col - static[:, 0])) < -0.9 * excess  # the inertia of its q̈ pays for it
+
+    notes = compare(book, col, spec=spec).info["notes"]
+    for label, nom, qp in (("book", book, on_own_motion(spec, book)["transport"]), ("collocation", col, own)):
+        line = next(n for n in notes if n.startswith(f"{label}: squeeze deviation"))
+        assert f"{squeeze_deviation(spec, nom)['transport']:.6g} N²·s" in line, line
+        assert f"on its own motion: {qp.deviation:.6g} N²·s" in line, line
+
+
+def box_rotation(nominal, k):
+    """The box's rotation matrix at sample k (its rotation vector by Rodrigues' formula)."""
+    v = nominal.block("Y", "box")[k, 3:]
+    a = np.linalg.norm(v)
+    if a < 1e-15:
+        return np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / a
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
