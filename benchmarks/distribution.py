@@ -4,14 +4,22 @@ The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transp
 UR5's most loaded joint's effort limit lowered to 90 % of what the coordinated forces need in the
 transport phase (no lower than the gripping phase's need, whose forces are prescribed), so the
 torque limit binds and the load must move to the Pandas, on a ``dt`` grid (default 0.02 s).
-Compared, on the same squeeze objective (:func:`ocp.distribution.squeeze_deviation`, N²·s):
+Compared, in the same units (:mod:`ocp.distribution_measures`, N²·s), for each nominal:
+
+- ``objective``: its squeeze deviation, read from its own columns;
+- ``qp_on_own_motion``: the per-sample QP's optimum on its own node and arm motion (one problem:
+  a nominal within the limits on that motion cannot be below it);
+- ``rate_consistency``: the largest |ẍ − d ẋ/dt| of its nodes and joints (m/s², rad/s²), and
+  ``torque_excess``: the largest |τ| over the effort limits (N·m).
+
+The methods:
 
 - ``distribution``: ``ocp.solve.solve(spec, method="book")``: book on the coordinated reading,
-  the arms' IK, one proxsuite QP per output sample, book again with the chosen forces (repeated
-  to the fixed point); the QP time alone is reported too;
+  the arms' IK, one proxsuite QP per output sample, book again with the chosen forces;
 - ``collocation``: the optimal mode with ``joint_space: true`` (torque limits as path
   constraints), objective ``internal_force`` (the same deviation, W = 1) plus a small
-  ``posture`` term (the Pandas' redundancy), ipopt.
+  ``posture`` term (the Pandas' redundancy), ipopt; ``forces_on_their_motion``: its follower
+  forces prescribed to the book (nodes, IK and torques of the motion those forces give).
 
 Usage::
 
@@ -26,6 +34,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import yaml
@@ -34,6 +43,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.arms import load_arm  # noqa: E402
+from ocp.distribution import with_forces  # noqa: E402
 from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation  # noqa: E402
 from ocp.solve import solve  # noqa: E402
 from ocp.spec import parse  # noqa: E402
@@ -71,6 +81,16 @@ def torque_excess(spec, nominal) -> float:
     return max(worst, 0.0)
 
 
+def measures(spec, nominal) -> dict:
+    """The nominal's squeeze deviation and the QP's optimum on its motion (N²·s), its worst rate
+    consistency (m/s², rad/s²) and torque excess (N·m)."""
+    rates = rate_consistency(spec, nominal)
+    return {"objective": squeeze_deviation(spec, nominal),
+            "qp_on_own_motion": {k: d.deviation for k, d in on_own_motion(spec, nominal).items()},
+            "rate_consistency": max(rates.values()), "rate_consistency_where": max(rates, key=rates.get),
+            "torque_excess": torque_excess(spec, nominal)}
+
+
 def _dump(out: dict, path: str) -> None:
     Path(path).write_text(json.dumps(out, indent=2))
 
@@ -88,8 +108,7 @@ def main() -> int:
     dist = solve(spec, method="book")
     wall = time.perf_counter() - tic
     note = next(m for m in dist.meta.messages if "forces distributed by" in m)
-    out["distribution"] = {"seconds": wall, "note": note, "objective": squeeze_deviation(spec, dist),
-                           "torque_excess": torque_excess(spec, dist)}
+    out["distribution"] = {"seconds": wall, "note": note, **measures(spec, dist)}
     out["collocation"] = {"seconds": float("nan"), "status": "not run yet"}
     _dump(out, args.out)
 
@@ -99,7 +118,10 @@ def main() -> int:
     try:
         col = solve(spec, method="collocation", **opts)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": col.meta.status.value,
-                              "objective": squeeze_deviation(spec, col), "torque_excess": torque_excess(spec, col)}
+                              **measures(spec, col)}
+        moving = col.t >= spec.phase_times()[1][0] - 1e-12
+        given = SimpleNamespace(t=col.t[moving], forces={f: col.block("F", f)[moving] for f in spec.followers})
+        out["collocation"]["forces_on_their_motion"] = measures(spec, solve(with_forces(spec, 1, given), method="book"))
     except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
     _dump(out, args.out)

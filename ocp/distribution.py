@@ -192,6 +192,114 @@ def _arm_data(spec: Spec, nominal, space: Space, idx):
     return out
 
 
+@dataclass
+class SampleQP:
+    """One sample's QP in x = (F_f) (N, N·m): ½ xᵀHx + gᵀx, lo ≤ C x ≤ hi; every contact's wrench
+    is F_c = a_c + A_c x (the leader's from the object's equation); rows as ``PhaseQP.labels``."""
+
+    H: np.ndarray
+    g: np.ndarray
+    C: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    A: dict
+    a: dict
+    Q: np.ndarray
+
+
+class PhaseQP:
+    """The per-sample QPs (module docstring) of motion phase ``phase`` on a nominal's motion.
+
+    The node poses and rates of ``nominal`` give the object's equation (T_c, b), the frame Q and
+    the squeeze directions; its joint columns give τ₀ and B = Jᵀ; ŵ_f is read at its end of
+    gripping.  :meth:`sample` is one sample's QP, :meth:`result` the :class:`Distribution` of
+    chosen x per sample.
+    """
+
+    def __init__(self, spec: Spec, model, nominal, phase: int):
+        space, n = model.space, model.n
+        self.spec, self.model, self.space, self.n, self.phase = spec, model, space, n, phase
+        self.names, self.followers = spec.contact_names, spec.followers
+        t0, t1 = spec.phase_times()[phase]
+        self.idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
+        self.t = nominal.t[self.idx]
+        self.Y, dY, ddY = (np.hstack([nominal.block(b, nm) for nm in model.names])[self.idx] for b in ("Y", "dY", "ddY"))
+        self.T, self.b = object_equation(model, self.Y, dY, ddY)
+        # desired internal wrenches: the followers' object-frame wrenches at the end of gripping
+        k_grip = int(np.argmin(np.abs(nominal.t - t0)))
+        R_grip = space.frame(nominal.block("Y", spec.object.name)[k_grip])[1]
+        self.w_hat = {f: np.asarray(space.wrench_in_frame(R_grip, nominal.block("F", f)[k_grip]), float).ravel()
+                      for f in self.followers}
+        w = spec.distribution.weights
+        self.W = np.diag(np.asarray(w, float)[:n] if len(w) >= n else np.ones(n))
+        self.arms = _arm_data(spec, nominal, space, self.idx)
+        self.nx = n * len(self.followers)
+        labels = [f"squeeze.{c}" for c in self.names]
+        for c, (arm, _, _) in self.arms.items():
+            labels += [f"torque.{c}.{j}" for j in arm.joint_names]
+        self.labels = tuple(labels)
+
+    def sample(self, k: int) -> SampleQP:
+        space, n, nx, spec, model = self.space, self.n, self.nx, self.spec, self.model
+        obj = model.slice(spec.object.name)
+        R0 = space.frame(self.Y[k, obj])[1]
+        Q = np.column_stack([np.asarray(space.wrench_in_frame(R0, e), float).ravel() for e in np.eye(n)])
+        TL_inv = np.linalg.inv(self.T[k, self.names.index(spec.leader)])
+        A, a = {}, {}
+        for j, f in enumerate(self.followers):
+            A[f] = np.zeros((n, nx))
+            A[f][:, j * n:(j + 1) * n] = np.eye(n)
+            a[f] = np.zeros(n)
+        A[spec.leader] = -TL_inv @ np.hstack([self.T[k, self.names.index(f)] for f in self.followers])
+        a[spec.leader] = TL_inv @ self.b[k]
+        H, g = np.zeros((nx, nx)), np.zeros(nx)
+        for j, f in enumerate(self.followers):
+            s = slice(j * n, (j + 1) * n)
+            H[s, s] = Q.T @ self.W @ Q
+            g[s] = -Q.T @ self.W @ self.w_hat[f]
+        rows, lo, hi = [], [], []
+        pos = space.position_dim
+        for c in self.names:
+            r = self.Y[k, obj][:pos] - self.Y[k, model.slice(c)][:pos]
+            d = np.zeros(n)
+            d[:pos] = r / np.linalg.norm(r)
+            rows.append(d @ A[c])
+            lo.append(spec.distribution.min_squeeze - d @ a[c])
+            hi.append(1e20)
+        for c, (arm, tau0, B) in self.arms.items():
+            lim = effort_limits(arm)
+            base = tau0[k] + B[k] @ a[c]
+            rows += list(B[k] @ A[c])
+            lo += list(-lim - base)
+            hi += list(lim - base)
+        return SampleQP(H, g, np.array(rows), np.array(lo), np.array(hi), A, a, Q)
+
+    def result(self, X, z, iterations, seconds: float) -> Distribution:
+        """The :class:`Distribution` of x per sample (X: (N, nx)), multipliers z (N, rows)."""
+        N, n = len(self.t), self.n
+        forces = {c: np.empty((N, n)) for c in self.names}
+        torques = {c: np.empty((N, a[0].nq)) for c, a in self.arms.items()}
+        objective = np.empty(N)
+        for k in range(N):
+            qp = self.sample(k)
+            for c in self.names:
+                forces[c][k] = qp.a[c] + qp.A[c] @ X[k]
+            for c, (arm, tau0, B) in self.arms.items():
+                torques[c][k] = tau0[k] + B[k] @ forces[c][k]
+            dev = [qp.Q @ forces[f][k] - self.w_hat[f] for f in self.followers]
+            objective[k] = 0.5 * sum(e @ self.W @ e for e in dev)
+        lhs = np.einsum("kcij,kcj->ki", self.T, np.stack([forces[c] for c in self.names], axis=1))
+        scale = max(float(np.abs(self.b).max()), max(float(np.abs(F).max()) for F in forces.values()), 1.0)
+        return Distribution(t=self.t, forces=forces, torques=torques, multipliers=np.asarray(z), labels=self.labels,
+                            objective=objective, iterations=np.asarray(iterations), seconds=seconds,
+                            residual={"object_equation_relative": float(np.abs(lhs - self.b).max() / scale)})
+
+
+def effort_limits(arm) -> np.ndarray:
+    """The arm's effort limits (N·m or N), 1e20 where none is given (0 or ∞ in a URDF)."""
+    return np.where(np.isfinite(arm.effort_limit) & (arm.effort_limit > 0), arm.effort_limit, 1e20)
+
+
 def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
     """The per-sample QP (module docstring) on the output samples of motion phase ``phase``.
 
@@ -211,90 +319,22 @@ def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
         A sample whose QP has no solution (the squeeze and torque bounds exclude each other),
         naming the time.
     """
-    space, n = model.space, model.n
-    opts = spec.distribution
-    names = spec.contact_names
-    followers, leader = spec.followers, names.index(spec.leader)
-    ph, t0, t1 = spec.phases[phase], *spec.phase_times()[phase]
-    idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
-    t = nominal.t[idx]
-    blocks = ("Y", "dY", "ddY")
-    Y, dY, ddY = (np.hstack([nominal.block(b, nm) for nm in model.names])[idx] for b in blocks)
-    T, b = object_equation(model, Y, dY, ddY)
-    obj = model.slice(spec.object.name)
-    pos = space.position_dim
-
-    # desired internal wrenches: the followers' object-frame wrenches at the end of gripping
-    k_grip = int(np.argmin(np.abs(nominal.t - t0)))
-    R_grip = space.frame(nominal.block("Y", spec.object.name)[k_grip])[1]
-    w_hat = {f: np.asarray(space.wrench_in_frame(R_grip, nominal.block("F", f)[k_grip]), float).ravel()
-             for f in followers}
-    Wd = np.diag(np.asarray(opts.weights, float)[:n] if len(opts.weights) >= n else np.ones(n))
-    arms = _arm_data(spec, nominal, space, idx)
-
-    nf = len(followers)
-    nx = n * nf
-    f_slot = {f: names.index(f) for f in followers}
-    labels = [f"squeeze.{c}" for c in names]
-    for c, (arm, _, _) in arms.items():
-        labels += [f"torque.{c}.{j}" for j in arm.joint_names]
-    qp = _WarmQP(nx, len(labels))
-    N = len(t)
-    forces = {c: np.empty((N, n)) for c in names}
-    torques = {c: np.empty((N, a[0].nq)) for c, a in arms.items()}
-    z_all, obj_all, iters = np.empty((N, len(labels))), np.empty(N), np.empty(N, int)
+    problem = PhaseQP(spec, model, nominal, phase)
+    N, ph, opts = len(problem.t), spec.phases[phase], spec.distribution
+    qp = _WarmQP(problem.nx, len(problem.labels))
+    X, z_all, iters = np.empty((N, problem.nx)), np.empty((N, len(problem.labels))), np.empty(N, int)
     tic = time.perf_counter()
     for k in range(N):
-        R0 = space.frame(Y[k, obj])[1]
-        Q = np.column_stack([np.asarray(space.wrench_in_frame(R0, e), float).ravel() for e in np.eye(n)])
-        # every contact's wrench as F_c = a_c + A_c x (the leader's from the object's equation)
-        TL_inv = np.linalg.inv(T[k, leader])
-        A, a = {}, {}
-        for j, f in enumerate(followers):
-            A[f] = np.zeros((n, nx))
-            A[f][:, j * n:(j + 1) * n] = np.eye(n)
-            a[f] = np.zeros(n)
-        A[spec.leader] = -TL_inv @ np.hstack([T[k, f_slot[f]] for f in followers])
-        a[spec.leader] = TL_inv @ b[k]
-        H = np.zeros((nx, nx))
-        g = np.zeros(nx)
-        for j, f in enumerate(followers):
-            s = slice(j * n, (j + 1) * n)
-            H[s, s] = Q.T @ Wd @ Q
-            g[s] = -Q.T @ Wd @ w_hat[f]
-        rows, lo, hi = [], [], []
-        for c in names:
-            r = Y[k, obj][:pos] - Y[k, model.slice(c)][:pos]
-            d = np.zeros(n)
-            d[:pos] = r / np.linalg.norm(r)
-            rows.append(d @ A[c])
-            lo.append(opts.min_squeeze - d @ a[c])
-            hi.append(1e20)
-        for c, (arm, tau0, B) in arms.items():
-            lim = np.where(np.isfinite(arm.effort_limit) & (arm.effort_limit > 0), arm.effort_limit, 1e20)
-            base = tau0[k] + B[k] @ a[c]
-            rows += list(B[k] @ A[c])
-            lo += list(-lim - base)
-            hi += list(lim - base)
-        sol = qp.solve(H, g, np.array(rows), np.array(lo), np.array(hi))
+        s = problem.sample(k)
+        sol = qp.solve(s.H, s.g, s.C, s.lo, s.hi)
         if not isinstance(sol, tuple):
             why = (f"the squeeze bound {opts.min_squeeze:g} N and the arms' torque limits exclude each other"
                    + ("" if sol == proxqp.PROXQP_PRIMAL_INFEASIBLE else f" (proxsuite: {sol.name}; an infeasible QP "
                                                                        "can also end this way)"))
-            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution has no solution at t = {t[k]:.6g} s: {why}")
-        x, z_all[k], iters[k] = sol
-        for c in names:
-            forces[c][k] = a[c] + A[c] @ x
-        for c, (arm, tau0, B) in arms.items():
-            torques[c][k] = tau0[k] + B[k] @ forces[c][k]
-        dev = [Q @ forces[f][k] - w_hat[f] for f in followers]
-        obj_all[k] = 0.5 * sum(e @ Wd @ e for e in dev)
-    seconds = time.perf_counter() - tic
-    lhs = np.einsum("kcij,kcj->ki", T, np.stack([forces[c] for c in names], axis=1))
-    scale = max(float(np.abs(b).max()), max(float(np.abs(F).max()) for F in forces.values()), 1.0)
-    return Distribution(t=t, forces=forces, torques=torques, multipliers=z_all, labels=tuple(labels),
-                        objective=obj_all, iterations=iters, seconds=seconds,
-                        residual={"object_equation_relative": float(np.abs(lhs - b).max() / scale)})
+            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution has no solution at "
+                             f"t = {problem.t[k]:.6g} s: {why}")
+        X[k], z_all[k], iters[k] = sol
+    return problem.result(X, z_all, iters, time.perf_counter() - tic)
 
 
 class _Samples(Table):
