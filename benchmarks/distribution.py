@@ -1,9 +1,9 @@
 """Benchmark: per-sample QP load distribution against the collocation's optimal mode, same spec.
 
 The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transport phase and the
-UR5's most loaded joint's effort limit lowered to 90 % of what the coordinated forces need in the
-transport phase (no lower than the gripping phase's need, whose forces are prescribed), so the
-torque limit binds and the load must move to the Pandas, on a ``dt`` grid (default 0.02 s).
+UR5's shoulder pan effort limit lowered to 90 % of what the coordinated forces need in the
+transport phase (the gripping phase, whose forces are prescribed, needs less), so the torque
+limit binds and the load must move to the Pandas, on a ``dt`` grid (default 0.02 s).
 Compared, in the same units (:mod:`ocp.distribution_measures`, N²·s), for each nominal:
 
 - ``objective``: its squeeze deviation, read from its own columns;
@@ -51,7 +51,10 @@ from ocp.spec import parse  # noqa: E402
 MODELS = ROOT / "models"
 
 
-def case_spec(dt: float, factor: float = 0.9):
+def case_spec(dt: float, factor: float = 0.9, joint: str = "shoulder_pan_joint"):
+    """The showcase, transport distributed, the UR5's ``joint`` limited to ``factor`` of what the
+    coordinated forces need in the transport phase (the pan joint: the squeeze's moment about the
+    UR5's vertical base axis; the gripping phase, whose forces are prescribed, needs less)."""
     data = yaml.safe_load((MODELS / "two_panda_ur5.yaml").read_text())
     data["dt"] = dt
     data["phases"][1]["forces"] = "distributed"
@@ -59,16 +62,15 @@ def case_spec(dt: float, factor: float = 0.9):
     free = solve(parse(copy.deepcopy(data), MODELS), method="book")
     spec0 = parse(copy.deepcopy(data), MODELS)
     ur5 = load_arm("ur5", spec0.contacts[0].arm, MODELS)
-    tau = np.abs(np.column_stack([free.columns[f"tau.ur5.{j}"] for j in ur5.joint_names]))
+    tau = np.abs(free.columns[f"tau.ur5.{joint}"])
     moving = free.t > spec0.phase_times()[1][0]
-    # binding in the transport phase only (the gripping phase's forces are prescribed): the joint
-    # whose transport need most exceeds such a limit
-    limits = np.maximum(factor * tau[moving].max(axis=0), 1.001 * tau[~moving].max(axis=0))
-    j = int(np.argmax(tau[moving].max(axis=0) / limits))
     effort = ur5.effort_limit.copy()
-    effort[j] = float(limits[j])
+    j = ur5.joint_names.index(joint)
+    effort[j] = factor * float(tau[moving].max())
+    if effort[j] <= tau[~moving].max():
+        raise ValueError(f"ur5.{joint}: the gripping phase needs more than {factor} of the transport's torque")
     data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
-    return parse(data, MODELS), ur5.joint_names[j], float(effort[j])
+    return parse(data, MODELS), joint, float(effort[j])
 
 
 def torque_excess(spec, nominal) -> float:

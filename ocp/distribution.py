@@ -151,6 +151,13 @@ class Distribution:
         proxsuite's iterations per sample.
     seconds : float
         Wall time of the QPs.
+    residual : dict
+        ``object_equation_relative``; after the second stage also ``torque_excess_relative``.
+    passes : int
+        Whole-horizon QPs of :mod:`ocp.distribution_horizon` (0: the per-sample QP's forces
+        keep the written torques within the limits).
+    limits : dict of str to numpy.ndarray, shape (nq,)
+        The arms' effort limits (N·m or N; 1e20 where none is given).
     """
 
     t: np.ndarray
@@ -162,6 +169,8 @@ class Distribution:
     iterations: np.ndarray
     seconds: float
     residual: dict = field(default_factory=dict)
+    passes: int = 0
+    limits: dict = field(default_factory=dict)
 
     def active(self, label: str, tol: float = 1e-6) -> np.ndarray:
         """Samples where the row ``label`` is active (nonzero multiplier)."""
@@ -292,7 +301,8 @@ class PhaseQP:
         scale = max(float(np.abs(self.b).max()), max(float(np.abs(F).max()) for F in forces.values()), 1.0)
         return Distribution(t=self.t, forces=forces, torques=torques, multipliers=np.asarray(z), labels=self.labels,
                             objective=objective, iterations=np.asarray(iterations), seconds=seconds,
-                            residual={"object_equation_relative": float(np.abs(lhs - self.b).max() / scale)})
+                            residual={"object_equation_relative": float(np.abs(lhs - self.b).max() / scale)},
+                            limits={c: effort_limits(arm) for c, (arm, _, _) in self.arms.items()})
 
 
 def effort_limits(arm) -> np.ndarray:
@@ -385,16 +395,20 @@ def distributed_spec(spec: Spec, solve_nominal):
 
     Notes
     -----
-    One pass, not a fixed point: repeating distribution and book on the new node motion feeds
-    the second derivative of the force spline back into the arms' accelerations (the nodes move
-    with the forces through the springs), and on the showcase with a binding torque limit that
-    loop grows by 10-40× per pass.  The written nominal's torques therefore include the
-    inertial effect of that node motion, which the QP, evaluated on the starting motion, does
-    not see; a torque at its limit in the QP can end slightly beyond it.
+    The per-sample QP sees the starting motion; the written nominal's nodes and arms move with
+    the chosen forces (the connections' compliance), and the inertial torque of that motion can
+    take a torque from its limit past it.  Where a QP torque comes within 1 % of its limit, the
+    second stage (:func:`ocp.distribution_horizon.meet_torque_limits`) re-solves the phase over
+    all its samples on the written motion until the written torques keep their limits.
     """
+    from .distribution_horizon import meet_torque_limits
+
     model, nominal = solve_nominal(spec)
     current, dists = spec, {}
     for i in distributed_phases(spec):
-        dists[i] = distribute(spec, model, nominal, i)
-        current = with_forces(current, i, dists[i])
+        d = distribute(spec, model, nominal, i)
+        current = with_forces(current, i, d)
+        if any(np.any(np.abs(tau) >= 0.99 * d.limits[c]) for c, tau in d.torques.items()):
+            d, current = meet_torque_limits(spec, i, d, current, solve_nominal)
+        dists[i] = d
     return current, dists

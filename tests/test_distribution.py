@@ -146,39 +146,77 @@ def test_solve_feeds_the_distributed_forces_to_the_book():
         np.testing.assert_allclose(nominal.block("F", c), F, atol=1e-8 * np.abs(F).max(), err_msg=c)
 
 
-def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(start):
+def _book(s):
+    m = build(s)
+    return m, add_joints(s, solve_book(s, model=m))
+
+
+@pytest.fixture(scope="module")
+def pan_limited():
+    """The pan-limited showcase on a 0.05 s grid: (spec, limit, starting nominal, the one-pass
+    distribution, distributed_spec's prescribed spec and distributions, the written nominal)."""
+    from ocp.distribution import distributed_spec
+
+    spec, limit = pan_limited_spec(0.05)
+    model, nominal = _book(spec)
+    one = distribute(spec, model, nominal, 1)
+    prescribed, dists = distributed_spec(spec, _book)
+    return spec, limit, nominal, one, prescribed, dists[1], _book(prescribed)[1]
+
+
+def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limited):
     """An active torque limit: the book nominal with the distributed forces measures (from its own
     columns) twice the QP's per-sample objective integrated by the trapezoidal rule; the
-    coordinated nominal measures 0; ocp.compare reports both."""
+    coordinated nominal measures 0; ocp.compare reports both.  (On the 0.05 s grid with the pan
+    limit, where the second stage runs; it was the 0.004 s grid with the largest torque limited.)"""
     from ocp.compare import compare
-    from ocp.distribution import distributed_spec
     from ocp.distribution_measures import squeeze_deviation
 
-    spec, model, nominal, idx, free = start
-    j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
-    data = distributed_data(min_squeeze=10.0)
-    effort = load_arm("ur5", spec.contacts[0].arm, MODELS).effort_limit.copy()
-    effort[j] = 0.9 * float(np.abs(free.torques["ur5"][:, j]).max())
-    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
-    tight = load_data(data)
-
-    def book(s):
-        m = build(s)
-        return m, add_joints(s, solve_book(s, model=m))
-
-    prescribed, dists = distributed_spec(tight, book)
-    d = dists[1]
-    written = solve_book(prescribed)
-    got = squeeze_deviation(tight, written)["transport"]
+    spec, limit, nominal, one, prescribed, d, written = pan_limited
+    got = squeeze_deviation(spec, written)["transport"]
     assert got > 1e-3
     # the phase's first sample is the end of gripping (it belongs to the gripping phase): deviation 0
     # there in the written nominal, while the QP already moves load at that instant
     qp = d.objective.copy()
     qp[0] = 0.0
     assert got == pytest.approx(2 * np.trapezoid(qp, d.t), rel=1e-9)
-    assert abs(squeeze_deviation(tight, nominal)["transport"]) < 1e-12
-    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=tight).info["notes"]
+    assert abs(squeeze_deviation(spec, nominal)["transport"]) < 1e-12
+    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=spec).info["notes"]
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
+
+
+def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
+    """The one-pass forces, fed to the book, leave the UR5's pan torque 3e-4 (relative) over its
+    limit (the nodes and arms move with the forces, whose curvature brings inertial torque); after
+    the whole-horizon passes the written nominal's own torques (RNEA with the tool wrench on its
+    own joints) keep every limit to 1e-9 relative, with the pan limit active at 10+ samples, the
+    object's equation still closed by the leader and the squeeze bound kept."""
+    from ocp.distribution import with_forces
+
+    spec, limit, nominal, one, prescribed, d, written = pan_limited
+    idx = np.flatnonzero(written.t >= spec.phase_times()[1][0] - 1e-12)
+    first = _book(with_forces(spec, 1, one))[1]
+    pan1 = np.abs(first.columns["tau.ur5.shoulder_pan_joint"][idx[1:]])
+    assert pan1.max() > limit * (1 + 1e-4)
+    assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
+    for c in spec.contacts:
+        arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
+        q, dq, ddq = (np.column_stack([written.columns[f"{k}.{c.name}.{j}"] for j in arm.joint_names])
+                      for k in ("q", "dq", "ddq"))
+        tau = joint_torques(arm, q, dq, ddq, wrench_from_coords("spatial", written.block("F", c.name)))
+        np.testing.assert_allclose(np.column_stack([written.columns[f"tau.{c.name}.{j}"] for j in arm.joint_names]),
+                                   tau, atol=1e-9)
+        assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-9)), c.name
+    pan = np.abs(written.columns["tau.ur5.shoulder_pan_joint"][idx])
+    assert (pan >= limit * (1 - 1e-9)).sum() >= 10
+    np.testing.assert_allclose(d.torques["ur5"][:, 0], written.columns["tau.ur5.shoulder_pan_joint"][idx], atol=1e-12)
+    residual, scale = hand_object_equation(spec, written, idx, {c: written.block("F", c)[idx] for c in CONTACTS})
+    assert np.abs(residual).max() / scale < 1e-9
+    box = written.block("Y", spec.object.name)[idx, :3]
+    for c in CONTACTS:
+        inward = box - written.block("Y", c)[idx, :3]
+        inward /= np.linalg.norm(inward, axis=1)[:, None]
+        assert np.all(np.einsum("ki,ki->k", written.block("F", c)[idx, :3], inward) >= 10.0 - 1e-7), c
 
 
 # ------------------------------------------- the per-sample QP against the collocation's optimal mode
@@ -200,7 +238,8 @@ def pan_limited_spec(dt: float):
 
 def test_collocation_and_per_sample_qp_are_one_problem_and_the_gap_is_the_accelerations():
     """Same spec, the pan limit binding (0.05 s grid), both reported in N²·s.  One problem: the
-    book's written nominal measures (squeeze_deviation) what the QP reaches on its motion, and on
+    book's written nominal measures (squeeze_deviation) what the QP reaches on its motion (within
+    3 %, at or above it: the QP there is the optimum), and on
     the collocation's own node and joint motion the QP is, sample by sample, at or below the
     collocation's deviation.  The collocation's value is explained by its accelerations: when
     they are the derivatives of its rates, the two agree (5 %); when they are not, the motion that
@@ -220,7 +259,9 @@ def test_collocation_and_per_sample_qp_are_one_problem_and_the_gap_is_the_accele
     dev_book = squeeze_deviation(spec, book)["transport"]
     dev_col = squeeze_deviation(spec, col)["transport"]
     assert dev_book > 0.1  # N²·s: the limit binds
-    assert on_own_motion(spec, book)["transport"].deviation == pytest.approx(dev_book, rel=1e-2)
+    # the QP on the book's own (written) motion: the optimum there, at or below the book's value
+    on_book = on_own_motion(spec, book)["transport"].deviation
+    assert on_book <= dev_book + 1e-9 and on_book == pytest.approx(dev_book, rel=3e-2)
 
     own = on_own_motion(spec, col)["transport"]
     idx = np.flatnonzero(col.t >= spec.phase_times()[1][0] - 1e-12)
@@ -244,7 +285,7 @@ def test_collocation_and_per_sample_qp_are_one_problem_and_the_gap_is_the_accele
         assert dev_col < 0.5 * dev_book
         excess = float(np.max(np.abs(tau_real) - limit))
         assert excess > 0.05 * limit  # N·m: its forces on the motion they give break the limit
-        assert on_own_motion(spec, real)["transport"].deviation == pytest.approx(dev_book, rel=2e-2)
+        assert on_own_motion(spec, real)["transport"].deviation == pytest.approx(dev_book, rel=5e-2)
         arm = load_arm("ur5", spec.contacts[0].arm, MODELS, gravity=spec.gravity)
         q, dq = (np.column_stack([col.columns[f"{k}.ur5.{j}"][idx] for j in arm.joint_names]) for k in ("q", "dq"))
         static = joint_torques(arm, q, dq, np.zeros_like(q), wrench_from_coords("spatial", col.block("F", "ur5")[idx]))
