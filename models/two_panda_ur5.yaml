@@ -4,23 +4,21 @@
 # (joint 7) at -2.6 rad, 0.3 rad inside its lower limit -2.8973 rad; the turn rolls their
 # flanges further that way.  The posture-nearest inverse kinematics of ocp.arms takes most of the
 # roll on joint 7 and leaves its range (to about -3.01 and -3.24 rad); ocp.ik_qp's limited
-# inverse kinematics holds joint 7 at its limit and rolls with joints 1, 3 and 5 instead (the
-# Panda's seventh degree of freedom); `ocp solve` (book or collocation) writes those limited joints.
+# inverse kinematics slows joint 7 down inside its limit's margin (a barrier over 5 % of its
+# range) and stops it about 0.09 rad short of the limit, rolling with joints 1, 3 and 5 instead
+# (the Panda's seventh degree of freedom); `ocp solve` (book or collocation) writes those joints.
 # Position (x, y, z) and orientation as a rotation vector (rx, ry, rz); forces/moments in the
 # object frame.
 #
-# Simulation: `ocp simulate models/two_panda_ur5.yaml DIR --kp 2000 --kd 90 --tolerance 0.005`.
-# The nodes and the box stay within 1e-3 m/rad of the nominal; the Panda joints within 5e-3 rad,
-# the worst at t = 2.46 s, when joint 7 reaches its limit and the QP IK's joint rates jump (q is
-# only continuous there; no finite torque reproduces the jump), within 1e-3 rad again a second
-# later (kp = 400, kd = 40 leave 4.7e-3 rad; kp = 10000, kd = 200 still 2.2e-3 rad: the jump, not
-# the gains, sets the worst deviation).
+# Simulation: `ocp simulate models/two_panda_ur5.yaml DIR --kp 2000 --kd 90` (default tolerance
+# 1e-3): the joints, the nodes and the box stay within 3e-6 rad or m of the nominal (the joint
+# rates and accelerations are continuous where the wrists slow down before their limit).
 #
 # `forces: distributed` in place of `coordinated` shares the load by one proxsuite QP per output
 # sample (see docs/method.md, "Load distribution"); with these limits no bound is active and the
 # result is the coordinated one, benchmarks/distribution.py tightens the UR5's torque limit.
 name: two_panda_ur5
-description: Two Pandas and a UR5 carry a box through a lift and a 0.5 rad turn that drives the Panda wrists onto their limits
+description: Two Pandas and a UR5 carry a box through a lift and a 0.5 rad turn that drives the Panda wrists towards their limits
 space: spatial
 gravity: 9.81
 object: {name: box, mass: 6.0, inertia: [0.05, 0.08, 0.10], pose: [0.5, 0.0, 0.8, 0.0, 0.0, 0.0]}
