@@ -170,8 +170,9 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
     spec : Spec, optional
         The spec of both; where it has ``forces: distributed`` phases the notes give each
         nominal's squeeze deviation (:func:`ocp.distribution_measures.squeeze_deviation`: the load
-        distribution's objective, the collocation's ``internal_force`` term) and the
-        distribution's own note (QPs, time, active bounds).
+        distribution's objective, the collocation's ``internal_force`` term), the per-sample QP's
+        optimum on its own motion (both N²·s), how far its accelerations are from the derivatives
+        of its rates, and the distribution's own note (QPs, time, active bounds).
 
     Raises
     ------
