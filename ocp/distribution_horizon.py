@@ -1,6 +1,6 @@
 """Load distribution, second stage: the torque limits met by the written nominal's own torques.
 
-The per-sample QP of :mod:`ocp.distribution` takes the arms' motion as given.  The written
+The per-sample QP of :mod:`ocp.distribution_qp` takes the arms' motion as given.  The written
 nominal's motion is the book's with the chosen forces: a massless contact node sits where its
 connection carries the contact's wrench, so the nodes, and the arms holding them, move with the
 forces, and their accelerations carry the forces' second derivative through the compliance.  Where
@@ -43,7 +43,7 @@ from scipy.interpolate import CubicSpline
 
 from .arms import limited_inverse_kinematics
 from .arms.model import batch
-from .distribution import Distribution, PhaseQP, effort_limits, with_forces
+from .distribution_qp import Distribution, PhaseQP, effort_limits, with_forces
 from .errors import SolveError
 from .task import Task
 
@@ -158,7 +158,7 @@ def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_n
     spec : Spec
         The spec with the distributed phase.
     prescribed : Spec
-        ``spec`` with the phase's forces prescribed as ``dist``'s (:func:`ocp.distribution.with_forces`).
+        ``spec`` with the phase's forces prescribed as ``dist``'s (:func:`ocp.distribution_qp.with_forces`).
     solve_nominal : callable
         ``(spec) -> (model, nominal with joint columns)``, as for :func:`ocp.distribution.distributed_spec`.
 

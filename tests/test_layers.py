@@ -24,7 +24,7 @@ LAYERS = [
     ("task", ["task", "task.*"]),
     ("results", ["signals", "runfolder", "nominal", "nominal.*", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
-    ("pipeline", ["solve", "distribution", "distribution_horizon", "distribution_measures"]),
+    ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*"]),
     ("cli", ["cli", "cli_parser", "__main__"]),
 ]
