@@ -5,7 +5,7 @@
 # flanges further that way.  The posture-nearest inverse kinematics of ocp.arms takes most of the
 # roll on joint 7 and leaves its range (to about -3.01 and -3.24 rad); ocp.ik_qp's limited
 # inverse kinematics slows joint 7 down inside its limit's margin (a barrier over 5 % of its
-# range) and stops it about 0.09 rad short of the limit, rolling with joints 1, 3 and 5 instead
+# range) and stops it 0.075-0.086 rad short of the limit, rolling with joints 1, 3 and 5 instead
 # (the Panda's seventh degree of freedom); `ocp solve` (book or collocation) writes those joints.
 # Position (x, y, z) and orientation as a rotation vector (rx, ry, rz); forces/moments in the
 # object frame.
