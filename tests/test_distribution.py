@@ -146,35 +146,163 @@ def test_solve_feeds_the_distributed_forces_to_the_book():
         np.testing.assert_allclose(nominal.block("F", c), F, atol=1e-8 * np.abs(F).max(), err_msg=c)
 
 
-def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(start):
+def _book(s):
+    m = build(s)
+    return m, add_joints(s, solve_book(s, model=m))
+
+
+@pytest.fixture(scope="module")
+def pan_limited():
+    """The pan-limited showcase on a 0.05 s grid: (spec, limit, starting nominal, the one-pass
+    distribution, distributed_spec's prescribed spec and distributions, the written nominal)."""
+    from ocp.distribution import distributed_spec
+
+    spec, limit = pan_limited_spec(0.05)
+    model, nominal = _book(spec)
+    one = distribute(spec, model, nominal, 1)
+    prescribed, dists = distributed_spec(spec, _book)
+    return spec, limit, nominal, one, prescribed, dists[1], _book(prescribed)[1]
+
+
+def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limited):
     """An active torque limit: the book nominal with the distributed forces measures (from its own
     columns) twice the QP's per-sample objective integrated by the trapezoidal rule; the
-    coordinated nominal measures 0; ocp.compare reports both."""
+    coordinated nominal measures 0; ocp.compare reports both.  (On the 0.05 s grid with the pan
+    limit, where the second stage runs; it was the 0.004 s grid with the largest torque limited.)"""
     from ocp.compare import compare
-    from ocp.distribution import distributed_spec, squeeze_deviation
+    from ocp.distribution_measures import squeeze_deviation
 
-    spec, model, nominal, idx, free = start
-    j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
-    data = distributed_data(min_squeeze=10.0)
-    effort = load_arm("ur5", spec.contacts[0].arm, MODELS).effort_limit.copy()
-    effort[j] = 0.9 * float(np.abs(free.torques["ur5"][:, j]).max())
-    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
-    tight = load_data(data)
-
-    def book(s):
-        m = build(s)
-        return m, add_joints(s, solve_book(s, model=m))
-
-    prescribed, dists = distributed_spec(tight, book)
-    d = dists[1]
-    written = solve_book(prescribed)
-    got = squeeze_deviation(tight, written)["transport"]
+    spec, limit, nominal, one, prescribed, d, written = pan_limited
+    got = squeeze_deviation(spec, written)["transport"]
     assert got > 1e-3
     # the phase's first sample is the end of gripping (it belongs to the gripping phase): deviation 0
     # there in the written nominal, while the QP already moves load at that instant
     qp = d.objective.copy()
     qp[0] = 0.0
     assert got == pytest.approx(2 * np.trapezoid(qp, d.t), rel=1e-9)
-    assert abs(squeeze_deviation(tight, nominal)["transport"]) < 1e-12
-    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=tight).info["notes"]
+    assert abs(squeeze_deviation(spec, nominal)["transport"]) < 1e-12
+    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=spec).info["notes"]
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
+
+
+def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
+    """The one-pass forces, fed to the book, leave the UR5's pan torque 3e-4 (relative) over its
+    limit (the nodes and arms move with the forces, whose curvature brings inertial torque); after
+    the whole-horizon passes the written nominal's own torques (RNEA with the tool wrench on its
+    own joints) keep every limit to 1e-9 relative, with the pan limit active at 10+ samples, the
+    object's equation still closed by the leader and the squeeze bound kept."""
+    from ocp.distribution import with_forces
+
+    spec, limit, nominal, one, prescribed, d, written = pan_limited
+    idx = np.flatnonzero(written.t >= spec.phase_times()[1][0] - 1e-12)
+    first = _book(with_forces(spec, 1, one))[1]
+    pan1 = np.abs(first.columns["tau.ur5.shoulder_pan_joint"][idx[1:]])
+    assert pan1.max() > limit * (1 + 1e-4)
+    assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
+    for c in spec.contacts:
+        arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
+        q, dq, ddq = (np.column_stack([written.columns[f"{k}.{c.name}.{j}"] for j in arm.joint_names])
+                      for k in ("q", "dq", "ddq"))
+        tau = joint_torques(arm, q, dq, ddq, wrench_from_coords("spatial", written.block("F", c.name)))
+        np.testing.assert_allclose(np.column_stack([written.columns[f"tau.{c.name}.{j}"] for j in arm.joint_names]),
+                                   tau, atol=1e-9)
+        assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-9)), c.name
+    pan = np.abs(written.columns["tau.ur5.shoulder_pan_joint"][idx])
+    assert (pan >= limit * (1 - 1e-9)).sum() >= 10
+    np.testing.assert_allclose(d.torques["ur5"][:, 0], written.columns["tau.ur5.shoulder_pan_joint"][idx], atol=1e-12)
+    residual, scale = hand_object_equation(spec, written, idx, {c: written.block("F", c)[idx] for c in CONTACTS})
+    assert np.abs(residual).max() / scale < 1e-9
+    box = written.block("Y", spec.object.name)[idx, :3]
+    for c in CONTACTS:
+        inward = box - written.block("Y", c)[idx, :3]
+        inward /= np.linalg.norm(inward, axis=1)[:, None]
+        assert np.all(np.einsum("ki,ki->k", written.block("F", c)[idx, :3], inward) >= 10.0 - 1e-7), c
+
+
+# ------------------------------------------- the per-sample QP against the collocation's optimal mode
+
+def pan_limited_spec(dt: float):
+    """The showcase, transport distributed, on a ``dt`` grid, the UR5's shoulder pan effort limit
+    set to 90 % of what the coordinated forces need in the transport phase (the benchmark's case:
+    the pan torque is the squeeze's moment about the UR5's vertical base axis)."""
+    data = distributed_data(dt=dt, min_squeeze=10.0)
+    free = solve(load_data(data), method="book")
+    spec = load_data(data)
+    ur5 = load_arm("ur5", spec.contacts[0].arm, MODELS)
+    moving = free.t > spec.phase_times()[1][0]
+    effort = ur5.effort_limit.copy()
+    effort[0] = 0.9 * float(np.abs(free.columns["tau.ur5.shoulder_pan_joint"][moving]).max())
+    data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
+    return load_data(data), float(effort[0])
+
+
+def test_collocation_and_per_sample_qp_are_one_problem_and_the_gap_is_the_accelerations():
+    """Same spec, the pan limit binding (0.05 s grid), both reported in N²·s.  One problem: the
+    book's written nominal measures (squeeze_deviation) what the QP reaches on its motion (within
+    3 %, at or above it: the QP there is the optimum), and on
+    the collocation's own node and joint motion the QP is, sample by sample, at or below the
+    collocation's deviation.  The collocation's value is explained by its accelerations: when
+    they are the derivatives of its rates, the two agree (5 %); when they are not, the motion that
+    its forces really give (the book with them prescribed: nodes, IK, torques) takes the UR5 past
+    its pan limit, the QP on that motion reaches the book's value again, and the inertial torque
+    of the collocation's own q̈ is what kept its written torques within the limit."""
+    from types import SimpleNamespace
+
+    from ocp.compare import compare
+    from ocp.distribution import with_forces
+    from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation
+
+    spec, limit = pan_limited_spec(0.05)
+    book = solve(spec, method="book")
+    col = solve(spec, method="collocation", mode="optimal", joint_space=True,
+                objective={"internal_force": 1.0, "posture": 1e-3})
+    dev_book = squeeze_deviation(spec, book)["transport"]
+    dev_col = squeeze_deviation(spec, col)["transport"]
+    assert dev_book > 0.1  # N²·s: the limit binds
+    # the QP on the book's own (written) motion: the optimum there, at or below the book's value
+    on_book = on_own_motion(spec, book)["transport"].deviation
+    assert on_book <= dev_book + 1e-9 and on_book == pytest.approx(dev_book, rel=3e-2)
+
+    own = on_own_motion(spec, col)["transport"]
+    idx = np.flatnonzero(col.t >= spec.phase_times()[1][0] - 1e-12)
+    density = np.zeros(len(idx))
+    for f in ("panda_left", "panda_right"):
+        w = np.array([np.concatenate([R.T @ x[:3], R.T @ x[3:]])
+                      for R, x in zip((box_rotation(col, k) for k in idx), col.block("F", f)[idx])])
+        density += ((w - w[0]) ** 2).sum(axis=1)
+    assert np.all(2 * own.objective <= density + 1e-9)
+    tau_col = col.columns["tau.ur5.shoulder_pan_joint"][idx]
+    assert np.all(np.abs(tau_col) <= limit * (1 + 1e-6))  # within the limit on its own q̈
+
+    forces = SimpleNamespace(t=col.t[idx], forces={f: col.block("F", f)[idx] for f in spec.followers})
+    real = solve(with_forces(spec, 1, forces), method="book")
+    tau_real = real.columns["tau.ur5.shoulder_pan_joint"][idx]
+    assert max(rate_consistency(spec, book).values()) < 1.0
+    if max(rate_consistency(spec, col).values()) < 1.0:  # m/s², rad/s²: a motion the system makes
+        assert dev_col == pytest.approx(dev_book, rel=5e-2)
+        assert np.all(np.abs(tau_real) <= limit * (1 + 1e-3))
+    else:
+        assert dev_col < 0.5 * dev_book
+        excess = float(np.max(np.abs(tau_real) - limit))
+        assert excess > 0.05 * limit  # N·m: its forces on the motion they give break the limit
+        assert on_own_motion(spec, real)["transport"].deviation == pytest.approx(dev_book, rel=5e-2)
+        arm = load_arm("ur5", spec.contacts[0].arm, MODELS, gravity=spec.gravity)
+        q, dq = (np.column_stack([col.columns[f"{k}.ur5.{j}"][idx] for j in arm.joint_names]) for k in ("q", "dq"))
+        static = joint_torques(arm, q, dq, np.zeros_like(q), wrench_from_coords("spatial", col.block("F", "ur5")[idx]))
+        assert float(np.min(tau_col - static[:, 0])) < -0.9 * excess  # the inertia of its q̈ pays for it
+
+    notes = compare(book, col, spec=spec).info["notes"]
+    for label, nom, qp in (("book", book, on_own_motion(spec, book)["transport"]), ("collocation", col, own)):
+        line = next(n for n in notes if n.startswith(f"{label}: squeeze deviation"))
+        assert f"{squeeze_deviation(spec, nom)['transport']:.6g} N²·s" in line, line
+        assert f"on its own motion: {qp.deviation:.6g} N²·s" in line, line
+
+
+def box_rotation(nominal, k):
+    """The box's rotation matrix at sample k (its rotation vector by Rodrigues' formula)."""
+    v = nominal.block("Y", "box")[k, 3:]
+    a = np.linalg.norm(v)
+    if a < 1e-15:
+        return np.eye(3)
+    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]]) / a
+    return np.eye(3) + np.sin(a) * K + (1 - np.cos(a)) * K @ K
