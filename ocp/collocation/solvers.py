@@ -18,9 +18,16 @@
   equality rows only.  Every solve runs with at most ``OCP_SOLVER_THREADS`` (default 1) BLAS/OpenMP
   threads.
 Every outcome maps onto :class:`ocp.nominal.Status`.
+
+What a solver builds from the transcription alone (the interval derivatives, Newton's Jacobian
+Function, the ``nlpsol`` of ipopt or fatrop) is kept on the transcription, keyed by the settings
+it depends on: the NLP's parameters are an input of each, so a re-solve with new parameter values
+(:meth:`Transcription.set_parameters`) or a new start (``tr.variables.init``) pays no set-up.
+proxqp's QP data are numbers of the current parameters: it is set up at every call.
 """
 from __future__ import annotations
 
+import json
 import os
 import time
 import warnings
@@ -122,6 +129,24 @@ def _thread_limit():
         yield
 
 
+def _cached(tr: Transcription, key: tuple, make):
+    """``make()`` once per transcription and ``key`` (what it depends on besides the transcription)."""
+    cache = tr.__dict__.setdefault("_solver_cache", {})
+    if key not in cache:
+        cache[key] = make()
+    return cache[key]
+
+
+def _derivatives(tr: Transcription, rows: str = "all", hessian_rows: str | None = "all") -> IntervalDerivatives:
+    return _cached(tr, ("interval", rows, hessian_rows),
+                   lambda: IntervalDerivatives(tr, rows=rows, hessian_rows=hessian_rows))
+
+
+def _settings(*values) -> tuple:
+    """A hashable key of solver settings (``extra`` dicts as sorted JSON)."""
+    return tuple(json.dumps(v, sort_keys=True, default=str) if isinstance(v, dict) else v for v in values)
+
+
 def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max_iter: int, verbose: bool = False,
           extra: dict | None = None, optimality_tol: float = 1e-6, derivatives: str = "interval",
           hessian: str = "exact") -> SolverResult:
@@ -161,23 +186,25 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
     derivs_setup = 0.0
     if derivatives == "interval":
         tic = time.perf_counter()
-        D = IntervalDerivatives(tr, hessian_rows={"equality": "equality", "limited-memory": None}.get(hessian, "all"))
+        D = _derivatives(tr, hessian_rows={"equality": "equality", "limited-memory": None}.get(hessian, "all"))
         opts.update(D.options(hessian=hessian != "limited-memory"))
         derivs_setup = time.perf_counter() - tic
     elif hessian == "equality":
         raise ValueError("hessian 'equality' needs derivatives 'interval'")
     opts.update(extra)
     # an exception inside IPOPT (e.g. a NaN in a callback) is NAN when it says so
+    key = _settings(feasibility, tol, max_iter, verbose, extra, optimality_tol, derivatives, hessian)
     return _nlpsol(tr, "ipopt", opts, lambda st: ipopt_status(st["return_status"]),
                    lambda st: f"ipopt: {st['return_status']}",
-                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "", derivs_setup)
+                   lambda text: Status.NAN if "nan" in text.lower() else Status.FAILED, "", derivs_setup, key)
 
 
-def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, setup: float = 0.0) -> SolverResult:
-    """Set up and call ``nlpsol(plugin)``, timing set-up (plus ``setup`` s spent before) and solve apart;
-    an exception becomes a result."""
+def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, setup: float = 0.0,
+            key: tuple = ()) -> SolverResult:
+    """Set up (once per ``key``: the settings ``opts`` came from) and call ``nlpsol(plugin)``, timing
+    set-up (plus ``setup`` s spent before) and solve apart; an exception becomes a result."""
     tic = time.perf_counter()
-    S = ca.nlpsol("collocation", plugin, tr.nlp, opts)
+    S = _cached(tr, ("nlpsol", plugin, *key), lambda: ca.nlpsol("collocation", plugin, tr.nlp, opts))
     setup += time.perf_counter() - tic
     tic = time.perf_counter()
     try:
@@ -219,7 +246,7 @@ def _fatrop(tr, tol, max_iter, verbose, extra):
     fopts.update({k.removeprefix("fatrop."): v for k, v in extra.items()})
     opts = {"structure_detection": "manual", **tr.structure, "fatrop": fopts, "print_time": bool(verbose)}
     res = _nlpsol(tr, "fatrop", opts, unified_status, lambda st: f"fatrop: return status {st.get('return_status')}",
-                  lambda text: Status.FAILED, "fatrop: ")
+                  lambda text: Status.FAILED, "fatrop: ", key=_settings(tol, max_iter, verbose, extra))
     if note:
         res.message = f"{res.message}; {note}"
     return res
@@ -258,9 +285,40 @@ def _proxqp(tr, tol, max_iter, verbose, extra):
                    f"proxqp: {st.get('return_status', '')}")
 
 
+class _Evaluation:
+    """``(x, p) -> (g, J)`` of a Function ``F(x, p) -> (g, J)`` through one CasADi buffer, made once.
+
+    The arguments and results are numpy arrays CasADi reads and writes in place: no conversion
+    to and from DM per call, which on the book example at N = 8000 costs ten times the
+    evaluation itself.  ``J`` comes back as a scipy CSC matrix on F's sparsity.  One buffer:
+    not for concurrent calls on one transcription.
+    """
+
+    def __init__(self, F: ca.Function):
+        sg, sp = F.sparsity_out(0), F.sparsity_out(1)
+        self.g_rows, self.size = np.asarray(sg.row(), dtype=np.int64), sg.numel()
+        self.shape, self.row, self.colind = sp.shape, np.asarray(sp.row()), np.asarray(sp.colind())
+        self.args = [np.zeros(F.nnz_in(k)) for k in range(F.n_in())]
+        self.res = [np.zeros(F.nnz_out(0)), np.zeros(sp.nnz())]
+        self.buffer, self.trigger = F.buffer()
+        for k, a in enumerate(self.args):
+            self.buffer.set_arg(k, memoryview(a))
+        for k, a in enumerate(self.res):
+            self.buffer.set_res(k, memoryview(a))
+
+    def __call__(self, *args):
+        from scipy.sparse import csc_matrix
+
+        for buf, a in zip(self.args, args):
+            buf[:] = a
+        self.trigger()
+        g = np.zeros(self.size)
+        g[self.g_rows] = self.res[0]
+        return g, csc_matrix((self.res[1].copy(), self.row, self.colind), shape=self.shape)
+
+
 def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
     """Newton on the equality rows (square in mode feasibility); bounds and limits checked on the solution."""
-    from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
     C = tr.constraints
@@ -271,18 +329,17 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
                          f"{tr.variables.size} unknowns (mode: feasibility); use ipopt")
     tic = time.perf_counter()
     if derivatives == "interval":
-        F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
-    else:
-        F = tr.fn("newton", tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w))
-    sp = F.sparsity_out(1)
+        F = _cached(tr, ("newton", derivatives),
+                    lambda: _Evaluation(_derivatives(tr, rows="equality", hessian_rows=None).jac_g))
+    else:  # the parameters an input, like the interval derivatives': the Function outlives their values
+        F = _cached(tr, ("newton", derivatives), lambda: _Evaluation(ca.Function(
+            "newton", [tr.w, tr.par], [tr.g, ca.jacobian(tr.g[eq.tolist()], tr.w)])))
     par = tr.parameter_values()
-    colind, row = np.asarray(sp.colind()), np.asarray(sp.row())
     setup = time.perf_counter() - tic
 
     def evaluate(x):
-        out = F(x, par) if F.n_in() == 2 else F(x)
-        J = csc_matrix((np.asarray(out[1].nonzeros()), row, colind), shape=sp.shape)
-        return np.asarray(out[0]).ravel(), J[eq] if J.shape[0] != eq.size else J
+        g, J = F(x, par)
+        return g, J[eq] if J.shape[0] != eq.size else J
 
     tic = time.perf_counter()
     x = tr.variables.init.copy()

@@ -7,9 +7,11 @@ folder, the method and its settings, and where to keep the nominal; a worker par
 spec itself, so no CasADi object is ever pickled.
 
 Each worker process keeps what outlives one variant: the imports (CasADi, Pinocchio, the
-methods), the compiled bridge's cached URDF models, and a count of the variants it solved per
+methods), the compiled bridge's cached URDF models, a count of the variants it solved per
 structure hash, so that a row says whether its worker was warm (``warm``: it had solved a
-variant of the same structure before).
+variant of the same structure before), and, for the collocation, the build of each structure
+and its solved variants' solutions (:mod:`ocp.sweep.reuse`: ``reused`` says whether a variant
+was re-solved on an earlier variant's build).
 """
 from __future__ import annotations
 
@@ -49,8 +51,9 @@ def run_variant(task: dict) -> dict:
     ----------
     task : dict
         ``data`` (the spec data), ``base_dir``, ``source``, ``method``, ``options`` (passed to
-        the collocation), ``key``, ``structure``, and ``keep``: a folder to write the full
-        nominal into, or None.
+        the collocation), ``key``, ``structure``, ``paths`` (the swept leaves), ``values`` (this
+        variant's, one per path), ``scales`` (each leaf's span over the sweep), and ``keep``: a
+        folder to write the full nominal into, or None.
 
     Returns
     -------
@@ -58,7 +61,8 @@ def run_variant(task: dict) -> dict:
         ``key``, ``status`` (``solved``, a solver status, ``failed``, ``invalid`` or ``error``),
         ``message``, ``iterations``, ``time`` and ``cpu`` (s, wall and this process's CPU time:
         parsing, the solve, the joints, the figures of merit), the
-        residual, the figures of merit, ``warm``, ``worker`` (pid), and ``t`` and ``tau``
+        residual, the figures of merit, ``warm``, ``reused``, ``build`` and ``solve`` (s, the
+        collocation's build and set-up this variant paid, and its NLP solve), ``worker`` (pid), and ``t`` and ``tau``
         (the time grid and the torque columns, numpy arrays, for the envelope) when solved.
     """
     from ..spec import parse
@@ -88,16 +92,22 @@ def _solve(spec, task: dict) -> dict:
     from ..solve import solve
     from ..task import Task
     from .merit import figures_of_merit
+    from .reuse import solve_variant
 
     method = task["method"]
     options = task.get("options") or {}
-    nom = solve(spec, method=method, **(options if method == "collocation" else {}))
+    if method == "collocation":
+        nom, how = solve_variant(spec, task)
+    else:  # the book method has no NLP to build once: each variant is its own solve
+        nom = solve(spec, method=method)
+        how = {"reused": False, "build": None, "solve": None}
     if not nom.meta.status.ok:
         raise SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
     out = {
         "status": "solved", "message": "",
         "iterations": nom.meta.iterations,
         "residual": nom.meta.residuals.get("equilibrium_relative"),
+        **how,
         **figures_of_merit(spec, Task(build(spec)), nom),
         "t": np.array(nom.t),  # numpy arrays pickle as one buffer each
         "tau": {name: np.array(nom[name]) for name in nom.names("tau.")},

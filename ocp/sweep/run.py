@@ -30,6 +30,7 @@ from .engines import executor, run_variant
 from .figures import write_figures
 from .plan import Variant, base_dir_of, structure_hash
 from .progress import Progress
+from .reuse import scales_of
 
 HEAD = "sweep.json"
 _ENVELOPE_EVERY = 5.0  # s between envelope writes while the sweep runs
@@ -114,6 +115,8 @@ def sweep(spec: Spec, variants: list[Variant], out, method: str = "book", option
             report(f"sweep: {skipped} of {len(variants)} variants already done in {out} (by hash), skipped")
         env = tbl.Envelope.read(out)
         progress = Progress(len(todo), report)
+        # each swept leaf's span over the plan: a worker's distance between variants is in these
+        scales = scales_of([[float(v.params[p]) for p in paths] for v in variants]) if variants else []
         engine = "nothing to run"
         if todo:
             with executor(workers, scheduler, dask_local) as (pool, engine):
@@ -123,7 +126,8 @@ def sweep(spec: Spec, variants: list[Variant], out, method: str = "book", option
                 for v in todo:
                     task = {"data": v.data, "base_dir": base_dir, "source": spec._source,
                             "method": method, "options": options or {}, "key": v.key,
-                            "structure": structure_hash(v.data, paths),
+                            "structure": structure_hash(v.data, paths), "paths": paths,
+                            "values": [v.params[p] for p in paths], "scales": scales,
                             "keep": str(out / "nominals" / v.key) if keep_nominals else None}
                     futures[pool.submit(run_variant, task)] = v
                 last_env = time.monotonic()

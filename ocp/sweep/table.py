@@ -22,7 +22,7 @@ from ..runfolder import atomic_path
 
 JOURNAL, TABLE, PARQUET, ENVELOPE = "journal.jsonl", "sweep.csv", "sweep.parquet", "envelope.npz"
 FIXED = ("index", "key", "spec_hash", "status", "message", "iterations", "time", "cpu", "residual", "warm",
-         "worker")
+         "reused", "build", "solve", "worker")
 SERIES = ("t", "tau")  # in a worker's row, not in the table
 
 
