@@ -1,30 +1,35 @@
-"""Benchmark of ``ocp sweep`` (not a test): per-variant cost and the throughput of the pool.
+"""Benchmark of ``ocp sweep`` (not a test): the problem built once per structure, the pool's throughput.
 
 Usage::
 
-    python benchmarks/sweep.py [--variants 12] [--method book] [--repeats 3]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/sweep.py [--variants 12] [--repeats 3]
 
-Measures, in this one run, on the book example swept over the object mass:
+Measures, in this one run, on the book example (N = 8000 mesh intervals, Newton on the linear
+feasibility problem) swept over the object mass with the collocation:
 
-- a cold ``ocp solve`` of one variant in a fresh process (``--no-plots``; the median of the
-  repeats): what a shell loop over ``ocp solve`` pays per variant;
-- the per-variant time inside a one-worker sweep after the worker's first variant (the
-  ``time`` and ``cpu`` columns of the rows whose worker was warm: parse, solve, joints,
-  figures of merit); CPU times as well as wall times, since CPU time suffers less from other
-  work on the same cores;
+- a cold ``ocp solve --method collocation --no-plots`` of one variant in a fresh process (the
+  median of the repeats): what a shell loop over ``ocp solve`` pays per variant;
+- the per-variant time inside a one-worker sweep after the first variant (the ``time`` and
+  ``cpu`` columns of the rows re-solved on the worker's build: parse, parameters, re-solve,
+  the variant's numeric model, the independent residual checks, the joints, the figures of
+  merit); CPU times too, since they suffer less from other work on the same cores;
+- in this process: warm re-solves (new mass, the start from the nearest solved mass, Newton
+  with the cached solver) against one sparse LU (scipy ``splu``) of the problem's Jacobian at
+  the solution, the target being ≤ 3×;
 - the wall time and throughput (variants/s) of the whole sweep with one worker and with two,
   and their ratio; also in the steady state (after every worker's first variant: no process
-  start, no imports, no table and figures), from the progress reports' times;
-- the machine's load average, since other work on the same cores spoils the ratio.
+  start, no imports, no build), from the progress reports' times;
+- the machine's load average, since other work on the same cores spoils the ratios.
 
-Pin threads for stable numbers: ``OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1``.  Prints a
-Markdown table and writes ``benchmarks/sweep.json``.
+Prints a Markdown table, writes ``benchmarks/sweep.json`` and the section "Sweeps" of
+``benchmarks/RESULTS.md`` (the rest of that file is left as it is).
 """
 from __future__ import annotations
 
 import argparse
 import json
 import os
+import re
 import resource
 import statistics
 import subprocess
@@ -33,14 +38,19 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from ocp.spec import load  # noqa: E402
+from ocp.spec import load, parse  # noqa: E402
 from ocp.sweep import parse_set, plan, sweep  # noqa: E402
+from ocp.sweep.paths import set_leaf  # noqa: E402
 from ocp.yamlio import load_file  # noqa: E402
 
 SPEC = ROOT / "models" / "book_linear.yaml"
+HERE = Path(__file__).resolve().parent
+SECTION = "## Sweeps: the problem built once per structure (issue 11)"
 
 
 def _children_cpu() -> float:
@@ -70,52 +80,127 @@ def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str, offset: f
     res = sweep(spec, variants, tmp / name, method=method, workers=workers,
                 report=lambda line: stamps.append(time.perf_counter()) if " done, " in line else None)
     wall = time.perf_counter() - tic
-    warm = [(r["time"], r["cpu"]) for r in res.rows if r.get("warm")]
+    later = [(r["time"], r["cpu"]) for r in res.rows if r.get("reused")]
     # steady state: from the moment every worker finished its first variant to the last one
     steady = (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1])
-    return wall, res, warm, steady
+    return wall, res, later, steady
+
+
+def resolve_against_lu(masses, repeats: int) -> dict:
+    """Warm re-solves on one build against one sparse LU of the Jacobian at the solution (this process)."""
+    from scipy.sparse.linalg import splu
+
+    from ocp.collocation.derivatives import IntervalDerivatives
+    from ocp.collocation.reuse import build_run, set_start
+    from ocp.collocation.solvers import solve_nlp
+    from ocp.sweep.reuse import nearest
+
+    spec, data = load(SPEC), load_file(SPEC)
+    built, first = build_run(spec, ["object.mass"])
+    tr, o = built.first.tr, built.first.opts
+    points, solutions = [np.array([spec.object.mass])], [first.w]
+    times, iters, worst = [], [], 0.0
+    for m in masses:
+        variant = parse(set_leaf(data, "object.mass", float(m)), spec.base_dir, spec._source)
+        tic = time.perf_counter()
+        built.set_values([m])
+        set_start(tr, solutions[nearest(points, np.array([m]), [20.0])])
+        res = solve_nlp(tr, o.chosen_solver, o.mode == "feasibility", o.tol, o.max_iter, o.verbose,
+                        o.solver_options, o.optimality_tol, o.derivatives, o.hessian)
+        times.append(time.perf_counter() - tic)
+        iters.append(res.iterations)
+        worst = max(worst, float(np.nanmax(built.variant_run(variant, res, {}).violation())))
+        points.append(np.array([m]))
+        solutions.append(res.x)
+    D = IntervalDerivatives(tr, rows="equality", hessian_rows=None)
+    from scipy.sparse import csc_matrix
+
+    _, J = D.jac_g(solutions[-1], tr.parameter_values())
+    J = csc_matrix(J.sparse())
+    lu = []
+    for _ in range(repeats):
+        tic = time.perf_counter()
+        splu(J)
+        lu.append(time.perf_counter() - tic)
+    return {"N": tr.N, "unknowns": int(J.shape[0]), "nonzeros": int(J.nnz), "solver": o.chosen_solver,
+            "resolve_s": statistics.median(times), "resolves": len(times), "iterations": sorted(set(iters)),
+            "max_violation": worst, "lu_s": statistics.median(lu), "resolve_over_lu": statistics.median(times) / statistics.median(lu)}
+
+
+def write_section(text: str) -> None:
+    """Replace (or append) the sweep section of RESULTS.md, leaving the rest as it is."""
+    path = HERE / "RESULTS.md"
+    old = path.read_text(encoding="utf-8") if path.is_file() else "# Benchmarks\n"
+    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
+    new = pattern.sub(lambda _: text, old) if pattern.search(old) else old.rstrip("\n") + "\n\n" + text
+    path.write_text(new, encoding="utf-8")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--variants", type=int, default=12)
-    ap.add_argument("--method", default="book", choices=("book", "collocation"))
+    ap.add_argument("--method", default="collocation", choices=("book", "collocation"))
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
+    load0 = os.getloadavg()
+    started = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cold, cold_cpu = cold_solve(tmp, args.method, args.repeats)
-        load0 = os.getloadavg()[0]
-        wall1, res1, warm1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
+        floor = resolve_against_lu(np.linspace(21.0, 39.0, 2 * args.repeats + 1), 2 * args.repeats + 1) \
+            if args.method == "collocation" else None
+        wall1, res1, later1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
+        # two workers last: the machine is shared, so its ratio is the most fragile number
         wall2, res2, _, steady2 = run_sweep(tmp, "two", args.variants, 2, args.method, 0.5)
-        load1 = os.getloadavg()[0]
-    per_variant = statistics.median(w for w, _ in warm1)
-    per_variant_cpu = statistics.median(c for _, c in warm1)
+    load1 = os.getloadavg()
+    per_variant = statistics.median(w for w, _ in later1) if later1 else float("nan")
+    per_variant_cpu = statistics.median(c for _, c in later1) if later1 else float("nan")
     out = {
-        "method": args.method, "variants": args.variants, "cold_solve_s": cold,
-        "per_variant_warm_s": per_variant, "per_variant_over_cold": per_variant / cold,
-        "cold_solve_cpu_s": cold_cpu, "per_variant_warm_cpu_s": per_variant_cpu,
-        "per_variant_over_cold_cpu": per_variant_cpu / cold_cpu,
+        "started": started, "method": args.method, "variants": args.variants, "cold_solve_s": cold,
+        "cold_solve_cpu_s": cold_cpu, "per_variant_reused_s": per_variant,
+        "per_variant_over_cold": per_variant / cold, "per_variant_reused_cpu_s": per_variant_cpu,
+        "per_variant_over_cold_cpu": per_variant_cpu / cold_cpu, "reused_rows": len(later1),
+        "resolve_vs_lu": floor,
         "one_worker": {"wall_s": wall1, "throughput": args.variants / wall1, "steady": steady1,
                        "solved": res1.solved},
         "two_workers": {"wall_s": wall2, "throughput": args.variants / wall2, "steady": steady2,
                         "solved": res2.solved},
         "two_over_one": wall1 / wall2, "two_over_one_steady": steady2 / steady1,
-        "load_average_1min": [load0, load1],
+        "load_average_before": list(load0), "load_average_after": list(load1),
         "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")},
         "cores": os.cpu_count(),
     }
-    print(f"| {args.method}, book example over the object mass | value |\n|---|---|")
-    print(f"| cold `ocp solve` (fresh process, median of {args.repeats}) | {cold:.2f} s wall, "
-          f"{cold_cpu:.2f} s CPU |")
-    print(f"| per variant in a sweep, warm worker (median of {len(warm1)}) | {per_variant:.2f} s wall "
-          f"({per_variant / cold:.2f}× cold), {per_variant_cpu:.2f} s CPU ({per_variant_cpu / cold_cpu:.2f}× cold) |")
-    print(f"| one worker: {args.variants} variants | {wall1:.1f} s, {args.variants / wall1:.2f} variants/s |")
-    print(f"| two workers: {args.variants} variants | {wall2:.1f} s, {args.variants / wall2:.2f} variants/s |")
-    print(f"| two workers / one worker throughput | {wall1 / wall2:.2f}× (whole sweep), "
-          f"{steady2 / steady1:.2f}× (steady state: {steady1:.2f} vs {steady2:.2f} variants/s) |")
-    print(f"| 1-minute load average before / after | {load0:.1f} / {load1:.1f} on {os.cpu_count()} cores |")
-    (Path(__file__).resolve().parent / "sweep.json").write_text(json.dumps(out, indent=2) + "\n")
+    rows = [
+        ("cold `ocp solve` of one variant (fresh process, `--no-plots`, median of "
+         f"{args.repeats})", f"{cold:.2f} s wall, {cold_cpu:.2f} s CPU", ""),
+        (f"per variant after the first, one worker (median of {len(later1)} re-solved rows)",
+         f"{per_variant:.2f} s wall ({per_variant / cold:.2f}× cold), {per_variant_cpu:.2f} s CPU "
+         f"({per_variant_cpu / cold_cpu:.2f}× cold)", "≤ 0.2× cold"),
+    ]
+    if floor:
+        rows.append((f"warm re-solve at N = {floor['N']} ({floor['solver']}, {floor['unknowns']} unknowns, "
+                     f"median of {floor['resolves']}; {'/'.join(map(str, floor['iterations']))} iteration(s), "
+                     f"max violation {floor['max_violation']:.1e})",
+                     f"{floor['resolve_s'] * 1e3:.0f} ms = {floor['resolve_over_lu']:.2f}× one splu of its "
+                     f"Jacobian ({floor['lu_s'] * 1e3:.0f} ms, {floor['nonzeros']} nonzeros)", "≤ 3× the LU"))
+    rows += [
+        (f"one worker: {args.variants} variants", f"{wall1:.1f} s, {args.variants / wall1:.2f} variants/s "
+         f"(steady {steady1:.2f})", ""),
+        (f"two workers: {args.variants} variants", f"{wall2:.1f} s, {args.variants / wall2:.2f} variants/s "
+         f"(steady {steady2:.2f})", ""),
+        ("two workers / one worker throughput", f"{wall1 / wall2:.2f}× (whole sweep, each worker builds once), "
+         f"{steady2 / steady1:.2f}× (steady state)", "≥ 1.7×"),
+        ("1-minute load average before / after", f"{load0[0]:.1f} / {load1[0]:.1f} on {os.cpu_count()} cores", ""),
+    ]
+    table = "| book example over the object mass, collocation | measured | target |\n|---|---|---|\n" + \
+        "".join(f"| {a} | {b} | {c} |\n" for a, b, c in rows)
+    print(table)
+    (HERE / "sweep.json").write_text(json.dumps(out, indent=2) + "\n")
+    if args.method == "collocation":
+        write_section(f"{SECTION}\n\nWritten by `benchmarks/sweep.py` on {started} (threads pinned: "
+                      f"OMP_NUM_THREADS={os.environ.get('OMP_NUM_THREADS')}, OPENBLAS_NUM_THREADS="
+                      f"{os.environ.get('OPENBLAS_NUM_THREADS')}); numbers in `benchmarks/sweep.json`.  All in one "
+                      f"run on a shared machine.\n\n{table}\n")
 
 
 if __name__ == "__main__":
