@@ -14,8 +14,9 @@ feasibility problem) swept over the object mass with the collocation:
   the variant's numeric model, the independent residual checks, the joints, the figures of
   merit); CPU times too, since they suffer less from other work on the same cores;
 - in this process: warm re-solves (new mass, the start from the nearest solved mass, Newton
-  with the cached solver) against one sparse LU (scipy ``splu``) of the problem's Jacobian at
-  the solution, the target being ≤ 3×;
+  with the cached solver: setting the values, the start and the solve) against one sparse LU
+  (scipy ``splu``) of the problem's Jacobian at each solution, timed right after it, the target
+  being ≤ 3×;
 - the wall time and throughput (variants/s) of the whole sweep with one worker and with two,
   and their ratio; also in the steady state (after every worker's first variant: no process
   start, no imports, no build), from the progress reports' times;
@@ -86,8 +87,10 @@ def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str, offset: f
     return wall, res, later, steady
 
 
-def resolve_against_lu(masses, repeats: int) -> dict:
-    """Warm re-solves on one build against one sparse LU of the Jacobian at the solution (this process)."""
+def resolve_against_lu(masses) -> dict:
+    """Warm re-solves on one build, each followed by one sparse LU of the Jacobian at its solution
+    (this process; interleaved, so that both see the same load of the machine)."""
+    from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
     from ocp.collocation.derivatives import IntervalDerivatives
@@ -98,8 +101,9 @@ def resolve_against_lu(masses, repeats: int) -> dict:
     spec, data = load(SPEC), load_file(SPEC)
     built, first = build_run(spec, ["object.mass"])
     tr, o = built.first.tr, built.first.opts
+    D = IntervalDerivatives(tr, rows="equality", hessian_rows=None)
     points, solutions = [np.array([spec.object.mass])], [first.w]
-    times, iters, worst = [], [], 0.0
+    times, lus, iters, worst, shape = [], [], [], 0.0, None
     for m in masses:
         variant = parse(set_leaf(data, "object.mass", float(m)), spec.base_dir, spec._source)
         tic = time.perf_counter()
@@ -108,23 +112,20 @@ def resolve_against_lu(masses, repeats: int) -> dict:
         res = solve_nlp(tr, o.chosen_solver, o.mode == "feasibility", o.tol, o.max_iter, o.verbose,
                         o.solver_options, o.optimality_tol, o.derivatives, o.hessian)
         times.append(time.perf_counter() - tic)
+        J = csc_matrix(D.jac_g(res.x, tr.parameter_values())[1].sparse())
+        tic = time.perf_counter()
+        splu(J)
+        lus.append(time.perf_counter() - tic)
+        shape = (int(J.shape[0]), int(J.nnz))
         iters.append(res.iterations)
         worst = max(worst, float(np.nanmax(built.variant_run(variant, res, {}).violation())))
         points.append(np.array([m]))
         solutions.append(res.x)
-    D = IntervalDerivatives(tr, rows="equality", hessian_rows=None)
-    from scipy.sparse import csc_matrix
-
-    _, J = D.jac_g(solutions[-1], tr.parameter_values())
-    J = csc_matrix(J.sparse())
-    lu = []
-    for _ in range(repeats):
-        tic = time.perf_counter()
-        splu(J)
-        lu.append(time.perf_counter() - tic)
-    return {"N": tr.N, "unknowns": int(J.shape[0]), "nonzeros": int(J.nnz), "solver": o.chosen_solver,
+    ratios = [a / b for a, b in zip(times, lus)]
+    return {"N": tr.N, "unknowns": shape[0], "nonzeros": shape[1], "solver": o.chosen_solver,
             "resolve_s": statistics.median(times), "resolves": len(times), "iterations": sorted(set(iters)),
-            "max_violation": worst, "lu_s": statistics.median(lu), "resolve_over_lu": statistics.median(times) / statistics.median(lu)}
+            "max_violation": worst, "lu_s": statistics.median(lus), "resolve_over_lu": statistics.median(ratios),
+            "resolve_s_all": times, "lu_s_all": lus}
 
 
 def write_section(text: str) -> None:
@@ -147,7 +148,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         cold, cold_cpu = cold_solve(tmp, args.method, args.repeats)
-        floor = resolve_against_lu(np.linspace(21.0, 39.0, 2 * args.repeats + 1), 2 * args.repeats + 1) \
+        floor = resolve_against_lu(np.linspace(21.0, 39.0, 2 * args.repeats + 1)) \
             if args.method == "collocation" else None
         wall1, res1, later1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
         # two workers last: the machine is shared, so its ratio is the most fragile number
@@ -181,8 +182,9 @@ def main() -> None:
         rows.append((f"warm re-solve at N = {floor['N']} ({floor['solver']}, {floor['unknowns']} unknowns, "
                      f"median of {floor['resolves']}; {'/'.join(map(str, floor['iterations']))} iteration(s), "
                      f"max violation {floor['max_violation']:.1e})",
-                     f"{floor['resolve_s'] * 1e3:.0f} ms = {floor['resolve_over_lu']:.2f}× one splu of its "
-                     f"Jacobian ({floor['lu_s'] * 1e3:.0f} ms, {floor['nonzeros']} nonzeros)", "≤ 3× the LU"))
+                     f"{floor['resolve_s'] * 1e3:.0f} ms; one splu of its Jacobian right after each "
+                     f"({floor['nonzeros']} nonzeros) {floor['lu_s'] * 1e3:.0f} ms; ratio (median) "
+                     f"{floor['resolve_over_lu']:.2f}×", "≤ 3× the LU"))
     rows += [
         (f"one worker: {args.variants} variants", f"{wall1:.1f} s, {args.variants / wall1:.2f} variants/s "
          f"(steady {steady1:.2f})", ""),

@@ -27,13 +27,34 @@ from .method import Run, run
 from .problem import ElasticDAE
 from .solvers import solve_nlp
 
-__all__ = ["Built", "build_run", "set_start"]
+__all__ = ["Built", "VariantRun", "build_run", "set_start"]
 
 
 def set_start(tr, w: np.ndarray) -> None:
     """Make ``w`` (a vector in the transcription's layout) the solvers' starting point ``tr.variables.init``."""
     for name, values in tr.variables.unpack(w).items():
         tr.variables.blocks[name].init = values
+
+
+@dataclass
+class VariantRun(Run):
+    """A variant's :class:`~.method.Run` on a shared build.
+
+    The same run, but its samples at a time grid are computed once: :func:`.method.nominal_of`
+    samples the output grid twice (the residuals, then the columns), which on a re-solve costs
+    more than the solve.
+    """
+
+    _samples: list = field(default_factory=list, repr=False)
+
+    def trajectories(self, t):
+        t = np.asarray(t, dtype=float)
+        for grid, traj in self._samples:
+            if grid.shape == t.shape and np.array_equal(grid, t):
+                return traj
+        traj = super().trajectories(t)
+        self._samples.append((t.copy(), traj))
+        return traj
 
 
 @dataclass
@@ -126,7 +147,7 @@ class Built:
         tic = time.perf_counter()
         dae = ElasticDAE(spec, build(spec), self.first.opts)
         timings = {**timings, "variant_model": time.perf_counter() - tic}
-        return Run(spec, self.first.opts, dae, self.first.tr, result, timings)
+        return VariantRun(spec, self.first.opts, dae, self.first.tr, result, timings)
 
 
 def build_run(spec: Spec, paths, **overrides) -> tuple[Built, Run]:
