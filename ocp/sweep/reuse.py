@@ -31,7 +31,8 @@ import numpy as np
 from ..errors import OcpError, SolveError
 
 KEPT_BUILDS = 2  # structures per worker (a long-lived Dask worker serves many sweeps)
-KEPT_STARTS = 64  # solved variants per structure kept as starting points (the most recent)
+KEPT_STARTS = 64  # solved variants per structure kept as starting points (the most recent) ...
+KEPT_BYTES = 256 * 2**20  # ... as long as their solutions take at most this much memory
 
 _PLAIN = None  # an entry of _BUILDS: this structure is solved the plain way
 
@@ -45,7 +46,8 @@ class _Entry:
     def add(self, point: np.ndarray, w: np.ndarray) -> None:
         self.points.append(np.asarray(point, float))
         self.solutions.append(np.array(w, float))
-        del self.points[:-KEPT_STARTS], self.solutions[:-KEPT_STARTS]
+        keep = min(KEPT_STARTS, max(1, KEPT_BYTES // max(1, self.solutions[-1].nbytes)))
+        del self.points[:-keep], self.solutions[:-keep]
 
 
 # per worker process: (structure, settings, paths, folder) -> _Entry, or _PLAIN
@@ -160,7 +162,7 @@ def solve_variant(spec, task: dict):
         i = nearest(entry.points, point, task.get("scales") or np.ones(point.size))
         r = entry.built.resolve(spec, point, None if i is None else entry.solutions[i])
         reused = True
-        start = "its own guess" if i is None else "the solution of the nearest solved variant (" + ", ".join(
+        start = "the build's own starting guess" if i is None else "the solution of the nearest solved variant (" + ", ".join(
             f"{p}={v:.6g}" for p, v in zip(paths, entry.points[i])) + ")"
         note = (f"re-solved on the build of an earlier variant of the same structure (parameters: "
                 f"{', '.join(paths)}), started from {start}")
