@@ -124,3 +124,22 @@ def test_the_warm_start_is_the_nearest_in_normalized_values():
     assert nearest([], x, [1.0, 1.0]) is None
     assert nearest([np.array([1.0]), np.array([3.0])], np.array([2.0]), [1.0]) == 0  # a tie: the earliest
     assert scales_of([[20.0, 5.0], [40.0, 5.0], [30.0, 5.0]]) == [20.0, 1.0]  # no span: unit scale
+
+
+@pytest.mark.parametrize("solver", ["newton", "ipopt"])
+def test_a_cached_solver_follows_new_parameters_and_pays_no_setup(solver):
+    from ocp.collocation.method import run
+    from ocp.collocation.reuse import build_run
+    from ocp.sweep.paths import set_leaf
+
+    data = _data(coarse=True)
+    spec = parse(data, MODELS)
+    built, first = build_run(spec, ["object.mass", "elastic.connections[1].stiffness"], solver=solver)
+    assert first.result.timings["setup"] > 0
+    variant = parse(set_leaf(set_leaf(data, "object.mass", 31.0), "elastic.connections[1].stiffness", 1.4e4), MODELS)
+    again = built.resolve(variant, [31.0, 1.4e4], first.w)
+    alone = run(variant, solver=solver)  # its own model, transcription and solver
+    assert again.result.status.ok and alone.result.status.ok
+    assert again.result.timings["setup"] < 0.05 * first.result.timings["setup"]
+    np.testing.assert_allclose(again.w, alone.w, rtol=0, atol=1e-9 * np.abs(alone.w).max())
+    assert np.nanmax(again.violation()) < 1e-8  # the variant's rows at its own numbers
