@@ -143,3 +143,19 @@ def test_a_cached_solver_follows_new_parameters_and_pays_no_setup(solver):
     assert again.result.timings["setup"] < 0.05 * first.result.timings["setup"]
     np.testing.assert_allclose(again.w, alone.w, rtol=0, atol=1e-9 * np.abs(alone.w).max())
     assert np.nanmax(again.violation()) < 1e-8  # the variant's rows at its own numbers
+
+
+def test_a_reused_adaptive_mesh_must_meet_its_tolerance_again():
+    from types import SimpleNamespace
+
+    from ocp.sweep.reuse import mesh_accurate
+
+    def nominal(worst):
+        return SimpleNamespace(meta=SimpleNamespace(residuals={"output.object_mc": worst, "output.contact_arm2": 0.0,
+                                                               "collocation.object_mc": 1.0},
+                                                    scales={"force_scale": 500.0}))
+
+    adaptive = SimpleNamespace(mesh_kind="adaptive", mesh_tol=1e-7)
+    assert mesh_accurate(adaptive, nominal(4.9e-5))  # within 1e-7 of 500 N on the output grid
+    assert not mesh_accurate(adaptive, nominal(5.1e-5))  # the collocation points' residual does not count
+    assert mesh_accurate(SimpleNamespace(), nominal(1.0))  # a fixed mesh promises nothing more

@@ -89,12 +89,29 @@ def _require_solved(nom) -> None:
         raise SolveError(f"collocation ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
 
 
-def _checked(spec, r, note: str):
+def mesh_accurate(opts, nom) -> bool:
+    """Whether a nominal re-solved on another variant's mesh meets that mesh's promise.
+
+    A fixed mesh promises nothing beyond the checks every nominal passes.  An adaptive mesh
+    (``collocation.mesh: adaptive``, where the options have it) was refined until Newton's law
+    on the output grid was within ``mesh_tol`` of the force scale for the variant it was built
+    for; on another variant's numbers that has to hold again (the output-grid residuals
+    recomputed for this variant, against its force scale), or the variant gets its own solve.
+    """
+    if getattr(opts, "mesh_kind", "fixed") != "adaptive":
+        return True
+    worst = max((v for k, v in nom.meta.residuals.items() if k.startswith("output.")), default=float("inf"))
+    return bool(worst <= opts.mesh_tol * nom.meta.scales["force_scale"])
+
+
+def _checked(spec, r, reused: bool, note: str):
     from ..collocation.method import nominal_of
     from ..solve import checked
 
     nom = checked(spec, r.dae.model, nominal_of(r), "collocation", (note,) if note else ())
     _require_solved(nom)
+    if reused and not mesh_accurate(r.opts, nom):  # the first variant's run checked its own mesh
+        raise SolveError("collocation: the reused mesh misses its accuracy on this variant", status=nom.meta.status)
     return nom
 
 
@@ -169,7 +186,7 @@ def solve_variant(spec, task: dict):
         timings = {"build": sum(r.timings.get(k, 0.0) for k in ("parameters", "solver_setup", "variant_model"))}
     timings["solve"] = r.timings.get("solve")
     try:
-        nom = _checked(spec, r, note)
+        nom = _checked(spec, r, reused, note)
     except OcpError:
         nom, plain = _plain(spec, options)  # raises: the variant's own outcome, the build stays
         _remember(key, _PLAIN)  # the build failed where the variant's own solved: no more reuse
