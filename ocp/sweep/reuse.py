@@ -167,7 +167,7 @@ def solve_variant(spec, task: dict):
 
         try:
             built, r = build_run(spec, paths, **options)
-        except Exception:  # noqa: BLE001 (not parameters, or no build: the plain solve decides and reports)
+        except (OcpError, RuntimeError):  # not parameters (SpecError), or no build (a model or CasADi error)
             _remember(key, _PLAIN)
             return _plain(spec, options)
         entry = _Entry(built)
@@ -188,7 +188,7 @@ def solve_variant(spec, task: dict):
     try:
         nom = _checked(spec, r, reused, note)
     except OcpError:
-        nom, plain = _plain(spec, options)  # raises: the variant's own outcome, the build stays
+        nom, plain = _plain(spec, options)  # when it raises, that is the variant's outcome; the build stays
         _remember(key, _PLAIN)  # the build failed where the variant's own solved: no more reuse
         return nom, plain
     entry.add(point, r.w)
