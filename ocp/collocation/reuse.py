@@ -42,7 +42,8 @@ class VariantRun(Run):
 
     The same run, but its samples at a time grid are computed once: :func:`.method.nominal_of`
     samples the output grid twice (the residuals, then the columns), which on a re-solve costs
-    more than the solve.
+    more than the solve.  It shares the build's transcription, whose parameters are this
+    variant's only until the build's next re-solve: take its nominal before that.
     """
 
     _samples: list = field(default_factory=list, repr=False)
