@@ -5,6 +5,8 @@
   box; every variant validated as a spec and hashed;
 - :mod:`ocp.sweep.engines`: the executor seam (ProcessPoolExecutor, Dask distributed) and the
   worker's :func:`~ocp.sweep.engines.run_variant`;
+- :mod:`ocp.sweep.reuse`: a worker's collocation build per structure, re-solved for each
+  variant from the nearest solved one (:mod:`ocp.collocation.reuse`);
 - :mod:`ocp.sweep.merit`: the figures of merit of one nominal;
 - :mod:`ocp.sweep.table`: the journal, ``sweep.csv`` / ``sweep.parquet``, the torque envelope;
 - :mod:`ocp.sweep.figures`: figures of merit against each parameter, the envelope;
