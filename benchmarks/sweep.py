@@ -20,7 +20,9 @@ feasibility problem) swept over the object mass with the collocation:
 - the wall time and throughput (variants/s) of the whole sweep with one worker and with two,
   and their ratio; also in the steady state (after every worker's first variant: no process
   start, no imports, no build), from the progress reports' times;
-- the machine's load average, since other work on the same cores spoils the ratios.
+- the machine's load average, and what it leaves for a second process (two processes of a
+  pure-Python CPU loop against one, right after the sweeps), since other work on the same cores
+  spoils the ratios.
 
 Prints a Markdown table, writes ``benchmarks/sweep.json`` and the section "Sweeps" of
 ``benchmarks/RESULTS.md`` (the rest of that file is left as it is).
@@ -128,6 +130,29 @@ def resolve_against_lu(masses) -> dict:
             "resolve_s_all": times, "lu_s_all": lus}
 
 
+def _spin(n: int) -> float:
+    tic = time.perf_counter()
+    x = 0
+    for k in range(n):
+        x += k * k % 7
+    return time.perf_counter() - tic
+
+
+def machine_scaling(n: int = 20_000_000) -> float:
+    """Throughput of two processes of a pure-Python CPU loop over one's (2.0 on two idle cores): what
+    the machine leaves for a second worker while this benchmark runs."""
+    import multiprocessing
+
+    ctx = multiprocessing.get_context("spawn")
+    with ctx.Pool(1) as one:
+        t1 = one.apply(_spin, (n,))
+    with ctx.Pool(2) as two:
+        tic = time.perf_counter()
+        two.map(_spin, [n, n])
+        t2 = time.perf_counter() - tic
+    return 2 * t1 / t2
+
+
 def write_section(text: str) -> None:
     """Replace (or append) the sweep section of RESULTS.md, leaving the rest as it is."""
     path = HERE / "RESULTS.md"
@@ -153,6 +178,7 @@ def main() -> None:
         wall1, res1, later1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
         # two workers last: the machine is shared, so its ratio is the most fragile number
         wall2, res2, _, steady2 = run_sweep(tmp, "two", args.variants, 2, args.method, 0.5)
+        spare = machine_scaling()
     load1 = os.getloadavg()
     per_variant = statistics.median(w for w, _ in later1) if later1 else float("nan")
     per_variant_cpu = statistics.median(c for _, c in later1) if later1 else float("nan")
@@ -167,6 +193,7 @@ def main() -> None:
         "two_workers": {"wall_s": wall2, "throughput": args.variants / wall2, "steady": steady2,
                         "solved": res2.solved},
         "two_over_one": wall1 / wall2, "two_over_one_steady": steady2 / steady1,
+        "machine_two_over_one": spare,
         "load_average_before": list(load0), "load_average_after": list(load1),
         "threads": {k: os.environ.get(k) for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS")},
         "cores": os.cpu_count(),
@@ -192,6 +219,7 @@ def main() -> None:
          f"(steady {steady2:.2f})", ""),
         ("two workers / one worker throughput", f"{wall1 / wall2:.2f}× (whole sweep, each worker builds once), "
          f"{steady2 / steady1:.2f}× (steady state)", "≥ 1.7×"),
+        ("the machine itself: two processes of a CPU loop / one, right after", f"{spare:.2f}×", "2.0 when idle"),
         ("1-minute load average before / after", f"{load0[0]:.1f} / {load1[0]:.1f} on {os.cpu_count()} cores", ""),
     ]
     table = "| book example over the object mass, collocation | measured | target |\n|---|---|---|\n" + \
