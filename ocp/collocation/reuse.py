@@ -17,7 +17,7 @@ computed with the variant's numbers, not with the parametric graph that was solv
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -148,7 +148,9 @@ class Built:
         tic = time.perf_counter()
         dae = ElasticDAE(spec, build(spec), self.first.opts)
         timings = {**timings, "variant_model": time.perf_counter() - tic}
-        return VariantRun(spec, self.first.opts, dae, self.first.tr, result, timings)
+        # whatever else the first run records about its transcription (its options, its mesh) holds here too
+        shared = {f.name: getattr(self.first, f.name) for f in fields(Run)}
+        return VariantRun(**{**shared, "spec": spec, "dae": dae, "result": result, "timings": timings})
 
 
 def build_run(spec: Spec, paths, **overrides) -> tuple[Built, Run]:
