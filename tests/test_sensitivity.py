@@ -4,8 +4,9 @@ The reference for ``∂c/∂p`` is ``(−c(p+2h) + 8c(p+h) − 8c(p−h) + c(p�
 complete solves of the spec with the leaf changed (``h`` = 1e-3 of the value): truncation
 O(h⁴), and the solver's noise divided by ``h`` only.  A column is compared where the parameter
 moves it at all: ``|∂c/∂p| · |p|`` at least 1e-6 of the column's range (a 100 % change of the
-parameter moving it by a part per million); there ``max |error| / max |∂c/∂p|`` must be below
-1e-5.
+parameter moving it by a part per million), and the column not zero to rounding (its range above
+1e-9 of the largest range of the columns in its unit); there ``max |error| / max |∂c/∂p|`` must
+be below 1e-5.
 """
 from __future__ import annotations
 
@@ -39,9 +40,15 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
         sols = {s: solve(parse(set_leaf(data, p.path, p.value + s * h), base_dir=MODELS), method=method, **options)
                 for s in (-2, -1, 1, 2)}
         worst, compared = (0.0, ""), 0
+        spans = {c: float(np.ptp(nom[c])) or float(np.abs(nom[c]).max()) for c in sens.columns}
+        largest = {}
+        for c, v in spans.items():
+            largest[nom.units[c]] = max(largest.get(nom.units[c], 0.0), v)
         for c, d in sens.columns.items():
             fd = (-sols[2][c] + 8 * sols[1][c] - 8 * sols[-1][c] + sols[-2][c]) / (12 * h)
-            span = float(np.ptp(nom[c])) or float(np.abs(nom[c]).max())
+            span = spans[c]
+            if span < 1e-9 * largest[nom.units[c]]:  # a column that is zero to rounding (e.g. a rotation about an idle axis)
+                continue
             if np.abs(fd).max() * max(abs(p.value), 1e-2) < 1e-6 * span or np.abs(fd).max() == 0:
                 continue
             compared += 1
