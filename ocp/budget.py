@@ -107,7 +107,8 @@ def estimate(spec: Spec, joints: int = 0) -> dict:
     samples = math.floor(T / spec.dt + 0.5) + 1
     columns = 1 + 3 * n * (m + 1) + n * m + 4 * joints
     opts = spec.collocation
-    intervals = opts.intervals or max(1, math.floor(T / spec.dt + 0.5))
+    # the adaptive mesh may grow to its budget (default, like the fixed one: one per output step)
+    intervals = opts.intervals or opts.mesh_max_intervals or max(1, math.floor(T / spec.dt + 0.5))
     points = intervals * (opts.degree + 1)
     unknowns = 2 * n * (m + 1) + 2 * n * m  # positions and rates of every node, forces and their Stage-1 copy
     output = float(samples) * columns * _PER_OUTPUT_VALUE
@@ -136,11 +137,12 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
         raise SpecError("dt", f"expected a problem that fits the memory budget of {lim:.3g} GB: dt = {spec.dt:g} s gives "
                               f"{est['samples']:,} output samples × {est['columns']} columns, about {gb:.3g} GB; "
                               f"use a larger dt or {how}")
-    where = "collocation.intervals" if spec.collocation.intervals else "dt"
+    fixed = spec.collocation.intervals or spec.collocation.mesh_max_intervals
+    where = ("collocation.intervals" if spec.collocation.intervals else "collocation.mesh_max_intervals") if fixed else "dt"
     raise SpecError(where, f"expected a problem that fits the memory budget of {lim:.3g} GB: {est['samples']:,} output "
                            f"samples, and the collocation mesh has "
                            f"{est['intervals']:,} intervals × {spec.collocation.degree + 1} points × "
                            f"{est['unknowns'] + (est['joints'] if spec.collocation.joint_space else 0)} unknowns, about "
-                           f"{gb:.3g} GB; " + ("use fewer collocation.intervals" if spec.collocation.intervals else
-                                                 "use a larger dt or set collocation.intervals (the default is one per dt)")
+                           f"{gb:.3g} GB; " + (f"use a smaller {where}" if fixed else
+                                                 "use a larger dt or set collocation.mesh_max_intervals (the default is one per dt)")
                            + f", or {how}")

@@ -7,6 +7,8 @@ from the spec alone is decided here.
 """
 from __future__ import annotations
 
+import math
+
 from .errors import SpecError
 from .space import Space
 from .solver_options import check_solver_options
@@ -35,6 +37,7 @@ def check_collocation(spec: Spec) -> None:
                 raise SpecError(f"collocation.free_phases[{k}]", f"expected one of the phases {phases}, got {p!r}")
     _objective(spec)
     _solver(spec)
+    _mesh(spec)
     if opts.joint_space and not any(c.arm is not None for c in spec.contacts):
         raise SpecError("collocation.joint_space", "expected at least one contact with an 'arm:' (the joints are the "
                                                    "NLP unknowns), none has one")
@@ -92,3 +95,55 @@ def _solver(spec: Spec) -> None:
         what = "joint_space (arm kinematics)" if opts.joint_space else f"space {spec.space} (rotations)"
         raise SpecError("collocation.solver", f"proxqp solves linear-quadratic problems only, and {what} makes the "
                                               "collocation problem nonlinear; expected ipopt, fatrop or newton")
+
+
+# The book's Step 3 rule for the starting mesh (intervals, not output samples): enough for the
+# fastest oscillation and every spline piece; the refinement adds the rest where it is needed.
+POINTS_PER_PERIOD = 32
+INTERVALS_PER_SEGMENT = 2
+MIN_INTERVALS_PER_PHASE = 4
+
+
+def _phase_profiles(phase) -> list:
+    profiles = list(phase.trajectory.given().values())
+    if not isinstance(phase.forces, str):
+        for fp in phase.forces.values():
+            profiles += list(fp.given().values())
+    return profiles
+
+
+def initial_intervals(spec: Spec) -> list[int]:
+    """Intervals per phase of the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
+    period of any sine profile of the phase, ``INTERVALS_PER_SEGMENT`` per piece of a table's
+    spline, and ``MIN_INTERVALS_PER_PHASE``."""
+    out = []
+    for ph, (t0, t1) in zip(spec.phases, spec.phase_times()):
+        n = MIN_INTERVALS_PER_PHASE
+        for prof in _phase_profiles(ph):
+            if prof.kind == "sine":
+                n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
+            elif prof.kind == "table":
+                i0, i1 = prof._pieces(t0, t1)
+                n = max(n, INTERVALS_PER_SEGMENT * (i1 - i0))
+        out.append(n)
+    return out
+
+
+def max_mesh_intervals(spec: Spec) -> int:
+    """The adaptive mesh's budget of intervals: ``mesh_max_intervals``, default one per output step."""
+    opts = spec.collocation
+    return opts.mesh_max_intervals or max(1, math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5))
+
+
+def _mesh(spec: Spec) -> None:
+    opts = spec.collocation
+    if opts.mesh == "adaptive" and opts.intervals:
+        raise SpecError("collocation.intervals", "the adaptive mesh chooses its own intervals; expected no intervals "
+                                                 "with mesh: adaptive (or mesh: fixed)")
+    if opts.mesh_kind != "adaptive":
+        return
+    start, most = sum(initial_intervals(spec)), max_mesh_intervals(spec)
+    if start > most:
+        where = "collocation.mesh_max_intervals" if opts.mesh_max_intervals else "dt"
+        raise SpecError(where, f"expected room for the adaptive mesh's start of {start} intervals (32 per period of "
+                               f"the fastest sine, 2 per table piece, 4 per phase), got a budget of {most} intervals")

@@ -12,7 +12,11 @@ The ``collocation:`` section (options of the collocation method)::
     collocation:
       scheme: radau            # radau (IIA, stiffly accurate, default) | legendre (Gauss)
       degree: 3                # collocation points per mesh interval
-      intervals: 2000          # mesh intervals over the whole horizon (default: one per output step)
+      mesh: adaptive           # adaptive (default): refined until mesh_tol is met | fixed
+      mesh_tol: 1.0e-4         # N, N·m: Newton's law on the output grid and at interval midpoints
+      mesh_max_iterations: 10  # solves at most (adaptive)
+      mesh_max_intervals: 8000 # intervals at most (adaptive; default one per output step)
+      # intervals: 2000        # instead: a fixed uniform mesh of this many intervals
       mode: optimal            # feasibility (follower forces prescribed) | optimal (free)
       solver: ipopt            # ipopt | fatrop | proxqp (linear-quadratic only) | newton (feasibility)
       objective: {coordination: 1.0e4, jerk: 1.0e-6}
@@ -265,7 +269,17 @@ class CollocationSpec(Strict):
 
     scheme: Literal["radau", "legendre"] = "radau"
     degree: int = Field(3, ge=1, le=9)
-    intervals: Optional[int] = Field(None, gt=0, description="mesh intervals over the whole horizon; default: one per output step")
+    intervals: Optional[int] = Field(None, gt=0, description="a fixed mesh of this many uniform intervals over the whole "
+                                     "horizon (split among the phases by duration); implies mesh: fixed")
+    mesh: Optional[Literal["adaptive", "fixed"]] = Field(
+        None, description="'adaptive' (the default without 'intervals'): a coarse mesh from the phases, refined where "
+        "Newton's law between the collocation points misses mesh_tol; 'fixed': 'intervals' uniform intervals "
+        "(default one per output step)")
+    mesh_tol: Scalar = Field(1e-4, gt=0, description="adaptive mesh: the largest |Newton residual| allowed on the "
+                             "output grid and at interval midpoints (N, N·m)")
+    mesh_max_iterations: int = Field(10, ge=1, le=100, description="adaptive mesh: solves at most, the first included")
+    mesh_max_intervals: Optional[int] = Field(None, gt=0, description="adaptive mesh: intervals at most over the "
+                                              "horizon; default: one per output step (the fixed mesh's default)")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
         "auto", description="'auto': newton in mode feasibility (a square system; limits and bounds are checked on "
@@ -295,6 +309,11 @@ class CollocationSpec(Strict):
     solver_options: dict[str, Union[bool, int, float, str]] = Field(
         default_factory=dict, description="'<solver>.<option>': value, from the allow-list of ocp.solver_options "
         "(e.g. {'ipopt.hessian_approximation': 'limited-memory'}); options that touch files or load code are refused")
+
+    @property
+    def mesh_kind(self) -> str:
+        """'adaptive' or 'fixed': ``mesh``, or its default (fixed when ``intervals`` is given)."""
+        return self.mesh or ("fixed" if self.intervals else "adaptive")
 
     @property
     def chosen_solver(self) -> str:

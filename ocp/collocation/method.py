@@ -2,16 +2,18 @@
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
 from ..errors import SolveError
 from ..nominal import Meta, Nominal, Phase, Status
+from ..checks_collocation import max_mesh_intervals
 from ..spec import Spec, with_collocation
 from ..trajectory import grid
 from ..spec_model import CollocationSpec
+from . import mesh
 from .problem import ElasticDAE
 from .result import Trajectories, residual_report
 from .solvers import SolverResult, solve_nlp
@@ -43,7 +45,7 @@ def solver_path(opts: CollocationSpec) -> str:
 
 
 def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
-    """Intervals per phase: ``opts.intervals`` (default: one per output step) split by duration."""
+    """Intervals per phase of a fixed mesh: ``opts.intervals`` (default: one per output step) split by duration."""
     T = spec.t_end - spec.t_start
     total = opts.intervals or int(round(T / spec.dt))
     return [max(1, int(round(total * (t1 - t0) / T))) for t0, t1 in spec.phase_times()]
@@ -72,6 +74,7 @@ class Run:
     tr: Transcription
     result: SolverResult
     timings: dict = field(default_factory=dict)
+    mesh: dict = field(default_factory=dict)  # kind, tol, accurate, edges, history (see Meta.mesh)
 
     @property
     def w(self) -> np.ndarray:
@@ -121,8 +124,18 @@ class Run:
         return tr.variables.pack({"mesh": vals[0], "colloc": colloc})
 
 
+def _warm_start(tr: Transcription, w: np.ndarray):
+    """The guess of the next mesh: the previous solution's polynomials at the new times."""
+    return lambda t: tr.sample(w, t)
+
+
 def run(spec: Spec, model=None, **overrides) -> Run:
-    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`)."""
+    """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
+
+    With ``mesh: adaptive`` the mesh starts from the phases and is refined until Newton's law
+    on the output grid is within ``mesh_tol`` or the budget (``mesh_max_iterations``,
+    ``mesh_max_intervals``) is spent: :attr:`Run.mesh` holds the history and ``accurate``.
+    """
     from ..elastic import build
 
     opts = options_for(spec, **overrides)
@@ -133,13 +146,74 @@ def run(spec: Spec, model=None, **overrides) -> Run:
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
         opts = opts.model_copy(update={"solver": "ipopt"})
         dae.opts = opts
-    intervals = mesh_intervals(spec, opts)
-    tr = Transcription(dae.problem(intervals), opts.scheme, opts.degree, _output_taus(spec, intervals, opts))
-    t_build = time.perf_counter() - tic
-    res = solve_nlp(tr, opts.chosen_solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
-                    opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)
-    timings = {"build": t_build, "solver_setup": res.timings.get("setup", 0.0), "solve": res.timings.get("solve", 0.0)}
-    return Run(spec, opts, dae, tr, res, timings)
+    adaptive = opts.mesh_kind == "adaptive"
+    edges = mesh.initial_edges(spec) if adaptive else mesh.uniform_edges(spec, mesh_intervals(spec, opts))
+    problem = dae.problem([e.size - 1 for e in edges], edges)
+    t_out, _ = grid(spec)
+    budget = max_mesh_intervals(spec)
+    timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
+    history, stop = [], "tolerance"
+    while True:
+        tic = time.perf_counter()
+        counts = [e.size - 1 for e in edges]
+        # bounds at the output samples inside an interval: on a uniform fixed mesh only
+        taus = np.zeros(0) if adaptive else _output_taus(spec, counts, opts)
+        tr = Transcription(problem, opts.scheme, opts.degree, taus)
+        timings["build"] += time.perf_counter() - tic
+        res = solve_nlp(tr, opts.chosen_solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
+                        opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)
+        timings["solver_setup"] += res.timings.get("setup", 0.0)
+        timings["solve"] += res.timings.get("solve", 0.0)
+        if not np.all(np.isfinite(res.x)):
+            stop = "solver"
+            break
+        tic_m = time.perf_counter()
+        errs = mesh.interval_errors(dae, tr, res.x, t_out)
+        timings["mesh"] += time.perf_counter() - tic_m
+        history.append({"intervals": dict(zip((ph.name for ph in spec.phases), counts)),
+                        "worst_residual": errs.worst, "output_residual": errs.output,
+                        "seconds": time.perf_counter() - tic})
+        if not adaptive or errs.output <= opts.mesh_tol:
+            break
+        if res.status not in (Status.SOLVED, Status.ACCEPTABLE):
+            stop = "solver"
+            break
+        if len(history) >= opts.mesh_max_iterations:
+            stop = "mesh_max_iterations"
+            break
+        new = mesh.refine(tr, errs, opts.mesh_tol)
+        if mesh.total_intervals(new) > budget:
+            stop = "mesh_max_intervals"
+            break
+        edges = new
+        problem = replace(problem, phases=tuple(replace(ph, edges=e) for ph, e in zip(problem.phases, edges)),
+                          guess=_warm_start(tr, res.x))
+    info = {"kind": opts.mesh_kind, "tol": opts.mesh_tol, "stop": stop if adaptive else "fixed",
+            "accurate": (not adaptive) or stop == "tolerance", "intervals": dict(zip((ph.name for ph in spec.phases),
+                                                                                       (e.size - 1 for e in edges))),
+            "edges": tr.t_mesh, "history": history}
+    if adaptive and stop != "tolerance" and stop != "solver" and history:
+        name, worst, where = mesh.worst_phase(tr, errs)
+        limit = {"mesh_max_iterations": f"mesh_max_iterations = {opts.mesh_max_iterations} solves",
+                 "mesh_max_intervals": f"mesh_max_intervals = {budget} intervals"}[stop]
+        info["message"] = (f"mesh: phase {name!r} needs more mesh: Newton's law is off by {worst:.3g} N (or N·m) near "
+                           f"t = {where:.6g} s and by {errs.output:.3g} on the output grid, above mesh_tol = "
+                           f"{opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals now); raise "
+                           f"collocation.{stop} or mesh_tol")
+    return Run(spec, opts, dae, tr, res, timings, info)
+
+
+def mesh_summary(r: Run) -> str:
+    """The mesh in words (the nominal's messages carry it to summary.json)."""
+    m, n = r.mesh, r.tr.N
+    per_phase = ", ".join(f"{k} {v}" for k, v in m.get("intervals", {}).items())
+    hist = m.get("history", [])
+    out = f"mesh: {m.get('kind', 'fixed')}, {n} intervals ({per_phase})"
+    if hist:
+        out += f", output-grid residual {hist[-1]['output_residual']:.3g} N (or N·m)"
+    if m.get("kind") == "adaptive":
+        out += f" after {len(hist)} solve{'s' if len(hist) != 1 else ''} (mesh_tol {m['tol']:g})"
+    return out
 
 
 def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> Nominal | None:
@@ -160,7 +234,8 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
         residuals = {**residuals, **{k: v for k, v in jres.items() if np.isfinite(v)}}
     phases = tuple(Phase(ph.name, t0, t1) for ph, (t0, t1) in zip(spec.phases, spec.phase_times()))
     meta = Meta(method="collocation", status=status, spec_name=spec.name, spec_hash=spec.hash,
-                iterations=r.result.iterations, timings=r.timings, residuals=residuals, messages=tuple(messages))
+                iterations=r.result.iterations, timings=r.timings, residuals=residuals, messages=tuple(messages),
+                mesh=r.mesh)
     try:
         return Nominal(t=t, columns=cols, units=units, phases=phases, space=spec.space,
                        nodes=(*spec.contact_names, spec.object.name), contacts=spec.contact_names, meta=meta)
@@ -218,7 +293,9 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
     Returns
     -------
     Nominal
-        ``meta.status`` is SOLVED or ACCEPTABLE; ``meta.residuals`` holds the NLP's worst
+        ``meta.status`` is SOLVED, ACCEPTABLE, or INACCURATE (solved, but the adaptive mesh's
+        budget ran out before ``mesh_tol``: the first message names the phase that needs more
+        mesh); ``meta.mesh`` the mesh and its history; ``meta.residuals`` holds the NLP's worst
         violation and Newton's law recomputed independently at the collocation points and on the
         output grid (N, N·m), ``meta.timings`` build / solver set-up / solve (s).
 
@@ -230,13 +307,18 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
     """
     r = run(spec, model, **overrides)
     status = r.result.status
+    if status is Status.SOLVED and not r.mesh.get("accurate", True):
+        status = Status.INACCURATE
     tic = time.perf_counter()
     viol = r.violation()
     if not np.all(np.isfinite(viol)) and status in (Status.SOLVED, Status.ACCEPTABLE):
         status = Status.NAN
     worst_nlp = r.tr.constraints.worst(viol)
     residuals = {"nlp.max_violation": float(np.nanmax(viol)) if np.any(np.isfinite(viol)) else 0.0}
-    messages = [r.result.message, f"solver path: {solver_path(r.opts)}", "worst NLP rows: " + "; ".join(f"{n} = {v:.3g}" for n, v in worst_nlp)]
+    messages = [r.result.message, f"solver path: {solver_path(r.opts)}", mesh_summary(r),
+                "worst NLP rows: " + "; ".join(f"{n} = {v:.3g}" for n, v in worst_nlp)]
+    if "message" in r.mesh:
+        messages.insert(0, r.mesh["message"])
     worst_phys = []
     if np.all(np.isfinite(r.w)):
         tc = r.at_collocation()
@@ -260,7 +342,7 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         messages.append(f"objective = {r.objective():.12g}")
     r.timings["residuals"] = time.perf_counter() - tic
     nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
-    if status not in (Status.SOLVED, Status.ACCEPTABLE):
+    if status not in (Status.SOLVED, Status.ACCEPTABLE, Status.INACCURATE):
         def fmt(rows):
             return ", ".join(f"{n} ({v:.3g})" for n, v in rows)
 

@@ -253,10 +253,13 @@ class ElasticDAE:
         """See :func:`ocp.collocation.guess.guess`."""
         return initial_guess.guess(self, t)
 
-    def problem(self, intervals: list[int]) -> DAEProblem:
+    def problem(self, intervals: list[int], edges: list[np.ndarray] | None = None) -> DAEProblem:
+        """The DAE problem on ``intervals`` uniform intervals per phase, or on the phases' mesh
+        ``edges`` (s; then ``intervals`` is their count)."""
         phases = []
         for i, ((t0, t1), ph) in enumerate(zip(self.spec.phase_times(), self.spec.phases)):
             fn, eq_lab, in_lab, lo, hi = self.path_function(i)
-            phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi))
+            phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
+                                   None if edges is None else edges[i]))
         return DAEProblem(self.L.p_labels, tuple(phases), self.statics_function(0), self.statics_labels(0),
                           guess=self.guess)

@@ -35,7 +35,11 @@ Label = tuple[str, str]  # (family, detail): ("object_mc", "coord=z")
 
 @dataclass(frozen=True)
 class PhaseDAE:
-    """One phase ``[t0, t1]`` with ``intervals`` mesh intervals and its path Function."""
+    """One phase ``[t0, t1]`` with ``intervals`` mesh intervals and its path Function.
+
+    ``edges`` (s, increasing, from ``t0`` to ``t1``) gives a non-uniform mesh; then ``intervals``
+    is derived from it (``len(edges) - 1``).  Without it the mesh is uniform.
+    """
 
     name: str
     t0: float
@@ -46,6 +50,26 @@ class PhaseDAE:
     ineq_labels: tuple[Label, ...] = ()
     ineq_lb: np.ndarray = field(default_factory=lambda: np.zeros(0))
     ineq_ub: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    edges: Optional[np.ndarray] = None
+
+    def __post_init__(self):
+        if self.edges is None:
+            return
+        e = np.asarray(self.edges, dtype=float)
+        scale = 1e-12 * max(1.0, abs(self.t0), abs(self.t1))
+        if e.ndim != 1 or e.size < 2 or abs(e[0] - self.t0) > scale or abs(e[-1] - self.t1) > scale \
+                or np.any(np.diff(e) <= 0):
+            raise ValueError(f"phase {self.name!r}: expected increasing mesh edges from {self.t0} to {self.t1} s")
+        e = e.copy()
+        e[0], e[-1] = self.t0, self.t1
+        e.flags.writeable = False
+        object.__setattr__(self, "edges", e)
+        object.__setattr__(self, "intervals", e.size - 1)
+
+    @property
+    def mesh_edges(self) -> np.ndarray:
+        """The phase's mesh points (s), ``intervals + 1`` of them."""
+        return self.edges if self.edges is not None else np.linspace(self.t0, self.t1, self.intervals + 1)
 
 
 @dataclass(frozen=True)
@@ -90,7 +114,7 @@ class Transcription:
         for i, ph in enumerate(self.problem.phases):
             if abs(ph.t0 - t[-1]) > 1e-12 * max(1.0, abs(ph.t0)):
                 raise ValueError(f"phase {ph.name!r} starts at {ph.t0} s, expected {t[-1]} s (phases must be contiguous)")
-            edges = np.linspace(ph.t0, ph.t1, ph.intervals + 1)
+            edges = ph.mesh_edges
             t.extend(edges[1:])
             phase_of += [i] * ph.intervals
             local += list(range(ph.intervals))

@@ -41,6 +41,7 @@ class Status(str, enum.Enum):
     ITERATION_LIMIT = "iteration_limit"
     NAN = "nan"
     FAILED = "failed"
+    INACCURATE = "inaccurate"  # solved, but the mesh's refinement budget ran out before its tolerance
 
     @property
     def ok(self) -> bool:
@@ -102,6 +103,22 @@ def _frozen_floats(name: str, values: Mapping, nonnegative: bool = False) -> Map
     return MappingProxyType(out)
 
 
+def _plain(value, where: str):
+    """A JSON-ready copy of ``value`` (dicts, lists, str, int, finite floats), refused otherwise."""
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v, f"{where}[{k!r}]") for k, v in value.items()}
+    if isinstance(value, (list, tuple)) or getattr(value, "ndim", 0) == 1:
+        return [_plain(v, f"{where}[{i}]") for i, v in enumerate(value)]
+    if isinstance(value, (bool, str)) or value is None:
+        return value
+    if isinstance(value, int) or getattr(value, "dtype", None) is not None and getattr(value.dtype, "kind", "") in "iu":
+        return int(value)
+    value = float(value)
+    if not math.isfinite(value):
+        raise ValueError(f"{where}: expected a finite number, got {value}")
+    return value
+
+
 @dataclasses.dataclass(frozen=True)
 class Meta:
     """How a nominal was made.
@@ -129,6 +146,12 @@ class Meta:
         residual.
     messages : tuple of str
         Warnings and notes meant for a person.
+    mesh : mapping
+        The collocation mesh and its history (empty for other methods): ``kind`` ("adaptive" or
+        "fixed"), ``tol`` (N, N·m), ``edges`` (the final mesh points, s), ``intervals`` (per
+        phase) and ``history``, one entry per solve with ``intervals`` (per phase),
+        ``worst_residual`` (N or N·m, output grid and interval midpoints), ``output_residual``
+        (N or N·m, output grid) and ``seconds``.
     versions : mapping of str to str
         Library versions, filled by :func:`library_versions` by default.
     """
@@ -144,6 +167,7 @@ class Meta:
     scales: Mapping[str, float] = dataclasses.field(default_factory=dict)
     messages: tuple[str, ...] = ()
     versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
+    mesh: Mapping = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -158,13 +182,15 @@ class Meta:
         set_("scales", _frozen_floats("scales", self.scales, nonnegative=True))
         set_("messages", tuple(str(m) for m in self.messages))
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
+        set_("mesh", MappingProxyType(_plain(dict(self.mesh), "meta.mesh")))
 
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
         return {"method": self.method, "spec_name": self.spec_name, "spec_hash": self.spec_hash,
                 "spec_file": self.spec_file, "status": self.status.value, "iterations": self.iterations,
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
-                "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions)}
+                "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions),
+                "mesh": _plain(dict(self.mesh), "meta.mesh")}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":

@@ -1,0 +1,129 @@
+"""The collocation mesh: the phases' starting edges, the error of each interval, h-refinement.
+
+An adaptive run starts from a coarse mesh derived from the phases
+(:func:`ocp.checks_collocation.initial_intervals`: the book's Step 3 rule), solves, and measures
+each interval by Newton's law between its collocation points: the task's residual (the one
+:class:`~ocp.collocation.result.Trajectories` computes for the output) at the midpoints between
+consecutive collocation points (and the interval start) and at the output samples inside the
+interval.  At the collocation points the residual is zero to the solver's tolerance; between
+them it is the polynomials' interpolation error seen through the model, in N (N·m), the same
+quantity the nominal's output-grid check measures.  Intervals above the tolerance are split
+(h-refinement) into as many equal parts as the residual's order of convergence asks for, and
+the next solve starts from the previous solution sampled on the new mesh.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..checks_collocation import initial_intervals
+from ..spec import Spec
+from .result import Trajectories
+
+__all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors", "refine", "total_intervals"]
+
+# The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
+# ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
+RESIDUAL_ORDER = 3.0
+SAFETY = 1.5        # split a little finer than the order predicts: one more solve costs more
+MAX_SPLIT = 16      # parts of one interval per refinement (the model may be locally far from the order)
+
+
+def uniform_edges(spec: Spec, counts: list[int]) -> list[np.ndarray]:
+    """Per phase, ``counts[i] + 1`` equally spaced mesh points (s)."""
+    return [np.linspace(t0, t1, n + 1) for (t0, t1), n in zip(spec.phase_times(), counts)]
+
+
+def initial_edges(spec: Spec) -> list[np.ndarray]:
+    """The adaptive mesh's start: the phases' Step 3 counts, uniform in each phase."""
+    return uniform_edges(spec, initial_intervals(spec))
+
+
+def total_intervals(edges: list[np.ndarray]) -> int:
+    return int(sum(e.size - 1 for e in edges))
+
+
+@dataclass(frozen=True)
+class IntervalErrors:
+    """Newton's-law residual of one solution, per interval and on the output grid.
+
+    Attributes
+    ----------
+    per_interval : ndarray, shape (N,)
+        Largest |residual| (N or N·m) at the interval's midpoints and output samples.
+    output : float
+        Largest |residual| on the output grid (N or N·m).
+    worst_time : float
+        Where the largest per-interval residual is (s).
+    """
+
+    per_interval: np.ndarray
+    output: float
+    worst_time: float
+
+    @property
+    def worst(self) -> float:
+        return float(np.max(self.per_interval)) if self.per_interval.size else 0.0
+
+
+def _unit_midpoints(tr) -> np.ndarray:
+    """Unit times halfway between consecutive nodes 0, τ_1..τ_d (and 1 when τ_d < 1)."""
+    nodes = np.unique(np.r_[0.0, tr.coef.tau[1:], 1.0])
+    return 0.5 * (nodes[:-1] + nodes[1:])
+
+
+def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors:
+    """The residual of Newton's law of every equation row (the leader's row is its force, not an
+    equation) of the solution ``w`` on ``tr``'s mesh: see :class:`IntervalErrors`."""
+    mids = _unit_midpoints(tr)
+    i_mid = np.repeat(np.arange(tr.N), mids.size)
+    tau_mid = np.tile(mids, tr.N)
+    i_out = tr.interval_of(t_out)
+    tau_out = np.clip((t_out - tr.t_mesh[i_out]) / tr.h[i_out], 0.0, 1.0)
+    i = np.r_[i_mid, i_out]
+    tau = np.r_[tau_mid, tau_out]
+    t = tr.t_mesh[i] + tr.h[i] * tau
+    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)
+    R = np.abs(traj.R[:, dae.L.eq_rows])
+    per_sample = np.max(np.where(np.isnan(R), np.inf, R), axis=1) if R.shape[1] else np.zeros(t.size)
+    per_interval = np.zeros(tr.N)
+    np.maximum.at(per_interval, i, per_sample)
+    out = float(np.max(per_sample[i_mid.size:])) if t_out.size else 0.0
+    k = int(np.argmax(per_sample)) if per_sample.size else 0
+    return IntervalErrors(per_interval, out, float(t[k]) if t.size else 0.0)
+
+
+def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
+    """The mesh of ``tr`` with every interval whose residual exceeds ``tol`` split into equal parts,
+    as many as ``(residual/tol)^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``).
+
+    Returns
+    -------
+    list of ndarray
+        Per phase, its new mesh points (s).
+    """
+    edges = []
+    for i, ph in enumerate(tr.problem.phases):
+        ks = np.flatnonzero(tr.phase_of == i)
+        pts = [np.array([tr.t_mesh[ks[0]]])]
+        for k in ks:
+            e = errors.per_interval[k]
+            parts = 1
+            if not np.isfinite(e):
+                parts = MAX_SPLIT
+            elif e > tol:
+                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / tol) ** (1.0 / RESIDUAL_ORDER)))))
+            pts.append(np.linspace(tr.t_mesh[k], tr.t_mesh[k + 1], parts + 1)[1:])
+        e = np.concatenate(pts)
+        e[0], e[-1] = ph.t0, ph.t1
+        edges.append(e)
+    return edges
+
+
+def worst_phase(tr, errors: IntervalErrors) -> tuple[str, float, float]:
+    """(name, largest residual (N or N·m), its interval's midpoint (s)) of the phase that needs more mesh."""
+    k = int(np.argmax(errors.per_interval))
+    return (tr.problem.phases[tr.phase_of[k]].name, float(errors.per_interval[k]),
+            float(tr.t_mesh[k] + 0.5 * tr.h[k]))
