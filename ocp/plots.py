@@ -1,4 +1,4 @@
-"""Figures of nominals: node trajectories, contact forces, joints, torques, and overlays.
+"""Figures of nominals: node trajectories, contact forces, joints, torques, overlays, the mesh.
 
 The only module that imports matplotlib, lazily, inside functions.  Figures are
 ``matplotlib.figure.Figure`` objects (no pyplot state, rcParams untouched), so this works
@@ -292,6 +292,39 @@ def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike,
     return _save(plot_simulation(nom, sim, what=what), Path(out_dir) / "simulation.png")
 
 
+def plot_mesh(nom: Nominal, ax=None):
+    """The collocation mesh's density (intervals per second) against time, and its history.
+
+    Reads ``nom.meta.mesh`` (``edges``, ``history``; see :class:`ocp.nominal.Meta`), so it
+    works on a nominal read back from files.  Returns the Figure.
+    """
+    mesh = nom.meta.mesh
+    edges = np.asarray(mesh.get("edges", ()), dtype=float)
+    if edges.size < 2:
+        raise ValueError("no collocation mesh to plot: the nominal's meta.mesh has no edges "
+                         f"(method {nom.meta.method!r})")
+    axes, fig, own, _ = _grid(1, 1, ax)
+    a = axes[0, 0]
+    mark_phases(a, nom.phases)
+    h = np.diff(edges)
+    a.stairs(1.0 / h, edges, color=_COLORS[0], lw=1.5, baseline=None,
+             label=f"{mesh.get('kind', '')} mesh, {h.size} intervals")
+    if nom.t.size > 1:
+        step = float(np.min(np.diff(nom.t)))
+        a.axhline(1.0 / step, color="0.4", lw=0.8, ls=":", label="one interval per output step")
+    a.set_yscale("log")
+    a.set_ylim(bottom=float(np.min(1.0 / h)) / 5)  # room for the history below the curve
+    a.set_ylabel("mesh density [intervals/s]")
+    hist = mesh.get("history", [])
+    if hist:
+        steps = " → ".join(f"{sum(e['intervals'].values())} ({e['output_residual']:.2g})" for e in hist)
+        a.text(0.01, 0.03, f"solves: intervals (output-grid residual, N or N·m): {steps}", transform=a.transAxes,
+               fontsize=8, va="bottom", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.85})
+    a.legend(loc="best", fontsize=8, framealpha=0.85)
+    _finish(fig, nom, "Collocation mesh", own, axes)
+    return fig
+
+
 def _save(fig, path: Path) -> Path:
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
@@ -299,13 +332,16 @@ def _save(fig, path: Path) -> Path:
 
 
 def write_figures(nom: Nominal, out_dir: str | os.PathLike) -> list[Path]:
-    """Write nodes.png, forces.png and, when those columns exist, joints.png and torques.png."""
+    """Write nodes.png, forces.png and, when those columns exist, joints.png and torques.png;
+    mesh.png when the nominal has a collocation mesh (:func:`plot_mesh`)."""
     out = Path(out_dir)
     paths = [_save(plot_nodes(nom), out / "nodes.png"), _save(plot_forces(nom), out / "forces.png")]
     if nom.names("q."):
         paths.append(_save(plot_joints(nom), out / "joints.png"))
     if nom.names("tau."):
         paths.append(_save(plot_torques(nom), out / "torques.png"))
+    if len(nom.meta.mesh.get("edges", ())) > 1:
+        paths.append(_save(plot_mesh(nom), out / "mesh.png"))
     return paths
 
 

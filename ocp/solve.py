@@ -7,7 +7,7 @@ from pathlib import Path
 from .columns import SCALES, equilibrium_residual
 from .elastic import build
 from .errors import SolveError
-from .nominal import Nominal
+from .nominal import Nominal, Status
 from .spec import Spec, load
 from .task import Task
 
@@ -101,7 +101,8 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
         spec_file=str(Path(spec._source).resolve()) if getattr(spec, "_source", "") else "",
         messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
     )
-    if res["equilibrium_relative"] > 1e-6:
+    # an inaccurate nominal (the mesh budget ran out) is a failure already: keep it whole, with joints
+    if res["equilibrium_relative"] > 1e-6 and nominal.meta.status is not Status.INACCURATE:
         raise SolveError(
             f"{method}: the nominal violates Newton's law: worst residual {res['equilibrium_max']:.3g} "
             f"(relative {res['equilibrium_relative']:.3g}) at node {res['equilibrium_worst_node']!r}",
