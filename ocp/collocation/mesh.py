@@ -57,11 +57,15 @@ class IntervalErrors:
         Largest |residual| on the output grid (N or N·m).
     worst_time : float
         Where the largest per-interval residual is (s).
+    scale : float
+        The force scale the residuals are measured against (N): the largest contact force at
+        the samples or the largest weight, as the nominal's ``equilibrium_relative``.
     """
 
     per_interval: np.ndarray
     output: float
     worst_time: float
+    scale: float
 
     @property
     def worst(self) -> float:
@@ -92,19 +96,22 @@ def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors
     np.maximum.at(per_interval, i, per_sample)
     out = float(np.max(per_sample[i_mid.size:])) if t_out.size else 0.0
     k = int(np.argmax(per_sample)) if per_sample.size else 0
-    return IntervalErrors(per_interval, out, float(t[k]) if t.size else 0.0)
+    Fc = np.abs(traj.Fc[np.isfinite(traj.Fc)])
+    scale = max(float(Fc.max()) if Fc.size else 0.0, float(np.abs(dae.model.G).max()), 1e-300)
+    return IntervalErrors(per_interval, out, float(t[k]) if t.size else 0.0, scale)
 
 
 def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
-    """The mesh of ``tr`` with every interval whose residual exceeds ``tol`` split into equal parts,
-    as many as ``(residual/tol)^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``).
+    """The mesh of ``tr`` with every interval whose residual exceeds ``tol`` (relative to the
+    force scale) split into equal parts, as many as ``(residual/(tol·scale))^(1/RESIDUAL_ORDER)``
+    (times a safety factor, 2 to ``MAX_SPLIT``).
 
     Returns
     -------
     list of ndarray
         Per phase, its new mesh points (s).
     """
-    edges = []
+    edges, limit = [], tol * errors.scale
     for i, ph in enumerate(tr.problem.phases):
         ks = np.flatnonzero(tr.phase_of == i)
         pts = [np.array([tr.t_mesh[ks[0]]])]
@@ -113,8 +120,8 @@ def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
             parts = 1
             if not np.isfinite(e):
                 parts = MAX_SPLIT
-            elif e > tol:
-                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / tol) ** (1.0 / RESIDUAL_ORDER)))))
+            elif e > limit:
+                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / limit) ** (1.0 / RESIDUAL_ORDER)))))
             pts.append(np.linspace(tr.t_mesh[k], tr.t_mesh[k + 1], parts + 1)[1:])
         e = np.concatenate(pts)
         e[0], e[-1] = ph.t0, ph.t1

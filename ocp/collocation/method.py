@@ -171,9 +171,9 @@ def run(spec: Spec, model=None, **overrides) -> Run:
         errs = mesh.interval_errors(dae, tr, res.x, t_out)
         timings["mesh"] += time.perf_counter() - tic_m
         history.append({"intervals": dict(zip((ph.name for ph in spec.phases), counts)),
-                        "worst_residual": errs.worst, "output_residual": errs.output,
+                        "worst_residual": errs.worst, "output_residual": errs.output, "force_scale": errs.scale,
                         "seconds": time.perf_counter() - tic})
-        if not adaptive or errs.output <= opts.mesh_tol:
+        if not adaptive or errs.output <= opts.mesh_tol * errs.scale:
             break
         if res.status not in (Status.SOLVED, Status.ACCEPTABLE):
             stop = "solver"
@@ -197,9 +197,9 @@ def run(spec: Spec, model=None, **overrides) -> Run:
         limit = {"mesh_max_iterations": f"mesh_max_iterations = {opts.mesh_max_iterations} solves",
                  "mesh_max_intervals": f"mesh_max_intervals = {budget} intervals"}[stop]
         info["message"] = (f"mesh: phase {name!r} needs more mesh: Newton's law is off by {worst:.3g} N (or N·m) near "
-                           f"t = {where:.6g} s and by {errs.output:.3g} on the output grid, above mesh_tol = "
-                           f"{opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals now); raise "
-                           f"collocation.{stop} or mesh_tol")
+                           f"t = {where:.6g} s, and by {errs.output / errs.scale:.3g} of the force scale "
+                           f"{errs.scale:.4g} N on the output grid, above mesh_tol = {opts.mesh_tol:g}, when the budget "
+                           f"ran out ({limit}, {tr.N} intervals now); raise collocation.{stop} or mesh_tol")
     return Run(spec, opts, dae, tr, res, timings, info)
 
 
@@ -210,7 +210,8 @@ def mesh_summary(r: Run) -> str:
     hist = m.get("history", [])
     out = f"mesh: {m.get('kind', 'fixed')}, {n} intervals ({per_phase})"
     if hist:
-        out += f", output-grid residual {hist[-1]['output_residual']:.3g} N (or N·m)"
+        out += (f", output-grid residual {hist[-1]['output_residual']:.3g} N (or N·m), "
+                f"{hist[-1]['output_residual'] / hist[-1]['force_scale']:.3g} of the force scale")
     if m.get("kind") == "adaptive":
         out += f" after {len(hist)} solve{'s' if len(hist) != 1 else ''} (mesh_tol {m['tol']:g})"
     return out
