@@ -15,6 +15,7 @@ from ..trajectory import grid
 from ..spec_model import CollocationSpec
 from . import mesh
 from .problem import ElasticDAE
+from .rates import output_trajectories
 from .result import Trajectories, residual_report
 from .solvers import SolverResult, solve_nlp
 from .transcription import Transcription
@@ -222,7 +223,7 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
 
     spec, model = r.spec, r.dae.model
     t, _ = grid(spec)
-    traj = r.trajectories(t)
+    traj = output_trajectories(r.dae, r.tr, r.w, t)  # rates where the rows give them exactly
     cols, units = node_columns(model, traj.Y, traj.nu, traj.dnu, traj.Fc)
     joints = r.dae.L.joints
     if joints is not None and np.all(np.isfinite(traj.q)):

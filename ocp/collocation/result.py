@@ -57,10 +57,20 @@ class Trajectories:
                 Fs[mask] = task.prescribed_forces_on(i, tm, np.asarray(R0))
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
         self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
+        self._dae, self._reference = dae, (Pref, Ps, dP)
+        self.close()
+
+    def close(self) -> None:
+        """Twists, the leader's force and Newton's residual of every node from ``Y, dY, ddY, Fs``
+        (again after a caller replaced some rates, :func:`ocp.collocation.rates.rates_from_rows`)."""
+        dae = self._dae
+        spec, m, task = dae.spec, dae.model, dae.task
+        Y, dY, ddY, Fs = self.Y, self.dY, self.ddY, self.Fs
+        M = Y.shape[0]
         self.nu = np.asarray(m.twist.map(M)(Y.T, dY.T)).T
         self.dnu = np.asarray(m.twist_dot.map(M)(Y.T, dY.T, ddY.T)).T
         Fc = np.hstack([np.zeros((M, m.n)), Fs])
-        R = task.residual_on(Y, self.nu, self.dnu, Fc, Pref, Ps, dP)  # the leader's row: its force
+        R = task.residual_on(Y, self.nu, self.dnu, Fc, *self._reference)  # the leader's row: its force
         self.Fc = np.hstack([R[:, m.slice(spec.leader)], Fs])
         self.R = R - np.hstack([self.Fc - Fc, np.zeros((M, m.n))])  # Newton's law of every node
 
