@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 import os
 
+from .checks_collocation import max_mesh_intervals
 from .errors import SpecError
 from .spec_model import Spec
 
@@ -107,8 +108,11 @@ def estimate(spec: Spec, joints: int = 0) -> dict:
     samples = math.floor(T / spec.dt + 0.5) + 1
     columns = 1 + 3 * n * (m + 1) + n * m + 4 * joints
     opts = spec.collocation
-    # the adaptive mesh may grow to its budget (default, like the fixed one: one per output step)
-    intervals = opts.intervals or opts.mesh_max_intervals or max(1, math.floor(T / spec.dt + 0.5))
+    # the adaptive mesh may grow to its budget (by default one per output step, as the fixed mesh)
+    if opts.mesh_kind == "adaptive":
+        intervals = max_mesh_intervals(spec)
+    else:
+        intervals = opts.intervals or max(1, math.floor(T / spec.dt + 0.5))
     points = intervals * (opts.degree + 1)
     unknowns = 2 * n * (m + 1) + 2 * n * m  # positions and rates of every node, forces and their Stage-1 copy
     output = float(samples) * columns * _PER_OUTPUT_VALUE

@@ -129,10 +129,18 @@ def initial_intervals(spec: Spec) -> list[int]:
     return out
 
 
+# The default budget's floor, in starting meshes: a coarse output grid (dt) must not refuse a spec.
+DEFAULT_BUDGET_STARTS = 8
+
+
 def max_mesh_intervals(spec: Spec) -> int:
-    """The adaptive mesh's budget of intervals: ``mesh_max_intervals``, default one per output step."""
+    """The adaptive mesh's budget of intervals: ``mesh_max_intervals``; by default one per
+    output step, and at least ``DEFAULT_BUDGET_STARTS`` times the starting mesh."""
     opts = spec.collocation
-    return opts.mesh_max_intervals or max(1, math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5))
+    if opts.mesh_max_intervals:
+        return opts.mesh_max_intervals
+    steps = math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5)
+    return max(1, steps, DEFAULT_BUDGET_STARTS * sum(initial_intervals(spec)))
 
 
 def _mesh(spec: Spec) -> None:
@@ -144,6 +152,5 @@ def _mesh(spec: Spec) -> None:
         return
     start, most = sum(initial_intervals(spec)), max_mesh_intervals(spec)
     if start > most:
-        where = "collocation.mesh_max_intervals" if opts.mesh_max_intervals else "dt"
-        raise SpecError(where, f"expected room for the adaptive mesh's start of {start} intervals (32 per period of "
+        raise SpecError("collocation.mesh_max_intervals", f"expected room for the adaptive mesh's start of {start} intervals (32 per period of "
                                f"the fastest sine, 2 per table piece, 4 per phase), got a budget of {most} intervals")
