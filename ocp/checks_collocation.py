@@ -133,10 +133,11 @@ def initial_intervals(spec: Spec) -> list[int]:
 DEFAULT_BUDGET_STARTS = 8
 
 
-def max_mesh_intervals(spec: Spec) -> int:
-    """The adaptive mesh's budget of intervals: ``mesh_max_intervals``; by default one per
-    output step, and at least ``DEFAULT_BUDGET_STARTS`` times the starting mesh."""
-    opts = spec.collocation
+def max_mesh_intervals(spec: Spec, opts=None) -> int:
+    """The adaptive mesh's budget of intervals: ``mesh_max_intervals`` of ``opts`` (default the
+    spec's collocation options); by default one per output step, and at least
+    ``DEFAULT_BUDGET_STARTS`` times the starting mesh."""
+    opts = spec.collocation if opts is None else opts
     if opts.mesh_max_intervals:
         return opts.mesh_max_intervals
     steps = math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5)

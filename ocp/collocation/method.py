@@ -151,7 +151,7 @@ def run(spec: Spec, model=None, **overrides) -> Run:
     edges = mesh.initial_edges(spec) if adaptive else mesh.uniform_edges(spec, mesh_intervals(spec, opts))
     problem = dae.problem([e.size - 1 for e in edges], edges)
     t_out, _ = grid(spec)
-    budget = max_mesh_intervals(spec)
+    budget = max_mesh_intervals(spec, opts)
     timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
     history, stop = [], "tolerance"
     while True:
