@@ -154,7 +154,8 @@ def test_refinement_concentrates_intervals_at_a_sharp_feature():
     hold = (mid > 1.5) & (mid < 2.8)  # away from the grip's transient
     assert step.sum() >= 0.25 * h.size  # a quarter of the intervals in 2.5 % of the time
     assert np.median(1 / h[step]) > 20 * np.median(1 / h[hold])
-    assert nom.meta.mesh["intervals"]["step"] > 5 * nom.meta.mesh["intervals"]["hold"] / 19  # per 0.1 s
+    per_second = {ph.name: nom.meta.mesh["intervals"][ph.name] / (ph.t_end - ph.t_start) for ph in nom.phases}
+    assert per_second["step"] > 50 * per_second["hold"]
 
 
 def test_refine_splits_by_the_residual_order_and_keeps_the_rest():

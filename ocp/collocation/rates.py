@@ -7,9 +7,9 @@ row (order 1), the acceleration of a node with inertia (order 2) — the row giv
 the accurate values: Newton's law is affine in those rates (inertia, damping), so one linear
 solve per sample makes every equation row hold, and the leader's force, its own row, follows
 from accurate values only.  The acceleration of an order-1 node is then the time derivative of
-that row-given velocity (a second-order finite difference over 1e-5 s, inside the sample's
-phase), which differentiates the polynomial once instead of twice.  Algebraic unknowns (order
-0) keep their polynomial's rates.
+that row-given velocity (a central difference over ±1e-5 s on the sample's own interval
+polynomial and phase signals, both analytic across the phase's ends), which differentiates the
+polynomial once instead of twice.  Algebraic unknowns (order 0) keep their polynomial's rates.
 """
 from __future__ import annotations
 
@@ -21,46 +21,50 @@ from .result import Trajectories
 
 __all__ = ["rates_from_rows", "output_trajectories"]
 
-STEP = 1e-5  # s: the finite difference of the row-given velocities (truncation ~1e-10·d³v/dt³, round-off ~1e-11 v)
+STEP = 1e-5  # s: the central difference of the row-given velocities (truncation ~2e-11·d³v/dt³, round-off ~1e-11·v)
 
 
-def _residual(traj: Trajectories, eq_rows: np.ndarray) -> np.ndarray:
-    traj.close()
-    return traj.R[:, eq_rows]
-
-
-def rates_from_rows(dae, traj: Trajectories, sweeps: int = 2) -> Trajectories:
-    """A copy of ``traj`` whose order-1 velocities and order-2 accelerations solve the equation
-    rows sample by sample (least squares where rows outnumber those rates; ``sweeps`` linear
-    solves, the second removing what the first left of any nonlinearity).
-
-    The Jacobian of the rows with respect to the rates is a finite difference of the task's
-    numeric residual: exact up to round-off for an affine dependence, which is what inertia
-    and damping give.
-    """
+def _targets(dae) -> list[tuple[str, int]]:
     L = dae.L
-    yi, order = L.y_index, L.order
-    targets = [("dY", int(c)) for c in yi[order == 1]] + [("ddY", int(c)) for c in yi[order == 2]]
+    return [("dY", int(c)) for c in L.y_index[L.order == 1]] + [("ddY", int(c)) for c in L.y_index[L.order == 2]]
+
+
+def _jacobian(dae, traj: Trajectories, targets) -> np.ndarray:
+    """d(equation rows)/d(rates) per sample, (M, rows, k): a finite difference of the task's numeric
+    residual, exact up to round-off for the affine dependence inertia and damping give."""
+    rows = dae.L.eq_rows
+    r0 = traj.R[:, rows]
+    probe = copy.copy(traj)
+    J = np.empty(r0.shape + (len(targets),))
+    for k, (kind, c) in enumerate(targets):
+        arr = getattr(traj, kind).copy()
+        step = 1e-3 * max(1.0, float(np.max(np.abs(arr[:, c]))))
+        arr[:, c] += step
+        setattr(probe, kind, arr)
+        probe.close()
+        J[:, :, k] = (probe.R[:, rows] - r0) / step
+        setattr(probe, kind, getattr(traj, kind))
+    return J
+
+
+def rates_from_rows(dae, traj: Trajectories, J: np.ndarray | None = None, close: bool = True):
+    """``(copy of traj, J)``: the copy's order-1 velocities and order-2 accelerations solve the
+    equation rows sample by sample (least squares where rows outnumber those rates), with the
+    rows' Jacobian ``J`` with respect to those rates (computed here unless given: one linear
+    solve is exact for an affine dependence).  ``close``: recompute the copy's forces and residual.
+    """
+    targets = _targets(dae)
     if not targets:
-        return traj
+        return traj, None
+    J = _jacobian(dae, traj, targets) if J is None else J
+    dz = _batched_lstsq(J, traj.R[:, dae.L.eq_rows])
     out = copy.copy(traj)
     out.dY, out.ddY = traj.dY.copy(), traj.ddY.copy()
-    rows = L.eq_rows
-    for _ in range(sweeps):
-        r0 = _residual(out, rows)
-        J = np.empty(r0.shape + (len(targets),))
-        for k, (kind, c) in enumerate(targets):
-            arr = getattr(out, kind)
-            step = 1e-3 * max(1.0, float(np.max(np.abs(arr[:, c]))))
-            arr[:, c] += step
-            J[:, :, k] = (_residual(out, rows) - r0) / step
-            arr[:, c] -= step
-        # per sample: the least-squares rates (square and nonsingular where every unknown rate has its row)
-        dz = _batched_lstsq(J, r0)
-        for k, (kind, c) in enumerate(targets):
-            getattr(out, kind)[:, c] += dz[:, k]
-    out.close()
-    return out
+    for k, (kind, c) in enumerate(targets):
+        getattr(out, kind)[:, c] += dz[:, k]
+    if close:
+        out.close()
+    return out, J
 
 
 def _batched_lstsq(J: np.ndarray, r: np.ndarray) -> np.ndarray:
@@ -77,21 +81,12 @@ def output_trajectories(dae, tr, w: np.ndarray, t: np.ndarray) -> Trajectories:
     t = np.asarray(t, float)
     i = tr.interval_of(t)
     tau = (t - tr.t_mesh[i]) / tr.h[i]
-    out = rates_from_rows(dae, Trajectories(dae, tr, w, t, interval=i, tau=tau))
+    out, J = rates_from_rows(dae, Trajectories(dae, tr, w, t, interval=i, tau=tau), close=False)
     cols = dae.L.y_index[dae.L.order == 1]
-    if not cols.size:
-        return out
-    t0 = np.array([ph.t0 for ph in tr.problem.phases])[tr.phase_of[i]]
-    t1 = np.array([ph.t1 for ph in tr.problem.phases])[tr.phase_of[i]]
-    v = {}
-    for k in (-2, -1, 1, 2):
-        tk = t + k * STEP
-        v[k] = rates_from_rows(dae, Trajectories(dae, tr, w, tk, interval=i, tau=tau + k * STEP / tr.h[i])).dY[:, cols]
-    f0 = out.dY[:, cols]
-    central = (v[1] - v[-1]) / (2 * STEP)
-    forward = (-3 * f0 + 4 * v[1] - v[2]) / (2 * STEP)
-    backward = (3 * f0 - 4 * v[-1] + v[-2]) / (2 * STEP)
-    a = np.where((t - 2 * STEP < t0)[:, None], forward, np.where((t + 2 * STEP > t1)[:, None], backward, central))
-    out.ddY[:, cols] = a
+    if cols.size:
+        # the rows' Jacobian changes by O(STEP) over ±STEP: reused, it costs O(STEP·correction)
+        v = [rates_from_rows(dae, Trajectories(dae, tr, w, t + k * STEP, interval=i, tau=tau + k * STEP / tr.h[i]),
+                             J, close=False)[0].dY[:, cols] for k in (-1, 1)]
+        out.ddY[:, cols] = (v[1] - v[0]) / (2 * STEP)
     out.close()
     return out

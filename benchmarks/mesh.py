@@ -1,0 +1,95 @@
+"""Benchmark: the adaptive collocation mesh against fixed uniform meshes, same run, same accuracy.
+
+The damped book example (models/book_linear_damped.yaml), collocation with default settings
+(``mesh: adaptive``) and with fixed uniform meshes of N intervals (``intervals: N``), N from a
+sweep up to one per output step (8000, the fixed mesh's default).  Each is timed end to end
+(``solve_collocation``: build, solves, sampling the nominal; median of ``--repeats``) and checked
+against the independent reference of ``benchmarks/reference.py`` (scipy Radau, rtol 1e-12) on
+the whole output grid: positions Y1, Y3 (m), velocities (m/s) and the leader force F_c1 (N).
+"At the same accuracy" is the smallest swept N whose position error and output-grid Newton
+residual (relative to the force scale) are both no larger than the adaptive run's.
+
+Usage::
+
+    python benchmarks/mesh.py [--repeats 3] [--out benchmarks/mesh.json]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import time
+from pathlib import Path
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "benchmarks"))
+
+import numpy as np  # noqa: E402
+
+import reference  # noqa: E402
+from ocp.collocation import solve_collocation  # noqa: E402
+from ocp.spec import load  # noqa: E402
+
+SWEEP = (400, 600, 800, 1000, 1200, 1600, 2000, 3000, 4000, 8000)
+
+
+def _errors(nom) -> dict:
+    t = nom.t
+    ref = reference.damped(t)
+    y2, v2 = reference.object_z(t), reference.object_z(t, 1)
+    v1 = v2 + (ref["F1"] - reference.CP * (ref["Y1"] - y2 + reference.S1)) / reference.DP
+    v3 = v2 + (ref["F2"] - reference.CK * (ref["Y3"] - y2 - reference.S3)) / reference.DK
+    last = nom.meta.mesh["history"][-1]
+    return {"pos": float(max(np.abs(nom["Y.arm1.z"] - ref["Y1"]).max(), np.abs(nom["Y.arm2.z"] - ref["Y3"]).max())),
+            "vel": float(max(np.abs(nom["dY.arm1.z"] - v1).max(), np.abs(nom["dY.arm2.z"] - v3).max())),
+            "force": float(np.abs(nom["F.arm1.z"] - ref["F1"]).max()),
+            "residual_relative": float(last["output_residual"] / last["force_scale"])}
+
+
+def measure(spec, repeats: int, **overrides) -> dict:
+    times, nom = [], None
+    for _ in range(repeats):
+        tic = time.perf_counter()
+        nom = solve_collocation(spec, **overrides)
+        times.append(time.perf_counter() - tic)
+    mesh = nom.meta.mesh
+    return {"overrides": overrides, "seconds": statistics.median(times), "status": nom.meta.status.value,
+            "intervals": len(mesh["edges"]) - 1, "solves": len(mesh["history"]),
+            "history": [{"intervals": sum(h["intervals"].values()), "output_residual": h["output_residual"],
+                         "seconds": h["seconds"]} for h in mesh["history"]], **_errors(nom)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "mesh.json"))
+    a = ap.parse_args()
+    spec = load(ROOT / "models" / "book_linear_damped.yaml")
+    solve_collocation(spec, intervals=100)  # warm-up: imports, CasADi's first compilation
+    adaptive = measure(spec, a.repeats)
+    print(f"adaptive: {adaptive['seconds']:.3f} s, N = {adaptive['intervals']}, pos {adaptive['pos']:.2e} m", flush=True)
+    fixed = []
+    for n in SWEEP:
+        fixed.append(measure(spec, a.repeats, intervals=n))
+        f = fixed[-1]
+        print(f"fixed N = {n}: {f['seconds']:.3f} s, pos {f['pos']:.2e} m, residual {f['residual_relative']:.2e}", flush=True)
+    same = next((f for f in fixed if f["pos"] <= adaptive["pos"] and f["residual_relative"] <= adaptive["residual_relative"]),
+                None)
+    out = {"spec": "models/book_linear_damped.yaml", "repeats": a.repeats, "threads": os.environ["OMP_NUM_THREADS"],
+           "adaptive": adaptive, "fixed": fixed, "same_accuracy": same["intervals"] if same else None,
+           "ratio_same_accuracy": same["seconds"] / adaptive["seconds"] if same else None,
+           "ratio_default_fixed": fixed[-1]["seconds"] / adaptive["seconds"]}
+    Path(a.out).write_text(json.dumps(out, indent=2))
+    print(f"wrote {a.out}: fixed at the same accuracy N = {out['same_accuracy']}, time ratio fixed/adaptive "
+          f"{out['ratio_same_accuracy']}; one per output step {out['ratio_default_fixed']:.2f}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
