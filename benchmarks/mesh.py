@@ -61,7 +61,7 @@ def measure(spec, repeats: int, **overrides) -> dict:
     mesh = nom.meta.mesh
     return {"overrides": overrides, "seconds": statistics.median(times), "status": nom.meta.status.value,
             "intervals": len(mesh["edges"]) - 1, "solves": len(mesh["history"]),
-            "history": [{"intervals": sum(h["intervals"].values()), "output_residual": h["output_residual"],
+            "history": [{"intervals": sum(h["intervals"].values()), "worst_residual": h["worst_residual"],
                          "seconds": h["seconds"]} for h in mesh["history"]], **_errors(nom)}
 
 

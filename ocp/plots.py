@@ -317,8 +317,8 @@ def plot_mesh(nom: Nominal, ax=None):
     a.set_ylabel("mesh density [intervals/s]")
     hist = mesh.get("history", [])
     if hist:
-        steps = " → ".join(f"{sum(e['intervals'].values())} ({e['output_residual']:.2g})" for e in hist)
-        a.text(0.01, 0.03, f"solves: intervals (output-grid residual, N or N·m): {steps}", transform=a.transAxes,
+        steps = " → ".join(f"{sum(e['intervals'].values())} ({e['worst_residual']:.2g})" for e in hist)
+        a.text(0.01, 0.03, f"solves: intervals (worst residual, N or N·m): {steps}", transform=a.transAxes,
                fontsize=8, va="bottom", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.85})
     a.legend(loc="best", fontsize=8, framealpha=0.85)
     _finish(fig, nom, "Collocation mesh", own, axes)

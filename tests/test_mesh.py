@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import subprocess
 import sys
 from types import SimpleNamespace
@@ -159,15 +160,15 @@ def test_refinement_concentrates_intervals_at_a_sharp_feature():
 
 
 def test_refine_splits_by_the_residual_order_and_keeps_the_rest():
-    """Pure function: intervals above tol·scale split into ceil(1.5 (e/limit)^(1/3)) parts (2..16)."""
+    """Pure function: intervals above tol·scale split into ceil(1.2 (e/limit)^(1/3)) parts (2..64)."""
     t_mesh = np.array([0.0, 1.0, 2.0, 3.0, 5.0])
     tr = SimpleNamespace(t_mesh=t_mesh, phase_of=np.array([0, 0, 1, 1]),
                          problem=SimpleNamespace(phases=(SimpleNamespace(t0=0.0, t1=2.0), SimpleNamespace(t0=2.0, t1=5.0))))
     errs = IntervalErrors(np.array([0.5, 1.0 * 10, 27.0 * 10, np.inf]), 0.0, 0.0, scale=10.0)
     a, b = refine(tr, errs, tol=1.0)
     assert np.allclose(a, [0.0, 1.0, 2.0])  # 0.5 < 10 kept; exactly at the limit kept
-    n3 = math.ceil(1.5 * 27 ** (1 / 3))  # 5 parts
-    assert np.allclose(b, np.r_[np.linspace(2, 3, n3 + 1), np.linspace(3, 5, 17)[1:]])
+    n3 = math.ceil(1.2 * 27 ** (1 / 3))  # 4 parts
+    assert np.allclose(b, np.r_[np.linspace(2, 3, n3 + 1), np.linspace(3, 5, 65)[1:]])
 
 
 def test_inaccurate_when_the_budget_runs_out():
@@ -188,13 +189,17 @@ def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     r = subprocess.run([sys.executable, "-m", "ocp", "solve", str(path), "--method", "collocation", "--out", str(out)],
                        capture_output=True, text=True)
     assert r.returncode == 1, r.stderr
-    assert "inaccurate" in r.stderr and "phase 'lifting' needs more mesh" in r.stdout
+    assert "inaccurate" in r.stderr
+    found = re.search(r"phase '(\w+)' needs more mesh: Newton's law is off by [0-9.e+-]+ N \(or N·m\) near t = ([0-9.]+) s",
+                      r.stdout)
+    spans = {"gripping": (0.0, 1.0), "lifting": (1.0, 2.0), "motion": (2.0, 4.0)}
+    assert found and spans[found[1]][0] <= float(found[2]) <= spans[found[1]][1]  # the phase of the worst interval
     assert not (out / "summary.json").exists() and (out / "nominal.partial.csv").is_file()
     failed = json.loads((out / "FAILED.json").read_text())
     assert failed["status"] == "inaccurate"
     mesh = failed["partial_meta"]["mesh"]
     assert len(mesh["history"]) == 2 and mesh["stop"] == "mesh_max_iterations"
-    assert mesh["history"][-1]["output_residual"] > 1e-7 * mesh["history"][-1]["force_scale"]
+    assert mesh["history"][-1]["worst_residual"] > 1e-7 * mesh["history"][-1]["force_scale"]
     header = (out / "nominal.partial.csv").read_text().split("\n", 1)[0]
     assert ",tau.arm1." in header  # the whole nominal, joints included
 
@@ -209,6 +214,7 @@ def test_summary_records_the_mesh_and_draws_it(tmp_path):
     assert mesh["kind"] == "adaptive" and mesh["tol"] == 1e-7 and len(mesh["history"]) >= 2
     assert len(mesh["edges"]) - 1 == sum(mesh["intervals"].values()) == sum(mesh["history"][-1]["intervals"].values())
     assert all(h["seconds"] > 0 and h["worst_residual"] >= h["output_residual"] for h in mesh["history"])
+    assert mesh["history"][-1]["output_residual"] <= 1e-7 * mesh["history"][-1]["force_scale"]
     assert "mesh.png" in summary["manifest"]
     from ocp.nominal import read
 

@@ -27,8 +27,8 @@ __all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors"
 # The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
 # ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
 RESIDUAL_ORDER = 3.0
-SAFETY = 1.5        # split a little finer than the order predicts: one more solve costs more
-MAX_SPLIT = 16      # parts of one interval per refinement (the model may be locally far from the order)
+SAFETY = 1.2        # split a little finer than the order predicts: one more solve costs more
+MAX_SPLIT = 64      # parts of one interval per refinement (a solve costs more than intervals do)
 
 
 def uniform_edges(spec: Spec, counts: list[int]) -> list[np.ndarray]:
@@ -78,27 +78,32 @@ def _unit_midpoints(tr) -> np.ndarray:
     return 0.5 * (nodes[:-1] + nodes[1:])
 
 
+def _residuals(dae, tr, w, i, tau):
+    """(max |equation row| per sample (N or N·m; NaN as inf), the samples' force scale (N), times (s))."""
+    t = tr.t_mesh[i] + tr.h[i] * tau
+    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)
+    R = np.abs(traj.R[:, dae.L.eq_rows])
+    per_sample = np.max(np.where(np.isnan(R), np.inf, R), axis=1) if R.shape[1] else np.zeros(t.size)
+    Fc = np.abs(traj.Fc[np.isfinite(traj.Fc)])
+    return per_sample, float(Fc.max()) if Fc.size else 0.0, t
+
+
 def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors:
     """The residual of Newton's law of every equation row (the leader's row is its force, not an
     equation) of the solution ``w`` on ``tr``'s mesh: see :class:`IntervalErrors`."""
     mids = _unit_midpoints(tr)
     i_mid = np.repeat(np.arange(tr.N), mids.size)
-    tau_mid = np.tile(mids, tr.N)
+    r_mid, f_mid, t_mid = _residuals(dae, tr, w, i_mid, np.tile(mids, tr.N))
     i_out = tr.interval_of(t_out)
     tau_out = np.clip((t_out - tr.t_mesh[i_out]) / tr.h[i_out], 0.0, 1.0)
-    i = np.r_[i_mid, i_out]
-    tau = np.r_[tau_mid, tau_out]
-    t = tr.t_mesh[i] + tr.h[i] * tau
-    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)
-    R = np.abs(traj.R[:, dae.L.eq_rows])
-    per_sample = np.max(np.where(np.isnan(R), np.inf, R), axis=1) if R.shape[1] else np.zeros(t.size)
+    r_out, f_out, t_o = _residuals(dae, tr, w, i_out, tau_out)
     per_interval = np.zeros(tr.N)
-    np.maximum.at(per_interval, i, per_sample)
-    out = float(np.max(per_sample[i_mid.size:])) if t_out.size else 0.0
-    k = int(np.argmax(per_sample)) if per_sample.size else 0
-    Fc = np.abs(traj.Fc[np.isfinite(traj.Fc)])
-    scale = max(float(Fc.max()) if Fc.size else 0.0, float(np.abs(dae.model.G).max()), 1e-300)
-    return IntervalErrors(per_interval, out, float(t[k]) if t.size else 0.0, scale)
+    np.maximum.at(per_interval, i_mid, r_mid)
+    np.maximum.at(per_interval, i_out, r_out)
+    r, t = np.r_[r_mid, r_out], np.r_[t_mid, t_o]
+    scale = max(f_mid, f_out, float(np.abs(dae.model.G).max()), 1e-300)
+    return IntervalErrors(per_interval, float(np.max(r_out)) if r_out.size else 0.0,
+                          float(t[int(np.argmax(r))]) if r.size else 0.0, scale)
 
 
 def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:

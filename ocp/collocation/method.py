@@ -197,10 +197,11 @@ def run(spec: Spec, model=None, **overrides) -> Run:
         name, worst, where = mesh.worst_phase(tr, errs)
         limit = {"mesh_max_iterations": f"mesh_max_iterations = {opts.mesh_max_iterations} solves",
                  "mesh_max_intervals": f"mesh_max_intervals = {budget} intervals"}[stop]
+        grid_part = f" and by {errs.output / errs.scale:.3g} of the force scale on the output grid"
         info["message"] = (f"mesh: phase {name!r} needs more mesh: Newton's law is off by {worst:.3g} N (or N·m) near "
-                           f"t = {where:.6g} s, and by {errs.output / errs.scale:.3g} of the force scale "
-                           f"{errs.scale:.4g} N on the output grid, above mesh_tol = {opts.mesh_tol:g}, when the budget "
-                           f"ran out ({limit}, {tr.N} intervals now); raise collocation.{stop} or mesh_tol")
+                           f"t = {where:.6g} s ({worst / errs.scale:.3g} of the force scale {errs.scale:.4g} N){grid_part}, "
+                           f"above mesh_tol = {opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals "
+                           f"now); raise collocation.{stop} or mesh_tol")
     return Run(spec, opts, dae, tr, res, timings, info)
 
 

@@ -151,7 +151,7 @@ class Meta:
         "fixed"), ``tol`` (N, N·m), ``edges`` (the final mesh points, s), ``intervals`` (per
         phase) and ``history``, one entry per solve with ``intervals`` (per phase),
         ``worst_residual`` (N or N·m, output grid and interval midpoints), ``output_residual``
-        (N or N·m, output grid) and ``seconds``.
+        (N or N·m, output grid), ``force_scale`` (N) and ``seconds``.
     versions : mapping of str to str
         Library versions, filled by :func:`library_versions` by default.
     """
