@@ -78,30 +78,22 @@ def _unit_midpoints(tr) -> np.ndarray:
     return 0.5 * (nodes[:-1] + nodes[1:])
 
 
-def _residuals(dae, tr, w, i, tau):
-    """(max |equation row| per sample (N or N·m; NaN as inf), the samples' force scale (N), times (s))."""
-    t = tr.t_mesh[i] + tr.h[i] * tau
-    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)
-    R = np.abs(traj.R[:, dae.L.eq_rows])
-    per_sample = np.max(np.where(np.isnan(R), np.inf, R), axis=1) if R.shape[1] else np.zeros(t.size)
-    Fc = np.abs(traj.Fc[np.isfinite(traj.Fc)])
-    return per_sample, float(Fc.max()) if Fc.size else 0.0, t
-
-
 def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors:
     """The residual of Newton's law of every equation row (the leader's row is its force, not an
     equation) of the solution ``w`` on ``tr``'s mesh: see :class:`IntervalErrors`."""
     mids = _unit_midpoints(tr)
-    i_mid = np.repeat(np.arange(tr.N), mids.size)
-    r_mid, f_mid, t_mid = _residuals(dae, tr, w, i_mid, np.tile(mids, tr.N))
     i_out = tr.interval_of(t_out)
-    tau_out = np.clip((t_out - tr.t_mesh[i_out]) / tr.h[i_out], 0.0, 1.0)
-    r_out, f_out, t_o = _residuals(dae, tr, w, i_out, tau_out)
+    i = np.r_[np.repeat(np.arange(tr.N), mids.size), i_out]
+    tau = np.r_[np.tile(mids, tr.N), np.clip((t_out - tr.t_mesh[i_out]) / tr.h[i_out], 0.0, 1.0)]
+    t = tr.t_mesh[i] + tr.h[i] * tau
+    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)  # one evaluation: midpoints, then the grid
+    R = np.abs(traj.R[:, dae.L.eq_rows])
+    r = np.max(np.where(np.isnan(R), np.inf, R), axis=1) if R.shape[1] else np.zeros(t.size)
     per_interval = np.zeros(tr.N)
-    np.maximum.at(per_interval, i_mid, r_mid)
-    np.maximum.at(per_interval, i_out, r_out)
-    r, t = np.r_[r_mid, r_out], np.r_[t_mid, t_o]
-    scale = max(f_mid, f_out, float(np.abs(dae.model.G).max()), 1e-300)
+    np.maximum.at(per_interval, i, r)
+    Fc = np.abs(traj.Fc[np.isfinite(traj.Fc)])
+    scale = max(float(Fc.max()) if Fc.size else 0.0, float(np.abs(dae.model.G).max()), 1e-300)
+    r_out = r[t.size - t_out.size:]
     return IntervalErrors(per_interval, float(np.max(r_out)) if r_out.size else 0.0,
                           float(t[int(np.argmax(r))]) if r.size else 0.0, scale)
 

@@ -50,7 +50,7 @@ def _jacobian(dae, traj: Trajectories, targets) -> np.ndarray:
 def rates_from_rows(dae, traj: Trajectories, J: np.ndarray | None = None, close: bool = True):
     """``(copy of traj, J)``: the copy's order-1 velocities and order-2 accelerations solve the
     equation rows sample by sample (least squares where rows outnumber those rates), with the
-    rows' Jacobian ``J`` with respect to those rates (computed here unless given: one linear
+    rows' Jacobian ``J`` with respect to those rates (computed here unless given; one linear
     solve is exact for an affine dependence).  ``close``: recompute the copy's forces and residual.
     """
     targets = _targets(dae)
@@ -81,12 +81,17 @@ def output_trajectories(dae, tr, w: np.ndarray, t: np.ndarray) -> Trajectories:
     t = np.asarray(t, float)
     i = tr.interval_of(t)
     tau = (t - tr.t_mesh[i]) / tr.h[i]
-    out, J = rates_from_rows(dae, Trajectories(dae, tr, w, t, interval=i, tau=tau), close=False)
     cols = dae.L.y_index[dae.L.order == 1]
-    if cols.size:
-        # the rows' Jacobian changes by O(STEP) over ±STEP: reused, it costs O(STEP·correction)
-        v = [rates_from_rows(dae, Trajectories(dae, tr, w, t + k * STEP, interval=i, tau=tau + k * STEP / tr.h[i]),
-                             J, close=False)[0].dY[:, cols] for k in (-1, 1)]
-        out.ddY[:, cols] = (v[1] - v[0]) / (2 * STEP)
+    if not cols.size:
+        return rates_from_rows(dae, Trajectories(dae, tr, w, t, interval=i, tau=tau))[0]
+    # one evaluation at t, t - STEP, t + STEP, each on the sample's own interval polynomial
+    k = np.repeat([0.0, -1.0, 1.0], t.size)
+    ii = np.tile(i, 3)
+    rows, _ = rates_from_rows(dae, Trajectories(dae, tr, w, np.tile(t, 3) + k * STEP, interval=ii,
+                                                tau=np.tile(tau, 3) + k * STEP / tr.h[ii]), close=False)
+    M = t.size
+    out = rows.take(slice(0, M))
+    out.ddY = out.ddY.copy()
+    out.ddY[:, cols] = (rows.dY[2 * M:, cols] - rows.dY[M:2 * M, cols]) / (2 * STEP)
     out.close()
     return out

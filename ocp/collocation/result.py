@@ -7,6 +7,8 @@ with the NLP's graph.
 """
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 
 from .problem import ElasticDAE
@@ -59,6 +61,14 @@ class Trajectories:
         self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
         self._dae, self._reference = dae, (Pref, Ps, dP)
         self.close()
+
+    def take(self, rows) -> "Trajectories":
+        """The samples ``rows`` (an index or slice) of these trajectories."""
+        out = copy.copy(self)
+        for k in ("t", "phase", "Y", "dY", "ddY", "Fs", "q", "dq", "ddq", "nu", "dnu", "Fc", "R"):
+            setattr(out, k, np.asarray(getattr(self, k))[rows])
+        out._reference = tuple(a[rows] for a in self._reference)
+        return out
 
     def close(self) -> None:
         """Twists, the leader's force and Newton's residual of every node from ``Y, dY, ddY, Fs``
