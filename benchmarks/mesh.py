@@ -3,11 +3,13 @@
 The damped book example (models/book_linear_damped.yaml), collocation with default settings
 (``mesh: adaptive``) and with fixed uniform meshes of N intervals (``intervals: N``), N from a
 sweep up to one per output step (8000, the fixed mesh's default).  Each is timed end to end
-(``solve_collocation``: build, solves, sampling the nominal; median of ``--repeats``) and checked
-against the independent reference of ``benchmarks/reference.py`` (scipy Radau, rtol 1e-12) on
-the whole output grid: positions Y1, Y3 (m), velocities (m/s) and the leader force F_c1 (N).
-"At the same accuracy" is the smallest swept N whose position error and output-grid Newton
-residual (relative to the force scale) are both no larger than the adaptive run's.
+(``solve_collocation``: build, solves, sampling the nominal; the minimum of ``--repeats``, the
+machine being shared) and checked against the independent reference of
+``benchmarks/reference.py`` (scipy Radau, rtol 1e-12) on the whole output grid: positions Y1, Y3
+(m), velocities (m/s) and the leader force F_c1 (N).  "At the same accuracy" is the smallest
+swept N whose position error and output-grid Newton residual (relative to the force scale) are
+both no larger than the adaptive run's.  The planar example (models/planar_two_arm.yaml, 3000
+output steps, costlier solves) is compared the same way on the residual alone.
 
 Usage::
 
@@ -36,20 +38,27 @@ import reference  # noqa: E402
 from ocp.collocation import solve_collocation  # noqa: E402
 from ocp.spec import load  # noqa: E402
 
-SWEEP = (400, 600, 800, 1000, 1200, 1600, 2000, 3000, 4000, 8000)
+SWEEP = {"book_linear_damped": (400, 600, 800, 1000, 1200, 1600, 2000, 3000, 4000, 8000),
+         "planar_two_arm": (100, 200, 300, 400, 600, 800, 1200, 1600, 3000)}
+
+
+def _relative(nom) -> float:
+    last = nom.meta.mesh["history"][-1]
+    return float(last["output_residual"] / last["force_scale"])
 
 
 def _errors(nom) -> dict:
+    if nom.meta.spec_name != "book_linear_damped":
+        return {"residual_relative": _relative(nom)}
     t = nom.t
     ref = reference.damped(t)
     y2, v2 = reference.object_z(t), reference.object_z(t, 1)
     v1 = v2 + (ref["F1"] - reference.CP * (ref["Y1"] - y2 + reference.S1)) / reference.DP
     v3 = v2 + (ref["F2"] - reference.CK * (ref["Y3"] - y2 - reference.S3)) / reference.DK
-    last = nom.meta.mesh["history"][-1]
     return {"pos": float(max(np.abs(nom["Y.arm1.z"] - ref["Y1"]).max(), np.abs(nom["Y.arm2.z"] - ref["Y3"]).max())),
             "vel": float(max(np.abs(nom["dY.arm1.z"] - v1).max(), np.abs(nom["dY.arm2.z"] - v3).max())),
             "force": float(np.abs(nom["F.arm1.z"] - ref["F1"]).max()),
-            "residual_relative": float(last["output_residual"] / last["force_scale"])}
+            "residual_relative": _relative(nom)}
 
 
 def measure(spec, repeats: int, **overrides) -> dict:
@@ -59,10 +68,30 @@ def measure(spec, repeats: int, **overrides) -> dict:
         nom = solve_collocation(spec, **overrides)
         times.append(time.perf_counter() - tic)
     mesh = nom.meta.mesh
-    return {"overrides": overrides, "seconds": statistics.median(times), "status": nom.meta.status.value,
+    return {"overrides": overrides, "seconds": min(times), "seconds_median": statistics.median(times), "status": nom.meta.status.value,
             "intervals": len(mesh["edges"]) - 1, "solves": len(mesh["history"]),
             "history": [{"intervals": sum(h["intervals"].values()), "worst_residual": h["worst_residual"],
                          "seconds": h["seconds"]} for h in mesh["history"]], **_errors(nom)}
+
+
+def compare(name: str, repeats: int) -> dict:
+    spec = load(ROOT / "models" / f"{name}.yaml")
+    solve_collocation(spec, intervals=50)  # warm-up: imports, CasADi's first compilation
+    adaptive = measure(spec, repeats)
+    print(f"{name}: adaptive {adaptive['seconds']:.3f} s, N = {adaptive['intervals']}, {adaptive}", flush=True)
+    fixed = []
+    for n in SWEEP[name]:
+        fixed.append(measure(spec, repeats, intervals=n))
+        print(f"  fixed N = {n}: {fixed[-1]['seconds']:.3f} s, {fixed[-1]}", flush=True)
+
+    def as_good(f):
+        return f["residual_relative"] <= adaptive["residual_relative"] and f.get("pos", 0.0) <= adaptive.get("pos", 0.0)
+
+    same = next((f for f in fixed if as_good(f)), None)
+    return {"spec": f"models/{name}.yaml", "output_steps": int(round((spec.t_end - spec.t_start) / spec.dt)),
+            "adaptive": adaptive, "fixed": fixed, "same_accuracy": same["intervals"] if same else None,
+            "ratio_same_accuracy": same["seconds"] / adaptive["seconds"] if same else None,
+            "ratio_default_fixed": fixed[-1]["seconds"] / adaptive["seconds"]}
 
 
 def main() -> int:
@@ -70,24 +99,12 @@ def main() -> int:
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "mesh.json"))
     a = ap.parse_args()
-    spec = load(ROOT / "models" / "book_linear_damped.yaml")
-    solve_collocation(spec, intervals=100)  # warm-up: imports, CasADi's first compilation
-    adaptive = measure(spec, a.repeats)
-    print(f"adaptive: {adaptive['seconds']:.3f} s, N = {adaptive['intervals']}, pos {adaptive['pos']:.2e} m", flush=True)
-    fixed = []
-    for n in SWEEP:
-        fixed.append(measure(spec, a.repeats, intervals=n))
-        f = fixed[-1]
-        print(f"fixed N = {n}: {f['seconds']:.3f} s, pos {f['pos']:.2e} m, residual {f['residual_relative']:.2e}", flush=True)
-    same = next((f for f in fixed if f["pos"] <= adaptive["pos"] and f["residual_relative"] <= adaptive["residual_relative"]),
-                None)
-    out = {"spec": "models/book_linear_damped.yaml", "repeats": a.repeats, "threads": os.environ["OMP_NUM_THREADS"],
-           "adaptive": adaptive, "fixed": fixed, "same_accuracy": same["intervals"] if same else None,
-           "ratio_same_accuracy": same["seconds"] / adaptive["seconds"] if same else None,
-           "ratio_default_fixed": fixed[-1]["seconds"] / adaptive["seconds"]}
+    out = {"repeats": a.repeats, "threads": os.environ["OMP_NUM_THREADS"], "load": os.getloadavg(),
+           "cases": [compare(name, a.repeats) for name in SWEEP]}
     Path(a.out).write_text(json.dumps(out, indent=2))
-    print(f"wrote {a.out}: fixed at the same accuracy N = {out['same_accuracy']}, time ratio fixed/adaptive "
-          f"{out['ratio_same_accuracy']}; one per output step {out['ratio_default_fixed']:.2f}")
+    for c in out["cases"]:
+        print(f"{c['spec']}: fixed at the same accuracy N = {c['same_accuracy']}, time fixed/adaptive "
+              f"{c['ratio_same_accuracy']}; one per output step (N = {c['output_steps']}) {c['ratio_default_fixed']:.2f}")
     return 0
 
 

@@ -130,7 +130,7 @@ def initial_intervals(spec: Spec) -> list[int]:
 
 
 # The default budget's floor, in starting meshes: a coarse output grid (dt) must not refuse a spec.
-DEFAULT_BUDGET_STARTS = 8
+DEFAULT_BUDGET_STARTS = 64
 
 
 def max_mesh_intervals(spec: Spec, opts=None) -> int:

@@ -13,9 +13,9 @@ The ``collocation:`` section (options of the collocation method)::
       scheme: radau            # radau (IIA, stiffly accurate, default) | legendre (Gauss)
       degree: 3                # collocation points per mesh interval
       mesh: adaptive           # adaptive (default): refined until mesh_tol is met | fixed
-      mesh_tol: 1.0e-7         # Newton's law on the output grid, relative to the largest force
+      mesh_tol: 2.0e-8         # Newton's law on the output grid, relative to the largest force
       mesh_max_iterations: 10  # solves at most (adaptive)
-      mesh_max_intervals: 8000 # intervals at most (adaptive; default one per output step, >= 8 x the start)
+      mesh_max_intervals: 8000 # intervals at most (adaptive; default one per output step, >= 64 x the start)
       # intervals: 2000        # instead: a fixed uniform mesh of this many intervals
       mode: optimal            # feasibility (follower forces prescribed) | optimal (free)
       solver: ipopt            # ipopt | fatrop | proxqp (linear-quadratic only) | newton (feasibility)
@@ -275,12 +275,12 @@ class CollocationSpec(Strict):
         None, description="'adaptive' (the default without 'intervals'): a coarse mesh from the phases, refined where "
         "Newton's law between the collocation points misses mesh_tol; 'fixed': 'intervals' uniform intervals "
         "(default one per output step)")
-    mesh_tol: Scalar = Field(1e-7, gt=0, lt=1, description="adaptive mesh: the largest |Newton residual| allowed on "
+    mesh_tol: Scalar = Field(2e-8, gt=0, lt=1, description="adaptive mesh: the largest |Newton residual| allowed on "
                              "the output grid, relative to the force scale (the largest contact force or weight, as "
                              "summary.json's equilibrium_relative); intervals above it (at their midpoints too) are split")
     mesh_max_iterations: int = Field(10, ge=1, le=100, description="adaptive mesh: solves at most, the first included")
     mesh_max_intervals: Optional[int] = Field(None, gt=0, description="adaptive mesh: intervals at most over the "
-                                              "horizon; default: one per output step (the fixed mesh's default), at least 8 times the starting mesh")
+                                              "horizon; default: one per output step (the fixed mesh's default), at least 64 times the starting mesh")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
         "auto", description="'auto': newton in mode feasibility (a square system; limits and bounds are checked on "

@@ -92,27 +92,32 @@ def reference(t: np.ndarray, p: dict) -> dict:
     return out
 
 
-@pytest.mark.parametrize("which", ["book", "variant"])
+LOW_DAMPING = dict(BOOK, dp=50.0, dk=100.0)  # time constants d/c of 2.5 and 10 ms
+
+
+@pytest.mark.parametrize("which", ["book", "variant", "low_damping"])
 def test_damped_book_reaches_1e9_m_with_default_settings(which):
-    """Default settings: the adaptive mesh, with far fewer intervals than the 8000 output steps,
+    """Default settings: the adaptive mesh, with a third of the 8000 output steps at most,
     within 1e-9 m of the integration on the whole grid; velocities and the leader's force, taken
     from the rows, as accurate (the first sample too)."""
-    spec, p = (shipped_spec("book_linear_damped"), BOOK) if which == "book" else (parse(_variant_data(), MODELS), VARIANT)
+    p = {"book": BOOK, "variant": VARIANT, "low_damping": LOW_DAMPING}[which]
+    spec = shipped_spec("book_linear_damped") if which == "book" else parse(_variant_data(p), MODELS)
     nom = solve_collocation(spec)
     assert nom.meta.status is Status.SOLVED
     mesh = nom.meta.mesh
     assert mesh["kind"] == "adaptive" and mesh["accurate"] and mesh["stop"] == "tolerance"
     N = len(mesh["edges"]) - 1
-    assert N <= 2000 and N == sum(mesh["intervals"].values()) and nom.t.size == 8001
+    assert N <= nom.t.size // 3 and N == sum(mesh["intervals"].values()) and nom.t.size == 8001
     ref = reference(nom.t, p)
     pos = max(np.abs(nom["Y.arm1.z"] - ref["Y1"]).max(), np.abs(nom["Y.arm2.z"] - ref["Y3"]).max())
     assert pos < 1e-9
     vel = max(np.abs(nom["dY.arm1.z"] - ref["dY1"]).max(), np.abs(nom["dY.arm2.z"] - ref["dY3"]).max())
-    assert vel < 2e-8
+    # a row-given velocity carries the position error times c/d (the polynomial's derivative more)
+    assert vel < 2 * max(p["cp"] / p["dp"], p["ck"] / p["dk"]) * pos + 1e-12
     assert np.abs(nom["F.arm1.z"] - ref["F1"]).max() < 1e-8
     assert abs(nom["dY.arm1.z"][0]) < 1e-12 and abs(nom["F.arm1.z"][0] - ref["F1"][0]) < 1e-10  # static start
     last = mesh["history"][-1]
-    assert last["output_residual"] <= 1e-7 * last["force_scale"]
+    assert last["output_residual"] <= 2e-8 * last["force_scale"]
     assert [sum(h["intervals"].values()) for h in mesh["history"]][0] == sum(initial_intervals(spec))
 
 
@@ -199,7 +204,7 @@ def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     assert failed["status"] == "inaccurate"
     mesh = failed["partial_meta"]["mesh"]
     assert len(mesh["history"]) == 2 and mesh["stop"] == "mesh_max_iterations"
-    assert mesh["history"][-1]["worst_residual"] > 1e-7 * mesh["history"][-1]["force_scale"]
+    assert mesh["history"][-1]["worst_residual"] > 2e-8 * mesh["history"][-1]["force_scale"]
     header = (out / "nominal.partial.csv").read_text().split("\n", 1)[0]
     assert ",tau.arm1." in header  # the whole nominal, joints included
 
@@ -211,10 +216,10 @@ def test_summary_records_the_mesh_and_draws_it(tmp_path):
     assert r.returncode == 0, r.stderr
     summary = json.loads((out / "summary.json").read_text())
     mesh = summary["mesh"]
-    assert mesh["kind"] == "adaptive" and mesh["tol"] == 1e-7 and len(mesh["history"]) >= 2
+    assert mesh["kind"] == "adaptive" and mesh["tol"] == 2e-8 and len(mesh["history"]) >= 2
     assert len(mesh["edges"]) - 1 == sum(mesh["intervals"].values()) == sum(mesh["history"][-1]["intervals"].values())
     assert all(h["seconds"] > 0 and h["worst_residual"] >= h["output_residual"] for h in mesh["history"])
-    assert mesh["history"][-1]["output_residual"] <= 1e-7 * mesh["history"][-1]["force_scale"]
+    assert mesh["history"][-1]["output_residual"] <= 2e-8 * mesh["history"][-1]["force_scale"]
     assert "mesh.png" in summary["manifest"]
     from ocp.nominal import read
 
