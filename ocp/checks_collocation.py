@@ -115,33 +115,38 @@ def _phase_profiles(phase) -> list:
 def initial_intervals(spec: Spec) -> list[int]:
     """Intervals per phase of the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
     period of any sine profile of the phase, ``INTERVALS_PER_SEGMENT`` per piece of a table's
-    spline, and ``MIN_INTERVALS_PER_PHASE``."""
+    spline (no more than the phase's output steps: a table sampled on the output grid), and
+    ``MIN_INTERVALS_PER_PHASE``."""
     out = []
     for ph, (t0, t1) in zip(spec.phases, spec.phase_times()):
         n = MIN_INTERVALS_PER_PHASE
+        steps = max(1, math.floor((t1 - t0) / spec.dt + 0.5))
         for prof in _phase_profiles(ph):
             if prof.kind == "sine":
                 n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
             elif prof.kind == "table":
                 i0, i1 = prof._pieces(t0, t1)
-                n = max(n, INTERVALS_PER_SEGMENT * (i1 - i0))
+                n = max(n, min(INTERVALS_PER_SEGMENT * (i1 - i0), steps))
         out.append(n)
     return out
 
 
-# The default budget's floor, in starting meshes: a coarse output grid (dt) must not refuse a spec.
+# The default budget's floor on a coarse output grid (dt): this many starting meshes, up to
+# DEFAULT_BUDGET_FLOOR intervals (what a spatial joint-space problem affords in the memory budget).
 DEFAULT_BUDGET_STARTS = 64
+DEFAULT_BUDGET_FLOOR = 512
 
 
 def max_mesh_intervals(spec: Spec, opts=None) -> int:
     """The adaptive mesh's budget of intervals: ``mesh_max_intervals`` of ``opts`` (default the
     spec's collocation options); by default one per output step, and at least
-    ``DEFAULT_BUDGET_STARTS`` times the starting mesh."""
+    ``DEFAULT_BUDGET_STARTS`` starting meshes up to ``DEFAULT_BUDGET_FLOOR`` intervals."""
     opts = spec.collocation if opts is None else opts
     if opts.mesh_max_intervals:
         return opts.mesh_max_intervals
     steps = math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5)
-    return max(1, steps, DEFAULT_BUDGET_STARTS * sum(initial_intervals(spec)))
+    start = sum(initial_intervals(spec))
+    return max(1, steps, start, min(DEFAULT_BUDGET_STARTS * start, DEFAULT_BUDGET_FLOOR))
 
 
 def _mesh(spec: Spec) -> None:

@@ -15,7 +15,7 @@ The ``collocation:`` section (options of the collocation method)::
       mesh: adaptive           # adaptive (default): refined until mesh_tol is met | fixed
       mesh_tol: 2.0e-8         # Newton's law on the output grid, relative to the largest force
       mesh_max_iterations: 10  # solves at most (adaptive)
-      mesh_max_intervals: 8000 # intervals at most (adaptive; default one per output step, >= 64 x the start)
+      mesh_max_intervals: 8000 # intervals at most (adaptive; default one per output step, or more on a coarse dt)
       # intervals: 2000        # instead: a fixed uniform mesh of this many intervals
       mode: optimal            # feasibility (follower forces prescribed) | optimal (free)
       solver: ipopt            # ipopt | fatrop | proxqp (linear-quadratic only) | newton (feasibility)
@@ -280,7 +280,7 @@ class CollocationSpec(Strict):
                              "summary.json's equilibrium_relative); intervals above it (at their midpoints too) are split")
     mesh_max_iterations: int = Field(10, ge=1, le=100, description="adaptive mesh: solves at most, the first included")
     mesh_max_intervals: Optional[int] = Field(None, gt=0, description="adaptive mesh: intervals at most over the "
-                                              "horizon; default: one per output step (the fixed mesh's default), at least 64 times the starting mesh")
+                                              "horizon; default: one per output step (the fixed mesh's default), and at least 64 starting meshes up to 512")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
         "auto", description="'auto': newton in mode feasibility (a square system; limits and bounds are checked on "
