@@ -165,12 +165,12 @@ def test_refinement_concentrates_intervals_at_a_sharp_feature():
 
 
 def test_refine_splits_by_the_residual_order_and_keeps_the_rest():
-    """Pure function: intervals above tol·scale split into ceil(1.2 (e/limit)^(1/3)) parts (2..64)."""
+    """Pure function: intervals above tol·scale/2 split into ceil(1.2 (e/limit)^(1/3)) parts (2..64)."""
     t_mesh = np.array([0.0, 1.0, 2.0, 3.0, 5.0])
     tr = SimpleNamespace(t_mesh=t_mesh, phase_of=np.array([0, 0, 1, 1]),
                          problem=SimpleNamespace(phases=(SimpleNamespace(t0=0.0, t1=2.0), SimpleNamespace(t0=2.0, t1=5.0))))
-    errs = IntervalErrors(np.array([0.5, 1.0 * 10, 27.0 * 10, np.inf]), 0.0, 0.0, scale=10.0)
-    a, b = refine(tr, errs, tol=1.0)
+    errs = IntervalErrors(np.array([0.5, 0.5 * 20, 27.0 * 10, np.inf]), 0.0, 0.0, scale=10.0)
+    a, b = refine(tr, errs, tol=2.0)  # limit = tol/2 · scale = 10 N
     assert np.allclose(a, [0.0, 1.0, 2.0])  # 0.5 < 10 kept; exactly at the limit kept
     n3 = math.ceil(1.2 * 27 ** (1 / 3))  # 4 parts
     assert np.allclose(b, np.r_[np.linspace(2, 3, n3 + 1), np.linspace(3, 5, 65)[1:]])

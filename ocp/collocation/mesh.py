@@ -29,6 +29,7 @@ __all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors"
 RESIDUAL_ORDER = 3.0
 SAFETY = 1.2        # split a little finer than the order predicts: one more solve costs more
 MAX_SPLIT = 64      # parts of one interval per refinement (a solve costs more than intervals do)
+TARGET = 0.5        # refine towards half the tolerance: the few intervals left just above it cost a whole solve
 
 
 def uniform_edges(spec: Spec, counts: list[int]) -> list[np.ndarray]:
@@ -99,16 +100,16 @@ def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors
 
 
 def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
-    """The mesh of ``tr`` with every interval whose residual exceeds ``tol`` (relative to the
-    force scale) split into equal parts, as many as ``(residual/(tol·scale))^(1/RESIDUAL_ORDER)``
-    (times a safety factor, 2 to ``MAX_SPLIT``).
+    """The mesh of ``tr`` with every interval whose residual exceeds ``TARGET·tol`` (``tol``
+    relative to the force scale) split into equal parts, as many as
+    ``(residual/(TARGET·tol·scale))^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``).
 
     Returns
     -------
     list of ndarray
         Per phase, its new mesh points (s).
     """
-    edges, limit = [], tol * errors.scale
+    edges, limit = [], TARGET * tol * errors.scale
     for i, ph in enumerate(tr.problem.phases):
         ks = np.flatnonzero(tr.phase_of == i)
         pts = [np.array([tr.t_mesh[ks[0]]])]
