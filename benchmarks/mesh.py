@@ -7,8 +7,8 @@ sweep up to one per output step (8000, the fixed mesh's default).  Each is timed
 machine being shared) and checked against the independent reference of
 ``benchmarks/reference.py`` (scipy Radau, rtol 1e-12) on the whole output grid: positions Y1, Y3
 (m), velocities (m/s) and the leader force F_c1 (N).  "At the same accuracy" is the smallest
-swept N whose position error and output-grid Newton residual (relative to the force scale) are
-both no larger than the adaptive run's.  The planar example (models/planar_two_arm.yaml, 3000
+swept N that meets the requirement the adaptive run meets: the output-grid Newton residual
+within ``mesh_tol`` of the force scale and, where measured, the positions within 1e-9 m.  The planar example (models/planar_two_arm.yaml, 3000
 output steps, costlier solves) is compared the same way on the residual alone.
 
 Usage::
@@ -38,6 +38,7 @@ import reference  # noqa: E402
 from ocp.collocation import solve_collocation  # noqa: E402
 from ocp.spec import load  # noqa: E402
 
+POSITION_TOL = 1e-9  # m: the accuracy asked of the book example on the output grid
 SWEEP = {"book_linear_damped": (400, 600, 800, 1000, 1200, 1600, 2000, 3000, 4000, 8000),
          "planar_two_arm": (100, 200, 300, 400, 600, 800, 1200, 1600, 3000)}
 
@@ -84,8 +85,8 @@ def compare(name: str, repeats: int) -> dict:
         fixed.append(measure(spec, repeats, intervals=n))
         print(f"  fixed N = {n}: {fixed[-1]['seconds']:.3f} s, {fixed[-1]}", flush=True)
 
-    def as_good(f):
-        return f["residual_relative"] <= adaptive["residual_relative"] and f.get("pos", 0.0) <= adaptive.get("pos", 0.0)
+    def as_good(f):  # the same requirement the adaptive run meets: mesh_tol, and 1e-9 m where measured
+        return f["residual_relative"] <= spec.collocation.mesh_tol and f.get("pos", 0.0) <= POSITION_TOL
 
     same = next((f for f in fixed if as_good(f)), None)
     return {"spec": f"models/{name}.yaml", "output_steps": int(round((spec.t_end - spec.t_start) / spec.dt)),
