@@ -260,6 +260,10 @@ def test_spec_rules_of_the_mesh_keys():
         data["collocation"] = bad
         with pytest.raises(SpecError, match=rf"^collocation\.{next(iter(bad))}"):
             parse(data, MODELS)
+    data["collocation"] = {"mesh_max_intervals": 10**9}  # the size budget counts the adaptive mesh's budget
+    with pytest.raises(SpecError, match=r"^collocation\.mesh_max_intervals: expected a problem that fits the memory "
+                                        r"budget .* 1,000,000,000 intervals"):
+        parse(data, MODELS)
     data["collocation"] = {"intervals": 100}
     assert parse(data, MODELS).collocation.mesh_kind == "fixed"
     coarse = spec_data("book_linear_damped")
