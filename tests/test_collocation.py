@@ -90,10 +90,11 @@ def test_known_answer_minimum_energy_double_integrator():
 
 # ------------------------------------------------------------------------ feasibility vs closed forms
 
-@pytest.mark.parametrize("intervals", [pytest.param(None, marks=pytest.mark.slow, id="N=8000"), pytest.param(800, id="N=800")])
+@pytest.mark.parametrize("intervals", [pytest.param(8000, marks=pytest.mark.slow, id="N=8000"), pytest.param(800, id="N=800")])
 def test_book_undamped_closed_form(intervals):
-    """N = 8000 intervals over 4 s (the book's 0.0005 s, default settings), and a coarse mesh."""
-    nom = solve_collocation(shipped_spec("book_linear"), **({} if intervals is None else {"intervals": intervals}))
+    """N = 8000 intervals over 4 s (the book's 0.0005 s, one per output step: the fixed mesh's
+    default), and a coarse mesh (the default adaptive mesh: tests/test_mesh.py)."""
+    nom = solve_collocation(shipped_spec("book_linear"), intervals=intervals)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
     t = nom.t
     Y2, _, ddY2 = book_object(t)
@@ -110,12 +111,13 @@ def test_book_undamped_closed_form(intervals):
     assert set(nom.meta.timings) >= {"build", "solver_setup", "solve"}
 
 
-@pytest.mark.parametrize("overrides", [pytest.param({}, marks=pytest.mark.slow, id="radau-N=8000"),
+@pytest.mark.parametrize("overrides", [pytest.param({"intervals": 8000}, marks=pytest.mark.slow, id="radau-N=8000"),
                                        pytest.param({"intervals": 1600}, id="radau-N=1600"),
                                        pytest.param({"scheme": "legendre", "intervals": 2000}, id="legendre")])
 def test_book_damped_against_scipy_radau(overrides):
-    """The damped book problem at the book's own step, N = 8000 over 4 s, default settings (where
-    IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre (Gauss) scheme."""
+    """The damped book problem at the book's own step, N = 8000 over 4 s, one interval per output
+    step (where IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre
+    (Gauss) scheme.  The default adaptive mesh: tests/test_mesh.py."""
     nom = solve_collocation(shipped_spec("book_linear_damped"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
