@@ -46,6 +46,7 @@ from __future__ import annotations
 import math
 import os
 
+from .checks_collocation import max_mesh_intervals
 from .errors import SpecError
 from .spec_model import Spec
 
@@ -107,7 +108,11 @@ def estimate(spec: Spec, joints: int = 0) -> dict:
     samples = math.floor(T / spec.dt + 0.5) + 1
     columns = 1 + 3 * n * (m + 1) + n * m + 4 * joints
     opts = spec.collocation
-    intervals = opts.intervals or max(1, math.floor(T / spec.dt + 0.5))
+    # the adaptive mesh may grow to its budget (by default one per output step, as the fixed mesh)
+    if opts.mesh_kind == "adaptive":
+        intervals = max_mesh_intervals(spec)
+    else:
+        intervals = opts.intervals or max(1, math.floor(T / spec.dt + 0.5))
     points = intervals * (opts.degree + 1)
     unknowns = 2 * n * (m + 1) + 2 * n * m  # positions and rates of every node, forces and their Stage-1 copy
     output = float(samples) * columns * _PER_OUTPUT_VALUE
@@ -136,11 +141,12 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
         raise SpecError("dt", f"expected a problem that fits the memory budget of {lim:.3g} GB: dt = {spec.dt:g} s gives "
                               f"{est['samples']:,} output samples × {est['columns']} columns, about {gb:.3g} GB; "
                               f"use a larger dt or {how}")
-    where = "collocation.intervals" if spec.collocation.intervals else "dt"
+    fixed = spec.collocation.intervals or spec.collocation.mesh_max_intervals
+    where = ("collocation.intervals" if spec.collocation.intervals else "collocation.mesh_max_intervals") if fixed else "dt"
     raise SpecError(where, f"expected a problem that fits the memory budget of {lim:.3g} GB: {est['samples']:,} output "
                            f"samples, and the collocation mesh has "
                            f"{est['intervals']:,} intervals × {spec.collocation.degree + 1} points × "
                            f"{est['unknowns'] + (est['joints'] if spec.collocation.joint_space else 0)} unknowns, about "
-                           f"{gb:.3g} GB; " + ("use fewer collocation.intervals" if spec.collocation.intervals else
-                                                 "use a larger dt or set collocation.intervals (the default is one per dt)")
+                           f"{gb:.3g} GB; " + (f"use a smaller {where}" if fixed else
+                                                 "use a larger dt or set collocation.mesh_max_intervals (the default is one per dt)")
                            + f", or {how}")

@@ -384,12 +384,15 @@ class ElasticDAE:
         """See :func:`ocp.collocation.guess.guess`."""
         return initial_guess.guess(self, t)
 
-    def problem(self, intervals: list[int]) -> DAEProblem:
+    def problem(self, intervals: list[int], edges: list[np.ndarray] | None = None) -> DAEProblem:
+        """The DAE problem on ``intervals`` uniform intervals per phase, or on the phases' mesh
+        ``edges`` (s; then ``intervals`` is their count)."""
         phases = []
         for i, ((t0, t1), ph) in enumerate(zip(self.spec.phase_times(), self.spec.phases)):
             fn, eq_lab, in_lab, lo, hi = self.path_function(i)
             phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
-                                   signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True)))
+                                   signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True),
+                                   edges=None if edges is None else edges[i]))
         theta = self.theta_values
         return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
                           guess=self.guess, initial_signals=self._signal_source(0),
