@@ -53,6 +53,7 @@ bench: $(STAMP)
 	$(VPY) -m pip install -q $$($(VPY) -c "import tomllib;print(' '.join(repr(r) for r in tomllib.load(open('pyproject.toml','rb'))['project']['optional-dependencies']['bench']))" | tr -d "'")
 	$(VPY) benchmarks/sensitivity.py
 	$(VPY) benchmarks/run.py
+	$(VPY) benchmarks/sweep.py
 
 clean:
 	rm -rf build $(VENV) out
