@@ -74,7 +74,8 @@ def test_mass_sweep_reuses_one_build_and_reproduces_single_solves(tmp_path):
         single = solve(parse(v.data, MODELS), method="collocation")
         kept = read(tmp_path / "sw" / "nominals" / v.key)
         assert_same_nominal(kept, single, h=4.0 / 8000)
-        assert float(row["residual"]) < 1e-12
+        # Newton's law within the adaptive mesh's tolerance (the default mesh is no longer one interval per step)
+        assert float(row["residual"]) <= spec.collocation.mesh_tol
         np.testing.assert_allclose(float(row["max_F.arm1"]), np.abs(single["F.arm1.z"]).max(), rtol=1e-13)
         m = v.params["object.mass"]
         notes = [s for s in kept.meta.messages if s.startswith("re-solved on the build")]

@@ -332,9 +332,9 @@ class ElasticDAE:
         return fn, eq_lab, lab, np.asarray(lo, float), np.asarray(hi, float)
 
     def sample_function(self, i: int) -> ca.Function:
-        """``sample(p, dp, ddp, s, theta) -> (Y, nu, dnu, Fc)`` of phase ``i``: the stacked poses, twists,
-        twist rates and contact forces (the leader's from its own row) at one point, from the
-        polynomials' values and rates there and the point's signals.  What the nominal's node columns
+        """``sample(p, dp, ddp, s, theta) -> (Y, nu, dnu, Fc, R)`` of phase ``i``: the stacked poses, twists,
+        twist rates and contact forces (the leader's from its own row) and the equation rows of
+        Newton's law at one point, from the polynomials' values and rates there and the point's signals.  What the nominal's node columns
         are made of, as one Function, so that their derivatives come from CasADi's forward mode."""
         cache = self.__dict__.setdefault("_sample_functions", {})
         if i not in cache:
@@ -346,8 +346,8 @@ class ElasticDAE:
             R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
             Fc = ca.vertcat(R[m.slice(self.spec.leader)], Fs)
             cache[i] = ca.Function(f"sample_{i}", [p, dp, ddp, s, theta],
-                                   [Y, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
-                                   ["p", "dp", "ddp", "s", "theta"], ["Y", "nu", "dnu", "Fc"])
+                                   [Y, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc, R[L.eq_rows.tolist()]],
+                                   ["p", "dp", "ddp", "s", "theta"], ["Y", "nu", "dnu", "Fc", "R"])
         return cache[i]
 
     def sample_jacobian(self, i: int) -> ca.Function:

@@ -92,8 +92,40 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
     return sol[:x.size]
 
 
+def _phase_tangent(run, i: int, interval: np.ndarray, tau: np.ndarray, dw, ds, dtheta, rows_rates: bool = True):
+    """(J_out (outputs, M, inputs), seeds (k, M, inputs)) at points of phase ``i``: the sample Function's
+    Jacobian and the directions' input changes, the rates the nominal takes from the rows
+    (:mod:`.rates`: order-2 accelerations, order-1 velocities) solved from the rows' linearization."""
+    tr, dae = run.tr, run.dae
+    L, k = dae.L, dw.shape[1]
+    M = interval.size
+    t = tr.t_mesh[interval] + tr.h[interval] * tau
+    vals = [tr.sample_at(run.w, interval, tau, r) for r in range(3)]
+    s = dae.signals_on(i, t)
+    theta0 = np.asarray(tr.problem.theta, float)
+    J = np.asarray(dae._mapped(dae.sample_jacobian(i), M)(*vals, s, theta0))  # (outputs, M·inputs)
+    J = J.reshape(J.shape[0], M, J.shape[1] // M)
+    seeds = np.concatenate([np.stack([tr.sample_at(dw[:, j], interval, tau, r).T for j in range(k)]) for r in range(3)]
+                           + [ds.transpose(2, 1, 0), np.broadcast_to(dtheta.T[:, None, :], (k, M, theta0.size))],
+                           axis=2)  # (k, M, inputs)
+    n_eq, n_p = len(L.eq_rows), L.n_p
+    z = np.r_[n_p + np.arange(L.sV.start, L.sV.stop), n_p + L.sY.start + np.flatnonzero(L.order == 1)].astype(int)
+    if rows_rates and z.size and n_eq:
+        JR = J[-n_eq:].transpose(1, 0, 2)  # (M, rows, inputs)
+        seeds[:, :, z] = 0.0
+        rhs = np.einsum("mri,kmi->kmr", JR, seeds)
+        pinv = np.linalg.pinv(JR[:, :, z])  # (M, z, rows): least squares where rows outnumber the rates
+        seeds[:, :, z] = -np.einsum("mzr,kmr->kmz", pinv, rhs)
+    return J[:-n_eq] if n_eq else J, seeds
+
+
 def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: np.ndarray | None = None):
     """Derivatives of the stacked node arrays at times ``t`` along each direction.
+
+    The nominal's rates are :mod:`.rates`' (order-2 accelerations and order-1 velocities from the
+    rows, order-1 accelerations the central difference of those velocities over ±``rates.STEP``),
+    so their derivatives are taken the same way: the rows' linearization solved for the rates'
+    changes, and the same central difference of the velocities' changes.
 
     Parameters
     ----------
@@ -114,7 +146,10 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
         ``Y``, ``nu``, ``dnu``, ``Fc``: arrays (k, M, size) of the stacked poses, twists, twist
         rates and contact forces' derivatives, internal node order.
     """
+    from .rates import STEP
+
     tr, dae = run.tr, run.dae
+    L = dae.L
     t = np.atleast_1d(np.asarray(t, float))
     k = dw.shape[1]
     size, n_c = dae.model.size, dae.model.n * len(dae.model.names[:-1])
@@ -124,20 +159,24 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
     theta0 = np.asarray(tr.problem.theta, float)
     dtheta = np.zeros((theta0.size, k)) if dtheta is None else np.asarray(dtheta, float).reshape(theta0.size, k)
     sizes = [size, size, size, n_c]
+    o1 = L.sY.start + np.flatnonzero(L.order == 1)
     for i in np.unique(phase):
         mask = phase == i
         tm = t[mask]
-        M = int(mask.sum())
-        vals = [tr.sample(run.w, tm, r) for r in range(3)]
-        s = dae.signals_on(int(i), tm)
-        # one Jacobian per sample, then every direction at once: seeds (k, M, inputs)
-        J = np.asarray(dae._mapped(dae.sample_jacobian(int(i)), M)(*vals, s, theta0))  # (outputs, M·inputs)
-        n_in = J.shape[1] // M
-        J = J.reshape(J.shape[0], M, n_in)
-        ds = np.zeros((s.shape[0], M, k)) if ds_of is None else ds_of(int(i), tm)
-        seeds = np.concatenate([np.stack([tr.sample(dw[:, j], tm, r).T for j in range(k)]) for r in range(3)]
-                               + [ds.transpose(2, 1, 0), np.broadcast_to(dtheta.T[:, None, :], (k, M, theta0.size))],
-                               axis=2)  # (k, M, inputs)
+        interval = tr.interval_of(tm)
+        tau = (tm - tr.t_mesh[interval]) / tr.h[interval]
+
+        def ds_at(times):
+            return np.zeros((dae.n_signals(int(i)), times.size, k)) if ds_of is None else ds_of(int(i), times)
+
+        J, seeds = _phase_tangent(run, int(i), interval, tau, dw, ds_at(tm), dtheta)
+        if o1.size:  # order-1 accelerations: the central difference of the row-given velocities' changes
+            v = []
+            for sign in (-1.0, 1.0):
+                tau_s = tau + sign * STEP / tr.h[interval]
+                _, sd = _phase_tangent(run, int(i), interval, tau_s, dw, ds_at(tm + sign * STEP), dtheta)
+                v.append(sd[:, :, L.n_p + o1])
+            seeds[:, :, 2 * L.n_p + o1] = (v[1] - v[0]) / (2 * STEP)
         d = np.einsum("omi,kmi->kmo", J, seeds)
         start = 0
         for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
