@@ -62,7 +62,11 @@ def assert_same_nominal(a, b, h: float, degree: int = 3, rel: float = 1e-13):
 def test_mass_sweep_reuses_one_build_and_reproduces_single_solves(tmp_path):
     # one worker: the first variant builds, the others re-solve on its build from the nearest solved one
     masses = [20.0, 40.0, 25.0, 35.0]
-    spec, vs = _plan(_data(), "object.mass=" + ",".join(map(repr, masses)))
+    data = _data()
+    # a fixed mesh (one interval per output step): an adaptive one may refine a single solve of a variant
+    # differently from the build it is re-solved on, and then the two agree only to the mesh's accuracy
+    data["collocation"] = {"intervals": 8000}
+    spec, vs = _plan(data, "object.mass=" + ",".join(map(repr, masses)))
     res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
     assert (res.solved, res.failed) == (4, 0)
     rows = read_table(tmp_path / "sw")
@@ -74,8 +78,7 @@ def test_mass_sweep_reuses_one_build_and_reproduces_single_solves(tmp_path):
         single = solve(parse(v.data, MODELS), method="collocation")
         kept = read(tmp_path / "sw" / "nominals" / v.key)
         assert_same_nominal(kept, single, h=4.0 / 8000)
-        # Newton's law within the adaptive mesh's tolerance (the default mesh is no longer one interval per step)
-        assert float(row["residual"]) <= spec.collocation.mesh_tol
+        assert float(row["residual"]) < 1e-12
         np.testing.assert_allclose(float(row["max_F.arm1"]), np.abs(single["F.arm1.z"]).max(), rtol=1e-13)
         m = v.params["object.mass"]
         notes = [s for s in kept.meta.messages if s.startswith("re-solved on the build")]
