@@ -22,8 +22,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ..arms import (Arm, inverse_kinematics, joint_columns, joint_torques_transpose, limited_inverse_kinematics, load_arm,
-                    wrench_from_coords)
+from ..arms import (Arm, inverse_kinematics, joint_columns, joint_torques_transpose, limit_violation, limited_inverse_kinematics,
+                    load_arm, wrench_from_coords)
 from ..errors import ModelError
 from ..space import FRAME_ROWS, Space
 
@@ -145,23 +145,34 @@ class JointSpace:
     def guess(self, Y_nodes: dict) -> np.ndarray:
         """q (n_q, M) from node trajectories ``{contact: (M, n)}`` by the arms' IK (q_reference if it fails).
 
-        Where the position limits enter the NLP the IK is
-        :func:`~ocp.arms.limited_inverse_kinematics` (the QP IK where the plain one leaves a limit), so
-        the guess is inside the bounds the solver starts from; the samples are spaced 1 s apart for it.
+        The plain IK (Newton) first: a guess needs no barrier margin, only to start inside the
+        bounds the solver starts from, so its result is kept when it is inside the position
+        limits (after the whole-turn shift of :meth:`_into_limits`).  Where it leaves a limit or
+        fails (a redundant arm whose posture-nearest branch is out of reach) and the limits enter
+        the NLP, :func:`~ocp.arms.limited_inverse_kinematics` (the QP IK) solves it again; the
+        samples are spaced 1 s apart for it.  (The QP IK costs about 20× the plain one per sample;
+        routing every arm near a limit through it made the joint-space build of three UR5s ~15×
+        slower.)
         """
         out = []
-        ik_of = (lambda *a, **k: limited_inverse_kinematics(*a, **k)[0]) if self.limits.position \
-            else inverse_kinematics
         for s in self.slots:
             Y = Y_nodes[s.contact]
-            M = Y.shape[0]
-            try:
-                ik = ik_of(s.arm, self.space, np.arange(M, dtype=float), Y, np.zeros_like(Y),
-                           np.zeros_like(Y), tol=1e-6)
-                out.append(self._into_limits(s.arm, ik.q).T)
-            except ModelError:
-                out.append(np.tile(s.arm.q_reference[:, None], (1, M)))
+            args = (s.arm, self.space, np.arange(Y.shape[0], dtype=float), Y, np.zeros_like(Y), np.zeros_like(Y))
+            out.append(self._ik_guess(s.arm, args).T)
         return np.vstack(out)
+
+    def _ik_guess(self, arm: Arm, args) -> np.ndarray:
+        try:
+            q = self._into_limits(arm, inverse_kinematics(*args, tol=1e-6).q)
+            if not self.limits.position or limit_violation(arm, q, np.zeros_like(q)) <= 1e-12:
+                return q
+        except ModelError:
+            if not self.limits.position:
+                return np.tile(arm.q_reference, (args[3].shape[0], 1))
+        try:
+            return self._into_limits(arm, limited_inverse_kinematics(*args, tol=1e-6)[0].q)
+        except ModelError:
+            return np.tile(arm.q_reference, (args[3].shape[0], 1))
 
     def _into_limits(self, arm: Arm, q: np.ndarray) -> np.ndarray:
         """Revolute joints shifted by whole turns (one per joint, the same at every sample, so FK and
