@@ -202,23 +202,28 @@ class IntervalDerivatives:
 
     @staticmethod
     def _boundary(rows_of, xidx, cidx, x, p, lam_g, J_parts, H_parts):
-        """The initial or final rows ``rows_of(X, par)`` at one mesh point, differentiated by CasADi (few rows)."""
-        Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
-        e = rows_of(Xs, Ps)
-        lam = ca.MX.sym("lam", e.numel())
+        """The initial or final rows ``rows_of(X, par)`` at one mesh point, differentiated by CasADi (few
+        rows; SX where the rows allow it, a tenth of MX's set-up; the Hessian only when asked)."""
+        try:
+            Xs, Ps = ca.SX.sym("X", xidx.size), ca.SX.sym("p", p.numel())
+            e = rows_of(Xs, Ps)
+        except (NotImplementedError, RuntimeError, TypeError):
+            Xs, Ps = ca.MX.sym("X", xidx.size), ca.MX.sym("p", p.numel())
+            e = rows_of(Xs, Ps)
         Je = ca.jacobian(e, Xs)
-        He = ca.triu(ca.hessian(ca.dot(lam, e), Xs)[0])
         rJ, cJ = _triplet(Je)
-        rH, cH = _triplet(He)
-        Jf = ca.Function("boundary_jac", [Xs, Ps], [Je.nz[:] if Je.nnz() else ca.MX(0, 1)])
-        Hf = ca.Function("boundary_hess", [Xs, Ps, lam], [He.nz[:] if He.nnz() else ca.MX(0, 1)])
-        Xg, Lg = x[xidx.tolist()], lam_g[cidx.tolist()]
+        Jf = ca.Function("boundary_jac", [Xs, Ps], [Je.nz[:] if Je.nnz() else type(Xs)(0, 1)])
+        Xg = x[xidx.tolist()]
         J_parts[0].append(ca.vec(Jf(Xg, p)))
         J_parts[1].append(cidx[rJ])
         J_parts[2].append(xidx[cJ])
         if H_parts is None:
             return
-        H_parts[0].append(ca.vec(Hf(Xg, p, Lg)))
+        lam = type(Xs).sym("lam", e.numel())
+        He = ca.triu(ca.hessian(ca.dot(lam, e), Xs)[0])
+        rH, cH = _triplet(He)
+        Hf = ca.Function("boundary_hess", [Xs, Ps, lam], [He.nz[:] if He.nnz() else type(Xs)(0, 1)])
+        H_parts[0].append(ca.vec(Hf(Xg, p, lam_g[cidx.tolist()])))
         a, b = xidx[rH], xidx[cH]
         H_parts[1].append(np.minimum(a, b))
         H_parts[2].append(np.maximum(a, b))
