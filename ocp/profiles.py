@@ -19,6 +19,7 @@ YAML forms (``kind`` selects the profile; a bare number means ``hold``)::
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Literal, Union
@@ -247,6 +248,24 @@ class _With:
         return fields[name] if name in fields else getattr(self.__dict__["_profile"], name)
 
 
+# Numeric signal Functions by key (:attr:`Signal._key`), their maps by size, and recent values
+# (the most recent first out when they pass _KEPT_BYTES).  The profiles are frozen and compared by
+# value, so an equal key is the same expression: the cached numbers are the ones a new Function
+# would give.
+_NUMERIC: dict[tuple, ca.Function] = {}
+_MAPS: dict[tuple, dict[int, ca.Function]] = {}
+_KEPT_FUNCTIONS = 256
+_VALUES: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
+_KEPT_BYTES = 64 * 2**20
+
+
+def _trim_values() -> None:
+    total = sum(v.nbytes for v in _VALUES.values())
+    while len(_VALUES) > 1 and total > _KEPT_BYTES:
+        _, v = _VALUES.popitem(last=False)
+        total -= v.nbytes
+
+
 class Signal:
     """A vector of scalar profiles on one phase, with derivatives up to ``MAX_ORDER``.
 
@@ -315,16 +334,53 @@ class Signal:
         """
         return self.parametric_function(t, self.theta if theta is None else theta)[order]
 
+    @cached_property
+    def _key(self):
+        """The analytic profiles and the phase: equal keys, equal numbers (None: not hashable)."""
+        key = (tuple(self.profiles[i] for i in self._analytic), self.t0, self.t1)
+        try:
+            hash(key)
+        except TypeError:
+            return None
+        return key
+
+    def _orders_at(self, t: np.ndarray) -> np.ndarray:
+        """Every order of the analytic components at ``t``, shape ``(MAX_ORDER + 1, len(analytic), len(t))``.
+
+        Shared by equal signals (:data:`_NUMERIC`, :data:`_VALUES`): the variants of a sweep
+        rebuild their tasks but evaluate the same prescribed signals on the same grids, and one
+        evaluation serves every order asked for.
+        """
+        key = self._key
+        if key is None:
+            fn, maps = self._numeric, self.__dict__.setdefault("_maps", {})
+        else:
+            vkey = (key, t.tobytes())
+            vals = _VALUES.get(vkey)
+            if vals is not None:
+                _VALUES.move_to_end(vkey)
+                return vals
+            if key not in _NUMERIC:
+                if len(_NUMERIC) >= _KEPT_FUNCTIONS:  # a long-lived worker that saw many specs
+                    _NUMERIC.clear()
+                    _MAPS.clear()
+                _NUMERIC[key] = self._numeric
+            fn, maps = _NUMERIC[key], _MAPS.setdefault(key, {})
+        if t.size not in maps:  # a map is a new Function: one per size
+            maps[t.size] = fn.map(t.size, "serial")
+        vals = np.stack([np.asarray(v).reshape(len(self._analytic), t.size) for v in maps[t.size](t[None, :])])
+        vals.flags.writeable = False
+        if key is not None:
+            _VALUES[vkey] = vals
+            _trim_values()
+        return vals
+
     def evaluate(self, t, order: int = 0) -> np.ndarray:
         """Numbers of the ``order``-th derivative, shape ``(len(t), n)``."""
         t = np.atleast_1d(np.asarray(t, dtype=float))
         out = np.zeros((t.size, self.n))
         if self._analytic:
-            maps = self.__dict__.setdefault("_maps", {})  # a map is a new Function: one per size
-            if t.size not in maps:
-                maps[t.size] = self._numeric.map(t.size)
-            vals = np.asarray(maps[t.size](t[None, :])[order])
-            out[:, self._analytic] = vals.reshape(len(self._analytic), t.size).T
+            out[:, self._analytic] = self._orders_at(t)[order].T
         for i, p in enumerate(self.profiles):
             if isinstance(p, Table):
                 out[:, i] = p.numeric(t, order, self.t0, self.t1)

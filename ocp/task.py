@@ -340,4 +340,4 @@ class Task:
     def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
         """Numeric Newton residual of every node, arrays (N, ·) in, (N, size) out."""
         N = Y.shape[0]
-        return np.asarray(self.model.residual.map(N)(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T
+        return np.asarray(self.model.residual.map(N, "serial")(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T

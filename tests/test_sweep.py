@@ -6,6 +6,7 @@ of the book example (tests/closed_forms.py), the Latin-hypercube strata, hand-ma
 from __future__ import annotations
 
 import json
+import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -25,7 +26,7 @@ from ocp.sweep import parse_sample, parse_set, plan, sweep
 from ocp.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
 from ocp.sweep.plan import points, structure_hash
 from ocp.sweep.progress import Progress
-from ocp.sweep.table import JOURNAL, read_journal, read_table
+from ocp.sweep.table import JOURNAL, PARQUET, read_journal, read_table, write_table
 from ocp.yamlio import load_file
 
 MERIT = ("status", "max_F.arm1", "max_F.arm2", "max_tau.arm1.slide", "max_tau.arm2.slide",
@@ -207,6 +208,66 @@ def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
     journal = (tmp_path / "sw" / JOURNAL).read_text().splitlines()
     assert len(journal) == 3 and len(read_journal(tmp_path / "sw")) == 3
     assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["skipped"] == 2
+    table = _parquet_holds_the_csv(tmp_path / "sw")
+    failed = table.column("status").to_pylist().index("failed")
+    assert math.isnan(table.column("residual")[failed].as_py())
+    assert math.isnan(table.column("max_F.arm1")[failed].as_py()) and table.column("iterations")[failed].as_py() is None
+    assert PARQUET in json.loads((tmp_path / "sw" / "sweep.json").read_text())["files"]
+
+
+# ------------------------------------------------------------------------------- Parquet
+
+def _pyarrow():
+    """pyarrow (the test extra installs it; on CI its absence fails, elsewhere it skips)."""
+    if os.environ.get("CI"):
+        import pyarrow.parquet  # noqa: F401
+    pytest.importorskip("pyarrow.parquet")
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    return pa, pq
+
+
+def _parquet_holds_the_csv(folder):
+    """sweep.parquet cell by cell against sweep.csv (read by the Parquet column's type); the table."""
+    pa, pq = _pyarrow()
+    table = pq.read_table(folder / PARQUET)
+    rows = read_table(folder)
+    assert table.column_names == list(rows[0]) and table.num_rows == len(rows)
+    for name in table.column_names:
+        kind = table.schema.field(name).type
+        for row, got in zip(rows, table.column(name).to_pylist()):
+            cell = row[name]
+            if pa.types.is_floating(kind):
+                assert math.isnan(got) if cell in ("", "nan") else got == float(cell), (name, cell, got)
+            elif pa.types.is_integer(kind):
+                assert got == (None if cell == "" else int(cell)), (name, cell, got)
+            elif pa.types.is_boolean(kind):
+                assert got == {"": None, "True": True, "False": False}[cell], (name, cell, got)
+            else:
+                assert pa.types.is_string(kind) and (got or "") == cell, (name, cell, got)  # CSV: "" = none
+    types = {f.name: str(f.type) for f in table.schema}
+    assert {k: types[k] for k in ("index", "key", "status", "message", "time", "cpu", "residual", "worker")} == {
+        "index": "int64", "key": "string", "status": "string", "message": "string", "time": "double",
+        "cpu": "double", "residual": "double", "worker": "int64"}
+    return table
+
+
+def test_parquet_types_and_missing_values(tmp_path):
+    rows = [
+        {"index": 0, "object.mass": 20.0, "key": "a", "status": "solved", "message": "", "iterations": 1,
+         "time": 0.5, "warm": False, "reused": True, "worker": 11, "max_F.arm1": 321.25, "tau_ratio.arm1.slide": None},
+        {"index": 1, "object.mass": 30.0, "key": "b", "status": "failed", "message": "violates Newton's law",
+         "time": 0.25, "warm": True, "worker": 12},
+    ]
+    write_table(tmp_path, rows, ["object.mass"])
+    table = _parquet_holds_the_csv(tmp_path)
+    col = {n: table.column(n).to_pylist() for n in table.column_names}
+    assert col["object.mass"] == [20.0, 30.0] and col["iterations"] == [1, None]
+    assert col["warm"] == [False, True] and col["reused"] == [True, None]
+    assert col["max_F.arm1"][0] == 321.25 and math.isnan(col["max_F.arm1"][1])  # a failed row: NaN
+    assert all(math.isnan(x) for x in col["tau_ratio.arm1.slide"])  # no finite limit, and failed
+    assert str(table.schema.field("iterations").type) == "int64" and str(table.schema.field("warm").type) == "bool"
 
 
 def test_a_torn_journal_line_is_ignored(tmp_path):

@@ -12,6 +12,7 @@ contact applies to the elastic network.  The tool receives -F, so (259)
 """
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -259,6 +260,28 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     check_arm_spec(arm_spec, base_dir, yaml_path, gravity)
     f = _bridge(arm_spec, base_dir, yaml_path, gravity)
     limits = _limits(arm_spec, f, yaml_path)
+    # the same functions (cached by the URDF text, frame and gravity) and the same numbers: the
+    # same Arm, so that what is cached per arm (its inverse-kinematics kit, its maps) is reused
+    key = (name, id(f), _spec_key(arm_spec))
+    hit = _ARMS.get(key)
+    if hit is not None and hit[0] is f:
+        return hit[1]
+    arm = _new_arm(name, arm_spec, f, limits)
+    if len(_ARMS) >= 64:
+        _ARMS.clear()
+    _ARMS[key] = (f, arm)
+    return arm
+
+
+_ARMS: dict[tuple, tuple[ArmFunctions, Arm]] = {}
+
+
+def _spec_key(arm_spec) -> str:
+    data = arm_spec if isinstance(arm_spec, dict) else arm_spec.model_dump(mode="json")
+    return json.dumps(data, sort_keys=True, default=repr)
+
+
+def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict) -> Arm:
     Rb, pb = _placement(_get(arm_spec, "base"))
     Ro, po = _placement(_get(arm_spec, "tool_offset"))
     q_guess = _get(arm_spec, "q_guess")
@@ -273,10 +296,19 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     )
 
 
+_MAPS: dict[tuple, tuple[ca.Function, ca.Function]] = {}
+
+
 def batch(f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
     """Evaluate ``f`` column-wise on (N, m) arrays; returns one (N, ...) array per output."""
     N = args[0].shape[0]
-    outs = f.map(N)(*[a.T for a in args])
+    key = (id(f), N)
+    hit = _MAPS.get(key)
+    if hit is None or hit[0] is not f:
+        if len(_MAPS) >= 256:
+            _MAPS.clear()
+        hit = _MAPS[key] = (f, f.map(N, "serial"))  # a map is a new Function: one per function and size
+    outs = hit[1](*[a.T for a in args])
     outs = outs if isinstance(outs, (list, tuple)) else [outs]
     res = []
     for k, o in enumerate(outs):

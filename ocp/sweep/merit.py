@@ -86,7 +86,7 @@ def max_deviation(task: Task, nom: Nominal) -> float:
         rows = np.flatnonzero(ph_of == ph.index)
         if not ph.moving or rows.size == 0:
             continue
-        move = _transport(space).map(rows.size)
+        move = _transport(space).map(rows.size, "serial")
         for node in task.model.names:
             Y0 = np.array([nom.sample(f"Y.{node}.{c}", [t_ref])[0] for c in spec.coords])
             ref = np.asarray(move(np.tile(Y0[:, None], rows.size), Ps[rows].T, P[rows].T)).T

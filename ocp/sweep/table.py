@@ -84,10 +84,46 @@ def write_table(folder: Path, rows: list[dict], params: list[str]) -> list[Path]
         import pyarrow.parquet as pq
     except ImportError:
         return written
-    table = pa.table({c: [r.get(c) for r in rows] for c in cols})
     with atomic_path(Path(folder) / PARQUET) as tmp:
-        pq.write_table(table, tmp)
+        pq.write_table(arrow_table(rows, cols), tmp)
     return [*written, Path(folder) / PARQUET]
+
+
+def column_type(values) -> str:
+    """A table column's type from its values: ``bool``, ``int``, ``float`` or ``str`` (None skipped)."""
+    seen = [v for v in values if v is not None]
+    if seen and all(isinstance(v, (bool, np.bool_)) for v in seen):
+        return "bool"
+    if seen and all(isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) for v in seen):
+        return "int"
+    if seen and all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, (bool, np.bool_))
+                    for v in seen):
+        return "float"
+    return "str" if seen else "float"
+
+
+def arrow_table(rows: list[dict], cols: list[str]):
+    """The table as a pyarrow Table: one type per column (:func:`column_type`).
+
+    Numbers are float64, missing ones (a failed variant's figures, a ratio without a finite
+    limit) NaN; counts (index, iterations, worker) int64, booleans bool and text string, missing
+    ones null.
+    """
+    import pyarrow as pa
+
+    arrays = {}
+    for c in cols:
+        values = [r.get(c) for r in rows]
+        kind = column_type(values)
+        if kind == "float":
+            arrays[c] = pa.array([math.nan if v is None else float(v) for v in values], pa.float64())
+        elif kind == "int":
+            arrays[c] = pa.array([None if v is None else int(v) for v in values], pa.int64())
+        elif kind == "bool":
+            arrays[c] = pa.array([None if v is None else bool(v) for v in values], pa.bool_())
+        else:
+            arrays[c] = pa.array([None if v is None else str(v) for v in values], pa.string())
+    return pa.table(arrays)
 
 
 def read_table(folder: Path) -> list[dict]:
