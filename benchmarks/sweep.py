@@ -2,10 +2,10 @@
 
 Usage::
 
-    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/sweep.py [--variants 12] [--repeats 3]
+    OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 python benchmarks/sweep.py [--variants 16] [--repeats 3]
 
-Measures, in this one run, on the book example (N = 8000 mesh intervals, Newton on the linear
-feasibility problem) swept over the object mass with the collocation:
+Measures, in this one run, on the book example (the default collocation settings: the adaptive
+mesh, Newton on the linear feasibility problem) swept over the object mass with the collocation:
 
 - a cold ``ocp solve --method collocation --no-plots`` of one variant in a fresh process (the
   median of the repeats): what a shell loop over ``ocp solve`` pays per variant;
@@ -18,8 +18,13 @@ feasibility problem) swept over the object mass with the collocation:
   (scipy ``splu``) of the problem's Jacobian at each solution, timed right after it, the target
   being ≤ 3×;
 - the wall time and throughput (variants/s) of the whole sweep with one worker and with two,
-  and their ratio; also in the steady state (after every worker's first variant: no process
-  start, no imports, no build), from the progress reports' times;
+  on the same variants (each run into its own folder with a fresh pool, so nothing is carried
+  over), and their ratio; also in the steady state (after every worker's first variant: no
+  process start, no imports, no build), from the progress reports' times; the whole-sweep ratio
+  carries the costs no second worker shares (process start, imports and the build happen in
+  both workers at once; the table and the figures at the end in the sweep process);
+- the sweep process's own CPU time (journal, envelope, table, figures) and how busy the workers
+  were (the rows' times over workers × wall), which show whether the parent holds them back;
 - the machine's load average, and what it leaves for a second process (two processes of a
   pure-Python CPU loop against one, right after the sweeps), since other work on the same cores
   spoils the ratios.
@@ -73,20 +78,22 @@ def cold_solve(tmp: Path, method: str, repeats: int) -> tuple[float, float]:
     return statistics.median(times), statistics.median(cpus)
 
 
-def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str, offset: float):
+def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str):
+    """One sweep of the same ``n`` masses into its own folder (a fresh pool: nothing carried over)."""
     spec, data = load(SPEC), load_file(SPEC)
-    # distinct masses per run, so no run can reuse another's journal
-    axes = [parse_set(f"object.mass={20 + offset}:{40 + offset}:{n}")]
+    axes = [parse_set(f"object.mass=20:40:{n}")]
     variants = plan(spec, data, axes, method)
     stamps = []
-    tic = time.perf_counter()
+    tic, cpu = time.perf_counter(), time.process_time()
     res = sweep(spec, variants, tmp / name, method=method, workers=workers,
                 report=lambda line: stamps.append(time.perf_counter()) if " done, " in line else None)
     wall = time.perf_counter() - tic
     later = [(r["time"], r["cpu"]) for r in res.rows if r.get("reused")]
     # steady state: from the moment every worker finished its first variant to the last one
     steady = (len(stamps) - workers) / (stamps[-1] - stamps[workers - 1])
-    return wall, res, later, steady
+    # the parent's own CPU (journal, envelope, table, figures) and how busy the workers were
+    busy = sum(float(r["time"]) for r in res.rows) / (workers * wall)
+    return wall, res, later, steady, {"parent_cpu_s": time.process_time() - cpu, "workers_busy": busy}
 
 
 def resolve_against_lu(masses) -> dict:
@@ -164,7 +171,7 @@ def write_section(text: str) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--variants", type=int, default=12)
+    ap.add_argument("--variants", type=int, default=16)
     ap.add_argument("--method", default="collocation", choices=("book", "collocation"))
     ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args()
@@ -175,9 +182,9 @@ def main() -> None:
         cold, cold_cpu = cold_solve(tmp, args.method, args.repeats)
         floor = resolve_against_lu(np.linspace(21.0, 39.0, 2 * args.repeats + 1)) \
             if args.method == "collocation" else None
-        wall1, res1, later1, steady1 = run_sweep(tmp, "one", args.variants, 1, args.method, 0.0)
+        wall1, res1, later1, steady1, side1 = run_sweep(tmp, "one", args.variants, 1, args.method)
         # two workers last: the machine is shared, so its ratio is the most fragile number
-        wall2, res2, _, steady2 = run_sweep(tmp, "two", args.variants, 2, args.method, 0.5)
+        wall2, res2, _, steady2, side2 = run_sweep(tmp, "two", args.variants, 2, args.method)
         spare = machine_scaling()
     load1 = os.getloadavg()
     per_variant = statistics.median(w for w, _ in later1) if later1 else float("nan")
@@ -189,9 +196,9 @@ def main() -> None:
         "per_variant_over_cold_cpu": per_variant_cpu / cold_cpu, "reused_rows": len(later1),
         "resolve_vs_lu": floor,
         "one_worker": {"wall_s": wall1, "throughput": args.variants / wall1, "steady": steady1,
-                       "solved": res1.solved},
+                       "solved": res1.solved, **side1},
         "two_workers": {"wall_s": wall2, "throughput": args.variants / wall2, "steady": steady2,
-                        "solved": res2.solved},
+                        "solved": res2.solved, **side2},
         "two_over_one": wall1 / wall2, "two_over_one_steady": steady2 / steady1,
         "machine_two_over_one": spare,
         "load_average_before": list(load0), "load_average_after": list(load1),
@@ -219,6 +226,9 @@ def main() -> None:
          f"(steady {steady2:.2f})", ""),
         ("two workers / one worker throughput", f"{wall1 / wall2:.2f}× (whole sweep, each worker builds once), "
          f"{steady2 / steady1:.2f}× (steady state)", "≥ 1.7×"),
+        ("the sweep process itself (journal, envelope, table, figures): CPU; workers busy (their rows' "
+         "time / workers × wall)", f"one worker {side1['parent_cpu_s']:.2f} s, {side1['workers_busy']:.0%} busy; "
+         f"two {side2['parent_cpu_s']:.2f} s, {side2['workers_busy']:.0%} busy", ""),
         ("the machine itself: two processes of a CPU loop / one, right after", f"{spare:.2f}×", "2.0 when idle"),
         ("1-minute load average before / after", f"{load0[0]:.1f} / {load1[0]:.1f} on {os.cpu_count()} cores", ""),
     ]

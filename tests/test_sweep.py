@@ -377,3 +377,15 @@ def test_figures_draw_each_merit_and_the_envelope():
     assert not env.add("c", t[:3], {"tau.arm1.slide": t[:3]})  # another grid: refused, envelope off
     fig = plot_envelope(env)
     np.testing.assert_array_equal(fig.axes[0].lines[1].get_ydata(), np.maximum(np.sin(t), np.cos(t)))
+
+
+def test_pool_workers_get_one_blas_thread_each(monkeypatch):
+    from ocp.sweep.engines import THREADS, executor
+
+    for k in THREADS:
+        monkeypatch.delenv(k, raising=False)
+    monkeypatch.setenv("OMP_NUM_THREADS", "3")  # the user's own choice is kept
+    with executor(workers=2) as (pool, _):
+        seen = [pool.submit(os.getenv, k).result(timeout=120) for k in THREADS]
+    assert seen == ["3", "1", "1"]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and "MKL_NUM_THREADS" not in os.environ  # restored

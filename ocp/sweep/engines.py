@@ -117,6 +117,27 @@ def _solve(spec, task: dict) -> dict:
     return out
 
 
+# A worker is one process on one core: BLAS / OpenMP threads of their own would make the workers
+# compete for the cores (set where the user has not chosen; Dask's nanny sets them for its workers)
+THREADS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _one_thread_each() -> Iterator[None]:
+    """The environment the pool's workers are spawned with: one BLAS / OpenMP thread each.
+
+    The libraries read these variables when they load, which in a spawned worker is before any
+    initializer runs, so they are set in this process while its workers start, then restored.
+    """
+    unset = [k for k in THREADS if k not in os.environ]
+    os.environ.update({k: "1" for k in unset})
+    try:
+        yield
+    finally:
+        for k in unset:
+            os.environ.pop(k, None)
+
+
 def default_workers() -> int:
     """The number of cores this process may use."""
     with contextlib.suppress(AttributeError):
@@ -148,7 +169,8 @@ def executor(workers: int | None = None, scheduler: str | None = None,
     if scheduler is None and not dask_local:
         n = workers or default_workers()
         ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked CasADi/BLAS state
-        with ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_quiet_worker) as pool:
+        with _one_thread_each(), \
+                ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_quiet_worker) as pool:
             try:
                 yield pool, f"a local pool of {n} worker process{'es' if n > 1 else ''}"
             except BaseException:
