@@ -28,6 +28,8 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
+from .maps import mapped
+
 MAX_ORDER = 4  # derivatives up to the 4th: the massive undamped leader needs d⁴/dt⁴ of the object
 
 
@@ -248,12 +250,11 @@ class _With:
         return fields[name] if name in fields else getattr(self.__dict__["_profile"], name)
 
 
-# Numeric signal Functions by key (:attr:`Signal._key`), their maps by size, and recent values
+# Numeric signal Functions by key (:attr:`Signal._key`) and recent values
 # (the most recent first out when they pass _KEPT_BYTES).  The profiles are frozen and compared by
 # value, so an equal key is the same expression: the cached numbers are the ones a new Function
 # would give.
 _NUMERIC: dict[tuple, ca.Function] = {}
-_MAPS: dict[tuple, dict[int, ca.Function]] = {}
 _KEPT_FUNCTIONS = 256
 _VALUES: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
 _KEPT_BYTES = 64 * 2**20
@@ -353,7 +354,7 @@ class Signal:
         """
         key = self._key
         if key is None:
-            fn, maps = self._numeric, self.__dict__.setdefault("_maps", {})
+            fn = self._numeric
         else:
             vkey = (key, t.tobytes())
             vals = _VALUES.get(vkey)
@@ -363,12 +364,9 @@ class Signal:
             if key not in _NUMERIC:
                 if len(_NUMERIC) >= _KEPT_FUNCTIONS:  # a long-lived worker that saw many specs
                     _NUMERIC.clear()
-                    _MAPS.clear()
                 _NUMERIC[key] = self._numeric
-            fn, maps = _NUMERIC[key], _MAPS.setdefault(key, {})
-        if t.size not in maps:  # a map is a new Function: one per size
-            maps[t.size] = fn.map(t.size, "serial")
-        vals = np.stack([np.asarray(v).reshape(len(self._analytic), t.size) for v in maps[t.size](t[None, :])])
+            fn = _NUMERIC[key]
+        vals = np.stack([np.asarray(v).reshape(len(self._analytic), t.size) for v in mapped(fn, t.size)(t[None, :])])
         vals.flags.writeable = False
         if key is not None:
             _VALUES[vkey] = vals

@@ -21,6 +21,7 @@ import numpy as np
 
 from .elastic import ElasticModel
 from .errors import ModelError
+from .maps import mapped
 from .profiles import Signal
 from .trajectory import force_signals, pose_signals
 
@@ -340,4 +341,4 @@ class Task:
     def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
         """Numeric Newton residual of every node, arrays (N, ·) in, (N, size) out."""
         N = Y.shape[0]
-        return np.asarray(self.model.residual.map(N, "serial")(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T
+        return np.asarray(mapped(self.model.residual, N)(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T

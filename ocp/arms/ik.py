@@ -157,6 +157,8 @@ class IKResult(NamedTuple):
 def _sigma_min(kit: _Kit, q: np.ndarray) -> np.ndarray:
     (J,) = batch(kit.jac_r, q)
     J = J.reshape(q.shape[0], -1, q.shape[1])
+    if min(J.shape[1:]) == 1:  # one row or one column: its only singular value is its norm
+        return np.linalg.norm(J.reshape(q.shape[0], -1), axis=1)
     return np.linalg.svd(J, compute_uv=False).min(axis=1)
 
 

@@ -22,6 +22,7 @@ import numpy as np
 
 from ..bridge import ArmFunctions, build_functions
 from ..errors import SpecError
+from ..maps import mapped
 from ..rotations import np_rpy_to_matrix
 
 __all__ = ["Arm", "check_arm_spec", "load_arm", "batch", "function_name"]
@@ -296,19 +297,10 @@ def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict) -> Arm:
     )
 
 
-_MAPS: dict[tuple, tuple[ca.Function, ca.Function]] = {}
-
-
 def batch(f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
     """Evaluate ``f`` column-wise on (N, m) arrays; returns one (N, ...) array per output."""
     N = args[0].shape[0]
-    key = (id(f), N)
-    hit = _MAPS.get(key)
-    if hit is None or hit[0] is not f:
-        if len(_MAPS) >= 256:
-            _MAPS.clear()
-        hit = _MAPS[key] = (f, f.map(N, "serial"))  # a map is a new Function: one per function and size
-    outs = hit[1](*[a.T for a in args])
+    outs = mapped(f, N)(*[a.T for a in args])  # made once per function and size
     outs = outs if isinstance(outs, (list, tuple)) else [outs]
     res = []
     for k, o in enumerate(outs):

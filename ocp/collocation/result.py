@@ -11,6 +11,7 @@ import copy
 
 import numpy as np
 
+from ..maps import mapped
 from .problem import ElasticDAE
 from .transcription import Transcription
 
@@ -77,8 +78,8 @@ class Trajectories:
         spec, m, task = dae.spec, dae.model, dae.task
         Y, dY, ddY, Fs = self.Y, self.dY, self.ddY, self.Fs
         M = Y.shape[0]
-        self.nu = np.asarray(m.twist.map(M)(Y.T, dY.T)).T
-        self.dnu = np.asarray(m.twist_dot.map(M)(Y.T, dY.T, ddY.T)).T
+        self.nu = np.asarray(mapped(m.twist, M)(Y.T, dY.T)).T
+        self.dnu = np.asarray(mapped(m.twist_dot, M)(Y.T, dY.T, ddY.T)).T
         Fc = np.hstack([np.zeros((M, m.n)), Fs])
         R = task.residual_on(Y, self.nu, self.dnu, Fc, *self._reference)  # the leader's row: its force
         self.Fc = np.hstack([R[:, m.slice(spec.leader)], Fs])

@@ -19,6 +19,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, fields
 
+import casadi as ca
 import numpy as np
 
 from ..parameters import Parameters, parameters_of
@@ -27,7 +28,34 @@ from .method import Run, run
 from .problem import ElasticDAE
 from .solvers import solve_nlp
 
-__all__ = ["Built", "VariantRun", "build_run", "set_start"]
+__all__ = ["Built", "VariantRun", "build_run", "interned", "set_start"]
+
+
+# Numeric model Functions by their serialization: the same instructions and constants (to the
+# last bit), so the same numbers.  A variant's model is built anew from its numbers, but its
+# kinematic Functions (twist, twist_dot, object_rotation, ...) do not depend on a mass or a
+# stiffness: taking the one already seen keeps CasADi's maps of it (a map of N samples costs
+# O(N) to make), which the output sampling of every variant needs again.
+_INTERNED: dict[str, ca.Function] = {}
+KEPT_FUNCTIONS = 64
+
+
+def interned(model):
+    """``model`` with each numeric Function replaced by an identical one seen before (in place)."""
+    for name, fn in list(model.functions.items()):
+        model.functions[name] = _intern(fn)
+    model.__dict__["object_rotation"] = _intern(model.object_rotation)  # a cached_property
+    return model
+
+
+def _intern(fn: ca.Function) -> ca.Function:
+    key = fn.serialize()
+    hit = _INTERNED.get(key)
+    if hit is None:
+        if len(_INTERNED) >= KEPT_FUNCTIONS:
+            _INTERNED.clear()
+        hit = _INTERNED[key] = fn
+    return hit
 
 
 def set_start(tr, w: np.ndarray) -> None:
@@ -146,7 +174,7 @@ class Built:
         from ..elastic import build
 
         tic = time.perf_counter()
-        dae = ElasticDAE(spec, build(spec), self.first.opts)
+        dae = ElasticDAE(spec, interned(build(spec)), self.first.opts)
         timings = {**timings, "variant_model": time.perf_counter() - tic}
         # whatever else the first run records about its transcription (its options, its mesh) holds here too
         shared = {f.name: getattr(self.first, f.name) for f in fields(Run)}

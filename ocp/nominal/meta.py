@@ -4,6 +4,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import enum
+import functools
 import importlib
 import importlib.metadata
 import math
@@ -72,8 +73,14 @@ def library_versions() -> dict[str, str]:
     """Versions of python, numpy, scipy, casadi, pinocchio and ocp; missing packages omitted.
 
     Versions come from the installed distributions (``pin`` for pinocchio, ``ocp-nominals``
-    for ocp) without importing them, else from the module's ``__version__``.
+    for ocp) without importing them, else from the module's ``__version__``; read once per
+    process (reading the distributions' metadata costs about 10 ms, once per nominal otherwise).
     """
+    return dict(_library_versions())
+
+
+@functools.lru_cache(maxsize=1)
+def _library_versions() -> tuple[tuple[str, str], ...]:
     found = {"python": platform.python_version()}
     for name, dists in (("numpy", ("numpy",)), ("scipy", ("scipy",)), ("casadi", ("casadi",)),
                         ("pinocchio", ("pin", "pinocchio")), ("ocp", ("ocp-nominals",))):
@@ -89,7 +96,7 @@ def library_versions() -> dict[str, str]:
                     found[name] = str(version)
     # This package itself is always recorded, even when run from an uninstalled source tree.
     found.setdefault("ocp", "unknown (not installed)")
-    return found
+    return tuple(found.items())
 
 
 def _frozen_floats(name: str, values: Mapping, nonnegative: bool = False) -> Mapping[str, float]:

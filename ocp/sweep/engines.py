@@ -103,12 +103,13 @@ def _solve(spec, task: dict) -> dict:
         how = {"reused": False, "build": None, "solve": None}
     if not nom.meta.status.ok:
         raise SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
+    model = how.pop("model", None)  # the variant's numeric model, where the solve made one
     out = {
         "status": "solved", "message": "",
         "iterations": nom.meta.iterations,
         "residual": nom.meta.residuals.get("equilibrium_relative"),
         **how,
-        **figures_of_merit(spec, Task(build(spec)), nom),
+        **figures_of_merit(spec, Task(build(spec) if model is None else model), nom),
         "t": np.array(nom.t),  # numpy arrays pickle as one buffer each
         "tau": {name: np.array(nom[name]) for name in nom.names("tau.")},
     }

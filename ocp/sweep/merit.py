@@ -24,6 +24,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
+from ..maps import mapped
 from ..nominal import Nominal
 from ..spec import POSITION_DIM, Spec
 from ..task import Task
@@ -86,7 +87,7 @@ def max_deviation(task: Task, nom: Nominal) -> float:
         rows = np.flatnonzero(ph_of == ph.index)
         if not ph.moving or rows.size == 0:
             continue
-        move = _transport(space).map(rows.size, "serial")
+        move = mapped(_transport(space), rows.size)
         for node in task.model.names:
             Y0 = np.array([nom.sample(f"Y.{node}.{c}", [t_ref])[0] for c in spec.coords])
             ref = np.asarray(move(np.tile(Y0[:, None], rows.size), Ps[rows].T, P[rows].T)).T

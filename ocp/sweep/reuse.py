@@ -143,8 +143,9 @@ def solve_variant(spec, task: dict):
     -------
     (Nominal, dict)
         The nominal, and ``reused`` (whether the solve used an earlier variant's build),
-        ``build`` (s: model, transcription and solver set-up this variant paid) and ``solve``
-        (s: the NLP solve).
+        ``build`` (s: model, transcription and solver set-up this variant paid), ``solve``
+        (s: the NLP solve) and, when solved on the build, ``model``: the variant's numeric
+        model its nominal was checked with.
 
     Raises
     ------
@@ -192,4 +193,4 @@ def solve_variant(spec, task: dict):
         _remember(key, _PLAIN)  # the build failed where the variant's own solved: no more reuse
         return nom, plain
     entry.add(point, r.w)
-    return nom, {"reused": reused, **timings}
+    return nom, {"reused": reused, **timings, "model": r.dae.model}
