@@ -99,11 +99,8 @@ def _solve_phase(model, dae, tt: np.ndarray, state: dict):
     z0 = _pack(state, dae.z_parts)
     if dae.nx == 0:
         rf = _newton(dae.g, dae.nz)
-        Z = np.zeros((tt.size, dae.nz))
-        guess = z0
-        for k, tk in enumerate(tt):  # warm start from the previous sample
-            guess = np.asarray(rf(guess, tk)).ravel()
-            Z[k] = guess
+        # each sample warm-started from the previous one: the same Newton solves, in order, in one call
+        Z = np.asarray(rf.mapaccum(tt.size)(z0, tt[None, :])).reshape(dae.nz, tt.size).T
         _check(model, dae, tt, np.zeros((tt.size, 0)), Z)
         return np.zeros((tt.size, 0)), Z
     t, x, z = ca.SX.sym("t"), ca.SX.sym("x", dae.nx), ca.SX.sym("z", dae.nz)
