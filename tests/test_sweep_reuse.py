@@ -163,3 +163,44 @@ def test_a_reused_adaptive_mesh_must_meet_its_tolerance_again():
     assert mesh_accurate(adaptive, nominal(4.9e-5))  # within 1e-7 of 500 N on the output grid
     assert not mesh_accurate(adaptive, nominal(5.1e-5))  # the collocation points' residual does not count
     assert mesh_accurate(SimpleNamespace(), nominal(1.0))  # a fixed mesh promises nothing more
+
+
+def test_interned_model_functions_give_the_variants_own_numbers():
+    """A variant's model keeps what it shares with earlier ones to the bit, and only that."""
+    from ocp.collocation.reuse import interned
+    from ocp.elastic import build
+    from ocp.maps import mapped
+    from ocp.sweep.paths import set_leaf
+
+    a, b = (build(parse(set_leaf(_data(), "object.mass", m), MODELS)) for m in (20.0, 30.0))
+    own = dict(b.functions)  # b's Functions as built from its numbers
+    interned(a)
+    interned(b)
+    assert b.twist is a.twist and b.twist_dot is a.twist_dot  # kinematics: no mass in them
+    assert b.residual is not a.residual and b.inertial is not a.inertial  # the mass enters these
+    rng = np.random.default_rng(5)
+    for name, fn in own.items():
+        args = [rng.standard_normal((fn.size1_in(k), 7)) for k in range(fn.n_in())]
+        np.testing.assert_array_equal(np.asarray(mapped(b.functions[name], 7)(*args)),
+                                      np.asarray(fn.map(7)(*args)), err_msg=name)
+    # a mass-free Function's maps outlive the variant that made them
+    assert mapped(a.twist, 8001) is mapped(b.twist, 8001)
+
+
+def test_signal_values_are_shared_only_by_equal_signals():
+    from ocp.profiles import Signal, Sine, Smoothstep
+
+    t = np.linspace(0.0, 2.0, 101)
+    one = Signal([Smoothstep(kind="smoothstep", start=0.2, end=0.3)], 1.0, 2.0)
+    again = Signal([Smoothstep(kind="smoothstep", start=0.2, end=0.3)], 1.0, 2.0)  # equal profiles, new objects
+    other = Signal([Smoothstep(kind="smoothstep", start=0.2, end=0.31)], 1.0, 2.0)
+    for order in range(3):
+        fresh = np.asarray(one._numeric.map(t.size)(t[None, :])[order]).ravel()  # no cache involved
+        np.testing.assert_array_equal(one.evaluate(t, order)[:, 0], fresh)
+        np.testing.assert_array_equal(again.evaluate(t, order)[:, 0], fresh)
+    assert np.max(np.abs(other.evaluate(t)[:, 0] - one.evaluate(t)[:, 0])) > 1e-3  # not taken from the cache
+    out = one.evaluate(t, 1)
+    out[:] = 0.0  # a caller's array is its own
+    assert np.max(np.abs(one.evaluate(t, 1))) > 0
+    sine = Signal([Sine(kind="sine", offset=0.3, amplitude=0.02, period=1.0)], 2.0, 4.0)
+    np.testing.assert_allclose(sine.evaluate(t + 2.0, 1)[:, 0], 0.02 * 2 * np.pi * np.cos(2 * np.pi * t), atol=1e-12)

@@ -17,6 +17,7 @@ computed with the variant's numbers, not with the parametric graph that was solv
 from __future__ import annotations
 
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field, fields
 
 import casadi as ca
@@ -36,8 +37,8 @@ __all__ = ["Built", "VariantRun", "build_run", "interned", "set_start"]
 # kinematic Functions (twist, twist_dot, object_rotation, ...) do not depend on a mass or a
 # stiffness: taking the one already seen keeps CasADi's maps of it (a map of N samples costs
 # O(N) to make), which the output sampling of every variant needs again.
-_INTERNED: dict[str, ca.Function] = {}
-KEPT_FUNCTIONS = 64
+_INTERNED: "OrderedDict[str, ca.Function]" = OrderedDict()
+KEPT_FUNCTIONS = 64  # the most recently used (a mass-dependent Function is new in every variant)
 
 
 def interned(model):
@@ -52,9 +53,10 @@ def _intern(fn: ca.Function) -> ca.Function:
     key = fn.serialize()
     hit = _INTERNED.get(key)
     if hit is None:
-        if len(_INTERNED) >= KEPT_FUNCTIONS:
-            _INTERNED.clear()
         hit = _INTERNED[key] = fn
+        while len(_INTERNED) > KEPT_FUNCTIONS:
+            _INTERNED.popitem(last=False)
+    _INTERNED.move_to_end(key)
     return hit
 
 
