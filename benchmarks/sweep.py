@@ -13,7 +13,8 @@ mesh, Newton on the linear feasibility problem) swept over the object mass with 
   ``cpu`` columns of the rows re-solved on the worker's build: parse, parameters, re-solve,
   the variant's numeric model, the independent residual checks, the joints, the figures of
   merit); CPU times too, since they suffer less from other work on the same cores;
-- in this process: warm re-solves (new mass, the start from the nearest solved mass, Newton
+- in this process, on a fixed mesh of N = 8000 intervals (the sweeps above use the default,
+  adaptive mesh): warm re-solves (new mass, the start from the nearest solved mass, Newton
   with the cached solver: setting the values, the start and the solve) against one sparse LU
   (scipy ``splu``) of the problem's Jacobian at each solution, timed right after it, the target
   being ≤ 3×;
@@ -59,6 +60,7 @@ from ocp.yamlio import load_file  # noqa: E402
 SPEC = ROOT / "models" / "book_linear.yaml"
 HERE = Path(__file__).resolve().parent
 SECTION = "## Sweeps: the problem built once per structure (issue 11)"
+LU_INTERVALS = 8000  # mesh of the warm re-solves timed against one sparse LU
 
 
 def _children_cpu() -> float:
@@ -107,7 +109,9 @@ def resolve_against_lu(masses) -> dict:
     from ocp.collocation.solvers import solve_nlp
     from ocp.sweep.reuse import nearest
 
-    spec, data = load(SPEC), load_file(SPEC)
+    # the issue's case: the linear feasibility problem on a fixed mesh of N = 8000 intervals
+    data = {**load_file(SPEC), "collocation": {"intervals": LU_INTERVALS}}
+    spec = parse(data, SPEC.parent, str(SPEC))
     built, first = build_run(spec, ["object.mass"])
     tr, o = built.first.tr, built.first.opts
     D = IntervalDerivatives(tr, rows="equality", hessian_rows=None)
