@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import datetime
 import os
+import threading
 import time
 from concurrent.futures import as_completed
 from dataclasses import dataclass
@@ -61,6 +62,12 @@ def _locked(out: Path, command: str):
     with runfolder.Run(out, command=command).locked():  # a sweep folder grows in place
         out.mkdir(parents=True, exist_ok=True)
         yield
+
+
+def _import_matplotlib() -> None:
+    with contextlib.suppress(Exception):  # the figures import it again and report their own errors
+        import matplotlib.backends.backend_agg  # noqa: F401
+        import matplotlib.figure  # noqa: F401
 
 
 def _row(v: Variant, result: dict) -> dict:
@@ -119,6 +126,8 @@ def sweep(spec: Spec, variants: list[Variant], out, method: str = "book", option
         scales = scales_of([[float(v.params[p]) for p in paths] for v in variants]) if variants else []
         engine = "nothing to run"
         if todo:
+            # matplotlib's import (about 0.7 s) while the workers run, not after the last variant
+            threading.Thread(target=_import_matplotlib, name="ocp-sweep-figures", daemon=True).start()
             with executor(workers, scheduler, dask_local) as (pool, engine):
                 if report is not None:
                     report(f"sweep: {len(todo)} variants on {engine}")
