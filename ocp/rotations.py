@@ -53,10 +53,34 @@ def rotvec_to_matrix(a):
     return ca.DM.eye(3) + sa * A + cb * (A @ A)
 
 
+_SERIES = 1.0  # |a|² below which left_jacobian takes its coefficients from their series
+_TERMS = 10  # terms of those series: the next one is below 1/23! (4e-23) of the first
+
+
+def _series(th2, first: int):
+    """Σ_k (−θ²)^k / (2k + first)!, k < _TERMS, by Horner's rule (an expression of θ² alone)."""
+    from math import factorial
+
+    out = 0.0
+    for k in reversed(range(_TERMS)):
+        out = out * (-th2) + 1.0 / factorial(2 * k + first)
+    return out
+
+
 def left_jacobian(a):
-    """J_l(a) with ω = J_l(a) ȧ for R = exp([a]×) (world angular velocity)."""
+    """J_l(a) with ω = J_l(a) ȧ for R = exp([a]×) (world angular velocity).
+
+    J_l = I + b [a]× + c [a]×², b = (1 − cos θ)/θ², c = (θ − sin θ)/θ³.  Near the identity both
+    quotients cancel (c loses all digits by θ ≈ 1e-5 rad, and its derivatives, which twist rates
+    and their sensitivities take, earlier still), so below θ² = 1 they are their Taylor series in
+    θ² (smooth, exact to rounding, derivatives included); above, b = 2 sin²(θ/2)/θ² (no
+    cancellation) and c as written, which loses under 1e-15 there.
+    """
     th2 = ca.dot(a, a)
-    _, b, c = _coeffs(th2)
+    big = ca.if_else(th2 < _SERIES, 1.0, th2)
+    th = ca.sqrt(big)
+    b = ca.if_else(th2 < _SERIES, _series(th2, 2), 2 * ca.sin(th / 2) ** 2 / big)
+    c = ca.if_else(th2 < _SERIES, _series(th2, 3), (th - ca.sin(th)) / (big * th))
     A = skew(a)
     return ca.DM.eye(3) + b * A + c * (A @ A)
 

@@ -94,23 +94,48 @@ def test_left_jacobian_gives_world_angular_velocity(angle):
     np.testing.assert_allclose(np_left_jacobian(a) @ adot, omega, atol=1e-8)
 
 
-@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-7, 1e-4, 0.3, 0.316, 0.317, 1.0, 3.0])
+def _exact_series(th2, first: int, derivative: bool = False) -> float:
+    """Σ (−θ²)^k/(2k + first)! (or its derivative in θ²) in exact rational arithmetic."""
+    if derivative:
+        return float(sum(k * (-1) ** k * th2 ** (k - 1) / math.factorial(2 * k + first) for k in range(1, 40)))
+    return float(sum((-th2) ** k / math.factorial(2 * k + first) for k in range(40)))
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-9, 1e-7, 1e-4, 0.3, 0.316, 0.317, 0.999, 1.0, 1.001, 3.0])
 def test_left_jacobian_is_the_closed_form(angle):
     """I + (1 − cos θ)/θ² A + (θ − sin θ)/θ³ A², its coefficients summed as exact rational
-    series (Σ (−θ²)^k/(2k+2)!, Σ (−θ²)^k/(2k+3)!), across the Taylor switch at θ² = 0.1."""
+    series (Σ (−θ²)^k/(2k+2)!, Σ (−θ²)^k/(2k+3)!), across the Taylor switches (numeric at
+    θ² = 0.1, symbolic at θ² = 1): both to 1e-15 at every angle."""
     from fractions import Fraction
 
     a = angle * AXIS
     A = skew(a)
     th2 = sum(Fraction(float(x)) ** 2 for x in a)
-    b = float(sum((-th2) ** k / math.factorial(2 * k + 2) for k in range(40)))
-    c = float(sum((-th2) ** k / math.factorial(2 * k + 3) for k in range(40)))
+    b, c = _exact_series(th2, 2), _exact_series(th2, 3)
     np.testing.assert_allclose(np_left_jacobian(a), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=1e-15)
-    # The symbolic one computes (1 − cos θ)/θ², which cancels between its Taylor switch
-    # (θ² = 1e-16) and θ ~ 1e-3: its error there is bounded by ~2 eps/θ (4e-9 at θ = 1e-8).
-    # Kept as it is: the spatial collocation nominal moves by ~1e-9 when it is rewritten.
-    bound = 1e-15 if angle == 0 or angle**2 < 1e-16 else max(1e-15, 4 * np.finfo(float).eps / angle)
-    np.testing.assert_allclose(np.asarray(JL(a)), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=bound)
+    np.testing.assert_allclose(np.asarray(JL(a)), np.eye(3) + b * A + c * (A @ A), rtol=0, atol=1e-15)
+
+
+_DJL = ca.Function("djl", [_a], [ca.jacobian(ca.vec(left_jacobian(_a)), _a)])
+
+
+@pytest.mark.parametrize("angle", [1e-9, 1e-6, 1e-4, 1e-2, 0.5, 0.999, 1.001, 2.0])
+def test_left_jacobian_derivative_is_exact_near_the_identity(angle):
+    """∂J_l/∂a_j = 2 a_j (b′ A + c′ A²) + b E_j + c (E_j A + A E_j) (E_j = [e_j]×, b′, c′ the
+    coefficients' derivatives in θ²), exact rational series again: what twist rates and their
+    sensitivities differentiate.  The quotients as written lose every digit of c′ by θ ≈ 1e-3."""
+    from fractions import Fraction
+
+    a = angle * AXIS
+    A = skew(a)
+    th2 = sum(Fraction(float(x)) ** 2 for x in a)
+    b, c = _exact_series(th2, 2), _exact_series(th2, 3)
+    db, dc = _exact_series(th2, 2, True), _exact_series(th2, 3, True)
+    D = np.asarray(_DJL(a))
+    for j in range(3):
+        E = skew(np.eye(3)[j])
+        ref = 2 * a[j] * (db * A + dc * (A @ A)) + b * E + c * (E @ A + A @ E)
+        np.testing.assert_allclose(D[:, j].reshape(3, 3, order="F"), ref, rtol=0, atol=2e-15)
 
 
 def test_skew_vee_inverse():
