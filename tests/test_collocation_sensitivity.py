@@ -15,6 +15,7 @@ import yaml
 
 from conftest import MODELS
 from ocp.collocation.method import run
+from ocp.collocation.rates import output_trajectories, signal_jet
 from ocp.collocation.sensitivity import node_sensitivities, solution_sensitivity
 from ocp.spec import parse
 from ocp.trajectory import grid
@@ -51,12 +52,12 @@ def test_feasibility_sensitivity_equals_central_differences_of_newton_solves():
     # the node columns: forward mode through the sample Function, the signals' own derivative included
     t, _ = grid(r.spec)
 
-    def ds_of(i, tm):
-        return ((rp.dae.signals_on(i, tm) - rm.dae.signals_on(i, tm)) / (2 * da))[:, :, None]
+    def ds_of(i, tm):  # the signals' jets move with the amplitude: their difference quotient (exact, linear)
+        return ((signal_jet(rp.dae, i, tm) - signal_jet(rm.dae, i, tm)) / (2 * da))[..., None]
 
     ns = node_sensitivities(r, t, dw, ds_of)
-    Tp, Tm = rp.trajectories(t), rm.trajectories(t)
-    for key, tol in (("Y", 1e-7), ("nu", 1e-6), ("Fc", 1e-7)):
+    Tp, Tm = (output_trajectories(x.dae, x.tr, x.w, t) for x in (rp, rm))  # the nominal's map, rates from the rows
+    for key, tol in (("Y", 1e-7), ("nu", 1e-7), ("dnu", 1e-7), ("Fc", 1e-7)):
         ref = (getattr(Tp, key) - getattr(Tm, key)) / (2 * da)
         assert np.abs(ref).max() > 0
         assert _rel(ns[key][0], ref) < tol, key

@@ -13,8 +13,8 @@ The NLP's parameter vector ``par`` (:attr:`~.transcription.Transcription.par`) h
 ``J_w``, ``J_par`` and ``H`` are the interval-wise derivatives (:mod:`.derivatives`); the mixed
 second derivative is CasADi's forward derivative of the Lagrangian's gradient along each
 direction.  The node columns' derivatives then follow by CasADi's forward mode through the
-phase's one sample Function (:meth:`~.problem.ElasticDAE.sample_function`): the same rows that
-make the nominal, differentiated, not re-sampled.
+phase's one output Function (:func:`.rates.rates_function`): the same map that makes the
+nominal's columns (rates from the rows included), differentiated, not re-sampled.
 """
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ from scipy.sparse.linalg import splu
 
 from ..errors import ModelError
 from .derivatives import IntervalDerivatives
+from .rates import phase_samples, rates_function, signal_jet
 
 ACTIVE = 1e-7  # an inequality row is active when |λ| exceeds this fraction of the largest |λ|
 
@@ -92,40 +93,25 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
     return sol[:x.size]
 
 
-def _phase_tangent(run, i: int, interval: np.ndarray, tau: np.ndarray, dw, ds, dtheta, rows_rates: bool = True):
-    """(J_out (outputs, M, inputs), seeds (k, M, inputs)) at points of phase ``i``: the sample Function's
-    Jacobian and the directions' input changes, the rates the nominal takes from the rows
-    (:mod:`.rates`: order-2 accelerations, order-1 velocities) solved from the rows' linearization."""
-    tr, dae = run.tr, run.dae
-    L, k = dae.L, dw.shape[1]
-    M = interval.size
-    t = tr.t_mesh[interval] + tr.h[interval] * tau
-    vals = [tr.sample_at(run.w, interval, tau, r) for r in range(3)]
-    s = dae.signals_on(i, t)
-    theta0 = np.asarray(tr.problem.theta, float)
-    J = np.asarray(dae._mapped(dae.sample_jacobian(i), M)(*vals, s, theta0))  # (outputs, M·inputs)
-    J = J.reshape(J.shape[0], M, J.shape[1] // M)
-    seeds = np.concatenate([np.stack([tr.sample_at(dw[:, j], interval, tau, r).T for j in range(k)]) for r in range(3)]
-                           + [ds.transpose(2, 1, 0), np.broadcast_to(dtheta.T[:, None, :], (k, M, theta0.size))],
-                           axis=2)  # (k, M, inputs)
-    n_eq, n_p = len(L.eq_rows), L.n_p
-    z = np.r_[n_p + np.arange(L.sV.start, L.sV.stop), n_p + L.sY.start + np.flatnonzero(L.order == 1)].astype(int)
-    if rows_rates and z.size and n_eq:
-        JR = J[-n_eq:].transpose(1, 0, 2)  # (M, rows, inputs)
-        seeds[:, :, z] = 0.0
-        rhs = np.einsum("mri,kmi->kmr", JR, seeds)
-        pinv = np.linalg.pinv(JR[:, :, z])  # (M, z, rows): least squares where rows outnumber the rates
-        seeds[:, :, z] = -np.einsum("mzr,kmr->kmz", pinv, rhs)
-    return J[:-n_eq] if n_eq else J, seeds
+def _tangent_function(dae, i: int) -> ca.Function:
+    """``(inputs, seeds) -> d(Y, nu, dnu, Fc)`` of :func:`.rates.rates_function`: its forward derivative."""
+    cache = dae.__dict__.setdefault("_rate_tangents", {})
+    if i not in cache:
+        F = rates_function(dae, i)
+        ins = [ca.SX.sym(F.name_in(j), F.sparsity_in(j)) for j in range(F.n_in())]
+        seeds = [ca.SX.sym("d_" + F.name_in(j), F.sparsity_in(j)) for j in range(F.n_in())]
+        out = F(*ins)
+        sel = ca.vertcat(out[0], out[4], out[5], out[6])
+        cache[i] = ca.Function(f"rates_tangent_{i}", ins + seeds, [ca.jtimes(sel, ca.vertcat(*ins), ca.vertcat(*seeds))])
+    return cache[i]
 
 
 def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: np.ndarray | None = None):
     """Derivatives of the stacked node arrays at times ``t`` along each direction.
 
-    The nominal's rates are :mod:`.rates`' (order-2 accelerations and order-1 velocities from the
-    rows, order-1 accelerations the central difference of those velocities over ±``rates.STEP``),
-    so their derivatives are taken the same way: the rows' linearization solved for the rates'
-    changes, and the same central difference of the velocities' changes.
+    The nominal's node arrays are :func:`.rates.rates_function` of the polynomials' values and
+    rates, the signals' jet and ``theta``; their derivatives are that Function's forward
+    derivative along the directions' changes of those inputs: the same map, differentiated.
 
     Parameters
     ----------
@@ -134,9 +120,10 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
         Times (s), the output grid usually.
     dw : (n_w, k) array
         :func:`solution_sensitivity`'s result.
-    ds_of : callable (phase index, times) -> (n_s, M, k), optional
-        Derivatives of the phase's signals at those times along each direction (None: the
-        directions leave the signals alone).
+    ds_of : callable (phase index, times) -> (3, n_s, M, k), optional
+        Derivatives of the phase's signals and of their first two time derivatives
+        (:func:`.rates.signal_jet`) at those times along each direction (None: the directions
+        leave the signals alone).
     dtheta : (n_theta, k) array, optional
         The directions' ``theta`` components.
 
@@ -146,40 +133,30 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
         ``Y``, ``nu``, ``dnu``, ``Fc``: arrays (k, M, size) of the stacked poses, twists, twist
         rates and contact forces' derivatives, internal node order.
     """
-    from .rates import STEP
-
     tr, dae = run.tr, run.dae
-    L = dae.L
     t = np.atleast_1d(np.asarray(t, float))
     k = dw.shape[1]
     size, n_c = dae.model.size, dae.model.n * len(dae.model.names[:-1])
     out = {"Y": np.zeros((k, t.size, size)), "nu": np.zeros((k, t.size, size)),
            "dnu": np.zeros((k, t.size, size)), "Fc": np.zeros((k, t.size, n_c))}
     phase = dae.task.phase_of(t)
-    theta0 = np.asarray(tr.problem.theta, float)
+    theta0 = dae.theta_values
     dtheta = np.zeros((theta0.size, k)) if dtheta is None else np.asarray(dtheta, float).reshape(theta0.size, k)
     sizes = [size, size, size, n_c]
-    o1 = L.sY.start + np.flatnonzero(L.order == 1)
     for i in np.unique(phase):
         mask = phase == i
         tm = t[mask]
-        interval = tr.interval_of(tm)
-        tau = (tm - tr.t_mesh[interval]) / tr.h[interval]
-
-        def ds_at(times):
-            return np.zeros((dae.n_signals(int(i)), times.size, k)) if ds_of is None else ds_of(int(i), times)
-
-        J, seeds = _phase_tangent(run, int(i), interval, tau, dw, ds_at(tm), dtheta)
-        if o1.size:  # order-1 accelerations: the central difference of the row-given velocities' changes
-            v = []
-            for sign in (-1.0, 1.0):
-                tau_s = tau + sign * STEP / tr.h[interval]
-                _, sd = _phase_tangent(run, int(i), interval, tau_s, dw, ds_at(tm + sign * STEP), dtheta)
-                v.append(sd[:, :, L.n_p + o1])
-            seeds[:, :, 2 * L.n_p + o1] = (v[1] - v[0]) / (2 * STEP)
-        d = np.einsum("omi,kmi->kmo", J, seeds)
-        start = 0
-        for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
-            out[name][:, mask] = d[:, :, start:start + width]
-            start += width
+        M = tm.size
+        interval, tau = phase_samples(tr, tm)
+        vals = [tr.sample_at(run.w, interval, tau, r) for r in range(3)]
+        jet = signal_jet(dae, int(i), tm)
+        djet = np.zeros((3, dae.n_signals(int(i)), M, k)) if ds_of is None else ds_of(int(i), tm)
+        fn = dae._mapped(_tangent_function(dae, int(i)), M)
+        for j in range(k):
+            seeds = [tr.sample_at(dw[:, j], interval, tau, r) for r in range(3)] + [djet[r, :, :, j] for r in range(3)]
+            d = np.asarray(fn(*vals, *jet, theta0, *seeds, dtheta[:, j])).T  # (M, outputs)
+            start = 0
+            for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
+                out[name][j, mask] = d[:, start:start + width]
+                start += width
     return out

@@ -19,6 +19,7 @@ def collocation_sensitivities(spec: Spec, theta: Parameters, **options):
         The collocation failed (as :func:`ocp.collocation.solve_collocation`).
     """
     from ..collocation.method import nominal_of, run
+    from ..collocation.rates import signal_jet_jacobian
     from ..collocation.sensitivity import node_sensitivities, solution_sensitivity
 
     from ..solve import checked
@@ -32,7 +33,7 @@ def collocation_sensitivities(spec: Spec, theta: Parameters, **options):
     dw = solution_sensitivity(r, dpar)
     t, _ = grid(spec)
     k = len(theta)
-    d = node_sensitivities(r, t, dw, lambda i, tm: r.dae.signal_jacobian_on(i, tm), np.eye(k))
+    d = node_sensitivities(r, t, dw, lambda i, tm: signal_jet_jacobian(r.dae, i, tm), np.eye(k))
     model = r.dae.model
     columns, units = {}, {}
     for j in range(k):
