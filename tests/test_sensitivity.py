@@ -24,17 +24,13 @@ from ocp.spec import load, parse
 from ocp.sweep.paths import set_leaf
 from ocp.yamlio import load_file
 
-COLL = {"intervals": 8000, "tol": 1e-9}  # a fixed mesh (one interval per output step): the re-solves must not move it
+# A coarse fixed mesh (the re-solves must not move it) on a coarse output grid: the sensitivity is
+# the derivative of the discrete nominal, whatever the mesh, and most output samples fall between
+# collocation points, where the columns come from the rows (ocp.collocation.rates) alone.
+COLL = {"intervals": 200, "tol": 1e-9}
 
 
-# Collocation: the acceleration and torque columns are not compared here.  Their derivatives and
-# the differences of re-solved nominals disagree beyond the measured uncertainty (up to ~1e-4 of
-# the derivative, more near phase starts with order-1 nodes), an open defect of the rate columns'
-# linearization (issue notes); the closed forms and the NLP-level tests cover them meanwhile.
-SKIP_KINDS = {"collocation": ("ddY.", "ddq.", "tau."), "book": ()}
-
-
-def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h: float = 1e-3):
+def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h: float = 1e-3, dt: float = 0.01):
     """(nominal, sensitivity, {path: (worst excess, column, compared columns)}).
 
     The reference is the fourth-order quotient with step h; its own uncertainty is measured as
@@ -43,6 +39,7 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
     sample by sample, and the excess over that bound, relative to ``max|fd_h|``, is reported."""
     options = COLL if options is None and method == "collocation" else (options or {})
     data = load_file(MODELS / f"{name}.yaml")
+    data["dt"] = dt
     if data["elastic"]["kind"] == "connections":  # contact poses follow the offsets (a changed offset moves them)
         for c in data["contacts"]:
             c.pop("pose", None)
@@ -59,8 +56,6 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
         for c, v in spans.items():
             largest[nom.units[c]] = max(largest.get(nom.units[c], 0.0), v)
         for c, d in sens.columns.items():
-            if c.startswith(SKIP_KINDS[method]):
-                continue
             fd = (-sols[2][c] + 8 * sols[1][c] - 8 * sols[-1][c] + sols[-2][c]) / (12 * h)
             fd2 = (-sols[4][c] + 8 * sols[2][c] - 8 * sols[-2][c] + sols[-4][c]) / (24 * h)
             span = spans[c]
@@ -96,7 +91,7 @@ def test_collocation_line_every_kind_against_central_differences():
 @pytest.mark.slow
 def test_collocation_line_damping_against_central_differences():
     _, _, res = _fd_worst("book_linear_damped", ["elastic.connections[0].damping", "elastic.connections[1].damping",
-                                                 "object.mass"], options={"intervals": 8000})
+                                                 "object.mass"])
     _assert_fd(res)
 
 
@@ -106,17 +101,19 @@ PLANAR = ["object.mass", "object.inertia", "elastic.connections[1].offset[0]", "
 
 @pytest.mark.slow
 def test_collocation_planar_against_central_differences():
-    _, _, res = _fd_worst("planar_two_arm", PLANAR, options={"intervals": 3000, "tol": 1e-9})
+    _, _, res = _fd_worst("planar_two_arm", PLANAR)
     _assert_fd(res)
+
+
+SPATIAL = ["object.mass", "object.inertia[2]", "elastic.connections[0].angle[2]", "elastic.connections[1].stiffness[0]",
+           "phases[0].forces.arm2.x.end"]
 
 
 @pytest.mark.slow
 def test_collocation_spatial_against_central_differences():
-    """Mass, inertia and a connection angle.  Left out: a translational stiffness entry and a force
-    end, whose angular-velocity derivatives (~1e-9 rad/s per unit) miss by ~1e-4 of themselves near
-    the start (the rotation maps' precision near the identity, docs/method.md)."""
-    _, _, res = _fd_worst("spatial_three_arm", ["object.mass", "object.inertia[2]", "elastic.connections[0].angle[2]"],
-                          options={"intervals": 1500, "tol": 1e-9})
+    """A mass, an inertia, a connection angle, a translational stiffness entry and a force end (the
+    rotations' maps exact near the identity: their angular-velocity derivatives agree too)."""
+    _, _, res = _fd_worst("spatial_three_arm", SPATIAL, options={"intervals": 100, "tol": 1e-9}, dt=0.02)
     _assert_fd(res)
 
 
@@ -127,9 +124,9 @@ def test_book_example_closed_forms():
     c_p: F_c1 = c_p (Y1 − Y2 − s1) (the force arm1 exerts on the network, s1 its unloaded offset),
     so Y1 = Y2 + s1 + F_c1 / c_p and, F_c1 held, ∂Y1/∂c_p = −F_c1 / c_p²; Y2 and F_c1 do not move."""
     spec = load(MODELS / "book_linear.yaml")
-    # one interval per output step: every sample after the first is a Radau point, where the rows hold exactly
+    # a coarse mesh: the rows hold at every output sample, collocation point or not (ocp.collocation.rates)
     nom, sens = sensitivities(spec, ["object.mass", "elastic.connections[0].stiffness"], method="collocation",
-                              intervals=8000)
+                              intervals=50)
     ddY2 = nom["ddY.object.z"]
     assert np.allclose(sens.columns["F.arm1.z"][:, 0], ddY2 + spec.gravity, rtol=0, atol=1e-9 * (1 + np.abs(ddY2).max()))
     cp, F1 = 20.0e3, nom["F.arm1.z"]
