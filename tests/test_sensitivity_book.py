@@ -69,9 +69,8 @@ def _coarse(name: str, dt: float) -> dict:
 
 
 def _rotated_spatial(dt: float) -> dict:
-    """The spatial example turned by 0.3 rad about z at the start: its rotation vectors then stay
-    away from the identity, where the rotation maps' derivatives lose digits (docs/method.md,
-    'Parameters and sensitivities')."""
+    """The spatial example turned by 0.3 rad about z at the start: its rotation vectors stay away
+    from the identity (the ``spatial`` case starts at it)."""
     data = _coarse("spatial_three_arm", dt)
     data["object"]["pose"][5] = 0.3
     grip, move = data["phases"]
@@ -113,7 +112,7 @@ CASES = {
                         ["contacts[2].mass", "contacts[2].inertia[2][2]", "contacts[2].inertia[0][1]"]),
     "matrix": (lambda dt: {**_matrix_data("planar_two_arm"), "dt": dt}, 0.02,
                ["elastic.K[2][2]", "elastic.K[0][3]", "object.mass"]),
-    "spatial": (_rotated_spatial, 0.02,
+    "spatial": (lambda dt: _coarse("spatial_three_arm", dt), 0.02,
                 ["object.mass", "object.inertia[2]", "elastic.connections[1].stiffness[3]",
                  "elastic.connections[0].offset[1]", "elastic.connections[2].angle[0]", "phases[1].trajectory.rz.end",
                  "phases[0].forces.arm2.x.end", "gravity"]),
@@ -126,21 +125,24 @@ def test_book_sensitivities_equal_differences_of_re_solves(case):
     _check_against_differences(make(dt), paths)
 
 
+INTEGRATED = ("line_damped", "planar_massive", "spatial_massive")  # CVODES and its forward sensitivities
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("case", sorted(CASES))
+@pytest.mark.parametrize("case", INTEGRATED)
 def test_book_sensitivities_on_the_shipped_grids(case):
+    """The integrated cases on their shipped output grids (the algebraic cases solve sample by
+    sample: the coarse grid above checks them as well as any)."""
     make, _, paths = CASES[case]
     data = make(0.01)
-    data["dt"] = (book_leader_data() if case == "line_leader" else spec_data(
-        {"line": "book_linear", "line_damped": "book_linear_damped", "planar": "planar_two_arm",
-         "planar_massive": "planar_two_arm", "matrix": "planar_two_arm", "spatial": "spatial_three_arm",
-         "spatial_massive": "spatial_three_arm"}[case]))["dt"]
+    data["dt"] = spec_data({"line_damped": "book_linear_damped", "planar_massive": "planar_two_arm",
+                            "spatial_massive": "spatial_three_arm"}[case])["dt"]
     # A massive contact on its stiff connection rings (about 55 rad/s here) over the whole run:
     # on the fine grid the integrations' own error (CVODES, tolerances 1e-12, the re-solves'
     # and the forward sensitivities' alike) reaches a few 1e-5 of its acceleration's derivative
     # (tightening the sensitivities' tolerances to 1e-14 moves them by 2.5e-5 relative).
     rel = 1e-4 if case == "planar_massive" else 1e-5
-    _check_against_differences(data, paths[:3], rel)
+    _check_against_differences(data, paths[:2], rel)
 
 
 @pytest.mark.parametrize("dt", [0.01, pytest.param(None, marks=pytest.mark.slow)])

@@ -170,7 +170,7 @@ def output_trajectories(dae, tr, w: np.ndarray, t: np.ndarray) -> Trajectories:
     holding; the residual recomputed numerically (:meth:`Trajectories.close`)."""
     t = np.asarray(t, float)
     i, tau = phase_samples(tr, t)
-    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau)
+    traj = Trajectories(dae, tr, w, t, interval=i, tau=tau, close=False)
     Y, dY, ddY, Fs = traj.Y.copy(), traj.dY.copy(), traj.ddY.copy(), traj.Fs.copy()
     theta = dae.theta_values
     for ph in np.unique(traj.phase):

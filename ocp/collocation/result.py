@@ -19,7 +19,7 @@ class Trajectories:
     """Stacked Y, dY, ddY, twists and contact forces (internal order) at given times."""
 
     def __init__(self, dae: ElasticDAE, tr: Transcription, w: np.ndarray, t: np.ndarray,
-                 interval: np.ndarray | None = None, tau: np.ndarray | None = None):
+                 interval: np.ndarray | None = None, tau: np.ndarray | None = None, close: bool = True):
         spec, m, L = dae.spec, dae.model, dae.L
         self.t = t = np.asarray(t, float)
         M = t.size
@@ -60,7 +60,8 @@ class Trajectories:
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
         self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
         self._dae, self._reference = dae, (Pref, Ps, dP)
-        self.close()
+        if close:  # (not when a caller replaces the rates first: :func:`ocp.collocation.rates.output_trajectories`)
+            self.close()
 
     def take(self, rows) -> "Trajectories":
         """The samples ``rows`` (an index or slice) of these trajectories."""
@@ -72,7 +73,7 @@ class Trajectories:
 
     def close(self) -> None:
         """Twists, the leader's force and Newton's residual of every node from ``Y, dY, ddY, Fs``
-        (again after a caller replaced some rates, :func:`ocp.collocation.rates.rates_from_rows`)."""
+        (again after a caller replaced some rates, :func:`ocp.collocation.rates.output_trajectories`)."""
         dae = self._dae
         spec, m, task = dae.spec, dae.model, dae.task
         Y, dY, ddY, Fs = self.Y, self.dY, self.ddY, self.Fs

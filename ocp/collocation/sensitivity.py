@@ -93,17 +93,19 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
     return sol[:x.size]
 
 
-def _tangent_function(dae, i: int) -> ca.Function:
-    """``(inputs, seeds) -> d(Y, nu, dnu, Fc)`` of :func:`.rates.rates_function`: its forward derivative."""
+def _tangent_function(dae, i: int, k: int) -> ca.Function:
+    """``(inputs, seeds) -> d(Y, nu, dnu, Fc)`` of :func:`.rates.rates_function` along ``k`` directions at
+    once (each seed a matrix of ``k`` columns): its forward derivative."""
     cache = dae.__dict__.setdefault("_rate_tangents", {})
-    if i not in cache:
+    if (i, k) not in cache:
         F = rates_function(dae, i)
         ins = [ca.SX.sym(F.name_in(j), F.sparsity_in(j)) for j in range(F.n_in())]
-        seeds = [ca.SX.sym("d_" + F.name_in(j), F.sparsity_in(j)) for j in range(F.n_in())]
+        seeds = [ca.SX.sym("d_" + F.name_in(j), F.size1_in(j), k) for j in range(F.n_in())]
         out = F(*ins)
         sel = ca.vertcat(out[0], out[4], out[5], out[6])
-        cache[i] = ca.Function(f"rates_tangent_{i}", ins + seeds, [ca.jtimes(sel, ca.vertcat(*ins), ca.vertcat(*seeds))])
-    return cache[i]
+        cache[(i, k)] = ca.Function(f"rates_tangent_{i}_{k}", ins + seeds,
+                                    [ca.jtimes(sel, ca.vertcat(*ins), ca.vertcat(*seeds))])
+    return cache[(i, k)]
 
 
 def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: np.ndarray | None = None):
@@ -151,12 +153,16 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
         vals = [tr.sample_at(run.w, interval, tau, r) for r in range(3)]
         jet = signal_jet(dae, int(i), tm)
         djet = np.zeros((3, dae.n_signals(int(i)), M, k)) if ds_of is None else ds_of(int(i), tm)
-        fn = dae._mapped(_tangent_function(dae, int(i)), M)
-        for j in range(k):
-            seeds = [tr.sample_at(dw[:, j], interval, tau, r) for r in range(3)] + [djet[r, :, :, j] for r in range(3)]
-            d = np.asarray(fn(*vals, *jet, theta0, *seeds, dtheta[:, j])).T  # (M, outputs)
-            start = 0
-            for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
-                out[name][j, mask] = d[:, start:start + width]
-                start += width
+        fn = dae._mapped(_tangent_function(dae, int(i), k), M)
+
+        def spread(a):  # (n, M, k) -> (n, M·k): the k columns of each sample side by side, as the map takes them
+            return np.ascontiguousarray(a).reshape(a.shape[0], M * k)
+
+        seeds = [spread(np.stack([tr.sample_at(dw[:, j], interval, tau, r) for j in range(k)], axis=2)) for r in range(3)]
+        seeds += [spread(djet[r]) for r in range(3)] + [np.tile(dtheta, (1, M))]
+        d = np.asarray(fn(*vals, *jet, theta0, *seeds)).reshape(-1, M, k).transpose(2, 1, 0)  # (k, M, outputs)
+        start = 0
+        for name, width in zip(("Y", "nu", "dnu", "Fc"), sizes):
+            out[name][:, mask] = d[:, :, start:start + width]
+            start += width
     return out
