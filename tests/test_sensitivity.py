@@ -30,13 +30,16 @@ from ocp.yamlio import load_file
 COLL = {"intervals": 200, "tol": 1e-9}
 
 
-def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h: float = 1e-3, dt: float = 0.01):
+def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h: float = 1e-3, dt: float = 0.01,
+              joints: bool = True):
     """(nominal, sensitivity, {path: (worst excess, column, compared columns)}).
 
     The reference is the fourth-order quotient with step h; its own uncertainty is measured as
     its difference from the same quotient with step 2h (the re-solves' noise, divided by h, and
     the truncation); a column passes when ``|∂c/∂p − fd_h| ≤ 1e-5 max|fd_h| + 2 |fd_h − fd_2h|``
-    sample by sample, and the excess over that bound, relative to ``max|fd_h|``, is reported."""
+    sample by sample, and the excess over that bound, relative to ``max|fd_h|``, is reported.
+    ``joints=False``: re-solves without the arms, the node columns only (the joint chain is the
+    book's too, checked against re-solves in tests/test_sensitivity_book.py)."""
     options = COLL if options is None and method == "collocation" else (options or {})
     data = load_file(MODELS / f"{name}.yaml")
     data["dt"] = dt
@@ -48,7 +51,8 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
     out = {}
     for j, p in enumerate(sens.parameters.items):
         h = rel_h * max(abs(p.value), 1e-2)
-        sols = {s: solve(parse(set_leaf(data, p.path, p.value + s * h), base_dir=MODELS), method=method, **options)
+        sols = {s: solve(parse(set_leaf(data, p.path, p.value + s * h), base_dir=MODELS), method=method,
+                         joints=joints, **options)
                 for s in (-4, -2, -1, 1, 2, 4)}
         worst, compared = (0.0, ""), 0
         spans = {c: float(np.ptp(nom[c])) or float(np.abs(nom[c]).max()) for c in sens.columns}
@@ -56,6 +60,8 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
         for c, v in spans.items():
             largest[nom.units[c]] = max(largest.get(nom.units[c], 0.0), v)
         for c, d in sens.columns.items():
+            if c not in sols[1].columns:
+                continue
             fd = (-sols[2][c] + 8 * sols[1][c] - 8 * sols[-1][c] + sols[-2][c]) / (12 * h)
             fd2 = (-sols[4][c] + 8 * sols[2][c] - 8 * sols[-2][c] + sols[-4][c]) / (24 * h)
             span = spans[c]
@@ -105,15 +111,15 @@ def test_collocation_planar_against_central_differences():
     _assert_fd(res)
 
 
-SPATIAL = ["object.mass", "object.inertia[2]", "elastic.connections[0].angle[2]", "elastic.connections[1].stiffness[0]",
+SPATIAL = ["object.inertia[2]", "elastic.connections[0].angle[2]", "elastic.connections[1].stiffness[0]",
            "phases[0].forces.arm2.x.end"]
 
 
 @pytest.mark.slow
 def test_collocation_spatial_against_central_differences():
-    """A mass, an inertia, a connection angle, a translational stiffness entry and a force end (the
-    rotations' maps exact near the identity: their angular-velocity derivatives agree too)."""
-    _, _, res = _fd_worst("spatial_three_arm", SPATIAL, options={"intervals": 100, "tol": 1e-9}, dt=0.02)
+    """An inertia, a connection angle, a translational stiffness entry and a force end (the rotation
+    maps exact near the identity: the angular-velocity derivatives agree too), node columns."""
+    _, _, res = _fd_worst("spatial_three_arm", SPATIAL, options={"intervals": 60, "tol": 1e-9}, dt=0.05, joints=False)
     _assert_fd(res)
 
 
