@@ -89,7 +89,7 @@ LINE = ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[
 
 
 def test_collocation_line_every_kind_against_central_differences():
-    nom, sens, res = _fd_worst("book_linear", LINE)
+    nom, sens, res = _fd_worst("book_linear", LINE, options={"intervals": 100, "tol": 1e-9}, dt=0.02)
     _assert_fd(res)
     assert "tau.arm1.slide" in sens.columns  # the joints' and torques' too
 
