@@ -101,7 +101,10 @@ def _solver(spec: Spec) -> None:
 # fastest oscillation and every spline piece; the refinement adds the rest where it is needed.
 POINTS_PER_PERIOD = 32
 INTERVALS_PER_SEGMENT = 2
-MIN_INTERVALS_PER_PHASE = 4
+# 16, not fewer: from 4 intervals a phase's residual is not yet in its asymptotic order (measured on
+# the damped book example's lifting, ~2.5 instead of 3), and the refinement's prediction then needs
+# a third solve
+MIN_INTERVALS_PER_PHASE = 16
 
 
 def _phase_profiles(phase) -> list:
@@ -159,4 +162,4 @@ def _mesh(spec: Spec) -> None:
     start, most = sum(initial_intervals(spec)), max_mesh_intervals(spec)
     if start > most:
         raise SpecError("collocation.mesh_max_intervals", f"expected room for the adaptive mesh's start of {start} intervals (32 per period of "
-                               f"the fastest sine, 2 per table piece, 4 per phase), got a budget of {most} intervals")
+                               f"the fastest sine, 2 per table piece, {MIN_INTERVALS_PER_PHASE} per phase), got a budget of {most} intervals")

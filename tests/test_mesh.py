@@ -247,7 +247,7 @@ def test_two_panda_ur5_fast_twin_without_joints():
 
 def test_spec_rules_of_the_mesh_keys():
     spec = shipped_spec("book_linear_damped")
-    assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [4, 4, 128]  # 32 × 2 s / 0.5 s
+    assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [16, 16, 128]  # 32 × 2 s / 0.5 s
     data = spec_data("book_linear_damped")
     data["collocation"] = {"mesh": "adaptive", "intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.intervals: the adaptive mesh chooses its own intervals"):

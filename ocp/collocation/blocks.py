@@ -71,24 +71,41 @@ class Blocks:
         Every entry of every block must be placed exactly once.  Without ``pieces`` the blocks
         follow one another in declaration order (column-major inside a block).
         """
-        for b in self.blocks.values():
-            b.index = np.full((b.rows, b.cols), -1, dtype=np.int64)
         if pieces is None:
             pieces = [(name, slice(None)) for name in self.blocks]
-        pos = 0
+        number = {name: k for k, name in enumerate(self.blocks)}
+        blocks = list(self.blocks.values())
+        owner, column = [], []  # one entry per placed column, in vector order
         for name, cols in pieces:
-            b = self.blocks[name]
-            sel = np.arange(b.cols)[cols] if isinstance(cols, slice) else np.atleast_1d(cols)
-            sub = b.index[:, sel]
-            if np.any(sub >= 0):
-                raise ValueError(f"{self.kind}: block {name!r} columns {sel.tolist()[:4]} placed twice")
-            n = sub.size
-            b.index[:, sel] = pos + np.arange(n).reshape(len(sel), b.rows).T
-            pos += n
-        missing = [b.name for b in self.blocks.values() if np.any(b.index < 0)]
+            k = number[name]
+            if isinstance(cols, (int, np.integer)):
+                owner.append(k)
+                column.append(int(cols))
+                continue
+            sel = np.arange(blocks[k].cols)[cols] if isinstance(cols, slice) else np.atleast_1d(cols)
+            owner.extend([k] * sel.size)
+            column.extend(int(c) for c in sel)
+        owner, column = np.asarray(owner, dtype=np.int64), np.asarray(column, dtype=np.int64)
+        rows = np.array([b.rows for b in blocks], dtype=np.int64)[owner] if owner.size else np.zeros(0, np.int64)
+        start = np.r_[0, np.cumsum(rows)[:-1]].astype(np.int64) if owner.size else np.zeros(0, np.int64)
+        missing = []
+        for k, b in enumerate(blocks):
+            mine = owner == k
+            c = column[mine]
+            if c.size and (c.min() < -b.cols or c.max() >= b.cols):
+                raise IndexError(f"{self.kind}: block {b.name!r} has {b.cols} columns, got column {c.max()}")
+            c = c % b.cols if b.cols else c
+            count = np.bincount(c, minlength=b.cols)
+            if np.any(count > 1):
+                raise ValueError(f"{self.kind}: block {b.name!r} columns {np.flatnonzero(count > 1).tolist()[:4]} "
+                                 "placed twice")
+            b.index = np.full((b.rows, b.cols), -1, dtype=np.int64)
+            b.index[:, c] = start[mine][None, :] + np.arange(b.rows)[:, None]
+            if b.size and np.any(count == 0):
+                missing.append(b.name)
         if missing:
             raise ValueError(f"{self.kind}: blocks {missing} are not fully placed")
-        self.size = pos
+        self.size = pos = int(rows.sum())
         self._owner = np.empty(pos, dtype=np.int64)
         self._local = np.empty(pos, dtype=np.int64)
         for i, b in enumerate(self.blocks.values()):

@@ -90,7 +90,10 @@ class IntervalDerivatives:
             eq = np.r_[np.ones(tr.problem.n_p, bool), block.lb[:, 0] == block.ub[:, 0]]
             keep_j = eq if rows == "equality" else np.ones(eq.size, bool)
             keep_h = None if hessian_rows is None else eq if hessian_rows == "equality" else np.ones(eq.size, bool)
-            jac, (jr, jc), second = self._interval(tr.interval_function(ph), keep_j, keep_h)
+            F = tr.interval_function(ph)
+            jac, (jr, jc), second = tr.functions.get(
+                ("interval_derivatives", F, keep_j.tobytes(), None if keep_h is None else keep_h.tobytes()),
+                lambda: self._interval(F, keep_j, keep_h))
             jr = np.flatnonzero(keep_j)[jr]  # local row among the kept -> among all of the interval's
             ni = ks.size
             Z = ca.reshape(x[zidx.ravel(order="F").tolist()], zidx.shape[0], ni)
@@ -100,7 +103,8 @@ class IntervalDerivatives:
             J_rows.append(cidx[jr].ravel(order="F"))
             J_cols.append(zidx[jc].ravel(order="F"))
             if parameters:
-                pjac, (pr, pc) = self._parameter_block(tr.interval_function(ph), keep_j)
+                pjac, (pr, pc) = tr.functions.get(("interval_parameter_jacobian", F, keep_j.tobytes()),
+                                                  lambda: self._parameter_block(F, keep_j))
                 n_s = pjac.size1_in(3)
                 pidx = np.vstack([tr.signal_slices[i].start + np.arange(n_s)[:, None] + n_s * tr.local_k[ks][None, :],
                                   np.repeat(np.arange(tr.n_theta)[:, None], ni, axis=1)])

@@ -27,6 +27,10 @@ __all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors"
 # The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
 # ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
 RESIDUAL_ORDER = 3.0
+# The horizon's first interval: its output sample at the start is an interval start, not a
+# collocation point, where the rates converge an order slower (measured on the damped book
+# example's gripping start: 1.95 from 4 to 44 parts)
+START_ORDER = 2.0
 SAFETY = 1.2        # split a little finer than the order predicts: one more solve costs more
 MAX_SPLIT = 64      # parts of one interval per refinement (a solve costs more than intervals do)
 TARGET = 0.5        # refine towards half the tolerance: the few intervals left just above it cost a whole solve
@@ -119,7 +123,8 @@ def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
             if not np.isfinite(e):
                 parts = MAX_SPLIT
             elif e > limit:
-                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / limit) ** (1.0 / RESIDUAL_ORDER)))))
+                order = START_ORDER if k == 0 else RESIDUAL_ORDER
+                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / limit) ** (1.0 / order)))))
             pts.append(np.linspace(tr.t_mesh[k], tr.t_mesh[k + 1], parts + 1)[1:])
         e = np.concatenate(pts)
         e[0], e[-1] = ph.t0, ph.t1

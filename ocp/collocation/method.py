@@ -155,13 +155,14 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
     t_out, _ = grid(spec)
     budget = max_mesh_intervals(spec, opts)
     timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
-    history, stop = [], "tolerance"
+    history, stop, functions = [], "tolerance", None
     while True:
         tic = time.perf_counter()
         counts = [e.size - 1 for e in edges]
         # bounds at the output samples inside an interval: on a uniform fixed mesh only
         taus = np.zeros(0) if adaptive else _output_taus(spec, counts, opts)
-        tr = Transcription(problem, opts.scheme, opts.degree, taus)
+        tr = Transcription(problem, opts.scheme, opts.degree, taus, functions)
+        functions = tr.functions  # the phases' interval Functions and derivatives: made once, whatever the mesh
         timings["build"] += time.perf_counter() - tic
         res = solve_nlp(tr, opts.chosen_solver, opts.mode == "feasibility", opts.tol, opts.max_iter, opts.verbose,
                         opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)

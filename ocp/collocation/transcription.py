@@ -107,6 +107,30 @@ class DAEProblem:
         return len(self.p_labels)
 
 
+class IntervalFunctions:
+    """The per-phase Functions a transcription makes that do not depend on its mesh (the interval
+    Function, its Jacobian, Hessian and gradient), kept for the next transcription of the same
+    phases on another mesh (an adaptive mesh's refinements).  Keys hold the objects they name
+    (the phase's path Function, by identity), so a different phase is never mistaken for one seen."""
+
+    def __init__(self):
+        self._made: dict = {}
+
+    @staticmethod
+    def _hashable(key):
+        return tuple(id(k) if isinstance(k, ca.Function) else k for k in key)
+
+    def get(self, key: tuple, make):
+        """``make()`` once per ``key`` (a tuple; CasADi Functions in it are compared by identity)."""
+        k = self._hashable(key)
+        if k not in self._made:
+            self._made[k] = (make(), key)  # the key's objects live as long as their entry
+        return self._made[k][0]
+
+    def __len__(self) -> int:
+        return len(self._made)
+
+
 def _fmt(label: Label, where: str) -> str:
     family, detail = label
     return f"{family}[{where}{', ' + detail if detail else ''}]"
@@ -115,11 +139,16 @@ def _fmt(label: Label, where: str) -> str:
 class Transcription:
     """The NLP of a :class:`DAEProblem`: blocks, MX graph, structure, and sampling."""
 
-    def __init__(self, problem: DAEProblem, scheme: str = "radau", degree: int = 3, ineq_tau_extra=()):
+    def __init__(self, problem: DAEProblem, scheme: str = "radau", degree: int = 3, ineq_tau_extra=(),
+                 functions: Optional["IntervalFunctions"] = None):
+        """``functions``: the per-phase interval Functions (and their derivatives) of an earlier
+        transcription of the same phases on another mesh, reused (they do not depend on the mesh);
+        default: new ones.  Either way :attr:`functions` holds them for the next mesh."""
         self.problem = problem
         self._extra = np.asarray(ineq_tau_extra, dtype=float)
         self.coef = Coefficients(scheme, degree)
         self.d = degree
+        self.functions = functions if functions is not None else IntervalFunctions()
         self._mesh()
         self._parameters()
         self._declare()
@@ -215,6 +244,7 @@ class Transcription:
         if values.size != self.par.numel():
             raise ValueError(f"parameters: expected {self.par.numel()} values, got {values.size}")
         self._par_values = values
+        self.__dict__.pop("_fn_cache", None)  # their Functions hold the old values
 
     def phase_parameters(self, i: int, par) -> tuple:
         """(S, theta) of phase ``i`` from the parameter vector ``par`` (one column of S per interval)."""
@@ -226,11 +256,17 @@ class Transcription:
         return par[self.n_theta:self.n_theta + self.n_s0], par[:self.n_theta]
 
     def fn(self, name: str, *outputs) -> ca.Function:
-        """``name(w) -> outputs``: a Function of the unknowns alone, the parameters at their values."""
-        F = ca.Function(f"{name}_wp", [self.w, self.par], list(outputs))
-        w = ca.MX.sym("w", self.w.numel())
-        res = F(w, ca.DM(self.parameter_values()))
-        return ca.Function(name, [w], list(res) if isinstance(res, (list, tuple)) else [res])
+        """``name(w) -> outputs``: a Function of the unknowns alone, the parameters at their values
+        (made once per name and output expressions until :meth:`set_parameters`)."""
+        cache = self.__dict__.setdefault("_fn_cache", {})
+        key = (name, *(hash(o) for o in outputs))
+        if key not in cache:
+            F = ca.Function(f"{name}_wp", [self.w, self.par], list(outputs))
+            w = ca.MX.sym("w", self.w.numel())
+            res = F(w, ca.DM(self.parameter_values()))
+            # the outputs are kept with it: their hashes (node addresses) stay theirs
+            cache[key] = (ca.Function(name, [w], list(res) if isinstance(res, (list, tuple)) else [res]), outputs)
+        return cache[key][0]
 
     # ------------------------------------------------------------------ blocks
     def _declare(self):
@@ -307,11 +343,14 @@ class Transcription:
 
     # ------------------------------------------------------------------ graph
     def interval_function(self, phase: PhaseDAE) -> ca.Function:
-        """``interval(t_k, h, X_k, U_k, X_k+1) -> (gap, path, cost)`` of one phase (SX; built once)."""
-        cache = self.__dict__.setdefault("_interval_cache", {})
-        if phase.name not in cache:
-            cache[phase.name] = self._interval_function(phase)
-        return cache[phase.name]
+        """``interval(t_k, h, X_k, U_k, X_k+1) -> (gap, path, cost)`` of one phase (SX; built once
+        per phase, scheme and evaluation points, shared with the transcriptions of :attr:`functions`)."""
+        return self.functions.get(("interval", self._function_key(phase)), lambda: self._interval_function(phase))
+
+    def _function_key(self, phase: PhaseDAE) -> tuple:
+        """What a phase's interval Function depends on: not the mesh."""
+        return (phase.name, phase.path, len(phase.eq_labels), self.coef.scheme, self.d, self.n_theta,
+                self.ineq_tau.tobytes(), self.signal_tau.tobytes())
 
     def _interval_function(self, phase: PhaseDAE) -> ca.Function:
         n, d, coef = self.problem.n_p, self.d, self.coef
