@@ -4,7 +4,7 @@ The damped book example (models/book_linear_damped.yaml), collocation with defau
 (``mesh: adaptive``) and with fixed uniform meshes of N intervals (``intervals: N``), N from a
 sweep up to one per output step (8000, the fixed mesh's default).  Each is timed end to end
 (``solve_collocation``: build, solves, sampling the nominal; the minimum of ``--repeats``, the
-machine being shared) and checked against the independent reference of
+machine being shared; wall and CPU time, the CPU time being the less sensitive to other load) and checked against the independent reference of
 ``benchmarks/reference.py`` (scipy Radau, rtol 1e-12) on the whole output grid: positions Y1, Y3
 (m), velocities (m/s) and the leader force F_c1 (N).  "At the same accuracy" is the smallest
 swept N that meets the requirement the adaptive run meets: the output-grid Newton residual
@@ -63,13 +63,15 @@ def _errors(nom) -> dict:
 
 
 def measure(spec, repeats: int, **overrides) -> dict:
-    times, nom = [], None
+    times, cpu, nom = [], [], None
     for _ in range(repeats):
-        tic = time.perf_counter()
+        tic, tic_cpu = time.perf_counter(), time.process_time()
         nom = solve_collocation(spec, **overrides)
         times.append(time.perf_counter() - tic)
+        cpu.append(time.process_time() - tic_cpu)
     mesh = nom.meta.mesh
-    return {"overrides": overrides, "seconds": min(times), "seconds_median": statistics.median(times), "status": nom.meta.status.value,
+    return {"overrides": overrides, "seconds": min(times), "seconds_median": statistics.median(times),
+            "cpu_seconds": min(cpu), "status": nom.meta.status.value,
             "intervals": len(mesh["edges"]) - 1, "solves": len(mesh["history"]),
             "history": [{"intervals": sum(h["intervals"].values()), "worst_residual": h["worst_residual"],
                          "seconds": h["seconds"]} for h in mesh["history"]], **_errors(nom)}
@@ -92,6 +94,7 @@ def compare(name: str, repeats: int) -> dict:
     return {"spec": f"models/{name}.yaml", "output_steps": int(round((spec.t_end - spec.t_start) / spec.dt)),
             "adaptive": adaptive, "fixed": fixed, "same_accuracy": same["intervals"] if same else None,
             "ratio_same_accuracy": same["seconds"] / adaptive["seconds"] if same else None,
+            "ratio_same_accuracy_cpu": same["cpu_seconds"] / adaptive["cpu_seconds"] if same else None,
             "ratio_default_fixed": fixed[-1]["seconds"] / adaptive["seconds"]}
 
 
@@ -105,7 +108,8 @@ def main() -> int:
     Path(a.out).write_text(json.dumps(out, indent=2))
     for c in out["cases"]:
         print(f"{c['spec']}: fixed at the same accuracy N = {c['same_accuracy']}, time fixed/adaptive "
-              f"{c['ratio_same_accuracy']}; one per output step (N = {c['output_steps']}) {c['ratio_default_fixed']:.2f}")
+              f"{c['ratio_same_accuracy']} (CPU time {c['ratio_same_accuracy_cpu']}); one per output step "
+              f"(N = {c['output_steps']}) {c['ratio_default_fixed']:.2f}")
     return 0
 
 
