@@ -323,7 +323,10 @@ class Signal:
             maps = self.__dict__.setdefault("_maps", {})  # a map is a new Function: one per size
             if t.size not in maps:
                 maps[t.size] = self._numeric.map(t.size)
-            vals = np.asarray(maps[t.size](t[None, :])[order])
+            last = self.__dict__.get("_last")  # every order at once: callers ask for 0, 1, 2 at the same times
+            if last is None or last[0].shape != t.shape or not np.array_equal(last[0], t):
+                last = self.__dict__["_last"] = (t.copy(), [np.asarray(v) for v in maps[t.size](t[None, :])])
+            vals = last[1][order]
             out[:, self._analytic] = vals.reshape(len(self._analytic), t.size).T
         for i, p in enumerate(self.profiles):
             if isinstance(p, Table):

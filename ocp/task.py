@@ -261,6 +261,13 @@ class Task:
             parts.append(self.space.rotate_wrench(R0, w) if f[nm].frame == "object" else w)
         return ca.vertcat(*parts)
 
+    @cached_property
+    def _rotate_wrench(self) -> ca.Function:
+        """``(R, w) -> world wrench``: :meth:`Space.rotate_wrench` as one Function (numeric samples, mapped)."""
+        pos = self.space.position_dim
+        R, w = ca.SX.sym("R", pos, pos), ca.SX.sym("w", self.n)
+        return ca.Function("rotate_wrench", [R, w], [self.space.rotate_wrench(R, w)])
+
     def prescribed_forces_on(self, i: int, t: np.ndarray, R0: np.ndarray) -> np.ndarray:
         """Numeric stacked world wrenches (len(t), n·followers); ``R0`` (pos, pos·len(t)) per sample."""
         f = self.phases[i].forces or {}
@@ -271,9 +278,8 @@ class Task:
                 out.append(np.zeros((len(t), self.n)))
                 continue
             w = f[nm].signal.evaluate(t)
-            if f[nm].frame == "object":
-                w = np.array([self.space.rotate_wrench(np.asarray(R0[:, q * pos:(q + 1) * pos]), w[q])
-                              for q in range(len(t))])
+            if f[nm].frame == "object":  # all samples in one call (R0 holds them side by side)
+                w = np.asarray(self._rotate_wrench.map(len(t))(np.asarray(R0, float), w.T)).T
             out.append(w)
         return np.hstack(out)
 
