@@ -176,6 +176,16 @@ def test_refine_splits_by_the_residual_order_and_keeps_the_rest():
     assert np.allclose(b, np.r_[np.linspace(2, 3, n3 + 1), np.linspace(3, 5, 65)[1:]])
 
 
+def test_refine_splits_the_first_interval_at_order_two():
+    """The horizon's first interval (its start sample is no collocation point) at exponent 2, the next at 3."""
+    t_mesh = np.array([0.0, 1.0, 2.0])
+    tr = SimpleNamespace(t_mesh=t_mesh, phase_of=np.array([0, 0]),
+                         problem=SimpleNamespace(phases=(SimpleNamespace(t0=0.0, t1=2.0),)))
+    (a,) = refine(tr, IntervalErrors(np.array([400.0, 400.0]), 0.0, 0.0, scale=10.0), tol=2.0)  # 40 × the limit
+    n0, n1 = math.ceil(1.2 * 40 ** 0.5), math.ceil(1.2 * 40 ** (1 / 3))  # 8 and 5 parts
+    assert np.allclose(a, np.r_[np.linspace(0, 1, n0 + 1), np.linspace(1, 2, n1 + 1)[1:]])
+
+
 def test_inaccurate_when_the_budget_runs_out():
     nom = solve_collocation(shipped_spec("book_linear_damped"), mesh_max_intervals=300)
     assert nom.meta.status is Status.INACCURATE and not nom.meta.status.ok

@@ -26,6 +26,9 @@ __all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors"
 
 # The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
 # ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
+# Measured from the first mesh to the second (per split interval): 3.0 on the damped book
+# example's motion, 3.3–3.9 on the planar example; 3.25 or more leaves the book example a third
+# solve, which costs more than the planar example's extra intervals.
 RESIDUAL_ORDER = 3.0
 # The horizon's first interval: its output sample at the start is an interval start, not a
 # collocation point, where the rates converge an order slower (measured on the damped book
@@ -106,7 +109,8 @@ def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors
 def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
     """The mesh of ``tr`` with every interval whose residual exceeds ``TARGET·tol`` (``tol``
     relative to the force scale) split into equal parts, as many as
-    ``(residual/(TARGET·tol·scale))^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``).
+    ``(residual/(TARGET·tol·scale))^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``;
+    the horizon's first interval with ``START_ORDER``).
 
     Returns
     -------
