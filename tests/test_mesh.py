@@ -196,7 +196,7 @@ def test_inaccurate_when_the_budget_runs_out():
 
 def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     data = spec_data("book_linear_damped")
-    data["collocation"] = {"mesh_max_iterations": 2}
+    data["collocation"] = {"mesh_max_iterations": 1}  # the default mesh needs 2 solves
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(data))
     (tmp_path / "urdf").symlink_to(MODELS / "urdf")
@@ -213,7 +213,7 @@ def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     failed = json.loads((out / "FAILED.json").read_text())
     assert failed["status"] == "inaccurate"
     mesh = failed["partial_meta"]["mesh"]
-    assert len(mesh["history"]) == 2 and mesh["stop"] == "mesh_max_iterations"
+    assert len(mesh["history"]) == 1 and mesh["stop"] == "mesh_max_iterations"
     assert mesh["history"][-1]["worst_residual"] > 2e-8 * mesh["history"][-1]["force_scale"]
     header = (out / "nominal.partial.csv").read_text().split("\n", 1)[0]
     assert ",tau.arm1." in header  # the whole nominal, joints included
@@ -264,7 +264,7 @@ def test_spec_rules_of_the_mesh_keys():
         parse(data, MODELS)
     data["collocation"] = {"mesh_max_intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.mesh_max_intervals: expected room for the adaptive mesh's "
-                                        r"start of 136 intervals"):
+                                        r"start of 160 intervals"):
         parse(data, MODELS)
     for bad in ({"mesh_tol": 0.0}, {"mesh": "coarse"}, {"mesh_max_iterations": 0}):
         data["collocation"] = bad
@@ -277,7 +277,7 @@ def test_spec_rules_of_the_mesh_keys():
     data["collocation"] = {"intervals": 100}
     assert parse(data, MODELS).collocation.mesh_kind == "fixed"
     coarse = spec_data("book_linear_damped")
-    coarse["dt"] = 0.04  # 100 output steps, a start of 136: the default budget still has room
+    coarse["dt"] = 0.04  # 100 output steps, a start of 160: the default budget still has room
     assert parse(coarse, MODELS).collocation.mesh_kind == "adaptive"
 
 

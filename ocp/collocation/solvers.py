@@ -254,9 +254,10 @@ def _fatrop(tr, tol, max_iter, verbose, extra):
 
 def _qp_data(tr):
     w = tr.w
-    g_f = tr.fn("g", tr.g, ca.jacobian(tr.g, w))
-    f_f = tr.fn("f", tr.f, ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0])
-    return g_f, f_f
+    # the expressions once per transcription: Transcription.fn then makes each Function once per parameters
+    J, grad, H = _cached(tr, ("qp_expressions",),
+                         lambda: (ca.jacobian(tr.g, w), ca.gradient(tr.f, w), ca.hessian(tr.f, w)[0]))
+    return tr.fn("g", tr.g, J), tr.fn("f", tr.f, grad, H)
 
 
 def _proxqp(tr, tol, max_iter, verbose, extra):
