@@ -22,14 +22,20 @@ from ..checks_collocation import initial_intervals
 from ..spec import Spec
 from .result import Trajectories
 
-__all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors", "refine", "total_intervals"]
+__all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors", "refine", "residual_order",
+           "total_intervals"]
 
 # The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
 # ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
 # Measured from the first mesh to the second (per split interval): 3.0 on the damped book
-# example's motion, 3.3–3.9 on the planar example; 3.25 or more leaves the book example a third
-# solve, which costs more than the planar example's extra intervals.
+# example's motion, 3.3–3.9 on the planar example.  The difference is the model's: where an
+# unknown node's rate enters Newton's law (a damped connection, a mass) the residual holds a
+# derivative of the polynomials, whose error between collocation points is O(h^d); with the
+# unknown nodes all massless and undamped (order 0) it holds their positions only, O(h^(d+1))
+# (from a start of 16 per phase with exponent 4: planar 32 -> 315 intervals at 1.26e-8, spatial
+# 32 -> 364 at 1.1e-8, both in 2 solves; with exponent 3 they took 614 and 767).
 RESIDUAL_ORDER = 3.0
+POSITION_ORDER_GAIN = 1.0
 # The horizon's first interval: its output sample at the start is an interval start, not a
 # collocation point, where the rates converge an order slower (measured on the damped book
 # example's gripping start: 1.95 from 4 to 44 parts)
@@ -106,11 +112,19 @@ def interval_errors(dae, tr, w: np.ndarray, t_out: np.ndarray) -> IntervalErrors
                           float(t[int(np.argmax(r))]) if r.size else 0.0, scale)
 
 
-def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
+def residual_order(dae, degree: int = 3) -> float:
+    """The exponent the split assumes: ``RESIDUAL_ORDER`` (for degree 3; ``degree`` otherwise) when
+    some unknown node's rate enters Newton's law, ``POSITION_ORDER_GAIN`` more when none does."""
+    base = RESIDUAL_ORDER if degree == 3 else float(degree)
+    return base + (0.0 if np.any(np.asarray(dae.L.order) >= 1) else POSITION_ORDER_GAIN)
+
+
+def refine(tr, errors: IntervalErrors, tol: float, order: float | None = None) -> list[np.ndarray]:
     """The mesh of ``tr`` with every interval whose residual exceeds ``TARGET·tol`` (``tol``
     relative to the force scale) split into equal parts, as many as
-    ``(residual/(TARGET·tol·scale))^(1/RESIDUAL_ORDER)`` (times a safety factor, 2 to ``MAX_SPLIT``;
-    the horizon's first interval with ``START_ORDER``).
+    ``(residual/(TARGET·tol·scale))^(1/order)`` (times a safety factor, 2 to ``MAX_SPLIT``; ``order``
+    default ``RESIDUAL_ORDER``, see :func:`residual_order`; the horizon's first interval with
+    ``START_ORDER``).
 
     Returns
     -------
@@ -118,6 +132,7 @@ def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
         Per phase, its new mesh points (s).
     """
     edges, limit = [], TARGET * tol * errors.scale
+    order = RESIDUAL_ORDER if order is None else order
     for i, ph in enumerate(tr.problem.phases):
         ks = np.flatnonzero(tr.phase_of == i)
         pts = [np.array([tr.t_mesh[ks[0]]])]
@@ -127,8 +142,8 @@ def refine(tr, errors: IntervalErrors, tol: float) -> list[np.ndarray]:
             if not np.isfinite(e):
                 parts = MAX_SPLIT
             elif e > limit:
-                order = START_ORDER if k == 0 else RESIDUAL_ORDER
-                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / limit) ** (1.0 / order)))))
+                q = min(START_ORDER, order) if k == 0 else order
+                parts = int(min(MAX_SPLIT, max(2, math.ceil(SAFETY * (e / limit) ** (1.0 / q)))))
             pts.append(np.linspace(tr.t_mesh[k], tr.t_mesh[k + 1], parts + 1)[1:])
         e = np.concatenate(pts)
         e[0], e[-1] = ph.t0, ph.t1

@@ -185,7 +185,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
         if len(history) >= opts.mesh_max_iterations:
             stop = "mesh_max_iterations"
             break
-        new = mesh.refine(tr, errs, opts.mesh_tol)
+        new = mesh.refine(tr, errs, opts.mesh_tol, mesh.residual_order(dae, opts.degree))
         if mesh.total_intervals(new) > budget:
             stop = "mesh_max_intervals"
             break
