@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 
 from ocp.checks_collocation import initial_intervals
 from ocp.collocation import solve_collocation
-from ocp.collocation.mesh import IntervalErrors, refine
+from ocp.collocation.mesh import IntervalErrors, refine, residual_order
 from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SpecError
 from ocp.nominal import Status
@@ -184,6 +184,20 @@ def test_refine_splits_the_first_interval_at_order_two():
     (a,) = refine(tr, IntervalErrors(np.array([400.0, 400.0]), 0.0, 0.0, scale=10.0), tol=2.0)  # 40 × the limit
     n0, n1 = math.ceil(1.2 * 40 ** 0.5), math.ceil(1.2 * 40 ** (1 / 3))  # 8 and 5 parts
     assert np.allclose(a, np.r_[np.linspace(0, 1, n0 + 1), np.linspace(1, 2, n1 + 1)[1:]])
+
+
+def test_split_exponent_follows_the_model():
+    """Rates in Newton's law (the damped book's first-order arm nodes): d = 3; positions only
+    (the undamped examples' massless nodes): d + 1 = 4; measured from the first mesh 3.0 and 3.3–3.9."""
+    from ocp.collocation.problem import ElasticDAE
+    from ocp.elastic import build
+
+    def order(name):
+        spec = shipped_spec(name)
+        return residual_order(ElasticDAE(spec, build(spec), spec.collocation), spec.collocation.degree)
+
+    assert order("book_linear_damped") == 3.0
+    assert order("book_linear") == order("planar_two_arm") == 4.0
 
 
 def test_inaccurate_when_the_budget_runs_out():
