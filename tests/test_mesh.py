@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 
 from ocp.checks_collocation import initial_intervals
 from ocp.collocation import solve_collocation
-from ocp.collocation.mesh import IntervalErrors, refine
+from ocp.collocation.mesh import IntervalErrors, refine, residual_order
 from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SpecError
 from ocp.nominal import Status
@@ -176,6 +176,30 @@ def test_refine_splits_by_the_residual_order_and_keeps_the_rest():
     assert np.allclose(b, np.r_[np.linspace(2, 3, n3 + 1), np.linspace(3, 5, 65)[1:]])
 
 
+def test_refine_splits_the_first_interval_at_order_two():
+    """The horizon's first interval (its start sample is no collocation point) at exponent 2, the next at 3."""
+    t_mesh = np.array([0.0, 1.0, 2.0])
+    tr = SimpleNamespace(t_mesh=t_mesh, phase_of=np.array([0, 0]),
+                         problem=SimpleNamespace(phases=(SimpleNamespace(t0=0.0, t1=2.0),)))
+    (a,) = refine(tr, IntervalErrors(np.array([400.0, 400.0]), 0.0, 0.0, scale=10.0), tol=2.0)  # 40 × the limit
+    n0, n1 = math.ceil(1.2 * 40 ** 0.5), math.ceil(1.2 * 40 ** (1 / 3))  # 8 and 5 parts
+    assert np.allclose(a, np.r_[np.linspace(0, 1, n0 + 1), np.linspace(1, 2, n1 + 1)[1:]])
+
+
+def test_split_exponent_follows_the_model():
+    """Rates in Newton's law (the damped book's first-order arm nodes): d = 3; positions only
+    (the undamped examples' massless nodes): d + 1 = 4; measured from the first mesh 3.0 and 3.3–3.9."""
+    from ocp.collocation.problem import ElasticDAE
+    from ocp.elastic import build
+
+    def order(name):
+        spec = shipped_spec(name)
+        return residual_order(ElasticDAE(spec, build(spec), spec.collocation), spec.collocation.degree)
+
+    assert order("book_linear_damped") == 3.0
+    assert order("book_linear") == order("planar_two_arm") == 4.0
+
+
 def test_inaccurate_when_the_budget_runs_out():
     nom = solve_collocation(shipped_spec("book_linear_damped"), mesh_max_intervals=300)
     assert nom.meta.status is Status.INACCURATE and not nom.meta.status.ok
@@ -186,7 +210,7 @@ def test_inaccurate_when_the_budget_runs_out():
 
 def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     data = spec_data("book_linear_damped")
-    data["collocation"] = {"mesh_max_iterations": 2}
+    data["collocation"] = {"mesh_max_iterations": 1}  # the default mesh needs 2 solves
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(data))
     (tmp_path / "urdf").symlink_to(MODELS / "urdf")
@@ -203,7 +227,7 @@ def test_budget_exhaustion_via_cli_is_inaccurate_exit_1(tmp_path):
     failed = json.loads((out / "FAILED.json").read_text())
     assert failed["status"] == "inaccurate"
     mesh = failed["partial_meta"]["mesh"]
-    assert len(mesh["history"]) == 2 and mesh["stop"] == "mesh_max_iterations"
+    assert len(mesh["history"]) == 1 and mesh["stop"] == "mesh_max_iterations"
     assert mesh["history"][-1]["worst_residual"] > 2e-8 * mesh["history"][-1]["force_scale"]
     header = (out / "nominal.partial.csv").read_text().split("\n", 1)[0]
     assert ",tau.arm1." in header  # the whole nominal, joints included
@@ -247,14 +271,14 @@ def test_two_panda_ur5_fast_twin_without_joints():
 
 def test_spec_rules_of_the_mesh_keys():
     spec = shipped_spec("book_linear_damped")
-    assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [4, 4, 128]  # 32 × 2 s / 0.5 s
+    assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [16, 16, 128]  # 32 × 2 s / 0.5 s
     data = spec_data("book_linear_damped")
     data["collocation"] = {"mesh": "adaptive", "intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.intervals: the adaptive mesh chooses its own intervals"):
         parse(data, MODELS)
     data["collocation"] = {"mesh_max_intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.mesh_max_intervals: expected room for the adaptive mesh's "
-                                        r"start of 136 intervals"):
+                                        r"start of 160 intervals"):
         parse(data, MODELS)
     for bad in ({"mesh_tol": 0.0}, {"mesh": "coarse"}, {"mesh_max_iterations": 0}):
         data["collocation"] = bad
@@ -267,7 +291,7 @@ def test_spec_rules_of_the_mesh_keys():
     data["collocation"] = {"intervals": 100}
     assert parse(data, MODELS).collocation.mesh_kind == "fixed"
     coarse = spec_data("book_linear_damped")
-    coarse["dt"] = 0.04  # 100 output steps, a start of 136: the default budget still has room
+    coarse["dt"] = 0.04  # 100 output steps, a start of 160: the default budget still has room
     assert parse(coarse, MODELS).collocation.mesh_kind == "adaptive"
 
 
