@@ -331,35 +331,6 @@ class ElasticDAE:
                          ["t", "p", "dp", "ddp", "dddp", "s", "theta"], ["eq", "ineq", "cost"])
         return fn, eq_lab, lab, np.asarray(lo, float), np.asarray(hi, float)
 
-    def sample_function(self, i: int) -> ca.Function:
-        """``sample(p, dp, ddp, s, theta) -> (Y, nu, dnu, Fc, R)`` of phase ``i``: the stacked poses, twists,
-        twist rates and contact forces (the leader's from its own row) and the equation rows of
-        Newton's law at one point, from the polynomials' values and rates there and the point's signals.  What the nominal's node columns
-        are made of, as one Function, so that their derivatives come from CasADi's forward mode."""
-        cache = self.__dict__.setdefault("_sample_functions", {})
-        if i not in cache:
-            L, m = self.L, self.model
-            p, dp, ddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp"))
-            s, theta = ca.SX.sym("s", self.n_signals(i)), self.th
-            Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
-            Fs = self.follower_forces(i, s, Y, p)
-            R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
-            Fc = ca.vertcat(R[m.slice(self.spec.leader)], Fs)
-            cache[i] = ca.Function(f"sample_{i}", [p, dp, ddp, s, theta],
-                                   [Y, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc, R[L.eq_rows.tolist()]],
-                                   ["p", "dp", "ddp", "s", "theta"], ["Y", "nu", "dnu", "Fc", "R"])
-        return cache[i]
-
-    def sample_jacobian(self, i: int) -> ca.Function:
-        """``J(p, dp, ddp, s, theta) -> ∂(Y, nu, dnu, Fc)/∂(p, dp, ddp, s, theta)`` of :meth:`sample_function` (dense)."""
-        cache = self.__dict__.setdefault("_sample_jacobians", {})
-        if i not in cache:
-            F = self.sample_function(i)
-            ins = [ca.SX.sym(F.name_in(k), F.sparsity_in(k)) for k in range(F.n_in())]
-            out = ca.vertcat(*F(*ins))
-            cache[i] = ca.Function(f"sample_jac_{i}", ins, [ca.densify(ca.jacobian(out, ca.vertcat(*ins)))])
-        return cache[i]
-
     def _force_bounds(self, i, R, Fs, Y):
         """Contact-force bound rows of phase ``i`` (the leader's force is its own row's balance)."""
         spec, n = self.spec, self.model.n

@@ -182,7 +182,9 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
     if hessian == "limited-memory":
-        opts["ipopt.hessian_approximation"] = "limited-memory"
+        # MUMPS' AMD ordering: 0.86x the solve time of its default with this Hessian (benchmarks/RESULTS.md,
+        # "MUMPS ordering"; no gain with the exact one, which keeps the default); a solver option overrides it
+        opts.update({"ipopt.hessian_approximation": "limited-memory", "ipopt.mumps_pivot_order": 0})
     derivs_setup = 0.0
     if derivatives == "interval":
         tic = time.perf_counter()
