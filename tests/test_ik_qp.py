@@ -17,7 +17,8 @@ from ocp.arms import (
 )
 from ocp.errors import ModelError
 from ocp.arms import limit_violation, limited_inverse_kinematics
-from ocp.arms.ik_qp import MARGIN, _Margin, inverse_kinematics_qp, within_margins
+from ocp.arms.barrier import MARGIN, _Margin, within_margins
+from ocp.arms.ik_qp import inverse_kinematics_qp
 from ocp.solve import solve
 from ocp.spec import ArmSpec, load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec

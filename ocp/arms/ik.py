@@ -71,7 +71,9 @@ class _Kit:
 
 
 @functools.lru_cache(maxsize=64)
-def _kit(arm: Arm, space: Space) -> _Kit:
+def ik_kit(arm: Arm, space: Space) -> _Kit:
+    """The CasADi functions of the IK (258) of ``arm`` in ``space`` (cached): the task basis, the
+    pose error, the reduced Jacobian, the root finder and the rate equations ``G_x ẋ = rhs − C``."""
     nq, rows = arm.nq, space.constrained_rows
     q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", space.n)
     p, R = arm.fk(q)
@@ -112,6 +114,9 @@ def _kit(arm: Arm, space: Space) -> _Kit:
     rates = ca.Function("ik_rates", [x, xd], [Gx, C], ["x", "xd"], ["Gx", "C"])
     return _Kit(U=U, redundant=s < nq, error=error, error_r=error_r, jac_r=jac_r,
                 solve=solve, rates=rates)
+
+
+_kit = ik_kit  # the former private name (ocp.sensitivity.joints imports it)
 
 
 def _pose_residual(space: Space, e: np.ndarray) -> np.ndarray:
@@ -241,7 +246,7 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
     null-space motion that keeps q nearest to q_ref.
     """
     space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
-    kit = _kit(arm, space)
+    kit = ik_kit(arm, space)
     N, nq = len(t), arm.nq
     q_ref = arm.q_reference
     q_start = arm.q_guess if arm.q_guess is not None else q_ref

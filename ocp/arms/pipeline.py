@@ -8,7 +8,8 @@ import numpy as np
 from ..errors import ModelError
 from ..space import Space
 from .ik import IKResult, inverse_kinematics
-from .ik_qp import MARGIN, inverse_kinematics_qp, within_margins
+from .barrier import MARGIN, within_margins
+from .ik_qp import inverse_kinematics_qp
 from .model import Arm, load_arm
 from .torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
 
