@@ -27,10 +27,11 @@ def on_own_motion(spec: Spec, nominal, model=None) -> dict[str, Distribution]:
 
     A nominal whose forces are feasible for the QP on its own motion (every torque (259) from
     its own q, q̇, q̈ within the limits) cannot deviate less, sample by sample, than the QP's
-    optimum there: the two are one problem.  Where a method (e.g. the collocation's optimal
-    mode with ``joint_space``) reaches less, compare :attr:`Distribution.deviation` on its own
-    motion and on the inverse kinematics (258) of its nodes: the gap is the inertial torque
-    τ₀ = RNEA(q, q̇, q̈) of its joint columns (see :func:`rate_consistency`).
+    optimum there: the two are one problem.  A method that reaches less takes accelerations
+    that are not the rates of its velocities (see :func:`rate_consistency`): the inertial torque
+    τ₀ = RNEA(q, q̇, q̈) of its joint columns is then not that of a motion the arms make (the
+    collocation's optimal mode with ``joint_space`` did with q algebraic; it now carries q̇ as a
+    state, :mod:`ocp.collocation.joints`).
     """
     model = build(spec) if model is None else model
     return {spec.phases[i].name: distribute(spec, model, nominal, i) for i in distributed_phases(spec)}

@@ -1,7 +1,7 @@
 """The collocation's initial guess: the start equilibrium carried rigidly with the prescribed node.
 
 V = 0; prescribed forces as given (free ones held from the previous phase); q by the arms'
-inverse kinematics of the guessed nodes; C the followers' guessed state at the end of the
+inverse kinematics of the guessed nodes, dq (optimal mode) its differences in time; C the followers' guessed state at the end of the
 latest gripping phase (the current one while gripping).
 """
 from __future__ import annotations
@@ -20,6 +20,8 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
     if L.n_q:
         Yall = _stacked(dae, t, out, ph_of)
         out[L.sQ] = L.joints.guess({nm: Yall[:, dae.model.slice(nm)] for nm in dae.spec.contact_names})
+        if L.n_dq:
+            out[L.sDQ] = _rate(t, out[L.sQ])
     if L.n_c:
         tc = t.copy()
         for ph in task.phases:
@@ -35,6 +37,14 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
             m = ph_c == i
             out[L.sC.start + n * nf:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
     return out
+
+
+def _rate(t: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """d x / d t (x: (n, len(t))) by differences over the distinct times, any order of ``t``."""
+    tu, first, inv = np.unique(t, return_index=True, return_inverse=True)
+    if tu.size < 2:
+        return np.zeros_like(x)
+    return np.gradient(x[:, first], tu, axis=1)[:, inv.ravel()]
 
 
 def _phase_index(dae, t: np.ndarray) -> np.ndarray:

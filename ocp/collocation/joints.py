@@ -1,8 +1,19 @@
 """Joint space of the collocation: the arms' joints as NLP unknowns.
 
 With ``collocation.joint_space: true`` every contact that has an ``arm:`` adds its joint
-positions q to the polynomials of the transcription (algebraic, like a massless node: q̇ and q̈
-are the polynomial's time derivatives).  They are tied to the contact node by the closure (258)
+positions q to the polynomials of the transcription.  In feasibility mode q is algebraic (like a
+massless node: q̇ and q̈ are the polynomial's time derivatives): q follows the closure of node
+motions the spec fixes, so the derivatives differ from the IK's rates by the interpolation error
+only, and a velocity jump the spec prescribes at a phase boundary stays a jump.  In optimal mode
+the joint velocities q̇ are polynomials too, a second-order state like a node's (Y, V):
+``dq/dt = q̇`` at the collocation points (:meth:`JointSpace.rate_labels`), q̇ = 0 at the start (at
+rest, as the nodes), q̈ in the torques the rate of the q̇ polynomial.  q̇ is then continuous at mesh
+points and q̈ its derivative, so the torques are those of a motion the arm makes; with q
+algebraic, the free forces' polynomials (continuous, their rates not) let the nodes' and joints'
+velocities jump at mesh points, and the optimizer put the velocity changes into those jumps, where
+no torque row sees them (the per-sample QP of :mod:`ocp.distribution` measured 13-122 rad/s² of
+q̈ that was not the rate of q̇, and forces that broke a torque limit on the motion they give).
+q is tied to the contact node by the closure (258)
 
     e(q, Y_c) = 0,   e = (p(q) − p_c,  2 tan(φ/2) u)   in the space's rows,
 
@@ -96,6 +107,10 @@ class JointSpace:
 
     def closure_labels(self, family: str = "closure"):
         return [(family, f"arm={s.contact}, coord={FRAME_ROWS[r]}") for s in self.slots for r in s.rows]
+
+    def rate_labels(self, family: str = "joint_kinematics"):
+        """One row per joint: ``dq/dt − q̇`` (or, at the start, ``q̇``)."""
+        return [(family, f"arm={s.contact}, joint={j}") for s in self.slots for j in s.arm.joint_names]
 
     # ------------------------------------------------------------------ expressions
     def q_of(self, slot: ArmSlot, q):

@@ -5,7 +5,8 @@
   algebraic coordinate is a polynomial pinned at collocation points; with Radau its continuity
   is consistent because τ_d = 1).
 - ``F``: free follower forces (optimal mode only), world frame, continuous in time.
-- ``q``: the arms' joint positions (``joint_space: true``, see :mod:`.joints`).
+- ``q``: the arms' joint positions (``joint_space: true``, see :mod:`.joints`); in optimal mode
+  with ``dq``, their velocities: a second-order state like a node's ``Y``, ``V`` (:meth:`Layout.joint_motion`).
 - ``C``: the end-of-gripping follower poses and forces (feasibility mode with ``forces:
   coordinated``): equal to the followers' state during gripping phases, constant (dC/dt = 0) in
   motion phases, so a coordinated phase's forces are functions of the NLP's end-of-gripping
@@ -99,7 +100,19 @@ class Layout:
 
     @property
     def n_p(self) -> int:
-        return self.n_u + self.n2 + self.n_f + self.n_q + self.n_c
+        return self.n_u + self.n2 + self.n_f + self.n_q + self.n_dq + self.n_c
+
+    @property
+    def n_dq(self) -> int:
+        """Joint velocity states: optimal mode only (see :mod:`.joints`)."""
+        return self.n_q if self.opts.mode == "optimal" else 0
+
+    def joint_motion(self, p, dp, ddp):
+        """(q, q̇, q̈) from the polynomials' values and rates at a point: q̇ = dq, q̈ = its rate
+        where ``dq`` is a state (optimal mode), else the q polynomial's derivatives."""
+        if self.n_dq:
+            return p[self.sQ], p[self.sDQ], dp[self.sDQ]
+        return p[self.sQ], dp[self.sQ], ddp[self.sQ]
 
     @property
     def sY(self) -> slice:
@@ -118,8 +131,12 @@ class Layout:
         return slice(self.sF.stop, self.sF.stop + self.n_q)
 
     @property
+    def sDQ(self) -> slice:
+        return slice(self.sQ.stop, self.sQ.stop + self.n_dq)
+
+    @property
     def sC(self) -> slice:
-        return slice(self.sQ.stop, self.n_p)
+        return slice(self.sDQ.stop, self.n_p)
 
     # ------------------------------------------------------------------ labels
     def coord_label(self, gi: int) -> tuple[str, str]:
@@ -134,6 +151,8 @@ class Layout:
             lab += [f"F.{nm}.{c}" for nm in self.spec.followers for c in self.spec.coords]
         if self.n_q:
             lab += list(self.joints.labels)
+        if self.n_dq:
+            lab += ["d" + q for q in self.joints.labels]
         if self.n_c:
             lab += [f"C.{k}.{nm}.{c}" for k in ("Y", "F") for nm in self.spec.followers for c in self.spec.coords]
         return tuple(lab)

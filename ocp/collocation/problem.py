@@ -219,7 +219,7 @@ class ElasticDAE:
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
         if L.n_q:
-            eq.append(L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
+            eq += [L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]), p[L.sDQ]]  # at rest
         if L.n_c:
             eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
         return ca.Function(f"statics_{i}", [s, p, self.th], [ca.vertcat(*eq)], ["s", "p", "theta"], ["eq"])
@@ -238,6 +238,7 @@ class ElasticDAE:
             lab += [("initial_force", f"contact={nm}, coord={c}") for nm in self.spec.followers for c in self.spec.coords]
         if L.n_q:
             lab += L.joints.closure_labels("initial_closure")
+            lab += L.joints.rate_labels("initial_joint_velocity") if L.n_dq else []
         if L.n_c:
             lab += L.c_labels("initial_grip_state")
         return tuple(lab)
@@ -314,12 +315,13 @@ class ElasticDAE:
         tau = None
         if L.n_q:
             J = L.joints
-            eq.append(J.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]))
-            eq_lab += J.closure_labels()
-            tau = J.torques(p[L.sQ], dp[L.sQ], ddp[L.sQ], lambda nm: self.contact_force(R, Fs, nm))
+            q, dq, ddq = L.joint_motion(p, dp, ddp)
+            eq += [J.closure(lambda nm: Y[self.model.slice(nm)], q)] + ([dp[L.sQ] - dq] if L.n_dq else [])
+            eq_lab += J.closure_labels() + (J.rate_labels() if L.n_dq else [])
+            tau = J.torques(q, dq, ddq, lambda nm: self.contact_force(R, Fs, nm))
         ineq, lab, lo, hi = self._force_bounds(i, R, Fs, Y)
         if L.n_q:
-            rows, jlab, jlo, jhi = L.joints.inequalities(p[L.sQ], dp[L.sQ], tau)
+            rows, jlab, jlo, jhi = L.joints.inequalities(q, dq, tau)
             ineq += rows
             lab += jlab
             lo += jlo

@@ -58,7 +58,7 @@ class Trajectories:
                 R0 = m.object_rotation.map(int(mask.sum()))(Y[mask][:, m.slice(spec.object.name)].T)
                 Fs[mask] = task.prescribed_forces_on(i, tm, np.asarray(R0))
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
-        self.q, self.dq, self.ddq = (P[r][L.sQ].T for r in range(3))  # joint polynomials (joint_space)
+        self.q, self.dq, self.ddq = (x.T for x in L.joint_motion(*P[:3]))  # joint polynomials (joint_space)
         self._dae, self._reference = dae, (Pref, Ps, dP)
         self.close()
 
