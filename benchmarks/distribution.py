@@ -18,7 +18,8 @@ The methods:
   the arms' IK, one proxsuite QP per output sample, book again with the chosen forces;
 - ``collocation``: the optimal mode with ``joint_space: true`` (torque limits as path
   constraints), objective ``internal_force`` (the same deviation, W = 1) plus a small
-  ``posture`` term (the Pandas' redundancy), ipopt; ``forces_on_their_motion``: its follower
+  ``posture`` term (the Pandas' redundancy), ipopt, the joints a second-order state (q, q̇; q̈
+  the rate of q̇: the torques those of a motion the arms make); ``forces_on_their_motion``: its follower
   forces prescribed to the book (nodes, IK and torques of the motion those forces give).
 
 Usage::

@@ -16,10 +16,13 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
+from scipy.interpolate import CubicSpline
 
 from conftest import spec_data
 from ocp import solve as pipeline
+from ocp.arms import joint_torques, load_arm, wrench_from_coords
 from ocp.collocation import solve_collocation
+from ocp.distribution_measures import rate_consistency
 from ocp.errors import ModelError, SolveError, SpecError
 from ocp.nominal import Status
 from ocp.spec import parse
@@ -187,6 +190,25 @@ def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
             assert np.abs(nom[f"dq.{name}.joint{j}"]).max() <= 3.0 + 1e-6
             assert np.abs(nom[f"q.{name}.joint{j}"]).max() <= np.pi + 1e-6
     assert np.abs(nom["tau.arm2.joint2"]).max() == pytest.approx(38.0, abs=1e-5)  # active
+    # The torques are those of the motion: RNEA (Pinocchio) on the nominal's q with q̇, q̈ by
+    # differentiating q (a cubic spline per phase, its ends left out) agrees with the written
+    # torques to 8 % of their size (4.5 % measured) and keeps the limited elbow within 3 % of its limit (1.8 %).  (With q
+    # algebraic, the optimal mode put velocity changes into jumps of q̇ at mesh points: 74 % and
+    # 55 N·m; rate_consistency measured 98 rad/s², now 9 rad/s²: q̈ jumps at mesh points.)
+    assert max(v for k, v in rate_consistency(spec, nom).items() if k.startswith("q.")) < 15.0
+    for name in limits:
+        arm = load_arm(name, PLANAR_ARMS[name], MODELS, gravity=G)
+        for t0, t1 in spec.phase_times():
+            idx = np.flatnonzero((nom.t >= t0 - 1e-12) & (nom.t <= t1 + 1e-12))
+            q = np.column_stack([nom[f"q.{name}.joint{j}"] for j in (1, 2, 3)])[idx]
+            spline, inner = CubicSpline(nom.t[idx], q), slice(3, -3)
+            tt = nom.t[idx][inner]
+            tau = joint_torques(arm, q[inner], spline(tt, 1), spline(tt, 2),
+                                wrench_from_coords(spec.space, nom.block("F", name)[idx][inner]))
+            written = np.column_stack([nom[f"tau.{name}.joint{j}"] for j in (1, 2, 3)])[idx][inner]
+            assert np.abs(tau - written).max() < 0.08 * np.abs(written).max(), name
+            if name == "arm2":
+                assert np.abs(tau[:, 1]).max() <= 38.0 * 1.03
 
 
 # ------------------------------------------------------------------------ infeasible limits
