@@ -331,3 +331,24 @@ def test_phase_edges_are_checked():
     for bad in ([0.0, 0.5, 0.4, 1.0], [0.1, 1.0], [0.0]):
         with pytest.raises(ValueError, match="expected increasing mesh edges from 0.0 to 1.0 s"):
             PhaseDAE("a", 0.0, 1.0, 0, path, (), edges=np.array(bad))
+
+
+def test_a_fixed_mesh_too_coarse_for_the_states_is_inaccurate_and_says_why():
+    """The output re-solves the rows for the algebraic unknowns, so only the states' polynomials
+    (the damped nodes' positions here) carry the mesh's error: a fixed mesh whose polynomials miss
+    Newton's law on the output grid by more than 1e-6 of the force scale ends 'inaccurate'; the
+    undamped example (no states) on the same mesh is the book's nominal to rounding."""
+    for name, damping in (("book_linear_damped", True), ("book_linear", False)):
+        data = spec_data(name)
+        data["dt"] = 0.01
+        spec = parse(data, MODELS)
+        nom = solve_collocation(spec, intervals=3)
+        if damping:
+            assert nom.meta.status is Status.INACCURATE
+            assert "the fixed mesh is too coarse" in nom.meta.messages[0]
+            assert "raise collocation.intervals" in nom.meta.messages[0]
+        else:
+            assert nom.meta.status is Status.SOLVED
+            book = solve(spec, method="book", joints=False)
+            for c in ("Y.arm1.z", "dY.arm1.z", "ddY.arm1.z", "F.arm1.z"):
+                assert np.abs(nom[c] - book[c]).max() <= 1e-9 * np.abs(book[c]).max(), c

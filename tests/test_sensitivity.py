@@ -96,8 +96,10 @@ def test_collocation_line_every_kind_against_central_differences():
 
 @pytest.mark.slow
 def test_collocation_line_damping_against_central_differences():
+    # 800 intervals: the damped nodes' positions are the polynomials' values, and a fixed mesh whose
+    # polynomials miss Newton's law by more than 1e-6 between the collocation points is refused (200 do)
     _, _, res = _fd_worst("book_linear_damped", ["elastic.connections[0].damping", "elastic.connections[1].damping",
-                                                 "object.mass"])
+                                                 "object.mass"], options={**COLL, "intervals": 800})
     _assert_fd(res)
 
 

@@ -188,19 +188,21 @@ def _coarse_collocation():
 
 
 def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
-    # 3 mesh intervals over 4 s: the nominal violates Newton's law, the variant fails
+    # 3 mesh intervals over 4 s on the damped example (its nodes' positions are the polynomials' values,
+    # whose rates break Newton's law between the collocation points): the variant is refused
     data = _coarse_collocation()
+    data["damping"] = True
     spec = parse(data, MODELS)
-    vs = plan(spec, data, [parse_set("collocation.intervals=3,400")], "collocation")
+    vs = plan(spec, data, [parse_set("collocation.intervals=3,1600")], "collocation")
     lines = []
     res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=2, report=lines.append)
     assert (res.solved, res.failed) == (1, 1)
     rows = {int(r["collocation.intervals"]): r for r in read_table(tmp_path / "sw")}
-    assert rows[3]["status"] == "failed" and "violates Newton's law" in rows[3]["message"]
-    assert rows[400]["status"] == "solved" and rows[400]["message"] == ""
+    assert rows[3]["status"] == "inaccurate" and "the fixed mesh is too coarse" in rows[3]["message"]
+    assert rows[1600]["status"] == "solved" and rows[1600]["message"] == ""
     assert lines[-1].startswith("sweep: 1 done, 1 failed, 0 remaining of 2")
     # a rerun with one more variant runs only that one, and says so
-    more = plan(spec, data, [parse_set("collocation.intervals=3,400,200")], "collocation")
+    more = plan(spec, data, [parse_set("collocation.intervals=3,1600,2000")], "collocation")
     lines.clear()
     res2 = sweep(spec, more, tmp_path / "sw", method="collocation", workers=1, report=lines.append)
     assert (res2.run, res2.skipped, res2.solved, res2.failed) == (1, 2, 2, 1)
@@ -209,7 +211,7 @@ def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
     assert len(journal) == 3 and len(read_journal(tmp_path / "sw")) == 3
     assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["skipped"] == 2
     table = _parquet_holds_the_csv(tmp_path / "sw")
-    failed = table.column("status").to_pylist().index("failed")
+    failed = table.column("status").to_pylist().index("inaccurate")
     assert math.isnan(table.column("residual")[failed].as_py())
     assert math.isnan(table.column("max_F.arm1")[failed].as_py()) and table.column("iterations")[failed].as_py() is None
     assert PARQUET in json.loads((tmp_path / "sw" / "sweep.json").read_text())["files"]

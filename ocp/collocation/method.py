@@ -192,10 +192,18 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
         edges = new
         problem = replace(problem, phases=tuple(replace(ph, edges=e) for ph, e in zip(problem.phases, edges)),
                           guess=_warm_start(tr, res.x))
+    coarse = (not adaptive and history and _has_states(dae, opts)
+              and errs.output > FIXED_MESH_LIMIT * errs.scale)
     info = {"kind": opts.mesh_kind, "tol": opts.mesh_tol, "stop": stop if adaptive else "fixed",
-            "accurate": (not adaptive) or stop == "tolerance", "intervals": dict(zip((ph.name for ph in spec.phases),
-                                                                                       (e.size - 1 for e in edges))),
+            "accurate": (stop == "tolerance") if adaptive else not coarse,
+            "intervals": dict(zip((ph.name for ph in spec.phases), (e.size - 1 for e in edges))),
             "edges": tr.t_mesh, "history": history}
+    if coarse:
+        name, worst, where = mesh.worst_phase(tr, errs)
+        info["message"] = (f"mesh: the fixed mesh is too coarse: between the collocation points Newton's law is off by "
+                           f"{errs.output / errs.scale:.3g} of the force scale {errs.scale:.4g} N on the output grid, "
+                           f"above {FIXED_MESH_LIMIT:g} (worst in phase {name!r} near t = {where:.6g} s, {worst:.3g} N "
+                           f"or N·m); raise collocation.intervals or use collocation.mesh: adaptive")
     if adaptive and stop != "tolerance" and stop != "solver" and history:
         name, worst, where = mesh.worst_phase(tr, errs)
         limit = {"mesh_max_iterations": f"mesh_max_iterations = {opts.mesh_max_iterations} solves",
@@ -206,6 +214,18 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
                            f"above mesh_tol = {opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals "
                            f"now); raise collocation.{stop} or mesh_tol")
     return Run(spec, opts, dae, tr, res, timings, info)
+
+
+# A fixed mesh's nominal is refused above this residual of the polynomials on the output grid (relative
+# to the force scale), the limit ocp.solve.checked applies to a nominal's Newton's law.
+FIXED_MESH_LIMIT = 1e-6
+
+
+def _has_states(dae, opts) -> bool:
+    """Whether the output takes values from the polynomials that the rows do not re-solve
+    (:mod:`.rates`): nodes of order 1 or 2, free forces (optimal mode), joints (joint space).
+    Without any, every output column solves the rows sample by sample, whatever the mesh."""
+    return bool(np.any(dae.L.order >= 1)) or opts.mode == "optimal" or bool(opts.joint_space)
 
 
 def mesh_summary(r: Run) -> str:

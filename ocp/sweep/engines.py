@@ -27,7 +27,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..errors import OcpError, SolveError, SpecError
+from ..errors import OcpError, SpecError
 
 # per worker process: structure hash -> variants solved
 _SOLVED: dict[str, int] = {}
@@ -92,7 +92,7 @@ def _solve(spec, task: dict) -> dict:
     from ..solve import solve
     from ..task import Task
     from .merit import figures_of_merit
-    from .reuse import solve_variant
+    from .reuse import require_solved, solve_variant
 
     method = task["method"]
     options = task.get("options") or {}
@@ -101,8 +101,7 @@ def _solve(spec, task: dict) -> dict:
     else:  # the book method has no NLP to build once: each variant is its own solve
         nom = solve(spec, method=method)
         how = {"reused": False, "build": None, "solve": None}
-    if not nom.meta.status.ok:
-        raise SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
+    require_solved(nom, method)
     model = how.pop("model", None)  # the variant's numeric model, where the solve made one
     out = {
         "status": "solved", "message": "",

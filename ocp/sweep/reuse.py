@@ -79,14 +79,16 @@ def _plain(spec, options: dict):
     from ..solve import solve
 
     nom = solve(spec, method="collocation", **options)
-    _require_solved(nom)
+    require_solved(nom)
     t = nom.meta.timings
     return nom, {"reused": False, "build": t.get("build", 0.0) + t.get("solver_setup", 0.0), "solve": t.get("solve")}
 
 
-def _require_solved(nom) -> None:
+def require_solved(nom, method: str = "collocation") -> None:
+    """Raise SolveError unless ``nom`` solved; the message carries the nominal's first message (why)."""
     if not nom.meta.status.ok:
-        raise SolveError(f"collocation ended {nom.meta.status.value!r}, not 'solved'", status=nom.meta.status)
+        why = f": {nom.meta.messages[0]}" if nom.meta.messages else ""
+        raise SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'{why}", status=nom.meta.status)
 
 
 def mesh_accurate(opts, nom) -> bool:
@@ -109,7 +111,7 @@ def _checked(spec, r, reused: bool, note: str):
     from ..solve import checked
 
     nom = checked(spec, r.dae.model, nominal_of(r), "collocation", (note,) if note else ())
-    _require_solved(nom)
+    require_solved(nom)
     if reused and not mesh_accurate(r.opts, nom):  # the first variant's run checked its own mesh
         raise SolveError("collocation: the reused mesh misses its accuracy on this variant", status=nom.meta.status)
     return nom
