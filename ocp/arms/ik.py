@@ -116,9 +116,6 @@ def ik_kit(arm: Arm, space: Space) -> _Kit:
                 solve=solve, rates=rates)
 
 
-_kit = ik_kit  # the former private name (ocp.sensitivity.joints imports it)
-
-
 def _pose_residual(space: Space, e: np.ndarray) -> np.ndarray:
     """Per-sample pose error from task errors (N, k): max of |position| (m) and angle (rad)."""
     npos = space.position_dim  # the constrained rows start with the positions

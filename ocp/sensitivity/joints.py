@@ -23,8 +23,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..arms import load_arm
-from ..arms.ik import _kit
+from ..arms import ik_kit, load_arm
 from ..arms.model import batch
 from ..parameters import Parameters
 from ..space import Space
@@ -80,7 +79,7 @@ def _arm_derivatives(arm, space: Space, nominal, contact: str, node_derivatives:
     seeds = np.concatenate([np.stack([node_derivatives[f"{k}.{contact}.{c}"] for c in space.coords], axis=1)
                             for k in ("Y", "dY", "ddY", "F")], axis=1)  # (M, 4n, P)
     jac = _joint_jacobian(arm, space)
-    kit = _kit(arm, space)
+    kit = ik_kit(arm, space)
     x0 = q if not kit.redundant else np.hstack([q, _multipliers(kit, arm, q)])
     J = np.asarray(jac.map(N)(x0.T, *[b.T for b in blocks]))  # (4 nq, N * 4n)
     J = J.reshape(4 * nq, N, 4 * n).transpose(1, 0, 2)
@@ -100,7 +99,7 @@ def _multipliers(kit, arm, q: np.ndarray) -> np.ndarray:
 
 def _joint_jacobian(arm, space: Space) -> ca.Function:
     """``(x0, Y, nu, dnu, F) -> ∂(q, dq, ddq, tau)/∂(Y, nu, dnu, F)`` at one sample (x0: the IK's solution)."""
-    kit = _kit(arm, space)
+    kit = ik_kit(arm, space)
     n, nq = space.n, arm.nq
     nx = nq + (kit.U.shape[1] if kit.redundant else 0)
     x0 = ca.MX.sym("x0", nx)
