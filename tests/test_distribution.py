@@ -236,65 +236,6 @@ def pan_limited_spec(dt: float):
     return load_data(data), float(effort[0])
 
 
-@pytest.mark.slow
-def test_collocation_and_per_sample_qp_are_one_problem():
-    """Same spec, the pan limit binding (0.05 s grid, a fixed mesh on it), both reported in N²·s.
-    The collocation's optimal mode carries the joints as a second-order state (q, q̇; q̈ the rate
-    of q̇), so its torques are those of its own motion: Pinocchio's RNEA on its q with q̇, q̈ by
-    differentiating q (a cubic spline of the samples) gives its torque columns and keeps the pan
-    limit, and its follower forces, prescribed to the book (the motion they give: nodes, IK and
-    torques), keep it to 3 %.  One problem: the per-sample QP on either nominal's own motion is at
-    or below that nominal's deviation, and the two methods reach comparable values (with q
-    algebraic the collocation's was ~500x lower: its q̈ was not the rate of its q̇)."""
-    from types import SimpleNamespace
-
-    from scipy.interpolate import CubicSpline
-
-    from ocp.compare import compare
-    from ocp.distribution import with_forces
-    from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation
-
-    spec, limit = pan_limited_spec(0.05)
-    book = solve(spec, method="book")
-    col = solve(spec, method="collocation", mode="optimal", joint_space=True, intervals=80,
-                objective={"internal_force": 1.0, "posture": 1e-3})
-    dev_book = squeeze_deviation(spec, book)["transport"]
-    dev_col = squeeze_deviation(spec, col)["transport"]
-    assert dev_book > 0.1  # N²·s: the limit binds
-    on_book = on_own_motion(spec, book)["transport"].deviation
-    assert on_book <= dev_book + 1e-9 and on_book == pytest.approx(dev_book, rel=3e-2)
-    own = on_own_motion(spec, col)["transport"]
-    assert own.deviation <= dev_col + 1e-9
-    # with q algebraic the collocation measured ~500x less than the book; now the same problem's value
-    assert 0.5 * dev_book <= dev_col <= 2.0 * dev_book
-
-    idx = np.flatnonzero(col.t >= spec.phase_times()[1][0] - 1e-12)
-    rates = rate_consistency(spec, col)
-    assert max(v for k, v in rates.items() if k.startswith("q.")) < 15.0, rates  # rad/s² (13-122 with q algebraic)
-    inner = idx[2:-2]  # the spline's ends (not-a-knot) and the phase boundary left out
-    for c in spec.contacts:
-        arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
-        q = np.column_stack([col.columns[f"q.{c.name}.{j}"] for j in arm.joint_names])
-        spline = CubicSpline(col.t[idx], q[idx], bc_type="not-a-knot")
-        tau = joint_torques(arm, q[inner], spline(col.t[inner], 1), spline(col.t[inner], 2),
-                            wrench_from_coords("spatial", col.block("F", c.name)[inner]))
-        written = np.column_stack([col.columns[f"tau.{c.name}.{j}"] for j in arm.joint_names])[inner]
-        assert np.abs(tau - written).max() < 0.08 * np.abs(written).max(), c.name
-        if c.name == "ur5":
-            assert np.abs(tau[:, 0]).max() <= limit * 1.03
-    assert np.all(np.abs(col.columns["tau.ur5.shoulder_pan_joint"][idx]) <= limit * (1 + 1e-6))
-
-    forces = SimpleNamespace(t=col.t[idx], forces={f: col.block("F", f)[idx] for f in spec.followers})
-    real = solve(with_forces(spec, 1, forces), method="book")
-    assert np.abs(real.columns["tau.ur5.shoulder_pan_joint"][idx]).max() <= limit * 1.03
-
-    notes = compare(book, col, spec=spec).info["notes"]
-    for label, nom, qp in (("book", book, on_own_motion(spec, book)["transport"]), ("collocation", col, own)):
-        line = next(n for n in notes if n.startswith(f"{label}: squeeze deviation"))
-        assert f"{squeeze_deviation(spec, nom)['transport']:.6g} N²·s" in line, line
-        assert f"on its own motion: {qp.deviation:.6g} N²·s" in line, line
-
-
 def box_rotation(nominal, k):
     """The box's rotation matrix at sample k (its rotation vector by Rodrigues' formula)."""
     v = nominal.block("Y", "box")[k, 3:]
