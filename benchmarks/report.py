@@ -232,6 +232,10 @@ def interval(data) -> list[str]:
          "peak RSS per case in its own process.  *floor* = iterations × (one residual + Jacobian evaluation + one "
          "sparse LU and back-substitution) + one evaluation, measured in the same run.  Δq = max |q − q_casadi| (rad) "
          "on the output grid.\n",
+         *([f"These rows come from a separate run of `benchmarks/run.py --only interval` on {iv['started']} "
+            f"(git commit `{iv.get('commit') or '?'}`, {iv['elapsed_s'] / 60:.1f} min, load average at its end "
+            f"{', '.join(f'{x:.2f}' for x in iv['load'])}); the rest of this file is the full run named at its top.\n"]
+           if (iv := data.get("interval_run")) else []),
          "| example | N | path | r | build | set-up | solve | total | ÷ casadi | peak RSS (MB) | ÷ casadi | iterations | "
          "floor | (set-up + solve) ÷ floor | Δq vs casadi | status |",
          "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
