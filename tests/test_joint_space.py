@@ -78,7 +78,10 @@ def test_book_joint_space_is_closed_form_and_book_method():
             q, ddq, tau = (nom[f"{k}.{a}.slide"] for k in ("q", "ddq", "tau"))
             F = nom[f"F.{a}.z"]
             np.testing.assert_allclose(q, nom[f"Y.{a}.z"], atol=1e-12, rtol=0)
-            np.testing.assert_allclose(nom[f"dq.{a}.slide"], nom[f"dY.{a}.z"], atol=1e-12, rtol=0)
+            # dY from the rows (exact for these algebraic nodes), dq the joint polynomial's derivative:
+            # they converge as h³ (measured 6.5e-7 of max |dY| at N = 800, 8e-8 at 1600)
+            dY = nom[f"dY.{a}.z"]
+            assert np.abs(nom[f"dq.{a}.slide"] - dY).max() <= (1e-6 if N == 800 else 1.5e-7) * np.abs(dY).max()
             np.testing.assert_allclose(tau, M_ARM * (ddq + G) + F, atol=1e-6, rtol=0)
         if N == 800:
             book = pipeline.solve(spec, method="book")

@@ -222,10 +222,12 @@ FIXED_MESH_LIMIT = 1e-6
 
 
 def _has_states(dae, opts) -> bool:
-    """Whether the output takes values from the polynomials that the rows do not re-solve
-    (:mod:`.rates`): nodes of order 1 or 2, free forces (optimal mode), joints (joint space).
-    Without any, every output column solves the rows sample by sample, whatever the mesh."""
-    return bool(np.any(dae.L.order >= 1)) or opts.mode == "optimal" or bool(opts.joint_space)
+    """Whether the output takes node values from the polynomials that the rows do not re-solve
+    (:mod:`.rates`): nodes of order 1 or 2.  Without them every node column solves Newton's law
+    sample by sample, whatever the mesh; free forces and joints are then the polynomials the
+    optimizer chose (a coarser mesh resolves them more coarsely, the joints' closure is checked
+    apart), not an error of the nominal's equations."""
+    return bool(np.any(dae.L.order >= 1))
 
 
 def mesh_summary(r: Run) -> str:
