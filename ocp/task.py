@@ -280,7 +280,7 @@ class Task:
                 continue
             w = f[nm].signal.evaluate(t)
             if f[nm].frame == "object":  # all samples in one call (R0 holds them side by side)
-                w = np.asarray(self._rotate_wrench.map(len(t))(np.asarray(R0, float), w.T)).T
+                w = np.asarray(mapped(self._rotate_wrench, len(t))(np.asarray(R0, float), w.T)).T
             out.append(w)
         return np.hstack(out)
 

@@ -24,6 +24,7 @@ from scipy.sparse import bmat, csc_matrix
 from scipy.sparse.linalg import splu
 
 from ..errors import ModelError
+from ..maps import mapped
 from .derivatives import IntervalDerivatives
 from .rates import phase_samples, rates_function, signal_jet
 
@@ -153,7 +154,7 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
         vals = [tr.sample_at(run.w, interval, tau, r) for r in range(3)]
         jet = signal_jet(dae, int(i), tm)
         djet = np.zeros((3, dae.n_signals(int(i)), M, k)) if ds_of is None else ds_of(int(i), tm)
-        fn = dae._mapped(_tangent_function(dae, int(i), k), M)
+        fn = mapped(_tangent_function(dae, int(i), k), M)
 
         def spread(a):  # (n, M, k) -> (n, M·k): the k columns of each sample side by side, as the map takes them
             return np.ascontiguousarray(a).reshape(a.shape[0], M * k)
