@@ -44,8 +44,13 @@ install: $(STAMP)
 demo: $(STAMP)
 	$(VENV)/bin/ocp compare models/book_linear.yaml --out $(OUT)
 
+# The suite runs on every core (pytest-xdist; TEST_WORKERS=1 for one process), a test file per
+# worker at a time, each worker's BLAS and OpenMP on one thread so that the workers do not
+# oversubscribe the cores.
+TEST_WORKERS ?= auto
 test: $(STAMP)
-	cd tests && ../$(VENV)/bin/python -m pytest -q $(PYTEST_ARGS)
+	cd tests && OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+	  ../$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
 
 # Only the bench extra's requirements (read from pyproject.toml like the build requirements above):
 # the package itself is installed by $(STAMP), so `make bench` never re-installs or rebuilds it.

@@ -5,14 +5,20 @@ with the same Function on the same number of samples again (every variant of a s
 the same output grid, a nominal samples it for its columns and again for its checks) should
 make the map once.  CasADi keeps a Function's maps only while something holds them; this
 module holds the most recent ones (and their Functions, so an id is never reused under it).
+
+:func:`evaluate` calls such a map on numpy arrays through a CasADi buffer (``Function.buffer``):
+CasADi reads the arguments and writes the results in place, where a plain call converts every
+argument to a DM and every result back through a Python list (on an output grid of 8000
+samples that conversion costs as much as the evaluation).
 """
 from __future__ import annotations
 
 from collections import OrderedDict
 
 import casadi as ca
+import numpy as np
 
-__all__ = ["mapped"]
+__all__ = ["evaluate", "mapped"]
 
 KEPT = 64
 _MAPS: "OrderedDict[tuple[int, int], tuple[ca.Function, ca.Function]]" = OrderedDict()
@@ -29,4 +35,45 @@ def mapped(fn: ca.Function, n: int) -> ca.Function:
     _MAPS[key] = (fn, out)
     while len(_MAPS) > KEPT:
         _MAPS.popitem(last=False)
+    return out
+
+
+def evaluate(fn: ca.Function, n: int, *args) -> list[np.ndarray]:
+    """The results of ``mapped(fn, n)(*args)`` as dense numpy arrays, one per output.
+
+    Each argument is an array of the map's input shape (``fn``'s rows, ``n`` times its columns
+    side by side), or of ``fn``'s own input shape, which stands for every sample (as the map
+    takes it); a 1-D array is a column.  Each result has the map's output shape, as
+    ``numpy.asarray`` of the DM the plain call returns.
+    """
+    F = mapped(fn, n)
+    buf, trigger = F.buffer()
+    keep = []  # the arrays CasADi reads and writes must live until the trigger
+    for k, a in enumerate(args):
+        a = np.asarray(a, dtype=float)
+        a = a.reshape(-1, 1) if a.ndim < 2 else a
+        sp = F.sparsity_in(k)
+        if a.shape != sp.shape and a.shape == fn.sparsity_in(k).shape:
+            a = np.tile(a, (1, int(n)))
+        if a.shape != sp.shape or not sp.is_dense():
+            raise ValueError(f"{fn.name()}: argument {k} has shape {a.shape}, the map of {n} takes {sp.shape} (dense)")
+        if sp.nnz():
+            x = np.asfortranarray(a).ravel(order="F")  # CasADi's nonzeros: column-major
+            keep.append(x)
+            buf.set_arg(k, memoryview(x))
+    res = []
+    for k in range(F.n_out()):
+        r = np.empty(F.nnz_out(k))
+        buf.set_res(k, memoryview(r))
+        res.append(r)
+    trigger()
+    out = []
+    for k, r in enumerate(res):
+        sp = F.sparsity_out(k)
+        if sp.is_dense():
+            dense = r
+        else:
+            dense = np.zeros(sp.numel())
+            dense[np.asarray(sp.find(), dtype=np.int64)] = r
+        out.append(dense.reshape(sp.shape, order="F"))
     return out

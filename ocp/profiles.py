@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
-from .maps import mapped
+from .maps import evaluate
 
 MAX_ORDER = 4  # derivatives up to the 4th: the massive undamped leader needs d⁴/dt⁴ of the object
 
@@ -366,7 +366,7 @@ class Signal:
                     _NUMERIC.clear()
                 _NUMERIC[key] = self._numeric
             fn = _NUMERIC[key]
-        vals = np.stack([np.asarray(v).reshape(len(self._analytic), t.size) for v in mapped(fn, t.size)(t[None, :])])
+        vals = np.stack([v.reshape(len(self._analytic), t.size) for v in evaluate(fn, t.size, t[None, :])])
         vals.flags.writeable = False
         if key is not None:
             _VALUES[vkey] = vals

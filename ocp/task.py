@@ -21,7 +21,7 @@ import numpy as np
 
 from .elastic import ElasticModel
 from .errors import ModelError
-from .maps import mapped
+from .maps import evaluate
 from .profiles import Signal
 from .trajectory import force_signals, pose_signals
 
@@ -280,7 +280,7 @@ class Task:
                 continue
             w = f[nm].signal.evaluate(t)
             if f[nm].frame == "object":  # all samples in one call (R0 holds them side by side)
-                w = np.asarray(mapped(self._rotate_wrench, len(t))(np.asarray(R0, float), w.T)).T
+                w = evaluate(self._rotate_wrench, len(t), np.asarray(R0, float), w.T)[0].T
             out.append(w)
         return np.hstack(out)
 
@@ -347,4 +347,4 @@ class Task:
     def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
         """Numeric Newton residual of every node, arrays (N, ·) in, (N, size) out."""
         N = Y.shape[0]
-        return np.asarray(mapped(self.model.residual, N)(Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)).T
+        return evaluate(self.model.residual, N, Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)[0].T

@@ -109,7 +109,7 @@ def ik_kit(arm: Arm, space: Space) -> _Kit:
         xd = ca.SX.sym("xd", nq + s)
         Gx = ca.blockcat([[ca.SX.eye(nq) + ca.jacobian(J_r.T @ lam, q), J_r.T],
                           [J_r, ca.SX.zeros(s, s)]])
-    solve = ca.rootfinder(f"{function_name(arm.name)}_ik", "newton", G, opts)
+    solve = ca.rootfinder(f"{function_name(arm.name)}_ik", "fast_newton", G, opts)
     C = ca.jtimes(Gx @ xd, x, xd)
     rates = ca.Function("ik_rates", [x, xd], [Gx, C], ["x", "xd"], ["Gx", "C"])
     return _Kit(U=U, redundant=s < nq, error=error, error_r=error_r, jac_r=jac_r,
@@ -228,9 +228,10 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
 
     Notes
     -----
-    Positions are solved sample by sample with Newton's method (a CasADi rootfinder run by
-    ``mapaccum``, each sample warm-started at the previous one; the first from ``q_guess`` by
-    Levenberg-Marquardt).  Only the task rows the arm can move are solved for (found from the
+    Positions are solved sample by sample with Newton's method (CasADi's ``fast_newton``
+    rootfinder run by ``mapaccum``, each sample warm-started at the previous one; the first
+    from ``q_guess`` by Levenberg-Marquardt; every sample's pose error is checked afterwards,
+    and a sample Newton missed restarts by Levenberg-Marquardt).  Only the task rows the arm can move are solved for (found from the
     Jacobian's column space at random configurations; a planar arm in ``planar`` cannot rotate
     about x or z, so those rows are checked, not solved).
 
@@ -274,8 +275,10 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
         # A sample that Newton did not reach from its predecessor: restart there by LM.
         k_bad = k + int(bad[0])
         q_seed = X[k_bad - 1, :nq] if k_bad > 0 else q_start
-        x_retry = initial(_first_sample(arm, kit, Y[k_bad], q_seed, tol))
-        x_retry = np.asarray(kit.solve(x_retry, params(k_bad, k_bad + 1).T)).ravel()
+        x_lm = initial(_first_sample(arm, kit, Y[k_bad], q_seed, tol))
+        x_retry = np.asarray(kit.solve(x_lm, params(k_bad, k_bad + 1).T)).ravel()
+        if not np.all(np.isfinite(x_retry)):  # Newton broke down (a singular step): report where LM got
+            x_retry = x_lm
         (e1,) = batch(kit.error, x_retry[None, :nq], Y[k_bad:k_bad + 1])
         err = float(_pose_residual(space, e1)[0])
         if not err <= tol:

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..bridge import ArmFunctions, build_functions
 from ..errors import SpecError
-from ..maps import mapped
+from ..maps import evaluate
 from ..rotations import np_rpy_to_matrix
 
 __all__ = ["Arm", "check_arm_spec", "load_arm", "batch", "function_name"]
@@ -300,11 +300,10 @@ def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict) -> Arm:
 def batch(f: ca.Function, *args: np.ndarray) -> list[np.ndarray]:
     """Evaluate ``f`` column-wise on (N, m) arrays; returns one (N, ...) array per output."""
     N = args[0].shape[0]
-    outs = mapped(f, N)(*[a.T for a in args])  # made once per function and size
-    outs = outs if isinstance(outs, (list, tuple)) else [outs]
+    outs = evaluate(f, N, *[a.T for a in args])  # the map made once per function and size
     res = []
     for k, o in enumerate(outs):
         rows, cols = f.size1_out(k), f.size2_out(k)
-        a = np.asarray(o).reshape(rows, N, cols)  # map() puts the N results side by side
+        a = o.reshape(rows, N, cols)  # map() puts the N results side by side
         res.append(np.transpose(a, (1, 0, 2)) if cols > 1 else a[:, :, 0].T)
     return res

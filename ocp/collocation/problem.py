@@ -22,7 +22,7 @@ import numpy as np
 
 from ..checks_collocation import free_phases
 from ..elastic import ElasticModel
-from ..maps import mapped
+from ..maps import evaluate
 from ..spec import Spec
 from ..task import Task
 from . import guess as initial_guess
@@ -88,7 +88,7 @@ class ElasticDAE:
         if not k or not any(p.kind == "signal" for p in self.theta.items):
             return np.zeros((self.n_signals(i), t.size, k))
         theta = self.theta.values if theta is None else np.asarray(theta, float)
-        ds = np.asarray(mapped(self.signal_function(i), t.size)(t[None, :], theta)[1])  # (n_s, M·k)
+        ds = evaluate(self.signal_function(i), t.size, t[None, :], theta)[1]  # (n_s, M·k)
         return ds.reshape(self.n_signals(i), t.size, k)  # the map puts the k columns of each time side by side
 
     def signals_on(self, i: int, t, theta=None) -> np.ndarray:
@@ -96,7 +96,7 @@ class ElasticDAE:
         numbers, or at the parameters ``theta`` (values)."""
         t = np.atleast_1d(np.asarray(t, float))
         if self._moves_signals(theta):
-            return np.asarray(mapped(self.signal_function(i), t.size)(t[None, :], np.asarray(theta, float))[0])
+            return evaluate(self.signal_function(i), t.size, t[None, :], np.asarray(theta, float))[0]
         ph = self.task.phases[i]
         rows = [ph.pose.evaluate(t, r).T for r in range(3)]
         rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
@@ -181,7 +181,7 @@ class ElasticDAE:
     def forces_on(self, i: int, t, p) -> np.ndarray:
         """:meth:`force_function` at times ``t`` (s) for the numeric ``p`` (n_p, len(t)): (n·followers, len(t))."""
         t = np.atleast_1d(np.asarray(t, float))
-        return np.asarray(mapped(self.force_function(i), t.size)(self.signals_on(i, t), p, self.theta_values))
+        return evaluate(self.force_function(i), t.size, self.signals_on(i, t), p, self.theta_values)[0]
 
     def prescribed_numeric(self, i, t, p) -> np.ndarray:
         """The prescribed follower wrenches of phase ``i`` at time ``t`` (s) for the numeric ``p``."""

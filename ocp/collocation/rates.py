@@ -27,7 +27,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ..maps import mapped
+from ..maps import evaluate
 from .result import Trajectories
 
 __all__ = ["rates_function", "signal_jet", "signal_jet_jacobian", "output_trajectories", "phase_samples"]
@@ -56,7 +56,7 @@ def signal_jet(dae, i: int, t, theta=None) -> np.ndarray:
     """Phase ``i``'s signals and their first two time derivatives at times ``t`` (s): (3, n_signals, len(t))."""
     t = np.atleast_1d(np.asarray(t, float))
     theta = dae.theta_values if theta is None else np.asarray(theta, float)
-    jet = np.asarray(mapped(_jet_function(dae, i), t.size)(t[None, :], theta)[0])
+    jet = evaluate(_jet_function(dae, i), t.size, t[None, :], theta)[0]
     return jet.reshape(3, dae.n_signals(i), t.size)
 
 
@@ -64,7 +64,7 @@ def signal_jet_jacobian(dae, i: int, t) -> np.ndarray:
     """∂(signal jet)/∂theta of phase ``i`` at times ``t``: (3, n_signals, len(t), len(theta))."""
     t = np.atleast_1d(np.asarray(t, float))
     k = dae.theta_values.size
-    d = np.asarray(mapped(_jet_function(dae, i), t.size)(t[None, :], dae.theta_values)[1])  # (3 n_s, M·k)
+    d = evaluate(_jet_function(dae, i), t.size, t[None, :], dae.theta_values)[1]  # (3 n_s, M·k)
     return d.reshape(3, dae.n_signals(i), t.size, k)
 
 
@@ -179,9 +179,9 @@ def output_trajectories(dae, tr, w: np.ndarray, t: np.ndarray) -> Trajectories:
         M = int(mask.sum())
         vals = [tr.sample_at(w, i[mask], tau[mask], r) for r in range(3)]
         jet = signal_jet(dae, int(ph), t[mask])
-        out = mapped(rates_function(dae, int(ph)), M)(*vals, *jet, theta)
+        out = evaluate(rates_function(dae, int(ph)), M, *vals, *jet, theta)
         for arr, v in zip((Y, dY, ddY, Fs), out[:4]):
-            arr[mask] = np.asarray(v).T
+            arr[mask] = v.T
     traj.Y, traj.dY, traj.ddY, traj.Fs = Y, dY, ddY, Fs
     traj.close()
     return traj

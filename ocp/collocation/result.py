@@ -11,7 +11,7 @@ import copy
 
 import numpy as np
 
-from ..maps import mapped
+from ..maps import evaluate
 from .problem import ElasticDAE
 from .transcription import Transcription
 
@@ -56,8 +56,8 @@ class Trajectories:
             elif tp.source == "coordinated":  # Stage-1 forces of the sampled end-of-gripping state (C block)
                 Fs[mask] = dae.forces_on(i, tm, P[0][:, mask]).T
             else:
-                R0 = m.object_rotation.map(int(mask.sum()))(Y[mask][:, m.slice(spec.object.name)].T)
-                Fs[mask] = task.prescribed_forces_on(i, tm, np.asarray(R0))
+                (R0,) = evaluate(m.object_rotation, int(mask.sum()), Y[mask][:, m.slice(spec.object.name)].T)
+                Fs[mask] = task.prescribed_forces_on(i, tm, R0)
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
         self.q, self.dq, self.ddq = (x.T for x in L.joint_motion(*P[:3]))  # joint polynomials (joint_space)
         self._dae, self._reference = dae, (Pref, Ps, dP)
@@ -79,8 +79,8 @@ class Trajectories:
         spec, m, task = dae.spec, dae.model, dae.task
         Y, dY, ddY, Fs = self.Y, self.dY, self.ddY, self.Fs
         M = Y.shape[0]
-        self.nu = np.asarray(mapped(m.twist, M)(Y.T, dY.T)).T
-        self.dnu = np.asarray(mapped(m.twist_dot, M)(Y.T, dY.T, ddY.T)).T
+        self.nu = evaluate(m.twist, M, Y.T, dY.T)[0].T
+        self.dnu = evaluate(m.twist_dot, M, Y.T, dY.T, ddY.T)[0].T
         Fc = np.hstack([np.zeros((M, m.n)), Fs])
         R = task.residual_on(Y, self.nu, self.dnu, Fc, *self._reference)  # the leader's row: its force
         self.Fc = np.hstack([R[:, m.slice(spec.leader)], Fs])
