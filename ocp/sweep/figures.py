@@ -23,6 +23,20 @@ def _merit_columns(rows: list[dict], params: list[str]) -> list[str]:
     return [k for k in keys if any(isinstance(r.get(k), (int, float)) and r.get(k) is not None for r in rows)]
 
 
+def _fixed_margins(fig, nrows: int, ncols: int, *, left=0.9, right=0.2, bottom=0.6, top=0.55,
+                   wgap=1.0, hgap=0.75) -> None:
+    """Margins and gaps in inches (room for the tick labels, the axis labels and the title).
+
+    A fixed layout, not matplotlib's constrained one: that one measures every text of every
+    axes and takes most of a sweep's figure time (about 0.8 s of 1.6 s on 11 axes).
+    """
+    w, h = fig.get_size_inches()
+    aw = (w - left - right - (ncols - 1) * wgap) / ncols  # one axes' width, inches
+    ah = (h - top - bottom - (nrows - 1) * hgap) / nrows
+    fig.subplots_adjust(left=left / w, right=1 - right / w, bottom=bottom / h, top=1 - top / h,
+                        wspace=wgap / aw, hspace=hgap / ah)
+
+
 def plot_merit(rows: list[dict], param: str, params: list[str]):
     """Every figure of merit of the solved rows against the swept ``param`` (one axes each)."""
     from matplotlib.figure import Figure
@@ -31,7 +45,8 @@ def plot_merit(rows: list[dict], param: str, params: list[str]):
     names = _merit_columns(solved, params)
     ncols = min(3, max(1, len(names)))
     nrows = max(1, math.ceil(len(names) / ncols))
-    fig = Figure(figsize=(4.2 * ncols, 3.0 * nrows), layout="constrained")
+    fig = Figure(figsize=(4.2 * ncols, 3.0 * nrows))
+    _fixed_margins(fig, nrows, ncols)
     axes = fig.subplots(nrows, ncols, squeeze=False).ravel()
     for ax, name in zip(axes, names):
         pts = sorted((r[param], r[name]) for r in solved if r.get(name) is not None)
@@ -50,7 +65,8 @@ def plot_envelope(env: Envelope):
     from matplotlib.figure import Figure
 
     names = sorted(env.low)
-    fig = Figure(figsize=(9.0, 2.6 * max(1, len(names))), layout="constrained")
+    fig = Figure(figsize=(9.0, 2.6 * max(1, len(names))))
+    _fixed_margins(fig, max(1, len(names)), 1, hgap=0.25)  # shared x: tick labels on the last axes only
     axes = fig.subplots(max(1, len(names)), 1, squeeze=False, sharex=True).ravel()
     for ax, name in zip(axes, names):
         ax.fill_between(env.t, env.low[name], env.high[name], alpha=0.35, label="min–max over the sweep")
