@@ -22,9 +22,14 @@ The methods:
   the rate of q̇: the torques those of a motion the arms make); ``forces_on_their_motion``: its follower
   forces prescribed to the book (nodes, IK and torques of the motion those forces give).
 
+The collocation's optimal mode has one mesh interval per output step, so the comparison runs on a
+``dt`` grid coarser than the showcase's own 0.004 s (at 0.004 s the collocation's NLP is 5x the
+0.02 s one); the QP distribution is also run alone on the showcase's own grid (``--own-dt``).
+
 Usage::
 
-    python benchmarks/distribution.py [--dt 0.02] [--out benchmarks/distribution.json]
+    python benchmarks/distribution.py [--dt 0.02] [--own-dt 0.004] [--parts compare,own]
+                                      [--out benchmarks/distribution.json]
 """
 from __future__ import annotations
 
@@ -101,17 +106,22 @@ def _dump(out: dict, path: str) -> None:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--dt", type=float, default=0.02)
+    ap.add_argument("--own-dt", type=float, default=0.004, help="the showcase's own output grid")
+    ap.add_argument("--parts", default="compare,own", help="compare: both methods on --dt; own: the QP "
+                    "distribution alone on --own-dt")
     ap.add_argument("--out", default=str(Path(__file__).with_name("distribution.json")))
     args = ap.parse_args()
+    parts = set(args.parts.split(","))
+    if "compare" not in parts:
+        out = {"distribution_own_grid": own_grid(args.own_dt)}
+        _dump(out, args.out)
+        print(json.dumps(out, indent=2))
+        return 0
     spec, joint, limit = case_spec(args.dt)
     out = {"dt": args.dt, "samples": int(round(spec.t_end / args.dt)) + 1, "limited_joint": f"ur5.{joint}",
            "effort_limit": limit, "threads": os.environ.get("OMP_NUM_THREADS", "")}
 
-    tic = time.perf_counter()
-    dist = solve(spec, method="book")
-    wall = time.perf_counter() - tic
-    note = next(m for m in dist.meta.messages if "forces distributed by" in m)
-    out["distribution"] = {"seconds": wall, "note": note, **measures(spec, dist)}
+    out["distribution"] = distributed(spec)
     out["collocation"] = {"seconds": float("nan"), "status": "not run yet"}
     _dump(out, args.out)
 
@@ -128,8 +138,26 @@ def main() -> int:
     except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
     _dump(out, args.out)
+    if "own" in parts:
+        out["distribution_own_grid"] = own_grid(args.own_dt)
+        _dump(out, args.out)
     print(json.dumps(out, indent=2))
     return 0
+
+
+def distributed(spec) -> dict:
+    """``ocp.solve.solve(spec, method="book")`` timed, its status, distribution note and measures."""
+    tic = time.perf_counter()
+    dist = solve(spec, method="book")
+    wall = time.perf_counter() - tic
+    note = next(m for m in dist.meta.messages if "forces distributed by" in m)
+    return {"seconds": wall, "status": dist.meta.status.value, "note": note, **measures(spec, dist)}
+
+
+def own_grid(dt: float) -> dict:
+    """The QP distribution alone on the showcase's own output grid (the pan limit set alike)."""
+    spec, _joint, limit = case_spec(dt)
+    return {"dt": dt, "samples": int(round(spec.t_end / dt)) + 1, "effort_limit": limit, **distributed(spec)}
 
 
 if __name__ == "__main__":

@@ -619,6 +619,24 @@ def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list
          f"{q['note']} |",
          f"| collocation, optimal mode, joint space | {c['seconds']:.3g} | {obj(c)} | "
          f"{c['torque_excess'] if 'torque_excess' in c else float('nan'):.3g} | {c['status']} |", ""]
+    if "distribution_own_grid" in d:
+        o = d["distribution_own_grid"]
+        L[-1:-1] = [f"| QP distribution + book on the showcase's own grid (dt = {o['dt']:g} s, {o['samples']} samples; "
+                    f"pan limit {o['effort_limit']:.4g} N·m) | {o['seconds']:.3g} | {obj(o)} | {o['torque_excess']:.3g} | "
+                    f"{o['note']} |"]
+    L += ["The collocation has one mesh interval per output step, so the two methods meet on the coarser grid; "
+          "*QP on own motion* (N²·s): the per-sample QP's optimum on each nominal's own node and arm motion (no "
+          "nominal within the limits on that motion is below it); *rate consistency*: the largest |ẍ − dẋ/dt| of "
+          "its nodes and joints.\n",
+          "| nominal | QP on own motion (N²·s) | rate consistency (m/s², rad/s²) | torque excess (N·m) |", "|---|---|---|---|"]
+    rows = [("QP distribution + book", q), ("collocation", c)]
+    if "forces_on_their_motion" in c:
+        rows.append(("the collocation's forces prescribed to the book (the motion they give)", c["forces_on_their_motion"]))
+    for name, r in rows:
+        if "qp_on_own_motion" in r:
+            L.append(f"| {name} | {', '.join(f'{v:.4g}' for v in r['qp_on_own_motion'].values())} | "
+                     f"{r['rate_consistency']:.3g} ({r['rate_consistency_where']}) | {r['torque_excess']:.3g} |")
+    L.append("")
     return L
 
 

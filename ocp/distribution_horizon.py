@@ -24,11 +24,12 @@ the torque rows of the joints within 20 % of their limit enter, the phase's firs
 (it is the end of gripping, whose forces are prescribed).  The iteration stops when the written
 torques are within their limits to ``tol`` relative.
 
-On the benchmark's case it converges by a factor of 15-30 per pass (0.05 s and 0.02 s grids: 6
-and 7 passes to 1e-10).  On fine grids (0.004 s) it does not: the sample-to-sample curvature of
-the forces buys inertial torque at 1/dt², the whole-horizon QP uses it, and the linear model
-misjudges so large a curvature; the stage then keeps its best iterate (often the per-sample
-QP's forces) and records the excess left (``Distribution.residual``).
+On the pan-limited showcase it converges by a factor of 15-40 per pass: 6 and 7 passes to 1e-10
+on 0.05 s and 0.02 s grids, and 6 passes (8e-3 -> 1.9e-10) on the showcase's own 0.004 s grid
+(751 samples in one QP; ``tests/test_distribution.py``).  Should an iteration not get there (the
+linear model misjudging the inertial torque that the forces' sample-to-sample curvature buys at
+1/dt²), the stage stops once the excess has grown twice in a row, keeps its best iterate (at worst
+the per-sample QP's forces) and records the excess left (``Distribution.residual``).
 """
 from __future__ import annotations
 
@@ -149,7 +150,10 @@ def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.nda
     return qp.results.x.reshape(N, nx), z, seconds
 
 
-def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_nominal, *, tol: float = 1e-9,
+TOL = 1e-9  # relative: the written torques' allowed excess over their effort limits
+
+
+def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_nominal, *, tol: float = TOL,
                        passes: int = 12):
     """The second stage (module docstring) after the per-sample QP ``dist`` of phase ``phase``.
 

@@ -46,14 +46,18 @@ def add_joints(spec: Spec, nominal: Nominal) -> Nominal:
     )
 
 
-def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]]:
+def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str], list[str]]:
     """``forces: distributed`` phases prescribed by :mod:`ocp.distribution` (not in the collocation's
-    optimal mode, where the follower forces of motion phases are the NLP's own unknowns)."""
+    optimal mode, where the follower forces of motion phases are the NLP's own unknowns).
+
+    Returns the prescribed spec, notes for the nominal, and a message per phase whose written
+    torques the second stage left above an effort limit (the nominal is then INACCURATE)."""
     from .distribution import distributed_phases, distributed_spec
+    from .distribution_horizon import TOL
 
     mode = options.get("mode", spec.collocation.mode)
     if not distributed_phases(spec) or (method == "collocation" and mode == "optimal"):
-        return spec, []
+        return spec, [], []
 
     def book_with_joints(s: Spec):
         from .book import solve_book
@@ -62,12 +66,38 @@ def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]
         return model, add_joints(s, solve_book(s, model=model))
 
     out, dists = distributed_spec(spec, book_with_joints)
-    notes = []
+    notes, over = [], []
     for i, d in dists.items():
         active = sorted({lab for lab in d.labels if d.active(lab).any()})
+        stage = (f"; {d.passes} whole-horizon passes, the written torques within their limits to "
+                 f"{d.residual['torque_excess_relative']:.2g} relative" if d.passes else "")
         notes.append(f"phase {spec.phases[i].name!r}: forces distributed by {len(d.t)} QPs in {d.seconds:.3g} s "
-                     f"(object equation {d.residual['object_equation_relative']:.2g} relative); active bounds: {', '.join(active) or 'none'}")
-    return out, notes
+                     f"(object equation {d.residual['object_equation_relative']:.2g} relative{stage}); "
+                     f"active bounds: {', '.join(active) or 'none'}")
+        if d.residual.get("torque_excess_relative", 0.0) > TOL:
+            over.append(_worst_excess(spec, spec.phases[i].name, d))
+    return out, notes, over
+
+
+def _worst_excess(spec: Spec, phase: str, d) -> str:
+    """The joint, time and size of the largest written torque past its limit in a distributed phase."""
+    import numpy as np
+
+    from .arms import load_arm
+
+    worst = (-np.inf, "", 0, 0.0)
+    for c in spec.contacts:
+        if c.name not in d.torques:
+            continue
+        lim = d.limits[c.name]
+        rel = (np.abs(d.torques[c.name][1:]) - lim) / lim  # sample 0: the end of gripping, prescribed
+        k, j = np.unravel_index(int(np.argmax(rel)), rel.shape)
+        if rel[k, j] > worst[0]:
+            names = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity).joint_names
+            worst = (float(rel[k, j]), f"{c.name}.{names[j]}", float(lim[j]), float(d.t[1:][k]))
+    rel, joint, lim, t = worst
+    return (f"phase {phase!r}: load distribution left the torque of {joint} {rel:.2g} relative above its "
+            f"effort limit {lim:.4g} at t = {t:.4g} s (the second stage kept its best iterate)")
 
 
 def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **options) -> Nominal:
@@ -88,9 +118,11 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     SpecError, ModelError, SolveError
     """
     spec = load(spec) if not isinstance(spec, Spec) else spec
-    spec, notes = _distribute(spec, method, options)
+    spec, notes, over = _distribute(spec, method, options)
     model = build(spec)
     nominal = _method(method)(spec, model=model, **options)
+    if over and nominal.meta.status is Status.SOLVED:
+        nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
     return checked(spec, model, nominal, method, notes, joints)
 
 

@@ -219,6 +219,50 @@ def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
         assert np.all(np.einsum("ki,ki->k", written.block("F", c)[idx, :3], inward) >= 10.0 - 1e-7), c
 
 
+def test_a_limit_left_exceeded_makes_the_nominal_inaccurate(pan_limited, monkeypatch):
+    """With the second stage cut to no pass, the per-sample QP's forces leave the written pan torque
+    over its limit: the nominal is not 'solved' (INACCURATE, which the CLI exits 1 on) and its
+    message names the joint, the limit and the excess its own torque columns show."""
+    import functools
+    import re
+
+    import ocp.distribution as dist_mod
+    from ocp.nominal import Status
+
+    spec, limit = pan_limited[0], pan_limited[1]
+    monkeypatch.setattr(dist_mod, "meet_torque_limits", functools.partial(dist_mod.meet_torque_limits, passes=0))
+    nom = solve(spec, method="book")
+    assert nom.meta.status is Status.INACCURATE and not nom.meta.status.ok
+    idx = np.flatnonzero(nom.t >= spec.phase_times()[1][0] - 1e-12)[1:]
+    pan = np.abs(nom.columns["tau.ur5.shoulder_pan_joint"][idx])
+    excess = (pan.max() - limit) / limit
+    assert excess > 1e-4
+    msg = next(m for m in nom.meta.messages if "above its effort limit" in m)
+    assert "ur5.shoulder_pan_joint" in msg and f"{limit:.4g}" in msg, msg
+    assert float(re.search(r"shoulder_pan_joint (\S+) relative", msg).group(1)) == pytest.approx(excess, rel=0.05)
+    assert f"t = {nom.t[idx][np.argmax(pan)]:.4g} s" in msg, msg
+
+
+@pytest.mark.slow
+def test_the_second_stage_meets_the_limit_on_the_showcase_grid():
+    """The pan-limited showcase on its own 0.004 s grid (the transport phase's 751 samples in one
+    whole-horizon QP): the one-pass forces leave the written pan torque 8e-3 (relative) over its limit; the
+    whole-horizon passes bring every written torque within its limit to 1e-9 relative (measured: 6
+    passes, 1.9e-10), the pan limit active, the object's equation closed by the leader."""
+    from ocp.distribution import distributed_spec
+
+    spec, limit = pan_limited_spec(0.004)
+    prescribed, dists = distributed_spec(spec, _book)
+    d = dists[1]
+    assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
+    for c in spec.contacts:
+        arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
+        assert np.all(np.abs(d.torques[c.name][1:]) <= arm.effort_limit * (1 + 1e-9)), c.name
+    pan = np.abs(d.torques["ur5"][1:, 0])
+    assert (pan >= limit * (1 - 1e-9)).sum() >= 10
+    assert np.abs(d.residual["object_equation_relative"]) < 1e-9
+
+
 # ------------------------------------------- the per-sample QP against the collocation's optimal mode
 
 def pan_limited_spec(dt: float):

@@ -42,7 +42,8 @@ class Status(str, enum.Enum):
     ITERATION_LIMIT = "iteration_limit"
     NAN = "nan"
     FAILED = "failed"
-    INACCURATE = "inaccurate"  # solved, but the mesh's refinement budget ran out before its tolerance
+    INACCURATE = "inaccurate"  # solved, but short of a tolerance: the mesh's refinement budget ran out,
+    # or a load distribution left a written torque above its effort limit
 
     @property
     def ok(self) -> bool:
