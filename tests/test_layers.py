@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1] / "ocp"
 LAYERS = [
     ("base", ["errors", "rotations", "space", "space.*", "_pinbridge", "names", "files", "paths", "maps"]),
     ("arms and profiles", ["profiles", "bridge", "arms", "arms.*"]),
-    ("spec models", ["spec_model", "yamlio", "solver_options", "parameters"]),
+    ("spec models", ["spec_types", "spec_model", "spec_options", "yamlio", "solver_options", "parameters"]),
     ("signals of a spec", ["trajectory", "linear"]),
     ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget"]),
     ("model", ["elastic"]),

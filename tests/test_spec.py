@@ -712,7 +712,7 @@ def test_spec_layer_has_no_import_circle():
     import ast
 
     root = Path(__file__).resolve().parents[1] / "ocp"
-    layer = ["spec_model", "checks", "checks_collocation", "linear", "trajectory", "budget", "solver_options", "names",
+    layer = ["spec_types", "spec_model", "spec_options", "checks", "checks_collocation", "linear", "trajectory", "budget", "solver_options", "names",
              "yamlio", "files", "profiles", "errors", "rotations"]
     graph = {}
     for mod in layer:

@@ -4,7 +4,7 @@ Public API
 ----------
 - :func:`solve_collocation` ``(spec, model=None, **overrides) -> Nominal``: method
   "collocation", sampled on the spec's output grid; ``overrides`` are fields of the spec's
-  ``collocation:`` options (:class:`~ocp.spec_model.CollocationSpec`: scheme, degree,
+  ``collocation:`` options (:class:`~ocp.spec_options.CollocationSpec`: scheme, degree,
   mesh, mesh_tol, mesh_max_iterations, mesh_max_intervals, intervals, mode, solver, tol,
   max_iter, objective, bounds, free_phases, joint_space, limits, verbose, solver_options).
   The mesh is adaptive unless ``intervals`` is given (:mod:`.mesh`); the output's rates come

@@ -22,7 +22,7 @@ import numpy as np
 from ..spec import Spec
 from ..task import Task
 from .joints import JointSpace
-from ..spec_model import CollocationSpec
+from ..spec_options import CollocationSpec
 
 
 @dataclass

@@ -12,7 +12,7 @@ from ..nominal import Meta, Nominal, Phase, Status
 from ..checks_collocation import max_mesh_intervals
 from ..spec import Spec, with_collocation
 from ..trajectory import grid
-from ..spec_model import CollocationSpec
+from ..spec_options import CollocationSpec
 from . import mesh
 from .problem import ElasticDAE
 from .rates import output_trajectories

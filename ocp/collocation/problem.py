@@ -28,7 +28,7 @@ from ..task import Task
 from . import guess as initial_guess
 from .layout import Layout
 from .objectives import PathPoint, objective_for
-from ..spec_model import CollocationSpec
+from ..spec_options import CollocationSpec
 from .transcription import DAEProblem, PhaseDAE
 
 
