@@ -22,9 +22,13 @@ The methods:
   the rate of q̇: the torques those of a motion the arms make); ``forces_on_their_motion``: its follower
   forces prescribed to the book (nodes, IK and torques of the motion those forces give).
 
-The collocation's optimal mode has one mesh interval per output step, so the comparison runs on a
-``dt`` grid coarser than the showcase's own 0.004 s (at 0.004 s the collocation's NLP is 5x the
-0.02 s one); the QP distribution is also run alone on the showcase's own grid (``--own-dt``).
+The collocation runs on a fixed mesh of one interval per output step (the samples the per-sample
+QP sees), not the adaptive default: on this problem the adaptive mesh goes from 32 intervals
+(9 030 unknowns, 111 IPOPT iterations in 196 s) to about 330 after its first solve (94 150
+unknowns), where an IPOPT iteration took about 18 s on one core (measured at dt = 0.02 s with
+MUMPS choosing its own ordering; QAMD, the optimal mode's default since, takes IPOPT's time 3.4x
+down at 32 intervals: ``benchmarks/mumps_order.py``).  So the comparison runs on a ``dt`` grid coarser than the showcase's own
+0.004 s, and the QP distribution is also run alone on the showcase's own grid (``--own-dt``).
 
 Usage::
 
@@ -125,12 +129,14 @@ def main() -> int:
     out["collocation"] = {"seconds": float("nan"), "status": "not run yet"}
     _dump(out, args.out)
 
-    opts = {"mode": "optimal", "joint_space": True,
+    opts = {"mode": "optimal", "joint_space": True, "intervals": out["samples"] - 1,
             "objective": {"internal_force": 1.0, "posture": 1e-3}}
     tic = time.perf_counter()
     try:
         col = solve(spec, method="collocation", **opts)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": col.meta.status.value,
+                              "intervals": opts["intervals"], "iterations": col.meta.iterations,
+                              "equilibrium_relative": col.meta.residuals.get("equilibrium_relative"),
                               **measures(spec, col)}
         moving = col.t >= spec.phase_times()[1][0] - 1e-12
         given = SimpleNamespace(t=col.t[moving], forces={f: col.block("F", f)[moving] for f in spec.followers})

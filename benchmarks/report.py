@@ -301,6 +301,7 @@ def markdown(data: dict) -> str:
     L += horizon(data)
     L += arms(data)
     L += distribution()
+    L += mumps_order()
     L += sensitivity_section()
     L += mesh()
     L += failures(data)
@@ -638,6 +639,16 @@ def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list
                      f"{r['rate_consistency']:.3g} ({r['rate_consistency_where']}) | {r['torque_excess']:.3g} |")
     L.append("")
     return L
+
+
+def mumps_order(path: Path = ROOT / "benchmarks" / "mumps_order.json") -> list[str]:
+    """The section of ``benchmarks/mumps_order.py`` (its own run, read from its JSON file)."""
+    if not path.exists():
+        return []
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import mumps_order
+
+    return mumps_order.markdown(json.loads(path.read_text()))
 
 
 def mesh(path: Path = ROOT / "benchmarks" / "mesh.json") -> list[str]:

@@ -179,6 +179,10 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
     if feasibility:
         # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (docs/examples.md, 'Solver notes the defaults rest on')
         opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
+    else:
+        # MUMPS' QAMD ordering in the optimal mode: IPOPT 1.2-3.4x faster than with MUMPS' own choice on
+        # the joint-space arms, the same optimum (benchmarks/RESULTS.md, "MUMPS ordering in the optimal mode")
+        opts["ipopt.mumps_pivot_order"] = 6
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
     if hessian == "limited-memory":
