@@ -619,7 +619,9 @@ def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list
          f"| QP distribution + book (`ocp.solve.solve`) | {q['seconds']:.3g} | {obj(q)} | {q['torque_excess']:.3g} | "
          f"{q['note']} |",
          f"| collocation, optimal mode, joint space | {c['seconds']:.3g} | {obj(c)} | "
-         f"{c['torque_excess'] if 'torque_excess' in c else float('nan'):.3g} | {c['status']} |", ""]
+         f"{c['torque_excess'] if 'torque_excess' in c else float('nan'):.3g} | {c['status']}"
+         + (f", {c['iterations']} ipopt iterations on a fixed mesh of {c['intervals']} intervals (Newton's law to "
+            f"{c['equilibrium_relative']:.1g} relative)" if "intervals" in c else "") + " |", ""]
     if "distribution_own_grid" in d:
         o = d["distribution_own_grid"]
         L[-1:-1] = [f"| QP distribution + book on the showcase's own grid (dt = {o['dt']:g} s, {o['samples']} samples; "
