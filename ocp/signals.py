@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from typing import Iterator
 
@@ -59,13 +60,26 @@ def interrupts() -> Iterator[None]:
         yield  # handlers can only be set from the main thread
         return
     previous = {s: signal.signal(s, _on_signal) for s in _SIGNALS}
+    hook = sys.unraisablehook
+    sys.unraisablehook = _quiet_interrupts(hook)
     _received.clear()
     try:
         yield
     finally:
         for s, handler in previous.items():
             signal.signal(s, handler)
+        sys.unraisablehook = hook
         _received.clear()
+
+
+def _quiet_interrupts(previous):
+    """An unraisable-exception hook that drops :class:`Interrupted` (a signal that arrived inside
+    a callback Python cannot raise from, such as a weakref callback of the import machinery): it
+    is recorded, and :func:`check_interrupted` raises it where the run can act, with no traceback."""
+    def hook(unraisable):
+        if not isinstance(unraisable.exc_value, Interrupted):
+            previous(unraisable)
+    return hook
 
 
 def check_interrupted() -> None:

@@ -263,6 +263,42 @@ def test_reruns_killed_at_random_moments_long(tmp_path):
     _kill_reruns(tmp_path, n_kills=25, seed=2026)
 
 
+def test_a_signal_inside_a_callback_is_recorded_without_a_traceback(monkeypatch):
+    """A signal whose handler runs inside a callback Python cannot raise from (here a weakref
+    callback, as in the import machinery's module locks) does not reach the unraisable-exception
+    hook (which prints 'Exception ignored' and a traceback), and check_interrupted still raises
+    it; any other exception there still reaches the hook."""
+    import os
+    import weakref
+
+    from ocp.signals import Interrupted, check_interrupted, interrupts
+
+    seen = []
+    monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value)))
+
+    class Thing:
+        pass
+
+    def signalled(_ref):
+        os.kill(os.getpid(), signal.SIGTERM)
+        for _ in range(100_000):  # the handler runs here, inside the callback
+            pass
+
+    def failing(_ref):
+        raise ValueError("not a signal")
+
+    with interrupts():
+        for callback in (signalled, failing):
+            thing = Thing()
+            ref = weakref.ref(thing, callback)
+            del thing
+            assert ref() is None
+        with pytest.raises(Interrupted) as err:
+            check_interrupted()
+    assert err.value.signum == signal.SIGTERM
+    assert seen == [ValueError]
+
+
 @pytest.mark.parametrize("sig, code, method, delay", [
     (signal.SIGINT, 130, "book", 0.0), (signal.SIGINT, 130, "book", 0.05),
     (signal.SIGINT, 130, "book", 0.2), (signal.SIGTERM, 143, "collocation", 0.3)])
