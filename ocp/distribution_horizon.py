@@ -44,7 +44,7 @@ from scipy.interpolate import CubicSpline
 
 from .arms import limited_inverse_kinematics
 from .arms.model import batch
-from .distribution_qp import Distribution, PhaseQP, effort_limits, with_forces
+from .distribution_qp import Distribution, PhaseQP, effort_limits, with_forces, worst_excess
 from .errors import SolveError
 from .task import Task
 
@@ -61,10 +61,7 @@ def _written_torques(problem: PhaseQP, nominal) -> dict:
 
 def torque_excess(problem: PhaseQP, torques: dict) -> float:
     """Largest (|τ| − limit)/limit over the phase's samples after its first, every arm and joint."""
-    worst = -np.inf
-    for c, (arm, _, _) in problem.arms.items():
-        worst = max(worst, float(np.max(np.abs(torques[c][1:]) / effort_limits(arm) - 1.0)))
-    return worst
+    return worst_excess(torques, {c: effort_limits(arm) for c, (arm, _, _) in problem.arms.items()})[0]
 
 
 class _Sensitivity:

@@ -41,7 +41,7 @@ from .profiles import Table
 from .space import Space
 from .spec_model import ForceProfiles, Spec
 
-__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "effort_limits", "object_equation", "with_forces"]
+__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "effort_limits", "object_equation", "with_forces", "worst_excess"]
 
 
 def _transport(space: Space, r: np.ndarray) -> np.ndarray:
@@ -171,6 +171,13 @@ class Distribution:
         """Samples where the row ``label`` is active (nonzero multiplier)."""
         return np.abs(self.multipliers[:, self.labels.index(label)]) > tol
 
+    def worst_excess(self) -> tuple[float, str, float, float]:
+        """The largest (|τ| − limit)/limit of ``torques`` (:func:`worst_excess`), as
+        (relative, ``"<contact>.<joint>"``, the limit (N·m or N), the time (s))."""
+        rel, c, k, j = worst_excess(self.torques, self.limits)
+        joint = [lab for lab in self.labels if lab.startswith(f"torque.{c}.")][j].removeprefix("torque.")
+        return rel, joint, float(self.limits[c][j]), float(self.t[k])
+
     @property
     def deviation(self) -> float:
         """∫ Σ_f (Q F_f − ŵ_f)ᵀ W (Q F_f − ŵ_f) dt, N²·s: twice the per-sample objective,
@@ -298,6 +305,18 @@ class PhaseQP:
                             objective=objective, iterations=np.asarray(iterations), seconds=seconds,
                             residual={"object_equation_relative": float(np.abs(lhs - self.b).max() / scale)},
                             limits={c: effort_limits(arm) for c, (arm, _, _) in self.arms.items()})
+
+
+def worst_excess(torques: dict, limits: dict) -> tuple[float, str, int, int]:
+    """The largest (|τ| − limit)/limit over a phase's samples after its first (the end of
+    gripping, whose forces are prescribed), every arm and joint: (relative, contact, sample, joint)."""
+    worst = (-np.inf, "", 0, 0)
+    for c, tau in torques.items():
+        rel = np.abs(tau[1:]) / limits[c] - 1.0
+        k, j = np.unravel_index(int(np.argmax(rel)), rel.shape)
+        if rel[k, j] > worst[0]:
+            worst = (float(rel[k, j]), c, int(k) + 1, int(j))
+    return worst
 
 
 def effort_limits(arm) -> np.ndarray:

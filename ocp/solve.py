@@ -75,27 +75,13 @@ def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]
                      f"(object equation {d.residual['object_equation_relative']:.2g} relative{stage}); "
                      f"active bounds: {', '.join(active) or 'none'}")
         if d.residual.get("torque_excess_relative", 0.0) > TOL:
-            over.append(_worst_excess(spec, spec.phases[i].name, d))
+            over.append(_excess_message(spec.phases[i].name, d))
     return out, notes, over
 
 
-def _worst_excess(spec: Spec, phase: str, d) -> str:
+def _excess_message(phase: str, d) -> str:
     """The joint, time and size of the largest written torque past its limit in a distributed phase."""
-    import numpy as np
-
-    from .arms import load_arm
-
-    worst = (-np.inf, "", 0, 0.0)
-    for c in spec.contacts:
-        if c.name not in d.torques:
-            continue
-        lim = d.limits[c.name]
-        rel = (np.abs(d.torques[c.name][1:]) - lim) / lim  # sample 0: the end of gripping, prescribed
-        k, j = np.unravel_index(int(np.argmax(rel)), rel.shape)
-        if rel[k, j] > worst[0]:
-            names = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity).joint_names
-            worst = (float(rel[k, j]), f"{c.name}.{names[j]}", float(lim[j]), float(d.t[1:][k]))
-    rel, joint, lim, t = worst
+    rel, joint, lim, t = d.worst_excess()
     return (f"phase {phase!r}: load distribution left the torque of {joint} {rel:.2g} relative above its "
             f"effort limit {lim:.4g} at t = {t:.4g} s (the second stage kept its best iterate)")
 
