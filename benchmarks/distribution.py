@@ -27,8 +27,9 @@ QP sees), not the adaptive default: on this problem the adaptive mesh goes from 
 (9 030 unknowns, 111 IPOPT iterations in 196 s) to about 330 after its first solve (94 150
 unknowns), where an IPOPT iteration took about 18 s on one core (measured at dt = 0.02 s with
 MUMPS choosing its own ordering; QAMD, the optimal mode's default since, takes IPOPT's time 3.4x
-down at 32 intervals: ``benchmarks/mumps_order.py``).  So the comparison runs on a ``dt`` grid coarser than the showcase's own
-0.004 s, and the QP distribution is also run alone on the showcase's own grid (``--own-dt``).
+down at 32 intervals: ``benchmarks/mumps_order.py``).  So the comparison runs on a ``dt`` grid
+coarser than the showcase's own 0.004 s, and the QP distribution is also run alone on the
+showcase's own grid (``--own-dt``).
 
 Usage::
 
@@ -116,18 +117,28 @@ def main() -> int:
     ap.add_argument("--out", default=str(Path(__file__).with_name("distribution.json")))
     args = ap.parse_args()
     parts = set(args.parts.split(","))
-    if "compare" not in parts:
-        out = {"distribution_own_grid": own_grid(args.own_dt)}
+    out: dict = {}
+    if "compare" in parts:
+        compare(args.dt, out, args.out)
+    if "own" in parts:
+        out["distribution_own_grid"] = own_grid(args.own_dt)
         _dump(out, args.out)
-        print(json.dumps(out, indent=2))
-        return 0
-    spec, joint, limit = case_spec(args.dt)
-    out = {"dt": args.dt, "samples": int(round(spec.t_end / args.dt)) + 1, "limited_joint": f"ur5.{joint}",
-           "effort_limit": limit, "threads": os.environ.get("OMP_NUM_THREADS", "")}
+    print(json.dumps(out, indent=2))
+    return 0
 
+
+def samples(spec, dt: float) -> int:
+    return int(round((spec.t_end - spec.t_start) / dt)) + 1
+
+
+def compare(dt: float, out: dict, path: str) -> None:
+    """Both methods on the case at ``dt`` into ``out``, written to ``path`` after each."""
+    spec, joint, limit = case_spec(dt)
+    out.update({"dt": dt, "samples": samples(spec, dt), "limited_joint": f"ur5.{joint}",
+                "effort_limit": limit, "threads": os.environ.get("OMP_NUM_THREADS", "")})
     out["distribution"] = distributed(spec)
     out["collocation"] = {"seconds": float("nan"), "status": "not run yet"}
-    _dump(out, args.out)
+    _dump(out, path)
 
     opts = {"mode": "optimal", "joint_space": True, "intervals": out["samples"] - 1,
             "objective": {"internal_force": 1.0, "posture": 1e-3}}
@@ -143,12 +154,7 @@ def main() -> int:
         out["collocation"]["forces_on_their_motion"] = measures(spec, solve(with_forces(spec, 1, given), method="book"))
     except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
-    _dump(out, args.out)
-    if "own" in parts:
-        out["distribution_own_grid"] = own_grid(args.own_dt)
-        _dump(out, args.out)
-    print(json.dumps(out, indent=2))
-    return 0
+    _dump(out, path)
 
 
 def distributed(spec) -> dict:
@@ -163,7 +169,7 @@ def distributed(spec) -> dict:
 def own_grid(dt: float) -> dict:
     """The QP distribution alone on the showcase's own output grid (the pan limit set alike)."""
     spec, _joint, limit = case_spec(dt)
-    return {"dt": dt, "samples": int(round(spec.t_end / dt)) + 1, "effort_limit": limit, **distributed(spec)}
+    return {"dt": dt, "samples": samples(spec, dt), "effort_limit": limit, **distributed(spec)}
 
 
 if __name__ == "__main__":

@@ -250,9 +250,9 @@ def main() -> None:
                       "worker cannot share: both workers start, import and build at once, and the sweep "
                       "process draws the figures after the last variant (the same seconds in both runs).  "
                       "The CPU-loop control shows what the machine's two cores give two processes at all "
-                      "while the benchmark runs: on this virtual machine it stays below 2 even when nothing else "
-                      "runs (1.59-1.62× measured with the machine otherwise idle), so a whole-sweep ratio near it "
-                      "is as much as the machine gives.\n")
+                      "while the benchmark runs (its row above, measured right after the sweeps); on a virtual "
+                      "machine it can stay below 2 even when nothing else runs, and a whole-sweep ratio near it "
+                      "is then as much as the machine gives.\n")
 
 
 if __name__ == "__main__":
