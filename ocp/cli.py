@@ -241,12 +241,12 @@ def _sweep(args) -> int:
         col = data.setdefault("collocation", {}) or {}
         data["collocation"] = {**col, "solver_options": {**(col.get("solver_options") or {}),
                                                          **dict(args.solver_option)}}
-    if args.workers is not None and args.workers < 1:
-        raise SpecError("--workers", f"expected a positive number of workers, got {args.workers}")
+    check_workers(args.workers)  # before anything is planned or the folder touched
+    check_scheduler(args.scheduler)
     sample = parse_sample(args.sample)
     axes = [parse_set(text, box=sample is not None) for text in args.sets]
     variants = plan(spec, data, axes, args.method, sample, args.seed, _options(args))
-    print(f"sweep: {len(variants)} variants of {spec.name}, each a valid spec")
+    print(f"sweep: {len(variants)} variants of {spec.name}, each validated as it is run")
     try:
         res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
                     workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
@@ -285,6 +285,7 @@ def _sensitivity(args) -> int:
         try:
             nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
                                       **(_options(args) if args.method == "collocation" else {}))
+    from .sweep.limits import check_scheduler, check_workers
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
             nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None))

@@ -116,11 +116,12 @@ def test_latin_hypercube_fills_every_stratum_and_repeats_with_its_seed():
         parse_sample("latin:0")
 
 
-def test_every_variant_is_validated_before_anything_runs():
+def test_every_variant_is_validated_when_it_is_made():
     data = spec_data("book_linear")
     spec = parse(data, MODELS)
-    with pytest.raises(SpecError, match=r"^object\.mass: .*\(in the variant object\.mass=-5\)"):
-        plan(spec, data, [parse_set("object.mass=25,-5")], "book")
+    bad = plan(spec, data, [parse_set("object.mass=25,-5")], "book")  # nothing built, nothing refused yet
+    assert len(bad) == 2 and bad[0].error == ""
+    assert bad[1].error.startswith("object.mass: ") and bad[1].spec_hash == "" and bad[1].params == {"object.mass": -5.0}
     with pytest.raises(SpecError, match=r"--set object\.mass: given twice"):
         plan(spec, data, [parse_set("object.mass=25"), parse_set("object.mass=30")], "book")
     _, vs = _book_plan([20.0, 30.0])
@@ -206,7 +207,7 @@ def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
     lines.clear()
     res2 = sweep(spec, more, tmp_path / "sw", method="collocation", workers=1, report=lines.append)
     assert (res2.run, res2.skipped, res2.solved, res2.failed) == (1, 2, 2, 1)
-    assert lines[0] == f"sweep: 2 of 3 variants already done in {tmp_path / 'sw'} (by hash), skipped"
+    assert f"sweep: 2 of 3 variants already done in {tmp_path / 'sw'} (by hash), skipped" in lines
     journal = (tmp_path / "sw" / JOURNAL).read_text().splitlines()
     assert len(journal) == 3 and len(read_journal(tmp_path / "sw")) == 3
     assert json.loads((tmp_path / "sw" / "sweep.json").read_text())["skipped"] == 2

@@ -15,11 +15,14 @@ was re-solved on an earlier variant's build).
 """
 from __future__ import annotations
 
+import asyncio
 import contextlib
+import ctypes
 import logging
 import multiprocessing
 import os
 import signal
+import sys
 import time
 from concurrent.futures import Executor, ProcessPoolExecutor
 from pathlib import Path
@@ -33,10 +36,32 @@ from ..errors import OcpError, SpecError
 _SOLVED: dict[str, int] = {}
 
 
-def _quiet_worker() -> None:
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent(parent: int) -> None:
+    """Have the kernel kill this process when its parent dies, even by ``kill -9`` (Linux).
+
+    ``prctl(PR_SET_PDEATHSIG, SIGKILL)``: a worker blocked on its task pipe would otherwise
+    outlive a killed sweep for good (each worker holds the pipe's other end too, so it never
+    reads an end of file).  The parent may have died before the call: then this process has
+    been handed to another one already, and it ends at once.  The multiprocessing resource
+    tracker needs nothing of its own: it ends when the last holder of its pipe (the sweep and
+    its workers) is gone.
+    """
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGKILL), 0, 0, 0)
+    if os.getppid() != parent:
+        os._exit(1)
+
+
+def _worker_start(parent: int) -> None:
     # Ctrl-C goes to the whole process group: the sweep (the parent) handles it once, the
     # workers must not each print a traceback.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    die_with_parent(parent)
 
 
 def _failure(kind: str, err: BaseException) -> dict:
@@ -169,8 +194,8 @@ def executor(workers: int | None = None, scheduler: str | None = None,
     if scheduler is None and not dask_local:
         n = workers or default_workers()
         ctx = multiprocessing.get_context("spawn")  # a fresh interpreter: no forked CasADi/BLAS state
-        with _one_thread_each(), \
-                ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_quiet_worker) as pool:
+        with _one_thread_each(), ProcessPoolExecutor(max_workers=n, mp_context=ctx, initializer=_worker_start,
+                                                     initargs=(os.getpid(),)) as pool:
             try:
                 yield pool, f"a local pool of {n} worker process{'es' if n > 1 else ''}"
             except BaseException:
@@ -182,19 +207,49 @@ def executor(workers: int | None = None, scheduler: str | None = None,
     except ImportError:
         raise OcpError("Dask is not installed: pip install 'ocp-nominals[dask]' "
                        "(or run without --scheduler/--dask)") from None
-    with contextlib.ExitStack() as stack:
+    cluster = client = None
+    try:
         if dask_local:
             n = workers or default_workers()
-            cluster = stack.enter_context(LocalCluster(
-                n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                dashboard_address=":0", silence_logs=logging.ERROR))
-            client = stack.enter_context(Client(cluster))
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                   dashboard_address=":0", silence_logs=logging.ERROR)
+            client = Client(cluster)
             where = f"a Dask LocalCluster of {n} worker process{'es' if n > 1 else ''} on the loopback"
         else:
             try:
-                client = stack.enter_context(Client(scheduler, timeout="30s"))
+                client = Client(scheduler, timeout="30s")
             except (OSError, TimeoutError) as err:
                 raise OcpError(f"--scheduler {scheduler}: cannot reach the Dask scheduler ({err})") from None
             n = len(client.scheduler_info().get("workers", {}))
             where = f"the Dask scheduler {scheduler} ({n} worker{'s' if n != 1 else ''} now)"
         yield client.get_executor(pure=False), where
+    except BaseException:
+        _close_quietly(client, cluster)  # an interrupt: the comms it cuts are no news
+        raise
+    else:
+        for part in (client, cluster):
+            if part is not None:
+                part.close()
+
+
+DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+
+
+def _close_quietly(client, cluster) -> None:
+    """Close a Dask client and cluster cut short (Ctrl-C): no CommClosedError, no traceback.
+
+    Their loggers are silenced first, as closing a cluster whose workers were interrupted too
+    logs every connection it finds closed.
+    """
+    try:
+        from distributed.comm.core import CommClosedError
+    except ImportError:  # pragma: no cover (distributed is imported when there is a client)
+        CommClosedError = OSError  # noqa: N806
+    for name in DASK_LOGGERS:
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    for part in (client, cluster):
+        if part is None:
+            continue
+        with contextlib.suppress(CommClosedError, OSError, asyncio.CancelledError, TimeoutError,
+                                 RuntimeError):
+            part.close()

@@ -10,34 +10,59 @@ varies slowest).  With ``--sample latin:N`` or ``--sample random:N`` each ``--se
 ``low:high`` and the variants are ``N`` points of that box: a Latin hypercube (scipy's
 ``qmc.LatinHypercube``) or independent uniform draws, both from ``--seed``.
 
-Every variant is validated like a spec file (:func:`ocp.spec.parse` of the modified data)
-before anything runs, and carries its spec hash and its key (the hash of the spec hash and
-the method's settings: the identity a rerun skips by).
+A :class:`Plan` is lazy: making it checks the paths, the budget (:mod:`ocp.sweep.limits`, from
+the axes' counts alone) and the integer leaves, and builds no variant.  Variant ``i`` is made
+when it is asked for: its values set into the spec data, validated like a spec file
+(:func:`ocp.spec.parse`), with its spec hash and its key (the hash of the spec hash and the
+method's settings: the identity a rerun skips by).  A variant that is not a valid spec carries
+the error instead, and the sweep records it as an ``invalid`` row.
 """
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
 from ..errors import SpecError
+from ..signals import check_interrupted
 from ..spec import Spec, parse
+from .limits import check_budget, check_integer_leaf
 from .paths import get_leaf, leaf_value, parse_path, set_leaf, without_leaves
 
 SAMPLERS = ("latin", "random")
 
 
-@dataclass(frozen=True)
 class Axis:
-    """One swept leaf: its path and its values (a grid), or its box (a sample)."""
+    """One swept leaf: its path and its values (a list), its grid ``(a, b, n)``, or its box.
 
-    path: str
-    values: tuple[float, ...]
+    A grid's values are made only when they are read (:attr:`values`), so that its count
+    (:attr:`count`) can be checked against the budget first.
+    """
+
+    def __init__(self, path: str, values=(), grid: tuple[float, float, int] | None = None):
+        self.path = path
+        self.grid = grid
+        if grid is None:
+            self.__dict__["values"] = tuple(values)
+
+    @cached_property
+    def values(self) -> tuple[float, ...]:
+        """The values, in order (a box: ``(low, high)``)."""
+        a, b, n = self.grid
+        return tuple(float(v) for v in np.linspace(a, b, n))
+
+    @property
+    def count(self) -> int:
+        """The number of values (without making them)."""
+        return self.grid[2] if self.grid is not None else len(self.values)
+
+    def __repr__(self) -> str:
+        return f"Axis({self.path!r}, {'grid=' + repr(self.grid) if self.grid else repr(self.values)})"
 
 
 @dataclass(frozen=True)
@@ -53,9 +78,12 @@ class Variant:
     data : dict
         The full spec data of this variant (what a worker receives).
     spec_hash : str
-        :attr:`ocp.spec.Spec.hash` of the variant.
+        :attr:`ocp.spec.Spec.hash` of the variant ('' when it is not a valid spec).
     key : str
-        16 hex digits: the hash of ``spec_hash`` and the method's settings.
+        16 hex digits: the hash of ``spec_hash`` and the method's settings (of the data, for an
+        invalid variant).
+    error : str
+        Why the variant is not a valid spec ('' when it is).
     """
 
     index: int
@@ -63,6 +91,7 @@ class Variant:
     data: dict = field(repr=False)
     spec_hash: str
     key: str
+    error: str = ""
 
 
 def _number(text: str, where: str) -> float:
@@ -105,7 +134,7 @@ def parse_set(text: str, box: bool = False) -> Axis:
             raise SpecError(where, f"expected a whole count n in a:b:n, got {parts[2]!r}") from None
         if n < 2:
             raise SpecError(where, f"expected n >= 2 in a:b:n, got {n}")
-        return Axis(path, tuple(float(v) for v in np.linspace(a, b, n)))
+        return Axis(path, grid=(a, b, n))
     if len(parts) != 1:
         raise SpecError(where, f"expected a:b:n or a list a,b,c, got {values!r}")
     return Axis(path, tuple(_number(p, where) for p in values.split(",")))
@@ -127,16 +156,22 @@ def parse_sample(text: str | None) -> tuple[str, int] | None:
     return kind, n
 
 
-def points(axes: list[Axis], sample: tuple[str, int] | None = None, seed: int = 0) -> list[tuple[float, ...]]:
-    """The parameter points: the grid product, or ``sample`` points of the axes' boxes."""
+def _check_axes(axes: list[Axis]) -> None:
     if not axes:
         raise SpecError("--set", "expected at least one --set PATH=VALUES")
     paths = [a.path for a in axes]
     if len(set(paths)) != len(paths):
         dup = next(p for p in paths if paths.count(p) > 1)
         raise SpecError(f"--set {dup}", "given twice; expected each path once")
-    if sample is None:
-        return [tuple(p) for p in itertools.product(*(a.values for a in axes))]
+
+
+def _counts(axes: list[Axis], sample) -> tuple[dict[str, int], str]:
+    if sample is not None:
+        return {"--sample": sample[1]}, "--sample"
+    return {a.path: a.count for a in axes}, "--set"
+
+
+def _sample(axes: list[Axis], sample: tuple[str, int], seed: int) -> np.ndarray:
     kind, n = sample
     low = np.array([a.values[0] for a in axes])
     high = np.array([a.values[1] for a in axes])
@@ -146,7 +181,25 @@ def points(axes: list[Axis], sample: tuple[str, int] | None = None, seed: int = 
         unit = qmc.LatinHypercube(d=len(axes), seed=seed).random(n)
     else:
         unit = np.random.default_rng(seed).random((n, len(axes)))
-    return [tuple(float(v) for v in row) for row in low + unit * (high - low)]
+    return low + unit * (high - low)
+
+
+def _grid_point(axes: list[Axis], i: int) -> tuple[float, ...]:
+    out = []
+    for a in reversed(axes):  # the last axis varies fastest
+        i, r = divmod(i, a.count)
+        out.append(a.values[r])
+    return tuple(reversed(out))
+
+
+def points(axes: list[Axis], sample: tuple[str, int] | None = None, seed: int = 0) -> list[tuple[float, ...]]:
+    """The parameter points: the grid product, or ``sample`` points of the axes' boxes (checked
+    against the budget first)."""
+    _check_axes(axes)
+    total = check_budget(*_counts(axes, sample))
+    if sample is None:
+        return [_grid_point(axes, i) for i in range(total)]
+    return [tuple(float(v) for v in row) for row in _sample(axes, sample, seed)]
 
 
 def variant_key(spec_hash: str, method: str, options: dict | None = None) -> str:
@@ -165,9 +218,82 @@ def structure_hash(data: dict, paths) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
+class Plan:
+    """The variants of a sweep, made one at a time (see the module's description).
+
+    A sequence: ``len(plan)``, ``plan[i]`` (variant ``i``, validated now) and iteration in
+    plan order, which checks for a signal (:func:`ocp.signals.check_interrupted`) at each
+    variant.  Build it with :func:`plan`.
+
+    Attributes
+    ----------
+    paths : list of str
+        The swept leaves, in ``--set`` order.
+    """
+
+    def __init__(self, spec: Spec, data: dict, axes: list[Axis], method: str, sample, seed: int,
+                 options: dict | None):
+        _check_axes(axes)
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise SpecError("--seed", f"expected a whole number >= 0, got {seed!r}")
+        leaves = [get_leaf(data, a.path) for a in axes]  # a path that names no number, before the count
+        self._total = check_budget(*_counts(axes, sample))
+        self.spec, self.data, self.axes, self.method = spec, data, list(axes), method
+        self.options = options or {}
+        self.paths = [a.path for a in axes]
+        self._sampled = None if sample is None else _sample(axes, sample, seed)
+        for k, (a, leaf) in enumerate(zip(axes, leaves)):
+            if isinstance(leaf, int) and not isinstance(leaf, bool):
+                check_integer_leaf(a.path, a.values if self._sampled is None else self._sampled[:, k])
+
+    def __len__(self) -> int:
+        return self._total
+
+    def point(self, i: int) -> tuple[float, ...]:
+        """The swept values of variant ``i`` (nothing built)."""
+        if self._sampled is not None:
+            return tuple(float(v) for v in self._sampled[i])
+        return _grid_point(self.axes, i)
+
+    def scales(self) -> list[float]:
+        """Each swept leaf's span over the plan (1 where it has none), from the axes alone."""
+        if self._sampled is not None:
+            span = self._sampled.max(axis=0) - self._sampled.min(axis=0)
+        else:
+            span = [max(a.values) - min(a.values) for a in self.axes]
+        return [float(x) if x > 0 and np.isfinite(x) else 1.0 for x in span]
+
+    def __getitem__(self, i: int) -> Variant:
+        if not isinstance(i, (int, np.integer)):
+            raise TypeError(f"a plan is indexed by a whole number, got {type(i).__name__}")
+        if i < 0:
+            i += self._total
+        if not 0 <= i < self._total:
+            raise IndexError(f"variant {i} of a plan of {self._total}")
+        return self._variant(int(i))
+
+    def __iter__(self):
+        for i in range(self._total):
+            check_interrupted()
+            yield self._variant(i)
+
+    def _variant(self, index: int) -> Variant:
+        varied = self.data
+        for path, value in zip(self.paths, self.point(index)):
+            varied = set_leaf(varied, path, value)
+        params = {p: leaf_value(varied, p) for p in self.paths}  # as the variant's spec has it
+        try:
+            vspec = parse(varied, self.spec.base_dir, self.spec._source)
+        except SpecError as err:
+            text = json.dumps(varied, sort_keys=True, default=str)
+            data_hash = "data:" + hashlib.sha256(text.encode()).hexdigest()[:16]
+            return Variant(index, params, varied, "", variant_key(data_hash, self.method, self.options), str(err))
+        return Variant(index, params, varied, vspec.hash, variant_key(vspec.hash, self.method, self.options))
+
+
 def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, seed: int = 0,
-         options: dict | None = None) -> list[Variant]:
-    """Every variant of the sweep, each validated as a spec.
+         options: dict | None = None) -> Plan:
+    """The variants of the sweep, checked against the budget; none is built yet.
 
     Parameters
     ----------
@@ -188,24 +314,12 @@ def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, see
     Raises
     ------
     SpecError
-        A path that names no number of the spec, or a variant that is not a valid spec: the
-        YAML path and the variant's values are named.
+        A path given twice or naming no number of the spec, too many variants or too much
+        memory for their rows (:func:`ocp.sweep.limits.check_budget`), or a value an integer
+        leaf cannot take.  A variant that is not a valid spec raises nothing here: it carries
+        its error (:attr:`Variant.error`).
     """
-    for a in axes:
-        get_leaf(data, a.path)
-    out = []
-    for index, values in enumerate(points(axes, sample, seed)):
-        varied = data
-        for a, value in zip(axes, values):
-            varied = set_leaf(varied, a.path, value)
-        params = {a.path: leaf_value(varied, a.path) for a in axes}  # as the variant's spec has it
-        try:
-            vspec = parse(varied, spec.base_dir, spec._source)
-        except SpecError as err:
-            given = ", ".join(f"{p}={v:.6g}" for p, v in params.items())
-            raise SpecError(err.path, f"{err.message} (in the variant {given})") from None
-        out.append(Variant(index, params, varied, vspec.hash, variant_key(vspec.hash, method, options)))
-    return out
+    return Plan(spec, data, axes, method, sample, seed, options)
 
 
 def base_dir_of(spec: Spec) -> Path:

@@ -1,7 +1,8 @@
 """The sweep's results on disk: the journal, the table (CSV, Parquet) and the torque envelope.
 
 - ``journal.jsonl``: one JSON line per finished variant, appended and flushed to disk as each
-  one ends, so a killed sweep keeps its finished rows and a rerun skips them by key;
+  one ends, so a killed sweep keeps its finished rows and a rerun skips them by key
+  (:mod:`ocp.sweep.journal`);
 - ``sweep.csv`` (and ``sweep.parquet`` when pyarrow is installed): a row per variant of the
   plan, in plan order, written atomically (temporary name, then rename);
 - ``envelope.npz``: per torque column, its minimum and maximum over the solved variants at
@@ -11,48 +12,17 @@ from __future__ import annotations
 
 import csv
 import io
-import json
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from ..runfolder import atomic_path
+from .journal import JOURNAL, SERIES, append, read_journal  # noqa: F401 (the journal's names, here too)
 
-JOURNAL, TABLE, PARQUET, ENVELOPE = "journal.jsonl", "sweep.csv", "sweep.parquet", "envelope.npz"
+TABLE, PARQUET, ENVELOPE = "sweep.csv", "sweep.parquet", "envelope.npz"
 FIXED = ("index", "key", "spec_hash", "status", "message", "iterations", "time", "cpu", "residual", "warm",
          "reused", "build", "solve", "worker")
-SERIES = ("t", "tau")  # in a worker's row, not in the table
-
-
-def read_journal(folder: Path) -> dict[str, dict]:
-    """The rows already finished in ``folder``, by key (a torn last line is ignored)."""
-    out = {}
-    path = Path(folder) / JOURNAL
-    if not path.is_file():
-        return out
-    for line in path.read_text(encoding="utf-8").splitlines():
-        try:
-            row = json.loads(line)
-        except json.JSONDecodeError:
-            continue  # the line a killed sweep was writing
-        if isinstance(row, dict) and "key" in row:
-            out[row["key"]] = row
-    return out
-
-
-def _clean(value):
-    return None if isinstance(value, float) and not math.isfinite(value) else value
-
-
-def append(folder: Path, row: dict) -> None:
-    """Append one finished row to the journal and flush it to disk."""
-    record = {k: _clean(v) for k, v in row.items() if k not in SERIES}
-    with open(Path(folder) / JOURNAL, "a", encoding="utf-8") as fh:
-        fh.write(json.dumps(record, allow_nan=False) + "\n")
-        fh.flush()
-        os.fsync(fh.fileno())
 
 
 def columns(rows: list[dict], params: list[str]) -> list[str]:
