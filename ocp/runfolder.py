@@ -6,8 +6,17 @@ SHA-256 and size in the folder's head record (``summary.json``, ``comparison.jso
 ``FAILED.json``) and then swaps the whole folder in with one rename (an atomic exchange where
 the kernel offers it); the previous folder is moved aside and removed only after the swap.
 A killed, failed or interrupted run therefore leaves either the previous run or its own
-complete one, never a mix, and readers (:func:`verify`) refuse a folder whose files don't
-match its manifest.
+complete one, never a mix, and readers (:func:`verify`, :func:`ocp.folder_reader.read_verified`)
+refuse a folder whose files don't match its manifest.
+
+Only a folder of this tool is ever replaced: missing, empty, or a run whose head record names
+the tool and its folder format (:data:`~ocp.folder_reader.TOOL`, :data:`~ocp.folder_reader.FORMAT`)
+and which holds exactly the files its manifest lists (and the tool's temporary names).  Anything
+else (a folder of other files, a run with a file added, an old-format run) is refused with
+:class:`RunFolderError` and left as it is, and replacing a run removes only what its manifest
+lists: a file that appears in the folder during the run is kept (the rest of the previous run
+is removed around it, and the folder that holds it is left beside the target as
+``<name>.kept-<hex>``).
 
 Two runs aimed at one folder are kept apart by an ``fcntl`` lock on ``.<name>.lock`` beside
 it; the second is refused with :class:`BusyError`, which names the holder (pid, command,
@@ -35,9 +44,11 @@ from pathlib import Path
 from typing import Iterator
 
 from .errors import OcpError
+from .folder_reader import (  # noqa: F401 (re-exported)
+    FORMAT, HEADS, TEMPORARY, TOOL, ManifestError, NoRunError, Verified, read_record, read_verified, unlisted,
+)
 from .signals import Interrupted, check_interrupted, held, interrupts  # noqa: F401 (re-exported)
 
-HEADS = ("summary.json", "comparison.json", "FAILED.json")
 EXIT_BUSY = 3
 _CHUNK = 1 << 20
 
@@ -48,10 +59,6 @@ class RunFolderError(OcpError):
 
 class BusyError(RunFolderError):
     """Another live run holds the output folder's lock."""
-
-
-class ManifestError(OcpError, ValueError):
-    """A result folder whose files do not match the manifest of its head record."""
 
 
 # ------------------------------------------------------------------ file modes, atomic files
@@ -107,55 +114,36 @@ def digest(path: str | os.PathLike) -> dict:
 
 
 def manifest(folder: str | os.PathLike, head: str) -> dict[str, dict]:
-    """Digest of every file under ``folder`` but ``head`` itself, by POSIX relative path."""
+    """Digest of every regular file under ``folder`` but ``head`` itself, by POSIX relative path
+    (symbolic links are not followed and not listed)."""
     folder = Path(folder)
-    files = sorted(p for p in folder.rglob("*") if p.is_file() and p != folder / head)
+    files = sorted(p for p in folder.rglob("*")
+                   if p.is_file() and not p.is_symlink() and p != folder / head)
     return {p.relative_to(folder).as_posix(): digest(p) for p in files}
 
 
-def seal(folder: str | os.PathLike, head: str) -> Path:
-    """Add the manifest of ``folder`` to its head record ``head`` (a JSON object)."""
+def seal(folder: str | os.PathLike, head: str, extra: dict | None = None) -> Path:
+    """Add the manifest of ``folder``, the tool's name and its folder format (and ``extra``
+    entries) to the head record ``head`` (a JSON object): what makes the folder a run."""
     path = Path(folder) / head
     record = json.loads(path.read_text(encoding="utf-8"))
-    record["manifest"] = manifest(folder, head)
+    record.update(extra or {})
+    record.update(tool=TOOL, format=FORMAT, manifest=manifest(folder, head))
     return write_json(path, record)
 
 
-def verify(folder: str | os.PathLike, head: str = "summary.json") -> dict:
-    """Read the head record of a result folder and check every file of its manifest.
-
-    Returns the record.  Files not in the manifest are ignored.
+def verify(folder: str | os.PathLike, head: str = "summary.json", exact: bool = True) -> dict:
+    """The head record of a result folder, its every listed file checked (see
+    :func:`ocp.folder_reader.read_verified`, which also gives the checked files to read).
 
     Raises
     ------
-    FileNotFoundError
-        If ``head`` is missing.
+    NoRunError
+        If ``head`` is missing (a FileNotFoundError too).
     ManifestError
-        If the record has no manifest, or a listed file is missing or differs (named).
+        If the record, a listed file or the folder's content does not match (named).
     """
-    folder = Path(folder)
-    try:
-        record = json.loads((folder / head).read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise ManifestError(f"{folder / head}: not a readable JSON record ({err})") from None
-    listed = record.get("manifest") if isinstance(record, dict) else None
-    if not isinstance(listed, dict):
-        raise ManifestError(f"{folder / head} has no manifest of its files, so they cannot be "
-                            "checked (written by an older version?); run again to rewrite it")
-    for name, expected in listed.items():
-        path = folder / name
-        if not path.is_file():
-            raise ManifestError(f"{path} is listed in the manifest of {head} but missing: "
-                                "the folder does not hold one complete run")
-        got = digest(path)
-        if got != expected:
-            raise ManifestError(f"{path} does not match the manifest of {head} (size {got['size']} "
-                                f"vs {expected.get('size')} bytes, SHA-256 {got['sha256'][:12]}... vs "
-                                f"{str(expected.get('sha256'))[:12]}...): the folder does not hold "
-                                "one complete run")
-    return record
+    return read_verified(folder, head, exact=exact).record
 
 
 # ------------------------------------------------------------------------------ the swap
@@ -179,8 +167,43 @@ def _exchange(a: Path, b: Path) -> bool:
     raise OSError(err, os.strerror(err), str(b))
 
 
-def _is_run(folder: Path) -> bool:
-    return any((folder / h).is_file() for h in HEADS)
+def _run_files(out: Path) -> set[str] | None:
+    """The files of the run in ``out`` that a replacement may remove (its manifest and head),
+    None if ``out`` is missing or empty; RunFolderError if it is anything but one of our runs."""
+    if not out.is_dir() or not any(out.iterdir()):
+        return None
+    heads = [h for h in HEADS if os.path.lexists(out / h)]
+    if not heads:
+        raise RunFolderError(f"output folder {str(out)!r} holds files that are not an ocp run (no "
+                             f"{', '.join(HEADS)}); nothing was changed: choose a new or empty folder")
+    try:
+        record = read_record(out, heads[0])
+    except ManifestError as err:
+        raise RunFolderError(f"output folder {str(out)!r} is not a run this version replaces "
+                             f"({err}); nothing was changed") from None
+    files = set(record["manifest"]) | {heads[0]}
+    extra = unlisted(out, files, heads[0])
+    if extra:
+        raise RunFolderError(f"output folder {str(out)!r} holds {extra}, which its run's manifest "
+                             "does not list; nothing was removed: move it out, or choose another folder")
+    return files
+
+
+def _remove_listed(folder: Path, files: set[str]) -> bool:
+    """Remove ``files`` (relative names), the tool's temporary names, then the emptied folders
+    and ``folder`` itself; True if all of it went (anything else is kept where it is)."""
+    for name in files:
+        with contextlib.suppress(OSError):
+            os.unlink(folder / name)
+    for sub in sorted((p for p in folder.rglob("*") if p.is_dir() and not p.is_symlink()),
+                      key=lambda p: -len(p.parts)) + [folder]:
+        with contextlib.suppress(OSError):
+            for entry in sub.iterdir():
+                if TEMPORARY.match(entry.name) and entry.is_file() and not entry.is_symlink():
+                    entry.unlink()
+        with contextlib.suppress(OSError):
+            sub.rmdir()
+    return not os.path.lexists(folder)
 
 
 class Run:
@@ -220,6 +243,7 @@ class Run:
         self.dir: Path | None = None
         self.committed = False
         self._lock_fd: int | None = None
+        self._replaced: set[str] | None = None  # the files of the run in ``out``
         self._stem = f".{self.out.name}"
         self._leftover = re.compile(rf"^{re.escape(self._stem)}\.(tmp|old)-[0-9a-f]{{8}}$")
 
@@ -235,12 +259,9 @@ class Run:
             if out.exists() and (cwd == out.resolve() or out.resolve() in cwd.parents):
                 raise RunFolderError(f"output folder {str(out)!r} is (or holds) the current "
                                      "directory; choose a folder beside it")
-        if out.is_dir() and not _is_run(out) and any(out.iterdir()):
-            raise RunFolderError(f"output folder {str(out)!r} holds files that are not an ocp run "
-                                 f"(no {', '.join(HEADS)}); a run replaces its folder whole, so "
-                                 "choose a new or empty folder")
-        if self.update and not (out / "summary.json").is_file():
+        if self.update and not (out.is_dir() and os.path.lexists(out / "summary.json")):
             raise RunFolderError(f"{str(out)!r}: expected a result folder with summary.json")
+        self._replaced = _run_files(out)
 
     def _lock(self) -> None:
         path = self.out.parent / f"{self._stem}.lock"
@@ -294,7 +315,8 @@ class Run:
         """Remove the temporary folders of dead runs (we hold the lock: no live run owns one).
 
         A swap killed between its two renames leaves the previous run aside and no target:
-        that folder is put back.
+        that folder is put back.  A previous run left aside otherwise loses only what its
+        manifest lists.
         """
         for entry in sorted(self.out.parent.iterdir()):
             m = self._leftover.match(entry.name)
@@ -302,8 +324,16 @@ class Run:
                 continue
             if m.group(1) == "old" and not self.out.exists():
                 os.rename(entry, self.out)
+            elif m.group(1) == "old":
+                self._drop_previous(entry, _listed_in(entry))
             else:
                 shutil.rmtree(entry, ignore_errors=True)
+
+    def _drop_previous(self, old: Path, files: set[str]) -> None:
+        """Remove a previous run moved aside; what it holds beyond ``files`` is kept, visibly."""
+        if not _remove_listed(old, files):
+            with contextlib.suppress(OSError):
+                os.rename(old, self.out.parent / f"{self.out.name}.kept-{secrets.token_hex(4)}")
 
     def _fresh(self, kind: str) -> Path:
         while True:
@@ -320,11 +350,10 @@ class Run:
         self._lock()
         try:
             self._clean_leftovers()
-            if self.update:
-                verify(self.out, "summary.json")
+            checked = read_verified(self.out, "summary.json") if self.update else None
             self.dir = self._fresh("tmp")
-            if self.update:
-                shutil.copytree(self.out, self.dir, dirs_exist_ok=True, symlinks=True)
+            if checked is not None:
+                _copy_checked(checked, self.dir)
         except OSError as err:
             self._discard()
             raise RunFolderError(f"output folder {str(self.out)!r}: cannot prepare a run beside it "
@@ -371,8 +400,27 @@ class Run:
             self.dir = None
             self.committed = True
             if old is not None:
-                shutil.rmtree(old, ignore_errors=True)
+                self._drop_previous(old, self._replaced or set())
         if late:
             # held back during the swap: the run is complete, and the caller is told so
             raise Interrupted(late[0], written=self.out)
         return self.out
+
+
+def _listed_in(folder: Path) -> set[str]:
+    """The files a run's own head record names (head and manifest); empty if it has none."""
+    for head in HEADS:
+        with contextlib.suppress(ManifestError, OSError):
+            return set(read_record(folder, head)["manifest"]) | {head}
+    return set()
+
+
+def _copy_checked(checked: Verified, dest: Path) -> None:
+    """Copy the listed files of a checked run and its head record into ``dest``: the start of
+    a run that adds files to it (nothing unlisted is carried over)."""
+    for name in checked.manifest:
+        target = dest / name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        with checked.open(name) as src, open(target, "xb") as dst:
+            shutil.copyfileobj(src, dst, _CHUNK)
+    write_json(dest / checked.head, checked.record)

@@ -57,6 +57,11 @@ def complete(out: Path) -> bool:
         for n, e in summary["manifest"].items())
 
 
+def tree(out: Path) -> dict[str, str]:
+    """SHA-256 of every file under ``out``, by relative name."""
+    return {p.relative_to(out).as_posix(): sha(p) for p in sorted(out.rglob("*")) if p.is_file()}
+
+
 def looks_complete(out: Path) -> bool:
     return (out / "summary.json").exists() or (out / "nominal.csv").exists()
 
@@ -117,7 +122,6 @@ def test_file_modes_follow_the_umask(nom, tmp_path, mask):
 def test_a_rerun_replaces_the_whole_folder_and_leaves_nothing_beside_it(nom, tmp_path):
     out = tmp_path / "run"
     write(nom, out)
-    (out / "nodes.png").write_bytes(b"an earlier run's figure")
     write_failure(out, RuntimeError("diverged"), {"t": nom.t[:3], "Y.object.z": [0.0, 1.0, np.nan]})
     assert {p.name for p in out.iterdir()} == {"FAILED.json", "nominal.partial.csv"}
     failed = runfolder.verify(out, "FAILED.json")
@@ -306,7 +310,7 @@ def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig
     """Delays after the run took its lock: inside the statics, the phases, the collocation."""
     out = tmp_path / "run"
     assert ocp("solve", BOOK, "--out", out, "--no-plots").returncode == 0
-    before = {p.name: sha(p) for p in out.iterdir()}
+    before = tree(out)
     proc = popen("solve", BOOK, "--method", method, "--out", out, "--no-plots")
     _wait_for_lock(out, proc)
     time.sleep(delay)
@@ -316,7 +320,7 @@ def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig
     assert rc == code, err
     assert err.strip().splitlines() == [err.strip()] and "interrupted" in err
     assert "Traceback" not in err and "failed" not in err and "worst" not in err
-    assert {p.name: sha(p) for p in out.iterdir()} == before
+    assert tree(out) == before
     assert not (out / "FAILED.json").exists() and leftovers(out) == []
 
 

@@ -17,7 +17,7 @@ DEFAULT_FPS = 30.0
 
 
 def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samples: int | None = None,
-            simulation: bool = True, nominal=None) -> dict[str, Path]:
+            simulation: bool = True, nominal=None, checked=None) -> dict[str, Path]:
     """Write the animation of the result in ``out_dir``.
 
     Parameters
@@ -35,9 +35,13 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
     samples : int, optional
         Number of grid rows drawn, evenly spread, first and last included.
     simulation : bool, optional
-        Draw ``simulation.csv`` when it exists (the nominal becomes the ghost).
+        Draw ``simulation.csv`` when the run's manifest lists it (the nominal becomes the ghost);
+        a file the manifest does not list is never read.
     nominal : Nominal, optional
         The nominal of ``out_dir`` if already in memory (it is read otherwise).
+    checked : ocp.folder_reader.Verified, optional
+        The result folder already checked, where the nominal and simulation are read from
+        (default: ``out_dir``, checked here when something is read from it).
 
     Returns
     -------
@@ -49,6 +53,7 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
     SpecError, ModelError, OcpError
         Bad spec or options, a result without joints or from another spec, a missing writer.
     """
+    from ..folder_reader import read_verified
     from ..nominal import read
     from ..spec import load
 
@@ -59,10 +64,12 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
 
         writer_for(video)  # a bad suffix or a missing ffmpeg is reported before any work
     out = Path(out_dir)
-    nom = read(out) if nominal is None else nominal
+    if checked is None and (nominal is None or simulation):
+        checked = read_verified(out, "summary.json", exact=False)
+    nom = read(checked.folder, checked) if nominal is None else nominal
     rows = pick_samples(nom.t, fps=DEFAULT_FPS if fps is None and samples is None else fps,
                         samples=samples)
-    sim = read_simulation(out, nom) if simulation else None
+    sim = read_simulation(checked, nom) if simulation else None
     scene = build_scene(spec, nom, rows, sim)
     written = {}
     if html is not False:

@@ -19,6 +19,7 @@ there and the viewers look at that plane.
 from __future__ import annotations
 
 import dataclasses
+import io
 from pathlib import Path
 
 import numpy as np
@@ -234,20 +235,35 @@ def _arm_layer(name: str, chains: dict, q_of, node_frames: dict) -> Layer:
     return Layer(name=name, links=links, tool=tool, nodes=node_frames)
 
 
-def read_simulation(out_dir, nominal: Nominal) -> dict | None:
-    """The columns of ``simulation.csv`` in ``out_dir`` (written by ``ocp simulate``), or None.
+#: Largest ``simulation.csv`` read (a row of a spatial three-arm simulation is about 2 kB).
+MAX_SIMULATION_BYTES = 4 * 1024 ** 3
+
+
+def read_simulation(checked, nominal: Nominal) -> dict | None:
+    """The columns of the ``simulation.csv`` (written by ``ocp simulate``) that the checked
+    result folder ``checked`` (:class:`ocp.folder_reader.Verified`) lists, or None.
 
     Raises
     ------
     ModelError
-        If the file's grid is not the nominal's.  (A simulation of an earlier nominal on the
-        same grid cannot be told apart: simulate again after solving again.)
+        If the file is not a table of numbers under a header, or its grid is not the nominal's.
+        (A simulation of an earlier nominal on the same grid cannot be told apart: simulate
+        again after solving again.)  The message never quotes the file.
     """
-    path = Path(out_dir) / "simulation.csv"
-    if not path.is_file():
+    name = "simulation.csv"
+    if not checked.has(name):
         return None
-    names = path.read_text(encoding="utf-8").split("\n", 1)[0].split(",")
-    table = np.atleast_2d(np.loadtxt(path, delimiter=",", skiprows=1))
+    path = checked.folder / name
+    text = checked.text(name, MAX_SIMULATION_BYTES)
+    header, _, body = text.partition("\n")
+    names = header.split(",")
+    try:
+        table = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
+    except ValueError:
+        table = None
+    if table is None or table.shape[1] != len(names) or len(set(names)) != len(names) or "t" not in names:
+        raise ModelError(f"{path}: expected a header and rows of comma-separated numbers, one per "
+                         "column; run `ocp simulate` again")
     cols = {n: table[:, k] for k, n in enumerate(names)}
     if cols["t"].shape != nominal.t.shape or not np.allclose(cols["t"], nominal.t, rtol=0, atol=1e-12):
         raise ModelError(f"{path}: its time grid is not the nominal's; run `ocp simulate` again")
