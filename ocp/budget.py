@@ -40,6 +40,20 @@ symbolic RNEA and Jacobian) and ~42 MB per joint once (the arms' CasADi function
 derivatives).  The constants below are these slopes × 1.5 to 2.5, so that an allowed run is
 not killed for memory (the estimates of the runs above are 1.9 to 3.9 times their peaks: 3.9 GB
 for the spatial N = 1 500 run, 2.1 GB for the joint-space N = 60 one).
+
+The collocation also evaluates its polynomials on the whole output grid, at every refinement of
+the adaptive mesh, whatever the mesh's own size: book_linear without joints and a mesh of at
+most 200 intervals peaks at 370 MB above the base for dt = 2e-5 (2·10⁵ samples) and 664 MB for
+dt = 1e-5, ~120 B per output value, in 3.4 and 6.9 s (~1.7 µs per sample and refinement).
+
+Knobs of the command line are estimated too (:func:`check_run`), before any work:
+
+- ``ocp sensitivity``: each parameter adds a derivative of every column at every sample;
+  book_linear, 2 → 14 parameters: +6.6 MB (book) and +10.6 MB (collocation) per parameter,
+  ~40 and ~66 B per output value, 0.03 and 0.17 s;
+- ``ocp simulate --torque-points K``: per phase K instants and their grid rows (16 B each);
+- ``ocp animate --samples``/``--fps``: per drawn sample, every arm's link points, every node's
+  and tool's 4×4 frame and every force, as numbers in memory and as JSON text.
 """
 from __future__ import annotations
 
@@ -56,6 +70,12 @@ ENV = "OCP_MEMORY_BUDGET_GB"
 
 _BASE = 150e6            # interpreter, CasADi, Pinocchio, plotting
 _PER_OUTPUT_VALUE = 110.0
+_PER_GRID_VALUE = 250.0   # collocation: its polynomials on the output grid (adaptive refinements)
+_GRID_SECONDS = 4e-6      # collocation: per output sample and mesh refinement, s
+_PER_SENSITIVITY_VALUE = 150.0  # per parameter, output sample and column
+_SENSITIVITY_SECONDS = 50e-6    # per parameter and output sample, s
+_PER_TORQUE_POINT = 64.0  # per instant and phase: the instant, its row, their sort
+_PER_DRAWN_NUMBER = 120.0  # per number of a drawn sample: arrays, JSON text, the page
 _PER_UNKNOWN = {"line": 1.0e3, "planar": 2.0e3, "spatial": 7e3}  # node/force unknown per collocation point
 _PER_JOINT_POINT = 60e3   # joint unknown per collocation point (joint_space)
 _PER_JOINT = 70e6         # symbolic arm functions, per joint (joint_space)
@@ -100,8 +120,9 @@ def estimate(spec: Spec, joints: int = 0) -> dict:
     -------
     dict
         ``samples``, ``columns``, ``intervals``, ``points``, ``unknowns`` (per point),
-        ``joints``, ``output_bytes``, ``collocation_bytes`` and ``bytes`` (the larger method's
-        total, B).
+        ``joints``, ``output_bytes``, ``collocation_bytes`` (its part on the output grid
+        ``grid_bytes`` included), ``grid_seconds`` (a rough time of that part) and ``bytes``
+        (the total, B).
     """
     n, m = spec.n, len(spec.contacts)
     T = spec.t_end - spec.t_start
@@ -117,12 +138,15 @@ def estimate(spec: Spec, joints: int = 0) -> dict:
     unknowns = 2 * n * (m + 1) + 2 * n * m  # positions and rates of every node, forces and their Stage-1 copy
     output = float(samples) * columns * _PER_OUTPUT_VALUE
     colloc = float(points) * unknowns * _PER_UNKNOWN[spec.space]
+    grid = float(samples) * columns * _PER_GRID_VALUE
+    colloc += grid
     if opts.joint_space:
         colloc += float(points) * joints * _PER_JOINT_POINT + joints * _PER_JOINT
     common = _BASE + joints * _PER_JOINT_IK
+    refinements = opts.mesh_max_iterations if opts.mesh_kind == "adaptive" else 1
     return {"samples": samples, "columns": columns, "intervals": intervals, "points": points, "unknowns": unknowns,
-            "joints": joints, "output_bytes": output, "collocation_bytes": colloc,
-            "bytes": common + output + colloc}
+            "joints": joints, "output_bytes": output, "collocation_bytes": colloc, "grid_bytes": grid,
+            "grid_seconds": float(samples) * refinements * _GRID_SECONDS, "bytes": common + output + colloc}
 
 
 def check_budget(spec: Spec, joints: int = 0) -> None:
@@ -137,10 +161,13 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
     gb, lim = est["bytes"] / 1e9, limit / 1e9
     how = (f"raise the budget with the environment variable {ENV} (GB; the command line's --memory-budget), "
            f"at most {MAX_FRACTION:g} × the physical memory")
-    if est["output_bytes"] >= est["collocation_bytes"]:
+    if est["grid_bytes"] >= est["collocation_bytes"] - est["grid_bytes"]:
+        what = ("the book method's arrays and the collocation's polynomials on that grid at each of up to "
+                f"{spec.collocation.mesh_max_iterations} mesh refinements" if spec.collocation.mesh_kind == "adaptive"
+                else "the book method's arrays and the collocation's polynomials on that grid")
         raise SpecError("dt", f"expected a problem that fits the memory budget of {lim:.3g} GB: dt = {spec.dt:g} s gives "
-                              f"{est['samples']:,} output samples × {est['columns']} columns, about {gb:.3g} GB; "
-                              f"use a larger dt or {how}")
+                              f"{est['samples']:,} output samples × {est['columns']} columns ({what}), about {gb:.3g} GB "
+                              f"and {est['grid_seconds']:.2g} s, whatever the collocation mesh; use a larger dt or {how}")
     fixed = spec.collocation.intervals or spec.collocation.mesh_max_intervals
     where = ("collocation.intervals" if spec.collocation.intervals else "collocation.mesh_max_intervals") if fixed else "dt"
     raise SpecError(where, f"expected a problem that fits the memory budget of {lim:.3g} GB: {est['samples']:,} output "
@@ -150,3 +177,68 @@ def check_budget(spec: Spec, joints: int = 0) -> None:
                            f"{gb:.3g} GB; " + (f"use a smaller {where}" if fixed else
                                                  "use a larger dt or set collocation.mesh_max_intervals (the default is one per dt)")
                            + f", or {how}")
+
+
+def _refuse(flag: str, what: str, need: float, seconds: float | None = None) -> None:
+    """SpecError naming ``flag`` when ``need`` bytes exceed the budget (the estimate and the limit said)."""
+    limit = budget_bytes()
+    if need <= limit:
+        return
+    took = f" and {seconds:.2g} s" if seconds is not None else ""
+    raise SpecError(flag, f"expected a run that fits the memory budget of {limit / 1e9:.3g} GB: {what}, "
+                          f"about {need / 1e9:.3g} GB{took}; ask for less, or raise the budget with "
+                          f"--memory-budget (the environment variable {ENV}, GB)")
+
+
+def check_run(spec: Spec, *, parameters: int = 0, joints: int = 0, torque_points: int | None = None,
+              samples: int | None = None, fps: float | None = None) -> None:
+    """Refuse a command-line knob whose run would not fit the budget, before any work.
+
+    Parameters
+    ----------
+    spec : Spec
+        The loaded spec (its output grid sizes every estimate).
+    parameters : int
+        ``ocp sensitivity``: the number of parameters differentiated in (``--wrt``).
+    joints : int
+        Joints of all arms together (their q, dq, ddq and tau are columns).
+    torque_points : int, optional
+        ``ocp simulate --torque-points``: refused above the output samples (more instants than
+        the grid has give the same torques), and by the budget.
+    samples, fps : optional
+        ``ocp animate --samples`` / ``--fps``: the drawn samples (at most the grid's).
+
+    Raises
+    ------
+    SpecError
+        Naming the flag, the estimate and the limit.
+    """
+    est = estimate(spec, joints)
+    rows = est["samples"]
+    if parameters:
+        per = float(rows) * est["columns"] * _PER_SENSITIVITY_VALUE
+        _refuse("--wrt", f"{parameters:,} parameters × {rows:,} output samples × {est['columns']} columns of "
+                         "derivatives", est["bytes"] + parameters * per, parameters * rows * _SENSITIVITY_SECONDS)
+    if torque_points is not None:
+        if torque_points > rows:
+            raise SpecError("--torque-points", f"expected at most {rows:,} points per phase (the output grid's "
+                                               f"samples: more give the same torques), got {torque_points:,}")
+        _refuse("--torque-points", f"{torque_points:,} points × {len(spec.phases)} phases",
+                _BASE + float(torque_points) * len(spec.phases) * _PER_TORQUE_POINT + est["output_bytes"])
+    if samples is not None or fps is not None:
+        drawn = samples if samples is not None else min(rows, math.floor((spec.t_end - spec.t_start) * fps + 0.5) + 1)
+        flag = "--samples" if samples is not None else "--fps"
+        if drawn > rows:
+            raise SpecError(flag, f"expected at most {rows:,} samples (the output grid's), got {drawn:,}")
+        m = len(spec.contacts)
+        per = 2 * (16 * (m + 1) + 3 * m + 3 * (joints + m) + 2)  # nominal and simulation: frames, forces, links
+        _refuse(flag, f"{drawn:,} drawn samples × {per} numbers", _BASE + est["output_bytes"]
+                + float(drawn) * per * _PER_DRAWN_NUMBER)
+
+
+def joints_of(spec: Spec) -> int:
+    """Joints of all arms of ``spec`` together, from their URDFs (the columns q, dq, ddq, tau)."""
+    from .arms import load_arm
+
+    return sum(load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm").nq
+               for i, c in enumerate(spec.contacts) if c.arm is not None)

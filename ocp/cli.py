@@ -23,9 +23,11 @@ Exit codes:
 - 0: success;
 - 1: a method failed or ended other than "solved" ("acceptable", infeasible, iteration limit,
   NaN): the status and the worst violations are printed and the run is recorded as a failure
-  (``FAILED.json``); also an unexpected error or lack of memory (one line, nothing written);
+  (``FAILED.json``); also an unexpected error or lack of memory (one line, which says whether
+  the output folder was written before it);
 - 2: a bad spec, bad arguments or an unusable output folder (an existing file, unwritable,
-  a folder of other files, a result folder whose files don't match its manifest);
+  a folder of other files, a result folder whose files don't match its manifest); arguments
+  are checked before any spec is solved or any folder touched;
 - 3: another run is writing the same output folder (it is named: pid, command, start time);
 - 130 / 143: interrupted by SIGINT (Ctrl-C) / SIGTERM: nothing written, the folder as it was.
 """
@@ -37,25 +39,30 @@ import sys
 from pathlib import Path
 
 from . import runfolder, signals
-from .cli_parser import _parser
+from .cli_parser import _parser, check_arguments
 from .errors import ModelError, OcpError, SolveError, SpecError
+from .names import printable
 
 
 def _load(args):
-    """The spec, with ``--memory-budget`` in force and ``--solver-option`` merged and checked."""
+    """The spec, with ``--memory-budget`` in force, ``--solver-option`` merged and checked, and
+    the knobs sized by the spec (``--torque-points``, ``--samples``, ``--fps``) within the budget."""
+    from .budget import check_run
     from .spec import load, with_collocation
 
     if getattr(args, "memory_budget", None):
         os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
     spec = load(args.spec)
     extra = dict(getattr(args, "solver_option", None) or ())
-    if not extra:
-        return spec
-    try:
-        return with_collocation(spec, solver_options=extra)
-    except SpecError as err:
-        given = " ".join(f"{k}={v}" for k, v in extra.items())
-        raise SpecError("--solver-option", f"{given}: {err}") from None
+    if extra:
+        try:
+            spec = with_collocation(spec, solver_options=extra)
+        except SpecError as err:
+            given = " ".join(f"{k}={v}" for k, v in extra.items())
+            raise SpecError("--solver-option", f"{given}: {err}") from None
+    check_run(spec, torque_points=getattr(args, "torque_points", None),
+              samples=getattr(args, "samples", None), fps=getattr(args, "fps", None))
+    return spec
 
 
 def _options(args) -> dict:
@@ -233,6 +240,7 @@ def _animate(args) -> int:
 
 def _sweep(args) -> int:
     from .sweep import parse_sample, parse_set, plan, sweep
+    from .sweep.limits import check_scheduler, check_workers
     from .yamlio import load_file
 
     spec = _load(args)
@@ -265,27 +273,35 @@ def _sweep(args) -> int:
 def _sensitivity(args) -> int:
     from . import nominal as nominal_io
     from .sensitivity import sensitivities
+    from .budget import check_run, joints_of
+    from .parameters import parameters_of
     from .sensitivity.files import write_sensitivity_files
+    from .trajectory import force_signals, pose_signals
 
     spec = _load(args)
     wrt = list(args.wrt) or list(spec.sensitivity.wrt)
     if not wrt:
         raise SpecError("--wrt", "expected at least one parameter path (--wrt object.mass), or sensitivity.wrt in the spec")
     delta = spec.sensitivity.delta if args.delta is None else args.delta
-    if not delta > 0:
-        raise SpecError("--delta", f"expected a positive fraction, got {delta}")
-    for i, path in enumerate(args.wrt):
+    twice = next((p for i, p in enumerate(args.wrt) if p in args.wrt[:i]), None)
+    if twice is not None:
+        raise SpecError("--wrt", f"expected each path once, got {twice!r} more than once")
+    for path in args.wrt:
         try:
-            from .parameters import parameters_of
-
             parameters_of(spec, [path])
         except SpecError as err:
             raise SpecError(f"--wrt {path}", err.message) from None
+    try:  # together: one leaf by two spellings, and a leaf that would make a pose jump
+        theta = parameters_of(spec, wrt)
+        pose_signals(spec, theta), force_signals(spec, theta)
+    except SpecError as err:
+        raise (SpecError(f"--wrt {err.path}", err.message) if args.wrt else
+               SpecError("sensitivity.wrt", f"{err.path}: {err.message}")) from None
+    check_run(spec, parameters=len(wrt), joints=0 if args.no_joints else joints_of(spec))
     with runfolder.Run(args.out, command=args.command_line) as run:
         try:
             nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
                                       **(_options(args) if args.method == "collocation" else {}))
-    from .sweep.limits import check_scheduler, check_workers
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
             nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None))
@@ -297,8 +313,8 @@ def _sensitivity(args) -> int:
         out = run.commit("summary.json")
     _print_solved(nom, args.method, spec, out)
     print(f"sensitivities in {len(sens.parameters)} parameters ({sens.timings['total']:.3g} s): "
-          f"{out / 'sensitivity.csv'}")
-    print("\n".join(sens.lines()))
+          f"{printable(out / 'sensitivity.csv')}")
+    print("\n".join(printable(line) for line in sens.lines()))
     return 0
 
 
@@ -309,7 +325,7 @@ def _dispatch(args) -> int:
         print(json.dumps(json_schema(), indent=2))
     elif args.command == "validate":
         spec = _load(args)
-        print(f"{args.spec}: valid ({spec.space}, {len(spec.contacts)} contacts, "
+        print(f"{printable(args.spec)}: valid ({spec.space}, {len(spec.contacts)} contacts, "
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:
         return {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot,
@@ -317,20 +333,50 @@ def _dispatch(args) -> int:
     return 0
 
 
+def _targets(args) -> list[str]:
+    """The paths a command may write: its output folder or file (and a video)."""
+    paths = [getattr(args, "out", None), getattr(args, "video", None)]
+    if args.command in ("simulate", "plot") or (args.command == "animate" and not args.out):
+        given = getattr(args, "paths", None)  # [SPEC] DIR
+        paths.append(given[-1] if given else getattr(args, "dir", None))
+    return [p for p in paths if p]
+
+
+def _state(path: str):
+    """What tells a written path from an untouched one: its inode and modification time (a run
+    folder is swapped in by a rename, a file replaced atomically, a sweep's journal grows)."""
+    try:
+        st = os.stat(path)
+    except OSError:
+        return None
+    return st.st_dev, st.st_ino, st.st_mtime_ns
+
+
+def _written(before: dict) -> str:
+    """``'; nothing written'``, or which of the targets changed since ``before``."""
+    changed = [p for p, st in before.items() if _state(p) != st]
+    if not changed:
+        return "; nothing written"
+    return f"; {', '.join(printable(p) for p in changed)} written before it (see the run's summary.json or FAILED.json)"
+
+
 def main(argv=None) -> int:
+    """Run the ``ocp`` command line on ``argv``; the exit code (see the module docstring)."""
     argv = sys.argv[1:] if argv is None else list(argv)
-    args = _parser().parse_args(argv)
+    args = _parser().parse_args(argv)  # a bad option exits 2 here, with one line naming it
     args.command_line = " ".join(["ocp", *argv])  # what a second run is told holds the folder
+    before = {p: _state(p) for p in _targets(args)}
     try:
         with signals.interrupts():
             try:
+                check_arguments(args)
                 return _dispatch(args)
             except Exception:
                 signals.check_interrupted()  # CasADi turns a signal into its own RuntimeError
                 raise
     except signals.Interrupted as sig:
         if sig.written is not None:
-            print(f"ocp: interrupted by {sig} after the run was complete; {sig.written} holds it",
+            print(f"ocp: interrupted by {sig} after the run was complete; {printable(sig.written)} holds it",
                   file=sys.stderr)
         else:
             print(f"ocp: interrupted by {sig}; nothing written, the output folder is as it was",
@@ -340,21 +386,22 @@ def main(argv=None) -> int:
         sys.stderr.close()
         return 0
     except SpecError as err:
-        print(f"ocp: invalid spec: {err}", file=sys.stderr)
+        what = "arguments" if str(err.path).startswith(("-", "<arguments>")) else "spec"
+        print(f"ocp: invalid {what}: {printable(err)}", file=sys.stderr)
         return 2
     except runfolder.BusyError as err:
-        print(f"ocp: {err}", file=sys.stderr)
+        print(f"ocp: {printable(err)}", file=sys.stderr)
         return runfolder.EXIT_BUSY
-    except (SolveError, ModelError) as err:  # e.g. a simulation that diverged: nothing written
-        print(f"ocp: failed: {err}", file=sys.stderr)
+    except (SolveError, ModelError) as err:  # e.g. a simulation that diverged
+        print(f"ocp: failed: {printable(err)}", file=sys.stderr)
         return 1
     except (OcpError, FileNotFoundError) as err:
-        print(f"ocp: {err}", file=sys.stderr)
+        print(f"ocp: {printable(err)}", file=sys.stderr)
         return 2
     except MemoryError:
-        print("ocp: out of memory (lower the problem size or raise --memory-budget); "
-              "nothing written", file=sys.stderr)
+        print("ocp: out of memory (lower the problem size or raise --memory-budget)" + _written(before),
+              file=sys.stderr)
         return 1
-    except Exception as err:  # noqa: BLE001 (a bug: one line, not a traceback; nothing written)
-        print(f"ocp: unexpected {type(err).__name__}: {err}; nothing written", file=sys.stderr)
+    except Exception as err:  # noqa: BLE001 (a bug: one line, not a traceback; what was written said)
+        print(f"ocp: unexpected {type(err).__name__}: {printable(err)}" + _written(before), file=sys.stderr)
         return 1

@@ -1,9 +1,22 @@
-"""The ``ocp`` command line: every subcommand, option, default and help text (see :mod:`ocp.cli`)."""
+"""The ``ocp`` command line: every subcommand, option, default and help text (see :mod:`ocp.cli`).
+
+Every numeric option is checked as it is parsed, by its ``type=`` function (finite, in range,
+an integer where one is meant, within a C ``int``), and :func:`check_arguments` checks the
+output paths that need no spec: a bad argument is refused with exit 2 and one line naming the
+flag and what was expected, before any spec is read or any folder touched.
+"""
 from __future__ import annotations
 
 import argparse
+import math
+import os
+import sys
 
 SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
+#: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
+INT_MAX = 2**31 - 1
+#: The most drawn frames per second of task time (more than the grid has are the grid).
+MAX_FPS = 1e6
 
 
 class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
@@ -15,10 +28,68 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
         return super()._get_help_string(action)
 
 
+class _Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line naming the option (exit 2), not the usage."""
+
+    def error(self, message):
+        from .names import printable
+
+        self.exit(2, f"{self.prog}: error: {printable(message)} (see {self.prog} --help)\n")
+
+
+def number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, what: str = "a finite number"):
+    """An argparse ``type=``: a finite float in [lo, hi] (``lo_open``: lo excluded)."""
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            value = math.nan
+        if not math.isfinite(value) or not (value > lo if lo_open else value >= lo) or value > hi:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}")
+        return value
+    parse.__name__ = "number"
+    return parse
+
+
+def integer(lo: int, hi: int = INT_MAX, what: str = "an integer"):
+    """An argparse ``type=``: a decimal integer in [lo, hi] (never more than a C int)."""
+    def parse(text: str) -> int:
+        digits = text.strip().lstrip("+-")
+        try:
+            value = int(text) if digits.isdigit() and len(digits) <= 20 else None
+        except ValueError:
+            value = None
+        if value is None or not lo <= value <= hi:
+            raise argparse.ArgumentTypeError(f"expected {what} in [{lo}, {hi}], got {text!r}")
+        return value
+    parse.__name__ = "integer"
+    return parse
+
+
+def check_arguments(args) -> None:
+    """The checks of the output paths that need no spec, right after parsing (SpecError naming
+    the flag): an animation or video file that names an existing folder, a video's suffix."""
+    from .errors import SpecError
+    from .names import printable
+
+    for flag, dest in (("--out", "out"), ("--video", "video")):
+        path = getattr(args, dest, None)
+        if args.command != "animate" or not path:
+            continue
+        if os.path.isdir(path):
+            raise SpecError(flag, f"expected a file to write, got the existing folder {printable(path)!r}")
+    if args.command == "animate" and args.video:
+        suffix = os.path.splitext(args.video)[1].lower()
+        if suffix not in (".gif", ".mp4"):
+            raise SpecError("--video", f"expected a .gif or .mp4 file, got {printable(args.video)!r}")
+
+
 def _solver_option(text: str) -> tuple[str, object]:
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
         raise argparse.ArgumentTypeError(f"expected KEY=VALUE (e.g. ipopt.max_iter=200), got {text!r}")
+    if len(value.strip().lstrip("+-")) > 400 and value.strip().lstrip("+-").isdigit():
+        raise argparse.ArgumentTypeError(f"expected a value of at most 400 digits, got {len(value):,} characters")
     for kind in (int, float):
         try:
             return key.strip(), kind(value)
@@ -38,7 +109,7 @@ def _budget(text: str) -> str:
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="ocp", formatter_class=_Formatter,
+    p = _Parser(prog="ocp", formatter_class=_Formatter,
                                 description="Nominals of multi-arm robots gripping an elastic object",
                                 epilog="exit codes: 0 ok; 1 failed or not 'solved'; 2 bad spec, arguments "
                                 "or output folder; 3 output folder in use; 130/143 interrupted")
@@ -86,14 +157,15 @@ def _parser() -> argparse.ArgumentParser:
     spec_arg(si)
     si.add_argument("dir", help="a result folder written by `ocp solve` (with joints); the "
                     "simulation files are added to it")
-    si.add_argument("--kp", type=float, default=0.0,
+    si.add_argument("--kp", type=number(0.0, what="a finite number >= 0"), default=0.0,
                     help="joint PD stiffness, N·m/rad (revolute) or N/m (prismatic); 0: open loop")
-    si.add_argument("--kd", type=float, default=0.0,
+    si.add_argument("--kd", type=number(0.0, what="a finite number >= 0"), default=0.0,
                     help="joint PD damping, N·m·s/rad (revolute) or N·s/m (prismatic)")
-    si.add_argument("--torque-points", type=int, default=None, metavar="K",
+    si.add_argument("--torque-points", type=integer(2, what="an integer number of points per phase"),
+                    default=None, metavar="K",
                     help="apply torques joined linearly through K points per phase (2: the book's "
                     "Step 6a) (default: the nominal torques at every sample)")
-    si.add_argument("--tolerance", type=float, default=1e-3,
+    si.add_argument("--tolerance", type=number(0.0, lo_open=True, what="a finite positive number"), default=1e-3,
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
     budget_arg(si)
     an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
@@ -106,8 +178,10 @@ def _parser() -> argparse.ArgumentParser:
     an.add_argument("--video", metavar="FILE.gif|FILE.mp4",
                     help="also write a GIF (Pillow) or MP4 (ffmpeg), fixed camera (default: none)")
     rate = an.add_mutually_exclusive_group()
-    rate.add_argument("--fps", type=float, help="drawn samples per second of task time (default: 30)")
-    rate.add_argument("--samples", type=int, help="number of drawn samples, evenly spread (default: by --fps)")
+    rate.add_argument("--fps", type=number(0.0, MAX_FPS, lo_open=True, what=f"a finite positive number of at most {MAX_FPS:g}"),
+                      help="drawn samples per second of task time (default: 30)")
+    rate.add_argument("--samples", type=integer(2, what="an integer number of samples"),
+                      help="number of drawn samples, evenly spread (default: by --fps)")
     an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
     budget_arg(an)
     sw = add("sweep", "nominals of many variants of a spec (grids or a sample of numeric leaves), "
@@ -140,7 +214,7 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--wrt", action="append", default=[], metavar="PATH",
                     help="a spec leaf to differentiate in, e.g. object.mass or "
                     "'elastic.connections[0].stiffness' (repeatable) (default: the spec's sensitivity.wrt)")
-    se.add_argument("--delta", type=float, default=None,
+    se.add_argument("--delta", type=number(0.0, lo_open=True, what="a finite positive fraction"), default=None,
                     help="δp of the bands and the ranking, a fraction of each value (default: the spec's "
                     "sensitivity.delta, 0.1)")
     se.add_argument("--method", choices=("book", "collocation"), default="collocation", help="the method")

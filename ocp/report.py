@@ -1,6 +1,8 @@
 """Console summaries for a person: residuals with their units, notes, simulation verdicts.
 
-Only text is made here; the CLI prints it.  Units are read off the nominal's own columns
+Only text is made here; the CLI prints it.  Every line is :func:`~ocp.names.printable`: a
+control character of a path or a note is shown escaped, never sent to the terminal.  Units
+are read off the nominal's own columns
 (a residual of Newton's law has the units of the contact forces, an inverse-kinematics
 residual those of the arm's node coordinates), so nothing is assumed about the space.
 """
@@ -8,6 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from .names import printable
 from .nominal import PRETTY_UNITS, Nominal
 
 
@@ -51,7 +54,7 @@ def solve_lines(nom: Nominal, method: str, spec_name: str, out: Path) -> list[st
             unit = ""
         lines.append(f"  residual {k:<{width}}  {v:.3g}{' ' + unit if unit else ''}{extra}")
     lines += [f"  note: {m}" for m in nom.meta.messages]
-    return lines
+    return [printable(line) for line in lines]
 
 
 # ------------------------------------------------------------------------------ simulation
@@ -79,7 +82,7 @@ def simulate_header(spec_name: str, nom: Nominal, folder: Path, kp: float, kd: f
         step = " (the book's Step 6a)" if torque_points == 2 else ""
         lines.append(f"  torques: per phase, the nominal torques at {torque_points} equally spaced "
                      f"instants joined linearly{step}")
-    return lines
+    return [printable(line) for line in lines]
 
 
 def deviation_units(nom: Nominal, key: str) -> str:
@@ -105,4 +108,4 @@ def simulate_lines(nom: Nominal, deviation: dict, tolerance: float, files) -> li
              for k, v in deviation.items()]
     lines.append(f"  verdict: {verdict(deviation, tolerance)[1]}")
     lines += [f"  wrote {p}" for p in files]
-    return lines
+    return [printable(line) for line in lines]

@@ -13,6 +13,10 @@ Ranges and values are IPOPT's own (``print_options_documentation yes`` of the in
 ``mumps_mem_percent``); fatrop's are options CasADi's fatrop interface was seen to accept;
 proxqp's those CasADi's proxqp interface reads (``proxqp_interface.cpp``), without
 ``backend: dense``, which stores the matrices densely.  Keys are written ``<solver>.<option>``, e.g. ``ipopt.mu_strategy``.
+
+An integer option is stored by the solver in a C ``int`` (IPOPT's and fatrop's ``Index`` is
+32 bits): a larger Python integer would wrap on the way (``max_iter: 4294967296`` becomes 0,
+``4294967297`` becomes 1), so every integer range ends at :data:`INT_MAX` at most.
 """
 from __future__ import annotations
 
@@ -22,6 +26,8 @@ from dataclasses import dataclass
 from .errors import SpecError
 
 INF = math.inf
+#: The largest value of a C ``int`` (int32), the type of every integer solver option.
+INT_MAX = 2**31 - 1
 
 
 @dataclass(frozen=True)
@@ -33,20 +39,28 @@ class Number:
     integer: bool = False
     closed: tuple[bool, bool] = (True, True)
 
+    def __post_init__(self):
+        if self.integer and self.hi > INT_MAX:  # the solver's C int: an open upper end is INT_MAX
+            object.__setattr__(self, "hi", INT_MAX)
+            object.__setattr__(self, "closed", (self.closed[0], True))
+
     def check(self, value, path: str) -> None:
         kind = "an integer" if self.integer else "a number"
         if isinstance(value, bool) or not isinstance(value, (int, float)) or (self.integer and not isinstance(value, int)):
             raise SpecError(path, f"expected {kind}, got {value!r}")
-        if not math.isfinite(value):
+        if not self.integer and not math.isfinite(value):
             raise SpecError(path, f"expected a finite number, got {value!r}")
         lo_ok = value >= self.lo if self.closed[0] else value > self.lo
         hi_ok = value <= self.hi if self.closed[1] else value < self.hi
         if not (lo_ok and hi_ok):
-            raise SpecError(path, f"expected {kind} in {self.describe()}, got {value!r}")
+            c_int = " (the solver's C int)" if self.integer and self.hi == INT_MAX else ""
+            raise SpecError(path, f"expected {kind} in {self.describe()}{c_int}, got {value!r}")
 
     def describe(self) -> str:
         left = "[" if self.closed[0] else "("
         right = "]" if self.closed[1] else ")"
+        if self.integer:
+            return f"{left}{int(self.lo)}, {int(self.hi)}{right}"
         return f"{left}{self.lo:g}, {self.hi:g}{right}"
 
 

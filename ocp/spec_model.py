@@ -32,7 +32,7 @@ from .spec_options import (  # noqa: F401 (re-exported)
     ObjectiveSpec,
     SensitivitySpec,
 )
-from .spec_types import Matrixish, Name, ProfileField, Scalar, Space, Strict, Triple  # noqa: F401 (re-exported)
+from .spec_types import Matrixish, Name, ProfileField, Scalar, Space, SpecName, Strict, Triple  # noqa: F401 (re-exported)
 
 
 class ObjectSpec(Strict):
@@ -162,7 +162,7 @@ class PhaseSpec(Strict):
 class Spec(Strict):
     """A cooperative system and its nominal task."""
 
-    name: str
+    name: SpecName
     description: str = ""
     space: Space
     gravity: Scalar = Field(9.81, ge=0, description="m/s², acting along −z")

@@ -35,7 +35,7 @@ from typing import Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
-from .spec_types import Name, Scalar, Strict
+from .spec_types import INT32_MAX, Name, Scalar, Strict
 
 
 # ---------------------------------------------------------------- collocation: section
@@ -92,7 +92,7 @@ class CollocationSpec(Strict):
 
     scheme: Literal["radau", "legendre"] = "radau"
     degree: int = Field(3, ge=1, le=9)
-    intervals: Optional[int] = Field(None, gt=0, description="a fixed mesh of this many uniform intervals over the whole "
+    intervals: Optional[int] = Field(None, gt=0, le=INT32_MAX, description="a fixed mesh of this many uniform intervals over the whole "
                                      "horizon (split among the phases by duration); implies mesh: fixed")
     mesh: Optional[Literal["adaptive", "fixed"]] = Field(
         None, description="'adaptive' (the default without 'intervals'): a coarse mesh from the phases, refined where "
@@ -102,7 +102,7 @@ class CollocationSpec(Strict):
                              "the output grid, relative to the force scale (the largest contact force or weight, as "
                              "summary.json's equilibrium_relative); intervals above it (at their midpoints too) are split")
     mesh_max_iterations: int = Field(10, ge=1, le=100, description="adaptive mesh: solves at most, the first included")
-    mesh_max_intervals: Optional[int] = Field(None, gt=0, description="adaptive mesh: intervals at most over the "
+    mesh_max_intervals: Optional[int] = Field(None, gt=0, le=INT32_MAX, description="adaptive mesh: intervals at most over the "
                                               "horizon; default: one per output step (the fixed mesh's default), and at least 64 starting meshes up to 512")
     mode: Literal["feasibility", "optimal"] = "feasibility"
     solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
@@ -119,7 +119,7 @@ class CollocationSpec(Strict):
     optimality_tol: Scalar = Field(
         1e-6, gt=0, description="optimal mode: IPOPT's (scaled) optimality tolerance; the dual residual of a "
         "weighted objective has a round-off floor far above 'tol'")
-    max_iter: int = Field(500, gt=0)
+    max_iter: int = Field(500, gt=0, le=INT32_MAX, description="solver iterations at most (a C int of the solver: at most 2³¹ − 1)")
     objective: ObjectiveSpec = ObjectiveSpec()
     bounds: list[ForceBound] = Field(default_factory=list)
     free_phases: Optional[list[Name]] = Field(

@@ -6,7 +6,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import AfterValidator, BaseModel, BeforeValidator, ConfigDict, Field
 
-from .names import check_name
+from .names import check_name, check_spec_name
 from .profiles import Profile, _coerce
 from .yamlio import NUMBER
 
@@ -29,6 +29,10 @@ Scalar = Annotated[float, BeforeValidator(_number), Field(allow_inf_nan=False)]
 Triple = Annotated[list[Scalar], Field(min_length=3, max_length=3)]
 #: A node, contact, arm or phase name (see :mod:`ocp.names`).
 Name = Annotated[str, AfterValidator(check_name)]
+#: The spec's own name: free text of printable characters (see :func:`ocp.names.check_spec_name`).
+SpecName = Annotated[str, AfterValidator(check_spec_name)]
+#: Largest integer a field handed to a solver's C ``int`` may hold (IPOPT's and fatrop's ``Index``).
+INT32_MAX = 2**31 - 1
 Matrixish = Union[Scalar, list[Scalar], list[list[Scalar]]]
 ProfileField = Annotated[Optional[Profile], BeforeValidator(_coerce)]
 

@@ -14,6 +14,8 @@ A spec read that way can mean something else than it says, so this reader:
 - refuses nesting deeper than :data:`MAX_DEPTH` before composing, so that no recursion can
   overflow (a spec nests about eight levels deep), and more than :data:`MAX_NODES` nodes, so
   that reading a spec takes seconds, not minutes;
+- refuses an integer of more than :data:`MAX_INT_DIGITS` digits, naming its YAML path (Python
+  refuses to convert one of thousands of digits at all, and a float's range ends at 309);
 - reads at most :data:`MAX_SPEC_BYTES` bytes of UTF-8, with libyaml's C parser where installed.
 
 Every problem is a :class:`~ocp.errors.SpecError`.
@@ -36,6 +38,9 @@ MAX_SPEC_BYTES = 8 * 1024 * 1024
 MAX_NODES = 250_000
 #: Deepest nesting of mappings and lists accepted.
 MAX_DEPTH = 64
+#: Most digits of an integer in a spec (a float ends near 1.8e308, 309 digits).
+MAX_INT_DIGITS = 400
+_INT_TAG = "tag:yaml.org,2002:int"
 
 _Base = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
 _KEEP = {"tag:yaml.org,2002:null", "tag:yaml.org,2002:yaml"}
@@ -90,12 +95,22 @@ def _check_depth(text: str, where: str) -> None:
         raise SpecError("<file>", f"expected a valid YAML file, {where} is not: {err}") from None
 
 
+def _check_integer(node: yaml.ScalarNode, path: str) -> None:
+    """An integer scalar of at most :data:`MAX_INT_DIGITS` digits."""
+    if node.tag == _INT_TAG and len(node.value.lstrip("+-")) > MAX_INT_DIGITS:
+        raise SpecError(path or "<root>", f"expected a number of at most {MAX_INT_DIGITS} digits, got an integer "
+                                          f"of {len(node.value.lstrip('+-')):,} digits (line {node.start_mark.line + 1})")
+
+
 def _check_keys(root: yaml.Node) -> None:
-    """Duplicate and non-scalar keys, with the YAML path of the mapping that holds them."""
+    """Duplicate and non-scalar keys, with the YAML path of the mapping that holds them, and
+    integers too long to convert."""
     stack = [(root, "")]
     while stack:
         node, path = stack.pop()
-        if isinstance(node, yaml.SequenceNode):
+        if isinstance(node, yaml.ScalarNode):
+            _check_integer(node, path)
+        elif isinstance(node, yaml.SequenceNode):
             stack.extend((child, f"{path}[{i}]") for i, child in enumerate(node.value))
         elif isinstance(node, yaml.MappingNode):
             seen: dict[str, int] = {}
@@ -103,6 +118,7 @@ def _check_keys(root: yaml.Node) -> None:
                 if not isinstance(key, yaml.ScalarNode):
                     raise SpecError(path or "<root>", f"expected plain keys, got a {key.id} as a key (line {key.start_mark.line + 1})")
                 sub = f"{path}.{key.value}" if path else key.value
+                _check_integer(key, sub)
                 if key.value == "<<" and key.tag == "tag:yaml.org,2002:merge":
                     raise SpecError(sub, "merge keys (<<) are not supported")
                 line = key.start_mark.line + 1
@@ -125,6 +141,10 @@ def loads(text: str, where: str = "the spec") -> object:
         return loader.construct_document(root)
     except yaml.YAMLError as err:
         raise SpecError("<file>", f"expected a valid YAML file, {where} is not: {err}") from None
+    except SpecError:
+        raise
+    except ValueError as err:  # a scalar the constructor cannot convert (after the checks above: none known)
+        raise SpecError("<file>", f"expected values YAML can convert, {where} has one that is not: {err}") from None
     finally:
         loader.dispose()
 

@@ -19,6 +19,7 @@ from ocp.arms import load_arm
 from ocp.cli import main
 from ocp.errors import ModelError, OcpError, SpecError
 from ocp.nominal import read, write
+from ocp.runfolder import Run, seal
 from ocp.solve import solve
 from ocp.spec import load
 
@@ -32,6 +33,7 @@ def results(tmp_path_factory):
         folder = tmp_path_factory.mktemp(name)
         write(solve(spec, method="book"), folder)
         animate(spec, folder)
+        seal(folder, "summary.json")  # animation.html is one of the run's files
         out[name] = (spec, folder)
     return out
 
@@ -373,7 +375,9 @@ def test_simulation_is_drawn_with_the_nominal_as_ghost(results, tmp_path):
     run = tmp_path / "sim"
     write(nom, run)
     sim = sim_mod.simulate(spec, nom, kp=2000.0, kd=100.0)
-    sim_mod.write(sim, nom, run, 2000.0, 100.0)
+    with Run(run, update=True) as added:  # as `ocp simulate` adds it: listed in the manifest
+        sim_mod.write(sim, nom, added.dir, 2000.0, 100.0)
+        added.commit("summary.json")
     data = embedded_scene(animate(spec, run, samples=4)["html"])
     ghost, solid = data["layers"]
     assert (ghost["name"], ghost["ghost"], solid["name"], solid["ghost"]) == ("nominal", True, "simulation", False)
@@ -386,8 +390,56 @@ def test_simulation_is_drawn_with_the_nominal_as_ghost(results, tmp_path):
     # a simulation file without the columns it needs is reported, not a KeyError
     header, rest = (run / "simulation.csv").read_text().split("\n", 1)
     (run / "simulation.csv").write_text(header.replace(",q.arm2.joint1,", ",q.arm2.zero,") + "\n" + rest)
+    seal(run, "summary.json")
     with pytest.raises(ModelError, match="simulation.csv lacks the column 'q.arm2.joint1'"):
         animate(spec, run, samples=4)
     # `ocp solve --animate` draws the fresh nominal, never a simulation.csv left from an earlier run
     assert main(["solve", str(MODELS / "planar_two_arm.yaml"), "--out", str(run), "--no-plots", "--animate"]) == 0
     assert [layer["name"] for layer in embedded_scene(run / "animation.html")["layers"]] == ["nominal"]
+
+
+class _Scripts(html.parser.HTMLParser):
+    """The page's <script> elements (attributes, text) and its <title>, as a browser splits them."""
+
+    def __init__(self):
+        super().__init__()
+        self.scripts, self.title, self._in = [], "", None
+
+    def handle_starttag(self, tag, attrs):
+        if tag == "script":
+            self.scripts.append([dict(attrs), ""])
+        self._in = tag
+
+    def handle_endtag(self, tag):
+        self._in = None
+
+    def handle_data(self, data):
+        if self._in == "script":
+            self.scripts[-1][1] += data
+        elif self._in == "title":
+            self.title += data
+
+
+def test_a_spec_name_with_markup_keeps_the_page_whole(tmp_path):
+    """``x<!--<script>`` once swallowed the closing tags (the viewer never started): every string
+    in the embedded JSON is escaped, the title too."""
+    import yaml
+
+    from ocp.spec import parse
+
+    data = yaml.safe_load((MODELS / "planar_two_arm.yaml").read_text())
+    data["name"] = "x<!--<script></script>&"
+    data["dt"] = 0.05
+    named = parse(data, MODELS)
+    write(solve(named, method="book"), tmp_path / "res")
+    page = animate(named, tmp_path / "res", html=tmp_path / "a.html", samples=3)["html"]
+    text = page.read_text(encoding="utf-8")
+    parser = _Scripts()
+    parser.feed(text)
+    assert [a.get("id") for a, _ in parser.scripts] == [None, "ocp-scene", None]  # bundle, scene, viewer
+    scene_text = parser.scripts[1][1]
+    assert "</script" not in scene_text.lower() and "<!--" not in scene_text and "<" not in scene_text
+    assert json.loads(scene_text)["name"] == data["name"]
+    assert 'document.getElementById("ocp-scene")' in parser.scripts[2][1]  # the viewer is its own element
+    assert parser.title == data["name"] + ": animation"
+    assert embedded_scene(page)["name"] == data["name"]

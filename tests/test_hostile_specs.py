@@ -172,6 +172,25 @@ CASES = [
     ("intervals_1e9", _col(intervals=1_000_000_000), "collocation.intervals"),
     ("intervals_1e7", _col(intervals=10_000_000), "collocation.intervals"),
     ("degree_9_intervals_1e6", _col(intervals=1_000_000, degree=9), "collocation.intervals"),
+    # the collocation's polynomials on a fine output grid, whatever the mesh (issue 19: 106 s, 4.9 GB)
+    ("dt_2e-6_mesh_200", _both(_set("dt", 2e-6), _col(mesh_max_intervals=200)), "dt"),
+    # ----------------------------------------------------------- integers a solver's C int would wrap
+    ("max_iter_2_32", _col(max_iter=2**32), "collocation.max_iter"),
+    ("max_iter_2_31", _col(max_iter=2**31), "collocation.max_iter"),
+    ("ipopt_max_iter_2_32", _opts(ipopt__max_iter=2**32), "collocation.solver_options.ipopt.max_iter"),
+    ("ipopt_max_iter_2_32_plus_1", _opts(ipopt__max_iter=2**32 + 1), "collocation.solver_options.ipopt.max_iter"),
+    ("ipopt_max_iter_2_31", _opts(ipopt__max_iter=2**31), "collocation.solver_options.ipopt.max_iter"),
+    ("fatrop_max_iter_2_31", _opts("fatrop", fatrop__max_iter=2**31), "collocation.solver_options.fatrop.max_iter"),
+    ("intervals_2_31", _col(intervals=2**31), "collocation.intervals"),
+    ("int_5000_digits", _text(_book_text().replace("mass: 25.0", "mass: " + "9" * 5000)), "object.mass"),
+    ("int_5000_digits_in_list", _text(_book_text().replace("- 0.2\n", "- " + "1" * 5000 + "\n", 1)), "object.pose[0]"),
+    # ----------------------------------------------------------- the spec's own name (printed, titled)
+    ("spec_name_esc", _set("name", "x\x1b[2J"), "name"),
+    ("spec_name_cr", _set("name", "ok\rfake"), "name"),
+    ("spec_name_bidi_override", _set("name", "abc\u202edcba"), "name"),
+    ("spec_name_line_separator", _set("name", "a\u2028b"), "name"),
+    ("spec_name_too_long", _set("name", "n" * 201), "name"),
+    ("spec_name_empty", _set("name", ""), "name"),
     # ----------------------------------------------------------- names
     ("name_comma", _both(_set("contacts[1].name", "arm,2"), _set("elastic.connections[1].contact", "arm,2")), "contacts[1].name"),
     ("name_newline", _set("contacts[1].name", "arm\n2"), "contacts[1].name"),
@@ -354,6 +373,7 @@ def test_refused_at_load(case, tmp_path):
 
 # one per class, through the real command line
 CLI_CASES = ["ipopt_hsllib", "ipopt_output_file", "dt_1e-9", "intervals_1e9", "name_comma", "urdf_joint_name",
+             "int_5000_digits", "spec_name_esc", "ipopt_max_iter_2_32",
              "bound_coord_not_in_space", "free_phases_unknown", "newton_optimal", "spec_not_utf8", "deep_flow_list",
              "urdf_proc_self_mem", "urdf_directory", "urdf_fifo", "huge_spec_file", "mass_yes", "mass_true",
              "dup_top_level", "billion_laughs", "too_many_values", "mass_negative", "phases_overlap", "table_proc_self_mem"]

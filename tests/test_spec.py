@@ -767,3 +767,43 @@ def test_with_collocation_revalidates_the_whole_spec():
     with pytest.raises(SpecError, match=r"^collocation\.intervals: expected a problem that fits the memory budget"):
         with_collocation(spec, intervals=10**9)
     assert with_collocation(spec) == spec
+
+
+# ------------------------------------------------------------------ the spec's name, long integers
+
+@pytest.mark.parametrize("name", ["Bras ü — démo, 2 arms (v1.2)", "x<!--<script>", "a" * 200, "日本語"])
+def test_spec_name_is_free_printable_text(name):
+    data = raw("book_linear")
+    data["name"] = name
+    assert parse(data, MODELS).name == name
+
+
+@pytest.mark.parametrize("name, shown", [("x\x1b[2J", "\\x1b"), ("ok\rfake", "\\r"), ("abc\u202edcba", "\\u202e"),
+                                         ("a\u2028b", "\\u2028"), ("zero\u200bwidth", "\\u200b"), ("tab\there", "\\t")])
+def test_spec_name_with_a_control_or_bidi_character_is_refused_and_shown_escaped(name, shown):
+    data = raw("book_linear")
+    data["name"] = name
+    with pytest.raises(SpecError) as info:
+        parse(data, MODELS)
+    assert info.value.path == "name" and "printable" in str(info.value) and shown in str(info.value)
+
+
+def test_an_integer_of_thousands_of_digits_is_a_spec_error_at_its_path():
+    from ocp.yamlio import MAX_INT_DIGITS, loads
+
+    assert loads("a: " + "9" * MAX_INT_DIGITS)["a"] == int("9" * MAX_INT_DIGITS)
+    for text, path in (("a: " + "9" * 5000, "a"), ("b: [1, -" + "1" * 5000 + "]", "b[1]"),
+                       ("c:\n  ? " + "7" * 5000 + "\n  : 1\n", "c." + "7" * 5000)):  # an explicit key
+        with pytest.raises(SpecError, match="at most 400 digits") as info:
+            loads(text)
+        assert info.value.path == path
+
+
+def test_max_iter_is_a_c_int():
+    data = raw("book_linear")
+    data["collocation"] = {"max_iter": 2**31 - 1}
+    assert parse(data, MODELS).collocation.max_iter == 2**31 - 1
+    data["collocation"] = {"max_iter": 2**31}
+    with pytest.raises(SpecError) as info:
+        parse(data, MODELS)
+    assert info.value.path == "collocation.max_iter" and "2147483647" in str(info.value)

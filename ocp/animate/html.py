@@ -23,7 +23,7 @@ from ..errors import OcpError
 from ..nominal import atomic_path
 from .scene import Scene
 
-__all__ = ["scene_json", "write_html", "viewer_bundle"]
+__all__ = ["scene_json", "script_json", "write_html", "viewer_bundle"]
 
 # Direction (world, z up) from the scene's centre to the camera.
 _VIEW_PLANE = (0.0, -1.0, 0.15)   # line / planar: the x-z plane, seen from -y
@@ -90,6 +90,22 @@ def _script_text(text: str) -> str:
     return text.replace("</", "<\\/")
 
 
+#: What JSON embedded in a <script> must not hold as itself: "<" ("</script" ends the element,
+#: "<!--" followed by "<script" makes the parser swallow the closing tags), ">" and "&" (for
+#: parsers that read the block as HTML) and U+2028/U+2029 (line ends in older JavaScript).
+_JSON_ESCAPES = {"<": "\\u003c", ">": "\\u003e", "&": "\\u0026", "\u2028": "\\u2028", "\u2029": "\\u2029"}
+
+
+def script_json(data) -> str:
+    """``data`` as JSON that is safe inside a ``<script>`` element: the same value once parsed
+    (``\\u003c`` is ``<`` in a JSON string), with no character that could end or change the
+    element (strings from input, the spec's name first, are embedded as text, never as markup)."""
+    text = json.dumps(data, separators=(",", ":"), allow_nan=False)
+    for char, escape in _JSON_ESCAPES.items():
+        text = text.replace(char, escape)
+    return text
+
+
 _PAGE = """<!DOCTYPE html>
 <html lang="en">
 <head>
@@ -139,11 +155,10 @@ def write_html(scene: Scene, path) -> Path:
     pathlib.Path
         The file written.
     """
-    data = json.dumps(scene_json(scene), separators=(",", ":"), allow_nan=False)
     viewer = resources.files(__package__).joinpath("viewer.js").read_text(encoding="utf-8")
     page = _PAGE.format(title=_html.escape(f"{scene.name}: animation"),
                         bundle=_script_text(viewer_bundle()),
-                        data=_script_text(data), viewer=_script_text(viewer))
+                        data=script_json(scene_json(scene)), viewer=_script_text(viewer))
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with atomic_path(path) as tmp:
