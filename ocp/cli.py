@@ -74,28 +74,39 @@ def _options(args) -> dict:
     return opts
 
 
+def _spec_record(spec, copied: dict | None) -> dict:
+    """What a head record says of its spec: name, hash and file (the copy in the run if any)."""
+    return copied or {"name": spec.name, "hash": spec.hash,
+                      "file": str(Path(spec._source).resolve()) if spec._source else ""}
+
+
 def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, options: dict,
                 animation: bool = False):
     """Solve and write the result into ``folder`` (a private run folder, sealed here).
 
+    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.runcopy`),
+    so that the run is self-contained; its head record names the copy.
     Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
     other than "solved": then ``FAILED.json`` (and the partial result) is what ``folder`` holds.
     """
     from . import nominal as nominal_io
+    from .runcopy import copy_spec
     from .solve import solve
 
+    folder.mkdir(parents=True, exist_ok=True)
+    about = _spec_record(spec, copy_spec(spec, folder))
     try:
         nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
     except (SolveError, ModelError) as err:
         signals.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
-        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None))
+        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None), spec=about)
         runfolder.seal(folder, "FAILED.json")
         return None, err
     signals.check_interrupted()
     if not nom.meta.status.ok:
         err = SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'",
                          partial=nom, status=nom.meta.status)
-        nominal_io.write_failure_files(folder, err, nom)
+        nominal_io.write_failure_files(folder, err, nom, spec=about)
         runfolder.seal(folder, "FAILED.json")
         return nom, err
     nominal_io.write_files(nom, folder)
@@ -107,7 +118,7 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
         from .animate import animate
 
         animate(spec, folder, nominal=nom, simulation=False)
-    runfolder.seal(folder, "summary.json")
+    runfolder.seal(folder, "summary.json", extra={"spec": about})
     return nom, None
 
 
@@ -152,7 +163,8 @@ def _compare(args) -> int:
         if ea or eb:
             which = [f"{m}: {e}" for m, e in (("book", ea), ("collocation", eb)) if e]
             write_failure_files(run.dir, SolveError("; ".join(which),
-                                                    status=getattr(ea or eb, "status", None)))
+                                                    status=getattr(ea or eb, "status", None)),
+                                spec=_spec_record(spec, None))
             out = run.commit("FAILED.json")
         else:
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
@@ -171,17 +183,54 @@ def _compare(args) -> int:
     return 0
 
 
+def _checked(folder):
+    """The result folder ``folder`` checked whole (:func:`ocp.folder_reader.read_verified`):
+    nothing it holds is read unless its manifest lists it, and it holds nothing else."""
+    return runfolder.read_verified(folder, "summary.json")
+
+
+def _dir_and_spec(args) -> None:
+    """``[SPEC] DIR`` of ``args.paths`` into ``args.dir`` and ``args.spec`` (None: the run's copy)."""
+    if len(args.paths) > 2:
+        raise SpecError("<arguments>", f"expected [SPEC] DIR, got {len(args.paths)} paths")
+    args.dir = args.paths[-1]
+    args.spec = args.paths[0] if len(args.paths) == 2 else None
+
+
+def _spec_of(args, checked):
+    """The spec given on the command line, else the run's own copy (``spec/`` of the folder),
+    else the file its summary names; its hash must be the nominal's."""
+    if args.spec is None:
+        about = checked.record.get("spec")
+        copy = about.get("file") if isinstance(about, dict) else None
+        if isinstance(copy, str) and checked.has(copy):
+            args.spec = str(checked.path(copy))
+        else:
+            args.spec = checked.record.get("spec_file")
+            if not args.spec or not isinstance(args.spec, str):
+                raise SpecError("<arguments>", f"{args.dir}/summary.json names no spec file; give "
+                                f"it: ocp {args.command} SPEC DIR")
+    spec = _load(args)
+    expected = checked.record.get("spec_hash")
+    if not isinstance(expected, str) or not expected:
+        raise SpecError("<file>", f"{args.dir}/summary.json records no spec hash, so the spec "
+                        "cannot be checked against it; solve again")
+    if expected != spec.hash:
+        raise SpecError("<file>", f"{args.dir} was computed from another spec (hash "
+                        f"{expected[:12]}, this one {spec.hash[:12]})")
+    return spec
+
+
 def _simulate(args) -> int:
     from . import simulate as sim_mod
     from .nominal import read
     from .plots import write_simulation_figure
-    from .report import simulate_header, simulate_lines, simulation_mode
+    from .report import simulate_header, simulate_lines, simulation_mode, verdict
 
-    spec = _load(args)
-    nom = read(args.dir)
-    if nom.meta.spec_hash and nom.meta.spec_hash != spec.hash:
-        raise SpecError("<file>", f"{args.dir} was computed from another spec (hash "
-                        f"{nom.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
+    _dir_and_spec(args)
+    checked = _checked(args.dir)
+    nom = read(args.dir, checked)
+    spec = _spec_of(args, checked)
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
@@ -192,6 +241,10 @@ def _simulate(args) -> int:
         out = run.commit("summary.json")
     files = [out / p.name for p in (paths["csv"], paths["json"], png)]
     print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    tracks, sentence = verdict(sim.deviation, args.tolerance)
+    if not tracks:
+        print(f"ocp: the simulation {sentence}; its files are in {out}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -199,7 +252,7 @@ def _plot(args) -> int:
     from .nominal import read
     from .plots import write_figures
 
-    nom = read(args.dir)  # names a failed run or a file that does not match the manifest
+    nom = read(args.dir, _checked(args.dir))  # names a failed run or a file that does not match
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         names = [p.name for p in write_figures(nom, run.dir)]
         out = run.commit("summary.json")
@@ -212,25 +265,17 @@ def _animate(args) -> int:
     from .animate import animate
     from .nominal import read
 
-    if len(args.paths) > 2:
-        raise SpecError("<arguments>", f"expected [SPEC] DIR, got {len(args.paths)} paths")
-    args.dir = args.paths[-1]
-    if len(args.paths) == 2:
-        args.spec = args.paths[0]
-    else:
-        args.spec = read(args.dir).meta.spec_file
-        if not args.spec:
-            raise SpecError("<arguments>", f"{args.dir}/summary.json names no spec file; give "
-                            "it: ocp animate SPEC DIR")
-    spec = _load(args)
+    _dir_and_spec(args)
+    checked = _checked(args.dir)
+    nom = read(args.dir, checked)  # names a failed run or a file that does not match the manifest
+    spec = _spec_of(args, checked)
     options = dict(video=args.video, fps=args.fps, samples=args.samples,
-                   simulation=not args.no_simulation)
+                   simulation=not args.no_simulation, nominal=nom, checked=checked)
     if args.out:  # a file of its own: the result folder is only read
         written = animate(spec, args.dir, html=Path(args.out), **options)
     else:
-        nom = read(args.dir)  # names a failed run or a file that does not match the manifest
         with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
-            written = animate(spec, run.dir, nominal=nom, **options)
+            written = animate(spec, run.dir, **options)
             out = run.commit("summary.json")
         written["html"] = out / written["html"].name
     for path in written.values():

@@ -154,8 +154,9 @@ def _parser() -> argparse.ArgumentParser:
     solver_args(c)
     budget_arg(c)
     si = add("simulate", "forward-simulate arms and object under the nominal torques of a result folder")
-    spec_arg(si)
-    si.add_argument("dir", help="a result folder written by `ocp solve` (with joints); the "
+    si.add_argument("paths", nargs="+", metavar="[SPEC] DIR",
+                    help="a result folder written by `ocp solve` (with joints), optionally after "
+                    "the spec it was computed from (default: the run's own copy of its spec); the "
                     "simulation files are added to it")
     si.add_argument("--kp", type=number(0.0, what="a finite number >= 0"), default=0.0,
                     help="joint PD stiffness, N·m/rad (revolute) or N/m (prismatic); 0: open loop")
@@ -171,8 +172,8 @@ def _parser() -> argparse.ArgumentParser:
     an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
     an.add_argument("paths", nargs="+", metavar="[SPEC] DIR",
                     help="a result folder written by `ocp solve` (with joints), optionally after "
-                    "the spec it was computed from (default: the spec file its summary.json "
-                    "names); its simulation.csv is drawn too, the nominal as a ghost")
+                    "the spec it was computed from (default: the run's own copy of its spec); "
+                    "its simulation.csv is drawn too, the nominal as a ghost")
     an.add_argument("--out", metavar="FILE.html",
                     help="HTML file (default: DIR/animation.html, added to the result folder)")
     an.add_argument("--video", metavar="FILE.gif|FILE.mp4",

@@ -46,13 +46,17 @@ def test_failed_solve_exits_nonzero_and_leaves_nothing_complete(tmp_path):
     spec.write_text(yaml.safe_dump(data))
     out = tmp_path / "out"
     out.mkdir()
-    (out / "summary.json").write_text("{}")  # a stale result from an earlier run must not survive
+    # a stale result of an earlier run (a run of this tool, holding only its own record) must not survive
+    (out / "summary.json").write_text(json.dumps({"tool": "ocp-nominals", "format": 1, "manifest": {}}))
     r = ocp("solve", spec, "--out", out, "--no-joints")
     assert r.returncode == 1, (r.stdout, r.stderr)
     assert "failed" in r.stderr
     assert not (out / "summary.json").exists() and not (out / "nominal.csv").exists()
     failed = json.loads((out / "FAILED.json").read_text())
     assert failed["status"] in ("failed", "nan", "infeasible")
+    # the failure names its spec and carries a copy of it
+    assert failed["spec"]["name"] == data["name"] and len(failed["spec"]["hash"]) == 64
+    assert (out / failed["spec"]["file"]).read_bytes() == spec.read_bytes()
 
 
 def test_validate_and_schema(tmp_path):
@@ -97,10 +101,12 @@ def test_acceptable_and_nan_are_failures_that_replace_the_previous_run(monkeypat
     assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "ended 'acceptable', not 'solved'" in err and "FAILED.json" in err
-    assert {p.name for p in out.iterdir()} == {"FAILED.json", "nominal.partial.csv"}
+    assert {p.name for p in out.iterdir()} == {"FAILED.json", "nominal.partial.csv", "spec"}
     rec = json.loads((out / "FAILED.json").read_text())
     assert rec["status"] == "acceptable" and rec["partial_meta"]["status"] == "acceptable"
-    assert set(rec["manifest"]) == {"nominal.partial.csv"}
+    assert set(rec["manifest"]) == {"nominal.partial.csv", "spec/book_linear.yaml",
+                                    "spec/urdf/prismatic_1dof.urdf"}
+    assert rec["spec"]["name"] == "book_linear" and rec["spec"]["file"] == "spec/book_linear.yaml"
     partial = np.loadtxt(out / "nominal.partial.csv", delimiter=",", skiprows=1)
     assert partial.shape == (401, 20)
 
@@ -121,7 +127,7 @@ def test_unexpected_error_is_one_line_and_leaves_the_folder(monkeypatch, tmp_pat
 
     out = tmp_path / "out"
     assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(out), "--no-plots"]) == 0
-    before = {p.name: p.read_bytes() for p in out.iterdir()}
+    before = {p: p.read_bytes() for p in out.rglob("*") if p.is_file()}
     capsys.readouterr()
     for exc in (MemoryError(), RuntimeError("a library bug")):
         def boom(*a, exc=exc, **k):
@@ -130,7 +136,7 @@ def test_unexpected_error_is_one_line_and_leaves_the_folder(monkeypatch, tmp_pat
         assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(out)]) == 1
         err = capsys.readouterr().err
         assert len(err.strip().splitlines()) == 1 and "nothing written" in err
-        assert {p.name: p.read_bytes() for p in out.iterdir()} == before
+        assert {p: p.read_bytes() for p in out.rglob("*") if p.is_file()} == before
 
 
 def test_iteration_limit_through_solver_option_is_a_failure(tmp_path):
@@ -231,7 +237,7 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     assert ocp("solve", MODELS / "planar_two_arm.yaml", "--out", out, "--no-plots").returncode == 0
     r = ocp("simulate", MODELS / "planar_two_arm.yaml", out, "--kp", "2000", "--kd", "100",
             "--torque-points", "2")
-    assert r.returncode == 0, r.stderr
+    assert r.returncode in (0, 1), r.stderr  # 1: it strays beyond --tolerance (checked below)
     lines = r.stdout.splitlines()
     assert lines[0].startswith("simulate: planar_two_arm: the book nominal in")
     assert "locally stabilized by joint PD" in lines[1] and "kp = 2000" in lines[2] and "kd = 100" in lines[2]
@@ -246,6 +252,8 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     assert info["units"]["q.arm1"] == "rad" and info["tolerance"] == 1e-3
     worst = max(info["max_deviation"].values())
     assert info["follows_nominal"] == (worst <= 1e-3)
+    assert r.returncode == (0 if info["follows_nominal"] else 1)
+    assert ("strays from the nominal" in r.stderr) == (not info["follows_nominal"])
     assert verdicts[0].startswith("verdict: follows" if worst <= 1e-3 else "verdict: strays")
     assert f"{worst:.3g}" in verdicts[0]
     nominal_cols = (out / "nominal.csv").read_text().split("\n", 1)[0].split(",")

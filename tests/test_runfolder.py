@@ -10,6 +10,7 @@ import hashlib
 import json
 import os
 import random
+import shutil
 import signal
 import stat
 import subprocess
@@ -356,3 +357,85 @@ def test_a_symlinked_target_is_followed(nom, tmp_path):
     write(nom, link)
     assert link.is_symlink() and complete(real) and read(link).equals(nom)
     assert leftovers(real) == []
+
+
+# ------------------------------------------------------------------ only our runs are replaced
+
+def _thesis(folder: Path) -> dict:
+    """The folder of issue 19: a summary.json of someone else's, a thesis and a subfolder."""
+    (folder / "sub").mkdir(parents=True)
+    (folder / "sub" / "data.txt").write_text("measurements")
+    (folder / "summary.json").write_text("{}\n")
+    (folder / "thesis.tex").write_text("x\n")
+    return tree(folder)
+
+
+@pytest.mark.parametrize("command", [
+    ["solve", BOOK, "--method", "book", "--no-plots"], ["compare", BOOK, "--no-joints"],
+    ["sensitivity", BOOK, "--method", "book", "--wrt", "object.mass", "--no-plots"]])
+def test_a_folder_that_is_not_a_run_survives_every_command(tmp_path, command):
+    out = tmp_path / "p"
+    before = _thesis(out)
+    r = ocp(*command, "--out", out)
+    assert r.returncode == 2, r.stderr
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "names no tool and folder format" in r.stderr and "remove this one yourself" in r.stderr
+    assert "another folder" in r.stderr and str(out) in r.stderr
+    assert tree(out) == before and leftovers(out) == []
+
+
+def test_a_run_with_a_file_added_is_refused_and_one_holding_its_files_is_replaced(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    (out / "notes.txt").write_text("mine")
+    before = tree(out)
+    with pytest.raises(RunFolderError, match=r"holds 'notes.txt', which its run's manifest does not list; nothing was removed"):
+        write(nom, out)
+    (out / "notes.txt").unlink()
+    (out / "plots").mkdir()
+    with pytest.raises(RunFolderError, match=r"holds 'plots/' \(a folder\)"):
+        write(nom, out)
+    (out / "plots").rmdir()
+    (out / "link").symlink_to(out / "nominal.csv")
+    with pytest.raises(RunFolderError, match=r"holds 'link' \(a symbolic link\)"):
+        write(nom, out)
+    (out / "link").unlink()
+    before.pop("notes.txt")
+    assert tree(out) == before
+    write_failure(out, RuntimeError("diverged"))  # exactly its files: replaced whole
+    assert {p.name for p in out.iterdir()} == {"FAILED.json"} and leftovers(out) == []
+
+
+def test_a_file_that_appears_during_the_run_is_kept(nom, tmp_path):
+    out = tmp_path / "run"
+    write(nom, out)
+    with Run(out) as run:
+        (out / "late.tex").write_text("written while the run ran")
+        (run.dir / "summary.json").write_text("{}")
+        run.commit("summary.json")
+    kept = [p for p in tmp_path.iterdir() if p.name.startswith("run.kept-")]
+    assert len(kept) == 1 and sorted(p.name for p in kept[0].iterdir()) == ["late.tex"]
+    assert (kept[0] / "late.tex").read_text() == "written while the run ran"
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
+
+
+def test_a_run_is_self_contained_when_its_spec_moves(tmp_path):
+    specs = tmp_path / "specs"
+    shutil.copytree(MODELS, specs, ignore=shutil.ignore_patterns("*.yaml"))
+    shutil.copy(BOOK, specs / "book_linear.yaml")
+    out = tmp_path / "run"
+    assert ocp("solve", specs / "book_linear.yaml", "--method", "book", "--no-plots", "--out", out).returncode == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["spec"]["file"] == "spec/book_linear.yaml" and summary["tool"] == "ocp-nominals"
+    assert {"spec/book_linear.yaml", "spec/urdf/prismatic_1dof.urdf"} <= set(summary["manifest"])
+    assert (out / "spec/book_linear.yaml").read_bytes() == BOOK.read_bytes()
+    shutil.move(specs, tmp_path / "moved")
+    r = ocp("animate", out, "--no-simulation", "--samples", "3")
+    assert r.returncode == 0, r.stderr
+    r = ocp("simulate", out, "--tolerance", "1")
+    assert r.returncode == 0, r.stderr
+    assert complete(out) and {"animation.html", "simulation.csv"} <= set(verify_names(out))
+
+
+def verify_names(out: Path) -> set[str]:
+    return set(runfolder.verify(out)["manifest"])

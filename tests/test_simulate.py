@@ -81,3 +81,32 @@ def test_locally_stabilized_torque_profiles_converge_to_the_nominal(planar):
     assert dev[40] < dev[5] < dev[2]
     with pytest.raises(ValueError, match="at least 2"):
         torque_profile(nom, tau, 1)
+
+
+@pytest.fixture(scope="module")
+def book_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("book") / "run"
+    r = subprocess.run([sys.executable, "-m", "ocp", "solve", str(MODELS / "book_linear.yaml"), "--method",
+                        "book", "--no-plots", "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+@pytest.mark.parametrize("tolerance, code", [(1e-9, 1), (1.0, 0)])
+def test_cli_simulate_exits_1_when_the_motion_strays_and_0_when_it_tracks(book_run, tolerance, code):
+    """Open loop the book example drifts by about 0.26 m after its first kink: a stray beyond a
+    tolerance of 1e-9 m, tracking within 1 m.  The files are written either way (from the run's
+    own copy of its spec: none is given)."""
+    from ocp.runfolder import verify
+
+    r = subprocess.run([sys.executable, "-m", "ocp", "simulate", str(book_run), "--tolerance", str(tolerance)],
+                       capture_output=True, text=True)
+    assert r.returncode == code, r.stderr
+    info = json.loads((book_run / "simulation.json").read_text())
+    assert info["tolerance"] == tolerance and info["follows_nominal"] is (code == 0)
+    assert {"simulation.csv", "simulation.json", "simulation.png"} <= set(verify(book_run)["manifest"])
+    if code:
+        assert r.stderr.strip().splitlines() == [r.stderr.strip()]
+        assert "strays from the nominal" in r.stderr and str(book_run) in r.stderr
+    else:
+        assert r.stderr == ""
