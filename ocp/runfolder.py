@@ -215,11 +215,13 @@ class Run:
     Parameters
     ----------
     out : path
-        The target folder.  It may be missing, empty or hold an earlier run; anything else
-        (a file, a folder of other files, the current directory) is refused.
+        The target folder.  It may be missing, empty or hold an earlier run of this tool with
+        exactly the files its manifest lists; anything else (a file, a folder of other files,
+        a run with a file added, an old-format run, the current directory) is refused.
     update : bool
-        Start from a copy of ``out``'s current run (whose manifest must match) instead of an
-        empty folder: for adding files (figures, a simulation) to a run.
+        Start from a copy of the files ``out``'s current run lists, each checked against its
+        manifest (:func:`~ocp.folder_reader.read_verified`), instead of an empty folder: for
+        adding files (figures, a simulation) to a run.  Nothing unlisted is carried over.
     command : str, optional
         What the lock records for a second run to report (default: this process's argv).
 
