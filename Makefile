@@ -1,5 +1,6 @@
 # make demo  - set up .venv (if needed) and run the main job on the shipped book example
 # make test  - set up .venv (if needed) and run the test suite against the installed package
+#             (make test-slow: the slow tests, which CI also runs; make test-fast: the quick loop)
 # make bench - benchmarks, written to benchmarks/RESULTS.md
 SHELL   := /bin/bash
 .SHELLFLAGS := -o pipefail -c
@@ -10,7 +11,7 @@ STAMP   := $(VENV)/.ocp-installed
 OUT     ?= out/book_linear
 SOURCES := pyproject.toml CMakeLists.txt $(shell find ocp src -type f \( -name '*.py' -o -name '*.cpp' -o -name '*.hpp' -o -name '*.h' -o -name '*.txt' -o -name '*.js' \) 2>/dev/null)
 
-.PHONY: demo test bench install clean
+.PHONY: demo test test-slow test-fast bench install clean
 
 $(VPY):
 	@echo "make: creating $(VENV) with $(PY)"
@@ -47,10 +48,20 @@ demo: $(STAMP)
 # The suite runs on every core (pytest-xdist; TEST_WORKERS=1 for one process), a test file per
 # worker at a time, each worker's BLAS and OpenMP on one thread so that the workers do not
 # oversubscribe the cores.
+#   make test       every test but those marked slow (within 5 min on an idle 2-core machine)
+#   make test-slow  only the slow ones (the book's own step, the showcase on its own grid); CI runs both
+#   make test-fast  neither slow nor heavy: the edit-and-check loop (about a minute)
 TEST_WORKERS ?= auto
+PYTEST := cd tests && OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
+  ../$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile
 test: $(STAMP)
-	cd tests && OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 \
-	  ../$(VENV)/bin/python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	$(PYTEST) -m "not slow" $(PYTEST_ARGS)
+
+test-slow: $(STAMP)
+	$(PYTEST) -m slow $(PYTEST_ARGS)
+
+test-fast: $(STAMP)
+	$(PYTEST) -m "not slow and not heavy" $(PYTEST_ARGS)
 
 # Only the bench extra's requirements (read from pyproject.toml like the build requirements above):
 # the package itself is installed by $(STAMP), so `make bench` never re-installs or rebuilds it.

@@ -46,7 +46,8 @@ CASES = [
     ("planar-joint-optimal", lambda: _coarse("planar_two_arm", 2, 12), {"intervals": 12, "joint_space": True, **EFFORT}),
     ("spatial-feasibility", lambda: shipped_spec("spatial_three_arm"), {"intervals": 12}),
     ("spatial-joint-feasibility", lambda: _coarse("spatial_three_arm", 2, 6), {"intervals": 6, "joint_space": True}),
-    ("panda-joint-optimal", lambda: _coarse("two_panda_ur5", 2, 4), {"intervals": 4, "joint_space": True, **EFFORT}),
+    pytest.param("panda-joint-optimal", lambda: _coarse("two_panda_ur5", 2, 4),
+                 {"intervals": 4, "joint_space": True, **EFFORT}, marks=pytest.mark.slow),
 ]
 
 
@@ -65,9 +66,8 @@ def _max_rel(A, B) -> float:
     return (diff.max() if diff.nnz else 0.0) / scale
 
 
-@pytest.mark.parametrize("case", CASES, ids=[c[0] for c in CASES])
-def test_interval_derivatives_equal_casadi_ad_at_random_points(case):
-    _, make, overrides = case
+@pytest.mark.parametrize("name, make, overrides", CASES, ids=[getattr(c, "values", c)[0] for c in CASES])
+def test_interval_derivatives_equal_casadi_ad_at_random_points(name, make, overrides):
     tr = _transcription(make(), overrides)
     D = IntervalDerivatives(tr)
     rng = np.random.default_rng(7)

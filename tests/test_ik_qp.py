@@ -353,6 +353,7 @@ def test_showcase_simulations_of_book_and_collocation_follow_their_nominals(coar
         assert worst < 1e-4, (method, sim.deviation)
 
 
+@pytest.mark.slow
 def test_showcase_simulation_passes_the_default_tolerance_through_the_cli(tmp_path):
     """`ocp solve` then `ocp simulate --kp 2000 --kd 90` on models/two_panda_ur5.yaml as shipped
     (0.004 s grid), default tolerance: the verdict is that the simulation follows the nominal,

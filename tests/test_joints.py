@@ -1,4 +1,6 @@
 """Joint nominals of the shipped examples, checked against closed forms and numeric Pinocchio."""
+import functools
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -8,9 +10,16 @@ from ocp.solve import solve
 from ocp.spec import load
 
 
+@functools.lru_cache(maxsize=None)
+def _solved(name: str):
+    """The spec and its book nominal with joints, solved once for the module's tests."""
+    spec = load(MODELS / f"{name}.yaml")
+    return spec, solve(spec, method="book")
+
+
 @pytest.fixture(scope="module")
 def book_nominal():
-    return solve(MODELS / "book_linear.yaml", method="book")
+    return _solved("book_linear")[1]
 
 
 def test_book_joints_are_the_contact_coordinates(book_nominal):
@@ -43,8 +52,7 @@ def _numeric_arm(spec, contact):
 
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_ik_reproduces_node_trajectories_through_numeric_fk(name):
-    spec = load(MODELS / f"{name}.yaml")
-    nom = solve(spec, method="book")
+    spec, nom = _solved(name)
     stride = 7  # every 7th sample: enough to cover all phases, keeps the Python loop short
     for contact in spec.contact_names:
         model, data, fid, base, tool = _numeric_arm(spec, contact)
@@ -71,8 +79,7 @@ def test_ik_reproduces_node_trajectories_through_numeric_fk(name):
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_torques_match_numeric_rnea_plus_jacobian_transpose(name):
     """(259): τ = H q̈ + h − Jᵀ f_c, f_c = −F_c, with Pinocchio's numeric rnea and frame Jacobian."""
-    spec = load(MODELS / f"{name}.yaml")
-    nom = solve(spec, method="book")
+    spec, nom = _solved(name)
     for contact in spec.contact_names:
         model, data, fid, base, tool = _numeric_arm(spec, contact)
         assert np.allclose(tool.translation, 0.0)  # the node is at the tool frame's origin
@@ -95,8 +102,7 @@ def test_torques_match_numeric_rnea_plus_jacobian_transpose(name):
 @pytest.mark.parametrize("name", ["book_linear", "planar_two_arm", "spatial_three_arm"])
 def test_shipped_examples_stay_inside_the_urdf_limits(name):
     """The shipped nominals are executable: joints and torques within the URDFs' own limits."""
-    spec = load(MODELS / f"{name}.yaml")
-    nom = solve(spec, method="book")
+    spec, nom = _solved(name)
     for contact in spec.contact_names:
         model, *_ = _numeric_arm(spec, contact)
         Q = np.column_stack([nom[c] for c in nom.names(f"q.{contact}.")])

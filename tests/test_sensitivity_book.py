@@ -119,7 +119,12 @@ CASES = {
 }
 
 
-@pytest.mark.parametrize("case", sorted(CASES))
+# spatial_massive integrates a 3-arm spatial DAE with forward sensitivities (about half a minute);
+# planar_massive keeps the massive-follower path in the fast suite.
+HEAVY = {"spatial_massive"}
+
+
+@pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in HEAVY else c for c in sorted(CASES)])
 def test_book_sensitivities_equal_differences_of_re_solves(case):
     make, dt, paths = CASES[case]
     _check_against_differences(make(dt), paths)
@@ -176,7 +181,8 @@ JOINT_CASES = {
 }
 
 
-@pytest.mark.parametrize("name", sorted(JOINT_CASES))
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n == "spatial_three_arm" else n
+                                  for n in sorted(JOINT_CASES)])
 def test_joint_chain_equals_differences_of_re_solved_joints(name):
     """d(q, dq, ddq, tau)/dθ from the node derivatives (IK and RNEA Jacobians, and gravity's
     direct pull on the arms' links) = central differences of full re-solves with joints."""
