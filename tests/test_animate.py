@@ -10,9 +10,11 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
+import yaml
 from scipy.spatial.transform import Rotation
 
 from closed_forms import MODELS
+from conftest import spec_data
 from ocp.animate import animate
 from ocp.animate.scene import object_shape, pick_samples
 from ocp.arms import load_arm
@@ -26,10 +28,19 @@ from ocp.spec import load
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):
-    """Book-method results of the planar and spatial examples, each with its animation.html."""
+    """Book-method results of the planar and spatial examples, each with its animation.html.
+
+    On a coarser output grid than shipped (the drawing is checked per sample, and the default
+    animation draws at most a few hundred samples anyway): the three-UR5 joints at 0.002 s cost
+    most of this module's time otherwise."""
     out = {}
-    for name in ("planar_two_arm", "spatial_three_arm"):
-        spec = load(MODELS / f"{name}.yaml")
+    for name, dt in (("planar_two_arm", 0.005), ("spatial_three_arm", 0.01)):
+        models = tmp_path_factory.mktemp(f"{name}_spec")
+        shutil.copytree(MODELS / "urdf", models / "urdf")
+        data = spec_data(name)
+        data["dt"] = dt
+        (models / f"{name}.yaml").write_text(yaml.safe_dump(data))
+        spec = load(models / f"{name}.yaml")
         folder = tmp_path_factory.mktemp(name)
         write(solve(spec, method="book"), folder)
         animate(spec, folder)
@@ -336,7 +347,7 @@ def test_mp4_where_ffmpeg_is_installed(results, tmp_path):
 def test_cli_animate_and_solve_animate(results, tmp_path, capsys):
     spec, folder = results["planar_two_arm"]
     out = tmp_path / "a.html"
-    assert main(["animate", str(MODELS / "planar_two_arm.yaml"), str(folder), "--out", str(out),
+    assert main(["animate", read(folder).meta.spec_file, str(folder), "--out", str(out),
                  "--samples", "5"]) == 0
     assert len(embedded_scene(out)["t"]) == 5
     # a result of another spec is refused, naming both hashes
