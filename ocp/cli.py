@@ -133,8 +133,8 @@ def _failed(err: SolveError | ModelError, method: str, spec, where: Path, nom=No
     if nom is not None:
         _print_solved(nom, method, spec, where)
     status = getattr(err, "status", None)
-    print(f"ocp: {method} failed{f' ({status.value})' if status is not None else ''}: {err} "
-          f"(recorded in {where / 'FAILED.json'})", file=sys.stderr)
+    print(printable(f"ocp: {method} failed{f' ({status.value})' if status is not None else ''}: {err} "
+                    f"(recorded in {where / 'FAILED.json'})"), file=sys.stderr)
 
 
 def _solve(args) -> int:
@@ -243,7 +243,7 @@ def _simulate(args) -> int:
     print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
     tracks, sentence = verdict(sim.deviation, args.tolerance)
     if not tracks:
-        print(f"ocp: the simulation {sentence}; its files are in {out}", file=sys.stderr)
+        print(printable(f"ocp: the simulation {sentence}; its files are in {out}"), file=sys.stderr)
         return 1
     return 0
 
@@ -257,7 +257,7 @@ def _plot(args) -> int:
         names = [p.name for p in write_figures(nom, run.dir)]
         out = run.commit("summary.json")
     for name in names:
-        print(out / name)
+        print(printable(out / name))
     return 0
 
 
@@ -279,7 +279,7 @@ def _animate(args) -> int:
             out = run.commit("summary.json")
         written["html"] = out / written["html"].name
     for path in written.values():
-        print(path)
+        print(printable(path))
     return 0
 
 
@@ -344,17 +344,21 @@ def _sensitivity(args) -> int:
                SpecError("sensitivity.wrt", f"{err.path}: {err.message}")) from None
     check_run(spec, parameters=len(wrt), joints=0 if args.no_joints else joints_of(spec))
     with runfolder.Run(args.out, command=args.command_line) as run:
+        from .runcopy import copy_spec
+
+        about = _spec_record(spec, copy_spec(spec, run.dir))
         try:
             nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
                                       **(_options(args) if args.method == "collocation" else {}))
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
-            nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None))
+            nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None), spec=about)
             out = run.commit("FAILED.json")
             _failed(err, args.method, spec, out, getattr(err, "partial", None))
             return 1
         signals.check_interrupted()
         write_sensitivity_files(nom, sens, run.dir, plots=not args.no_plots)
+        runfolder.seal(run.dir, "summary.json", extra={"spec": about})
         out = run.commit("summary.json")
     _print_solved(nom, args.method, spec, out)
     print(f"sensitivities in {len(sens.parameters)} parameters ({sens.timings['total']:.3g} s): "
