@@ -214,6 +214,9 @@ def executor(workers: int | None = None, scheduler: str | None = None,
             cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
                                    dashboard_address=":0", silence_logs=logging.ERROR)
             client = Client(cluster)
+            from .dask_plugin import IgnoreCtrlC
+
+            client.register_plugin(IgnoreCtrlC(), name="ocp-ignore-ctrl-c")
             where = f"a Dask LocalCluster of {n} worker process{'es' if n > 1 else ''} on the loopback"
         else:
             try:
@@ -233,6 +236,7 @@ def executor(workers: int | None = None, scheduler: str | None = None,
 
 
 DASK_LOGGERS = ("distributed", "tornado", "asyncio")
+_CLOSE_TIMEOUT = 10.0  # s: closing a cluster cut short does not wait on workers that are gone
 
 
 def _close_quietly(client, cluster) -> None:
@@ -252,4 +256,4 @@ def _close_quietly(client, cluster) -> None:
             continue
         with contextlib.suppress(CommClosedError, OSError, asyncio.CancelledError, TimeoutError,
                                  RuntimeError):
-            part.close()
+            part.close(timeout=_CLOSE_TIMEOUT)

@@ -87,9 +87,8 @@ def check_integer_leaf(path: str, values) -> None:
         if i % 4096 == 0:
             check_interrupted()
         if not (math.isfinite(v) and float(v).is_integer() and lo <= v <= hi):
-            raise SpecError(f"--set {path}", f"expected whole numbers from {lo} to {hi} for this leaf, "
-                            f"which the spec file writes as an integer, got {v:.6g} (to sweep it with "
-                            "other numbers, write it with a decimal point in the file)")
+            raise SpecError(f"--set {path}", f"expected whole numbers from {lo} to {hi} (the spec file "
+                            f"writes this leaf as an integer), got {v:.6g}")
 
 
 def check_workers(workers) -> None:

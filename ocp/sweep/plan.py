@@ -236,7 +236,7 @@ class Plan:
         _check_axes(axes)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise SpecError("--seed", f"expected a whole number >= 0, got {seed!r}")
-        leaves = [get_leaf(data, a.path) for a in axes]  # a path that names no number, before the count
+        leaves = [leaf_value(data, a.path) for a in axes]  # a path that names no number, before the count
         self._total = check_budget(*_counts(axes, sample))
         self.spec, self.data, self.axes, self.method = spec, data, list(axes), method
         self.options = options or {}

@@ -113,6 +113,8 @@ def _remove_leftovers(folder: Path) -> None:
         for p in nominals.iterdir():
             if _RUN_LEFTOVER.match(p.name) and p.is_dir() and not p.is_symlink():
                 shutil.rmtree(p, ignore_errors=True)
+        with contextlib.suppress(OSError):
+            nominals.rmdir()  # emptied: no folder the manifest cannot list
 
 
 def _remove_nominal_locks(folder: Path) -> None:
