@@ -32,7 +32,7 @@ from ..errors import SpecError
 from ..signals import check_interrupted
 from ..spec import Spec, parse
 from .limits import check_budget, check_integer_leaf
-from .paths import get_leaf, leaf_value, parse_path, set_leaf, without_leaves
+from .paths import leaf_value, parse_path, set_leaf, without_leaves
 
 SAMPLERS = ("latin", "random")
 
