@@ -25,6 +25,9 @@ from ocp.runfolder import Run, seal
 from ocp.solve import solve
 from ocp.spec import load
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 
 @pytest.fixture(scope="module")
 def results(tmp_path_factory):

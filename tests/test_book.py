@@ -86,16 +86,21 @@ def test_book_damped_matches_independent_ode_solve():
     assert np.abs(nom["Y.arm1.z"] - Y1u).max() > 1e-5
 
 
-def test_object_and_leader_conditions_agree(tmp_path, undamped):
+def test_object_and_leader_conditions_agree(tmp_path):
     """Undamped, massless: prescribing the leader's trajectory from the object-MC nominal gives it back.
 
     Compared over gripping and lifting: the book's motion profile starts at T_d = 2 s with the
     object velocity jumping from 0 to A_y·2π/T_y, which object conditions impose by an impulse
-    and which a leader-driven object (a free undamped oscillator) cannot follow.
+    and which a leader-driven object (a free undamped oscillator) cannot follow.  On a 0.002 s
+    grid: the leader's table has a knot per sample, and the symbolic spline's cost grows with
+    the knots.
     """
-    nom = undamped
+    data = spec_data("book_linear")
+    data["dt"] = 0.002
+    nom = book.solve_book(parse(data, base_dir=MODELS))
     np.savetxt(tmp_path / "leader.csv", np.c_[nom.t, nom["Y.arm1.z"]], delimiter=",", header="t,z", comments="")
     data = spec_data("book_linear")
+    data["dt"] = 0.002
     data["conditions"] = "leader"
     for ph in data["phases"]:
         ph["trajectory"] = {"z": {"kind": "table", "file": "leader.csv", "column": "z"}}
@@ -108,6 +113,7 @@ def test_object_and_leader_conditions_agree(tmp_path, undamped):
     assert np.abs(lead["F.arm1.z"] - nom["F.arm1.z"])[mask].max() < 1e-2
 
 
+@pytest.mark.heavy
 def test_massive_connections_match_independent_ode_solve():
     """Lumped connection masses (0.5 kg each), damping on: the follower is second order."""
     data = spec_data("book_linear_damped")

@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 import yaml
 
 from closed_forms import MODELS, book_undamped
@@ -232,6 +233,7 @@ def test_csv_time_column_is_the_grid_without_float_noise(tmp_path):
     assert any(len(v) > 15 for v in other)  # the other columns keep every digit
 
 
+@pytest.mark.heavy
 def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     out = tmp_path / "p"
     assert ocp("solve", MODELS / "planar_two_arm.yaml", "--out", out, "--no-plots").returncode == 0
@@ -268,6 +270,7 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     assert read(out).meta.status.value == "solved"
 
 
+@pytest.mark.heavy
 def test_compare_is_one_run_and_a_failed_method_replaces_it_whole(tmp_path):
     from ocp.nominal import read
     from ocp.runfolder import verify

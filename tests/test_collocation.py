@@ -114,6 +114,7 @@ def test_book_undamped_closed_form(intervals):
 @pytest.mark.parametrize("overrides", [pytest.param({"intervals": 8000}, marks=pytest.mark.slow, id="radau-N=8000"),
                                        pytest.param({"intervals": 1600}, id="radau-N=1600"),
                                        pytest.param({"scheme": "legendre", "intervals": 2000}, id="legendre")])
+@pytest.mark.heavy
 def test_book_damped_against_scipy_radau(overrides):
     """The damped book problem at the book's own step, N = 8000 over 4 s, one interval per output
     step (where IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre
@@ -239,6 +240,7 @@ def planar_runs():
     return spec, feas, opt
 
 
+@pytest.mark.heavy
 def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
     spec, feas, opt = planar_runs
     r = opt["ipopt"]
@@ -260,6 +262,7 @@ def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
     assert nom.meta.residuals["collocation.object_mc"] < 1e-8
 
 
+@pytest.mark.heavy
 def test_ipopt_and_fatrop_agree_on_optimal_planar(planar_runs):
     spec, _, opt = planar_runs
     assert opt["fatrop"].result.status is Status.SOLVED

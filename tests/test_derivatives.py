@@ -66,6 +66,7 @@ def _max_rel(A, B) -> float:
     return (diff.max() if diff.nnz else 0.0) / scale
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("name, make, overrides", CASES, ids=[getattr(c, "values", c)[0] for c in CASES])
 def test_interval_derivatives_equal_casadi_ad_at_random_points(name, make, overrides):
     tr = _transcription(make(), overrides)
@@ -117,6 +118,7 @@ def _same_nominal(a, b):
     ("book_linear_damped", {"intervals": 200}),
     ("planar_two_arm", {"intervals": 60, "joint_space": True}),
 ])
+@pytest.mark.heavy
 def test_default_feasibility_path_reproduces_the_casadi_ipopt_nominal(name, overrides):
     new = solve_collocation(shipped_spec(name), **overrides)
     old = solve_collocation(shipped_spec(name), solver="ipopt", derivatives="casadi", **overrides)

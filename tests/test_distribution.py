@@ -21,6 +21,9 @@ from ocp.errors import SpecError
 from ocp.solve import add_joints, solve
 from ocp.spec import Spec, parse
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 SHOWCASE = "two_panda_ur5"
 CONTACTS = ("ur5", "panda_left", "panda_right")
 

@@ -23,6 +23,9 @@ from ocp.solve import solve
 from ocp.spec import ArmSpec, load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 SHOWCASE = MODELS / "two_panda_ur5.yaml"
 PANDAS = ("panda_left", "panda_right")
 

@@ -167,6 +167,7 @@ def test_planar_joint_space_matches_numeric_pinocchio(planar):
         assert np.all(np.abs(tau) <= np.array([150.0, 100.0, 40.0]))  # URDF limits, inside the NLP
 
 
+@pytest.mark.heavy
 def test_joint_space_ipopt_and_fatrop_agree():
     spec = parse(planar_data(0.05), MODELS)
     a = solve_collocation(spec, joint_space=True, intervals=60, solver="ipopt")
@@ -177,6 +178,7 @@ def test_joint_space_ipopt_and_fatrop_agree():
             np.testing.assert_allclose(b[name], a[name], atol=1e-6, rtol=0, err_msg=name)
 
 
+@pytest.mark.heavy
 def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
     """arm2's elbow needs 39.7 N*m with the prescribed forces; limited to 38 N*m, the free follower
     forces of the transport are redistributed so that every limit holds at every output sample."""
@@ -238,6 +240,7 @@ def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
 
 # ------------------------------------------------------------------------ coordinated forces
 
+@pytest.mark.heavy
 def test_coordinated_forces_in_feasibility_mode_agree_with_book():
     """Stage-1 follower forces as functions of the NLP's end-of-gripping state (spatial example)."""
     spec = parse(spec_data("spatial_three_arm"), MODELS)

@@ -9,6 +9,9 @@ from closed_forms import G, M1, M2, MODELS, away_from_boundaries
 from ocp.solve import solve
 from ocp.spec import load
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 
 @functools.lru_cache(maxsize=None)
 def _solved(name: str):

@@ -254,6 +254,7 @@ def test_summary_records_the_mesh_and_draws_it(tmp_path):
 
 @pytest.mark.parametrize("name", ["book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm",
                                   pytest.param("two_panda_ur5", marks=pytest.mark.slow)])
+@pytest.mark.heavy
 def test_every_shipped_example_solves_with_default_collocation(name):
     nom = solve(MODELS / f"{name}.yaml", method="collocation", joints=name != "two_panda_ur5")
     assert nom.meta.status is Status.SOLVED and nom.meta.mesh["kind"] == "adaptive"

@@ -258,6 +258,7 @@ def _kill_reruns(tmp_path, n_kills: int, seed: int):
     return outcomes
 
 
+@pytest.mark.heavy
 def test_reruns_killed_at_random_moments_leave_one_complete_run(tmp_path):
     outcomes = _kill_reruns(tmp_path, n_kills=5, seed=7)
     assert -signal.SIGKILL in outcomes
@@ -307,6 +308,7 @@ def test_a_signal_inside_a_callback_is_recorded_without_a_traceback(monkeypatch)
 @pytest.mark.parametrize("sig, code, method, delay", [
     (signal.SIGINT, 130, "book", 0.0), (signal.SIGINT, 130, "book", 0.05),
     (signal.SIGINT, 130, "book", 0.2), (signal.SIGTERM, 143, "collocation", 0.3)])
+@pytest.mark.heavy
 def test_interrupt_exits_with_one_line_and_leaves_the_previous_run(tmp_path, sig, code, method, delay):
     """Delays after the run took its lock: inside the statics, the phases, the collocation."""
     out = tmp_path / "run"
@@ -419,6 +421,7 @@ def test_a_file_that_appears_during_the_run_is_kept(nom, tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["summary.json"]
 
 
+@pytest.mark.heavy
 def test_a_run_is_self_contained_when_its_spec_moves(tmp_path):
     specs = tmp_path / "specs"
     shutil.copytree(MODELS, specs, ignore=shutil.ignore_patterns("*.yaml"))

@@ -88,6 +88,7 @@ LINE = ["object.mass", "elastic.connections[0].stiffness", "elastic.connections[
         "phases[0].forces.arm2.z.base", "phases[0].forces.arm2.z.end", "phases[2].forces.arm2.z.offset"]
 
 
+@pytest.mark.heavy
 def test_collocation_line_every_kind_against_central_differences():
     nom, sens, res = _fd_worst("book_linear", LINE, options={"intervals": 100, "tol": 1e-9}, dt=0.02)
     _assert_fd(res)
@@ -165,6 +166,7 @@ def test_a_structural_or_unknown_leaf_is_a_spec_error_naming_it():
         assert err.value.path == path
 
 
+@pytest.mark.heavy
 def test_cli_writes_the_csv_the_bands_and_the_ranking(tmp_path, capsys):
     out = tmp_path / "s"
     rc = main(["sensitivity", str(MODELS / "book_linear.yaml"), "--wrt", "object.mass", "--delta", "0.2",

@@ -124,6 +124,7 @@ CASES = {
 HEAVY = {"spatial_massive"}
 
 
+@pytest.mark.heavy
 @pytest.mark.parametrize("case", [pytest.param(c, marks=pytest.mark.slow) if c in HEAVY else c for c in sorted(CASES)])
 def test_book_sensitivities_equal_differences_of_re_solves(case):
     make, dt, paths = CASES[case]

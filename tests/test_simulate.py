@@ -11,6 +11,9 @@ from ocp.simulate import simulate
 from ocp.solve import solve
 from ocp.spec import load
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 
 @pytest.fixture(scope="module")
 def planar():

@@ -29,6 +29,9 @@ from ocp.sweep.progress import Progress
 from ocp.sweep.table import JOURNAL, PARQUET, read_journal, read_table, write_table
 from ocp.yamlio import load_file
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 MERIT = ("status", "max_F.arm1", "max_F.arm2", "max_tau.arm1.slide", "max_tau.arm2.slide",
          "tau_ratio.arm1.slide", "min_squeeze", "max_deviation", "residual", "spec_hash", "key")
 

@@ -19,6 +19,9 @@ from ocp.sweep.reuse import nearest, scales_of
 from ocp.sweep.table import read_table
 from ocp.yamlio import load_file
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 ARM_MASS = 12.5  # kg, the slider of models/urdf/prismatic_1dof.urdf
 
 

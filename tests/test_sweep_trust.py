@@ -29,6 +29,9 @@ from ocp.sweep.limits import MAX_VARIANTS, check_scheduler
 from ocp.sweep.table import read_table
 from ocp.yamlio import load_file
 
+# several seconds a test (or a module fixture that is): `make test-fast` leaves them out
+pytestmark = pytest.mark.heavy
+
 BOOK = MODELS / "book_linear.yaml"
 
 
