@@ -158,11 +158,11 @@ def test_video_naming_a_folder_is_refused_before_the_html(tmp_path, capsys):
 
 
 def test_unexpected_error_after_the_commit_does_not_claim_nothing_written(tmp_path, capsys, monkeypatch):
-    from ocp import cli
+    from ocp.cli import runs
 
     def boom(*a, **k):
         raise RuntimeError("a bug in the report")
-    monkeypatch.setattr(cli, "_print_solved", boom)
+    monkeypatch.setattr(runs, "_print_solved", boom)
     out = tmp_path / "out"
     code, _, err = run(["solve", BOOK, "--out", out, "--no-plots", "--no-joints"], capsys)
     assert code == 1 and "a bug in the report" in err
@@ -185,7 +185,7 @@ def test_control_characters_of_a_path_are_not_printed(tmp_path, capsys):
 
 
 def test_good_arguments_still_parse():
-    from ocp.cli_parser import _parser
+    from ocp.cli.parser import _parser
 
     args = _parser().parse_args(["simulate", BOOK, "d", "--kp", "2000", "--kd", "0", "--torque-points", "2",
                                  "--tolerance", "1e-3"])

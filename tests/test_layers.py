@@ -27,7 +27,7 @@ LAYERS = [
     ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*",
                  "sensitivity", "sensitivity.*"]),
-    ("cli", ["cli", "cli_parser", "__main__"]),
+    ("cli", ["cli", "cli.*", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other
 SIBLINGS = [("book", "collocation")]

@@ -10,7 +10,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 
 SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
 #: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
@@ -32,7 +31,7 @@ class _Parser(argparse.ArgumentParser):
     """An argument parser whose errors are one line naming the option (exit 2), not the usage."""
 
     def error(self, message):
-        from .names import printable
+        from ..names import printable
 
         self.exit(2, f"{self.prog}: error: {printable(message)} (see {self.prog} --help)\n")
 
@@ -69,8 +68,8 @@ def integer(lo: int, hi: int = INT_MAX, what: str = "an integer"):
 def check_arguments(args) -> None:
     """The checks of the output paths that need no spec, right after parsing (SpecError naming
     the flag): an animation or video file that names an existing folder, a video's suffix."""
-    from .errors import SpecError
-    from .names import printable
+    from ..errors import SpecError
+    from ..names import printable
 
     for flag, dest in (("--out", "out"), ("--video", "video")):
         path = getattr(args, dest, None)

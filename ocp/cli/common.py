@@ -1,0 +1,104 @@
+"""What the commands share: the spec with the command line's options merged in, a solve
+written into a run's private folder, and the lines that report it."""
+from __future__ import annotations
+
+import os
+import sys
+from pathlib import Path
+
+from .. import runfolder, signals
+from ..errors import ModelError, SolveError, SpecError
+from ..names import printable
+
+
+def _load(args):
+    """The spec, with ``--memory-budget`` in force, ``--solver-option`` merged and checked, and
+    the knobs sized by the spec (``--torque-points``, ``--samples``, ``--fps``) within the budget."""
+    from ..budget import check_run
+    from ..spec import load, with_collocation
+
+    if getattr(args, "memory_budget", None):
+        os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
+    spec = load(args.spec)
+    extra = dict(getattr(args, "solver_option", None) or ())
+    if extra:
+        try:
+            spec = with_collocation(spec, solver_options=extra)
+        except SpecError as err:
+            given = " ".join(f"{k}={v}" for k, v in extra.items())
+            raise SpecError("--solver-option", f"{given}: {err}") from None
+    check_run(spec, torque_points=getattr(args, "torque_points", None),
+              samples=getattr(args, "samples", None), fps=getattr(args, "fps", None))
+    return spec
+
+
+def _options(args) -> dict:
+    opts = {}
+    if getattr(args, "solver", None):
+        opts["solver"] = args.solver
+    if getattr(args, "verbose", False):
+        opts["verbose"] = True
+    return opts
+
+
+def _spec_record(spec, copied: dict | None) -> dict:
+    """What a head record says of its spec: name, hash and file (the copy in the run if any)."""
+    return copied or {"name": spec.name, "hash": spec.hash,
+                      "file": str(Path(spec._source).resolve()) if spec._source else ""}
+
+
+def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, options: dict,
+                animation: bool = False):
+    """Solve and write the result into ``folder`` (a private run folder, sealed here).
+
+    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.runcopy`),
+    so that the run is self-contained; its head record names the copy.
+    Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
+    other than "solved": then ``FAILED.json`` (and the partial result) is what ``folder`` holds.
+    """
+    from .. import nominal as nominal_io
+    from ..runcopy import copy_spec
+    from ..solve import solve
+
+    folder.mkdir(parents=True, exist_ok=True)
+    about = _spec_record(spec, copy_spec(spec, folder))
+    try:
+        nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
+    except (SolveError, ModelError) as err:
+        signals.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
+        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None), spec=about)
+        runfolder.seal(folder, "FAILED.json")
+        return None, err
+    signals.check_interrupted()
+    if not nom.meta.status.ok:
+        err = SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'",
+                         partial=nom, status=nom.meta.status)
+        nominal_io.write_failure_files(folder, err, nom, spec=about)
+        runfolder.seal(folder, "FAILED.json")
+        return nom, err
+    nominal_io.write_files(nom, folder)
+    if plots:
+        from ..plots import write_figures
+
+        write_figures(nom, folder)
+    if animation:
+        from ..animate import animate
+
+        animate(spec, folder, nominal=nom, simulation=False)
+    runfolder.seal(folder, "summary.json", extra={"spec": about})
+    return nom, None
+
+
+def _print_solved(nom, method: str, spec, where: Path) -> None:
+    from ..report import solve_lines
+
+    print("\n".join(solve_lines(nom, method, spec.name, where)))
+
+
+def _failed(err: SolveError | ModelError, method: str, spec, where: Path, nom=None) -> None:
+    """Print a failure: the partial result's residuals and notes, then one line on stderr."""
+    if nom is not None:
+        _print_solved(nom, method, spec, where)
+    status = getattr(err, "status", None)
+    print(printable(f"ocp: {method} failed{f' ({status.value})' if status is not None else ''}: {err} "
+                    f"(recorded in {where / 'FAILED.json'})"), file=sys.stderr)

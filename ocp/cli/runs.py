@@ -1,0 +1,156 @@
+"""``ocp solve / compare / simulate / plot / animate``: the commands that write one run."""
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from .. import runfolder, signals
+from ..errors import SolveError, SpecError
+from ..names import printable
+from .common import _failed, _load, _options, _print_solved, _solve_into, _spec_record
+
+
+def _solve(args) -> int:
+    spec = _load(args)
+    with runfolder.Run(args.out, command=args.command_line) as run:
+        nom, err = _solve_into(run.dir, spec, args.method, not args.no_joints, not args.no_plots,
+                               _options(args), animation=args.animate)
+        out = run.commit("FAILED.json" if err else "summary.json")
+    if err:
+        _failed(err, args.method, spec, out, nom)
+        return 1
+    _print_solved(nom, args.method, spec, out)
+    return 0
+
+
+def _compare(args) -> int:
+    from .. import compare as compare_mod
+    from ..nominal import write_failure_files
+    from ..plots import write_comparison_figures
+
+    spec = _load(args)
+    joints = not args.no_joints
+    with runfolder.Run(args.out, command=args.command_line) as run:
+        a, ea = _solve_into(run.dir / "book", spec, "book", joints, True, {})
+        b, eb = _solve_into(run.dir / "collocation", spec, "collocation", joints, True, _options(args))
+        if ea or eb:
+            which = [f"{m}: {e}" for m, e in (("book", ea), ("collocation", eb)) if e]
+            write_failure_files(run.dir, SolveError("; ".join(which),
+                                                    status=getattr(ea or eb, "status", None)),
+                                spec=_spec_record(spec, None))
+            out = run.commit("FAILED.json")
+        else:
+            cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
+                                       labels=("book", "collocation"), spec=spec)
+            compare_mod.write(cmp_, run.dir)
+            write_comparison_figures(a, b, run.dir)
+            out = run.commit("comparison.json")
+    for method, nom, err in (("book", a, ea), ("collocation", b, eb)):
+        if err:
+            _failed(err, method, spec, out / method, nom)
+        else:
+            _print_solved(nom, method, spec, out / method)
+    if ea or eb:
+        return 1
+    print(cmp_.to_markdown())
+    return 0
+
+
+def _checked(folder):
+    """The result folder ``folder`` checked whole (:func:`ocp.folder_reader.read_verified`):
+    nothing it holds is read unless its manifest lists it, and it holds nothing else."""
+    return runfolder.read_verified(folder, "summary.json")
+
+
+def _dir_and_spec(args) -> None:
+    """``[SPEC] DIR`` of ``args.paths`` into ``args.dir`` and ``args.spec`` (None: the run's copy)."""
+    if len(args.paths) > 2:
+        raise SpecError("<arguments>", f"expected [SPEC] DIR, got {len(args.paths)} paths")
+    args.dir = args.paths[-1]
+    args.spec = args.paths[0] if len(args.paths) == 2 else None
+
+
+def _spec_of(args, checked):
+    """The spec given on the command line, else the run's own copy (``spec/`` of the folder),
+    else the file its summary names; its hash must be the nominal's."""
+    if args.spec is None:
+        about = checked.record.get("spec")
+        copy = about.get("file") if isinstance(about, dict) else None
+        if isinstance(copy, str) and checked.has(copy):
+            args.spec = str(checked.path(copy))
+        else:
+            args.spec = checked.record.get("spec_file")
+            if not args.spec or not isinstance(args.spec, str):
+                raise SpecError("<arguments>", f"{args.dir}/summary.json names no spec file; give "
+                                f"it: ocp {args.command} SPEC DIR")
+    spec = _load(args)
+    expected = checked.record.get("spec_hash")
+    if not isinstance(expected, str) or not expected:
+        raise SpecError("<file>", f"{args.dir}/summary.json records no spec hash, so the spec "
+                        "cannot be checked against it; solve again")
+    if expected != spec.hash:
+        raise SpecError("<file>", f"{args.dir} was computed from another spec (hash "
+                        f"{expected[:12]}, this one {spec.hash[:12]})")
+    return spec
+
+
+def _simulate(args) -> int:
+    from .. import simulate as sim_mod
+    from ..nominal import read
+    from ..plots import write_simulation_figure
+    from ..report import simulate_header, simulate_lines, simulation_mode, verdict
+
+    _dir_and_spec(args)
+    checked = _checked(args.dir)
+    nom = read(args.dir, checked)
+    spec = _spec_of(args, checked)
+    print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
+    with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
+        sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+        signals.check_interrupted()
+        paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
+        png = write_simulation_figure(nom, sim, run.dir,
+                                      simulation_mode(args.kp, args.kd, args.torque_points))
+        out = run.commit("summary.json")
+    files = [out / p.name for p in (paths["csv"], paths["json"], png)]
+    print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    tracks, sentence = verdict(sim.deviation, args.tolerance)
+    if not tracks:
+        print(printable(f"ocp: the simulation {sentence}; its files are in {out}"), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _plot(args) -> int:
+    from ..nominal import read
+    from ..plots import write_figures
+
+    nom = read(args.dir, _checked(args.dir))  # names a failed run or a file that does not match
+    with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
+        names = [p.name for p in write_figures(nom, run.dir)]
+        out = run.commit("summary.json")
+    for name in names:
+        print(printable(out / name))
+    return 0
+
+
+def _animate(args) -> int:
+    from ..animate import animate
+    from ..nominal import read
+
+    _dir_and_spec(args)
+    checked = _checked(args.dir)
+    nom = read(args.dir, checked)  # names a failed run or a file that does not match the manifest
+    spec = _spec_of(args, checked)
+    options = dict(video=args.video, fps=args.fps, samples=args.samples,
+                   simulation=not args.no_simulation, nominal=nom, checked=checked)
+    if args.out:  # a file of its own: the result folder is only read
+        written = animate(spec, args.dir, html=Path(args.out), **options)
+    else:
+        with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
+            written = animate(spec, run.dir, **options)
+            out = run.commit("summary.json")
+        written["html"] = out / written["html"].name
+    for path in written.values():
+        print(printable(path))
+    return 0
