@@ -31,7 +31,6 @@ import ctypes
 import datetime
 import errno
 import fcntl
-import hashlib
 import json
 import os
 import re
@@ -39,14 +38,13 @@ import secrets
 import shutil
 import sys
 import time
-import tempfile
 from pathlib import Path
-from typing import Iterator
 
 from .errors import OcpError
 from .folder_reader import (  # noqa: F401 (re-exported)
     FORMAT, HEADS, TEMPORARY, TOOL, ManifestError, NoRunError, Verified, read_record, read_verified, unlisted,
 )
+from .manifest import atomic_path, digest, manifest, seal, umask, verify, write_json  # noqa: F401 (re-exported)
 from .signals import Interrupted, check_interrupted, held, interrupts  # noqa: F401 (re-exported)
 
 EXIT_BUSY = 3
@@ -59,91 +57,6 @@ class RunFolderError(OcpError):
 
 class BusyError(RunFolderError):
     """Another live run holds the output folder's lock."""
-
-
-# ------------------------------------------------------------------ file modes, atomic files
-
-def umask() -> int:
-    """The process umask (read without changing it where /proc allows)."""
-    with contextlib.suppress(OSError, ValueError, StopIteration):
-        with open("/proc/self/status", encoding="ascii") as fh:
-            return int(next(ln for ln in fh if ln.startswith("Umask:")).split()[1], 8)
-    old = os.umask(0o022)
-    os.umask(old)
-    return old
-
-
-@contextlib.contextmanager
-def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
-    """Yield a temporary path beside ``path``; on success rename it onto ``path``.
-
-    The folder is created.  On error the temporary file is removed and ``path`` is untouched.
-    The file gets the mode an ordinary ``open`` would give (0666 less the umask), not
-    ``mkstemp``'s 0600.
-    """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    os.close(fd)
-    try:
-        yield Path(tmp)
-        os.chmod(tmp, 0o666 & ~umask())
-        os.replace(tmp, path)
-    finally:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-
-
-def write_json(path: str | os.PathLike, data) -> Path:
-    """Write ``data`` as indented JSON (no NaN/inf) atomically; return the path."""
-    text = json.dumps(data, indent=2, allow_nan=False) + "\n"
-    with atomic_path(path) as tmp:
-        tmp.write_text(text, encoding="utf-8")
-    return Path(path)
-
-
-# ------------------------------------------------------------------------------- manifests
-
-def digest(path: str | os.PathLike) -> dict:
-    """``{"sha256": hex digest, "size": bytes}`` of a file."""
-    h = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while chunk := fh.read(_CHUNK):
-            h.update(chunk)
-    return {"sha256": h.hexdigest(), "size": os.path.getsize(path)}
-
-
-def manifest(folder: str | os.PathLike, head: str) -> dict[str, dict]:
-    """Digest of every regular file under ``folder`` but ``head`` itself, by POSIX relative path
-    (symbolic links are not followed and not listed)."""
-    folder = Path(folder)
-    files = sorted(p for p in folder.rglob("*")
-                   if p.is_file() and not p.is_symlink() and p != folder / head)
-    return {p.relative_to(folder).as_posix(): digest(p) for p in files}
-
-
-def seal(folder: str | os.PathLike, head: str, extra: dict | None = None) -> Path:
-    """Add the manifest of ``folder``, the tool's name and its folder format (and ``extra``
-    entries) to the head record ``head`` (a JSON object): what makes the folder a run."""
-    path = Path(folder) / head
-    record = json.loads(path.read_text(encoding="utf-8"))
-    record.update(extra or {})
-    record.update(tool=TOOL, format=FORMAT, manifest=manifest(folder, head))
-    return write_json(path, record)
-
-
-def verify(folder: str | os.PathLike, head: str = "summary.json", exact: bool = True) -> dict:
-    """The head record of a result folder, its every listed file checked (see
-    :func:`ocp.folder_reader.read_verified`, which also gives the checked files to read).
-
-    Raises
-    ------
-    NoRunError
-        If ``head`` is missing (a FileNotFoundError too).
-    ManifestError
-        If the record, a listed file or the folder's content does not match (named).
-    """
-    return read_verified(folder, head, exact=exact).record
 
 
 # ------------------------------------------------------------------------------ the swap
@@ -187,6 +100,26 @@ def _run_files(out: Path) -> set[str] | None:
         raise RunFolderError(f"output folder {str(out)!r} holds {extra}, which its run's manifest "
                              "does not list; nothing was removed: move it out, or choose another folder")
     return files
+
+
+def _part_of(out: Path) -> Path | None:
+    """The head record of a run in ``out``'s parent that lists files inside ``out``, or None.
+
+    A compare run holds ``book/`` and ``collocation/``, each a run of its own and also files of
+    the compare run's manifest: a command that changed one of them would leave the outer
+    manifest stale (and its lock file would be a file the outer run does not list).
+    """
+    parent, prefix = out.parent, out.name + "/"
+    for head in HEADS:
+        if not os.path.lexists(parent / head):
+            continue
+        try:
+            record = read_record(parent, head)
+        except (ManifestError, OSError):
+            continue
+        if any(name.startswith(prefix) for name in record.get("manifest", {})):
+            return parent / head
+    return None
 
 
 def _remove_listed(folder: Path, files: set[str]) -> bool:
@@ -261,6 +194,11 @@ class Run:
             if out.exists() and (cwd == out.resolve() or out.resolve() in cwd.parents):
                 raise RunFolderError(f"output folder {str(out)!r} is (or holds) the current "
                                      "directory; choose a folder beside it")
+        outer = _part_of(out)
+        if outer is not None:
+            raise RunFolderError(f"{str(out)!r} is part of the run in {str(out.parent)!r} ({outer.name} lists "
+                                 "its files), and changing it would break that run's manifest; nothing was "
+                                 f"changed: copy it out first (cp -r {str(out)!r} NEW) or redo the outer run")
         if self.update and not (out.is_dir() and os.path.lexists(out / "summary.json")):
             raise RunFolderError(f"{str(out)!r}: expected a result folder with summary.json")
         self._replaced = _run_files(out)

@@ -22,11 +22,11 @@ LAYERS = [
     ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget", "spec_files"]),
     ("model", ["elastic"]),
     ("task", ["task", "task.*"]),
-    ("results", ["signals", "folder_reader", "runfolder", "runcopy", "nominal", "nominal.*", "columns"]),
+    ("results", ["signals", "folder_reader", "manifest", "runfolder", "runcopy", "nominal", "nominal.*", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
     ("outputs", ["compare", "plots", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*",
-                 "sensitivity", "sensitivity.*"]),
+                 "sensitivity", "sensitivity.*", "export", "export.*"]),
     ("cli", ["cli", "cli.*", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other

@@ -442,3 +442,29 @@ def test_a_run_is_self_contained_when_its_spec_moves(tmp_path):
 
 def verify_names(out: Path) -> set[str]:
     return set(runfolder.verify(out)["manifest"])
+
+
+def test_a_run_inside_another_run_is_not_changed_on_its_own(tmp_path):
+    """A compare run's book/ is a run and also files of the compare run's manifest: adding to it
+    alone (ocp plot cmp/book) would leave the outer manifest stale and a lock file the outer run
+    does not list, so that the compare run could no longer be replaced.  It is refused, and
+    nothing is written beside it."""
+    outer = tmp_path / "cmp"
+    with Run(outer) as run:
+        inner = run.dir / "book"
+        inner.mkdir()
+        (inner / "nominal.csv").write_text("t\n0\n")
+        runfolder.write_json(inner / "summary.json", {"status": "solved"})
+        runfolder.seal(inner, "summary.json")
+        runfolder.write_json(run.dir / "comparison.json", {"status": "solved"})
+        run.commit("comparison.json")
+    before = sorted(p.name for p in outer.iterdir())
+    with pytest.raises(RunFolderError, match="is part of the run in"):
+        with Run(outer / "book", update=True):
+            pass
+    assert sorted(p.name for p in outer.iterdir()) == before  # no .book.lock, no temporary folder
+    runfolder.verify(outer, "comparison.json")  # the outer run is whole, and can be replaced
+    with Run(outer) as run:
+        runfolder.write_json(run.dir / "comparison.json", {"status": "solved"})
+        run.commit("comparison.json")
+    assert not (outer / "book").exists()
