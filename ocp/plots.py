@@ -15,8 +15,10 @@ from pathlib import Path
 import numpy as np
 
 from ocp.nominal import JOINT_KINDS, Nominal, Phase, atomic_path
+from ocp.plot_layout import (TIME_LABEL, axes_width_px, decimate, fixed_margins, label,
+                             legend_outside, legend_width, pretty_unit, short_number, suptitle,
+                             title_height, too_thin, wrap_title)
 
-_PRETTY_UNITS = {"N*m": "N·m", "m/s^2": "m/s²", "rad/s^2": "rad/s²"}
 _QUANTITY = {"Y": "position", "dY": "velocity", "ddY": "acceleration", "q": "q", "dq": "dq/dt",
              "ddq": "d²q/dt²", "tau": "τ"}
 _ANGULAR = {"Y": "angle", "dY": "angular velocity", "ddY": "angular acceleration"}
@@ -26,24 +28,26 @@ _TITLES = {"Y": "Node positions Y", "dY": "Node velocities dY/dt",
            "ddq": "Joint accelerations d²q/dt²", "tau": "Driving torques τ"}
 _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown",
            "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
+# Fixed layout, inches: left margin (tick and axis labels), bottom (time axis), gap between
+# stacked axes (shared time axis: no tick labels between them), the phase names above the top.
+_LEFT, _BOTTOM, _HGAP, _PHASE_NAMES, _RIGHT = 1.0, 0.6, 0.25, 0.3, 0.25
 
 
-def _unit(u: str) -> str:
-    return _PRETTY_UNITS.get(u, u)
-
-
-def _ylabel(nom: Nominal, kind: str, group: str, unit: str) -> str:
+def _ylabel(kind: str, group: str, unit: str) -> str:
     if kind == "F":
-        return (f"moment M_{group[1]}" if group.startswith("r") else f"force F_{group}") + \
-            f" [{_unit(unit)}]"
+        return label(f"moment M_{group[1]}" if group.startswith("r") else f"force F_{group}", unit)
     if kind in JOINT_KINDS:
-        return f"{group}: {_QUANTITY[kind]} [{_unit(unit)}]"
+        return label(f"{group}: {_QUANTITY[kind]}", unit)
     quantity = _ANGULAR.get(kind) if group.startswith("r") else None
-    return f"{quantity or _QUANTITY.get(kind, kind)} {group} [{_unit(unit)}]"
+    return label(f"{quantity or _QUANTITY.get(kind, kind)} {group}", unit)
 
 
 def _groups(names: list[str], units) -> dict[tuple[str, str], list[str]]:
-    """Columns grouped per subplot: by coordinate for nodes/forces, by (arm, unit) for joints."""
+    """Columns grouped per subplot: by coordinate for nodes/forces, by (arm, unit) for joints.
+
+    Every subplot so holds one unit: a prismatic and a revolute joint of one arm (m and rad,
+    N and N·m) are two subplots.
+    """
     groups: dict[tuple[str, str], list[str]] = {}
     for name in names:
         kind, owner, last = name.split(".", 2)
@@ -52,10 +56,14 @@ def _groups(names: list[str], units) -> dict[tuple[str, str], list[str]]:
     return groups
 
 
-def _grid(n_groups: int, rows_per_group: int, ax, height_ratios=None, width: float = 9.0):
+def _grid(n_groups: int, rows_per_group: int, ax, title: str, legend_w: float = 0.0,
+          legends_everywhere: bool = False, height_ratios=None, width: float = 9.0):
     """Axes (one column, ``rows_per_group`` per group), figure, whether it is new, top groups.
 
-    A new figure has one column up to 3 groups, else two; ``ax`` is checked for size.
+    A new figure has one column up to 3 groups, else two, in a fixed inch layout (see
+    :func:`ocp.plot_layout.fixed_margins`) with ``legend_w`` inches right of the last column
+    for a legend outside the data (and right of every column with ``legends_everywhere``);
+    its title is wrapped to the width.  ``ax`` is checked for size.
     """
     ncols = 1 if n_groups <= 3 else 2
     nrows = math.ceil(n_groups / ncols) * rows_per_group
@@ -64,13 +72,19 @@ def _grid(n_groups: int, rows_per_group: int, ax, height_ratios=None, width: flo
         if axes.size < n_groups * rows_per_group:
             raise ValueError(f"ax: expected at least {n_groups * rows_per_group} axes, got {axes.size}")
         axes = axes[:n_groups * rows_per_group].reshape(-1, 1)
-        axes[-1, 0].set_xlabel("t [s]")
+        axes[-1, 0].set_xlabel(TIME_LABEL)
         return axes, axes[0, 0].figure, False, {0}
     from matplotlib.figure import Figure
     per_group = 2.4 if rows_per_group == 1 else 4.2       # inches: a plot, or plot + difference
-    height = 1.0 + per_group * nrows / rows_per_group
-    fig = Figure(figsize=(width if ncols == 1 else 1.4 * width, min(height, 16.0)), dpi=100,
-                 layout="constrained")
+    extra = legend_w * (ncols - 1) if legends_everywhere else 0.0
+    fig_w = (width if ncols == 1 else 1.4 * width) + legend_w + extra
+    text = wrap_title(title, fig_w - 0.4)
+    top = title_height(text) + _PHASE_NAMES
+    height = top + _BOTTOM + per_group * nrows / rows_per_group
+    fig = Figure(figsize=(fig_w, min(height, 16.0)), dpi=100)
+    fixed_margins(fig, nrows, ncols, left=_LEFT, right=_RIGHT + legend_w, bottom=_BOTTOM, top=top,
+                  wgap=_LEFT + (legend_w if legends_everywhere else 0.0), hgap=_HGAP)
+    suptitle(fig, text)
     ratios = (height_ratios * (nrows // rows_per_group)) if height_ratios else None
     axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False,
                         gridspec_kw={"height_ratios": ratios} if ratios else None)
@@ -78,14 +92,14 @@ def _grid(n_groups: int, rows_per_group: int, ax, height_ratios=None, width: flo
     per_col = nrows // rows_per_group
     ordered = [axes[(g % per_col) * rows_per_group + r, g // per_col]
                for g in range(n_groups) for r in range(rows_per_group)]
-    for extra in axes.T.reshape(-1)[len(ordered):]:
-        extra.remove()
+    for spare in axes.T.reshape(-1)[len(ordered):]:
+        spare.remove()
     for col in range(ncols):
-        axes[-1, col].set_xlabel("t [s]")
+        axes[-1, col].set_xlabel(TIME_LABEL)
     if n_groups % ncols and ncols > 1:
         # The last used axis of a short column gets its own time label.
         ordered[-1].xaxis.set_tick_params(labelbottom=True)
-        ordered[-1].set_xlabel("t [s]")
+        ordered[-1].set_xlabel(TIME_LABEL)
     tops = set(range(0, n_groups, per_col))      # groups heading a figure column
     return np.array(ordered, dtype=object).reshape(-1, 1), fig, True, tops
 
@@ -95,6 +109,13 @@ def _same_series(groups) -> bool:
     owners = {tuple(n.split(".")[1] for n in cols) for cols in groups.values()}
     return len(owners) == 1 and all(n.split(".")[0] not in JOINT_KINDS
                                     for cols in groups.values() for n in cols)
+
+
+def _series_label(nom: Nominal, kind: str, name: str) -> str:
+    owner, last = name.split(".", 2)[1:]
+    if kind in JOINT_KINDS:
+        return last
+    return owner + (" (MC)" if owner == nom.nodes[-1] and kind != "F" else "")
 
 
 def mark_phases(ax, phases: tuple[Phase, ...], names: bool = True) -> None:
@@ -112,11 +133,13 @@ def mark_phases(ax, phases: tuple[Phase, ...], names: bool = True) -> None:
         ax.axvline(e, color="0.55", lw=0.8, ls="--", zorder=1)
 
 
-def _finish(fig, nom: Nominal, title: str, own: bool, axes) -> None:
-    if own:
-        m = nom.meta
-        spec = f", spec {m.spec_name}" if m.spec_name else ""
-        fig.suptitle(f"{title} — {m.method} ({m.status.value}{spec})", fontsize=12)
+def _title(nom: Nominal, title: str) -> str:
+    m = nom.meta
+    spec = f", spec {m.spec_name}" if m.spec_name else ""
+    return f"{title} — {m.method} ({m.status.value}{spec})"
+
+
+def _finish(axes) -> None:
     for a in axes.reshape(-1):
         a.grid(True, lw=0.4, alpha=0.6)
         a.margins(x=0)
@@ -128,19 +151,22 @@ def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
         raise ValueError(f"no {prefix!r} columns to plot ({what}); columns start with "
                          f"{sorted({n.split('.')[0] + '.' for n in nom.columns})}")
     groups = _groups(names, nom.units)
-    axes, fig, own, tops = _grid(len(groups), 1, ax)
+    same = _same_series(groups)
+    title = _title(nom, _TITLES[kind] + ("" if kind in JOINT_KINDS else " (world frame)"))
+    axes, fig, own, tops = _grid(len(groups), 1, ax, title,
+                                 legend_width(_series_label(nom, kind, n) for n in names), not same)
+    legend_group = max(tops)  # one legend, right of the last column's head, when all are alike
     for i, ((group, unit), cols) in enumerate(groups.items()):
         a = axes[i, 0]
         mark_phases(a, nom.phases, names=i in tops)
+        px = axes_width_px(a)
         for j, name in enumerate(cols):
-            owner, last = name.split(".", 2)[1:]
-            label = last if kind in JOINT_KINDS else owner + (
-                " (MC)" if owner == nom.nodes[-1] and kind != "F" else "")
-            a.plot(nom.t, nom[name], color=_COLORS[j % len(_COLORS)], lw=1.5, label=label)
-        a.set_ylabel(_ylabel(nom, kind, group, unit))
-        if i == 0 or not _same_series(groups):
-            a.legend(loc="best", fontsize=8, framealpha=0.85)
-    _finish(fig, nom, _TITLES[kind] + ("" if kind in JOINT_KINDS else " (world frame)"), own, axes)
+            a.plot(*decimate(nom.t, nom[name], px), color=_COLORS[j % len(_COLORS)], lw=1.5,
+                   label=_series_label(nom, kind, name))
+        a.set_ylabel(_ylabel(kind, group, unit))
+        if i == legend_group or not same:
+            legend_outside(a)
+    _finish(axes)
     return fig
 
 
@@ -167,7 +193,7 @@ def plot_joints(nom: Nominal, ax=None, kind: str = "q"):
 
 
 def plot_torques(nom: Nominal, ax=None):
-    """Driving torques τ (N for prismatic, N·m for revolute joints), one subplot per arm."""
+    """Driving torques τ, one subplot per arm and unit (N for prismatic, N·m for revolute joints)."""
     return _plot_groups(nom, "tau", "tau.", ax, "driving torques")
 
 
@@ -182,7 +208,11 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
         raise ValueError(f"no common {prefix!r} columns in the two nominals")
     kind = prefix.split(".")[0]
     groups = _groups(names, a.units)
-    axes, fig, own, tops = _grid(len(groups), 2, ax, height_ratios=[2.0, 1.0])
+    same_series = _same_series(groups)
+    keys = [n.split(".", 2)[2] if kind in JOINT_KINDS else n.split(".")[1] for n in names]
+    axes, fig, own, tops = _grid(len(groups), 2, ax, f"{_TITLES.get(kind, prefix)}: {labels[0]} vs {labels[1]}",
+                                 legend_width([*keys, *labels]), not same_series, height_ratios=[2.0, 1.0])
+    legend_group = max(tops)
     same = np.array_equal(a.t, b.t)
     span = (a.t >= b.t[0]) & (a.t <= b.t[-1])
     from matplotlib.lines import Line2D
@@ -190,24 +220,25 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
         top, bottom = axes[2 * i, 0], axes[2 * i + 1, 0]
         mark_phases(top, a.phases, names=i in tops)
         mark_phases(bottom, a.phases, names=False)
+        px = axes_width_px(top)
         handles, diffs = [], []
         for j, name in enumerate(cols):
             color = _COLORS[j % len(_COLORS)]
             owner, last = name.split(".", 2)[1:]
-            label = last if kind in JOINT_KINDS else owner
             # a wide and pale, b thin and dashed on top: both stay visible where they agree.
-            top.plot(a.t, a[name], color=color, lw=3.5, alpha=0.35, solid_capstyle="butt")
-            top.plot(b.t, b[name], color=color, lw=1.2, ls=(0, (5, 3)))
+            top.plot(*decimate(a.t, a[name], px), color=color, lw=3.5, alpha=0.35, solid_capstyle="butt")
+            top.plot(*decimate(b.t, b[name], px), color=color, lw=1.2, ls=(0, (5, 3)))
             diff = b[name] - a[name] if same else np.interp(a.t, b.t, b[name]) - a[name]
             diffs.append((color, diff if same else diff[span]))
-            handles.append(Line2D([], [], color=color, lw=2.0, label=label))
+            handles.append(Line2D([], [], color=color, lw=2.0,
+                                  label=last if kind in JOINT_KINDS else owner))
         worst = roundoff_difference(a, b, cols, [d for _, d in diffs])
         if worst is None:
             for color, diff in diffs:
-                bottom.plot(a.t if same else a.t[span], diff, color=color, lw=1.2)
+                bottom.plot(*decimate(a.t if same else a.t[span], diff, px), color=color, lw=1.2)
         else:
             # A round-off "barcode" would look like a disagreement: say what it is instead.
-            note = (f"difference at round-off, max {worst:.1g} {_unit(unit)}" if worst > 0
+            note = (f"difference at round-off, max {worst:.1g} {pretty_unit(unit)}" if worst > 0
                     else "no difference (identical)")
             bottom.text(0.5, 0.5, note,
                         transform=bottom.transAxes, ha="center", va="center", fontsize=9,
@@ -216,18 +247,14 @@ def plot_overlay(a: Nominal, b: Nominal, prefix: str, labels=("book", "collocati
             bottom.set_yticks([])
         handles += [Line2D([], [], color="k", lw=3.5, alpha=0.35, label=labels[0]),
                     Line2D([], [], color="k", lw=1.2, ls=(0, (5, 3)), label=labels[1])]
-        if i == 0 or not _same_series(groups):
-            top.legend(handles=handles, loc="best", fontsize=8, framealpha=0.85)
-        top.set_ylabel(_ylabel(a, kind, group, unit))
-        bottom.set_ylabel(f"{labels[1]} − {labels[0]}\n[{_unit(unit)}]", fontsize=9)
+        if i == legend_group or not same_series:
+            legend_outside(top, handles=handles)
+        top.set_ylabel(_ylabel(kind, group, unit))
+        bottom.set_ylabel(f"{labels[1]} − {labels[0]}\n({pretty_unit(unit)})", fontsize=9)
         bottom.axhline(0.0, color="0.3", lw=0.6)
         if worst is None:
             bottom.ticklabel_format(axis="y", style="sci", scilimits=(-2, 3), useMathText=True)
-    if own:
-        fig.suptitle(f"{_TITLES.get(kind, prefix)}: {labels[0]} vs {labels[1]}", fontsize=12)
-    for ax_ in axes.reshape(-1):
-        ax_.grid(True, lw=0.4, alpha=0.6)
-        ax_.margins(x=0)
+    _finish(axes)
     return fig
 
 
@@ -245,51 +272,79 @@ def roundoff_difference(a: Nominal, b: Nominal, cols, diffs) -> float | None:
     return worst if worst <= ROUNDOFF * scale else None
 
 
-def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None):
+def _simulation_panels(nom: Nominal, sim) -> list[tuple[str, str, list[tuple[str, np.ndarray]]]]:
+    """(ylabel quantity, unit, [(series label, deviation)]) per panel: an arm's joints, then the
+    object's pose, each split by unit (a prismatic joint, m, apart from revolute ones, rad)."""
+    panels: dict[tuple[str, str], list] = {}
+    for arm in sim.q:
+        for j, c in enumerate(nom.names(f"q.{arm}.")):
+            panels.setdefault((f"{arm}: q − q_nom", nom.units[c]), []).append(
+                (c.split(".", 2)[2], sim.q[arm][:, j] - nom[c]))
+    obj = nom.nodes[-1]
+    for k, c in enumerate(nom.coords):
+        panels.setdefault((f"{obj}: Y − Y_nom", nom.units[f"Y.{obj}.{c}"]), []).append(
+            (c, sim.Y[obj][:, k] - nom[f"Y.{obj}.{c}"]))
+    return [(q, u, series) for (q, u), series in panels.items()]
+
+
+def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None,
+                    tolerance: float | None = 1e-3):
     """Deviation of a forward simulation (:class:`ocp.simulate.Simulation`) from the nominal.
 
-    One panel per arm (joint deviations q − q_nom, rad or m) and one for the object's pose.
+    One panel per arm and unit (joint deviations q − q_nom in rad, or m for prismatic joints)
+    and per unit of the object's pose, each with the ``tolerance`` of ``ocp simulate`` drawn as
+    ± lines (None: none); a deviation too small to see at that scale says so in the legend.
     ``what`` names what was simulated in the title (e.g. "joint PD, kp = 2000, kd = 100,
     nominal torques"); default: open loop or locally stabilized.
     """
-    from matplotlib.figure import Figure
-
-    arms = list(sim.q)
+    panels = _simulation_panels(nom, sim)
+    labels = [s for _, _, series in panels for s, _ in series]
+    tol_text = (lambda u: f"± tolerance {short_number(tolerance)} {pretty_unit(u)}")
+    # room for the longest entry a panel can get: a thin deviation's note, or the tolerance
+    legend_w = legend_width([*(f"{s}: max 3e-9 rad, thinner than a line" for s in labels), tol_text("rad")])
+    how = what or ("locally stabilized" if sim.stabilized else "open loop")
     own = ax is None
     if own:
-        fig = Figure(figsize=(9.0, 2.2 * (len(arms) + 1)), layout="constrained")
-        axes = np.asarray(fig.subplots(len(arms) + 1, 1, sharex=True)).reshape(-1)
+        from matplotlib.figure import Figure
+        width = 9.0 + legend_w
+        text = wrap_title(f"Forward simulation ({how}): deviation from the {nom.meta.method} nominal",
+                          width - 0.4, fontsize=11)
+        top = title_height(text, 11) + _PHASE_NAMES
+        fig = Figure(figsize=(width, top + _BOTTOM + 2.0 * len(panels)), dpi=100)
+        fixed_margins(fig, len(panels), 1, left=_LEFT, right=_RIGHT + legend_w, bottom=_BOTTOM,
+                      top=top, hgap=_HGAP)
+        suptitle(fig, text, fontsize=11)
+        axes = np.asarray(fig.subplots(len(panels), 1, sharex=True)).reshape(-1)
     else:
         axes = np.asarray(ax).reshape(-1)
         fig = axes[0].figure
-    for a_, arm in zip(axes, arms):
-        cols = nom.names(f"q.{arm}.")
-        for j, c in enumerate(cols):
-            a_.plot(sim.t, sim.q[arm][:, j] - nom[c], lw=1.2, label=c.split(".", 2)[2])
-        a_.set_ylabel(f"{arm}: q − q_nom")
-        a_.legend(fontsize=8, loc="best")
-    obj = nom.nodes[-1]
-    for k, c in enumerate(nom.coords):
-        axes[len(arms)].plot(sim.t, sim.Y[obj][:, k] - nom[f"Y.{obj}.{c}"], lw=1.2, label=c)
-    axes[len(arms)].set_ylabel(f"{obj}: Y − Y_nom")
-    axes[len(arms)].legend(fontsize=8, loc="best")
-    axes[-1].set_xlabel("t [s]")
+    for a_, (quantity, unit, series) in zip(axes, panels):
+        px = axes_width_px(a_)
+        lines = [a_.plot(*decimate(sim.t, dev, px), lw=1.2, label=name)[0] for name, dev in series]
+        if tolerance is not None:
+            for sign in (1.0, -1.0):
+                a_.axhline(sign * tolerance, color="tab:red", lw=1.0, ls=":",
+                           label=tol_text(unit) if sign > 0 else "_tolerance")
+        for line, (name, dev) in zip(lines, series):
+            worst = float(np.max(np.abs(dev))) if dev.size else 0.0
+            if 0 < worst and too_thin(a_, worst):
+                line.set_label(f"{name}: max {short_number(worst)} {pretty_unit(unit)}, thinner than a line")
+        a_.set_ylabel(label(quantity, unit))
+        legend_outside(a_)
+    axes[-1].set_xlabel(TIME_LABEL)
     for a_ in axes:
         mark_phases(a_, nom.phases, names=a_ is axes[0])
         a_.grid(True, lw=0.4, alpha=0.6)
         a_.margins(x=0)
         a_.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-    if own:
-        how = what or ("locally stabilized" if sim.stabilized else "open loop")
-        fig.suptitle(f"Forward simulation ({how}): deviation from the {nom.meta.method} nominal",
-                     fontsize=11)
     return fig
 
 
 def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike,
-                            what: str | None = None) -> Path:
+                            what: str | None = None, tolerance: float | None = 1e-3) -> Path:
     """Write ``simulation.png`` (:func:`plot_simulation`) into ``out_dir``."""
-    return _save(plot_simulation(nom, sim, what=what), Path(out_dir) / "simulation.png")
+    return _save(plot_simulation(nom, sim, what=what, tolerance=tolerance),
+                 Path(out_dir) / "simulation.png")
 
 
 def plot_mesh(nom: Nominal, ax=None):
@@ -303,25 +358,25 @@ def plot_mesh(nom: Nominal, ax=None):
     if edges.size < 2:
         raise ValueError("no collocation mesh to plot: the nominal's meta.mesh has no edges "
                          f"(method {nom.meta.method!r})")
-    axes, fig, own, _ = _grid(1, 1, ax)
+    h = np.diff(edges)
+    names = [f"{mesh.get('kind', '')} mesh, {h.size} intervals", "one interval per output step"]
+    axes, fig, own, _ = _grid(1, 1, ax, _title(nom, "Collocation mesh"), legend_width(names))
     a = axes[0, 0]
     mark_phases(a, nom.phases)
-    h = np.diff(edges)
-    a.stairs(1.0 / h, edges, color=_COLORS[0], lw=1.5, baseline=None,
-             label=f"{mesh.get('kind', '')} mesh, {h.size} intervals")
+    a.stairs(1.0 / h, edges, color=_COLORS[0], lw=1.5, baseline=None, label=names[0])
     if nom.t.size > 1:
         step = float(np.min(np.diff(nom.t)))
-        a.axhline(1.0 / step, color="0.4", lw=0.8, ls=":", label="one interval per output step")
+        a.axhline(1.0 / step, color="0.4", lw=0.8, ls=":", label=names[1])
     a.set_yscale("log")
     a.set_ylim(bottom=float(np.min(1.0 / h)) / 5)  # room for the history below the curve
-    a.set_ylabel("mesh density [intervals/s]")
+    a.set_ylabel(label("mesh density", "intervals/s"))
     hist = mesh.get("history", [])
     if hist:
         steps = " → ".join(f"{sum(e['intervals'].values())} ({e['worst_residual']:.2g})" for e in hist)
         a.text(0.01, 0.03, f"solves: intervals (worst residual, N or N·m): {steps}", transform=a.transAxes,
                fontsize=8, va="bottom", bbox={"facecolor": "white", "edgecolor": "0.8", "alpha": 0.85})
-    a.legend(loc="best", fontsize=8, framealpha=0.85)
-    _finish(fig, nom, "Collocation mesh", own, axes)
+    legend_outside(a)
+    _finish(axes)
     return fig
 
 

@@ -83,28 +83,32 @@ def test_one_subplot_per_coordinate(space, n_axes):
 def test_plotted_data_labels_and_phases(book):
     fig = plots.plot_nodes(book)
     (ax,) = fig.axes
-    data = {ln.get_label(): ln.get_ydata() for ln in ax.get_lines() if not ln.get_label().startswith("_")}
+    data = {ln.get_label(): ln for ln in ax.get_lines() if not ln.get_label().startswith("_")}
     assert set(data) == {"arm1", "arm2", "object (MC)"}
-    np.testing.assert_array_equal(data["object (MC)"], book["Y.object.z"])
-    assert ax.get_ylabel() == "position z [m]" and ax.get_xlabel() == "t [s]"
+    x, y = data["object (MC)"].get_xdata(), data["object (MC)"].get_ydata()
+    idx = np.searchsorted(book.t, x)   # decimated to the pixel columns: samples of the column
+    np.testing.assert_array_equal(book.t[idx], x)
+    np.testing.assert_array_equal(book["Y.object.z"][idx], y)
+    assert y.max() == book["Y.object.z"].max() and y.min() == book["Y.object.z"].min()
+    assert ax.get_ylabel() == "position z (m)" and ax.get_xlabel() == "t (s)"
     assert {t.get_text() for t in ax.texts} == {"gripping", "lifting", "motion"}
     vlines = sorted(ln.get_xdata()[0] for ln in ax.get_lines() if ln.get_label().startswith("_")
                     and ln.get_linestyle() == "--")
     assert vlines == [1.0, 2.0]
     assert ax.get_legend() is not None and "book" in fig.get_suptitle()
-    assert plots.plot_forces(book).axes[0].get_ylabel() == "force F_z [N]"
+    assert plots.plot_forces(book).axes[0].get_ylabel() == "force F_z (N)"
 
 
 def test_joints_and_torques_per_arm():
     nom = rigid_carry("planar", arms=("left", "right", "third"), joints=2)
     fig = plots.plot_joints(nom)
-    assert [a.get_ylabel() for a in fig.axes] == ["left: q [rad]", "right: q [rad]",
-                                                  "third: q [rad]"]
+    assert [a.get_ylabel() for a in fig.axes] == ["left: q (rad)", "right: q (rad)",
+                                                  "third: q (rad)"]
     assert [len(a.get_legend().get_texts()) for a in fig.axes] == [2, 2, 2]
-    assert plots.plot_torques(nom).axes[0].get_ylabel() == "left: τ [N·m]"
+    assert plots.plot_torques(nom).axes[0].get_ylabel() == "left: τ (N·m)"
     five = plots.plot_joints(rigid_carry("line", arms=tuple(f"a{i}" for i in range(5))))
     assert len(five.axes) == 5                                        # 3 x 2 grid, one removed
-    assert sum(a.get_xlabel() == "t [s]" for a in five.axes) == 2     # bottom of each column
+    assert sum(a.get_xlabel() == "t (s)" for a in five.axes) == 2     # bottom of each column
 
 
 def test_caller_axes_are_used(book):
@@ -123,8 +127,8 @@ def test_overlay_difference_panel(book, tmp_path):
     top, bottom = fig.axes
     diffs = [ln.get_ydata() for ln in bottom.get_lines() if not ln.get_label().startswith("_")
              or ln.get_linestyle() == "-"]
-    assert any(np.allclose(d, 1e-4 * np.sin(book.t), rtol=0, atol=1e-15) for d in diffs
-               if len(d) == book.t.size)
+    assert any(np.allclose(ln.get_ydata(), 1e-4 * np.sin(ln.get_xdata()), rtol=0, atol=1e-15)
+               for ln in bottom.get_lines() if len(ln.get_ydata()) > 2) and diffs
     assert "collocation − book" in bottom.get_ylabel()
     assert len(visible_axes(plots.plot_overlay(rigid_carry("planar"), rigid_carry("planar"),
                                                "F."))) == 6
@@ -157,12 +161,12 @@ def test_roundoff_difference_panel_says_so_instead_of_a_barcode(book):
     texts = [t.get_text() for t in bottom.texts]
     worst = float(np.abs(tiny["Y.object.z"] - y).max())
     assert worst > 0 and texts == [f"difference at round-off, max {worst:.1g} m"]
-    assert not [ln for ln in bottom.get_lines() if len(ln.get_ydata()) == y.size]  # no barcode
+    assert not [ln for ln in bottom.get_lines() if len(ln.get_ydata()) > 2]  # no barcode
     real = book_nominal(method="collocation", perturb={"Y.object.z": lambda t: 1e-9 * np.sin(t)})
     bottom = plots.plot_overlay(book, real, "Y.").axes[1]
     assert not bottom.texts
-    assert any(np.allclose(ln.get_ydata(), 1e-9 * np.sin(book.t), rtol=0, atol=1e-15)
-               for ln in bottom.get_lines() if len(ln.get_ydata()) == y.size)
+    assert any(np.allclose(ln.get_ydata(), 1e-9 * np.sin(ln.get_xdata()), rtol=0, atol=1e-15)
+               for ln in bottom.get_lines() if len(ln.get_ydata()) > 2)
     same = plots.plot_overlay(book, book, "F.").axes[1]
     assert [t.get_text() for t in same.texts] == ["no difference (identical)"]
 
@@ -175,7 +179,7 @@ def test_simulation_figure_is_titled_by_what_was_simulated(book):
     Y = {node: book.block("Y", node) for node in book.nodes}
     sim = SimpleNamespace(t=book.t, q=q, Y=Y, stabilized=True)
     fig = plots.plot_simulation(book, sim, what="joint PD, kp = 2000, kd = 100, nominal torques")
-    assert fig._suptitle.get_text() == ("Forward simulation (joint PD, kp = 2000, kd = 100, nominal "
-                                        "torques): deviation from the book nominal")
+    assert " ".join(fig._suptitle.get_text().split()) == (
+        "Forward simulation (joint PD, kp = 2000, kd = 100, nominal torques): deviation from the book nominal")
     assert all(np.all(ln.get_ydata() == 0) for ax in fig.axes for ln in ax.get_lines()
                if len(ln.get_ydata()) == book.t.size)
