@@ -34,7 +34,7 @@ $(STAMP): $(VPY) $(SOURCES)
 	@echo "      the first build takes about 1-3 min on an idle 2-core machine, later ones seconds"
 	@echo "      (full log: $(BUILD_LOG))"
 	@start=$$(date +%s); \
-	$(VPY) -m pip install -v --no-build-isolation --config-settings=build-dir="$(BUILD_DIR)" ".[test]" 2>&1 \
+	$(VPY) -m pip install -v --no-build-isolation --config-settings=build-dir="$(BUILD_DIR)" ".[test,robots]" 2>&1 \
 	  | tee $(BUILD_LOG) | { grep --line-buffered -E '^ *\[[0-9]+/[0-9]+\] |^Successfully installed' || true; } \
 	  || { echo "make: pip install failed; the end of $(BUILD_LOG):"; tail -n 40 $(BUILD_LOG); exit 1; }; \
 	echo "make: installed in $$(( $$(date +%s) - start )) s"

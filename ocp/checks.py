@@ -258,6 +258,7 @@ def _arms(spec: Spec) -> int:
     if not arms:
         return 0
     from .arms import load_arm  # needs the compiled bridge: an install without it fails here, loudly
+    from .arms.robots import arm_urdf
     from .names import NAME_RULE, is_name
 
     total = 0
@@ -266,8 +267,9 @@ def _arms(spec: Spec) -> int:
         # the joints name columns (q.<arm>.<joint>) like any node: the same rule
         bad = [j for j in arm.joint_names if not is_name(j)]
         if bad:
-            raise SpecError(f"contacts[{i}].arm.urdf", f"joint {bad[0]!r} of the URDF breaks the name rule (joint names "
-                                                      f"become columns q.{c.name}.<joint>): expected {NAME_RULE}")
+            where = arm_urdf(c.arm, spec.base_dir, f"contacts[{i}].arm").yaml_path  # .urdf or .robot
+            raise SpecError(where, f"joint {bad[0]!r} of the URDF breaks the name rule (joint names "
+                                   f"become columns q.{c.name}.<joint>): expected {NAME_RULE}")
         _joint_rows(spec, i, c.name, arm.nq)
         total += arm.nq
     return total

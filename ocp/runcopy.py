@@ -7,6 +7,11 @@ layout relative to each other so that the copy loads with the same meaning; the 
 ordinary files of the run, listed in its manifest like any other.  The copy is checked by
 loading it: when it does not reproduce the spec's hash (the spec was changed after loading,
 e.g. by ``--solver-option``), the validated spec itself is written instead of the file.
+
+An arm given by robot name (``arm.robot``, docs/robots.md) names no file: its URDF and meshes
+(about 400 MB for the whole example-robot-data package) are not copied; the copy records the
+package's name and installed version instead (``"packages"``), so that the run says what it
+needs to load again with the same meaning.
 """
 from __future__ import annotations
 
@@ -16,7 +21,7 @@ from pathlib import Path
 
 from .errors import SpecError
 from .files import read_bytes
-from .spec_files import referenced_files
+from .spec_files import referenced_files, robot_names
 from .yamlio import MAX_SPEC_BYTES
 
 #: The run's folder of spec copies.
@@ -43,7 +48,9 @@ def copy_spec(spec, folder: str | os.PathLike) -> dict | None:
     dict or None
         ``{"name", "hash", "file", "source"}``: the spec's name and hash, the copy's name inside
         the run (POSIX, relative) and the original file's absolute path; plus ``"external"``,
-        the absolute file names the spec gives, which stay outside the run.  None without a file.
+        the absolute file names the spec gives, which stay outside the run, and, when an arm is
+        given by robot name, ``"packages"``: ``{distribution: version}`` of the robot set.  None
+        without a file.
 
     Raises
     ------
@@ -80,4 +87,22 @@ def copy_spec(spec, folder: str | os.PathLike) -> dict | None:
         put(src, dump.encode("utf-8"))
         if load(Path(folder) / copy).hash != spec.hash:
             raise SpecError("<file>", f"{source}: its copy in the run does not reproduce the spec's hash")
-    return {"name": spec.name, "hash": spec.hash, "file": copy, "source": src, "external": external}
+    out = {"name": spec.name, "hash": spec.hash, "file": copy, "source": src, "external": external}
+    packages = _robot_packages(spec)
+    if packages:
+        out["packages"] = packages
+    return out
+
+
+def _robot_packages(spec) -> dict[str, str]:
+    """``{distribution: version}`` of the packages the spec's arms by robot name come from."""
+    names = robot_names(spec)
+    if not names:
+        return {}
+    from .arms.robots import resolve
+
+    out = {}
+    for yaml_path, robot in names:
+        files = resolve(robot, yaml_path)
+        out[files.package] = files.version
+    return out

@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
 import numpy as np
-from pydantic import Discriminator, Field, PrivateAttr, Tag
+from pydantic import Discriminator, Field, PrivateAttr, Tag, model_serializer
 
 from .errors import SpecError
 from .files import read_bytes
@@ -61,14 +61,30 @@ class ArmLimits(Strict):
 
 
 class ArmSpec(Strict):
-    """A manipulator from URDF whose tool frame carries a contact node."""
+    """A manipulator from URDF whose tool frame carries a contact node.
 
-    urdf: str = Field(description="path relative to the spec file's folder")
+    The URDF is either a file (``urdf``) or an arm of the robot set by name (``robot``, from the
+    optional example-robot-data package, docs/robots.md); exactly one of the two, checked with
+    the URDF by :func:`ocp.arms.robots.arm_urdf` (the spec layer imports no arm).
+    """
+
+    urdf: Optional[str] = Field(None, description="path relative to the spec file's folder")
+    robot: Optional[Name] = Field(None, description="an arm of the robot set (docs/robots.md), e.g. panda, ur5")
     frame: str = Field(description="tool frame name in the URDF")
     base: Placement = Placement()
     tool_offset: Placement = Field(Placement(), description="node frame expressed in the tool frame")
     q_guess: Optional[list[Scalar]] = None
     limits: Optional[ArmLimits] = None
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # an unset urdf/robot is left out, so that the hash of every spec written before robot:
+        # existed stays what it was
+        data = handler(self)
+        for key in ("urdf", "robot"):
+            if data.get(key, 0) is None:
+                del data[key]
+        return data
 
 
 class ContactSpec(Strict):

@@ -1,7 +1,7 @@
 """The arm model: a manipulator from URDF, its limits, and its node-frame functions.
 
-Each contact may carry an arm (``ArmSpec``: URDF, tool frame, base placement, tool offset,
-optional IK guess and limit overrides).  :func:`load_arm` turns it into an :class:`Arm`, whose
+Each contact may carry an arm (``ArmSpec``: URDF file or robot name, tool frame, base placement,
+tool offset, optional IK guess and limit overrides).  :func:`load_arm` turns it into an :class:`Arm`, whose
 CasADi functions (from :mod:`ocp.bridge`, i.e. Pinocchio on ``casadi::SX``) are composed with
 the base placement and the tool offset, so they give the *node* frame in the *world* and stay
 symbolic for use inside an NLP.
@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import casadi as ca
@@ -167,26 +166,25 @@ def function_name(name: str) -> str:
     return out if out[:1].isalpha() else f"arm_{out}"
 
 
-def _read_urdf(arm_spec, base_dir, yaml_path: str) -> str:
-    urdf = _get(arm_spec, "urdf")
-    path = Path(base_dir) / str(urdf)
-    if not path.exists():
-        raise SpecError(f"{yaml_path}.urdf", f"URDF file not found: {path}")
-    from ..files import read_text  # regular files only, size-capped, UTF-8 (a spec names the path)
+def _read_urdf(arm_spec, base_dir, yaml_path: str) -> tuple[str, str]:
+    """The URDF text of an arm spec and the YAML path of its ``urdf`` or ``robot`` key."""
+    from .robots import arm_urdf  # the one map from an arm spec to its URDF (file or robot set)
 
-    return read_text(path, f"{yaml_path}.urdf", "URDF file")
+    src = arm_urdf(arm_spec, base_dir, yaml_path)
+    return src.text(), src.yaml_path
 
 
 def _bridge(arm_spec, base_dir, yaml_path: str, gravity: float) -> ArmFunctions:
-    xml = _read_urdf(arm_spec, base_dir, yaml_path)
+    xml, where_urdf = _read_urdf(arm_spec, base_dir, yaml_path)
     Rb, _ = _placement(_get(arm_spec, "base"))
     g_root = Rb.T @ np.array([0.0, 0.0, -float(gravity)])
     frame = str(_get(arm_spec, "frame"))
     try:
         return build_functions(xml, frame, tuple(g_root))
     except ValueError as exc:
-        where = "frame" if "no frame named" in str(exc) else "urdf"
-        raise SpecError(f"{yaml_path}.{where}", str(exc)) from None
+        frame_error = "no frame named" in str(exc) or "Several frames match" in str(exc)
+        where = f"{yaml_path}.frame" if frame_error else where_urdf
+        raise SpecError(where, str(exc)) from None
 
 
 def _limits(arm_spec, f: ArmFunctions, yaml_path: str) -> dict[str, np.ndarray]:
@@ -217,7 +215,8 @@ def check_arm_spec(arm_spec, base_dir, yaml_path: str, gravity: float = 9.81) ->
     ----------
     arm_spec : ArmSpec or mapping
     base_dir : path
-        The spec file's folder (``urdf`` is relative to it).
+        The spec file's folder (``urdf`` is relative to it; ``robot`` names an arm of the set,
+        :mod:`ocp.arms.robots`).
     yaml_path : str
         Dotted YAML path of the arm entry, e.g. ``contacts[0].arm``.
     gravity : float, optional
@@ -226,8 +225,9 @@ def check_arm_spec(arm_spec, base_dir, yaml_path: str, gravity: float = 9.81) ->
     Raises
     ------
     SpecError
-        Missing URDF file, malformed URDF or unsupported joints, unknown frame, limit or
-        ``q_guess`` vectors of the wrong length, inconsistent limits.
+        Both or neither of ``urdf`` and ``robot``, an unknown robot, missing URDF file,
+        malformed URDF or unsupported joints, unknown frame, limit or ``q_guess`` vectors of the
+        wrong length, inconsistent limits.
     """
     f = _bridge(arm_spec, base_dir, yaml_path, gravity)
     _limits(arm_spec, f, yaml_path)
