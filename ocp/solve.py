@@ -4,6 +4,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from . import progress
 from .columns import SCALES, equilibrium_residual
 from .elastic import build
 from .errors import SolveError
@@ -52,12 +53,12 @@ def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]
 
     Returns the prescribed spec, notes for the nominal, and a message per phase whose written
     torques the second stage left above an effort limit (the nominal is then INACCURATE)."""
-    from .distribution import distributed_phases, distributed_spec
-    from .distribution_horizon import TOL
-
     mode = options.get("mode", spec.collocation.mode)
-    if not distributed_phases(spec) or (method == "collocation" and mode == "optimal"):
+    # ocp.distribution.distributed_phases without importing it (SciPy's interpolation): most specs have none
+    if not any(ph.forces == "distributed" for ph in spec.phases) or (method == "collocation" and mode == "optimal"):
         return spec, [], []
+    from .distribution import distributed_spec
+    from .distribution_horizon import TOL
 
     def book_with_joints(s: Spec):
         from .book import solve_book
@@ -65,7 +66,8 @@ def _distribute(spec: Spec, method: str, options: dict) -> tuple[Spec, list[str]
         model = build(s)
         return model, add_joints(s, solve_book(s, model=model))
 
-    out, dists = distributed_spec(spec, book_with_joints)
+    with progress.stage("load distribution"):
+        out, dists = distributed_spec(spec, book_with_joints)
     notes, over = [], []
     for i, d in dists.items():
         active = sorted({lab for lab in d.labels if d.active(lab).any()})
@@ -105,8 +107,9 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     """
     spec = load(spec) if not isinstance(spec, Spec) else spec
     spec, notes, over = _distribute(spec, method, options)
-    model = build(spec)
-    nominal = _method(method)(spec, model=model, **options)
+    with progress.stage(method):
+        model = build(spec)
+        nominal = _method(method)(spec, model=model, **options)
     if over and nominal.meta.status is Status.SOLVED:
         nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
     return checked(spec, model, nominal, method, notes, joints)
@@ -123,7 +126,8 @@ def checked(spec: Spec, model, nominal: Nominal, method: str, notes=(), joints: 
     """
     if notes:
         nominal = nominal.with_meta(messages=(*nominal.meta.messages, *notes))
-    res = equilibrium_residual(Task(model), nominal)
+    with progress.stage("Newton's law check"):
+        res = equilibrium_residual(Task(model), nominal)
     nominal = nominal.with_meta(
         residuals={**nominal.meta.residuals,
                    **{k: v for k, v in res.items() if isinstance(v, float) and k not in SCALES}},

@@ -247,8 +247,9 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     assert any(ln.strip().startswith("max |q.arm1") and ln.endswith(" rad") for ln in lines)
     verdicts = [ln.strip() for ln in lines if ln.strip().startswith("verdict: ")]
     assert len(verdicts) == 1
-    assert [ln.split()[-1] for ln in lines if ln.strip().startswith("wrote")] == [
+    assert [ln.split()[-1] for ln in lines if ln.startswith("  wrote")] == [
         str(out / f) for f in ("simulation.csv", "simulation.json", "simulation.png")]
+    assert lines[-1] == f"wrote {out}: simulation.csv, simulation.json, simulation.png (summary.json updated)"
     info = json.loads((out / "simulation.json").read_text())
     assert info["torque_points"] == 2 and info["kp"] == 2000 and info["mode"] == "stabilized"
     assert info["units"]["q.arm1"] == "rad" and info["tolerance"] == 1e-3

@@ -5,6 +5,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from .. import progress
 from ..errors import ModelError
 from ..space import Space
 from .ik import IKResult, inverse_kinematics
@@ -88,9 +89,8 @@ def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
         velocity limits (rad or m, per s), 0 inside them.
     """
     columns, units, residuals = OrderedDict(), {}, {}
-    for i, contact in enumerate(spec.contacts):
-        if contact.arm is None:
-            continue
+    arms = [(i, c) for i, c in enumerate(spec.contacts) if c.arm is not None]
+    for i, contact in progress.steps("inverse kinematics", arms, label=lambda a: a[1].name):
         arm = load_arm(contact.name, contact.arm, spec.base_dir, gravity=spec.gravity,
                        yaml_path=f"contacts[{i}].arm")
         ik, _ = limited_inverse_kinematics(

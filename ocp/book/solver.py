@@ -26,6 +26,7 @@ import casadi as ca
 import numpy as np
 
 from ..elastic import ElasticModel, build
+from .. import progress
 from ..errors import SolveError
 from ..spec import Spec
 from ..task import Task
@@ -178,7 +179,7 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None, record: list | N
     out["Fc"] = np.full((t_all.size, nc), np.nan)
     state, grip_end = None, None
     timings = {}
-    for i, (ph, idx) in enumerate(zip(task.phases, index)):
+    for i, (ph, idx) in progress.steps("phases", enumerate(zip(task.phases, index)), label=lambda p: p[1][0].name):
         tic = time.perf_counter()
         tt = t_all[idx]
         dae = build_phase(task, i, grip_end)

@@ -42,6 +42,7 @@ from ..errors import ModelError, OcpError, SolveError, SpecError
 from ..names import printable
 from .common import _load
 from .parser import _parser, check_arguments
+from .progress import reporting
 from .runs import _animate, _compare, _plot, _simulate, _solve
 from .studies import _sensitivity, _sweep
 
@@ -102,7 +103,8 @@ def main(argv=None) -> int:
         with signals.interrupts():
             try:
                 check_arguments(args)
-                return _dispatch(args)
+                with reporting(args) as args.reporter:  # stages on stderr (ocp.cli.progress)
+                    return _dispatch(args)
             except Exception:
                 signals.check_interrupted()  # CasADi turns a signal into its own RuntimeError
                 raise

@@ -6,7 +6,7 @@ import os
 import sys
 from pathlib import Path
 
-from .. import runfolder, signals
+from .. import progress, runfolder, signals
 from ..errors import ModelError, SolveError, SpecError
 from ..names import printable
 
@@ -19,7 +19,8 @@ def _load(args):
 
     if getattr(args, "memory_budget", None):
         os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
-    spec = load(args.spec)
+    with progress.stage("loading the spec"):
+        spec = load(args.spec)
     extra = dict(getattr(args, "solver_option", None) or ())
     if extra:
         try:
@@ -76,17 +77,44 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
         nominal_io.write_failure_files(folder, err, nom, spec=about)
         runfolder.seal(folder, "FAILED.json")
         return nom, err
-    nominal_io.write_files(nom, folder)
+    with progress.stage("writing files"):
+        nominal_io.write_files(nom, folder)
     if plots:
-        from ..plots import write_figures
+        with progress.stage("figures"):
+            from ..plots import write_figures
 
-        write_figures(nom, folder)
+            write_figures(nom, folder)
     if animation:
-        from ..animate import animate
+        with progress.stage("animation"):
+            from ..animate import animate
 
-        animate(spec, folder, nominal=nom, simulation=False)
+            animate(spec, folder, nominal=nom, simulation=False)
     runfolder.seal(folder, "summary.json", extra={"spec": about})
     return nom, None
+
+
+#: How the last line orders a folder's files: its record, the tables, figures, pages, folders.
+_ORDER = {".json": 1, ".md": 1, ".csv": 2, ".npz": 2, ".jsonl": 2, ".png": 3, ".html": 4, ".gif": 4, ".mp4": 4}
+
+
+def _wrote(folder: Path, record: str = "summary.json", only=None, first=()) -> str:
+    """The last line of a command: ``wrote DIR: <its main files>``, from the record's manifest.
+
+    ``only``: the names to list, in their order (a command that added files to a folder);
+    ``first``: names listed before the others (the file a reader opens first).  Subfolders are
+    named with a slash.
+    """
+    import json
+
+    try:
+        listed = json.loads((folder / record).read_text()).get("manifest") or {}
+    except (OSError, ValueError, AttributeError):
+        listed = {}
+    names = {n.split("/")[0] + "/" if "/" in n else n for n in listed} | ({record} if only is None else set())
+    rank = {n: i for i, n in enumerate(first)}
+    ordered = list(only) if only is not None else sorted(
+        names, key=lambda n: (rank.get(n, len(rank)), n != record, n.endswith("/"), _ORDER.get(Path(n).suffix, 5), n))
+    return printable(f"wrote {folder}: {', '.join(ordered)}")
 
 
 def _print_solved(nom, method: str, spec, where: Path) -> None:

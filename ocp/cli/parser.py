@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import sys
 
 SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
 #: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
@@ -28,12 +29,59 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter):
 
 
 class _Parser(argparse.ArgumentParser):
-    """An argument parser whose errors are one line naming the option (exit 2), not the usage."""
+    """An argument parser whose errors are one line naming the option (exit 2), not the usage,
+    and that answers a mistyped flag with the closest flag of its subcommand."""
+
+    argv: list[str] = []  # the arguments being parsed (the subcommands' parsers see them too)
+
+    def parse_args(self, args=None, namespace=None):
+        _Parser.argv = list(sys.argv[1:] if args is None else args)
+        return super().parse_args(args, namespace)
 
     def error(self, message):
         from ..names import printable
 
-        self.exit(2, f"{self.prog}: error: {printable(message)} (see {self.prog} --help)\n")
+        prog, unknown = _unknown_flags(self, _Parser.argv)
+        if message.startswith("unrecognized arguments:"):
+            words = message.split(" ")
+            message = " ".join(f"{w} ({unknown[w]})" if unknown.get(w) else w for w in words)
+        elif unknown:
+            message = "; ".join(f"unrecognized argument {flag}{f' ({hint})' if hint else ''}"
+                                for flag, hint in unknown.items()) + f"; {message}"
+        self.exit(2, f"{self.prog}: error: {printable(message)} (see {prog} --help)\n")
+
+
+def _unknown_flags(parser: argparse.ArgumentParser, argv: list[str]) -> tuple[str, dict[str, str]]:
+    """The prog of the subcommand ``argv`` names (else ``parser``'s), and the flags of ``argv``
+    that none of its options takes, each with a hint naming the closest flag (``difflib``; ""
+    when none is close), for an error raised by ``parser`` (the top one or a subcommand's)."""
+    import difflib
+
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    if sub is not None:  # the top parser: the subcommand named in argv holds the options
+        name = next((w for w in argv if w in sub.choices), None)
+        if name is None:
+            return parser.prog, {}
+        parser = sub.choices[name]
+
+
+    flags = [o for a in parser._actions for o in a.option_strings]
+    out = {}
+    for word in argv[:argv.index("--")] if "--" in argv else argv:
+        flag = word.split("=", 1)[0]
+        if not flag.startswith("-") or flag == "-" or _is_number(flag) or any(f.startswith(flag) for f in flags):
+            continue
+        close = difflib.get_close_matches(flag, flags, n=1, cutoff=0.6)
+        out[word] = f"did you mean {close[0]}?" if close else ""
+    return parser.prog, out
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True
 
 
 def number(lo: float = -math.inf, hi: float = math.inf, lo_open: bool = False, what: str = "a finite number"):
@@ -134,7 +182,18 @@ def _parser() -> argparse.ArgumentParser:
                             "ipopt.max_iter=200) (default: none)")
         parser.add_argument("--no-joints", action="store_true",
                             help="skip inverse kinematics and torques")
-        parser.add_argument("--verbose", action="store_true", help="show the solver's iteration log")
+        parser.add_argument("--verbose", action="store_true", help="show the solver's iteration log, "
+                            "and a log line per stage on stderr instead of the updating line")
+        quiet_arg(parser)
+
+    def quiet_arg(parser):
+        parser.add_argument("--quiet", action="store_true",
+                            help="no progress on stderr (shown only when stderr is a terminal)")
+
+    def progress_args(parser):
+        parser.add_argument("--verbose", dest="log_stages", action="store_true",
+                            help="a log line per stage on stderr instead of the updating line")
+        quiet_arg(parser)
 
     s = add("solve", "compute the nominal of a spec and write CSV/NPZ/JSON and plots")
     spec_arg(s)
@@ -168,6 +227,7 @@ def _parser() -> argparse.ArgumentParser:
     si.add_argument("--tolerance", type=number(0.0, lo_open=True, what="a finite positive number"), default=1e-3,
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
     budget_arg(si)
+    progress_args(si)
     an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")
     an.add_argument("paths", nargs="+", metavar="[SPEC] DIR",
                     help="a result folder written by `ocp solve` (with joints), optionally after "
@@ -184,6 +244,7 @@ def _parser() -> argparse.ArgumentParser:
                       help="number of drawn samples, evenly spread (default: by --fps)")
     an.add_argument("--no-simulation", action="store_true", help="ignore DIR/simulation.csv")
     budget_arg(an)
+    progress_args(an)
     sw = add("sweep", "nominals of many variants of a spec (grids or a sample of numeric leaves), "
              "a table of figures of merit, on a process pool or Dask; see docs/sweep.md")
     spec_arg(sw)
@@ -208,6 +269,7 @@ def _parser() -> argparse.ArgumentParser:
                     metavar="KEY=VALUE", help="a solver option merged into every variant's "
                     "collocation.solver_options (repeatable) (default: none)")
     budget_arg(sw)
+    progress_args(sw)
     se = add("sensitivity", "the nominal and its derivatives in spec parameters (masses, stiffnesses, "
              "offsets, profile numbers): sensitivity.csv, band figures, the torque ranking")
     spec_arg(se)
@@ -229,4 +291,5 @@ def _parser() -> argparse.ArgumentParser:
     add("schema", "print the JSON Schema of a spec")
     pl = add("plot", "(re)draw the figures of a result folder")
     pl.add_argument("dir", help="a result folder written by `ocp solve`")
+    progress_args(pl)
     return p

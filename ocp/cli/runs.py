@@ -4,10 +4,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import runfolder, signals
-from ..errors import SolveError, SpecError
+from .. import progress, runfolder, signals
+from ..errors import OcpError, SolveError, SpecError
 from ..names import printable
-from .common import _failed, _load, _options, _print_solved, _solve_into, _spec_record
+from .common import _failed, _load, _options, _print_solved, _solve_into, _spec_record, _wrote
 
 
 def _solve(args) -> int:
@@ -20,6 +20,7 @@ def _solve(args) -> int:
         _failed(err, args.method, spec, out, nom)
         return 1
     _print_solved(nom, args.method, spec, out)
+    print(_wrote(out, first=("nominal.csv", "summary.json")))
     return 0
 
 
@@ -43,7 +44,8 @@ def _compare(args) -> int:
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
                                        labels=("book", "collocation"), spec=spec)
             compare_mod.write(cmp_, run.dir)
-            write_comparison_figures(a, b, run.dir)
+            with progress.stage("overlay figures"):
+                write_comparison_figures(a, b, run.dir)
             out = run.commit("comparison.json")
     for method, nom, err in (("book", a, ea), ("collocation", b, eb)):
         if err:
@@ -52,14 +54,51 @@ def _compare(args) -> int:
             _print_solved(nom, method, spec, out / method)
     if ea or eb:
         return 1
-    print(cmp_.to_markdown())
+    print("\n".join(_largest_differences(cmp_)))
+    print(_wrote(out, "comparison.json", first=("comparison.md",)))
     return 0
+
+
+def _largest_differences(cmp_) -> list[str]:
+    """A short table for the terminal: per quantity, the column that differs most (the whole
+    comparison is comparison.md)."""
+    a, b = cmp_.labels
+    lines = [f"largest differences {b} − {a} per quantity (all columns and phases: comparison.md):"]
+    for kind in dict.fromkeys(r.kind for r in cmp_.rows):
+        rows = [r for r in cmp_.rows if r.kind == kind and r.overall.max_abs is not None]
+        if rows:
+            r = max(rows, key=lambda r: r.overall.max_abs)
+            lines.append(f"  {kind:<4} {r.name:<28} max |Δ| {r.overall.max_abs:.3e} {r.unit} at t = "
+                         f"{r.overall.t_at_max:.4g} s, RMS {r.overall.rms:.3e}")
+    return [printable(line) for line in lines]
 
 
 def _checked(folder):
     """The result folder ``folder`` checked whole (:func:`ocp.folder_reader.read_verified`):
-    nothing it holds is read unless its manifest lists it, and it holds nothing else."""
+    nothing it holds is read unless its manifest lists it, and it holds nothing else.  A path
+    that is no run folder is refused saying what it is (missing, a compare or sweep folder)."""
+    _what_folder(Path(folder))
     return runfolder.read_verified(folder, "summary.json")
+
+
+def _what_folder(folder: Path) -> None:
+    """Raise OcpError naming what ``folder`` is when it cannot be a result folder of one run."""
+    if not folder.exists():
+        raise OcpError(f"{printable(folder)} does not exist (expected a result folder written by `ocp solve`)")
+    if not folder.is_dir():
+        raise OcpError(f"{printable(folder)} is a file, not a result folder written by `ocp solve`")
+    if (folder / "summary.json").exists() or (folder / "FAILED.json").exists():
+        return
+    if (folder / "comparison.json").exists():
+        runs = [str(folder / m) for m in ("book", "collocation") if (folder / m).is_dir()]
+        raise OcpError(f"{printable(folder)} is a compare folder (`ocp compare`): its runs are "
+                       f"{printable(' and '.join(runs) or 'missing')}; give one of them")
+    if (folder / "sweep.json").exists() or (folder / "journal.jsonl").exists():
+        kept = folder / "nominals"
+        hint = (f"; the nominals it kept are the folders in {printable(kept)}" if kept.is_dir() else
+                " (rerun it with --keep nominals to keep each variant's result folder)")
+        raise OcpError(f"{printable(folder)} is a sweep folder (`ocp sweep`), not one run{hint}")
+    raise OcpError(f"{printable(folder)} holds no summary.json: not a result folder written by `ocp solve`")
 
 
 def _dir_and_spec(args) -> None:
@@ -106,14 +145,18 @@ def _simulate(args) -> int:
     spec = _spec_of(args, checked)
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
-        sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+        with progress.stage("simulation"):
+            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
         signals.check_interrupted()
         paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
-        png = write_simulation_figure(nom, sim, run.dir,
-                                      simulation_mode(args.kp, args.kd, args.torque_points))
+        with progress.stage("figures"):
+            png = write_simulation_figure(nom, sim, run.dir,
+                                          simulation_mode(args.kp, args.kd, args.torque_points),
+                                          tolerance=args.tolerance)
         out = run.commit("summary.json")
     files = [out / p.name for p in (paths["csv"], paths["json"], png)]
     print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    print(_wrote(out, only=[f.name for f in files]) + " (summary.json updated)")
     tracks, sentence = verdict(sim.deviation, args.tolerance)
     if not tracks:
         print(printable(f"ocp: the simulation {sentence}; its files are in {out}"), file=sys.stderr)
@@ -127,10 +170,12 @@ def _plot(args) -> int:
 
     nom = read(args.dir, _checked(args.dir))  # names a failed run or a file that does not match
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
-        names = [p.name for p in write_figures(nom, run.dir)]
+        with progress.stage("figures"):
+            names = [p.name for p in write_figures(nom, run.dir)]
         out = run.commit("summary.json")
     for name in names:
         print(printable(out / name))
+    print(_wrote(out, only=names) + " (summary.json updated)")
     return 0
 
 
@@ -145,12 +190,19 @@ def _animate(args) -> int:
     options = dict(video=args.video, fps=args.fps, samples=args.samples,
                    simulation=not args.no_simulation, nominal=nom, checked=checked)
     if args.out:  # a file of its own: the result folder is only read
-        written = animate(spec, args.dir, html=Path(args.out), **options)
+        with progress.stage("animation"):
+            written = animate(spec, args.dir, html=Path(args.out), **options)
+        last = printable(f"wrote {', '.join(str(p) for p in written.values())}")
     else:
         with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
-            written = animate(spec, run.dir, **options)
+            with progress.stage("animation"):
+                written = animate(spec, run.dir, **options)
             out = run.commit("summary.json")
         written["html"] = out / written["html"].name
+        inside = [Path(p).name for p in written.values() if Path(p).parent == out]
+        outside = [printable(p) for p in written.values() if Path(p).parent != out]
+        last = _wrote(out, only=inside) + " (summary.json updated)" + "".join(f"; wrote {p}" for p in outside)
     for path in written.values():
         print(printable(path))
+    print(last)
     return 0

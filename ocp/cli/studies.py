@@ -4,10 +4,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import runfolder, signals
+from .. import progress, runfolder, signals
 from ..errors import ModelError, SolveError, SpecError
 from ..names import printable
-from .common import _failed, _load, _options, _print_solved, _spec_record
+from .common import _failed, _load, _options, _print_solved, _spec_record, _wrote
 
 
 def _sweep(args) -> int:
@@ -31,7 +31,7 @@ def _sweep(args) -> int:
         res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
                     workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
                     keep_nominals=args.keep == "nominals", command=args.command_line,
-                    report=lambda line: print(line, file=sys.stderr, flush=True),
+                    report=args.reporter.show,  # on a terminal, one updating line (ocp.cli.progress)
                     definition={"set": list(args.sets), "sample": args.sample, "seed": args.seed})
     except signals.Interrupted as sig:  # the journal keeps what finished: say so, not "nothing written"
         print(f"ocp: interrupted by {sig}; {Path(args.out) / 'journal.jsonl'} keeps the finished "
@@ -39,6 +39,7 @@ def _sweep(args) -> int:
         return sig.exit_code
     print(f"{res.folder / 'sweep.csv'}: {len(res.rows)} variants, {res.solved} solved, {res.failed} "
           f"failed; {res.run} run ({res.skipped} already done) in {res.elapsed:.1f} s on {res.engine}")
+    print(_wrote(res.folder, "sweep.json", first=("sweep.csv",)))
     return 0 if res.failed == 0 else 1
 
 
@@ -75,8 +76,9 @@ def _sensitivity(args) -> int:
 
         about = _spec_record(spec, copy_spec(spec, run.dir))
         try:
-            nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
-                                      **(_options(args) if args.method == "collocation" else {}))
+            with progress.stage(f"sensitivities in {len(wrt)} parameters"):
+                nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
+                                          **(_options(args) if args.method == "collocation" else {}))
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
             nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None), spec=about)
@@ -84,11 +86,13 @@ def _sensitivity(args) -> int:
             _failed(err, args.method, spec, out, getattr(err, "partial", None))
             return 1
         signals.check_interrupted()
-        write_sensitivity_files(nom, sens, run.dir, plots=not args.no_plots)
+        with progress.stage("writing files" + ("" if args.no_plots else " and figures")):
+            write_sensitivity_files(nom, sens, run.dir, plots=not args.no_plots)
         runfolder.seal(run.dir, "summary.json", extra={"spec": about})
         out = run.commit("summary.json")
     _print_solved(nom, args.method, spec, out)
     print(f"sensitivities in {len(sens.parameters)} parameters ({sens.timings['total']:.3g} s): "
           f"{printable(out / 'sensitivity.csv')}")
     print("\n".join(printable(line) for line in sens.lines()))
+    print(_wrote(out, first=("sensitivity.csv", "summary.json")))
     return 0

@@ -1,12 +1,14 @@
 """The collocation method: options → transcription → solver → checked Nominal (see the package docstring)."""
 from __future__ import annotations
 
+import itertools
 import time
 from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
+from .. import progress
 from ..errors import SolveError
 from ..nominal import Meta, Nominal, Phase, Status
 from ..checks_collocation import max_mesh_intervals
@@ -156,7 +158,8 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
     budget = max_mesh_intervals(spec, opts)
     timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
     history, stop, functions = [], "tolerance", None
-    while True:
+    for _ in progress.steps("mesh round", itertools.count(), total=opts.mesh_max_iterations if adaptive else 1,
+                            label=lambda _: f"{mesh.total_intervals(edges)} intervals"):
         tic = time.perf_counter()
         counts = [e.size - 1 for e in edges]
         # bounds at the output samples inside an interval: on a uniform fixed mesh only
@@ -172,6 +175,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
             stop = "solver"
             break
         tic_m = time.perf_counter()
+        progress.note("mesh errors")
         errs = mesh.interval_errors(dae, tr, res.x, t_out)
         timings["mesh"] += time.perf_counter() - tic_m
         history.append({"intervals": dict(zip((ph.name for ph in spec.phases), counts)),

@@ -38,6 +38,7 @@ from typing import Optional
 import casadi as ca
 import numpy as np
 
+from .. import progress
 from ..errors import ModelError, SpecError
 from ..nominal import Status
 from .derivatives import IntervalDerivatives
@@ -155,7 +156,7 @@ def solve_nlp(tr: Transcription, solver: str, feasibility: bool, tol: float, max
     ``derivatives``: 'interval' (:mod:`.derivatives`) or 'casadi' (CasADi's AD of the whole NLP);
     ``hessian`` (ipopt): 'exact', 'limited-memory' or 'equality' (cost and equality rows only).
     """
-    with _thread_limit():
+    with _thread_limit(), progress.stage(solver):
         return _solve(tr, solver, feasibility, tol, max_iter, verbose, dict(extra or {}), optimality_tol, derivatives,
                       hessian)
 
@@ -210,8 +211,10 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, s
     """Set up (once per ``key``: the settings ``opts`` came from) and call ``nlpsol(plugin)``, timing
     set-up (plus ``setup`` s spent before) and solve apart; an exception becomes a result."""
     tic = time.perf_counter()
+    progress.note("set-up")
     S = _cached(tr, ("nlpsol", plugin, *key), lambda: ca.nlpsol("collocation", plugin, tr.nlp, opts))
     setup += time.perf_counter() - tic
+    progress.note("solving")
     tic = time.perf_counter()
     try:
         r = S(**tr.bounds)
@@ -335,6 +338,7 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
         raise ModelError(f"solver newton: needs as many equations as unknowns, got {eq.size} equations for "
                          f"{tr.variables.size} unknowns (mode: feasibility); use ipopt")
     tic = time.perf_counter()
+    progress.note("set-up")
     if derivatives == "interval":
         F = _cached(tr, ("newton", derivatives),
                     lambda: _Evaluation(_derivatives(tr, rows="equality", hessian_rows=None).jac_g))
@@ -356,6 +360,7 @@ def _newton(tr, tol, max_iter, verbose, derivatives="interval"):
         g, Jm = evaluate(x)
         r = g[eq] - lb[eq]
         err = float(np.max(np.abs(r))) if r.size else 0.0
+        progress.note(f"step {it}, max|g| = {err:.1e}")
         if verbose:
             print(f"newton {it:3d}  max|g| = {err:.3e}")  # noqa: T201 (opt-in progress)
         if not np.isfinite(err):
