@@ -16,8 +16,7 @@ import pytest
 import yaml
 
 from conftest import MODELS, spec_data
-from ocp.arms import load_arm
-from ocp.arms import robots
+from ocp.arms import load_arm, robots
 from ocp.arms.robots import ROBOTS, arm_urdf, lock_joints, resolve
 from ocp.arms.visuals import visuals
 from ocp.errors import SpecError
