@@ -284,10 +284,10 @@ def test_a_bad_format_is_refused(runs, tmp_path, capsys):
 def test_an_earlier_export_is_replaced_whole(runs, capsys):
     out = runs["tmp"] / "again"
     assert main(["export", str(runs["line"]), "--format", "rosbag2", "--out", str(out)]) == 0
-    assert capsys.readouterr().out.strip().splitlines()[-1] == str(out)
+    assert capsys.readouterr().out.strip().splitlines()[-1] == f"wrote {out}: again.mcap, metadata.yaml, summary.json"
     assert main(["export", str(runs["planar"]), "--format", "joint-trajectory", "--out", str(out)]) == 0
     printed = capsys.readouterr().out.strip().splitlines()
-    assert printed == [str(out / "arm1.yaml"), str(out / "arm2.yaml")]
+    assert printed[-1] == f"wrote {out}: arm1.yaml, arm2.yaml, summary.json"
     assert sorted(p.name for p in out.iterdir()) == ["arm1.yaml", "arm2.yaml", "summary.json"]
     assert len(yaml.safe_load((out / "arm1.yaml").read_text())["joint_names"]) == 3
     assert not [p for p in runs["tmp"].iterdir() if p.name.startswith(".again.") and p.is_dir()]

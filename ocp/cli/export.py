@@ -7,7 +7,6 @@ import decimal
 import re
 import time
 
-from ..names import printable
 
 #: Largest ``--start``: stamps are signed 64-bit nanoseconds (about the year 2262).
 MAX_START_S = 9_000_000_000
@@ -62,12 +61,11 @@ def export_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _export(args) -> int:
     from ..export import export
+    from .common import _wrote
 
     written = export(args.dir, args.format, args.out, start_ns=args.start, frame_id=args.frame_id,
                      storage=args.storage, command=getattr(args, "command_line", None))
-    if args.format == "rosbag2":
-        print(printable(written[0].parent))
-    else:
-        for path in written:
-            print(printable(path))
+    folder = written[0].parent
+    # the last line: ``wrote BAG: BAG.mcap, metadata.yaml, summary.json`` (or the YAML files)
+    print(_wrote(folder, only=[*(p.name for p in written), "summary.json"]))
     return 0
