@@ -329,3 +329,36 @@ def test_quaternion_of_rotation_vectors_at_and_away_from_identity_and_a_half_tur
         err = min(np.abs(q - want).max(), np.abs(q + want).max()) if th > 3.1 else np.abs(q - want).max()
         assert err < (1e-9 if th > 3.1 else 1e-14), (th, u, err)
         assert q[3] >= 0 and abs(np.linalg.norm(q) - 1) < 1e-15
+
+
+def test_spatial_frames_are_the_rotation_vector_and_wrenches_force_then_torque():
+    """The spatial rows, on a nominal made here (no spatial solve): the frame's rotation is the
+    rotation vector (rx, ry, rz), F's six components are force then torque."""
+    from types import SimpleNamespace
+
+    from ocp.export.rosbag2 import frames, wrenches
+    from ocp.nominal import Meta, Nominal
+
+    t = np.linspace(0.0, 1.0, 5)
+    coords = ("x", "y", "z", "rx", "ry", "rz")
+    rng = np.random.default_rng(7)
+    cols, units = {}, {}
+    for kind, unit in (("Y", ("m", "rad")), ("dY", ("m/s", "rad/s")), ("ddY", ("m/s^2", "rad/s^2"))):
+        for node in ("arm1", "object"):
+            for k, c in enumerate(coords):
+                cols[f"{kind}.{node}.{c}"] = rng.uniform(-1.0, 1.0, t.size)
+                units[f"{kind}.{node}.{c}"] = unit[k >= 3]
+    for k, c in enumerate(coords):
+        cols[f"F.arm1.{c}"] = rng.uniform(-50.0, 50.0, t.size)
+        units[f"F.arm1.{c}"] = ("N", "N*m")[k >= 3]
+    nom = Nominal(t=t, columns=cols, units=units, phases=(), space="spatial", nodes=("arm1", "object"),
+                  contacts=("arm1",), meta=Meta(method="book", status="solved"))
+    source = SimpleNamespace(nominal=nom)
+    got = frames(source)["object"]
+    a = np.column_stack([cols[f"Y.object.{c}"] for c in ("rx", "ry", "rz")])
+    th = np.linalg.norm(a, axis=1)
+    want = np.column_stack([np.sin(th / 2)[:, None] * a / th[:, None], np.cos(th / 2)])
+    assert np.array_equal(got[:, :3], np.column_stack([cols[f"Y.object.{c}"] for c in "xyz"]))
+    np.testing.assert_allclose(got[:, 3:], want, rtol=0, atol=1e-15)
+    w = wrenches(source)["arm1"]
+    assert np.array_equal(w, np.column_stack([cols[f"F.arm1.{c}"] for c in coords]))
