@@ -82,6 +82,22 @@ def torque_profile(nominal: Nominal, tau: np.ndarray, points: int | None) -> np.
     return out
 
 
+def network_forces(model: ElasticModel, damping: bool) -> ca.Function:
+    """``F(Y, nu)``: the world wrench each node exerts on the network, stacked like ``Y``.
+
+    The elastic wrench ``∂V/∂ε`` plus, with ``damping``, the connections' damping wrench at the
+    node twists ``nu`` (N, N·m).  The one force law of every simulation engine
+    (:mod:`ocp.simulate_mujoco` evaluates the same Function), so engines differ only in the
+    rigid-body dynamics.
+    """
+    Y, nu = ca.SX.sym("Y", model.size), ca.SX.sym("nu", model.size)
+    zeros = ca.DM.zeros(model.n)
+    F = model.elastic(Y, zeros, zeros)
+    if damping:
+        F = F + model.damping(Y, nu, zeros, zeros, zeros)
+    return ca.Function("network_forces", [Y, nu], [F], ["Y", "nu"], ["F"])
+
+
 def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
              q_offset: dict | None = None, torque_points: int | None = None,
              model: ElasticModel | None = None) -> Simulation:
@@ -119,10 +135,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         nun.append(space.reduce6(arm.jacobian(qs[name]) @ dqs[name]))
     Y = ca.vertcat(*Yn, Y0)
     nu = ca.vertcat(*nun, V0)
-    zeros = ca.DM.zeros(n)
-    F = model.elastic(Y, zeros, zeros)
-    if damping:
-        F = F + model.damping(Y, nu, zeros, zeros, zeros)
+    F = network_forces(model, damping)(Y, nu)
     # object: W ν̇ + b = −F_0 + G_0 (the inertial Function is linear in ν̇: read W and b off it)
     sl0 = model.slice(spec.object.name)
     dnu = ca.SX.sym("dnu", model.size)
@@ -187,13 +200,16 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
 
 
 def write(sim: Simulation, nominal: Nominal, out_dir, kp: float, kd: float,
-          torque_points: int | None = None, tolerance: float = 1e-3) -> dict:
+          torque_points: int | None = None, tolerance: float = 1e-3, engine: str = "pinocchio",
+          stem: str = "simulation", extra: dict | None = None) -> dict:
     """``simulation.csv`` (t, simulated q, dq and node poses) and ``simulation.json``.
 
     The CSV uses the nominal's own column names (``q.<arm>.<joint>``, ``dq.…``,
     ``Y.<node>.<coord>``), so a column of one file is compared with the same column of
     ``nominal.csv``.  The JSON records what was simulated (mode, gains, torque points), the
-    largest deviations (m or rad, with units), the tolerance and the verdict.
+    largest deviations (m or rad, with units), the tolerance and the verdict.  ``engine`` is
+    recorded (``"engine"``); another engine writes ``<stem>.csv`` / ``<stem>.json`` (e.g.
+    ``simulation_mujoco``) so both can sit in one run, ``extra`` adds its own entries.
     """
     from pathlib import Path
 
@@ -209,11 +225,11 @@ def write(sim: Simulation, nominal: Nominal, out_dir, kp: float, kd: float,
     for node, Y in sim.Y.items():
         cols.update({f"Y.{node}.{c}": Y[:, k] for k, c in enumerate(nominal.coords)})
     ok, sentence = verdict(sim.deviation, tolerance)
-    info = {"mode": "stabilized" if sim.stabilized else "open_loop", "stabilized": sim.stabilized,
+    info = {"engine": engine, "mode": "stabilized" if sim.stabilized else "open_loop", "stabilized": sim.stabilized,
             "kp": kp, "kd": kd, "torque_points": torque_points,
             "max_deviation": sim.deviation,
             "units": {k: deviation_units(nominal, k) for k in sim.deviation},
             "tolerance": tolerance, "follows_nominal": ok, "verdict": sentence,
-            "columns": ["t", *cols]}
-    return {"csv": write_csv(out / "simulation.csv", sim.t, cols),
-            "json": write_json(out / "simulation.json", info)}
+            "columns": ["t", *cols], **(extra or {})}
+    return {"csv": write_csv(out / f"{stem}.csv", sim.t, cols),
+            "json": write_json(out / f"{stem}.json", info)}

@@ -226,6 +226,12 @@ def _parser() -> argparse.ArgumentParser:
                     "Step 6a) (default: the nominal torques at every sample)")
     si.add_argument("--tolerance", type=number(0.0, lo_open=True, what="a finite positive number"), default=1e-3,
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
+    si.add_argument("--engine", choices=("pinocchio", "mujoco"), default="pinocchio",
+                    help="rigid-body engine: Pinocchio's ABA with CVODES (simulation.*), or MuJoCo's "
+                    "RK4, an independent check compared with both the nominal and the Pinocchio "
+                    "simulation (simulation_mujoco.*; needs the 'sim' extra)")
+    si.add_argument("--substeps", type=integer(1, what="an integer number of steps"), default=2,
+                    help="--engine mujoco: RK4 steps per sample interval of the nominal")
     budget_arg(si)
     progress_args(si)
     an = add("animate", "3-D animation of a result folder: offline HTML, optionally a GIF/MP4")

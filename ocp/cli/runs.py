@@ -144,6 +144,8 @@ def _simulate(args) -> int:
     nom = read(args.dir, checked)
     spec = _spec_of(args, checked)
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
+    if args.engine == "mujoco":
+        return _simulate_mujoco(args, spec, nom)
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("simulation"):
             sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
@@ -160,6 +162,37 @@ def _simulate(args) -> int:
     tracks, sentence = verdict(sim.deviation, args.tolerance)
     if not tracks:
         print(printable(f"ocp: the simulation {sentence}; its files are in {out}"), file=sys.stderr)
+        return 1
+    return 0
+
+
+def _simulate_mujoco(args, spec, nom) -> int:
+    """``ocp simulate --engine mujoco``: MuJoCo's run, compared with the nominal and Pinocchio's."""
+    from .. import simulate as sim_mod
+    from .. import simulate_mujoco as mj_mod
+    from ..report import simulate_lines, verdict
+
+    mj_mod.import_mujoco()  # before any work: exit 2 saying how to install it
+    opts = dict(kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+    with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
+        with progress.stage("simulation (MuJoCo)"):
+            sim = mj_mod.simulate(spec, nom, substeps=args.substeps, **opts)
+        signals.check_interrupted()
+        with progress.stage("simulation (Pinocchio, for comparison)"):
+            reference = sim_mod.simulate(spec, nom, **opts)
+        signals.check_interrupted()
+        with progress.stage("files and figure"):
+            paths = mj_mod.write(sim, reference, nom, run.dir, args.kp, args.kd, args.torque_points,
+                                 args.tolerance, args.substeps)
+        out = run.commit("summary.json")
+    files = [out / paths[k].name for k in ("csv", "json", "png")]
+    lines = simulate_lines(nom, sim.deviation, args.tolerance, files)
+    head = [f"  engine:  MuJoCo RK4, {args.substeps} step(s) per sample interval"]
+    print("\n".join(head + lines[:-len(files)] + mj_mod.comparison_lines(sim, reference) + lines[-len(files):]))
+    print(_wrote(out, only=[f.name for f in files]) + " (summary.json updated)")
+    tracks, sentence = verdict(sim.deviation, args.tolerance)
+    if not tracks:
+        print(printable(f"ocp: the MuJoCo simulation {sentence}; its files are in {out}"), file=sys.stderr)
         return 1
     return 0
 
