@@ -68,9 +68,29 @@ def decimate(t, y, width_px: int):
     """
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
+    keep = kept_samples(t, y, width_px)
+    return (t, y) if keep is None else (t[keep], y[keep])
+
+
+def decimate_band(t, low, high, width_px: int):
+    """``(t2, low2, high2)``: a band's samples a ``width_px``-pixel wide fill can show.
+
+    The union of the samples :func:`decimate` keeps of each edge, so both edges keep their
+    extremes (the band is drawn on one time grid).
+    """
+    t, low, high = (np.asarray(a, dtype=float) for a in (t, low, high))
+    k_lo, k_hi = kept_samples(t, low, width_px), kept_samples(t, high, width_px)
+    if k_lo is None or k_hi is None:
+        return t, low, high
+    keep = np.union1d(k_lo, k_hi)
+    return t[keep], low[keep], high[keep]
+
+
+def kept_samples(t: np.ndarray, y: np.ndarray, width_px: int) -> np.ndarray | None:
+    """Sorted indices :func:`decimate` keeps, or None when it keeps every sample."""
     width_px = max(1, int(width_px))
     if t.size <= 4 * width_px or t[-1] <= t[0]:
-        return t, y
+        return None
     column = np.minimum(((t - t[0]) / (t[-1] - t[0]) * width_px).astype(np.intp), width_px - 1)
     order = np.lexsort((y, column))          # by column, then by value (NaN last)
     starts = np.flatnonzero(np.r_[True, column[order][1:] != column[order][:-1]])
@@ -79,8 +99,7 @@ def decimate(t, y, width_px: int):
     # the largest finite value of a column: step back over NaNs at its end
     last_finite = np.maximum.accumulate(np.where(finite, np.arange(order.size), -1))[ends]
     keep = np.concatenate([order[starts], order[np.maximum(last_finite, starts)], [0, t.size - 1]])
-    keep = np.unique(keep)
-    return t[keep], y[keep]
+    return np.unique(keep)
 
 
 def legend_width(labels, fontsize: float = LEGEND_FONTSIZE) -> float:

@@ -301,7 +301,8 @@ def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None,
     labels = [s for _, _, series in panels for s, _ in series]
     tol_text = (lambda u: f"± tolerance {short_number(tolerance)} {pretty_unit(u)}")
     # room for the longest entry a panel can get: a thin deviation's note, or the tolerance
-    legend_w = legend_width([*(f"{s}: max 3e-9 rad, thinner than a line" for s in labels), tol_text("rad")])
+    legend_w = legend_width([*(f"{s}: max 3e-9 rad, thinner than a line" for s in labels),
+                             tol_text("rad") if tolerance is not None else ""])
     how = what or ("locally stabilized" if sim.stabilized else "open loop")
     own = ax is None
     if own:

@@ -183,3 +183,123 @@ def test_simulation_figure_is_titled_by_what_was_simulated(book):
         "Forward simulation (joint PD, kp = 2000, kd = 100, nominal torques): deviation from the book nominal")
     assert all(np.all(ln.get_ydata() == 0) for ax in fig.axes for ln in ax.get_lines()
                if len(ln.get_ydata()) == book.t.size)
+
+
+# ---------------------------------------------------------------- issue 23: figures a reader trusts
+UNIT_LABEL = __import__("re").compile(r"^(?P<what>.+) \((?P<unit>[^()]+)\)$")
+READABLE = {"m", "rad", "m/s", "rad/s", "m/s²", "rad/s²", "N", "N·m", "s"}
+
+
+def with_prismatic(nom: Nominal) -> Nominal:
+    """``nom`` with every arm's first joint prismatic (m, m/s, m/s², N): arms mix two units."""
+    units = dict(nom.units)
+    for arm in nom.contacts:
+        for kind, unit in (("q", "m"), ("dq", "m/s"), ("ddq", "m/s^2"), ("tau", "N")):
+            units[f"{kind}.{arm}.j0"] = unit
+    return Nominal(t=nom.t, columns={n: nom[n] for n in nom.columns}, units=units, phases=nom.phases,
+                   space=nom.space, nodes=nom.nodes, contacts=nom.contacts, meta=nom.meta)
+
+
+def axis_unit(ax) -> str:
+    m = UNIT_LABEL.match(ax.get_ylabel().replace("\n", " "))
+    assert m, f"no unit in the y label {ax.get_ylabel()!r}"
+    return m["unit"]
+
+
+def assert_legends_outside(fig):
+    """Every legend's box lies right of its axes' box (none covers data) and inside the figure."""
+    renderer = fig.canvas.get_renderer() if hasattr(fig.canvas, "get_renderer") else None
+    if renderer is None:
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        renderer = FigureCanvasAgg(fig).get_renderer()
+    legends = [a.get_legend() for a in fig.axes if a.get_legend() is not None]
+    assert legends, "no legend"
+    for a in fig.axes:
+        leg = a.get_legend()
+        if leg is None:
+            continue
+        box, frame = leg.get_window_extent(renderer), a.get_window_extent(renderer)
+        assert box.x0 >= frame.x1, (a.get_ylabel(), box, frame)
+        assert box.x1 <= fig.bbox.x1 + 0.5, (a.get_ylabel(), box.x1, fig.bbox.x1)
+
+
+@pytest.mark.parametrize("space", ["line", "planar", "spatial"])
+def test_every_axis_has_one_unit_and_the_legends_are_outside(space):
+    nom = with_prismatic(rigid_carry(space, n=301))
+    for fn in (plots.plot_nodes, plots.plot_forces, plots.plot_joints, plots.plot_torques):
+        fig = fn(nom)
+        for ax in visible_axes(fig):
+            unit = axis_unit(ax)
+            assert unit in READABLE, (fn.__name__, ax.get_ylabel())
+            # the units of the columns drawn on the axes: one, the label's
+            drawn = {ln.get_label() for ln in ax.get_lines() if not ln.get_label().startswith("_")}
+            kind = {"plot_nodes": "Y", "plot_forces": "F", "plot_joints": "q", "plot_torques": "tau"}[fn.__name__]
+            cols = [n for n in nom.names(kind + ".") if n.split(".", 2)[2] in drawn
+                    and (kind not in ("q", "tau") or ax.get_ylabel().startswith(n.split(".")[1] + ":"))]
+            if kind in ("q", "tau"):
+                assert cols and {plots.pretty_unit(nom.units[c]) for c in cols} == {unit}, (ax.get_ylabel(), cols)
+        assert {ax.get_xlabel() for ax in visible_axes(fig)} <= {"t (s)", ""}
+        assert any(ax.get_xlabel() == "t (s)" for ax in visible_axes(fig))
+        assert_legends_outside(fig)
+    joints = plots.plot_joints(nom)
+    assert {a.get_ylabel() for a in joints.axes} == {"arm1: q (m)", "arm1: q (rad)", "arm2: q (m)",
+                                                     "arm2: q (rad)"}  # split by unit
+    forces = [a.get_ylabel() for a in plots.plot_forces(nom).axes]
+    assert all(u.endswith("(N)") for u in forces if "force" in u) and all(
+        u.endswith("(N·m)") for u in forces if "moment" in u)
+
+
+def test_decimate_keeps_the_extremes_of_every_pixel_column():
+    from ocp.plot_layout import decimate
+
+    rng = np.random.default_rng(3)
+    t = np.linspace(0.0, 2.0, 20_001)
+    y = np.sin(7 * t) + rng.normal(scale=0.3, size=t.size)
+    y[12_345] = 9.0                                      # a one-sample spike
+    width = 300
+    t2, y2 = decimate(t, y, width)
+    assert t2.size <= 2 * width + 2 and np.all(np.diff(t2) > 0)
+    assert t2[0] == t[0] and t2[-1] == t[-1] and 9.0 in y2
+    col, col2 = (np.minimum((x / 2.0 * width).astype(int), width - 1) for x in (t, t2))
+    for c in range(width):
+        assert y2[col2 == c].max() == y[col == c].max() and y2[col2 == c].min() == y[col == c].min()
+    np.testing.assert_array_equal(np.interp(t2, t, y), y2)   # kept samples, not new values
+    short_t, short_y = decimate(t[:900], y[:900], width)
+    assert short_t.size == 900                               # few samples: drawn as given
+
+
+def test_simulation_figure_splits_units_draws_the_tolerance_and_fits_its_title(book):
+    from types import SimpleNamespace
+
+    nom = with_prismatic(rigid_carry("planar", n=301))
+    q = {arm: np.column_stack([nom[c] for c in nom.names(f"q.{arm}.")]) for arm in nom.contacts}
+    q["arm1"][:, 1] += 3e-9 * np.sin(nom.t)              # too small to see against ± 2e-3
+    q["arm2"][:, 0] += 5e-4 * np.sin(nom.t)
+    Y = {node: nom.block("Y", node) for node in nom.nodes}
+    sim = SimpleNamespace(t=nom.t, q=q, Y=Y, stabilized=True)
+    what = "joint PD, kp = 2000, kd = 100, torques joined linearly through 5 points per phase"
+    fig = plots.plot_simulation(nom, sim, what=what, tolerance=2e-3)
+    labels = [a.get_ylabel() for a in fig.axes]
+    assert labels == ["arm1: q − q_nom (m)", "arm1: q − q_nom (rad)", "arm2: q − q_nom (m)",
+                      "arm2: q − q_nom (rad)", "object: Y − Y_nom (m)", "object: Y − Y_nom (rad)"]
+    for ax in fig.axes:
+        unit = axis_unit(ax)
+        tol = sorted(ln.get_ydata()[0] for ln in ax.get_lines() if ln.get_linestyle() == ":")
+        assert tol == [-2e-3, 2e-3]
+        texts = [t.get_text() for t in ax.get_legend().get_texts()]
+        assert f"± tolerance 0.002 {unit}" in texts
+    assert "j1: max 3e-9 rad, thinner than a line" in [t.get_text() for t in fig.axes[1].get_legend().get_texts()]
+    assert fig.axes[-1].get_xlabel() == "t (s)"
+    assert_legends_outside(fig)
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    box = fig._suptitle.get_window_extent(FigureCanvasAgg(fig).get_renderer())
+    assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1  # not cut
+    assert "5 points per phase" in fig._suptitle.get_text()
+    bare = plots.plot_simulation(nom, sim, tolerance=None)
+    assert not [ln for ax in bare.axes for ln in ax.get_lines() if ln.get_linestyle() == ":"]
+
+
+def test_fixed_layout_no_constrained_layout(book):
+    for fig in (plots.plot_nodes(book), plots.plot_torques(book), plots.plot_overlay(book, book, "F.")):
+        assert fig.get_layout_engine() is None
+        assert_legends_outside(fig)

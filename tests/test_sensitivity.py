@@ -193,3 +193,26 @@ def test_cli_bad_path_is_exit_2_naming_it(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "object.volume" in err and "Traceback" not in err
     assert not (tmp_path / "x").exists()
+
+
+def test_band_figure_units_legend_outside_and_a_thin_band_says_so():
+    """A synthetic sensitivity: a visible band on F.arm1.z, one of 3e-9 N·m on tau.arm1.j0."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from ocp.parameters import Parameter, Parameters
+    from ocp.sensitivity import Sensitivity
+    from ocp.sensitivity.figures import BAND_LABEL, band_figure
+    from test_plots import rigid_carry
+
+    nom = rigid_carry("line", arms=("arm1",), joints=1, n=301)
+    cols = {"F.arm1.z": np.ones((nom.t.size, 1)), "tau.arm1.j0": np.full((nom.t.size, 1), 3e-8)}
+    sens = Sensitivity(nom.t, Parameters((Parameter("object.mass", 25.0, "kg", "model"),), None),
+                       np.array([0.1]), cols, {c: nom.units[c] for c in cols}, "book")
+    fig = band_figure(nom, sens, 0)
+    assert [a.get_ylabel() for a in fig.axes] == ["F.arm1.z (N)", "tau.arm1.j0 (N·m)"]
+    assert fig.axes[-1].get_xlabel() == "t (s)" and fig.get_layout_engine() is None
+    first, thin = ([x.get_text() for x in a.get_legend().get_texts()] for a in fig.axes)
+    assert first == [BAND_LABEL, "nominal"] and thin == ["± 3e-9 N·m: thinner than a line", "nominal"]
+    r = FigureCanvasAgg(fig).get_renderer()
+    for a in fig.axes:
+        assert a.get_legend().get_window_extent(r).x0 >= a.get_window_extent(r).x1

@@ -385,6 +385,37 @@ def test_figures_draw_each_merit_and_the_envelope():
     np.testing.assert_array_equal(fig.axes[0].lines[1].get_ydata(), np.maximum(np.sin(t), np.cos(t)))
 
 
+def test_sweep_figures_label_units_keep_dots_and_name_the_min_max_lines():
+    from ocp.spec import load
+    from ocp.sweep.figures import plot_envelope, plot_merit, sweep_units, unit_of
+    from ocp.sweep.table import Envelope
+
+    units = sweep_units(load(MODELS / "planar_two_arm.yaml"), ["object.mass", "elastic.connections[0].stiffness[2]"])
+    assert units["object.mass"] == "kg" and units["elastic.connections[0].stiffness[2]"] == "N*m/rad"
+    assert units["tau.arm1.joint1"] == "N*m"                      # revolute: from the arm's URDF
+    assert unit_of("max_tau.arm1.joint1", units) == "N*m" and unit_of("contacts[0].mass") == "kg"
+    rows = [{"status": "solved", "object.mass": m, "max_F.arm1": 10.0 * m, "max_tau.arm1.slide": 2.0 * m,
+             "tau_ratio.arm1.slide": 0.1} for m in (20.0, 30.0)]
+    fig = plot_merit(rows, "object.mass", ["object.mass"], units={"tau.arm1.slide": "N"})
+    shown = [ax for ax in fig.axes if ax.get_visible()]
+    assert {ax.get_xlabel() for ax in shown} == {"object.mass (kg)"}
+    assert [ax.get_ylabel() for ax in shown] == ["max_F.arm1 (N)", "max_tau.arm1.slide (N)", "tau_ratio.arm1.slide (1)"]
+    assert [ax.get_title(loc="left") for ax in shown] == ["max_F.arm1", "max_tau.arm1.slide", "tau_ratio.arm1.slide"]
+    env = Envelope()
+    t = np.linspace(0, 1, 50)
+    env.add("a", t, {"tau.arm1.slide": np.sin(t), "tau.arm1.turn": t})
+    env.add("b", t, {"tau.arm1.slide": np.cos(t), "tau.arm1.turn": 2 * t})
+    fig = plot_envelope(env, {"tau.arm1.slide": "N", "tau.arm1.turn": "N*m"})
+    assert [ax.get_ylabel() for ax in fig.axes] == ["tau.arm1.slide (N)", "tau.arm1.turn (N·m)"]
+    assert fig.axes[-1].get_xlabel() == "t (s)"
+    texts = [x.get_text() for x in fig.axes[0].get_legend().get_texts()]
+    assert texts == ["min–max over the sweep", "min over the sweep", "max over the sweep"]
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    r = FigureCanvasAgg(fig).get_renderer()
+    assert fig.axes[0].get_legend().get_window_extent(r).x0 >= fig.axes[0].get_window_extent(r).x1
+    assert plot_envelope(env).axes[0].get_ylabel() == "tau.arm1.slide (unit ?)"  # no guess when unknown
+
+
 def test_pool_workers_get_one_blas_thread_each(monkeypatch):
     from ocp.sweep.engines import THREADS, executor
 

@@ -37,7 +37,7 @@ from ..signals import check_interrupted
 from ..spec import Spec
 from . import table as tbl
 from .engines import default_workers, executor, run_variant
-from .figures import write_figures
+from .figures import sweep_units, write_figures
 from .journal import Journal, read_journal
 from .limits import check_scheduler, check_workers, worker_count
 from .plan import Variant, base_dir_of, structure_hash
@@ -282,7 +282,7 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
         rows = [{**done[key], "index": i, **params} for i, (key, params) in enumerate(order)]
         written = tbl.write_table(out, rows, paths)
         env.write(out)
-        written += write_figures(out, rows, paths, env)
+        written += write_figures(out, rows, paths, env, units=sweep_units(spec, paths))
         solved = sum(r["status"] == "solved" for r in rows)
         record_ = {
             "kind": "sweep", "spec": spec._source, "spec_name": spec.name, "spec_hash": spec.hash,
