@@ -23,6 +23,9 @@ built by MuJoCo from the same URDF files, and MuJoCo integrates them:
 MuJoCo's RK4 runs at ``h = dt / substeps``, step ends on the nominal's samples (where the inputs
 have their kinks), so it is fourth order and differs from the CVODES (tolerance 1e-11) solution
 of :mod:`ocp.simulate` by O(h⁴).
+
+MuJoCo's control callback is process-wide: run one MuJoCo simulation at a time per process
+(the previous callback is restored afterwards).
 """
 from __future__ import annotations
 
@@ -36,7 +39,6 @@ from .elastic import ElasticModel, build
 from .errors import ModelError, OcpError, SolveError, SpecError
 from .files import read_text
 from .nominal import Nominal
-from .rotations import np_rpy_to_matrix
 from .simulate import Simulation, _check, network_forces, torque_profile
 from .space import Space
 from .spec import Spec, as_array
@@ -73,7 +75,7 @@ def _arm_spec(mujoco, urdf: Path, where: str):
     ET.SubElement(ext, "compiler", fusestatic="false", discardvisual="true", inertiafromgeom="false")
     try:
         return mujoco.MjSpec.from_string(ET.tostring(root, encoding="unicode"))
-    except Exception as err:  # mujoco raises ValueError with the parser's message
+    except ValueError as err:  # MuJoCo's parser message
         raise SpecError(where, f"MuJoCo cannot read {urdf}: {err}") from None
 
 
@@ -124,7 +126,7 @@ def build_model(spec: Spec, arms: dict, substeps: int):
             body.add_joint(name="ocp_object_ry", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
     try:
         model = world.compile()
-    except Exception as err:
+    except ValueError as err:  # MuJoCo's compiler message
         raise ModelError(f"simulate --engine mujoco: MuJoCo cannot build the model: {err}") from None
     layout = {"arms": {}, "object": {}}
     for i, c in enumerate(spec.contacts):
@@ -217,7 +219,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         raise ValueError(f"substeps: expected an integer >= 1, got {substeps}")
     model = build(spec) if model is None else model
     damping = spec.damping if damping is None else damping
-    space, n = Space.of(spec.space), spec.n
+    space = Space.of(spec.space)
     arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
             for i, c in enumerate(spec.contacts)}
     t_all = nominal.t

@@ -12,10 +12,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
 import pytest
-
 from closed_forms import MODELS
+
 from ocp.simulate import simulate
 from ocp.solve import solve
 from ocp.spec import parse
@@ -89,7 +88,7 @@ def test_a_wrong_torque_sign_strays(planar, sign):
 
 
 def _ocp(*args):
-    return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True)
+    return subprocess.run([sys.executable, *map(str, args)], capture_output=True, text=True, check=False)
 
 
 @pytest.fixture(scope="module")

@@ -173,7 +173,7 @@ def _simulate_mujoco(args, spec, nom) -> int:
     from ..report import simulate_lines, verdict
 
     mj_mod.import_mujoco()  # before any work: exit 2 saying how to install it
-    opts = dict(kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+    opts = {"kp": args.kp, "kd": args.kd, "torque_points": args.torque_points}
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("simulation (MuJoCo)"):
             sim = mj_mod.simulate(spec, nom, substeps=args.substeps, **opts)
