@@ -25,7 +25,7 @@ LAYERS = [
     ("results", ["signals", "folder_reader", "manifest", "runfolder", "runcopy", "nominal", "nominal.*", "columns"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
-    ("outputs", ["compare", "plots", "plot_layout", "simulate", "report", "animate", "animate.*", "sweep", "sweep.*",
+    ("outputs", ["compare", "plots", "plot_layout", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
                  "sensitivity", "sensitivity.*", "export", "export.*"]),
     ("cli", ["cli", "cli.*", "__main__"]),
 ]
