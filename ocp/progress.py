@@ -39,10 +39,11 @@ class Listener(Protocol):
 class Stage:
     """An open stage: its name, how much of ``total`` (None: unknown) is done, and when it began."""
 
-    __slots__ = ("name", "total", "done", "note", "start", "_listener")
+    __slots__ = ("name", "total", "done", "note", "start", "bound", "_listener")
 
-    def __init__(self, name: str, total: int | None, listener):
+    def __init__(self, name: str, total: int | None, listener, bound: bool = False):
         self.name, self.total, self.done, self.note = name, total, 0, ""
+        self.bound = bound  # ``total`` is at most how many there will be (e.g. mesh rounds)
         self.start = time.monotonic()
         self._listener = listener
 
@@ -73,7 +74,7 @@ class _Silent:
     """The stage handed out when nothing listens: every call does nothing."""
 
     __slots__ = ()
-    name, total, done, note = "", None, 0, ""
+    name, total, done, note, bound = "", None, 0, "", False
 
     def advance(self, n: int = 1, note: str = "") -> None:
         pass
@@ -94,29 +95,30 @@ _pid = 0
 _open: list[Stage] = []  # the stages entered and not yet left, outermost first
 
 
-def stage(name: str, total: int | None = None) -> Stage | _Silent:
-    """A context manager for one stage of work named ``name`` (``total``: units, if known).
+def stage(name: str, total: int | None = None, bound: bool = False) -> Stage | _Silent:
+    """A context manager for one stage of work named ``name`` (``total``: units, if known;
+    ``bound``: ``total`` is only the most there can be, e.g. a mesh refinement's budget).
 
     Cheap when nothing listens (a shared do-nothing object); use it as ``with stage(...) as st``
     and call ``st.advance()`` per unit done.
     """
     if _listener is None or _pid != os.getpid():
         return _SILENT
-    return Stage(name, total, _listener)
+    return Stage(name, total, _listener, bound)
 
 
-def steps(name: str, items, label=None, total: int | None = None):
+def steps(name: str, items, label=None, total: int | None = None, bound: bool = False):
     """``items`` as they are, counted as the units of a stage ``name`` (a one-line hook on a loop:
     ``for ph in steps("phases", phases, label=lambda ph: ph.name)``); ``label(item)``: the note
     shown while an item is worked on; ``total``: the count (or a bound) when ``items`` is an
-    iterator not to be listed (e.g. ``itertools.count()``).  When nothing listens, ``items``
-    itself is returned."""
+    iterator not to be listed (e.g. ``itertools.count()``), ``bound``: only its upper bound.
+    When nothing listens, ``items`` itself is returned."""
     if _listener is None or _pid != os.getpid():
         return items
     if total is None:
         items = list(items)
         total = len(items)
-    return _counted(name, items, label, total)
+    return _counted(name, items, label, total, bound)
 
 
 def note(text: str) -> None:
@@ -125,8 +127,8 @@ def note(text: str) -> None:
         _open[-1].describe(text)
 
 
-def _counted(name: str, items, label, total: int):
-    with stage(name, total=total) as st:
+def _counted(name: str, items, label, total: int, bound: bool):
+    with stage(name, total=total, bound=bound) as st:
         for item in items:
             if label is not None:
                 st.describe(str(label(item)))

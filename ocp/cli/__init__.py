@@ -18,6 +18,12 @@ whole (:mod:`ocp.runfolder`): the folder holds one complete run, whose ``summary
 its SHA-256, or a failed run (``FAILED.json``, with ``nominal.partial.csv`` when there is a
 partial result), never a mix of two runs.
 
+Progress and output: a long command shows what it is doing on stderr, only when stderr is a
+terminal, as one updating line with the elapsed time (``--quiet``: none; ``--verbose``: a log
+line per stage instead, see :mod:`ocp.cli.progress`), and its last line on stdout names the
+folder and the files it wrote.  A mistyped flag is answered with the closest flag of its
+subcommand.
+
 Exit codes:
 
 - 0: success;

@@ -29,7 +29,7 @@ def _clock(seconds: float) -> str:
 
 
 def _label(st) -> str:
-    count = f" {st.done}/{st.total}" if st.total else ""
+    count = f" {st.done}/{'≤' if st.bound else ''}{st.total}" if st.total else ""
     return f"{st.name}{count}{f' ({st.note})' if st.note else ''}"
 
 
@@ -38,7 +38,7 @@ def _left(stack) -> str:
     for st in reversed(stack):
         if st.total and 0 < st.done < st.total:
             spent = time.monotonic() - st.start
-            return f", ~{_clock(spent / st.done * (st.total - st.done))} left"
+            return f", {'≤' if st.bound else '~'}{_clock(spent / st.done * (st.total - st.done))} left"
     return ""
 
 
@@ -141,7 +141,7 @@ class Log:
     def advanced(self, st) -> None:
         if st.total and self._done.get(id(st)) != st.done:  # a unit done, not a new note
             self._done[id(st)] = st.done
-            self._line(f"{' › '.join(s.name for s in self.stack)} {st.done}/{st.total}"
+            self._line(f"{' › '.join(s.name for s in self.stack)} {st.done}/{'≤' if st.bound else ''}{st.total}"
                        f"{f' ({st.note})' if st.note else ''}")
 
     def finished(self, st, failed: bool) -> None:

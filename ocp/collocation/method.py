@@ -159,7 +159,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
     timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
     history, stop, functions = [], "tolerance", None
     for _ in progress.steps("mesh round", itertools.count(), total=opts.mesh_max_iterations if adaptive else 1,
-                            label=lambda _: f"{mesh.total_intervals(edges)} intervals"):
+                            label=lambda _: f"{mesh.total_intervals(edges)} intervals", bound=adaptive):
         tic = time.perf_counter()
         counts = [e.size - 1 for e in edges]
         # bounds at the output samples inside an interval: on a uniform fixed mesh only
