@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import dataclasses
 import io
-from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +27,7 @@ from ..errors import ModelError, OcpError, SpecError
 from ..nominal import Nominal
 from ..space import Space
 from ..spec import Spec
+from .chain import Chain
 
 __all__ = ["Layer", "Scene", "build_scene", "object_shape", "pick_samples", "read_simulation"]
 
@@ -46,12 +46,15 @@ class Layer:
         Per arm, the node frame in the world (homogeneous, m).
     nodes : dict of str to numpy.ndarray, shape (S, 4, 4)
         Per node (contacts, then the object), its frame in the world (homogeneous, m).
+    meshes : dict of str to numpy.ndarray, shape (S, G, 4, 4)
+        Per arm drawn with meshes, each mesh's placement in the world (m).
     """
 
     name: str
     links: dict
     tool: dict
     nodes: dict
+    meshes: dict = dataclasses.field(default_factory=dict)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +78,12 @@ class Scene:
     object_name : str
     object_axes : numpy.ndarray, shape (3, 3)
         Columns: the drawn ellipsoid's semi-axes (m) in the object frame.
+    bases : dict of str to numpy.ndarray, shape (4, 4)
+        Per arm, its URDF root frame in the world (the spec's ``base``).
+    visuals : dict of str to Visual or None
+        Per arm, its meshes (:class:`ocp.animate.meshes.Visual`), or None: drawn as sticks.
+    notes : tuple of str
+        Why an arm with visual geometry is drawn as sticks (meshes not found).
     """
 
     name: str
@@ -86,6 +95,9 @@ class Scene:
     forces: dict
     object_name: str
     object_axes: np.ndarray
+    bases: dict = dataclasses.field(default_factory=dict)
+    visuals: dict = dataclasses.field(default_factory=dict)
+    notes: tuple = ()
 
     @property
     def contacts(self) -> tuple[str, ...]:
@@ -96,10 +108,17 @@ class Scene:
         """True when the motion stays in the world x-z plane (no y coordinate): seen from −y."""
         return "y" not in Space.of(self.space).coords
 
+    @property
+    def floor(self) -> float:
+        """Height (m) of the drawn floor: z = 0, or the lowest base if one is below it."""
+        return min([0.0] + [float(T[2, 3]) for T in self.bases.values()])
+
     def extent(self) -> tuple[np.ndarray, np.ndarray]:
-        """(lower, upper) corners (m) of the box holding every drawn point at every sample."""
+        """(lower, upper) corners (m) of the box holding every drawn point at every sample
+        (the pedestals' feet on the floor included)."""
         pts = [p.reshape(-1, 3) for layer in self.layers for p in layer.links.values()]
         pts += [f[:, :3, 3] for layer in self.layers for f in layer.nodes.values()]
+        pts += [np.array([[T[0, 3], T[1, 3], self.floor]]) for T in self.bases.values()]
         allp = np.concatenate(pts)
         return allp.min(axis=0), allp.max(axis=0)
 
@@ -107,6 +126,16 @@ class Scene:
         """The largest side (m) of :meth:`extent`, at least 0.1 m."""
         lo, hi = self.extent()
         return max(float(np.max(hi - lo)), 0.1)
+
+    def ghost_gap(self) -> float | None:
+        """The largest distance (m) between a drawn point of the simulation and the same point
+        of the nominal (link points, nodes), over samples; None without a simulation."""
+        if len(self.layers) < 2:
+            return None
+        nom, sim = self.layers[0], self.layers[1]
+        gaps = [np.linalg.norm(sim.links[a] - nom.links[a], axis=-1).max() for a in nom.links]
+        gaps += [np.linalg.norm(sim.nodes[n][:, :3, 3] - nom.nodes[n][:, :3, 3], axis=-1).max() for n in nom.nodes]
+        return float(max(gaps))
 
     def force_max(self) -> float:
         """The largest contact force (N) over contacts and samples."""
@@ -186,53 +215,15 @@ def _world_forces(space: str, F: np.ndarray) -> np.ndarray:
     return Space.of(space).embed6(F)[:, :3]
 
 
-class _Chain:
-    """Numeric Pinocchio model of one arm: link points and node frame at a configuration."""
-
-    def __init__(self, spec: Spec, contact):
-        import pinocchio as pin
-
-        from ..arms import load_arm
-
-        path = f"contacts[{[c.name for c in spec.contacts].index(contact.name)}].arm"
-        arm = load_arm(contact.name, contact.arm, spec.base_dir, spec.gravity, yaml_path=path)
-        self.pin = pin
-        self.arm = arm
-        self.model = pin.buildModelFromUrdf(str(Path(spec.base_dir) / contact.arm.urdf))
-        self.data = self.model.createData()
-        self.frame = self.model.getFrameId(contact.arm.frame)
-        # The nominal's joint order is the arm's; map it onto Pinocchio's configuration vector.
-        order = [self.model.getJointId(j) for j in arm.joint_names]
-        self.idx_q = [self.model.joints[j].idx_q for j in order]
-        if self.model.nq != arm.nq or any(self.model.joints[j].nq != 1 for j in order):
-            raise ModelError(f"animate: arm {arm.name!r}: only 1-DOF joints are drawn")
-        self.base = np.eye(4)
-        self.base[:3, :3], self.base[:3, 3] = arm.base_rotation, arm.base_translation
-        self.offset = np.eye(4)
-        self.offset[:3, :3], self.offset[:3, 3] = arm.tool_rotation, arm.tool_translation
-
-    def at(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Link points (P, 3) and node frame (4, 4), world, m, at arm configuration q (nq,)."""
-        pin = self.pin
-        qp = np.zeros(self.model.nq)
-        qp[self.idx_q] = q
-        pin.forwardKinematics(self.model, self.data, qp)
-        pin.updateFramePlacements(self.model, self.data)
-        joints = [self.base @ self.data.oMi[i].homogeneous for i in range(self.model.njoints)]
-        tool = self.base @ self.data.oMf[self.frame].homogeneous
-        node = tool @ self.offset
-        pts = [T[:3, 3] for T in joints] + [tool[:3, 3], node[:3, 3]]
-        return np.array(pts), node
-
-
 def _arm_layer(name: str, chains: dict, q_of, node_frames: dict) -> Layer:
-    links, tool = {}, {}
+    links, tool, meshes = {}, {}, {}
     for arm, chain in chains.items():
-        q = q_of(arm, chain.arm)
-        per = [chain.at(qk) for qk in q]
-        links[arm] = np.array([p for p, _ in per])
-        tool[arm] = np.array([T for _, T in per])
-    return Layer(name=name, links=links, tool=tool, nodes=node_frames)
+        per = [chain.at(qk) for qk in q_of(arm, chain.arm)]
+        links[arm] = np.array([p for p, _, _ in per])
+        tool[arm] = np.array([T for _, T, _ in per])
+        if chain.visual is not None:
+            meshes[arm] = np.array([M for _, _, M in per])
+    return Layer(name=name, links=links, tool=tool, nodes=node_frames, meshes=meshes)
 
 
 #: Largest ``simulation.csv`` read (a row of a spatial three-arm simulation is about 2 kB).
@@ -291,7 +282,7 @@ def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict
         if not nominal.names(f"q.{c.name}."):
             raise ModelError(f"animate: the nominal has no joint columns for arm {c.name!r} "
                              "(solve without --no-joints)")
-        chains[c.name] = _Chain(spec, c)
+        chains[c.name] = Chain(spec, c)
     coords = nominal.coords
 
     def node_frames(col):
@@ -318,7 +309,10 @@ def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict
     phase = tuple(_phase_at(nominal, float(t)) for t in nominal.t[rows])
     return Scene(name=spec.name, space=spec.space, t=np.array(nominal.t[rows]), rows=rows,
                  phase=phase, layers=tuple(layers), forces=forces,
-                 object_name=nominal.nodes[-1], object_axes=object_shape(spec))
+                 object_name=nominal.nodes[-1], object_axes=object_shape(spec),
+                 bases={a: ch.base for a, ch in chains.items()},
+                 visuals={a: ch.visual for a, ch in chains.items()},
+                 notes=tuple(ch.note for ch in chains.values() if ch.note))
 
 
 def _phase_at(nominal: Nominal, t: float) -> str:

@@ -1,7 +1,8 @@
 """A video or GIF of a :class:`~ocp.animate.scene.Scene`, for papers: fixed camera, one frame per sample.
 
 It draws what the HTML viewer draws (links with their joints, the node frames, the object's
-equivalent ellipsoid, the connections, the contact-force arrows, the time and the phase), with
+equivalent ellipsoid, the connections, the contact-force arrows, the pedestals and the arms'
+names, the time and the phase; arms always as sticks, never their meshes), with
 matplotlib's 3-D axes and its animation writers: ``.gif`` through Pillow (always available with
 matplotlib), ``.mp4`` through ffmpeg where it is installed.  matplotlib is imported lazily and
 only a ``Figure`` is made (no pyplot state, rcParams untouched), as in :mod:`ocp.plots`.
@@ -102,6 +103,12 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
                 for i, a in enumerate(layer.links)}
         conns = {c: ax.plot([], [], [], "-", color="0.35", lw=1, alpha=alpha)[0] for c in scene.contacts}
         lines.append((layer, arms, conns, alpha))
+    # the pedestals from each base down to the floor, and the arms' names, as in the HTML view
+    for i, (a, T) in enumerate(scene.bases.items()):
+        x, y, z = T[:3, 3]
+        if z > scene.floor:
+            ax.plot([x, x], [y, y], [scene.floor, z], color="0.55", lw=6, solid_capstyle="butt")
+        ax.text(x, y, z + 0.04 * size, a, color=_COLORS[i % len(_COLORS)], fontsize=8, fontweight="bold")
     title = fig.suptitle("", fontsize=10)
     fig.text(0.02, 0.02, f"arrows: contact forces on the object, {0.1 / scale:.3g} N per 0.1 m"
              if scale else "no contact forces", fontsize=8)

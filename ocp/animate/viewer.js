@@ -1,8 +1,9 @@
 // The animation of a nominal in MeshCat's viewer (three.js, orbit camera): see ocp/animate/html.py.
 // Reads the scene embedded in <script id="ocp-scene" type="application/json"> and draws, per
-// sample: the arms' links (cylinders from joint frame to joint frame), joints, the node frames as
-// axes, the object as its equivalent ellipsoid, the connections and the contact-force arrows.
-// All data are in the world frame, z up, m and N.
+// sample: the arms' links (cylinders from joint frame to joint frame) and joints, or their meshes
+// where the URDF has them, the node frames as axes, the object as its equivalent ellipsoid, the
+// connections and the contact-force arrows; once: the floor, pedestals and labels (OcpParts,
+// viewer_parts.js).  All data are in the world frame, z up, m and N.
 (function () {
   "use strict";
   const D = JSON.parse(document.getElementById("ocp-scene").textContent);
@@ -13,6 +14,8 @@
   const Y_AXIS = new THREE.Vector3(0, 1, 0);
   const size = D.size;
   const linkRadius = 0.012 * size, jointRadius = 0.022 * size;
+  const geometries = OcpParts.meshGeometries(THREE, D);
+  const meshed = (arm) => D.arm_meshes[arm] !== undefined;
 
   function material(color, ghost) {
     return new THREE.MeshLambertMaterial({
@@ -56,10 +59,16 @@
         group.add(j); joints.push(j);
       }
       viewer.set_object((root + "/" + arm + "/links").split("/"), group);
+      let meshes = null, poses = null;
+      if (meshed(arm)) {  // the meshes drawn; the sticks stay in the panel, hidden
+        meshes = OcpParts.armMeshes(THREE, viewer, root, arm, geometries, D.arm_meshes[arm], color, ghost);
+        poses = OcpParts.decodeArray(layer.meshes[arm], Float32Array);
+        viewer.set_property((root + "/" + arm + "/links").split("/"), "visible", false);
+      }
       const axes = new THREE.AxesHelper(0.1 * size);
       axes.matrixAutoUpdate = false;
       viewer.set_object((root + "/" + arm + "/tool").split("/"), axes);
-      parts.arms[arm] = { links: links, joints: joints, axes: axes };
+      parts.arms[arm] = { links: links, joints: joints, axes: axes, meshes: meshes, poses: poses };
     });
     D.nodes.forEach((node) => {
       let mesh;
@@ -131,6 +140,7 @@
         const pts = layer.links[arm][k], p = parts.arms[arm];
         p.links.forEach((m, i) => placeSegment(m, pts[i], pts[i + 1]));
         p.joints.forEach((j, i) => j.position.fromArray(pts[i + 1]));
+        if (p.meshes) OcpParts.placeMeshes(p.meshes, p.poses, k);
         p.axes.matrix.copy(matrixOf(layer.tool[arm][k]));
         p.axes.matrixWorldNeedsUpdate = true;
       });
@@ -192,14 +202,38 @@
   }
   document.getElementById("ocp-title").textContent = D.name + " (" + D.space + ")" +
     (D.layers.length > 1 ? ": simulation solid, nominal as ghost" : ": nominal");
-  document.getElementById("ocp-legend").textContent =
-    "red arrows: contact forces on the object, " + (0.1 / D.force_scale).toPrecision(3) +
-    " N per 10 cm (largest " + D.force_max.toPrecision(3) + " N)";
+  document.getElementById("ocp-legend").textContent = D.force_scale > 0 ?
+    "red arrows: contact forces on the object, 10 cm of arrow = " + (0.1 / D.force_scale).toPrecision(3) +
+    " N (the largest, " + D.force_max.toPrecision(3) + " N, is drawn " +
+    (D.force_max * D.force_scale).toPrecision(2) + " m long, 0.3 of the scene)" : "no contact force";
+  // The floor, pedestals and labels; MeshCat's own 20 m grid hidden (ours lies under the bases).
+  viewer.set_property(["Grid"], "visible", false);
+  const floor = OcpParts.addFloor(THREE, viewer, D);
+  const pedestals = OcpParts.addPedestals(THREE, viewer, D);
+  const labels = OcpParts.addLabels(THREE, viewer, D, COLORS);
   placeCamera();
+  // A simulation within a pixel of the nominal hides the ghost: say so.
+  const notes = D.notes.slice();
+  const pixel = 2 * 1.25 * size * Math.hypot.apply(null, D.view) *
+    Math.tan(viewer.camera.fov * Math.PI / 360) / Math.max(window.innerHeight, 1);
+  if (D.ghost_gap !== null && D.ghost_gap < pixel) {
+    notes.push("the simulation follows the nominal to within a pixel; the ghost is hidden behind it " +
+               "(largest gap " + D.ghost_gap.toPrecision(2) + " m)");
+  }
+  document.getElementById("ocp-notes").textContent = notes.join("; ");
+  viewer.gui.open();  // the panel that toggles each part, open at start
   // "animation.html#sample=K" opens at sample K (links to a moment; screenshots).
   const m = /sample=(\d+)/.exec(window.location.hash);
   if (m) { k = Math.min(parseInt(m[1], 10), S - 1); simTime = D.t[k]; }
   show(k);
   requestAnimationFrame(tick);
   window.ocpViewer = { viewer: viewer, show: show, samples: S };
+  // What was drawn, read back from the three.js objects (world z is three.js y): for a reader
+  // of the page's DOM (the tests), not for the eye.
+  const zOf = (o) => { o.updateMatrixWorld(true); return o.getWorldPosition(new THREE.Vector3()).y; };
+  document.getElementById("meshcat-pane").dataset.drawn = JSON.stringify({
+    floor: zOf(floor), labels: Object.keys(labels),
+    pedestals: Object.fromEntries(Object.entries(pedestals).map(([a, m]) => [a, zOf(m)])),
+    meshes: layers.map((p) => Object.values(p.arms).reduce((n, a) => n + (a.meshes ? a.meshes.length : 0), 0)),
+    notes: notes });
 })();
