@@ -104,11 +104,15 @@ def write_video(scene: Scene, path, dpi: int = 100) -> Path:
         conns = {c: ax.plot([], [], [], "-", color="0.35", lw=1, alpha=alpha)[0] for c in scene.contacts}
         lines.append((layer, arms, conns, alpha))
     # the pedestals from each base down to the floor, and the arms' names, as in the HTML view
+    lo, hi = scene.extent()
     for i, (a, T) in enumerate(scene.bases.items()):
         x, y, z = T[:3, 3]
         if z > scene.floor:
             ax.plot([x, x], [y, y], [scene.floor, z], color="0.55", lw=6, solid_capstyle="butt")
-        ax.text(x, y, z + 0.04 * size, a, color=_COLORS[i % len(_COLORS)], fontsize=8, fontweight="bold")
+        out = np.array([x, y]) - 0.5 * (lo + hi)[:2]  # beside the base, away from the scene's centre
+        out = out / np.linalg.norm(out) if np.linalg.norm(out) > 1e-9 else np.array([0.0, -1.0])
+        ax.text(x + 0.12 * size * out[0], y + 0.12 * size * out[1], z + 0.04 * size, a,
+                color=_COLORS[i % len(_COLORS)], fontsize=8, fontweight="bold", ha="center")
     title = fig.suptitle("", fontsize=10)
     fig.text(0.02, 0.02, f"arrows: contact forces on the object, {0.1 / scale:.3g} N per 0.1 m"
              if scale else "no contact forces", fontsize=8)
