@@ -206,7 +206,7 @@ def test_help_documents_every_option_with_its_default():
 
     parser = _parser()
     subs = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    assert set(subs.choices) == {"solve", "compare", "simulate", "animate", "validate", "schema", "plot", "sweep", "sensitivity"}
+    assert set(subs.choices) == {"solve", "compare", "simulate", "animate", "validate", "schema", "plot", "sweep", "sensitivity", "reach", "export"}
     for name, sub in subs.choices.items():
         text = " ".join(sub.format_help().split())
         for action in sub._actions:

@@ -26,7 +26,7 @@ LAYERS = [
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
     ("outputs", ["compare", "plots", "plot_layout", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
-                 "sensitivity", "sensitivity.*", "export", "export.*"]),
+                 "sensitivity", "sensitivity.*", "export", "export.*", "reach"]),
     ("cli", ["cli", "cli.*", "__main__"]),
 ]
 # the two methods share the task and import nothing of each other

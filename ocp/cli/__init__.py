@@ -1,4 +1,4 @@
-"""``ocp solve / compare / simulate / animate / sensitivity / sweep / validate / schema / plot``.
+"""``ocp solve / compare / simulate / animate / sensitivity / sweep / validate / reach / schema / plot / export``.
 
 - ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
 - ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
@@ -8,9 +8,13 @@
   band figures, which uncertainty moves the torques most);
 - ``sweep``: many nominals over a grid or a sample of spec parameters, on a process pool or
   Dask, one table (docs/sweep.md);
-- ``validate``: load and check a spec, nothing solved;
+- ``validate``: load and check a spec, nothing solved (every arm must reach its start pose);
+- ``reach``: the inverse kinematics of every arm along the task before solving (reachability,
+  nearest joint limit, manipulability, a suggested ``q_guess``), a table on stdout;
 - ``schema``: the JSON Schema of a spec file;
-- ``plot``: redraw a result folder's figures from its files.
+- ``plot``: redraw a result folder's figures from its files;
+- ``export``: a result folder's nominal for ROS 2, a rosbag2 (joint states, contact wrenches,
+  TF) or one ``JointTrajectory`` YAML per arm (docs/ros2.md).
 
 Every command that writes into a result folder (solve, compare, simulate, plot, and animate
 without ``--out``) builds its result in a private folder beside the target and swaps it in
@@ -47,15 +51,18 @@ from .. import runfolder, signals
 from ..errors import ModelError, OcpError, SolveError, SpecError
 from ..names import printable
 from .common import _load
+from .export import _export
 from .parser import _parser, check_arguments
 from .progress import reporting
+from .reach import _reach
 from .runs import _animate, _compare, _plot, _simulate, _solve
 from .studies import _sensitivity, _sweep
 
 #: The commands that ``main`` hands the parsed arguments to (``schema`` and ``validate`` are
 #: answered in :func:`_dispatch` itself).
 COMMANDS = {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot": _plot,
-            "animate": _animate, "sweep": _sweep, "sensitivity": _sensitivity}
+            "animate": _animate, "sweep": _sweep, "sensitivity": _sensitivity, "export": _export,
+            "reach": _reach}
 
 
 def _dispatch(args) -> int:
@@ -65,6 +72,10 @@ def _dispatch(args) -> int:
         print(json.dumps(json_schema(), indent=2))
     elif args.command == "validate":
         spec = _load(args)
+        if any(c.arm is not None for c in spec.contacts):  # no arms: no IK, nor the compiled bridge
+            from ..reach import check_start
+
+            check_start(spec)  # the IK of every arm at its start pose (SpecError naming the arm)
         print(f"{printable(args.spec)}: valid ({spec.space}, {len(spec.contacts)} contacts, "
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:

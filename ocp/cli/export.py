@@ -51,8 +51,8 @@ def export_arguments(parser: argparse.ArgumentParser) -> None:
                         help="the bag folder or the folder of YAML files: a new path, an empty "
                         "folder or an earlier export, replaced whole (required)")
     parser.add_argument("--start", type=start_time, default=0, metavar="SECONDS|now",
-                        help="rosbag2: the stamp of t = 0 s, seconds since the Unix epoch "
-                        "(default: 0, stamps are the nominal's times)")
+                        help="rosbag2: the stamp of t = 0 s, seconds since the Unix epoch; 0 makes "
+                        "the stamps the nominal's times")
     parser.add_argument("--frame-id", type=frame_id, default="world",
                         help="the world frame: parent of the TF frames, header.frame_id of a trajectory")
     parser.add_argument("--storage", choices=STORAGES, default=STORAGES[0],

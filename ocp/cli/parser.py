@@ -294,8 +294,20 @@ def _parser() -> argparse.ArgumentParser:
     v = add("validate", "check a spec file")
     spec_arg(v)
     budget_arg(v)
+    re_ = add("reach", "inverse kinematics of every arm along the task before solving: reachability, "
+              "nearest joint limit, manipulability, a suggested q_guess (docs/arms.md)")
+    spec_arg(re_)
+    re_.add_argument("--stride", type=integer(1, what="an integer number of samples"), default=None,
+                     metavar="K", help="check every K-th sample of the spec's grid and the last "
+                     "(default: the smallest K that keeps at most 200 per arm)")
+    re_.add_argument("--verbose", action="store_true", help="also a row per joint")
+    budget_arg(re_)
     add("schema", "print the JSON Schema of a spec")
     pl = add("plot", "(re)draw the figures of a result folder")
     pl.add_argument("dir", help="a result folder written by `ocp solve`")
     progress_args(pl)
+    from .export import export_arguments
+
+    export_arguments(add("export", "a result folder's nominal for ROS 2: a rosbag2 of joint states, "
+                         "wrenches and TF, or one JointTrajectory YAML per arm; see docs/ros2.md"))
     return p
