@@ -346,7 +346,8 @@ def test_cli_sweep_and_its_errors(tmp_path, capsys):
     assert main(["sweep", spec_file, "--set", "object.mass=20,30", "--out", str(tmp_path / "y"),
                  "--workers", "1"]) == 0
     out = capsys.readouterr()
-    assert "2 variants, 2 solved, 0 failed" in out.out and "sweep: 2 done, 0 failed" in out.err
+    assert "2 variants, 2 solved, 0 failed" in out.out
+    assert out.err == ""  # progress goes to a terminal only (or with --verbose), never into a pipe
     assert not (tmp_path / "x").exists()
 
 
