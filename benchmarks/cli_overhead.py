@@ -16,12 +16,13 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
+
+import results_md  # benchmarks/, beside this script
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
@@ -113,12 +114,8 @@ def table(data: dict, before: dict | None) -> str:
 
 
 def write_section(text: str) -> None:
-    """Replace (or append) this benchmark's section of RESULTS.md, leaving the rest as it is."""
-    path = HERE / "RESULTS.md"
-    old = path.read_text(encoding="utf-8") if path.is_file() else "# Benchmarks\n"
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    new = pattern.sub(lambda _: text, old) if pattern.search(old) else old.rstrip("\n") + "\n\n" + text
-    path.write_text(new, encoding="utf-8")
+    """Replace (or append) this benchmark's section of RESULTS.md."""
+    results_md.write_section(SECTION, text)
 
 
 def main() -> None:

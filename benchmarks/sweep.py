@@ -38,7 +38,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import re
 import resource
 import statistics
 import subprocess
@@ -56,6 +55,8 @@ from ocp.spec import load, parse  # noqa: E402
 from ocp.sweep import parse_set, plan, sweep  # noqa: E402
 from ocp.sweep.paths import set_leaf  # noqa: E402
 from ocp.yamlio import load_file  # noqa: E402
+
+import results_md  # noqa: E402  (benchmarks/, beside this script)
 
 SPEC = ROOT / "models" / "book_linear.yaml"
 HERE = Path(__file__).resolve().parent
@@ -165,12 +166,8 @@ def machine_scaling(n: int = 20_000_000) -> float:
 
 
 def write_section(text: str) -> None:
-    """Replace (or append) the sweep section of RESULTS.md, leaving the rest as it is."""
-    path = HERE / "RESULTS.md"
-    old = path.read_text(encoding="utf-8") if path.is_file() else "# Benchmarks\n"
-    pattern = re.compile(rf"^{re.escape(SECTION)}\n.*?(?=^## |\Z)", re.S | re.M)
-    new = pattern.sub(lambda _: text, old) if pattern.search(old) else old.rstrip("\n") + "\n\n" + text
-    path.write_text(new, encoding="utf-8")
+    """Replace (or append) the sweep section of RESULTS.md."""
+    results_md.write_section(SECTION, text)
 
 
 def main() -> None:

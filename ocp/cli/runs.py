@@ -137,7 +137,7 @@ def _simulate(args) -> int:
     from .. import simulate as sim_mod
     from ..nominal import read
     from ..plots import write_simulation_figure
-    from ..report import simulate_header, simulate_lines, simulation_mode, verdict
+    from ..report import simulate_header, simulate_lines, simulation_mode
 
     _dir_and_spec(args)
     checked = _checked(args.dir)
@@ -158,10 +158,18 @@ def _simulate(args) -> int:
         out = run.commit("summary.json")
     files = [out / p.name for p in (paths["csv"], paths["json"], png)]
     print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    return _simulated(out, files, sim.deviation, args.tolerance, "simulation")
+
+
+def _simulated(out, files, deviation, tolerance: float, what: str) -> int:
+    """Name the files a simulation added, then its exit code: 1 when the motion strays from the
+    nominal beyond ``tolerance`` (said on stderr), else 0."""
+    from ..report import verdict
+
     print(_wrote(out, only=[f.name for f in files]) + " (summary.json updated)")
-    tracks, sentence = verdict(sim.deviation, args.tolerance)
+    tracks, sentence = verdict(deviation, tolerance)
     if not tracks:
-        print(printable(f"ocp: the simulation {sentence}; its files are in {out}"), file=sys.stderr)
+        print(printable(f"ocp: the {what} {sentence}; its files are in {out}"), file=sys.stderr)
         return 1
     return 0
 
@@ -170,7 +178,7 @@ def _simulate_mujoco(args, spec, nom) -> int:
     """``ocp simulate --engine mujoco``: MuJoCo's run, compared with the nominal and Pinocchio's."""
     from .. import simulate as sim_mod
     from .. import simulate_mujoco as mj_mod
-    from ..report import simulate_lines, verdict
+    from ..report import simulate_lines
 
     mj_mod.import_mujoco()  # before any work: exit 2 saying how to install it
     opts = {"kp": args.kp, "kd": args.kd, "torque_points": args.torque_points}
@@ -189,12 +197,7 @@ def _simulate_mujoco(args, spec, nom) -> int:
     lines = simulate_lines(nom, sim.deviation, args.tolerance, files)
     head = [f"  engine:  MuJoCo RK4, {args.substeps} step(s) per sample interval"]
     print("\n".join(head + lines[:-len(files)] + mj_mod.comparison_lines(sim, reference) + lines[-len(files):]))
-    print(_wrote(out, only=[f.name for f in files]) + " (summary.json updated)")
-    tracks, sentence = verdict(sim.deviation, args.tolerance)
-    if not tracks:
-        print(printable(f"ocp: the MuJoCo simulation {sentence}; its files are in {out}"), file=sys.stderr)
-        return 1
-    return 0
+    return _simulated(out, files, sim.deviation, args.tolerance, "MuJoCo simulation")
 
 
 def _plot(args) -> int:
