@@ -18,7 +18,7 @@ from conftest import MODELS, spec_data
 from ocp.cli import main
 from ocp.errors import SolveError
 
-rosbags = pytest.importorskip("rosbags")
+import rosbags  # noqa: E402,F401  (the test extra installs it: a missing one is an error, not a skip)
 from rosbags.rosbag2 import Reader  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
 

@@ -20,8 +20,11 @@ from ocp.solve import solve
 from ocp.spec import parse
 from ocp.yamlio import load_file
 
-mujoco_sim = pytest.importorskip("ocp.simulate_mujoco")
-pytest.importorskip("mujoco")
+import ocp.simulate_mujoco as mujoco_sim  # noqa: E402
+
+if sys.version_info < (3, 11):  # mujoco 4.2 needs Python 3.11; the test extra leaves it out below
+    pytest.skip("mujoco 4.2 needs Python >= 3.11", allow_module_level=True)
+import mujoco  # noqa: E402,F401  (the test extra installs it: a missing one is an error, not a skip)
 
 
 def _coarse(name: str, dt: float, phases: int):
