@@ -22,9 +22,10 @@ LAYERS = [
     ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget", "spec_files"]),
     ("model", ["elastic"]),
     ("task", ["task", "task.*"]),
-    ("results", ["signals", "folder_reader", "manifest", "runfolder", "runcopy", "nominal", "nominal.*", "columns"]),
+    ("results", ["signals", "folder_reader", "manifest", "runfolder", "runcopy", "nominal", "nominal.*", "columns",
+                 "acceptance"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
-    ("pipeline", ["solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
+    ("pipeline", ["methods", "solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
     ("outputs", ["compare", "plots", "plot_layout", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
                  "sensitivity", "sensitivity.*", "export", "export.*", "reach"]),
     ("cli", ["cli", "cli.*", "__main__"]),
@@ -123,7 +124,8 @@ def test_the_reader_sees_real_imports():
     """The import reader itself: known edges of the code base are found (else every test below is vacuous)."""
     assert "task" in GRAPH["book.formulation"]
     assert "elastic" in GRAPH["task"]
-    assert {"columns", "task"} <= GRAPH["solve"]
+    assert {"acceptance", "methods"} <= GRAPH["solve"]
+    assert {"columns", "task"} <= GRAPH["acceptance"]
     assert _upward({"errors": {"cli"}, "cli": {"errors"}}) == ["errors (base) imports cli (cli)"]
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 

@@ -92,6 +92,25 @@ def book_sensitivities(spec: Spec, theta: Parameters, return_arrays: bool = Fals
     return (out, arr, model) if return_arrays else out
 
 
+def book_node_sensitivities(spec: Spec, theta: Parameters):
+    """(nominal, ∂columns/∂θ as (M, k) arrays, units) of the book method: one book solve, whose
+    arrays make the nominal, checked as ``ocp solve`` checks one (:func:`ocp.acceptance.checked`,
+    without joints: :mod:`ocp.sensitivity.joints` adds them with their derivatives).
+
+    Raises
+    ------
+    SolveError
+        The nominal violates Newton's law.
+    """
+    from ..acceptance import checked
+    from . import nominal_of_arrays
+
+    # the model in theta has the spec's numeric Functions
+    columns, arrays, model = book_sensitivities(spec, theta, return_arrays=True)
+    nominal = checked(spec, model, nominal_of_arrays(spec, model, arrays), "book", joints=False)
+    return nominal, columns, {c: nominal.units[c] for c in columns}
+
+
 def _phase_parameters(task: Task, ph, theta: Parameters, grip_end, grip):
     """The DAE's parameter column p, its value, dp/dθ and the symbols of the carried state."""
     nth = len(theta)

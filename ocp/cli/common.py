@@ -42,6 +42,14 @@ def _options(args) -> dict:
     return opts
 
 
+def _options_for(method: str, options: dict) -> dict:
+    """The command line's method options (``_options``) where the method takes options, else none
+    (``--solver`` is the collocation's; the book ignores it)."""
+    from ..methods import get
+
+    return options if get(method).accepts_options else {}
+
+
 def _spec_record(spec, copied: dict | None) -> dict:
     """What a head record says of its spec: name, hash and file (the copy in the run if any)."""
     return copied or {"name": spec.name, "hash": spec.hash,
@@ -64,7 +72,7 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
     folder.mkdir(parents=True, exist_ok=True)
     about = _spec_record(spec, copy_spec(spec, folder))
     try:
-        nom = solve(spec, method=method, joints=joints, **(options if method == "collocation" else {}))
+        nom = solve(spec, method=method, joints=joints, **_options_for(method, options))
     except (SolveError, ModelError) as err:
         signals.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
         nominal_io.write_failure_files(folder, err, getattr(err, "partial", None), spec=about)

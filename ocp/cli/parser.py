@@ -12,6 +12,8 @@ import math
 import os
 import sys
 
+from .. import methods
+
 SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
 #: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
 INT_MAX = 2**31 - 1
@@ -197,7 +199,7 @@ def _parser() -> argparse.ArgumentParser:
 
     s = add("solve", "compute the nominal of a spec and write CSV/NPZ/JSON and plots")
     spec_arg(s)
-    s.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    s.add_argument("--method", choices=methods.names(), default="book", help="the method")
     s.add_argument("--out", required=True, metavar="DIR",
                    help="output folder, replaced whole by this run (required)")
     solver_args(s)
@@ -260,7 +262,7 @@ def _parser() -> argparse.ArgumentParser:
     sw.add_argument("--sample", metavar="latin:N|random:N",
                     help="N points of the --set box instead of the grid product (default: the product)")
     sw.add_argument("--seed", type=int, default=0, help="the sample's seed")
-    sw.add_argument("--method", choices=("book", "collocation"), default="book", help="the method")
+    sw.add_argument("--method", choices=methods.names(), default="book", help="the method")
     sw.add_argument("--out", required=True, metavar="DIR",
                     help="the sweep folder; a rerun into it skips the variants already done (required)")
     engine = sw.add_mutually_exclusive_group()
@@ -285,7 +287,7 @@ def _parser() -> argparse.ArgumentParser:
     se.add_argument("--delta", type=number(0.0, lo_open=True, what="a finite positive fraction"), default=None,
                     help="δp of the bands and the ranking, a fraction of each value (default: the spec's "
                     "sensitivity.delta, 0.1)")
-    se.add_argument("--method", choices=("book", "collocation"), default="collocation", help="the method")
+    se.add_argument("--method", choices=methods.names(), default="collocation", help="the method")
     se.add_argument("--out", required=True, metavar="DIR",
                     help="output folder, replaced whole by this run (required)")
     solver_args(se)

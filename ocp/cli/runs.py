@@ -7,7 +7,12 @@ from pathlib import Path
 from .. import progress, runfolder, signals
 from ..errors import OcpError, SolveError, SpecError
 from ..names import printable
-from .common import _failed, _load, _options, _print_solved, _solve_into, _spec_record, _wrote
+from .. import methods
+from .common import _failed, _load, _options, _options_for, _print_solved, _solve_into, _spec_record, _wrote
+
+#: ``ocp compare``'s two runs, each in the folder of its method's name: the registered methods,
+#: the reference (the book) first
+_COMPARED = methods.names()
 
 
 def _solve(args) -> int:
@@ -31,23 +36,24 @@ def _compare(args) -> int:
 
     spec = _load(args)
     joints = not args.no_joints
+    first, second = _COMPARED
     with runfolder.Run(args.out, command=args.command_line) as run:
-        a, ea = _solve_into(run.dir / "book", spec, "book", joints, True, {})
-        b, eb = _solve_into(run.dir / "collocation", spec, "collocation", joints, True, _options(args))
+        a, ea = _solve_into(run.dir / first, spec, first, joints, True, _options_for(first, _options(args)))
+        b, eb = _solve_into(run.dir / second, spec, second, joints, True, _options_for(second, _options(args)))
         if ea or eb:
-            which = [f"{m}: {e}" for m, e in (("book", ea), ("collocation", eb)) if e]
+            which = [f"{m}: {e}" for m, e in ((first, ea), (second, eb)) if e]
             write_failure_files(run.dir, SolveError("; ".join(which),
                                                     status=getattr(ea or eb, "status", None)),
                                 spec=_spec_record(spec, None))
             out = run.commit("FAILED.json")
         else:
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
-                                       labels=("book", "collocation"), spec=spec)
+                                       labels=_COMPARED, spec=spec)
             compare_mod.write(cmp_, run.dir)
             with progress.stage("overlay figures"):
                 write_comparison_figures(a, b, run.dir)
             out = run.commit("comparison.json")
-    for method, nom, err in (("book", a, ea), ("collocation", b, eb)):
+    for method, nom, err in ((first, a, ea), (second, b, eb)):
         if err:
             _failed(err, method, spec, out / method, nom)
         else:
@@ -90,7 +96,7 @@ def _what_folder(folder: Path) -> None:
     if (folder / "summary.json").exists() or (folder / "FAILED.json").exists():
         return
     if (folder / "comparison.json").exists():
-        runs = [str(folder / m) for m in ("book", "collocation") if (folder / m).is_dir()]
+        runs = [str(folder / m) for m in _COMPARED if (folder / m).is_dir()]
         raise OcpError(f"{printable(folder)} is a compare folder (`ocp compare`): its runs are "
                        f"{printable(' and '.join(runs) or 'missing')}; give one of them")
     if (folder / "sweep.json").exists() or (folder / "journal.jsonl").exists():

@@ -7,7 +7,7 @@ from pathlib import Path
 from .. import progress, runfolder, signals
 from ..errors import ModelError, SolveError, SpecError
 from ..names import printable
-from .common import _failed, _load, _options, _print_solved, _spec_record, _wrote
+from .common import _failed, _load, _options, _options_for, _print_solved, _spec_record, _wrote
 
 
 def _sweep(args) -> int:
@@ -78,7 +78,7 @@ def _sensitivity(args) -> int:
         try:
             with progress.stage(f"sensitivities in {len(wrt)} parameters"):
                 nom, sens = sensitivities(spec, wrt, method=args.method, delta=delta, joints=not args.no_joints,
-                                          **(_options(args) if args.method == "collocation" else {}))
+                                          **_options_for(args.method, _options(args)))
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
             nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None), spec=about)

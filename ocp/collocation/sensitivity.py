@@ -167,3 +167,40 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
             out[name][:, mask] = d[:, :, start:start + width]
             start += width
     return out
+
+
+def collocation_sensitivities(spec, theta, **options):
+    """(nominal, ∂columns/∂θ as (M, k) arrays, units): the NLP solved with ``theta`` as its
+    parameters, its nominal checked as ``ocp solve`` checks one (:func:`ocp.acceptance.checked`,
+    without joints), then the implicit-function theorem at its solution.
+
+    Raises
+    ------
+    SolveError
+        The collocation failed or ended other than solved (as :func:`ocp.collocation.solve_collocation`).
+    """
+    from ..acceptance import checked
+    from ..columns import node_columns
+    from ..errors import SolveError
+    from ..trajectory import grid
+    from .method import nominal_of, run
+    from .rates import signal_jet_jacobian
+
+    r = run(spec, parameters=theta, **options)
+    nominal = checked(spec, r.dae.model, nominal_of(r), "collocation", joints=False)
+    if not nominal.meta.status.ok:
+        raise SolveError(f"collocation ended {nominal.meta.status.value!r}: no sensitivities of an unsolved nominal",
+                         partial=nominal, status=nominal.meta.status)
+    dpar = r.tr.parameter_jacobian()
+    dw = solution_sensitivity(r, dpar)
+    t, _ = grid(spec)
+    k = len(theta)
+    d = node_sensitivities(r, t, dw, lambda i, tm: signal_jet_jacobian(r.dae, i, tm), np.eye(k))
+    model = r.dae.model
+    columns, units = {}, {}
+    for j in range(k):
+        cols, u = node_columns(model, d["Y"][j], d["nu"][j], d["dnu"][j], d["Fc"][j])
+        for c, v in cols.items():
+            columns.setdefault(c, np.zeros((t.size, k)))[:, j] = v
+        units.update(u)
+    return nominal, columns, units

@@ -8,6 +8,7 @@ comes from, never from re-solves:
 - collocation: the implicit-function theorem on the solved NLP (:mod:`ocp.collocation.sensitivity`);
 - book: its own steps differentiated (:mod:`ocp.book.sensitivity`: statics, the integrator's
   forward sensitivities, the algebraic Newton solves);
+- each reached through its registry entry (:meth:`ocp.methods.Method.sensitivities`);
 - joints and torques of both: the inverse kinematics and the torques linearized at the
   nominal (:mod:`ocp.sensitivity.joints`).
 
@@ -124,7 +125,8 @@ def sensitivities(spec: Spec, wrt, method: str = "collocation", delta: float = 0
     Raises
     ------
     SpecError
-        A path that is not a parameter (named).
+        A path that is not a parameter (named), an unknown method, or an option the method does
+        not take (:meth:`ocp.methods.Method.check`).
     SolveError
         The nominal could not be computed (as :func:`ocp.solve.solve`).
     """
@@ -132,26 +134,20 @@ def sensitivities(spec: Spec, wrt, method: str = "collocation", delta: float = 0
 
     from .joints import with_joint_sensitivities
 
+    from .. import methods
     from ..distribution import distributed_phases
     from ..errors import ModelError
 
+    m = methods.get(method)
+    m.check(options)
     theta = parameters_of(spec, list(wrt))
     if distributed_phases(spec):
         raise ModelError("sensitivities of a spec with 'forces: distributed' phases are not available: the "
                          "per-sample load-distribution QPs are not differentiated")
     tic = time.perf_counter()
-    if method == "collocation":
-        from .collocation import collocation_sensitivities
-
-        nominal, columns, units = collocation_sensitivities(spec, theta, **options)
-    elif method == "book":
-        from .book import book_node_sensitivities
-
-        nominal, columns, units = book_node_sensitivities(spec, theta)
-    else:
-        raise ValueError(f"unknown method {method!r}; expected 'book' or 'collocation'")
+    nominal, columns, units = m.sensitivities(spec, theta, **options)
     t_nodes = time.perf_counter() - tic
     if joints:
         nominal, columns, units = with_joint_sensitivities(spec, nominal, columns, units, theta)
     timings = {"nodes": t_nodes, "total": time.perf_counter() - tic}
-    return nominal, Sensitivity(nominal.t, theta, delta_of(theta, delta), columns, units, method, timings)
+    return nominal, Sensitivity(nominal.t, theta, delta_of(theta, delta), columns, units, m.name, timings)

@@ -119,11 +119,12 @@ def _solve(spec, task: dict) -> dict:
     from .merit import figures_of_merit
     from .reuse import require_solved, solve_variant
 
+    from .. import methods
+
     method = task["method"]
-    options = task.get("options") or {}
-    if method == "collocation":
+    if methods.get(method).reuses_builds:
         nom, how = solve_variant(spec, task)
-    else:  # the book method has no NLP to build once: each variant is its own solve
+    else:  # a method with no problem to build once (the book): each variant is its own solve
         nom = solve(spec, method=method)
         how = {"reused": False, "build": None, "solve": None}
     require_solved(nom, method)
