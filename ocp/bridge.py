@@ -15,11 +15,11 @@ Conventions (Pinocchio's): the world frame is the URDF root link's frame; gravit
 """
 from __future__ import annotations
 
-import hashlib
-import threading
 from dataclasses import dataclass
 
 import casadi as ca
+
+from . import caches
 
 __all__ = ["ArmFunctions", "build_functions", "compiled_versions", "running_versions"]
 
@@ -139,8 +139,7 @@ class ArmFunctions:
 
 
 _FUNCTIONS = ("frame_placement", "frame_jacobian", "rnea", "rnea_wrench", "aba", "crba")
-_cache: dict[tuple[str, str, tuple[float, float, float]], ArmFunctions] = {}
-_lock = threading.Lock()
+_FUNCTIONS_OF = caches.cache("bridge.arm_functions", 32)  # (SHA-256 of the URDF, frame, gravity) -> ArmFunctions
 
 
 def build_functions(
@@ -173,9 +172,8 @@ def build_functions(
     g = tuple(float(x) for x in gravity)
     if len(g) != 3:
         raise ValueError(f"gravity must have 3 components, got {len(g)}")
-    key = (hashlib.sha256(urdf_xml.encode()).hexdigest(), frame, g)
-    with _lock:
-        hit = _cache.get(key)
+    key = (caches.text_digest(urdf_xml), frame, g)
+    hit = _FUNCTIONS_OF.get(key)
     if hit is not None:
         return hit
     raw = _pinbridge.build(urdf_xml, frame, list(g))
@@ -193,6 +191,5 @@ def build_functions(
         gravity=g,
         **funcs,
     )
-    with _lock:
-        _cache[key] = result
+    _FUNCTIONS_OF.put(key, result)
     return result

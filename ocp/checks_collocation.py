@@ -11,8 +11,9 @@ import math
 
 from .errors import SpecError
 from .space import Space
-from .solver_options import check_solver_options
+from .solver_options import SOLVERS, auto_solver, check_solver_options
 from .spec_model import Spec
+from .spec_options import OBJECTIVE_TERMS, ObjectiveTerm
 
 
 def check_collocation(spec: Spec) -> None:
@@ -59,42 +60,53 @@ def _objective(spec: Spec) -> None:
     if obj.active and opts.mode != "optimal":
         raise SpecError("collocation.objective", f"an objective is minimized only in mode: optimal; expected no "
                                                  f"weights with mode: {opts.mode}")
-    if obj.effort > 0 and not opts.joint_space:
-        raise SpecError("collocation.objective.effort", "the torques are NLP expressions only with "
-                                                        "collocation.joint_space: true; expected joint_space: true or no effort weight")
-    if obj.posture > 0 and not opts.joint_space:
-        raise SpecError("collocation.objective.posture", "the joints are NLP unknowns only with collocation.joint_space: "
-                                                         "true; expected joint_space: true or no posture weight")
-    if obj.jerk > 0 and opts.degree < 3:
-        raise SpecError("collocation.objective.jerk", f"the third derivative of a degree-{opts.degree} polynomial is zero; "
-                                                      "expected collocation.degree >= 3 for a jerk weight")
-    if obj.internal_force > 0:
-        free = free_phases(spec)
-        if not any(ph.kind == "gripping" and not f for ph, f in zip(spec.phases, free)):
-            raise SpecError("collocation.objective.internal_force", "the target is the squeeze at the end of a gripping "
-                                                                    "phase with prescribed forces; expected one (not in free_phases)")
+    for term in OBJECTIVE_TERMS.values():
+        if getattr(obj, term.name) > 0:
+            _term_needs(spec, term)
     if opts.mode == "optimal" and not obj.active:
         raise SpecError("collocation.objective", "mode: optimal minimizes an objective; expected at least one positive "
-                                                 "weight (coordination, jerk, force_rate, internal_force, effort, posture)")
+                                                 f"weight ({', '.join(OBJECTIVE_TERMS)})")
+
+
+_ORDINAL = {1: "first", 2: "second", 3: "third", 4: "fourth", 5: "fifth"}
+
+
+def _term_needs(spec: Spec, term: ObjectiveTerm) -> None:
+    """The checks a weighted term declares (:class:`~ocp.spec_options.TermNeeds`); the first failure raises."""
+    opts, needs, where = spec.collocation, term.needs, f"collocation.objective.{term.name}"
+    if needs.joint_space and not opts.joint_space:
+        raise SpecError(where, f"{needs.joint_space}; expected joint_space: true or no {term.name} weight")
+    if opts.degree < needs.min_degree:
+        order = _ORDINAL.get(needs.min_degree, f"order-{needs.min_degree}")
+        raise SpecError(where, f"the {order} derivative of a degree-{opts.degree} polynomial is zero; expected "
+                               f"collocation.degree >= {needs.min_degree} for a {term.name} weight")
+    if needs.gripping_phase:
+        free = free_phases(spec)
+        if not any(ph.kind == "gripping" and not f for ph, f in zip(spec.phases, free)):
+            raise SpecError(where, f"{needs.gripping_phase}; expected one (not in free_phases)")
 
 
 def _solver(spec: Spec) -> None:
     opts = spec.collocation
     # bounds and joint limits do not choose a feasibility solution (its equations are square):
     # newton checks them on its solution and names each violated one
-    if opts.solver == "newton" and opts.mode != "feasibility":
-        raise SpecError("collocation.solver", "newton solves the square system of mode: feasibility only; expected "
-                                              "mode: feasibility (or solver: ipopt or auto)")
+    asked = SOLVERS.get(opts.solver)  # None for auto
+    if asked is not None and opts.mode not in asked.modes:
+        fallback = auto_solver(opts.mode, {})
+        raise SpecError("collocation.solver", f"{asked.name} {asked.modes_reason}; expected mode: "
+                                              f"{' or '.join(asked.modes)} (or solver: {fallback} or auto)")
     if opts.hessian == "equality" and opts.derivatives != "interval":
         raise SpecError("collocation.hessian", "the equality-rows Hessian is built from the interval derivatives; "
                                                "expected derivatives: interval with hessian: equality")
-    if opts.chosen_solver != "ipopt" and opts.hessian != "exact":
-        raise SpecError("collocation.hessian", f"the Hessian is a choice of ipopt's only; expected hessian: exact with "
-                                               f"solver {opts.chosen_solver} (mode {opts.mode})")
-    if opts.solver == "proxqp" and (Space.of(spec.space).rotation_dim or opts.joint_space):
+    if not SOLVERS[opts.chosen_solver].hessian_choice and opts.hessian != "exact":
+        raise SpecError("collocation.hessian", f"the Hessian is a choice of "
+                                               f"{' or '.join(n for n, s in SOLVERS.items() if s.hessian_choice)}'s only; "
+                                               f"expected hessian: exact with solver {opts.chosen_solver} (mode {opts.mode})")
+    if asked is not None and asked.linear_quadratic and (Space.of(spec.space).rotation_dim or opts.joint_space):
         what = "joint_space (arm kinematics)" if opts.joint_space else f"space {spec.space} (rotations)"
-        raise SpecError("collocation.solver", f"proxqp solves linear-quadratic problems only, and {what} makes the "
-                                              "collocation problem nonlinear; expected ipopt, fatrop or newton")
+        others = [n for n, s in SOLVERS.items() if not s.linear_quadratic]
+        raise SpecError("collocation.solver", f"{asked.name} solves linear-quadratic problems only, and {what} makes the "
+                                              f"collocation problem nonlinear; expected {', '.join(others[:-1])} or {others[-1]}")
 
 
 # The book's Step 3 rule for the starting mesh (intervals, not output samples): enough for the

@@ -26,12 +26,12 @@ the spec's numbers (and their speed).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from functools import cached_property
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
 
+from .errors import ModelError
 from .linear import connection_matrices, stiffness_damping, unloaded_poses
 from .parameters import Parameters
 from .rotations import rotvec_to_matrix
@@ -70,18 +70,27 @@ class ElasticModel:
         j = self.names.index(name)
         return slice(self.n * j, self.n * j + self.n)
 
-    def __getattr__(self, item):  # model.elastic, model.residual, ...
-        fns = self.__dict__.get("functions", {})
-        if item in fns:
-            return fns[item]
-        raise AttributeError(item)
+    # the numeric Functions, by name (module docstring)
+    potential = property(lambda self: self.functions["potential"], doc="``potential(Y, P, Ps) -> V``.")
+    elastic = property(lambda self: self.functions["elastic"], doc="``elastic(Y, P, Ps) -> Fe``.")
+    damping = property(lambda self: self.functions["damping"], doc="``damping(Y, nu, P, Ps, dP) -> Fd``.")
+    inertial = property(lambda self: self.functions["inertial"], doc="``inertial(Y, nu, dnu) -> Fi``.")
+    residual = property(lambda self: self.functions["residual"], doc="``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``.")
+    twist = property(lambda self: self.functions["twist"], doc="``twist(Y, dY) -> nu``.")
+    twist_dot = property(lambda self: self.functions["twist_dot"], doc="``twist_dot(Y, dY, ddY) -> dnu``.")
+    object_rotation = property(lambda self: self.functions["object_rotation"],
+                               doc="``object_rotation(Y0) -> R0`` (world rotation of the object, n_pos × n_pos).")
 
-    @cached_property
-    def object_rotation(self) -> ca.Function:
-        """``object_rotation(Y0) -> R0`` (world rotation of the object, n_pos × n_pos)."""
-        Y0 = ca.SX.sym("Y0", self.n)
-        R = self.space.rotation(Y0)
-        return ca.Function("object_rotation", [Y0], [R], ["Y0"], ["R0"])
+    def with_functions(self, functions: dict) -> ElasticModel:
+        """A copy of this model whose numeric Functions are ``functions`` (the same names)."""
+        if set(functions) != set(self.functions):
+            raise ModelError(f"expected the Functions {sorted(self.functions)}, got {sorted(functions)}")
+        return replace(self, functions=dict(functions))
+
+
+def _object_rotation(space: Space, n: int) -> ca.Function:
+    Y0 = ca.SX.sym("Y0", n)
+    return ca.Function("object_rotation", [Y0], [space.rotation(Y0)], ["Y0"], ["R0"])
 
 
 class _Numbers:
@@ -298,4 +307,5 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict, K: np.ndarray, D: np.n
     fns = {name: ca.Function(name, ins, [out], labels, [oname]) for name, (ins, out, labels, oname) in signatures.items()}
     fns["twist"] = ca.Function("twist", [Y, dY], [twist], ["Y", "dY"], ["nu"])
     fns["twist_dot"] = ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"])
+    fns["object_rotation"] = _object_rotation(space, n)
     return fns, G

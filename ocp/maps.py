@@ -13,15 +13,15 @@ samples that conversion costs as much as the evaluation).
 """
 from __future__ import annotations
 
-from collections import OrderedDict
-
 import casadi as ca
 import numpy as np
+
+from . import caches
 
 __all__ = ["evaluate", "mapped"]
 
 KEPT = 64
-_MAPS: "OrderedDict[tuple[int, int], tuple[ca.Function, ca.Function]]" = OrderedDict()
+_MAPS = caches.cache("maps", KEPT)  # (id of fn, n) -> (fn, its map): fn held so that its id is not reused
 
 
 def mapped(fn: ca.Function, n: int) -> ca.Function:
@@ -29,12 +29,9 @@ def mapped(fn: ca.Function, n: int) -> ca.Function:
     key = (id(fn), int(n))
     hit = _MAPS.get(key)
     if hit is not None and hit[0] is fn:
-        _MAPS.move_to_end(key)
         return hit[1]
     out = fn.map(int(n), "serial")
-    _MAPS[key] = (fn, out)
-    while len(_MAPS) > KEPT:
-        _MAPS.popitem(last=False)
+    _MAPS.put(key, (fn, out))
     return out
 
 

@@ -19,7 +19,6 @@ YAML forms (``kind`` selects the profile; a bare number means ``hold``)::
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 from functools import cached_property
 from pathlib import Path
 from typing import Annotated, Literal, Union
@@ -28,6 +27,7 @@ import casadi as ca
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, PrivateAttr, field_validator, model_validator
 
+from . import caches
 from .maps import evaluate
 
 MAX_ORDER = 4  # derivatives up to the 4th: the massive undamped leader needs d⁴/dt⁴ of the object
@@ -122,9 +122,9 @@ class Sine(_Profile):
         return self.offset + self.amplitude * ca.sin(2 * math.pi * (t - t0) / self.period + self.phase)
 
 
-# Splines of table files, keyed by file identity and version.  Kept out of the (frozen) model,
-# whose __dict__ is what pydantic serializes and compares.
-_SPLINES: dict[tuple, object] = {}
+# Splines of table files, keyed by the file's content and the columns.  Kept out of the (frozen)
+# model, whose __dict__ is what pydantic serializes and compares.
+_SPLINES = caches.cache("profiles.splines", 64)
 
 
 class Table(_Profile):
@@ -143,17 +143,15 @@ class Table(_Profile):
 
     @property
     def spline(self):
-        """The spline through the file's samples (read once per file version)."""
+        """The spline through the file's samples (made once per file content and columns)."""
         from .files import read_text  # a regular file with a size cap, UTF-8 (ValueError → SpecError)
 
         path = self._base_dir / self.file
         if not path.exists():
             raise ValueError(f"expected an existing table file, {str(path)!r} does not exist")
-        st = path.stat()
-        key = (str(path.resolve()), st.st_mtime_ns, st.st_size, self.column, self.time_column)
-        if key not in _SPLINES:
-            _SPLINES[key] = self._read(read_text(path, f"table {self.file!r}", "table file"))
-        return _SPLINES[key]
+        text = read_text(path, f"table {self.file!r}", "table file")
+        key = (caches.text_digest(text), self.column, self.time_column)
+        return _SPLINES.get_or_make(key, lambda: self._read(text))
 
     def _read(self, text: str):
         import io
@@ -254,17 +252,10 @@ class _With:
 # (the most recent first out when they pass _KEPT_BYTES).  The profiles are frozen and compared by
 # value, so an equal key is the same expression: the cached numbers are the ones a new Function
 # would give.
-_NUMERIC: dict[tuple, ca.Function] = {}
 _KEPT_FUNCTIONS = 256
-_VALUES: "OrderedDict[tuple, np.ndarray]" = OrderedDict()
+_NUMERIC = caches.cache("profiles.signal_functions", _KEPT_FUNCTIONS)
 _KEPT_BYTES = 64 * 2**20
-
-
-def _trim_values() -> None:
-    total = sum(v.nbytes for v in _VALUES.values())
-    while len(_VALUES) > 1 and total > _KEPT_BYTES:
-        _, v = _VALUES.popitem(last=False)
-        total -= v.nbytes
+_VALUES = caches.cache("profiles.signal_values", 4096, max_bytes=_KEPT_BYTES, weigh=lambda v: v.nbytes)
 
 
 class Signal:
@@ -359,18 +350,12 @@ class Signal:
             vkey = (key, t.tobytes())
             vals = _VALUES.get(vkey)
             if vals is not None:
-                _VALUES.move_to_end(vkey)
                 return vals
-            if key not in _NUMERIC:
-                if len(_NUMERIC) >= _KEPT_FUNCTIONS:  # a long-lived worker that saw many specs
-                    _NUMERIC.clear()
-                _NUMERIC[key] = self._numeric
-            fn = _NUMERIC[key]
+            fn = _NUMERIC.get_or_make(key, lambda: self._numeric)
         vals = np.stack([v.reshape(len(self._analytic), t.size) for v in evaluate(fn, t.size, t[None, :])])
         vals.flags.writeable = False
         if key is not None:
-            _VALUES[vkey] = vals
-            _trim_values()
+            _VALUES.put(vkey, vals)
         return vals
 
     def evaluate(self, t, order: int = 0) -> np.ndarray:

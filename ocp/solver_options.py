@@ -1,4 +1,10 @@
-"""The solver options a spec may set: an allow-list per collocation solver.
+"""The collocation's solvers as the spec knows them: their names, what each solves, and the
+solver options a spec may set (an allow-list per solver).
+
+:data:`SOLVERS` is the one list of solver names: the spec's ``collocation.solver`` literal,
+the command line's ``--solver`` choices and the load-time checks read it, and the adapters of
+:mod:`ocp.collocation.solvers` (which run them) register under these names.  A new solver is
+one :class:`SolverInfo` here and one adapter module there.
 
 ``collocation.solver_options`` reaches the solver's own option parser, and some solver options
 touch the file system or load code: IPOPT's ``hsllib``/``pardisolib`` load a shared library,
@@ -145,13 +151,82 @@ PROXQP: dict[str, Number | Choice] = {
     "default_mu_in": POS, "verbose": Choice((True, False)),
 }
 
-#: Allowed options per collocation solver (``newton`` takes none).
-ALLOWED: dict[str, dict[str, Number | Choice]] = {"ipopt": IPOPT, "fatrop": FATROP, "proxqp": PROXQP, "newton": {}}
+MODES = ("feasibility", "optimal")
+
+
+@dataclass(frozen=True)
+class SolverInfo:
+    """A collocation solver as the spec layer sees it (its adapter is in :mod:`ocp.collocation.solvers`).
+
+    Attributes
+    ----------
+    name : str
+        ``collocation.solver``'s value, and the prefix of its solver options.
+    options : dict
+        The allow-list of its solver options (empty: it takes none).
+    path : str
+        What solves the NLP, in words (``{hessian}`` is replaced by ``collocation.hessian``).
+    modes : tuple of str
+        The modes it solves; ``modes_reason`` says why when it is not every mode.
+    square_only : bool
+        It solves square systems of equations only (``auto`` then falls back for redundant arms).
+    hessian_choice : bool
+        ``collocation.hessian`` is a choice of its own (exact, limited-memory, equality).
+    interval_derivatives : bool
+        It takes the interval derivatives of ``derivatives: interval`` (else CasADi's own).
+    linear_quadratic : bool
+        It solves linear-quadratic problems only (no rotations, no joint space).
+    """
+
+    name: str
+    options: dict
+    path: str
+    modes: tuple[str, ...] = MODES
+    modes_reason: str = ""
+    square_only: bool = False
+    hessian_choice: bool = False
+    interval_derivatives: bool = False
+    linear_quadratic: bool = False
+
+
+#: Every collocation solver, in the order of the spec's literal and the ``--solver`` choices.
+SOLVERS: dict[str, SolverInfo] = {s.name: s for s in (
+    SolverInfo("ipopt", IPOPT, "ipopt, {hessian} Hessian", hessian_choice=True, interval_derivatives=True),
+    SolverInfo("fatrop", FATROP, "fatrop"),
+    SolverInfo("proxqp", PROXQP, "proxqp", linear_quadratic=True),
+    SolverInfo("newton", {}, "Newton, one sparse LU per step, limits and bounds checked on the solution",
+               modes=("feasibility",), modes_reason="solves the square system of mode: feasibility only",
+               square_only=True, interval_derivatives=True),
+)}
+
+#: What ``solver: auto`` runs per mode, in order of preference (the first that fits the problem).
+AUTO: dict[str, tuple[str, ...]] = {"feasibility": ("newton", "ipopt"), "optimal": ("ipopt",)}
+
+
+def solver_names() -> tuple[str, ...]:
+    """The names of :data:`SOLVERS`, in order (the spec's literal, the CLI's choices)."""
+    return tuple(SOLVERS)
+
+
+def auto_solver(mode: str, options: dict, square: bool = True) -> str:
+    """The solver ``solver: auto`` runs: the one solver the solver options' prefixes ask for (when
+    it takes options), else the first of :data:`AUTO` for ``mode`` that fits (``square``: the
+    problem is a square system)."""
+    asked = {str(k).partition(".")[0] for k in options}
+    if len(asked) == 1:
+        name = next(iter(asked))
+        if name in SOLVERS and SOLVERS[name].options:
+            return name
+    return next(n for n in AUTO[mode] if square or not SOLVERS[n].square_only)
+
+
+#: Allowed options per collocation solver (``newton`` takes none); :data:`SOLVERS`' options at import.
+ALLOWED: dict[str, dict[str, Number | Choice]] = {n: s.options for n, s in SOLVERS.items()}
 
 
 def allowed_names(solver: str) -> list[str]:
     """The option keys (``<solver>.<option>``) a spec may set for ``solver``."""
-    return [f"{solver}.{k}" for k in sorted(ALLOWED[solver])]
+    return [f"{solver}.{k}" for k in sorted(SOLVERS[solver].options)]
 
 
 def check_solver_options(solver: str, options: dict, yaml_path: str = "collocation.solver_options") -> dict:
@@ -159,8 +234,8 @@ def check_solver_options(solver: str, options: dict, yaml_path: str = "collocati
 
     Parameters
     ----------
-    solver : {"ipopt", "fatrop", "proxqp", "newton"}
-        The collocation solver the options are for.
+    solver : str
+        The collocation solver the options are for (a name of :data:`SOLVERS`).
     options : dict
         ``{"<solver>.<option>": value}``, as written in the spec or on the command line.
     yaml_path : str
@@ -177,9 +252,9 @@ def check_solver_options(solver: str, options: dict, yaml_path: str = "collocati
         An option of another solver, an option not in the allow-list (the message lists the
         allowed names), or a value of the wrong type or out of range.
     """
-    if solver not in ALLOWED:
-        raise SpecError("collocation.solver", f"expected one of {sorted(ALLOWED)}, got {solver!r}")
-    table = ALLOWED[solver]
+    if solver not in SOLVERS:
+        raise SpecError("collocation.solver", f"expected one of {sorted(SOLVERS)}, got {solver!r}")
+    table = SOLVERS[solver].options
     for key, value in options.items():
         path = f"{yaml_path}.{key}"
         prefix, _, name = str(key).partition(".")

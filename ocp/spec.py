@@ -10,11 +10,11 @@ bridge, except to check an arm's URDF.  See ``docs/spec.md`` for the schema in p
 from __future__ import annotations
 
 import difflib
-from functools import lru_cache
 from pathlib import Path
 
 from pydantic import ValidationError
 
+from . import caches
 from .checks import check_spec
 from .errors import SpecError
 from .spec_model import (  # noqa: F401  (the public names of the spec layer)
@@ -36,7 +36,7 @@ __all__ = ["Spec", "load", "parse", "with_collocation", "json_schema", "COORDS",
            "as_array"]
 
 
-@lru_cache(maxsize=1)
+@caches.memoize("spec.field_names", 1)
 def _field_names() -> tuple[str, ...]:
     """Every key a spec file can use anywhere (for "did you mean")."""
     names, stack = set(), [Spec.model_json_schema()]

@@ -31,14 +31,51 @@ rate (N/s)²·s, internal force N²·s, effort (N·m or N)²·s.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
+from .solver_options import SOLVERS, auto_solver, solver_names
 from .spec_types import INT32_MAX, Name, Scalar, Strict
 
 
 # ---------------------------------------------------------------- collocation: section
+
+@dataclass(frozen=True)
+class TermNeeds:
+    """What an objective term needs of the ``collocation:`` options and the phases, with the reason
+    each check names (the load-time checks of :mod:`ocp.checks_collocation` read these)."""
+
+    joint_space: str = ""       # non-empty: needs joint_space: true; the text says why
+    min_degree: int = 1         # the polynomial degree whose derivative the term reads
+    gripping_phase: str = ""    # non-empty: needs a gripping phase with prescribed forces; the text says why
+
+
+@dataclass(frozen=True)
+class ObjectiveTerm:
+    """One objective term as the spec knows it: its name (the weight's field of
+    :class:`ObjectiveSpec`), the SI unit of its integrand, and what it needs.  Its value at a
+    collocation point is the term class of the same name in :mod:`ocp.collocation.objectives`."""
+
+    name: str
+    units: str
+    needs: TermNeeds = TermNeeds()
+
+
+#: Every objective term, in the order of :class:`ObjectiveSpec`'s fields (the density's order).
+OBJECTIVE_TERMS: dict[str, ObjectiveTerm] = {t.name: t for t in (
+    ObjectiveTerm("coordination", "m², rad²"),
+    ObjectiveTerm("jerk", "(m/s³)², (rad/s³)²", TermNeeds(min_degree=3)),
+    ObjectiveTerm("force_rate", "(N/s)², (N·m/s)²"),
+    ObjectiveTerm("internal_force", "N², (N·m)²", TermNeeds(
+        gripping_phase="the target is the squeeze at the end of a gripping phase with prescribed forces")),
+    ObjectiveTerm("effort", "(N·m)², N²", TermNeeds(
+        joint_space="the torques are NLP expressions only with collocation.joint_space: true")),
+    ObjectiveTerm("posture", "rad², m²", TermNeeds(
+        joint_space="the joints are NLP unknowns only with collocation.joint_space: true")),
+)}
+
 
 class ObjectiveSpec(Strict):
     """Weights of the optimal-mode objective (all terms are time integrals; 0 switches a term off)."""
@@ -57,7 +94,7 @@ class ObjectiveSpec(Strict):
 
     @property
     def active(self) -> bool:
-        return any(getattr(self, k) > 0 for k in ("coordination", "jerk", "force_rate", "internal_force", "effort", "posture"))
+        return any(getattr(self, k) > 0 for k in OBJECTIVE_TERMS)
 
 
 class ForceBound(Strict):
@@ -105,7 +142,7 @@ class CollocationSpec(Strict):
     mesh_max_intervals: Optional[int] = Field(None, gt=0, le=INT32_MAX, description="adaptive mesh: intervals at most over the "
                                               "horizon; default: one per output step (the fixed mesh's default), and at least 64 starting meshes up to 512")
     mode: Literal["feasibility", "optimal"] = "feasibility"
-    solver: Literal["auto", "ipopt", "fatrop", "proxqp", "newton"] = Field(
+    solver: Literal[("auto", *solver_names())] = Field(
         "auto", description="'auto': newton in mode feasibility (a square system; limits and bounds are checked on "
         "its solution), ipopt in mode optimal")
     derivatives: Literal["interval", "casadi"] = Field(
@@ -140,15 +177,17 @@ class CollocationSpec(Strict):
         return self.mesh or ("fixed" if self.intervals else "adaptive")
 
     @property
+    def solver_is_auto(self) -> bool:
+        """``solver: auto``: no solver named, :attr:`chosen_solver` picks one."""
+        return self.solver not in SOLVERS
+
+    @property
     def chosen_solver(self) -> str:
         """The solver that runs: ``solver``, with 'auto' resolved by the solver options' prefix
         (options of one solver ask for it) or else by the mode."""
-        if self.solver != "auto":
+        if not self.solver_is_auto:
             return self.solver
-        asked = {str(k).partition(".")[0] for k in self.solver_options}
-        if len(asked) == 1 and next(iter(asked)) in ("ipopt", "fatrop", "proxqp"):
-            return next(iter(asked))
-        return "newton" if self.mode == "feasibility" else "ipopt"
+        return auto_solver(self.mode, self.solver_options)
 
 
 # ---------------------------------------------------------------- load distribution

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1] / "ocp"
 
 # (layer name, module names relative to ``ocp``; a trailing ".*" takes a whole package)
 LAYERS = [
-    ("base", ["errors", "rotations", "space", "space.*", "_pinbridge", "names", "files", "paths", "maps", "progress"]),
+    ("base", ["errors", "rotations", "space", "space.*", "_pinbridge", "names", "files", "paths", "caches", "maps", "progress"]),
     ("arms and profiles", ["profiles", "bridge", "arms", "arms.*"]),
     ("spec models", ["spec_types", "spec_model", "spec_options", "yamlio", "solver_options", "parameters"]),
     ("signals of a spec", ["trajectory", "linear"]),

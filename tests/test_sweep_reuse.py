@@ -177,8 +177,7 @@ def test_interned_model_functions_give_the_variants_own_numbers():
 
     a, b = (build(parse(set_leaf(_data(), "object.mass", m), MODELS)) for m in (20.0, 30.0))
     own = dict(b.functions)  # b's Functions as built from its numbers
-    interned(a)
-    interned(b)
+    a, b = interned(a), interned(b)
     assert b.twist is a.twist and b.twist_dot is a.twist_dot  # kinematics: no mass in them
     assert b.residual is not a.residual and b.inertial is not a.inertial  # the mass enters these
     rng = np.random.default_rng(5)

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import caches
+
 __all__ = ["TRIANGLE_BUDGET", "Visual", "load_visual", "decimate", "package_dirs"]
 
 #: Triangles embedded per arm model (URDF), over all its meshes.
@@ -174,7 +176,7 @@ def _shares(sizes: list[int], budget: int) -> list[int]:
     return out
 
 
-_CACHE: dict[tuple, Visual | None] = {}
+_VISUALS = caches.cache("animate.visuals", 16)  # (key, SHA-256 of the URDF, folders, budget) -> Visual
 
 
 def load_visual(pin, model, urdf_text: str, key: str, dirs: list[str],
@@ -199,9 +201,10 @@ def load_visual(pin, model, urdf_text: str, key: str, dirs: list[str],
     ValueError, RuntimeError
         As Pinocchio, when a mesh file is not found or cannot be read.
     """
-    ck = (key, hash(urdf_text), tuple(dirs), budget)
-    if ck in _CACHE:
-        return _CACHE[ck]
+    ck = (key, caches.text_digest(urdf_text), tuple(dirs), budget)
+    hit = _VISUALS.get(ck, _VISUALS)  # the cache itself: not there (None is a value: no meshes)
+    if hit is not _VISUALS:
+        return hit
     full = pin.buildGeomFromUrdfString(model, urdf_text, pin.GeometryType.VISUAL, package_dirs=dirs)
     kept, meshes = pin.GeometryModel(), []
     for obj in full.geometryObjects:
@@ -217,7 +220,5 @@ def load_visual(pin, model, urdf_text: str, key: str, dirs: list[str],
                         vertices=tuple(np.ascontiguousarray(V, dtype="<f4") for V, _ in small),
                         faces=tuple(np.ascontiguousarray(F, dtype="<u4") for _, F in small),
                         source_triangles=tuple(len(F) for _, F in meshes))
-    if len(_CACHE) >= 16:
-        _CACHE.clear()
-    _CACHE[ck] = visual
+    _VISUALS.put(ck, visual)
     return visual

@@ -7,13 +7,13 @@ accelerations are the world angular velocity and acceleration.
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 from typing import NamedTuple
 
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..errors import ModelError
 from ..space import Space
 from .model import Arm, batch, function_name
@@ -70,7 +70,7 @@ class _Kit:
     rates: ca.Function       # (x, xd) -> (Gx, C): Gx xd' = rhs - C
 
 
-@functools.lru_cache(maxsize=64)
+@caches.memoize("arms.ik_kits", 64)
 def ik_kit(arm: Arm, space: Space) -> _Kit:
     """The CasADi functions of the IK (258) of ``arm`` in ``space`` (cached): the task basis, the
     pose error, the reduced Jacobian, the root finder and the rate equations ``G_x ẋ = rhs − C``."""

@@ -37,13 +37,13 @@ sample's primal and dual solution (``WARM_START_WITH_PREVIOUS_RESULT``).
 """
 from __future__ import annotations
 
-import functools
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from proxsuite import proxqp
 
+from .. import caches
 from ..errors import ModelError
 from ..space import Space
 from .barrier import BIG as _BIG, MARGIN, _Margin, within_margins  # noqa: F401 (MARGIN, within_margins: public here too)
@@ -64,7 +64,7 @@ class _Task:
     rates: ca.Function       # (q, lam, dq, dlam) -> (dJ_r dq (s), c (nq))
 
 
-@functools.lru_cache(maxsize=64)
+@caches.memoize("arms.ik_qp_tasks", 64)
 def _task(arm: Arm, space: Space) -> _Task:
     nq, rows = arm.nq, space.constrained_rows
     q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", space.n)

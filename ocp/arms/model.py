@@ -19,6 +19,7 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..bridge import ArmFunctions, build_functions
 from ..errors import SpecError
 from ..maps import evaluate
@@ -262,19 +263,18 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     f = _bridge(arm_spec, base_dir, yaml_path, gravity)
     limits = _limits(arm_spec, f, yaml_path)
     # the same functions (cached by the URDF text, frame and gravity) and the same numbers: the
-    # same Arm, so that what is cached per arm (its inverse-kinematics kit, its maps) is reused
+    # same Arm, so that what is cached per arm (its inverse-kinematics kit, its maps) is reused.
+    # f is the one object of its URDF content (ocp.bridge), held here so that its id is not reused.
     key = (name, id(f), _spec_key(arm_spec))
     hit = _ARMS.get(key)
     if hit is not None and hit[0] is f:
         return hit[1]
     arm = _new_arm(name, arm_spec, f, limits)
-    if len(_ARMS) >= 64:
-        _ARMS.clear()
-    _ARMS[key] = (f, arm)
+    _ARMS.put(key, (f, arm))
     return arm
 
 
-_ARMS: dict[tuple, tuple[ArmFunctions, Arm]] = {}
+_ARMS = caches.cache("arms.arms", 64)  # (name, id of its ArmFunctions, arm spec) -> (ArmFunctions, Arm)
 
 
 def _spec_key(arm_spec) -> str:

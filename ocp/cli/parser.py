@@ -13,8 +13,8 @@ import os
 import sys
 
 from .. import methods
+from ..solver_options import solver_names
 
-SOLVERS = ("ipopt", "fatrop", "proxqp", "newton")
 #: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
 INT_MAX = 2**31 - 1
 #: The most drawn frames per second of task time (more than the grid has are the grid).
@@ -176,7 +176,7 @@ def _parser() -> argparse.ArgumentParser:
                             "OCP_MEMORY_BUDGET_GB; default: the spec layer's)")
 
     def solver_args(parser):
-        parser.add_argument("--solver", choices=SOLVERS,
+        parser.add_argument("--solver", choices=solver_names(),
                             help="collocation solver (default: the spec's collocation.solver)")
         parser.add_argument("--solver-option", type=_solver_option, action="append", default=[],
                             metavar="KEY=VALUE", help="a solver option merged into the spec's "
@@ -272,7 +272,7 @@ def _parser() -> argparse.ArgumentParser:
                     help="local worker processes (default: the number of cores)")
     sw.add_argument("--keep", choices=("nominals",), help="also write each variant's full nominal "
                     "into DIR/nominals/<key>/ (default: the table only)")
-    sw.add_argument("--solver", choices=SOLVERS, help="collocation solver (default: the spec's)")
+    sw.add_argument("--solver", choices=solver_names(), help="collocation solver (default: the spec's)")
     sw.add_argument("--solver-option", type=_solver_option, action="append", default=[],
                     metavar="KEY=VALUE", help="a solver option merged into every variant's "
                     "collocation.solver_options (repeatable) (default: none)")

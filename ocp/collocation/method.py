@@ -14,6 +14,7 @@ from ..nominal import Meta, Nominal, Phase, Status
 from ..checks_collocation import max_mesh_intervals
 from ..spec import Spec, with_collocation
 from ..trajectory import grid
+from ..solver_options import SOLVERS, auto_solver
 from ..spec_options import CollocationSpec
 from . import mesh
 from .problem import ElasticDAE
@@ -40,11 +41,11 @@ def _redundant(dae) -> bool:
 def solver_path(opts: CollocationSpec) -> str:
     """What solves the NLP, in words (the nominal's messages carry it to summary.json)."""
     solver = opts.chosen_solver
-    how = {"newton": "Newton, one sparse LU per step, limits and bounds checked on the solution",
-           "ipopt": f"ipopt, {opts.hessian} Hessian", "fatrop": "fatrop", "proxqp": "proxqp"}[solver]
-    derivs = "CasADi's derivatives of the whole NLP" if opts.derivatives == "casadi" or solver in ("fatrop", "proxqp") \
+    info = SOLVERS[solver]
+    how = info.path.format(hessian=opts.hessian)
+    derivs = "CasADi's derivatives of the whole NLP" if opts.derivatives == "casadi" or not info.interval_derivatives \
         else "interval derivatives"
-    return f"{solver} ({how}; {derivs}){' chosen by solver: auto' if opts.solver == 'auto' else ''}"
+    return f"{solver} ({how}; {derivs}){' chosen by solver: auto' if opts.solver_is_auto else ''}"
 
 
 def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
@@ -147,9 +148,9 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
     tic = time.perf_counter()
     model = model if model is not None else build(spec, theta=parameters)
     dae = ElasticDAE(spec, model, opts)
-    if opts.solver == "auto" and opts.chosen_solver == "newton" and _redundant(dae):
+    if opts.solver_is_auto and SOLVERS[opts.chosen_solver].square_only and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
-        opts = opts.model_copy(update={"solver": "ipopt"})
+        opts = opts.model_copy(update={"solver": auto_solver(opts.mode, opts.solver_options, square=False)})
         dae.opts = opts
     adaptive = opts.mesh_kind == "adaptive"
     edges = mesh.initial_edges(spec) if adaptive else mesh.uniform_edges(spec, mesh_intervals(spec, opts))

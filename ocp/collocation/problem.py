@@ -20,6 +20,7 @@ from functools import cached_property
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..checks_collocation import free_phases
 from ..elastic import ElasticModel
 from ..maps import evaluate
@@ -64,15 +65,15 @@ class ElasticDAE:
 
     def signal_function(self, i: int) -> ca.Function:
         """``signals(t, theta) -> s`` of phase ``i`` in the model's parameters (one time)."""
-        cache = self.__dict__.setdefault("_signal_functions", {})
-        if i not in cache:
+        def make():
             t, th, ph = ca.SX.sym("t"), self.th, self.task.phases[i]
             rows = [ph.pose.parametric(t, r, th) for r in range(3)]
             rows.append(self.task.reference_parametric(i, t, th)[1])
             rows += [f.signal.parametric(t, 0, th) for f in (ph.forces or {}).values()]
             s = ca.vertcat(*rows)
-            cache[i] = ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
-        return cache[i]
+            return ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
+
+        return caches.kept_on(self, "signal_functions", i, make)
 
     def _moves_signals(self, theta) -> bool:
         """``theta`` differs from the spec's numbers in a leaf that enters a signal."""
@@ -165,13 +166,13 @@ class ElasticDAE:
 
     def force_function(self, i: int) -> ca.Function:
         """``forces(s, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
-        cache = self.__dict__.setdefault("_force_functions", {})
-        if i not in cache:
+        def make():
             s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
             Y, _, _ = self.stacked(i, s, p, None, None, rest=True)
-            cache[i] = ca.Function(f"forces_{i}", [s, p, self.th], [self.follower_forces(i, s, Y, p)],
-                                   ["s", "p", "theta"], ["Fs"])
-        return cache[i]
+            return ca.Function(f"forces_{i}", [s, p, self.th], [self.follower_forces(i, s, Y, p)],
+                               ["s", "p", "theta"], ["Fs"])
+
+        return caches.kept_on(self, "force_functions", i, make)
 
     @property
     def theta_values(self) -> np.ndarray:
@@ -185,12 +186,13 @@ class ElasticDAE:
 
     def prescribed_numeric(self, i, t, p) -> np.ndarray:
         """The prescribed follower wrenches of phase ``i`` at time ``t`` (s) for the numeric ``p``."""
-        cache = self.__dict__.setdefault("_prescribed_functions", {})
-        if i not in cache:
+        def make():
             s, pp = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", self.L.n_p)
             Y, _, _ = self.stacked(i, s, pp, None, None, rest=True)
-            cache[i] = ca.Function("f", [s, pp, self.th], [self.follower_forces(i, s, Y, pp, prescribed_only=True)])
-        return np.asarray(cache[i](self.signals_on(i, [t])[:, 0], p, self.theta_values)).ravel()
+            return ca.Function("f", [s, pp, self.th], [self.follower_forces(i, s, Y, pp, prescribed_only=True)])
+
+        fn = caches.kept_on(self, "prescribed_functions", i, make)
+        return np.asarray(fn(self.signals_on(i, [t])[:, 0], p, self.theta_values)).ravel()
 
     def contact_force(self, R, Fs, name: str):
         """Contact force of ``name`` (space coordinates): the leader's own row, or the follower's ``Fs``."""

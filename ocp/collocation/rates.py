@@ -27,6 +27,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..maps import evaluate
 from .result import Trajectories
 
@@ -35,8 +36,7 @@ __all__ = ["rates_function", "signal_jet", "signal_jet_jacobian", "output_trajec
 
 def _jet_function(dae, i: int) -> ca.Function:
     """``jet(t, theta) -> (s, ṡ, s̈, ∂(s, ṡ, s̈)/∂theta)`` of phase ``i``'s signal vector (:meth:`ElasticDAE.signals_on`)."""
-    cache = dae.__dict__.setdefault("_jet_functions", {})
-    if i not in cache:
+    def make():
         t, th = ca.SX.sym("t"), dae.th
         if dae.theta is not None:
             s = dae.signal_function(i)(t, th)[0]
@@ -47,9 +47,10 @@ def _jet_function(dae, i: int) -> ca.Function:
         s1 = ca.jacobian(s, t)
         s2 = ca.jacobian(s1, t)
         jet = ca.vertcat(s, s1, s2)
-        cache[i] = ca.Function(f"jet_{i}", [t, th], [jet, ca.densify(ca.jacobian(jet, th))], ["t", "theta"],
-                               ["jet", "djet"])
-    return cache[i]
+        return ca.Function(f"jet_{i}", [t, th], [jet, ca.densify(ca.jacobian(jet, th))], ["t", "theta"],
+                           ["jet", "djet"])
+
+    return caches.kept_on(dae, "jet_functions", i, make)
 
 
 def signal_jet(dae, i: int, t, theta=None) -> np.ndarray:
@@ -76,9 +77,10 @@ def rates_function(dae, i: int) -> ca.Function:
     every node (the unknowns' rates from the rows, module docstring), the followers' world
     wrenches, the twists, twist rates and contact forces (the leader's from its own row).
     """
-    cache = dae.__dict__.setdefault("_rate_functions", {})
-    if i in cache:
-        return cache[i]
+    return caches.kept_on(dae, "rate_functions", i, lambda: _make_rates(dae, i))
+
+
+def _make_rates(dae, i: int) -> ca.Function:
     L, m, task = dae.L, dae.model, dae.task
     n_p, n_s = L.n_p, dae.n_signals(i)
     p, dp, ddp = (ca.SX.sym(nm, n_p) for nm in ("p", "dp", "ddp"))
@@ -153,9 +155,8 @@ def rates_function(dae, i: int) -> ca.Function:
     Fs = dae.follower_forces(i, s, Y, p)
     R = task.balance(Y, dY, ddY, Fs, *dae.reference(i, s), **dae._kw)
     Fc = ca.vertcat(R[m.slice(dae.spec.leader)], Fs)
-    cache[i] = ca.Function(f"rates_{i}", args, [Y, dY, ddY, Fs, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
-                           ["p", "dp", "ddp", "s", "ds", "dds", "theta"], ["Y", "dY", "ddY", "Fs", "nu", "dnu", "Fc"])
-    return cache[i]
+    return ca.Function(f"rates_{i}", args, [Y, dY, ddY, Fs, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
+                       ["p", "dp", "ddp", "s", "ds", "dds", "theta"], ["Y", "dY", "ddY", "Fs", "nu", "dnu", "Fc"])
 
 
 def phase_samples(tr, t: np.ndarray, interval: np.ndarray | None = None):

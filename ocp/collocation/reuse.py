@@ -17,12 +17,12 @@ computed with the variant's numbers, not with the parametric graph that was solv
 from __future__ import annotations
 
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field, fields
 
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..parameters import Parameters, parameters_of
 from ..spec import Spec
 from .method import Run, run
@@ -32,32 +32,22 @@ from .solvers import solve_nlp
 __all__ = ["Built", "VariantRun", "build_run", "interned", "set_start"]
 
 
-# Numeric model Functions by their serialization: the same instructions and constants (to the
-# last bit), so the same numbers.  A variant's model is built anew from its numbers, but its
-# kinematic Functions (twist, twist_dot, object_rotation, ...) do not depend on a mass or a
-# stiffness: taking the one already seen keeps CasADi's maps of it (a map of N samples costs
-# O(N) to make), which the output sampling of every variant needs again.
-_INTERNED: "OrderedDict[str, ca.Function]" = OrderedDict()
+# Numeric model Functions by the digest of their serialization: the same instructions and
+# constants (to the last bit), so the same numbers.  A variant's model is built anew from its
+# numbers, but its kinematic Functions (twist, twist_dot, object_rotation, ...) do not depend on
+# a mass or a stiffness: taking the one already seen keeps CasADi's maps of it (a map of N
+# samples costs O(N) to make), which the output sampling of every variant needs again.
 KEPT_FUNCTIONS = 64  # the most recently used (a mass-dependent Function is new in every variant)
+_INTERNED = caches.cache("collocation.interned_functions", KEPT_FUNCTIONS)
 
 
 def interned(model):
-    """``model`` with each numeric Function replaced by an identical one seen before (in place)."""
-    for name, fn in list(model.functions.items()):
-        model.functions[name] = _intern(fn)
-    model.__dict__["object_rotation"] = _intern(model.object_rotation)  # a cached_property
-    return model
+    """A copy of ``model`` whose numeric Functions are identical ones seen before, where there are."""
+    return model.with_functions({name: _intern(fn) for name, fn in model.functions.items()})
 
 
 def _intern(fn: ca.Function) -> ca.Function:
-    key = fn.serialize()
-    hit = _INTERNED.get(key)
-    if hit is None:
-        hit = _INTERNED[key] = fn
-        while len(_INTERNED) > KEPT_FUNCTIONS:
-            _INTERNED.popitem(last=False)
-    _INTERNED.move_to_end(key)
-    return hit
+    return _INTERNED.get_or_make(caches.function_digest(fn), lambda: fn)
 
 
 def set_start(tr, w: np.ndarray) -> None:

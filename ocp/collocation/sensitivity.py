@@ -23,6 +23,7 @@ import numpy as np
 from scipy.sparse import bmat, csc_matrix
 from scipy.sparse.linalg import splu
 
+from .. import caches
 from ..errors import ModelError
 from ..maps import mapped
 from .derivatives import IntervalDerivatives
@@ -97,16 +98,16 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
 def _tangent_function(dae, i: int, k: int) -> ca.Function:
     """``(inputs, seeds) -> d(Y, nu, dnu, Fc)`` of :func:`.rates.rates_function` along ``k`` directions at
     once (each seed a matrix of ``k`` columns): its forward derivative."""
-    cache = dae.__dict__.setdefault("_rate_tangents", {})
-    if (i, k) not in cache:
+    def make():
         F = rates_function(dae, i)
         ins = [ca.SX.sym(F.name_in(j), F.sparsity_in(j)) for j in range(F.n_in())]
         seeds = [ca.SX.sym("d_" + F.name_in(j), F.size1_in(j), k) for j in range(F.n_in())]
         out = F(*ins)
         sel = ca.vertcat(out[0], out[4], out[5], out[6])
-        cache[(i, k)] = ca.Function(f"rates_tangent_{i}_{k}", ins + seeds,
-                                    [ca.jtimes(sel, ca.vertcat(*ins), ca.vertcat(*seeds))])
-    return cache[(i, k)]
+        return ca.Function(f"rates_tangent_{i}_{k}", ins + seeds,
+                           [ca.jtimes(sel, ca.vertcat(*ins), ca.vertcat(*seeds))])
+
+    return caches.kept_on(dae, "rate_tangents", (i, k), make)
 
 
 def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: np.ndarray | None = None):

@@ -32,6 +32,7 @@ from typing import Callable, Optional
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from .blocks import Blocks
 from .coefficients import MAX_DERIVATIVE, Coefficients
 from .functions import IntervalFunctions
@@ -221,7 +222,7 @@ class Transcription:
         if values.size != self.par.numel():
             raise ValueError(f"parameters: expected {self.par.numel()} values, got {values.size}")
         self._par_values = values
-        self.__dict__.pop("_fn_cache", None)  # their Functions hold the old values
+        caches.forget(self, "fn")  # their Functions hold the old values
 
     def phase_parameters(self, i: int, par) -> tuple:
         """(S, theta) of phase ``i`` from the parameter vector ``par`` (one column of S per interval)."""
@@ -235,15 +236,14 @@ class Transcription:
     def fn(self, name: str, *outputs) -> ca.Function:
         """``name(w) -> outputs``: a Function of the unknowns alone, the parameters at their values
         (made once per name and output expressions until :meth:`set_parameters`)."""
-        cache = self.__dict__.setdefault("_fn_cache", {})
-        key = (name, *(hash(o) for o in outputs))
-        if key not in cache:
+        def make():
             F = ca.Function(f"{name}_wp", [self.w, self.par], list(outputs))
             w = ca.MX.sym("w", self.w.numel())
             res = F(w, ca.DM(self.parameter_values()))
             # the outputs are kept with it: their hashes (node addresses) stay theirs
-            cache[key] = (ca.Function(name, [w], list(res) if isinstance(res, (list, tuple)) else [res]), outputs)
-        return cache[key][0]
+            return ca.Function(name, [w], list(res) if isinstance(res, (list, tuple)) else [res]), outputs
+
+        return caches.kept_on(self, "fn", (name, *(hash(o) for o in outputs)), make)[0]
 
     # ------------------------------------------------------------------ blocks
     def _declare(self):

@@ -4,13 +4,14 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import enum
-import functools
 import importlib
 import importlib.metadata
 import math
 import platform
 from types import MappingProxyType
 from typing import Mapping, Sequence
+
+from .. import caches
 
 # Unit codes of the columns (ASCII) as a person reads them.
 PRETTY_UNITS: Mapping[str, str] = MappingProxyType({"N*m": "N·m", "m/s^2": "m/s²", "rad/s^2": "rad/s²"})
@@ -80,7 +81,7 @@ def library_versions() -> dict[str, str]:
     return dict(_library_versions())
 
 
-@functools.lru_cache(maxsize=1)
+@caches.memoize("nominal.library_versions", 1)
 def _library_versions() -> tuple[tuple[str, str], ...]:
     found = {"python": platform.python_version()}
     for name, dists in (("numpy", ("numpy",)), ("scipy", ("scipy",)), ("casadi", ("casadi",)),

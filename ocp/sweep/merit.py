@@ -19,11 +19,11 @@ All are maxima or minima over the whole time grid (s):
 from __future__ import annotations
 
 import math
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 
+from .. import caches
 from ..maps import mapped
 from ..nominal import Nominal
 from ..spec import POSITION_DIM, Spec
@@ -68,7 +68,7 @@ def min_squeeze(spec: Spec, nom: Nominal) -> float | None:
     return worst
 
 
-@lru_cache(maxsize=None)
+@caches.memoize("sweep.transports", 8)
 def _transport(space) -> ca.Function:
     """The space's rigid transfer (237) as a CasADi Function, to map over the grid."""
     Y, Pf, Pt = (ca.SX.sym(nm, space.n) for nm in ("Y", "P_from", "P_to"))

@@ -23,11 +23,11 @@ Reuse never decides a variant's outcome:
 from __future__ import annotations
 
 import json
-from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import caches
 from ..errors import OcpError, SolveError
 
 KEPT_BUILDS = 2  # structures per worker (a long-lived Dask worker serves many sweeps)
@@ -51,7 +51,7 @@ class _Entry:
 
 
 # per worker process: (structure, settings, paths, folder) -> _Entry, or _PLAIN
-_BUILDS: "OrderedDict[tuple, _Entry | None]" = OrderedDict()
+_BUILDS = caches.cache("sweep.builds", KEPT_BUILDS)
 
 
 def nearest(points, point, scales) -> int | None:
@@ -123,10 +123,7 @@ def _key(task: dict) -> tuple:
 
 
 def _remember(key: tuple, entry) -> None:
-    _BUILDS[key] = entry
-    _BUILDS.move_to_end(key)
-    while len(_BUILDS) > KEPT_BUILDS:
-        _BUILDS.popitem(last=False)
+    _BUILDS.put(key, entry)
 
 
 def solve_variant(spec, task: dict):
@@ -178,7 +175,6 @@ def solve_variant(spec, task: dict):
         reused, note = False, ""
         timings = {"build": r.timings.get("build", 0.0) + r.timings.get("solver_setup", 0.0)}
     else:
-        _BUILDS.move_to_end(key)
         i = nearest(entry.points, point, task.get("scales") or np.ones(point.size))
         r = entry.built.resolve(spec, point, None if i is None else entry.solutions[i])
         reused = True
