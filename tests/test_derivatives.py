@@ -113,15 +113,16 @@ def _same_nominal(a, b):
         assert np.abs(a[c] - b[c]).max() < tol, (c, unit, float(np.abs(a[c] - b[c]).max()))
 
 
-@pytest.mark.parametrize("name, overrides", [
-    ("book_linear", {"intervals": 200}),
-    ("book_linear_damped", {"intervals": 200}),
-    ("planar_two_arm", {"intervals": 60, "joint_space": True}),
+@pytest.mark.parametrize("name, dt, overrides", [
+    ("book_linear", None, {"intervals": 200}),
+    ("book_linear_damped", None, {"intervals": 200}),
+    ("planar_two_arm", 0.01, {"intervals": 60, "joint_space": True}),  # 301 output samples, not 3001
 ])
 @pytest.mark.heavy
-def test_default_feasibility_path_reproduces_the_casadi_ipopt_nominal(name, overrides):
-    new = solve_collocation(shipped_spec(name), **overrides)
-    old = solve_collocation(shipped_spec(name), solver="ipopt", derivatives="casadi", **overrides)
+def test_default_feasibility_path_reproduces_the_casadi_ipopt_nominal(name, dt, overrides):
+    spec = shipped_spec(name) if dt is None else modified_spec(name, dt=dt)
+    new = solve_collocation(spec, **overrides)
+    old = solve_collocation(spec, solver="ipopt", derivatives="casadi", **overrides)
     assert any("solver path: newton" in m for m in new.meta.messages)
     assert any("solver path: ipopt" in m and "CasADi" in m for m in old.meta.messages)
     _same_nominal(new, old)

@@ -6,6 +6,7 @@ import pinocchio as pin
 import pytest
 
 from closed_forms import G, M1, M2, MODELS, away_from_boundaries
+from conftest import modified_spec
 from ocp.solve import solve
 from ocp.spec import load
 
@@ -13,10 +14,15 @@ from ocp.spec import load
 pytestmark = pytest.mark.heavy
 
 
-@functools.lru_cache(maxsize=None)
+#: The three-UR5 example on a 0.01 s grid (301 samples, not 1501): every check below is per
+#: sample, and the IK of the shipped grid is most of the module's time.
+COARSE = {"spatial_three_arm": 0.01}
+
+
+@functools.cache
 def _solved(name: str):
     """The spec and its book nominal with joints, solved once for the module's tests."""
-    spec = load(MODELS / f"{name}.yaml")
+    spec = modified_spec(name, dt=COARSE[name]) if name in COARSE else load(MODELS / f"{name}.yaml")
     return spec, solve(spec, method="book")
 
 

@@ -252,7 +252,8 @@ def test_summary_records_the_mesh_and_draws_it(tmp_path):
 
 # ---------------------------------------------------------------- every shipped example, default settings
 
-@pytest.mark.parametrize("name", ["book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm",
+@pytest.mark.parametrize("name", ["book_linear", "book_linear_damped", "planar_two_arm",
+                                  pytest.param("spatial_three_arm", marks=pytest.mark.slow),
                                   pytest.param("two_panda_ur5", marks=pytest.mark.slow)])
 @pytest.mark.heavy
 def test_every_shipped_example_solves_with_default_collocation(name):
