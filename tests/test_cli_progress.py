@@ -108,6 +108,7 @@ def test_piped_stderr_gets_no_progress_and_verbose_a_log_line_per_stage(solved):
     assert r.stdout.splitlines()[-1] == f"wrote {folder}: animation.html (summary.json updated)"
 
 
+@pytest.mark.heavy
 def test_compare_prints_a_short_table_and_names_comparison_md(coarse, tmp_path):
     # the updating line forced on a pipe (OCP_PROGRESS=tty, for tests): the pty path is tested above
     r = _piped("compare", coarse, "--out", tmp_path / "cmp", "--no-joints", cwd=coarse.parent, OCP_PROGRESS="tty")

@@ -110,6 +110,7 @@ def book_run(tmp_path_factory):
     return folder / "run"
 
 
+@pytest.mark.heavy
 def test_cli_engine_mujoco_writes_its_own_files(book_run):
     """Open loop the coarse book run drifts 1.7 mm after the kink at 1 s (within 1 cm): both engines alike."""
     r = _ocp("-m", "ocp", "simulate", book_run, "--engine", "mujoco", "--tolerance", "0.01")

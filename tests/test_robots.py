@@ -165,6 +165,7 @@ def _by_robot(name: str, swap: dict[str, tuple[str, str]], dt: float = 0.02) -> 
     return given, named
 
 
+@pytest.mark.heavy
 def test_ur5_by_name_solves_as_the_shipped_ur5():
     """models/urdf/ur5.urdf is the package's joint-limited UR5 with a contact frame at tool0."""
     given, named = _by_robot("spatial_three_arm", {"urdf/ur5.urdf": ("ur5", "tool0")})
@@ -176,6 +177,7 @@ def test_ur5_by_name_solves_as_the_shipped_ur5():
         np.testing.assert_allclose(nom[k], ref[k], atol=1e-9, err_msg=k)
 
 
+@pytest.mark.heavy
 def test_panda_by_name_solves_with_the_same_joints():
     """Two package Pandas (flange panda_link8) and a package UR5: the joints of the shipped spec;
     the Panda torques differ by the hand's, recomputed by numeric Pinocchio."""
