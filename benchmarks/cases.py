@@ -203,5 +203,7 @@ if __name__ == "__main__":
     try:
         out = main(case)
     except Exception as err:  # noqa: BLE001 (reported in the results, never hidden)
-        out = {"case": case, "error": f"{type(err).__name__}: {err}"[:500], "trace": traceback.format_exc()[-1500:]}
+        root = str(Path(__file__).resolve().parents[1]) + "/"  # committed results name no machine's folders
+        out = {"case": case, "error": f"{type(err).__name__}: {err}"[:500],
+               "trace": traceback.format_exc()[-1500:].replace(root, "")}
     print("RESULT " + json.dumps(out, default=float))

@@ -52,6 +52,14 @@ def _version(pkg: str) -> str:
         return "not installed"
 
 
+def _relative(path) -> str:
+    """``path`` relative to the repository, ``.venv/…`` for the installed package: committed
+    results name no folder of the machine they were made on."""
+    root = Path(__file__).resolve().parents[1]
+    path = Path(path).resolve()
+    return path.relative_to(root).as_posix() if path.is_relative_to(root) else path.name
+
+
 def environment() -> dict:
     import ocp
 
@@ -60,7 +68,7 @@ def environment() -> dict:
         "cpu": _cpu(), "cores": os.cpu_count(), "memory_gb": round(_mem_gb(), 1),
         "os": f"{platform.system()} {platform.release()}", "python": platform.python_version(),
         "commit": _git("rev-parse", "--short", "HEAD"), "commit_date": _git("log", "-1", "--format=%cI"),
-        "ocp_dirty": dirty, "ocp_path": str(list(ocp.__path__)[0]),
+        "ocp_dirty": dirty, "ocp_path": _relative(list(ocp.__path__)[0]),
         "versions": {p: _version(p) for p in ("casadi", "numpy", "scipy", "rockit-meco", "pydantic", "ocp-nominals")},
         "load": os.getloadavg(),
     }
