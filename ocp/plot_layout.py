@@ -15,9 +15,11 @@ from __future__ import annotations
 
 import re
 import textwrap
+from pathlib import Path
 
 import numpy as np
 
+from .nominal import atomic_path
 from .nominal.meta import PRETTY_UNITS
 
 #: The time axis label of every figure.
@@ -180,3 +182,11 @@ def short_number(x: float) -> str:
     """One significant digit, exponent without padding: ``3e-9``, ``0.002``, ``1e+3`` → ``1e3``."""
     text = f"{x:.1g}"
     return re.sub(r"e([+-])0*(\d)", lambda m: "e" + ("-" if m.group(1) == "-" else "") + m.group(2), text)
+
+
+def save(fig, path: Path) -> Path:
+    """Write ``fig`` as a PNG to ``path`` atomically (100 dpi, the fixed layouts' unit); return
+    ``path``."""
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png", dpi=100)
+    return path

@@ -1,6 +1,8 @@
-"""Figures of nominals: node trajectories, contact forces, joints, torques, overlays, the mesh.
+"""Figures of nominals: node trajectories, contact forces, joints, torques, overlays, the mesh
+(the simulation figure is :mod:`ocp.simulation_figure`).
 
-The only module that imports matplotlib, lazily, inside functions.  Figures are
+With :mod:`ocp.simulation_figure`, the only modules that import matplotlib, lazily, inside
+functions.  Figures are
 ``matplotlib.figure.Figure`` objects (no pyplot state, rcParams untouched), so this works
 headless and on nominals read back from files.  Every function takes a :class:`Nominal`
 and an optional axes array and returns the figure; phases are shaded alternately, named at
@@ -14,10 +16,10 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.nominal import JOINT_KINDS, Nominal, Phase, atomic_path
-from ocp.plot_layout import (TIME_LABEL, axes_width_px, decimate, fixed_margins, label,
-                             legend_outside, legend_width, pretty_unit, short_number, suptitle,
-                             title_height, too_thin, wrap_title)
+from ocp.nominal import JOINT_KINDS, Nominal, Phase
+from ocp.plot_layout import (TIME_LABEL, save, axes_width_px, decimate, fixed_margins, label,
+                             legend_outside, legend_width, pretty_unit, suptitle,
+                             title_height, wrap_title)
 
 _QUANTITY = {"Y": "position", "dY": "velocity", "ddY": "acceleration", "q": "q", "dq": "dq/dt",
              "ddq": "d²q/dt²", "tau": "τ"}
@@ -30,7 +32,7 @@ _COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:
            "tab:pink", "tab:gray", "tab:olive", "tab:cyan")
 # Fixed layout, inches: left margin (tick and axis labels), bottom (time axis), gap between
 # stacked axes (shared time axis: no tick labels between them), the phase names above the top.
-_LEFT, _BOTTOM, _HGAP, _PHASE_NAMES, _RIGHT = 1.0, 0.6, 0.25, 0.3, 0.25
+LEFT, BOTTOM, HGAP, PHASE_NAMES, RIGHT = 1.0, 0.6, 0.25, 0.3, 0.25
 
 
 def _ylabel(kind: str, group: str, unit: str) -> str:
@@ -79,11 +81,11 @@ def _grid(n_groups: int, rows_per_group: int, ax, title: str, legend_w: float = 
     extra = legend_w * (ncols - 1) if legends_everywhere else 0.0
     fig_w = (width if ncols == 1 else 1.4 * width) + legend_w + extra
     text = wrap_title(title, fig_w - 0.4)
-    top = title_height(text) + _PHASE_NAMES
-    height = top + _BOTTOM + per_group * nrows / rows_per_group
+    top = title_height(text) + PHASE_NAMES
+    height = top + BOTTOM + per_group * nrows / rows_per_group
     fig = Figure(figsize=(fig_w, min(height, 16.0)), dpi=100)
-    fixed_margins(fig, nrows, ncols, left=_LEFT, right=_RIGHT + legend_w, bottom=_BOTTOM, top=top,
-                  wgap=_LEFT + (legend_w if legends_everywhere else 0.0), hgap=_HGAP)
+    fixed_margins(fig, nrows, ncols, left=LEFT, right=RIGHT + legend_w, bottom=BOTTOM, top=top,
+                  wgap=LEFT + (legend_w if legends_everywhere else 0.0), hgap=HGAP)
     suptitle(fig, text)
     ratios = (height_ratios * (nrows // rows_per_group)) if height_ratios else None
     axes = fig.subplots(nrows, ncols, sharex=True, squeeze=False,
@@ -272,82 +274,6 @@ def roundoff_difference(a: Nominal, b: Nominal, cols, diffs) -> float | None:
     return worst if worst <= ROUNDOFF * scale else None
 
 
-def _simulation_panels(nom: Nominal, sim) -> list[tuple[str, str, list[tuple[str, np.ndarray]]]]:
-    """(ylabel quantity, unit, [(series label, deviation)]) per panel: an arm's joints, then the
-    object's pose, each split by unit (a prismatic joint, m, apart from revolute ones, rad)."""
-    panels: dict[tuple[str, str], list] = {}
-    for arm in sim.q:
-        for j, c in enumerate(nom.names(f"q.{arm}.")):
-            panels.setdefault((f"{arm}: q − q_nom", nom.units[c]), []).append(
-                (c.split(".", 2)[2], sim.q[arm][:, j] - nom[c]))
-    obj = nom.nodes[-1]
-    for k, c in enumerate(nom.coords):
-        panels.setdefault((f"{obj}: Y − Y_nom", nom.units[f"Y.{obj}.{c}"]), []).append(
-            (c, sim.Y[obj][:, k] - nom[f"Y.{obj}.{c}"]))
-    return [(q, u, series) for (q, u), series in panels.items()]
-
-
-def plot_simulation(nom: Nominal, sim, ax=None, what: str | None = None,
-                    tolerance: float | None = 1e-3):
-    """Deviation of a forward simulation (:class:`ocp.simulate.Simulation`) from the nominal.
-
-    One panel per arm and unit (joint deviations q − q_nom in rad, or m for prismatic joints)
-    and per unit of the object's pose, each with the ``tolerance`` of ``ocp simulate`` drawn as
-    ± lines (None: none); a deviation too small to see at that scale says so in the legend.
-    ``what`` names what was simulated in the title (e.g. "joint PD, kp = 2000, kd = 100,
-    nominal torques"); default: open loop or locally stabilized.
-    """
-    panels = _simulation_panels(nom, sim)
-    labels = [s for _, _, series in panels for s, _ in series]
-    tol_text = (lambda u: f"± tolerance {short_number(tolerance)} {pretty_unit(u)}")
-    # room for the longest entry a panel can get: a thin deviation's note, or the tolerance
-    legend_w = legend_width([*(f"{s}: max 3e-9 rad, thinner than a line" for s in labels),
-                             tol_text("rad") if tolerance is not None else ""])
-    how = what or ("locally stabilized" if sim.stabilized else "open loop")
-    own = ax is None
-    if own:
-        from matplotlib.figure import Figure
-        width = 9.0 + legend_w
-        text = wrap_title(f"Forward simulation ({how}): deviation from the {nom.meta.method} nominal",
-                          width - 0.4, fontsize=11)
-        top = title_height(text, 11) + _PHASE_NAMES
-        fig = Figure(figsize=(width, top + _BOTTOM + 2.0 * len(panels)), dpi=100)
-        fixed_margins(fig, len(panels), 1, left=_LEFT, right=_RIGHT + legend_w, bottom=_BOTTOM,
-                      top=top, hgap=_HGAP)
-        suptitle(fig, text, fontsize=11)
-        axes = np.asarray(fig.subplots(len(panels), 1, sharex=True)).reshape(-1)
-    else:
-        axes = np.asarray(ax).reshape(-1)
-        fig = axes[0].figure
-    for a_, (quantity, unit, series) in zip(axes, panels):
-        px = axes_width_px(a_)
-        lines = [a_.plot(*decimate(sim.t, dev, px), lw=1.2, label=name)[0] for name, dev in series]
-        if tolerance is not None:
-            for sign in (1.0, -1.0):
-                a_.axhline(sign * tolerance, color="tab:red", lw=1.0, ls=":",
-                           label=tol_text(unit) if sign > 0 else "_tolerance")
-        for line, (name, dev) in zip(lines, series):
-            worst = float(np.max(np.abs(dev))) if dev.size else 0.0
-            if 0 < worst and too_thin(a_, worst):
-                line.set_label(f"{name}: max {short_number(worst)} {pretty_unit(unit)}, thinner than a line")
-        a_.set_ylabel(label(quantity, unit))
-        legend_outside(a_)
-    axes[-1].set_xlabel(TIME_LABEL)
-    for a_ in axes:
-        mark_phases(a_, nom.phases, names=a_ is axes[0])
-        a_.grid(True, lw=0.4, alpha=0.6)
-        a_.margins(x=0)
-        a_.ticklabel_format(axis="y", style="sci", scilimits=(-2, 2))
-    return fig
-
-
-def write_simulation_figure(nom: Nominal, sim, out_dir: str | os.PathLike,
-                            what: str | None = None, tolerance: float | None = 1e-3) -> Path:
-    """Write ``simulation.png`` (:func:`plot_simulation`) into ``out_dir``."""
-    return _save(plot_simulation(nom, sim, what=what, tolerance=tolerance),
-                 Path(out_dir) / "simulation.png")
-
-
 def plot_mesh(nom: Nominal, ax=None):
     """The collocation mesh's density (intervals per second) against time, and its history.
 
@@ -381,23 +307,17 @@ def plot_mesh(nom: Nominal, ax=None):
     return fig
 
 
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    return path
-
-
 def write_figures(nom: Nominal, out_dir: str | os.PathLike) -> list[Path]:
     """Write nodes.png, forces.png and, when those columns exist, joints.png and torques.png;
     mesh.png when the nominal has a collocation mesh (:func:`plot_mesh`)."""
     out = Path(out_dir)
-    paths = [_save(plot_nodes(nom), out / "nodes.png"), _save(plot_forces(nom), out / "forces.png")]
+    paths = [save(plot_nodes(nom), out / "nodes.png"), save(plot_forces(nom), out / "forces.png")]
     if nom.names("q."):
-        paths.append(_save(plot_joints(nom), out / "joints.png"))
+        paths.append(save(plot_joints(nom), out / "joints.png"))
     if nom.names("tau."):
-        paths.append(_save(plot_torques(nom), out / "torques.png"))
+        paths.append(save(plot_torques(nom), out / "torques.png"))
     if len(nom.meta.mesh.get("edges", ())) > 1:
-        paths.append(_save(plot_mesh(nom), out / "mesh.png"))
+        paths.append(save(plot_mesh(nom), out / "mesh.png"))
     return paths
 
 
@@ -408,5 +328,5 @@ def write_comparison_figures(a: Nominal, b: Nominal, out_dir: str | os.PathLike,
     paths = []
     for prefix, stem in (("Y.", "nodes"), ("F.", "forces"), ("q.", "joints"), ("tau.", "torques")):
         if any(n in b.columns for n in a.names(prefix)):
-            paths.append(_save(plot_overlay(a, b, prefix, labels), out / f"overlay_{stem}.png"))
+            paths.append(save(plot_overlay(a, b, prefix, labels), out / f"overlay_{stem}.png"))
     return paths

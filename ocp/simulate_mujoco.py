@@ -341,7 +341,7 @@ def write(sim: Simulation, reference: Simulation, nominal: Nominal, out_dir, kp:
     import shutil
     import tempfile
 
-    from .plots import write_simulation_figure
+    from .simulation_figure import write_simulation_figure
     from .report import simulation_mode
     from .simulate import write as write_simulation
 

@@ -26,7 +26,7 @@ LAYERS = [
                  "acceptance"]),
     ("methods", ["book", "book.*", "collocation", "collocation.*"]),
     ("pipeline", ["methods", "solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
-    ("outputs", ["compare", "plots", "plot_layout", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
+    ("outputs", ["compare", "plots", "plot_layout", "simulation_figure", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
                  "sensitivity", "sensitivity.*", "export", "export.*", "reach"]),
     ("cli", ["cli", "cli.*", "__main__"]),
 ]

@@ -8,7 +8,7 @@ from ocp.nominal import COORDS, Meta, Nominal, Phase, read, write
 from test_nominal import PHASES, book_nominal
 
 matplotlib = pytest.importorskip("matplotlib")
-from ocp import plots  # noqa: E402
+from ocp import plots, simulation_figure  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -178,7 +178,7 @@ def test_simulation_figure_is_titled_by_what_was_simulated(book):
     q = {arm: np.column_stack([book[c] for c in book.names(f"q.{arm}.")]) for arm in book.contacts}
     Y = {node: book.block("Y", node) for node in book.nodes}
     sim = SimpleNamespace(t=book.t, q=q, Y=Y, stabilized=True)
-    fig = plots.plot_simulation(book, sim, what="joint PD, kp = 2000, kd = 100, nominal torques")
+    fig = simulation_figure.plot_simulation(book, sim, what="joint PD, kp = 2000, kd = 100, nominal torques")
     assert " ".join(fig._suptitle.get_text().split()) == (
         "Forward simulation (joint PD, kp = 2000, kd = 100, nominal torques): deviation from the book nominal")
     assert all(np.all(ln.get_ydata() == 0) for ax in fig.axes for ln in ax.get_lines()
@@ -278,7 +278,7 @@ def test_simulation_figure_splits_units_draws_the_tolerance_and_fits_its_title(b
     Y = {node: nom.block("Y", node) for node in nom.nodes}
     sim = SimpleNamespace(t=nom.t, q=q, Y=Y, stabilized=True)
     what = "joint PD, kp = 2000, kd = 100, torques joined linearly through 5 points per phase"
-    fig = plots.plot_simulation(nom, sim, what=what, tolerance=2e-3)
+    fig = simulation_figure.plot_simulation(nom, sim, what=what, tolerance=2e-3)
     labels = [a.get_ylabel() for a in fig.axes]
     assert labels == ["arm1: q − q_nom (m)", "arm1: q − q_nom (rad)", "arm2: q − q_nom (m)",
                       "arm2: q − q_nom (rad)", "object: Y − Y_nom (m)", "object: Y − Y_nom (rad)"]
@@ -295,7 +295,7 @@ def test_simulation_figure_splits_units_draws_the_tolerance_and_fits_its_title(b
     box = fig._suptitle.get_window_extent(FigureCanvasAgg(fig).get_renderer())
     assert fig.bbox.x0 <= box.x0 and box.x1 <= fig.bbox.x1 and box.y1 <= fig.bbox.y1  # not cut
     assert "5 points per phase" in fig._suptitle.get_text()
-    bare = plots.plot_simulation(nom, sim, tolerance=None)
+    bare = simulation_figure.plot_simulation(nom, sim, tolerance=None)
     assert not [ln for ax in bare.axes for ln in ax.get_lines() if ln.get_linestyle() == ":"]
 
 

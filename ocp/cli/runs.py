@@ -142,7 +142,7 @@ def _spec_of(args, checked):
 def _simulate(args) -> int:
     from .. import simulate as sim_mod
     from ..nominal import read
-    from ..plots import write_simulation_figure
+    from ..simulation_figure import write_simulation_figure
     from ..report import simulate_header, simulate_lines, simulation_mode
 
     _dir_and_spec(args)

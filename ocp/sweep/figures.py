@@ -12,9 +12,8 @@ import math
 import os
 from pathlib import Path
 
-from ..plot_layout import (TIME_LABEL, axes_width_px, decimate, decimate_band, fixed_margins,
+from ..plot_layout import (TIME_LABEL, axes_width_px, decimate, decimate_band, fixed_margins, save,
                            label, legend_outside, legend_width)
-from ..runfolder import atomic_path
 from .table import Envelope
 
 # Units of the figures of merit by their first name part (``max_tau`` is its joint's: see
@@ -147,12 +146,6 @@ def plot_envelope(env: Envelope, units: dict | None = None):
     return fig
 
 
-def _save(fig, path: Path) -> Path:
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    return path
-
-
 def write_figures(folder: str | os.PathLike, rows: list[dict], params: list[str],
                   env: Envelope, units: dict | None = None) -> list[Path]:
     """``merit_<param>.png`` for every swept parameter and ``envelope.png``; the paths.
@@ -164,7 +157,7 @@ def write_figures(folder: str | os.PathLike, rows: list[dict], params: list[str]
     if any(r.get("status") == "solved" for r in rows):
         for p in params:
             safe = "".join(ch if ch.isalnum() or ch in "._-" else "_" for ch in p)
-            out.append(_save(plot_merit(rows, p, params, units), folder / f"merit_{safe}.png"))
+            out.append(save(plot_merit(rows, p, params, units), folder / f"merit_{safe}.png"))
     if env.t is not None and env.low and not env.mixed:
-        out.append(_save(plot_envelope(env, units), folder / "envelope.png"))
+        out.append(save(plot_envelope(env, units), folder / "envelope.png"))
     return out
