@@ -179,13 +179,15 @@ class Table(_Profile):
         if x[0] > t0 + 1e-12 or x[-1] < t1 - 1e-12:
             raise ValueError(f"expected table {self.file!r} to cover the phase [{t0:g}, {t1:g}] s, it covers [{x[0]:g}, {x[-1]:g}] s")
 
-    def _pieces(self, t0: float, t1: float) -> tuple[int, int]:
+    def _pieces(self, t0: float, t1: float, x: np.ndarray | None = None) -> tuple[int, int]:
         """Indices ``i0 ≤ i < i1`` of the spline intervals that meet the phase ``[t0, t1]``.
 
         The first and last of them extend to ±∞, so a knot at ``t1`` takes the left polynomial:
         inside a phase its end is a limit from the inside (the 3rd derivative jumps at knots).
+        ``x``: the spline's knots when the caller holds the spline already (each :attr:`spline`
+        reads and hashes the file).
         """
-        x = self.spline.x
+        x = self.spline.x if x is None else x
         i0 = max(int(np.searchsorted(x, t0, side="right")) - 1, 0)
         i1 = min(int(np.searchsorted(x, t1, side="left")), len(x) - 1)
         return i0, max(i1, i0 + 1)
@@ -193,7 +195,7 @@ class Table(_Profile):
     def expr(self, t, t0, t1):
         sp = self.spline
         x, c = sp.x, sp.c  # c[k, i]: coefficient of (t - x_i)^(3-k) on [x_i, x_{i+1}]
-        i0, i1 = self._pieces(t0, t1)
+        i0, i1 = self._pieces(t0, t1, x)
         out = 0
         for i in range(i0, i1):
             dt = t - x[i]
@@ -213,7 +215,7 @@ class Table(_Profile):
             return sp(t, order)
         from scipy.interpolate import PPoly
 
-        i0, i1 = self._pieces(t0, t1)
+        i0, i1 = self._pieces(t0, t1, sp.x)
         return PPoly(sp.c[:, i0:i1], sp.x[i0:i1 + 1], extrapolate=True)(t, order)
 
 
