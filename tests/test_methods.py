@@ -3,14 +3,13 @@ unknown method refused with a suggestion, the command line's choices read from t
 and no method name compared with a string anywhere else in ``ocp/``."""
 from __future__ import annotations
 
-import argparse
-import ast
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from conftest import shipped_spec
+from source_scan import flag_choices, string_comparisons
 from ocp import methods
 from ocp.cli.parser import _parser
 from ocp.errors import SpecError
@@ -55,41 +54,19 @@ def test_every_registered_method_keeps_the_protocol():
     assert {"intervals", "solver", "mode"} <= methods.get("collocation").option_names
 
 
-def _method_choices() -> dict[str, tuple]:
-    """``--method`` choices of every subcommand that has the flag, read from the parser."""
-    out = {}
-    subs = next(a for a in _parser()._actions if isinstance(a, argparse._SubParsersAction))
-    for cmd, sub in subs.choices.items():
-        for action in sub._actions:
-            if "--method" in action.option_strings:
-                out[cmd] = tuple(action.choices)
-    return out
-
-
 def test_the_cli_method_choices_are_the_registry_names():
-    choices = _method_choices()
+    choices = flag_choices(_parser(), "--method")
     assert {"solve", "sweep", "sensitivity"} <= set(choices)
     assert all(c == methods.names() for c in choices.values()), choices
 
 
-def _name_comparisons(tree: ast.AST) -> list[int]:
-    """Lines comparing something with the string of a registered method (``x == "book"``, ``!=``)."""
-    known = set(methods.names())
-    lines = []
-    for node in ast.walk(tree):
-        if isinstance(node, ast.Compare) and any(isinstance(op, (ast.Eq, ast.NotEq)) for op in node.ops):
-            operands = [node.left, *node.comparators]
-            if any(isinstance(o, ast.Constant) and o.value in known for o in operands):
-                lines.append(node.lineno)
-    return lines
-
-
 def test_the_reader_finds_a_name_comparison():
-    assert _name_comparisons(ast.parse('if method == "book":\n    pass\nx = "collocation" != y')) == [1, 3]
-    assert _name_comparisons(ast.parse('labels = ("book", "collocation")')) == []
+    known = set(methods.names())
+    assert string_comparisons('if method == "book":\n    pass\nx = "collocation" != y', known, in_literals=False) == [1, 3]
+    assert string_comparisons('labels = ("book", "collocation")', known, in_literals=False) == []
 
 
 def test_no_method_name_is_compared_outside_the_registry():
     bad = [f"{f.relative_to(ROOT)}:{line}" for f in sorted(ROOT.rglob("*.py")) if f.name != "methods.py"
-           or f.parent != ROOT for line in _name_comparisons(ast.parse(f.read_text()))]
+           or f.parent != ROOT for line in string_comparisons(f.read_text(), set(methods.names()), in_literals=False)]
     assert not bad, f"method names compared with strings (ask ocp.methods instead): {bad}"

@@ -9,8 +9,6 @@ to the registries reaches the choices, the checks and the dispatch.
 """
 from __future__ import annotations
 
-import argparse
-import ast
 import typing
 from pathlib import Path
 from types import SimpleNamespace
@@ -28,6 +26,7 @@ from ocp.nominal import Status
 from ocp.solver_options import SOLVERS, SolverInfo, auto_solver, check_solver_options, solver_names
 from ocp.spec import load
 from ocp.spec_options import OBJECTIVE_TERMS, CollocationSpec, ObjectiveSpec, ObjectiveTerm, TermNeeds
+from source_scan import flag_choices, string_comparisons
 
 ROOT = Path(__file__).resolve().parents[1]
 OCP = ROOT / "ocp"
@@ -35,22 +34,11 @@ OCP = ROOT / "ocp"
 REGISTRY = {OCP / "solver_options.py", *(OCP / "collocation" / "solvers").glob("*.py")}
 
 
-def _solver_choices(parser: argparse.ArgumentParser) -> dict[str, list[str]]:
-    """``--solver`` choices of every subcommand that has the flag."""
-    out = {}
-    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    for name, p in sub.choices.items():
-        for a in p._actions:
-            if "--solver" in a.option_strings:
-                out[name] = list(a.choices)
-    return out
-
-
 def test_the_cli_choices_the_spec_literal_and_the_adapters_are_the_registrys_solvers():
     names = list(SOLVERS)
-    choices = _solver_choices(_parser())
+    choices = flag_choices(_parser(), "--solver")
     assert set(choices) >= {"solve", "sweep"}  # the commands that pick a solver
-    assert all(c == names for c in choices.values()), choices
+    assert all(list(c) == names for c in choices.values()), choices
     assert list(typing.get_args(CollocationSpec.model_fields["solver"].annotation)) == ["auto", *names]
     assert set(solvers.ADAPTERS) == set(names)  # every declared solver has its adapter
     assert all(isinstance(a.available(), bool) for a in solvers.ADAPTERS.values())
@@ -71,30 +59,16 @@ def test_the_term_needs_are_those_the_checks_enforced():
     assert {n for n, t in needs.items() if t.gripping_phase} == {"internal_force"}
 
 
-def _compares_a_solver_name(node: ast.Compare, names: set[str]) -> bool:
-    for operand in [node.left, *node.comparators]:
-        items = operand.elts if isinstance(operand, (ast.Tuple, ast.List, ast.Set)) else [operand]
-        if any(isinstance(e, ast.Constant) and e.value in names for e in items):
-            return True
-    return False
-
-
-def _solver_name_comparisons(source: str, names: set[str]) -> list[int]:
-    """Lines of ``source`` that compare a string in ``names`` (``==``, ``!=``, ``in`` a literal tuple …)."""
-    return [n.lineno for n in ast.walk(ast.parse(source))
-            if isinstance(n, ast.Compare) and _compares_a_solver_name(n, names)]
-
-
 def test_the_scan_sees_a_comparison_of_a_solver_name():
     source = ('def f(o):\n    return o.solver == "newton" or o.kind in ("a", "fatrop")\n'
               'def g(o):\n    return o.mode == "feasibility" and {"ipopt": 1}[o.solver]\n')
-    assert _solver_name_comparisons(source, set(SOLVERS)) == [2, 2]
+    assert string_comparisons(source, set(SOLVERS)) == [2, 2]
 
 
 def test_no_module_outside_the_registry_compares_a_solver_name():
     names = set(SOLVERS)
     hits = [f"{f.relative_to(ROOT)}:{line}" for f in sorted(OCP.rglob("*.py")) if f not in REGISTRY
-            for line in _solver_name_comparisons(f.read_text(), names)]
+            for line in string_comparisons(f.read_text(), names)]
     assert hits == [], f"compare a solver's name only in its registry entry or adapter (SolverInfo fields): {hits}"
 
 
@@ -108,7 +82,7 @@ class _Toy(SolverAdapter):
 def test_a_registered_solver_reaches_the_choices_the_options_check_and_the_dispatch(monkeypatch):
     monkeypatch.setitem(SOLVERS, "toy", SolverInfo("toy", {}, "a toy"))
     assert "toy" in solver_names()
-    assert all("toy" in c for c in _solver_choices(_parser()).values())
+    assert all("toy" in c for c in flag_choices(_parser(), "--solver").values())
     assert check_solver_options("toy", {}) == {}
     with pytest.raises(SpecError, match="takes no solver options"):
         check_solver_options("toy", {"toy.x": 1})
