@@ -16,10 +16,7 @@ import numpy as np
 from ..errors import OcpError
 from ..folder_reader import NoRunError, Verified, read_verified
 from ..names import is_name
-from ..nominal import Nominal, read
-
-#: The joint column kinds an export needs for every joint, in the order messages carry them.
-JOINT_KINDS = ("q", "dq", "ddq", "tau")
+from ..nominal import JOINT_KINDS, Nominal, read  # JOINT_KINDS: every joint's columns, q dq ddq tau
 #: Largest time (s) a stamp holds: a signed 64-bit count of nanoseconds.
 MAX_STAMP_NS = 2**63 - 1
 
