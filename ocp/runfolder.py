@@ -48,6 +48,11 @@ from .manifest import atomic_path, digest, manifest, seal, umask, verify, write_
 from .signals import Interrupted, check_interrupted, held, interrupts  # noqa: F401 (re-exported)
 
 EXIT_BUSY = 3
+# The suffix of a Run's private folders beside its target: ``.<name>.tmp-<hex>`` while it is
+# written, ``.<name>.old-<hex>`` for the run it replaced (see :meth:`Run._fresh`).
+_PRIVATE = r"\.(tmp|old)-[0-9a-f]{8}"
+#: Any Run's private folder, whatever its target's name (for a folder of many runs: a sweep's).
+PRIVATE = re.compile(rf"^\..+{_PRIVATE}$")
 _CHUNK = 1 << 20
 
 
@@ -180,7 +185,7 @@ class Run:
         self._lock_fd: int | None = None
         self._replaced: set[str] | None = None  # the files of the run in ``out``
         self._stem = f".{self.out.name}"
-        self._leftover = re.compile(rf"^{re.escape(self._stem)}\.(tmp|old)-[0-9a-f]{{8}}$")
+        self._leftover = re.compile(rf"^{re.escape(self._stem)}{_PRIVATE}$")
 
     # -- checks and lock
     def _check_target(self) -> None:

@@ -23,7 +23,6 @@ import contextlib
 import datetime
 import fcntl
 import os
-import re
 import shutil
 import threading
 import time
@@ -47,8 +46,6 @@ HEAD = "sweep.json"
 _ENVELOPE_EVERY = 5.0  # s between envelope writes while the sweep runs
 _IN_FLIGHT_PER_WORKER = 2  # variants submitted ahead per worker: one running, one waiting
 _IN_FLIGHT_SCHEDULER = 1024  # a scheduler's workers come and go: a fixed bound
-_TEMPORARY = re.compile(r"^\..+\.tmp$")  # ocp.runfolder.atomic_path's names
-_RUN_LEFTOVER = re.compile(r"^\..+\.(tmp|old)-[0-9a-f]{8}$")  # ocp.runfolder.Run's private folders
 
 
 @dataclass(frozen=True)
@@ -90,12 +87,12 @@ def _row(v: Variant, result: dict) -> dict:
 
 def final_files(folder: Path, head: str = HEAD) -> list[Path]:
     """The files of a sweep folder its manifest lists: all but the head, the temporary files
-    of :func:`ocp.runfolder.atomic_path` (dot-names ending ``.tmp``, anywhere) and empty files
+    of :func:`ocp.runfolder.atomic_path` (:data:`ocp.runfolder.TEMPORARY`, anywhere) and empty files
     (a write a kill cut short: no final file of a sweep is empty)."""
     out = []
     for p in sorted(folder.rglob("*")):
         rel = p.relative_to(folder)
-        if (p.is_file() and rel.as_posix() != head and not any(_TEMPORARY.match(part) for part in rel.parts)
+        if (p.is_file() and rel.as_posix() != head and not any(runfolder.TEMPORARY.match(part) for part in rel.parts)
                 and p.stat().st_size > 0):
             out.append(p)
     return out
@@ -105,13 +102,13 @@ def _remove_leftovers(folder: Path) -> None:
     """Remove the temporary files and kept-nominal run folders killed sweeps left (the sweep's
     lock is held and no worker runs yet: no live writer owns them)."""
     for p in folder.rglob(".*.tmp"):
-        if p.is_file() and _TEMPORARY.match(p.name):
+        if p.is_file() and runfolder.TEMPORARY.match(p.name):  # ocp.runfolder.atomic_path's names
             with contextlib.suppress(OSError):
                 p.unlink()
     nominals = folder / "nominals"
     if nominals.is_dir():
         for p in nominals.iterdir():
-            if _RUN_LEFTOVER.match(p.name) and p.is_dir() and not p.is_symlink():
+            if runfolder.PRIVATE.match(p.name) and p.is_dir() and not p.is_symlink():
                 shutil.rmtree(p, ignore_errors=True)
         with contextlib.suppress(OSError):
             nominals.rmdir()  # emptied: no folder the manifest cannot list
