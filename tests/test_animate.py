@@ -399,15 +399,23 @@ def test_contact_without_arm_is_a_spec_error(results):
         animate(bare, folder, nominal=read(folder).with_meta(spec_hash=""))
 
 
-def test_simulation_is_drawn_with_the_nominal_as_ghost(results, tmp_path):
-    """simulation.csv beside the nominal: a second layer from the simulated q, the nominal a ghost."""
+@pytest.fixture(scope="module")
+def simulated(results):
+    """The planar result, its nominal and its joint-PD simulation (kp 2000, kd 100), simulated once."""
     from ocp import simulate as sim_mod
 
     spec, folder = results["planar_two_arm"]
     nom = read(folder)
+    return spec, nom, sim_mod.simulate(spec, nom, kp=2000.0, kd=100.0)
+
+
+def test_simulation_is_drawn_with_the_nominal_as_ghost(simulated, tmp_path):
+    """simulation.csv beside the nominal: a second layer from the simulated q, the nominal a ghost."""
+    from ocp import simulate as sim_mod
+
+    spec, nom, sim = simulated
     run = tmp_path / "sim"
     write(nom, run)
-    sim = sim_mod.simulate(spec, nom, kp=2000.0, kd=100.0)
     with Run(run, update=True) as added:  # as `ocp simulate` adds it: listed in the manifest
         sim_mod.write(sim, nom, added.dir, 2000.0, 100.0)
         added.commit("summary.json")
@@ -829,14 +837,12 @@ def test_collada_reader_agrees_with_coal():
             assert len(np.unique(Fc)) < len(Vc)
 
 
-def test_ghost_within_a_pixel_is_said(results, tmp_path):
+def test_ghost_within_a_pixel_is_said(simulated, tmp_path):
     from ocp import simulate as sim_mod
 
-    spec, folder = results["planar_two_arm"]
-    nom = read(folder)
+    spec, nom, sim = simulated
     run = tmp_path / "sim"
     write(nom, run)
-    sim = sim_mod.simulate(spec, nom, kp=2000.0, kd=100.0)
     with Run(run, update=True) as added:
         sim_mod.write(sim, nom, added.dir, 2000.0, 100.0)
         added.commit("summary.json")
