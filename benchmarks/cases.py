@@ -65,7 +65,7 @@ def _accuracy(nom, c, N=None) -> dict:
 
 
 def book(c, spec):
-    from ocp.book import solve_book
+    from ocp.methods.book import solve_book
 
     tic = time.perf_counter()
     nom = solve_book(spec)
@@ -73,7 +73,7 @@ def book(c, spec):
 
 
 def collocation(c, spec, N=None):
-    from ocp.collocation import solve_collocation
+    from ocp.methods.collocation import solve_collocation
     from ocp.errors import SolveError
 
     N = N or c["N"]
@@ -94,7 +94,7 @@ def collocation(c, spec, N=None):
         out.update(_accuracy(nom, c, N))
         out["nlp_violation"] = nom.meta.residuals.get("nlp.max_violation")
         if c.get("compare_book"):
-            from ocp.book import solve_book
+            from ocp.methods.book import solve_book
 
             ref = solve_book(spec)
             out["diff_book"] = float(max(np.max(np.abs(ref[k] - nom[k])) for k in ref.names() if k.startswith("Y.")))
@@ -117,10 +117,10 @@ def floor(c, spec, N=None):
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
-    from ocp.collocation.method import mesh_intervals, options_for
-    from ocp.collocation.problem import ElasticDAE
-    from ocp.collocation.transcription import Transcription
-    from ocp.elastic import build
+    from ocp.methods.collocation.method import mesh_intervals, options_for
+    from ocp.methods.collocation.problem import ElasticDAE
+    from ocp.methods.collocation.transcription import Transcription
+    from ocp.model.elastic import build
 
     N = N or c["N"]
     tic = time.perf_counter()
@@ -155,11 +155,11 @@ def interval_floor(c, spec, N=None):
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
-    from ocp.collocation.derivatives import IntervalDerivatives
-    from ocp.collocation.method import _output_taus, mesh_intervals, options_for
-    from ocp.collocation.problem import ElasticDAE
-    from ocp.collocation.transcription import Transcription
-    from ocp.elastic import build
+    from ocp.methods.collocation.derivatives import IntervalDerivatives
+    from ocp.methods.collocation.method import _output_taus, mesh_intervals, options_for
+    from ocp.methods.collocation.problem import ElasticDAE
+    from ocp.methods.collocation.transcription import Transcription
+    from ocp.model.elastic import build
 
     N = N or c["N"]
     opts = options_for(spec, intervals=N, **c.get("options", {}))

@@ -4,7 +4,7 @@ The spec is models/two_panda_ur5.yaml with ``forces: distributed`` in its transp
 UR5's shoulder pan effort limit lowered to 90 % of what the coordinated forces need in the
 transport phase (the gripping phase, whose forces are prescribed, needs less), so the torque
 limit binds and the load must move to the Pandas, on a ``dt`` grid (default 0.02 s).
-Compared, in the same units (:mod:`ocp.distribution_measures`, N²·s), for each nominal:
+Compared, in the same units (:mod:`ocp.distribution.measures`, N²·s), for each nominal:
 
 - ``objective``: its squeeze deviation, read from its own columns;
 - ``qp_on_own_motion``: the per-sample QP's optimum on its own node and arm motion (one problem:
@@ -14,7 +14,7 @@ Compared, in the same units (:mod:`ocp.distribution_measures`, N²·s), for each
 
 The methods:
 
-- ``distribution``: ``ocp.solve.solve(spec, method="book")``: book on the coordinated reading,
+- ``distribution``: ``ocp.pipeline.solve(spec, method="book")``: book on the coordinated reading,
   the arms' IK, one proxsuite QP per output sample, book again with the chosen forces;
 - ``collocation``: the optimal mode with ``joint_space: true`` (torque limits as path
   constraints), objective ``internal_force`` (the same deviation, W = 1) plus a small
@@ -55,8 +55,8 @@ sys.path.insert(0, str(ROOT))
 
 from ocp.arms import load_arm  # noqa: E402
 from ocp.distribution import with_forces  # noqa: E402
-from ocp.distribution_measures import on_own_motion, rate_consistency, squeeze_deviation  # noqa: E402
-from ocp.solve import solve  # noqa: E402
+from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation  # noqa: E402
+from ocp.pipeline import solve  # noqa: E402
 from ocp.spec import parse  # noqa: E402
 
 MODELS = ROOT / "models"
@@ -158,7 +158,7 @@ def compare(dt: float, out: dict, path: str) -> None:
 
 
 def distributed(spec) -> dict:
-    """``ocp.solve.solve(spec, method="book")`` timed, its status, distribution note and measures."""
+    """``ocp.pipeline.solve(spec, method="book")`` timed, its status, distribution note and measures."""
     tic = time.perf_counter()
     dist = solve(spec, method="book")
     wall = time.perf_counter() - tic

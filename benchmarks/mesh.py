@@ -35,7 +35,7 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 import numpy as np  # noqa: E402
 
 import reference  # noqa: E402
-from ocp.collocation import solve_collocation  # noqa: E402
+from ocp.methods.collocation import solve_collocation  # noqa: E402
 from ocp.spec import load  # noqa: E402
 
 POSITION_TOL = 1e-9  # m: the accuracy asked of the book example on the output grid

@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from ocp.solve import solve  # noqa: E402
+from ocp.pipeline import solve  # noqa: E402
 from specs import on_mesh  # noqa: E402
 
 ORDERINGS = {"default (7: MUMPS' automatic choice)": 7, "QAMD (6, the project's default)": 6, "AMD (0)": 0}

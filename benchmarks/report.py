@@ -289,8 +289,8 @@ def markdown(data: dict) -> str:
       "(plugin loading, CasADi caches), then the repeats; tables give the **median** of the repeats (column *r*) and "
       "ratios of medians measured in this same run.")
     w("- Time is wall-clock (`time.perf_counter`).  Ours: *build* = elastic model + DAE + transcription (MX graph), "
-      "*set-up* = `nlpsol`/`conic` construction, *solve* = the solver call, *total* = `ocp.collocation.solve_collocation` end to "
-      "end (adds the independent residual check and sampling on the output grid).  Book: `ocp.book.solve_book` end to end.")
+      "*set-up* = `nlpsol`/`conic` construction, *solve* = the solver call, *total* = `ocp.methods.collocation.solve_collocation` end to "
+      "end (adds the independent residual check and sampling on the output grid).  Book: `ocp.methods.book.solve_book` end to end.")
     w("- Memory is the process's **peak RSS** (`ru_maxrss`; tracemalloc would miss CasADi's C++ allocations), and "
       "Δ = peak − RSS after the warm-up (what the case itself adds).  It includes Python, NumPy, SciPy and CasADi "
       "(~100 MB).")
@@ -624,7 +624,7 @@ def distribution(path: Path = ROOT / "benchmarks" / "distribution.json") -> list
          "*objective* = the squeeze deviation ∫ Σ_f |R₀ᵀF_f − ŵ_f|² dt of the written nominal (N²·s), the same "
          "function for both; *torque excess* = the largest |τ| over an effort limit (N·m, 0 inside).\n",
          "| method | wall time (s) | objective (N²·s) | torque excess (N·m) | status |", "|---|---|---|---|---|",
-         f"| QP distribution + book (`ocp.solve.solve`) | {q['seconds']:.3g} | {obj(q)} | {q['torque_excess']:.3g} | "
+         f"| QP distribution + book (`ocp.pipeline.solve`) | {q['seconds']:.3g} | {obj(q)} | {q['torque_excess']:.3g} | "
          f"{q['note']} |",
          f"| collocation, optimal mode, joint space | {c['seconds']:.3g} | {obj(c)} | "
          f"{c['torque_excess'] if 'torque_excess' in c else float('nan'):.3g} | {c['status']}"

@@ -1,6 +1,6 @@
 """The damped book example as a user would write it in rockit (the peer, docs/examples.md, 'Solver notes the defaults rest on').
 
-Same OCP as ``ocp.collocation`` builds from ``models/book_linear_damped.yaml`` in feasibility
+Same OCP as ``ocp.methods.collocation`` builds from ``models/book_linear_damped.yaml`` in feasibility
 mode: two states Y1, Y3 (first-order ODEs from the damped springs), the leader force from the
 object's Newton row as an expression of t, one stage over [0, 4] s with N uniform intervals
 (N divisible by 4, so T_ks = 1 s and T_d = 2 s are mesh points, as in our per-phase mesh),
@@ -39,7 +39,7 @@ def _profiles(t):
 
 
 def ipopt_options(tol: float = 1e-8, expand: bool = True) -> dict:
-    """Our feasibility-mode IPOPT options (``ocp.collocation.solvers._ipopt``)."""
+    """Our feasibility-mode IPOPT options (``ocp.methods.collocation.solvers._ipopt``)."""
     return {"expand": expand, "ipopt.tol": tol, "ipopt.constr_viol_tol": tol, "ipopt.max_iter": 500,
             "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False, "record_time": True, "calc_lam_p": False,
             "ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0, "ipopt.hessian_approximation": "exact"}
@@ -67,7 +67,7 @@ def solve(N: int, tol: float = 1e-8, expand: bool = True) -> dict:
     ocp._transcribed  # noqa: B018 (rockit transcribes lazily; time it apart from the solve)
     t_transcribe = time.perf_counter() - tic
     tic = time.perf_counter()
-    sol = ocp.solve()
+    sol = ocp.pipeline()
     t_total = time.perf_counter() - tic
     st = sol.stats
     t_ipopt = float(st.get("t_wall_total", np.nan))

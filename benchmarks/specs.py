@@ -43,7 +43,7 @@ def tabled(name: str, folder: Path | None = None):
     import numpy as np
 
     from ocp.spec import parse
-    from ocp.trajectory import pose_signals
+    from ocp.spec.trajectory import pose_signals
 
     folder = Path(tempfile.mkdtemp(prefix="ocp-table-")) if folder is None else Path(folder)
     d = _raw(name)

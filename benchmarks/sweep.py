@@ -52,9 +52,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.spec import load, parse  # noqa: E402
-from ocp.sweep import parse_set, plan, sweep  # noqa: E402
-from ocp.sweep.paths import set_leaf  # noqa: E402
-from ocp.yamlio import load_file  # noqa: E402
+from ocp.outputs.sweep import parse_set, plan, sweep  # noqa: E402
+from ocp.outputs.sweep.paths import set_leaf  # noqa: E402
+from ocp.core.yamlio import load_file  # noqa: E402
 
 import results_md  # noqa: E402  (benchmarks/, beside this script)
 
@@ -105,10 +105,10 @@ def resolve_against_lu(masses) -> dict:
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
-    from ocp.collocation.derivatives import IntervalDerivatives
-    from ocp.collocation.reuse import build_run, set_start
-    from ocp.collocation.solvers import solve_nlp
-    from ocp.sweep.reuse import nearest
+    from ocp.methods.collocation.derivatives import IntervalDerivatives
+    from ocp.methods.collocation.reuse import build_run, set_start
+    from ocp.methods.collocation.solvers import solve_nlp
+    from ocp.outputs.sweep.reuse import nearest
 
     # the case: the linear feasibility problem on a fixed mesh of N = 8000 intervals
     data = {**load_file(SPEC), "collocation": {"intervals": LU_INTERVALS}}

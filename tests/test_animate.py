@@ -16,14 +16,14 @@ from scipy.spatial.transform import Rotation
 
 from closed_forms import MODELS
 from conftest import spec_data
-from ocp.animate import animate
-from ocp.animate.scene import object_shape, pick_samples
+from ocp.outputs.animate import animate
+from ocp.outputs.animate.scene import object_shape, pick_samples
 from ocp.arms import load_arm
 from ocp.cli import main
 from ocp.errors import ModelError, OcpError, SpecError
-from ocp.nominal import read, write
-from ocp.runfolder import Run, seal
-from ocp.solve import solve
+from ocp.results.nominal import read, write
+from ocp.results.runfolder import Run, seal
+from ocp.pipeline import solve
 from ocp.spec import load
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -402,7 +402,7 @@ def test_contact_without_arm_is_a_spec_error(results):
 @pytest.fixture(scope="module")
 def simulated(results):
     """The planar result, its nominal and its joint-PD simulation (kp 2000, kd 100), simulated once."""
-    from ocp import simulate as sim_mod
+    from ocp.outputs import simulate as sim_mod
 
     spec, folder = results["planar_two_arm"]
     nom = read(folder)
@@ -411,7 +411,7 @@ def simulated(results):
 
 def test_simulation_is_drawn_with_the_nominal_as_ghost(simulated, tmp_path):
     """simulation.csv beside the nominal: a second layer from the simulated q, the nominal a ghost."""
-    from ocp import simulate as sim_mod
+    from ocp.outputs import simulate as sim_mod
 
     spec, nom, sim = simulated
     run = tmp_path / "sim"
@@ -488,7 +488,7 @@ def test_a_spec_name_with_markup_keeps_the_page_whole(tmp_path):
 
 # ------------------------------------------- the vendored viewer bundle (no meshcat package)
 
-VENDOR = Path(__file__).resolve().parents[1] / "ocp" / "animate" / "vendor"
+VENDOR = Path(__file__).resolve().parents[1] / "ocp" / "outputs" / "animate" / "vendor"
 
 
 def test_viewer_bundle_is_vendored_and_meshcat_is_not_a_dependency(results):
@@ -536,7 +536,7 @@ def test_vendored_files_go_into_the_wheel():
         os.chdir(cwd)
     shipped = {Path(k).as_posix() for k in mapping}
     for f in ("viewer.js", "viewer_parts.js", *(p.name for p in VENDOR.iterdir())):
-        where = f"ocp/animate/{f}" if (root / "ocp/animate" / f).is_file() else f"ocp/animate/vendor/{f}"
+        where = f"ocp/outputs/animate/{f}" if (root / "ocp/outputs/animate" / f).is_file() else f"ocp/outputs/animate/vendor/{f}"
         assert where in shipped, where
 
 
@@ -624,8 +624,8 @@ def _visual_origins(urdf):
 def test_meshes_are_placed_by_forward_kinematics(meshed):
     import pinocchio as pin
 
-    from ocp.animate.html import decode_array
-    from ocp.animate.meshes import TRIANGLE_BUDGET, package_dirs
+    from ocp.outputs.animate.html import decode_array
+    from ocp.outputs.animate.meshes import TRIANGLE_BUDGET, package_dirs
 
     spec, folder, page, urdf = meshed
     nom = read(folder)
@@ -667,8 +667,8 @@ def test_meshes_are_placed_by_forward_kinematics(meshed):
 def test_decimated_meshes_keep_their_outline(meshed):
     import pinocchio as pin
 
-    from ocp.animate.html import decode_array
-    from ocp.animate.meshes import package_dirs
+    from ocp.outputs.animate.html import decode_array
+    from ocp.outputs.animate.meshes import package_dirs
 
     _, _, page, urdf = meshed
     data = embedded_scene(page)
@@ -680,7 +680,7 @@ def test_decimated_meshes_keep_their_outline(meshed):
         assert len(F) == m["triangles"] and F.max() < len(V)
         full = geom.geometryObjects[geom.getGeometryId(m["name"])].geometry
         # coal's count, or the file's where coal mis-indexes a COLLADA file (read by
-        # ocp.animate.collada, which also keeps the few degenerate triangles assimp drops)
+        # ocp.outputs.animate.collada, which also keeps the few degenerate triangles assimp drops)
         assert full.num_tris <= m["source_triangles"] <= 1.001 * full.num_tris
         ref = np.asarray(full.vertices())
         # merged vertices are means of the mesh's own: inside its box, and filling it to 1 cm
@@ -690,7 +690,7 @@ def test_decimated_meshes_keep_their_outline(meshed):
 
 
 def test_html_size_within_its_budget(meshed):
-    from ocp.animate.html import SIZE_BUDGET, size_budget
+    from ocp.outputs.animate.html import SIZE_BUDGET, size_budget
 
     spec, _, page, _ = meshed
     data = embedded_scene(page)
@@ -762,7 +762,7 @@ def _ur5_with_visuals(folder, mesh_uri):
 def test_meshes_from_a_package_tree_and_sticks_when_missing(results, tmp_path):
     """A URDF's package:// mesh is found from the URDF's own package tree; its triangles are
     embedded as the file has them; a mesh that is not found leaves the arm as sticks, said so."""
-    from ocp.animate.html import decode_array
+    from ocp.outputs.animate.html import decode_array
 
     spec, folder = results["spatial_three_arm"]
     nom = read(folder).with_meta(spec_hash="")
@@ -803,12 +803,12 @@ def test_meshes_from_a_package_tree_and_sticks_when_missing(results, tmp_path):
 
 
 def test_collada_reader_agrees_with_coal():
-    """Where coal loads a COLLADA file whole (the Panda's), ocp.animate.collada reads the same
+    """Where coal loads a COLLADA file whole (the Panda's), ocp.outputs.animate.collada reads the same
     triangles; where it does not (the UR5's, several materials a node), every vertex is used."""
     import pinocchio as pin
 
-    from ocp.animate.collada import read_dae
-    from ocp.animate.meshes import package_dirs
+    from ocp.outputs.animate.collada import read_dae
+    from ocp.outputs.animate.meshes import package_dirs
 
     for name, link in (("panda_description/urdf/panda.urdf", "panda_link1_0"),
                        ("ur_description/urdf/ur5_joint_limited_robot.urdf", "base_link_0")):
@@ -838,7 +838,7 @@ def test_collada_reader_agrees_with_coal():
 
 
 def test_ghost_within_a_pixel_is_said(simulated, tmp_path):
-    from ocp import simulate as sim_mod
+    from ocp.outputs import simulate as sim_mod
 
     spec, nom, sim = simulated
     run = tmp_path / "sim"

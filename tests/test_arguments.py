@@ -102,7 +102,7 @@ def test_bad_argument_exits_2_naming_the_flag_before_any_work(argv, flag, result
 def test_integer_options_stop_at_the_c_int(capsys, tmp_path):
     """2³¹ − 1 is the largest max_iter the solver gets; the message says the C type's range."""
     from ocp.errors import SpecError
-    from ocp.solver_options import check_solver_options
+    from ocp.spec.solvers import check_solver_options
 
     assert check_solver_options("ipopt", {"ipopt.max_iter": 2**31 - 1}) == {"ipopt.max_iter": 2**31 - 1}
     for value in (2**31, 2**32, 2**32 + 1, 10**30):
@@ -115,7 +115,7 @@ def test_integer_options_stop_at_the_c_int(capsys, tmp_path):
 
 def test_sensitivity_parameter_count_is_in_the_budget():
     """A thousand parameters of a fine grid: refused naming --wrt, the estimate and the limit."""
-    from ocp.budget import check_run
+    from ocp.spec.budget import check_run
     from ocp.errors import SpecError
     from ocp.spec import load
 
@@ -128,7 +128,7 @@ def test_sensitivity_parameter_count_is_in_the_budget():
 
 
 def test_torque_points_and_drawn_samples_are_in_the_budget(monkeypatch):
-    from ocp.budget import check_run
+    from ocp.spec.budget import check_run
     from ocp.errors import SpecError
     from ocp.spec import load
 
@@ -171,7 +171,7 @@ def test_unexpected_error_after_the_commit_does_not_claim_nothing_written(tmp_pa
 
 
 def test_printable_escapes_what_would_act_on_the_terminal():
-    from ocp.names import printable
+    from ocp.core.names import printable
 
     assert printable("arm1 → ü, 5 N·m") == "arm1 → ü, 5 N·m"
     assert printable("a\x1b[2Jb\rc\u202ed\u2028e\x00") == "a\\x1b[2Jb\\rc\\u202ed\\u2028e\\x00"

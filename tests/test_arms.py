@@ -14,8 +14,14 @@ import pinocchio as pin
 import pytest
 
 from ocp.arms import (
-    check_arm_spec, forward_kinematics, inverse_kinematics, joint_columns, joint_torques,
-    joint_torques_transpose, load_arm, wrench_from_coords,
+    check_arm_spec,
+    forward_kinematics,
+    inverse_kinematics,
+    joint_columns,
+    joint_torques,
+    joint_torques_transpose,
+    load_arm,
+    wrench_from_coords,
 )
 from ocp.errors import ModelError, SpecError
 from ocp.spec import ArmSpec
@@ -345,10 +351,10 @@ def test_first_sample_from_a_far_guess_stays_within_half_a_turn_of_the_guess():
 
 
 def test_a_space_object_and_its_name_give_the_same_kinematics(ur5):
-    """``space`` may be a name or a :class:`~ocp.space.Space`; an unknown name is a ValueError."""
+    """``space`` may be a name or a :class:`~ocp.core.space.Space`; an unknown name is a ValueError."""
     from scipy.spatial.transform import Rotation
 
-    from ocp.space import Space
+    from ocp.core.space import Space
 
     rng = np.random.default_rng(11)
     q = UR5_Q0 + 0.2 * rng.normal(size=(20, 6))

@@ -8,11 +8,11 @@ from closed_forms import (
     book_undamped, planar,
 )
 from conftest import shipped_spec, spec_data
-from ocp import book
-from ocp.columns import equilibrium_residual
-from ocp.elastic import build
+from ocp.methods import book
+from ocp.results.columns import equilibrium_residual
+from ocp.model.elastic import build
 from ocp.spec import parse
-from ocp.task import Task
+from ocp.model.task import Task
 
 
 @pytest.fixture(scope="module")
@@ -175,7 +175,7 @@ def test_spatial_coordinated_forces_carry_gripping_forces():
     """Stage 1 rotates the end-of-gripping follower forces with the object (238)."""
     spec = shipped_spec("spatial_three_arm")
     nom = book.solve_book(spec)
-    from ocp.rotations import np_rotvec_to_matrix
+    from ocp.core.rotations import np_rotvec_to_matrix
 
     k_grip = int(np.argmin(np.abs(nom.t - 1.0)))
     k_end = nom.t.size - 1  # at rest at the end: no inertial forces
@@ -190,7 +190,7 @@ def test_spatial_coordinated_forces_carry_gripping_forces():
 def test_start_is_the_books_statics_222(name):
     """With the object held at its unloaded pose the connection model is exactly linear, so the
     book method's starting state equals the partitioned statics (222) of Steps 1–3."""
-    from ocp.book.solver import statics_at_start
+    from ocp.methods.book.solver import statics_at_start
 
     spec = shipped_spec(name)
     model = build(spec)

@@ -1,4 +1,4 @@
-"""The compiled bridge (ocp._pinbridge via ocp.bridge) against numeric Pinocchio.
+"""The compiled bridge (ocp._pinbridge via ocp.arms.bridge) against numeric Pinocchio.
 
 Every CasADi function the bridge returns is compared with the double-precision algorithm of the
 ``pin`` wheel (an independent build of the same library) at random states, on the three shipped
@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from ocp import bridge
+from ocp.arms import bridge
 
 MODELS = Path(__file__).parents[1] / "models"
 SHIPPED = {"prismatic_1dof": "contact", "planar_3r": "contact", "ur5": "contact"}

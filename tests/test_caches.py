@@ -1,4 +1,4 @@
-"""Every cache lives in :mod:`ocp.caches`: bounded, keyed by content, emptied by one call."""
+"""Every cache lives in :mod:`ocp.core.caches`: bounded, keyed by content, emptied by one call."""
 from __future__ import annotations
 
 import ast
@@ -10,10 +10,10 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp import caches
+from ocp.core import caches
 from ocp.arms import load_arm
-from ocp.bridge import build_functions
-from ocp.profiles import Signal, Sine, Table
+from ocp.arms.bridge import build_functions
+from ocp.core.profiles import Signal, Sine, Table
 from ocp.spec import ArmSpec
 
 ROOT = Path(__file__).resolve().parents[1] / "ocp"
@@ -22,10 +22,10 @@ MODELS = Path(__file__).resolve().parents[1] / "models"
 # module-level state that is not a cache: registries (filled once, by name: the spaces, the
 # objective terms, the solver adapters, the caches themselves), the open progress bars, the
 # signals received
-NOT_CACHES = {("space/base.py", "_REGISTRY"), ("collocation/objectives.py", "TERMS"),
-              ("collocation/solvers/common.py", "ADAPTERS"), ("caches.py", "_ALL"),
-              ("progress.py", "_open"), ("signals.py", "_received"), ("signals.py", "_held"),
-              ("sweep/engines.py", "_SOLVED")}  # a count of variants per structure (bounded by the sweep)
+NOT_CACHES = {("core/space/base.py", "_REGISTRY"), ("methods/collocation/objectives.py", "TERMS"),
+              ("methods/collocation/solvers/common.py", "ADAPTERS"), ("core/caches.py", "_ALL"),
+              ("core/progress.py", "_open"), ("core/interrupts.py", "_received"), ("core/interrupts.py", "_held"),
+              ("outputs/sweep/engines.py", "_SOLVED")}  # a count of variants per structure (bounded by the sweep)
 
 
 @pytest.fixture(autouse=True)
@@ -65,8 +65,8 @@ def test_a_cache_of_bytes_keeps_at_most_its_bytes_but_the_last_entry():
 
 def test_every_registered_cache_is_bounded():
     """Fill each cache of the package past its size: it keeps its size."""
-    for module in ("animate.meshes", "arms.ik_qp", "collocation.reuse", "nominal.meta", "spec", "sweep.merit",
-                   "sweep.reuse"):
+    for module in ("outputs.animate.meshes", "arms.ik_qp", "methods.collocation.reuse", "results.nominal.meta", "spec",
+                   "outputs.sweep.merit", "outputs.sweep.reuse"):
         importlib.import_module(f"ocp.{module}")  # each module registers its caches on import
 
     expected = {"animate.visuals", "arms.arms", "arms.ik_kits", "arms.ik_qp_tasks", "bridge.arm_functions",
@@ -194,7 +194,7 @@ def test_no_module_level_cache_outside_the_caches_module():
              for p in sorted(ROOT.rglob("*.py"))
              for name, line in _module_level_dicts(p)
              if (p.relative_to(ROOT).as_posix(), name) not in NOT_CACHES]
-    assert not found, "module-level caches outside ocp/caches.py: " + ", ".join(found)
+    assert not found, "module-level caches outside ocp/core/caches.py: " + ", ".join(found)
     # no setdefault-on-__dict__ cache and no functools cache either
     for p in ROOT.rglob("*.py"):
         if p.name == "caches.py":

@@ -89,13 +89,13 @@ def test_plot_redraws_from_saved_files(tmp_path):
 def test_acceptable_and_nan_are_failures_that_replace_the_previous_run(monkeypatch, tmp_path, capsys):
     from ocp.cli import main
     from ocp.errors import SolveError
-    from ocp.nominal import Status
+    from ocp.results.nominal import Status
 
     out = tmp_path / "out"
     assert main(["solve", str(MODELS / "book_linear.yaml"), "--out", str(out)]) == 0
     assert (out / "summary.json").is_file() and (out / "nodes.png").is_file()
     capsys.readouterr()
-    from ocp import solve as solve_mod
+    from ocp import pipeline as solve_mod
     from test_nominal import book_nominal
 
     monkeypatch.setattr(solve_mod, "solve", lambda *a, **k: book_nominal(n=401).with_meta(status=Status.ACCEPTABLE))
@@ -123,7 +123,7 @@ def test_acceptable_and_nan_are_failures_that_replace_the_previous_run(monkeypat
 
 
 def test_unexpected_error_is_one_line_and_leaves_the_folder(monkeypatch, tmp_path, capsys):
-    from ocp import solve as solve_mod
+    from ocp import pipeline as solve_mod
     from ocp.cli import main
 
     out = tmp_path / "out"
@@ -265,16 +265,16 @@ def test_simulate_prints_header_verdict_files_and_records_what_it_did(tmp_path):
     assert [c for c in sim_cols if c.startswith(("q.", "dq."))] == q_cols and len(q_cols) == 12
     assert set(c for c in sim_cols if c.startswith("Y.")) == set(c for c in nominal_cols if c.startswith("Y."))
     # the simulation files joined the run: the manifest covers them and the nominal still reads
-    from ocp.nominal import read
-    from ocp.runfolder import verify
+    from ocp.results.nominal import read
+    from ocp.results.runfolder import verify
     assert {"simulation.csv", "simulation.json", "simulation.png"} <= set(verify(out)["manifest"])
     assert read(out).meta.status.value == "solved"
 
 
 @pytest.mark.heavy
 def test_compare_is_one_run_and_a_failed_method_replaces_it_whole(tmp_path):
-    from ocp.nominal import read
-    from ocp.runfolder import verify
+    from ocp.results.nominal import read
+    from ocp.results.runfolder import verify
 
     out = tmp_path / "cmp"
     r = ocp("compare", MODELS / "book_linear.yaml", "--out", out, "--no-joints")

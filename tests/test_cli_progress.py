@@ -187,7 +187,7 @@ def test_validate_help_and_schema_load_no_plotting_interpolation_or_bridge(tmp_p
 
 
 def test_solving_a_spec_without_distribution_imports_no_interpolation_or_plotting(coarse):
-    code = ("import sys\nfrom ocp.solve import solve\n"
+    code = ("import sys\nfrom ocp.pipeline import solve\n"
             f"solve({str(coarse)!r}, joints=False)\n"
             "print([m for m in ('matplotlib', 'scipy.interpolate') if m in sys.modules])")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=_env(), timeout=60)
@@ -196,7 +196,7 @@ def test_solving_a_spec_without_distribution_imports_no_interpolation_or_plottin
 
 
 def test_the_progress_channel_is_silent_and_cheap_when_nothing_listens():
-    from ocp import progress
+    from ocp.core import progress
 
     with progress.stage("x", total=3) as st:
         st.advance()

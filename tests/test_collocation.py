@@ -9,14 +9,14 @@ from closed_forms import CK, CP, DK, DP, G, M, MODELS, S1, S3, book_follower_for
 from conftest import book_leader_data, shipped_spec, spec_data
 from scipy.integrate import solve_ivp
 
-from ocp.collocation import solve_collocation
-from ocp.collocation.blocks import Blocks
-from ocp.collocation.coefficients import Coefficients
-from ocp.collocation.method import run
-from ocp.collocation.solvers import ipopt_status, unified_status
-from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
+from ocp.methods.collocation import solve_collocation
+from ocp.methods.collocation.blocks import Blocks
+from ocp.methods.collocation.coefficients import Coefficients
+from ocp.methods.collocation.method import run
+from ocp.methods.collocation.solvers import ipopt_status, unified_status
+from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SolveError
-from ocp.nominal import Status
+from ocp.results.nominal import Status
 from ocp.spec import parse
 
 m, cp, ck, dp, dk, s1, s3, g = M, CP, CK, DP, DK, S1, S3, G

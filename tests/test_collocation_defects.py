@@ -14,10 +14,10 @@ import pytest
 from closed_forms import CK, CP, DK, DP, G, M, MODELS, S1, S3, book_follower_force, book_object, septic
 from conftest import book_leader_data, shipped_spec
 
-from ocp.collocation.method import mesh_intervals, options_for
-from ocp.collocation.problem import ElasticDAE
-from ocp.collocation.transcription import Transcription
-from ocp.elastic import build
+from ocp.methods.collocation.method import mesh_intervals, options_for
+from ocp.methods.collocation.problem import ElasticDAE
+from ocp.methods.collocation.transcription import Transcription
+from ocp.model.elastic import build
 from ocp.spec import parse
 
 NODES = {  # collocation points on (0, 1], degree 3

@@ -14,7 +14,7 @@ import pytest
 
 from test_hostile_specs import CASES, ROOT, _write
 
-# the checks removed from ocp/collocation/problem.py (bounds, effort) and the internal-force target
+# the checks removed from ocp/methods/collocation/problem.py (bounds, effort) and the internal-force target
 REMOVED = ["bound_unknown_contact", "bound_coord_not_in_space", "bound_unknown_phase", "free_phases_unknown",
            "effort_without_joint_space", "internal_force_no_grip"]
 
@@ -41,7 +41,7 @@ def test_solve_refuses_at_load_with_exit_2(name, tmp_path):
      "collocation.objective.internal_force"),
 ])
 def test_python_overrides_pass_the_same_checks(overrides, path):
-    from ocp.collocation import solve_collocation
+    from ocp.methods.collocation import solve_collocation
     from ocp.errors import SpecError
     from ocp.spec import load
 

@@ -14,11 +14,11 @@ import pytest
 import yaml
 
 from conftest import MODELS
-from ocp.collocation.method import run
-from ocp.collocation.rates import output_trajectories, signal_jet
-from ocp.collocation.sensitivity import node_sensitivities, solution_sensitivity
+from ocp.methods.collocation.method import run
+from ocp.methods.collocation.rates import output_trajectories, signal_jet
+from ocp.methods.collocation.sensitivity import node_sensitivities, solution_sensitivity
 from ocp.spec import parse
-from ocp.trajectory import grid
+from ocp.spec.trajectory import grid
 
 
 def _variant(name: str, set_leaf, value):

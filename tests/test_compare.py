@@ -1,4 +1,4 @@
-"""Tests of ocp.compare: known perturbations of the analytic book nominal, in closed form."""
+"""Tests of ocp.outputs.compare: known perturbations of the analytic book nominal, in closed form."""
 from __future__ import annotations
 
 import json
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from ocp.compare import compare, write
-from ocp.nominal import Phase
+from ocp.outputs.compare import compare, write
+from ocp.results.nominal import Phase
 from test_nominal import PHASES, book_nominal
 
 EPS = 1e-3        # m

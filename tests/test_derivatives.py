@@ -14,15 +14,15 @@ import numpy as np
 import pytest
 
 from conftest import modified_spec, shipped_spec, spec_data
-from ocp.collocation.derivatives import IntervalDerivatives
-from ocp.collocation.method import _output_taus, mesh_intervals, options_for, run
-from ocp.collocation.problem import ElasticDAE
-from ocp.collocation.transcription import Transcription
-from ocp.elastic import build
+from ocp.methods.collocation.derivatives import IntervalDerivatives
+from ocp.methods.collocation.method import _output_taus, mesh_intervals, options_for, run
+from ocp.methods.collocation.problem import ElasticDAE
+from ocp.methods.collocation.transcription import Transcription
+from ocp.model.elastic import build
 from ocp.errors import SolveError
-from ocp.nominal import Status
+from ocp.results.nominal import Status
 from ocp.spec import parse
-from ocp.collocation import solve_collocation
+from ocp.methods.collocation import solve_collocation
 
 OPTIMAL = {"mode": "optimal", "objective": {"coordination": 1e6, "force_rate": 1e-2}}
 EFFORT = {"mode": "optimal", "objective": {"coordination": 1e6, "effort": 1e-3}}

@@ -14,11 +14,11 @@ import pytest
 
 from conftest import MODELS, spec_data
 from ocp.arms import joint_torques, load_arm, wrench_from_coords
-from ocp.book import solve_book
+from ocp.methods.book import solve_book
 from ocp.distribution import distribute
-from ocp.elastic import build
+from ocp.model.elastic import build
 from ocp.errors import SpecError
-from ocp.solve import add_joints, solve
+from ocp.pipeline import add_joints, solve
 from ocp.spec import Spec, parse
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -138,7 +138,7 @@ def test_distributed_needs_a_motion_phase_and_three_contacts():
 
 
 def test_solve_feeds_the_distributed_forces_to_the_book():
-    """Through ocp.solve.solve (no bound active, on a 0.02 s grid): the book's forces from the
+    """Through ocp.pipeline.solve (no bound active, on a 0.02 s grid): the book's forces from the
     distributed phase, the leader's from the whole elastic network, are its Stage-1 forces."""
     spec = load_data(distributed_data(dt=0.02, min_squeeze=10.0))
     nominal = solve(spec, method="book")
@@ -170,10 +170,10 @@ def pan_limited():
 def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limited):
     """An active torque limit: the book nominal with the distributed forces measures (from its own
     columns) twice the QP's per-sample objective integrated by the trapezoidal rule; the
-    coordinated nominal measures 0; ocp.compare reports both.  (On the 0.05 s grid with the pan
+    coordinated nominal measures 0; ocp.outputs.compare reports both.  (On the 0.05 s grid with the pan
     limit, where the second stage runs; it was the 0.004 s grid with the largest torque limited.)"""
-    from ocp.compare import compare
-    from ocp.distribution_measures import squeeze_deviation
+    from ocp.outputs.compare import compare
+    from ocp.distribution.measures import squeeze_deviation
 
     spec, limit, nominal, one, prescribed, d, written = pan_limited
     got = squeeze_deviation(spec, written)["transport"]
@@ -230,7 +230,7 @@ def test_a_limit_left_exceeded_makes_the_nominal_inaccurate(pan_limited, monkeyp
     import re
 
     import ocp.distribution as dist_mod
-    from ocp.nominal import Status
+    from ocp.results.nominal import Status
 
     spec, limit = pan_limited[0], pan_limited[1]
     monkeypatch.setattr(dist_mod, "meet_torque_limits", functools.partial(dist_mod.meet_torque_limits, passes=0))

@@ -4,9 +4,9 @@ import pytest
 
 from closed_forms import CK, CP, MODELS
 from conftest import shipped_spec, spec_data
-from ocp.elastic import build
-from ocp.linear import rigid_basis, stiffness_damping, unloaded_poses
-from ocp.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
+from ocp.model.elastic import build
+from ocp.spec.linear import rigid_basis, stiffness_damping, unloaded_poses
+from ocp.core.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
 from ocp.spec import parse
 
 SPECS = ["book_linear", "planar_two_arm", "spatial_three_arm"]

@@ -46,7 +46,7 @@ def runs(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("export")
     out = {"line": _solve(tmp, "book_linear", 0.005), "planar": _solve(tmp, "planar_two_arm", 0.01),
            "no_joints": _solve(tmp, "book_linear", 0.005, "--no-joints")}
-    from ocp.nominal import write_failure
+    from ocp.results.nominal import write_failure
 
     out["failed"] = tmp / "failed"
     write_failure(out["failed"], SolveError("the book method diverged"))
@@ -305,8 +305,8 @@ def test_without_rosbags_the_command_says_how_to_install_it(runs, tmp_path, monk
 
 def test_the_command_lines_choices_are_the_librarys():
     import ocp.cli.export as cli_export
-    import ocp.export as export
-    from ocp.export import rosbag2
+    import ocp.outputs.export as export
+    from ocp.outputs.export import rosbag2
 
     assert cli_export.FORMATS == export.FORMATS and cli_export.STORAGES == rosbag2.STORAGES
 
@@ -314,8 +314,8 @@ def test_the_command_lines_choices_are_the_librarys():
 # ------------------------------------------------------------------ the orientation conversion
 
 def test_quaternion_of_rotation_vectors_at_and_away_from_identity_and_a_half_turn():
-    from ocp.export.rosbag2 import quaternion
-    from ocp.rotations import np_rotvec_to_matrix
+    from ocp.outputs.export.rosbag2 import quaternion
+    from ocp.core.rotations import np_rotvec_to_matrix
 
     rng = np.random.default_rng(3)
     axes = rng.normal(size=(40, 3))
@@ -336,8 +336,8 @@ def test_spatial_frames_are_the_rotation_vector_and_wrenches_force_then_torque()
     rotation vector (rx, ry, rz), F's six components are force then torque."""
     from types import SimpleNamespace
 
-    from ocp.export.rosbag2 import frames, wrenches
-    from ocp.nominal import Meta, Nominal
+    from ocp.outputs.export.rosbag2 import frames, wrenches
+    from ocp.results.nominal import Meta, Nominal
 
     t = np.linspace(0.0, 1.0, 5)
     coords = ("x", "y", "z", "rx", "ry", "rz")

@@ -1,4 +1,4 @@
-"""A result folder read as a trust boundary (:mod:`ocp.folder_reader`): only what its manifest
+"""A result folder read as a trust boundary (:mod:`ocp.results.folder_reader`): only what its manifest
 lists, as listed, within bounds, and nothing of a file outside the folder in any message.
 
 One solved folder (``ocp solve`` of the book example) is copied per test and tampered with the
@@ -28,8 +28,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from closed_forms import MODELS
-from ocp.folder_reader import ManifestError, read_verified
-from ocp.nominal import read
+from ocp.results.folder_reader import ManifestError, read_verified
+from ocp.results.nominal import read
 
 BOOK = MODELS / "book_linear.yaml"
 

@@ -21,7 +21,7 @@ import yaml
 
 from ocp.errors import SpecError
 from ocp.spec import load
-from ocp.yamlio import load_file
+from ocp.core.yamlio import load_file
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -401,7 +401,7 @@ def test_cli_validate_exits_2(name, tmp_path):
 
 def test_the_largest_spec_the_reader_accepts_is_read_within_10_s_and_1_gb(tmp_path):
     """Just under the reader's node limit, with the cheapest scalars: still read (and refused for its key) in time."""
-    from ocp.yamlio import MAX_NODES
+    from ocp.core.yamlio import MAX_NODES
 
     path = tmp_path / "spec.yaml"
     path.write_text(_book_text() + "extra: [" + ",".join(["1"] * (MAX_NODES - 500)) + "]\n")
@@ -468,7 +468,7 @@ ALLOWED_PROXQP = {"proxqp.eps_abs": 1e-9, "proxqp.eps_rel": 0.0, "proxqp.max_ite
 
 @pytest.mark.parametrize("solver, options", [("ipopt", ALLOWED_RUN), ("fatrop", ALLOWED_FATROP), ("proxqp", ALLOWED_PROXQP)])
 def test_a_solve_with_every_allowed_option_class_writes_no_file(solver, options, tmp_path, monkeypatch):
-    from ocp.solve import solve
+    from ocp.pipeline import solve
 
     work, spec_dir = tmp_path / "work", tmp_path / "spec"
     work.mkdir()
@@ -515,7 +515,7 @@ def _ipopt_documentation() -> dict:
 def test_every_allowed_ipopt_option_is_a_number_or_an_enumeration_per_ipopts_own_documentation():
     """The allow-list against the installed IPOPT: no free-form string option (a path, a library) is
     allowed, every enumerated value exists, and every range lies inside IPOPT's."""
-    from ocp.solver_options import IPOPT, Choice, Number
+    from ocp.spec.solvers import IPOPT, Choice, Number
 
     docs = _ipopt_documentation()
     assert len(docs) > 200
@@ -539,10 +539,10 @@ def test_every_allowed_ipopt_option_is_a_number_or_an_enumeration_per_ipopts_own
 
 def test_budget_estimate_bounds_a_measured_solve_from_above():
     """The size estimate against the peak RSS of a real collocation solve (book example, N = 2000)."""
-    from ocp.budget import estimate
+    from ocp.spec.budget import estimate
     from ocp.spec import with_collocation
 
-    code = ("import sys; from ocp.solve import solve; from ocp.spec import load, with_collocation\n"
+    code = ("import sys; from ocp.pipeline import solve; from ocp.spec import load, with_collocation\n"
             "spec = with_collocation(load(sys.argv[1]), intervals=2000)\n"
             "solve(spec, method='collocation')\n"
             # VmHWM, not ru_maxrss: Linux carries the parent's high-water mark across fork + exec

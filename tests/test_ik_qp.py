@@ -12,14 +12,18 @@ import pinocchio as pin
 import pytest
 
 from ocp.arms import (
-    forward_kinematics, inverse_kinematics, joint_torques, joint_torques_transpose, load_arm,
+    forward_kinematics,
+    inverse_kinematics,
+    joint_torques,
+    joint_torques_transpose,
+    load_arm,
     wrench_from_coords,
 )
 from ocp.errors import ModelError
 from ocp.arms import limit_violation, limited_inverse_kinematics
 from ocp.arms.barrier import MARGIN, _Margin, within_margins
 from ocp.arms.ik_qp import inverse_kinematics_qp
-from ocp.solve import solve
+from ocp.pipeline import solve
 from ocp.spec import ArmSpec, load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
 
@@ -228,7 +232,7 @@ def full_book():
 
 
 def test_the_pipeline_keeps_every_showcase_joint_inside_its_limits(showcase, full_book):
-    """ocp.solve.solve's q columns: the QP IK where the unconstrained IK leaves the Panda wrist
+    """ocp.pipeline.solve's q columns: the QP IK where the unconstrained IK leaves the Panda wrist
     range (shown by the fixture's unconstrained solution), the plain IK's joints for the UR5."""
     nominal, out = showcase
     full = full_book
@@ -346,7 +350,7 @@ def test_showcase_simulations_of_book_and_collocation_follow_their_nominals(coar
     """The fast twin of the CLI test below, on the 0.02 s grid: joint PD kp = 2000 N·m/rad,
     kd = 90 N·m·s/rad keep the arms and the box of both methods' nominals within 1e-4 m or rad
     (ocp simulate's default tolerance is 1e-3), Panda wrist limit included."""
-    from ocp.simulate import simulate
+    from ocp.outputs.simulate import simulate
 
     for method in ("book", "collocation"):
         nom = solve(coarse, method=method)

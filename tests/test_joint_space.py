@@ -19,12 +19,12 @@ import yaml
 from scipy.interpolate import CubicSpline
 
 from conftest import spec_data
-from ocp import solve as pipeline
+from ocp import pipeline
 from ocp.arms import joint_torques, load_arm, wrench_from_coords
-from ocp.collocation import solve_collocation
-from ocp.distribution_measures import rate_consistency
+from ocp.methods.collocation import solve_collocation
+from ocp.distribution.measures import rate_consistency
 from ocp.errors import ModelError, SolveError, SpecError
-from ocp.nominal import Status
+from ocp.results.nominal import Status
 from ocp.spec import parse
 
 MODELS = Path(__file__).resolve().parents[1] / "models"

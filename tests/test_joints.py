@@ -7,7 +7,7 @@ import pytest
 
 from closed_forms import G, M1, M2, MODELS, away_from_boundaries
 from conftest import modified_spec
-from ocp.solve import solve
+from ocp.pipeline import solve
 from ocp.spec import load
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out

@@ -13,25 +13,15 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1] / "ocp"
 
-# (layer name, module names relative to ``ocp``; a trailing ".*" takes a whole package)
-LAYERS = [
-    ("base", ["errors", "rotations", "space", "space.*", "_pinbridge", "names", "files", "paths", "caches", "maps", "progress"]),
-    ("arms and profiles", ["profiles", "bridge", "arms", "arms.*"]),
-    ("spec models", ["spec_types", "spec_model", "spec_options", "yamlio", "solver_options", "parameters"]),
-    ("signals of a spec", ["trajectory", "linear"]),
-    ("spec loading and checks", ["spec", "checks", "checks_collocation", "budget", "spec_files"]),
-    ("model", ["elastic"]),
-    ("task", ["task", "task.*"]),
-    ("results", ["signals", "folder_reader", "manifest", "runfolder", "runcopy", "nominal", "nominal.*", "columns",
-                 "acceptance"]),
-    ("methods", ["book", "book.*", "collocation", "collocation.*"]),
-    ("pipeline", ["methods", "solve", "distribution", "distribution_qp", "distribution_horizon", "distribution_measures"]),
-    ("outputs", ["compare", "plots", "plot_layout", "simulation_figure", "simulate", "simulate_mujoco", "report", "animate", "animate.*", "sweep", "sweep.*",
-                 "sensitivity", "sensitivity.*", "export", "export.*", "reach"]),
-    ("cli", ["cli", "cli.*", "__main__"]),
-]
+# The layers, lowest first: each is a package of ``ocp/`` (or one of its few top-level modules),
+# read from the folders; a module's layer is its top-level package.  docs/architecture.md says
+# what each owns.  A new package must be placed here (test_every_module_has_a_layer).
+LAYERS = ["errors", "core", "arms", "spec", "model", "results", "methods", "distribution", "pipeline", "outputs",
+          "cli", "__main__", ""]  # "": ocp/__init__.py, the public names
 # the two methods share the task and import nothing of each other
-SIBLINGS = [("book", "collocation")]
+SIBLINGS = [("methods.book", "methods.collocation")]
+
+
 def _modules() -> dict[str, Path]:
     out = {}
     for f in ROOT.rglob("*.py"):
@@ -78,14 +68,14 @@ GRAPH = {name: _imports(name, path) for name, path in MODULES.items()}
 
 
 def _layer(name: str) -> int | None:
-    best = None
-    for i, (_, members) in enumerate(LAYERS):
-        for m in members:
-            if m == name:
-                return i  # an exact entry wins over a package pattern
-            if m.endswith(".*") and name.startswith(m[:-1]):
-                best = i
-    return best
+    top = name.split(".")[0] if name else ""
+    if top == "_pinbridge":  # the compiled bridge: a leaf that ocp.arms.bridge wraps
+        top = "arms"
+    return LAYERS.index(top) if top in LAYERS else None
+
+
+def _label(i: int) -> str:
+    return LAYERS[i] or "ocp"
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -122,17 +112,17 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 
 def test_the_reader_sees_real_imports():
     """The import reader itself: known edges of the code base are found (else every test below is vacuous)."""
-    assert "task" in GRAPH["book.formulation"]
-    assert "elastic" in GRAPH["task"]
-    assert {"acceptance", "methods"} <= GRAPH["solve"]
-    assert {"columns", "task"} <= GRAPH["acceptance"]
-    assert _upward({"errors": {"cli"}, "cli": {"errors"}}) == ["errors (base) imports cli (cli)"]
+    assert "model.task" in GRAPH["methods.book.formulation"]
+    assert "model.elastic" in GRAPH["model.task"]
+    assert {"results.acceptance", "methods"} <= GRAPH["pipeline"]
+    assert {"results.columns", "model.task"} <= GRAPH["results.acceptance"]
+    assert _upward({"errors": {"cli"}, "cli": {"errors"}}) == ["errors (errors) imports cli (cli)"]
     assert _cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c"]]
 
 
 def test_every_module_has_a_layer():
     missing = sorted(m for m in MODULES if _layer(m) is None)
-    assert not missing, f"modules without a layer in tests/test_layers.py LAYERS: {missing}"
+    assert not missing, f"modules outside the packages of tests/test_layers.py LAYERS: {missing}"
 
 
 def test_no_import_circle():
@@ -147,7 +137,7 @@ def _upward(graph):
         for d in sorted(deps):
             ld = _layer(d)
             if lm is not None and ld is not None and ld > lm:
-                bad.append(f"{m} ({LAYERS[lm][0]}) imports {d} ({LAYERS[ld][0]})")
+                bad.append(f"{m} ({_label(lm)}) imports {d} ({_label(ld)})")
     return bad
 
 
@@ -164,3 +154,13 @@ def test_the_methods_import_nothing_of_each_other(a, b):
     bad = [(m, d) for m, deps in GRAPH.items() for d in deps
            if (inside(m, a) and inside(d, b)) or (inside(m, b) and inside(d, a))]
     assert not bad, f"the methods import each other: {bad}"
+
+
+def test_the_layout_shows_the_layers():
+    """ocp/ is its packages and a handful of top-level modules; every module stays short."""
+    top = sorted(f.name for f in ROOT.glob("*.py"))
+    assert len(top) <= 6, f"modules directly in ocp/ (move them into the package of their layer): {top}"
+    assert {p.name for p in ROOT.iterdir() if p.is_dir() and (p / "__init__.py").exists()} <= set(LAYERS)
+    long = sorted(f"{f.relative_to(ROOT)} ({n} lines)" for f in ROOT.rglob("*.py")
+                  if (n := len(f.read_text().splitlines())) > 400)
+    assert not long, f"modules over 400 lines (split them by idea): {long}"

@@ -20,13 +20,13 @@ import yaml
 from conftest import MODELS, shipped_spec, spec_data
 from scipy.integrate import solve_ivp
 
-from ocp.checks_collocation import initial_intervals
-from ocp.collocation import solve_collocation
-from ocp.collocation.mesh import IntervalErrors, refine, residual_order
-from ocp.collocation.transcription import DAEProblem, PhaseDAE, Transcription
+from ocp.spec.checks_collocation import initial_intervals
+from ocp.methods.collocation import solve_collocation
+from ocp.methods.collocation.mesh import IntervalErrors, refine, residual_order
+from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SpecError
-from ocp.nominal import Status
-from ocp.solve import solve
+from ocp.results.nominal import Status
+from ocp.pipeline import solve
 from ocp.spec import parse
 
 G = 9.81
@@ -124,8 +124,8 @@ def test_damped_book_reaches_1e9_m_with_default_settings(which):
 def test_output_rates_from_rows_beat_the_polynomial_derivatives():
     """The same mesh, the rates from the rows vs the polynomials' derivatives (fixed N = 400): the
     leader's force and the velocities are far closer to the integration, the first sample most."""
-    from ocp.collocation.method import run
-    from ocp.collocation.result import Trajectories
+    from ocp.methods.collocation.method import run
+    from ocp.methods.collocation.result import Trajectories
 
     spec = shipped_spec("book_linear_damped")
     nom = solve_collocation(spec, intervals=400)
@@ -189,8 +189,8 @@ def test_refine_splits_the_first_interval_at_order_two():
 def test_split_exponent_follows_the_model():
     """Rates in Newton's law (the damped book's first-order arm nodes): d = 3; positions only
     (the undamped examples' massless nodes): d + 1 = 4; measured from the first mesh 3.0 and 3.3–3.9."""
-    from ocp.collocation.problem import ElasticDAE
-    from ocp.elastic import build
+    from ocp.methods.collocation.problem import ElasticDAE
+    from ocp.model.elastic import build
 
     def order(name):
         spec = shipped_spec(name)
@@ -245,7 +245,7 @@ def test_summary_records_the_mesh_and_draws_it(tmp_path):
     assert all(h["seconds"] > 0 and h["worst_residual"] >= h["output_residual"] for h in mesh["history"])
     assert mesh["history"][-1]["output_residual"] <= 2e-8 * mesh["history"][-1]["force_scale"]
     assert "mesh.png" in summary["manifest"]
-    from ocp.nominal import read
+    from ocp.results.nominal import read
 
     assert dict(read(out).meta.mesh) == mesh
 

@@ -8,11 +8,11 @@ from dataclasses import replace
 import numpy as np
 from conftest import shipped_spec
 
-from ocp.collocation.method import run
-from ocp.collocation.problem import ElasticDAE
-from ocp.collocation.solvers import solve_nlp
-from ocp.collocation.transcription import Transcription
-from ocp.elastic import build
+from ocp.methods.collocation.method import run
+from ocp.methods.collocation.problem import ElasticDAE
+from ocp.methods.collocation.solvers import solve_nlp
+from ocp.methods.collocation.transcription import Transcription
+from ocp.model.elastic import build
 
 
 def _fresh_solve(r):

@@ -13,8 +13,8 @@ from source_scan import flag_choices, string_comparisons
 from ocp import methods
 from ocp.cli.parser import _parser
 from ocp.errors import SpecError
-from ocp.nominal import Status
-from ocp.solve import solve
+from ocp.results.nominal import Status
+from ocp.pipeline import solve
 
 ROOT = Path(__file__).resolve().parents[1] / "ocp"
 
@@ -67,6 +67,5 @@ def test_the_reader_finds_a_name_comparison():
 
 
 def test_no_method_name_is_compared_outside_the_registry():
-    bad = [f"{f.relative_to(ROOT)}:{line}" for f in sorted(ROOT.rglob("*.py")) if f.name != "methods.py"
-           or f.parent != ROOT for line in string_comparisons(f.read_text(), set(methods.names()), in_literals=False)]
+    bad = [f"{f.relative_to(ROOT)}:{line}" for f in sorted(ROOT.rglob("*.py")) if f != ROOT / "methods" / "__init__.py" for line in string_comparisons(f.read_text(), set(methods.names()), in_literals=False)]
     assert not bad, f"method names compared with strings (ask ocp.methods instead): {bad}"

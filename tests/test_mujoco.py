@@ -1,7 +1,7 @@
 """The MuJoCo simulation (an independent rigid-body engine) against the Pinocchio simulation and the nominal.
 
 Both engines integrate the same equations (the arms from the same URDFs, the same force law
-:func:`ocp.simulate.network_forces`, the same torques), so they agree to integration accuracy:
+:func:`ocp.outputs.simulate.network_forces`, the same torques), so they agree to integration accuracy:
 MuJoCo's RK4 at ``h = dt / substeps`` is fourth order (steps end on the samples, where the
 linearly interpolated torques have kinks), and the Pinocchio reference (CVODES at 1e-11) lies
 below 1e-9.  The difference therefore shrinks about 16× per halving of h until it meets that
@@ -15,12 +15,12 @@ from pathlib import Path
 import pytest
 from closed_forms import MODELS
 
-from ocp.simulate import simulate
-from ocp.solve import solve
+from ocp.outputs.simulate import simulate
+from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.yamlio import load_file
+from ocp.core.yamlio import load_file
 
-import ocp.simulate_mujoco as mujoco_sim  # noqa: E402
+import ocp.outputs.simulate_mujoco as mujoco_sim  # noqa: E402
 
 if sys.version_info < (3, 11):  # mujoco 4.2 needs Python 3.11; the test extra leaves it out below
     pytest.skip("mujoco 4.2 needs Python >= 3.11", allow_module_level=True)
@@ -81,7 +81,7 @@ def test_planar_open_loop_agrees_with_pinocchio(planar):
 @pytest.mark.parametrize("sign", [1.0, -1.0])
 def test_a_wrong_torque_sign_strays(planar, sign):
     """τ applied with the wrong sign: the arms fall away (metres), the check fails; the right sign tracks."""
-    from ocp.report import verdict
+    from ocp.outputs.report import verdict
 
     spec, nom, _ = planar
     mj = mujoco_sim.simulate(spec, nom, substeps=2, t_end=0.5, torque_sign=sign)

@@ -1,4 +1,4 @@
-"""Tests of ocp.nominal on the book example's closed form (docs/examples.md, 'Book example', no damping).
+"""Tests of ocp.results.nominal on the book example's closed form (docs/examples.md, 'Book example', no damping).
 
 ``book_nominal`` is the shared analytic factory; test_plots.py and test_compare.py import it.
 """
@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 from numpy.polynomial import Polynomial
 
-from ocp.nominal import (COORDS, Meta, Nominal, Phase, Status, atomic_path, read, write,
-                         write_failure)
+from ocp.results.nominal import COORDS, Meta, Nominal, Phase, Status, atomic_path, read, write, write_failure
 
 M, CP, CK, S1, S3, G = 25.0, 20e3, 10e3, 0.05, 0.05, 9.81
 M_ARM = 12.5

@@ -7,11 +7,19 @@ import pytest
 from closed_forms import planar_follower_force, rot
 from conftest import shipped_spec
 
-from ocp.collocation.method import options_for
-from ocp.collocation.objectives import (Coordination, Effort, ForceRate, InternalForce, Jerk, Objective, PathPoint,
-                                        objective_for)
-from ocp.collocation.problem import ElasticDAE
-from ocp.elastic import build
+from ocp.methods.collocation.method import options_for
+from ocp.methods.collocation.objectives import (
+    Coordination,
+    Effort,
+    ForceRate,
+    InternalForce,
+    Jerk,
+    Objective,
+    PathPoint,
+    objective_for,
+)
+from ocp.methods.collocation.problem import ElasticDAE
+from ocp.model.elastic import build
 
 WEIGHTS = {"coordination": 1e4, "jerk": 1e-6, "force_rate": 1e-4, "internal_force": 1e-2}
 
@@ -106,7 +114,7 @@ def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
     """Planar 3R arms on the line example (redundant: 3 joints, 1 closure row): in feasibility mode
     the posture term is the only one (the redundancy rule), weight 1."""
     from conftest import MODELS, spec_data
-    from ocp.collocation.objectives import Posture
+    from ocp.methods.collocation.objectives import Posture
     from ocp.spec import parse
 
     data = spec_data("book_linear")

@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from ocp.arms import load_arm
-from ocp.bridge import build_functions
+from ocp.arms.bridge import build_functions
 from ocp.spec import ArmSpec
 
 MODELS = Path(__file__).parents[1] / "models"

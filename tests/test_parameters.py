@@ -12,14 +12,14 @@ import pytest
 
 from closed_forms import MODELS
 from conftest import shipped_spec
-from ocp.elastic import build
+from ocp.model.elastic import build
 from ocp.errors import SpecError
-from ocp.linear import stiffness_damping, unloaded_poses
-from ocp.parameters import parameters_of
+from ocp.spec.linear import stiffness_damping, unloaded_poses
+from ocp.spec.parameters import parameters_of
 from ocp.spec import parse
-from ocp.sweep.paths import get_leaf, set_leaf
-from ocp.task import Task
-from ocp.trajectory import force_signals, pose_signals
+from ocp.outputs.sweep.paths import get_leaf, set_leaf
+from ocp.model.task import Task
+from ocp.spec.trajectory import force_signals, pose_signals
 
 FUNCTIONS = ("potential", "elastic", "damping", "inertial", "residual")
 

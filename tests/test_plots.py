@@ -1,14 +1,14 @@
-"""Tests of ocp.plots: files, axes layout, plotted data, phase marks, no global state."""
+"""Tests of ocp.outputs.plots: files, axes layout, plotted data, phase marks, no global state."""
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from ocp.nominal import COORDS, Meta, Nominal, Phase, read, write
+from ocp.results.nominal import COORDS, Meta, Nominal, Phase, read, write
 from test_nominal import PHASES, book_nominal
 
 matplotlib = pytest.importorskip("matplotlib")
-from ocp import plots, simulation_figure  # noqa: E402
+from ocp.outputs import plots, simulation_figure  # noqa: E402
 
 PNG = b"\x89PNG\r\n\x1a\n"
 
@@ -250,7 +250,7 @@ def test_every_axis_has_one_unit_and_the_legends_are_outside(space):
 
 
 def test_decimate_keeps_the_extremes_of_every_pixel_column():
-    from ocp.plot_layout import decimate
+    from ocp.outputs.plot_layout import decimate
 
     rng = np.random.default_rng(3)
     t = np.linspace(0.0, 2.0, 20_001)

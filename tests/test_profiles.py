@@ -1,7 +1,7 @@
 """Time profiles: values and derivatives (orders 0–4) against closed forms, numeric vs symbolic.
 
 The closed forms here are written out by hand (numpy polynomials, chain rule), independently
-of the CasADi differentiation that :mod:`ocp.profiles` uses.
+of the CasADi differentiation that :mod:`ocp.core.profiles` uses.
 """
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from numpy.polynomial import Polynomial
 from scipy.interpolate import CubicSpline
 
-from ocp.profiles import MAX_ORDER, Exponential, Hold, Linear, Signal, Sine, Smoothstep, Table, septic
+from ocp.core.profiles import MAX_ORDER, Exponential, Hold, Linear, Signal, Sine, Smoothstep, Table, septic
 
 T0, T1 = 1.0, 2.5
 ORDERS = range(MAX_ORDER + 1)

@@ -1,4 +1,4 @@
-"""The collocation output's rates from the rows (ocp.collocation.rates) against independent references.
+"""The collocation output's rates from the rows (ocp.methods.collocation.rates) against independent references.
 
 Without damping and with massless contacts every unknown is algebraic: the nodes' positions
 follow from the prescribed motion and forces alone (docs/examples.md), so their velocities and
@@ -12,11 +12,11 @@ import numpy as np
 import pytest
 
 from conftest import MODELS, spec_data
-from ocp.collocation.method import run
-from ocp.collocation.rates import output_trajectories
-from ocp.solve import solve
+from ocp.methods.collocation.method import run
+from ocp.methods.collocation.rates import output_trajectories
+from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.trajectory import grid
+from ocp.spec.trajectory import grid
 
 
 @pytest.mark.parametrize("name, dt", [("book_linear", 0.01), ("planar_two_arm", 0.02)])

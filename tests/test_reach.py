@@ -1,4 +1,4 @@
-"""``ocp reach`` and the start check of ``ocp validate`` (:mod:`ocp.reach`), against the solved
+"""``ocp reach`` and the start check of ``ocp validate`` (:mod:`ocp.outputs.reach`), against the solved
 nominal's joint columns and numeric Pinocchio."""
 from __future__ import annotations
 
@@ -16,8 +16,8 @@ from closed_forms import MODELS
 from ocp.arms import limited_inverse_kinematics, load_arm
 from ocp.cli import main
 from ocp.errors import ModelError, SpecError
-from ocp.reach import check_start, reach
-from ocp.solve import solve
+from ocp.outputs.reach import check_start, reach
+from ocp.pipeline import solve
 from ocp.spec import parse
 
 # the shipped specs on a coarser grid, checked on every 2nd sample

@@ -1,8 +1,8 @@
 """The objective terms and the collocation solvers are registered once, and everything reads the registries.
 
-The spec layer keeps the names (:data:`ocp.spec_options.OBJECTIVE_TERMS`,
-:data:`ocp.solver_options.SOLVERS`); :mod:`ocp.collocation.objectives` and
-:mod:`ocp.collocation.solvers` register the implementations under them.  These tests check
+The spec layer keeps the names (:data:`ocp.spec.options.OBJECTIVE_TERMS`,
+:data:`ocp.spec.solvers.SOLVERS`); :mod:`ocp.methods.collocation.objectives` and
+:mod:`ocp.methods.collocation.solvers` register the implementations under them.  These tests check
 that the spec's fields and literal, the command line's choices and the implementations agree,
 that no module outside the registry compares a solver's name, and that a term or solver added
 to the registries reaches the choices, the checks and the dispatch.
@@ -17,21 +17,21 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from ocp.checks_collocation import _term_needs
+from ocp.spec.checks_collocation import _term_needs
 from ocp.cli.parser import _parser
-from ocp.collocation import objectives, solvers
-from ocp.collocation.solvers import SolverAdapter, SolverResult, solve_nlp
+from ocp.methods.collocation import objectives, solvers
+from ocp.methods.collocation.solvers import SolverAdapter, SolverResult, solve_nlp
 from ocp.errors import ModelError, SpecError
-from ocp.nominal import Status
-from ocp.solver_options import SOLVERS, SolverInfo, auto_solver, check_solver_options, solver_names
+from ocp.results.nominal import Status
+from ocp.spec.solvers import SOLVERS, SolverInfo, auto_solver, check_solver_options, solver_names
 from ocp.spec import load
-from ocp.spec_options import OBJECTIVE_TERMS, CollocationSpec, ObjectiveSpec, ObjectiveTerm, TermNeeds
+from ocp.spec.options import OBJECTIVE_TERMS, CollocationSpec, ObjectiveSpec, ObjectiveTerm, TermNeeds
 from source_scan import flag_choices, string_comparisons
 
 ROOT = Path(__file__).resolve().parents[1]
 OCP = ROOT / "ocp"
 # the registry: the only modules that may compare a solver's name
-REGISTRY = {OCP / "solver_options.py", *(OCP / "collocation" / "solvers").glob("*.py")}
+REGISTRY = {OCP / "spec" / "solvers.py", *(OCP / "methods" / "collocation" / "solvers").glob("*.py")}
 
 
 def test_the_cli_choices_the_spec_literal_and_the_adapters_are_the_registrys_solvers():
@@ -67,6 +67,7 @@ def test_the_scan_sees_a_comparison_of_a_solver_name():
 
 def test_no_module_outside_the_registry_compares_a_solver_name():
     names = set(SOLVERS)
+    assert all(f.exists() for f in REGISTRY) and len(REGISTRY) > 3
     hits = [f"{f.relative_to(ROOT)}:{line}" for f in sorted(OCP.rglob("*.py")) if f not in REGISTRY
             for line in string_comparisons(f.read_text(), names)]
     assert hits == [], f"compare a solver's name only in its registry entry or adapter (SolverInfo fields): {hits}"
@@ -94,13 +95,13 @@ def test_a_registered_solver_reaches_the_choices_the_options_check_and_the_dispa
 
 
 def test_an_undeclared_solver_or_term_is_refused():
-    with pytest.raises(ModelError, match="not declared in ocp.solver_options.SOLVERS"):
+    with pytest.raises(ModelError, match="not declared in ocp.spec.solvers.SOLVERS"):
         solvers.register(_Toy())
 
     class Undeclared(objectives.Term):
         name = "undeclared"
 
-    with pytest.raises(ModelError, match="not declared in ocp.spec_options.OBJECTIVE_TERMS"):
+    with pytest.raises(ModelError, match="not declared in ocp.spec.options.OBJECTIVE_TERMS"):
         objectives.register(Undeclared)
 
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ocp.nominal import Meta, Status, read, with_unit, write
-from ocp.report import solve_lines
-from ocp.solve import solve
+from ocp.results.nominal import Meta, Status, read, with_unit, write
+from ocp.outputs.report import solve_lines
+from ocp.pipeline import solve
 from ocp.spec import load
 
 BOOK = Path(__file__).resolve().parents[1] / "models" / "book_linear.yaml"

@@ -20,8 +20,8 @@ from ocp.arms import load_arm, robots
 from ocp.arms.robots import ROBOTS, arm_urdf, lock_joints, resolve
 from ocp.arms.visuals import visuals
 from ocp.errors import SpecError
-from ocp.runcopy import copy_spec
-from ocp.solve import solve
+from ocp.results.runcopy import copy_spec
+from ocp.pipeline import solve
 from ocp.spec import ArmSpec, load, parse
 
 DIST = metadata.distribution("example-robot-data")

@@ -13,7 +13,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
-from ocp.rotations import (
+from ocp.core.rotations import (
     left_jacobian,
     matrix_to_rotvec,
     np_left_jacobian,

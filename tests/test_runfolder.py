@@ -1,6 +1,6 @@
 """Result folders: one complete run or nothing that looks complete, whatever happens to a run.
 
-In-process tests of :mod:`ocp.runfolder` and :func:`ocp.nominal.read`; subprocess tests of
+In-process tests of :mod:`ocp.results.runfolder` and :func:`ocp.results.nominal.read`; subprocess tests of
 ``ocp solve`` run concurrently, killed (SIGKILL) at seeded random moments, interrupted (SIGINT,
 SIGTERM), and aimed at unusable folders.
 """
@@ -22,9 +22,9 @@ import numpy as np
 import pytest
 
 from closed_forms import MODELS
-from ocp import runfolder
-from ocp.nominal import read, write, write_failure
-from ocp.runfolder import BusyError, ManifestError, Run, RunFolderError
+from ocp.results import runfolder
+from ocp.results.nominal import read, write, write_failure
+from ocp.results.runfolder import BusyError, ManifestError, Run, RunFolderError
 from test_nominal import book_nominal
 
 BOOK = MODELS / "book_linear.yaml"
@@ -277,7 +277,7 @@ def test_a_signal_inside_a_callback_is_recorded_without_a_traceback(monkeypatch)
     import os
     import weakref
 
-    from ocp.signals import Interrupted, check_interrupted, interrupts
+    from ocp.core.interrupts import Interrupted, check_interrupted, interrupts
 
     seen = []
     monkeypatch.setattr(sys, "unraisablehook", lambda u: seen.append(type(u.exc_value)))

@@ -18,15 +18,15 @@ import pytest
 from conftest import MODELS
 from ocp.cli import main
 from ocp.errors import SpecError
-from ocp.sensitivity import sensitivities
-from ocp.solve import solve
+from ocp.outputs.sensitivity import sensitivities
+from ocp.pipeline import solve
 from ocp.spec import load, parse
-from ocp.sweep.paths import set_leaf
-from ocp.yamlio import load_file
+from ocp.outputs.sweep.paths import set_leaf
+from ocp.core.yamlio import load_file
 
 # A coarse fixed mesh (the re-solves must not move it) on a coarse output grid: the sensitivity is
 # the derivative of the discrete nominal, whatever the mesh, and most output samples fall between
-# collocation points, where the columns come from the rows (ocp.collocation.rates) alone.
+# collocation points, where the columns come from the rows (ocp.methods.collocation.rates) alone.
 COLL = {"intervals": 200, "tol": 1e-9}
 
 
@@ -133,7 +133,7 @@ def test_book_example_closed_forms():
     c_p: F_c1 = c_p (Y1 − Y2 − s1) (the force arm1 exerts on the network, s1 its unloaded offset),
     so Y1 = Y2 + s1 + F_c1 / c_p and, F_c1 held, ∂Y1/∂c_p = −F_c1 / c_p²; Y2 and F_c1 do not move."""
     spec = load(MODELS / "book_linear.yaml")
-    # a coarse mesh: the rows hold at every output sample, collocation point or not (ocp.collocation.rates)
+    # a coarse mesh: the rows hold at every output sample, collocation point or not (ocp.methods.collocation.rates)
     nom, sens = sensitivities(spec, ["object.mass", "elastic.connections[0].stiffness"], method="collocation",
                               intervals=50)
     ddY2 = nom["ddY.object.z"]
@@ -176,7 +176,7 @@ def test_cli_writes_the_csv_the_bands_and_the_ranking(tmp_path, capsys):
     assert "object.mass ± 5 kg: largest torque change" in text
     import json
 
-    from ocp.nominal import read
+    from ocp.results.nominal import read
 
     summary = json.loads((out / "summary.json").read_text())
     assert summary["sensitivity"]["parameters"][0] == {"path": "object.mass", "value": 25.0, "unit": "kg",
@@ -199,9 +199,9 @@ def test_band_figure_units_legend_outside_and_a_thin_band_says_so():
     """A synthetic sensitivity: a visible band on F.arm1.z, one of 3e-9 N·m on tau.arm1.j0."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
-    from ocp.parameters import Parameter, Parameters
-    from ocp.sensitivity import Sensitivity
-    from ocp.sensitivity.figures import BAND_LABEL, band_figure
+    from ocp.spec.parameters import Parameter, Parameters
+    from ocp.outputs.sensitivity import Sensitivity
+    from ocp.outputs.sensitivity.figures import BAND_LABEL, band_figure
     from test_plots import rigid_carry
 
     nom = rigid_carry("line", arms=("arm1",), joints=1, n=301)

@@ -1,4 +1,4 @@
-"""The book nominal's derivatives in spec leaves (ocp.book.sensitivity) against independent references.
+"""The book nominal's derivatives in spec leaves (ocp.methods.book.sensitivity) against independent references.
 
 References: central finite differences of full book re-solves of specs with the leaf moved,
 and closed forms of the book example.  Each parameter kind is checked on the line, planar and
@@ -11,9 +11,9 @@ import pytest
 
 from closed_forms import MODELS
 from conftest import book_leader_data, spec_data
-from ocp.book import solve_book
-from ocp.book.sensitivity import book_sensitivities
-from ocp.parameters import parameters_of
+from ocp.methods.book import solve_book
+from ocp.methods.book.sensitivity import book_sensitivities
+from ocp.spec.parameters import parameters_of
 from ocp.spec import parse
 from test_parameters import _massive_planar_data, _matrix_data, _variant
 
@@ -187,8 +187,8 @@ JOINT_CASES = {
 def test_joint_chain_equals_differences_of_re_solved_joints(name):
     """d(q, dq, ddq, tau)/dθ from the node derivatives (IK and RNEA Jacobians, and gravity's
     direct pull on the arms' links) = central differences of full re-solves with joints."""
-    from ocp.sensitivity.joints import joint_sensitivities
-    from ocp.solve import solve
+    from ocp.outputs.sensitivity.joints import joint_sensitivities
+    from ocp.pipeline import solve
 
     data = _coarse(name, 0.02)
     spec = parse(data, MODELS)

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from closed_forms import MODELS
-from ocp.simulate import simulate
-from ocp.solve import solve
+from ocp.outputs.simulate import simulate
+from ocp.pipeline import solve
 from ocp.spec import load
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -71,7 +71,7 @@ def test_locally_stabilized_torque_profiles_converge_to_the_nominal(planar):
 
     Two points (Step 6a) already keep the system near the nominal; more points approach it.
     """
-    from ocp.simulate import torque_profile
+    from ocp.outputs.simulate import torque_profile
 
     spec, nom = planar
     cols = nom.names("tau.arm1.")
@@ -100,7 +100,7 @@ def test_cli_simulate_exits_1_when_the_motion_strays_and_0_when_it_tracks(book_r
     """Open loop the book example drifts by about 0.26 m after its first kink: a stray beyond a
     tolerance of 1e-9 m, tracking within 1 m.  The files are written either way (from the run's
     own copy of its spec: none is given)."""
-    from ocp.runfolder import verify
+    from ocp.results.runfolder import verify
 
     r = subprocess.run([sys.executable, "-m", "ocp", "simulate", str(book_run), "--tolerance", str(tolerance)],
                        capture_output=True, text=True)

@@ -6,9 +6,9 @@ import warnings
 import pytest
 
 from conftest import shipped_spec
-from ocp.collocation import solve_collocation
-from ocp.collocation.method import options_for
-from ocp.collocation.solvers import FatropSetupWarning, fatrop_setup_estimate, solver_threads
+from ocp.methods.collocation import solve_collocation
+from ocp.methods.collocation.method import options_for
+from ocp.methods.collocation.solvers import FatropSetupWarning, fatrop_setup_estimate, solver_threads
 from ocp.errors import SpecError
 
 

@@ -1,6 +1,6 @@
 """The Space objects: pose ↔ frame, transport (237), wrench rotation, rates, task rows.
 
-References are independent of ocp.space: scipy's Rotation and homogeneous transforms built by
+References are independent of ocp.core.space: scipy's Rotation and homogeneous transforms built by
 hand, explicit rotation matrices, numeric Pinocchio frames and Jacobians with finite
 differences, and the elastic model's forces (frame invariance of the connection potential).
 """
@@ -15,7 +15,7 @@ import pinocchio as pin
 import pytest
 from scipy.spatial.transform import Rotation
 
-from ocp.space import COORDS, POSITION_DIM, ROTATION_DIM, SPACES, Space
+from ocp.core.space import COORDS, POSITION_DIM, ROTATION_DIM, SPACES, Space
 
 MODELS = Path(__file__).parents[1] / "models"
 RNG = np.random.default_rng(7)
@@ -225,7 +225,7 @@ def test_rigid_motions_are_the_derivative_of_transport():
 
 def test_transported_loaded_state_keeps_rotated_forces():
     """A loaded static state carried rigidly: the elastic forces rotate with it (frame invariance)."""
-    from ocp.elastic import build
+    from ocp.model.elastic import build
     from ocp.spec import load
 
     for file in ("planar_two_arm.yaml", "spatial_three_arm.yaml"):

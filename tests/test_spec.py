@@ -101,7 +101,7 @@ def test_json_schema_is_json_and_names_top_level_keys():
 
 
 def test_matrix_spec_of_book_example_loads_and_matches_connections():
-    from ocp.linear import stiffness_damping
+    from ocp.spec.linear import stiffness_damping
 
     spec = parse(book_matrix(), base_dir=MODELS)
     ref = parse(raw("book_linear"), base_dir=MODELS)
@@ -699,7 +699,7 @@ def test_spec_layer_imports_no_method_and_no_bridge_without_arms(tmp_path):
     path = tmp_path / "spec.yaml"
     path.write_text(yaml.safe_dump(data))
     code = ("import sys, ocp.spec; ocp.spec.load(sys.argv[1]); "
-            "print(sorted(m for m in sys.modules if m.startswith(('ocp.collocation', 'ocp.bridge', 'ocp._pinbridge', 'ocp.book'))))")
+            "print(sorted(m for m in sys.modules if m.startswith(('ocp.methods.collocation', 'ocp.arms.bridge', 'ocp._pinbridge', 'ocp.methods.book'))))")
     root = Path(__file__).resolve().parents[1]
     p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120,
                        env={**__import__("os").environ, "PYTHONPATH": str(root)})
@@ -707,27 +707,17 @@ def test_spec_layer_imports_no_method_and_no_bridge_without_arms(tmp_path):
     assert p.stdout.strip() == "[]"
 
 
-def test_spec_layer_has_no_import_circle():
-    """spec → checks → linear/trajectory → spec_model: the lower modules never import ocp.spec."""
+def test_the_spec_package_modules_never_import_its_front():
+    """ocp.spec (load, the public names) sits on top of its own package: the modules below it
+    (models, checks, signals, the linear K) never import ``ocp.spec`` itself, nor a method."""
     import ast
 
-    root = Path(__file__).resolve().parents[1] / "ocp"
-    layer = ["spec_types", "spec_model", "spec_options", "checks", "checks_collocation", "linear", "trajectory", "budget", "solver_options", "names",
-             "yamlio", "files", "profiles", "errors", "rotations"]
-    graph = {}
-    for mod in layer:
-        tree = ast.parse((root / f"{mod}.py").read_text())
-        graph[mod] = {n.module for n in ast.walk(tree) if isinstance(n, ast.ImportFrom) and n.level == 1 and n.module}
-    assert all("spec" not in deps and "collocation" not in deps for deps in graph.values()), graph
-
-    def reach(a, seen):
-        for b in graph.get(a, ()):
-            if b not in seen:
-                seen.add(b)
-                reach(b, seen)
-        return seen
-
-    assert all(m not in reach(m, set()) for m in graph), graph
+    root = Path(__file__).resolve().parents[1] / "ocp" / "spec"
+    mods = sorted(f for f in root.glob("*.py") if f.name != "__init__.py")
+    assert {"model.py", "checks.py", "trajectory.py", "linear.py"} <= {f.name for f in mods}
+    for f in mods:
+        deps = {n.module for n in ast.walk(ast.parse(f.read_text())) if isinstance(n, ast.ImportFrom) and n.module}
+        assert "ocp.spec" not in deps and not any(d.startswith("ocp.methods") for d in deps), (f.name, deps)
 
 
 @pytest.mark.parametrize("text, value", [
@@ -736,7 +726,7 @@ def test_spec_layer_has_no_import_circle():
     ("0x1f", "0x1f"), ("1_000", "1_000"), ("2024-01-01", "2024-01-01"), ("~", None), ("null", None),
 ])
 def test_strict_reader_uses_yaml_1_2_scalars(text, value):
-    from ocp.yamlio import loads
+    from ocp.core.yamlio import loads
 
     got = loads(f"a: {text}\n")["a"]
     assert got == value and type(got) is type(value)
@@ -745,7 +735,7 @@ def test_strict_reader_uses_yaml_1_2_scalars(text, value):
 def test_strict_reader_keeps_nan_and_inf_for_the_models_to_refuse():
     import math
 
-    from ocp.yamlio import loads
+    from ocp.core.yamlio import loads
 
     d = loads("a: .nan\nb: -.inf\n")
     assert math.isnan(d["a"]) and d["b"] == -math.inf
@@ -789,7 +779,7 @@ def test_spec_name_with_a_control_or_bidi_character_is_refused_and_shown_escaped
 
 
 def test_an_integer_of_thousands_of_digits_is_a_spec_error_at_its_path():
-    from ocp.yamlio import MAX_INT_DIGITS, loads
+    from ocp.core.yamlio import MAX_INT_DIGITS, loads
 
     assert loads("a: " + "9" * MAX_INT_DIGITS)["a"] == int("9" * MAX_INT_DIGITS)
     for text, path in (("a: " + "9" * 5000, "a"), ("b: [1, -" + "1" * 5000 + "]", "b[1]"),

@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 
 from conftest import shipped_spec
-from ocp.book.statics import solve_statics
+from ocp.methods.book.statics import solve_statics
 from ocp.errors import ModelError
-from ocp.linear import block, stiffness_damping
+from ocp.spec.linear import block, stiffness_damping
 
 
 @pytest.fixture(scope="module", params=["book_linear", "planar_two_arm", "spatial_three_arm"])

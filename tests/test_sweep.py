@@ -1,4 +1,4 @@
-"""Parameter sweeps (ocp.sweep): paths, plans, the engines, the table and a rerun.
+"""Parameter sweeps (ocp.outputs.sweep): paths, plans, the engines, the table and a rerun.
 
 The references are independent of the sweep: a single solve of each variant, the closed form
 of the book example (tests/closed_forms.py), the Latin-hypercube strata, hand-made paths.
@@ -16,18 +16,18 @@ import pytest
 
 from closed_forms import G, book_follower_force, book_object
 from conftest import MODELS
-from ocp import runfolder
+from ocp.results import runfolder
 from ocp.cli import main
 from ocp.errors import SpecError
-from ocp.nominal import read
-from ocp.solve import solve
+from ocp.results.nominal import read
+from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.sweep import parse_sample, parse_set, plan, sweep
-from ocp.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
-from ocp.sweep.plan import points, structure_hash
-from ocp.sweep.progress import Progress
-from ocp.sweep.table import JOURNAL, PARQUET, read_journal, read_table, write_table
-from ocp.yamlio import load_file
+from ocp.outputs.sweep import parse_sample, parse_set, plan, sweep
+from ocp.outputs.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
+from ocp.outputs.sweep.plan import points, structure_hash
+from ocp.outputs.sweep.progress import Progress
+from ocp.outputs.sweep.table import JOURNAL, PARQUET, read_journal, read_table, write_table
+from ocp.core.yamlio import load_file
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
 pytestmark = pytest.mark.heavy
@@ -330,7 +330,7 @@ def test_a_running_scheduler_takes_the_variants(tmp_path):
 
 
 def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path):
-    from ocp.sweep.run import _locked
+    from ocp.outputs.sweep.run import _locked
 
     spec, vs = _book_plan([25.0])
     with _locked(tmp_path / "sw", "ocp sweep (the first)"):
@@ -368,8 +368,8 @@ def test_cli_latin_sample_stays_in_its_box(tmp_path, capsys):
 
 
 def test_figures_draw_each_merit_and_the_envelope():
-    from ocp.sweep.figures import plot_envelope, plot_merit
-    from ocp.sweep.table import Envelope
+    from ocp.outputs.sweep.figures import plot_envelope, plot_merit
+    from ocp.outputs.sweep.table import Envelope
 
     rows = [{"status": "solved", "object.mass": m, "max_F.arm1": 10.0 * m, "min_squeeze": 40.0}
             for m in (20.0, 30.0)] + [{"status": "failed", "object.mass": 40.0, "message": "x"}]
@@ -388,8 +388,8 @@ def test_figures_draw_each_merit_and_the_envelope():
 
 def test_sweep_figures_label_units_keep_dots_and_name_the_min_max_lines():
     from ocp.spec import load
-    from ocp.sweep.figures import plot_envelope, plot_merit, sweep_units, unit_of
-    from ocp.sweep.table import Envelope
+    from ocp.outputs.sweep.figures import plot_envelope, plot_merit, sweep_units, unit_of
+    from ocp.outputs.sweep.table import Envelope
 
     units = sweep_units(load(MODELS / "planar_two_arm.yaml"), ["object.mass", "elastic.connections[0].stiffness[2]"])
     assert units["object.mass"] == "kg" and units["elastic.connections[0].stiffness[2]"] == "N*m/rad"
@@ -418,7 +418,7 @@ def test_sweep_figures_label_units_keep_dots_and_name_the_min_max_lines():
 
 
 def test_pool_workers_get_one_blas_thread_each(monkeypatch):
-    from ocp.sweep.engines import THREADS, executor
+    from ocp.outputs.sweep.engines import THREADS, executor
 
     for k in THREADS:
         monkeypatch.delenv(k, raising=False)

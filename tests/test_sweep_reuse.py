@@ -1,4 +1,4 @@
-"""Collocation sweeps built once per structure (ocp.sweep.reuse, ocp.collocation.reuse).
+"""Collocation sweeps built once per structure (ocp.outputs.sweep.reuse, ocp.methods.collocation.reuse).
 
 The reference of every variant is a single ``solve`` of that variant alone (its own model,
 transcription and solver, started from its own guess), which shares with the re-solve only the
@@ -11,13 +11,13 @@ import numpy as np
 import pytest
 
 from conftest import MODELS
-from ocp.nominal import read
-from ocp.solve import solve
+from ocp.results.nominal import read
+from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.sweep import parse_set, plan, sweep
-from ocp.sweep.reuse import nearest, scales_of
-from ocp.sweep.table import read_table
-from ocp.yamlio import load_file
+from ocp.outputs.sweep import parse_set, plan, sweep
+from ocp.outputs.sweep.reuse import nearest, scales_of
+from ocp.outputs.sweep.table import read_table
+from ocp.core.yamlio import load_file
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
 pytestmark = pytest.mark.heavy
@@ -135,9 +135,9 @@ def test_the_warm_start_is_the_nearest_in_normalized_values():
 
 @pytest.mark.parametrize("solver", ["newton", "ipopt"])
 def test_a_cached_solver_follows_new_parameters_and_pays_no_setup(solver):
-    from ocp.collocation.method import run
-    from ocp.collocation.reuse import build_run
-    from ocp.sweep.paths import set_leaf
+    from ocp.methods.collocation.method import run
+    from ocp.methods.collocation.reuse import build_run
+    from ocp.outputs.sweep.paths import set_leaf
 
     data = _data(coarse=True)
     spec = parse(data, MODELS)
@@ -155,7 +155,7 @@ def test_a_cached_solver_follows_new_parameters_and_pays_no_setup(solver):
 def test_a_reused_adaptive_mesh_must_meet_its_tolerance_again():
     from types import SimpleNamespace
 
-    from ocp.sweep.reuse import mesh_accurate
+    from ocp.outputs.sweep.reuse import mesh_accurate
 
     def nominal(worst):
         return SimpleNamespace(meta=SimpleNamespace(residuals={"output.object_mc": worst, "output.contact_arm2": 0.0,
@@ -170,10 +170,10 @@ def test_a_reused_adaptive_mesh_must_meet_its_tolerance_again():
 
 def test_interned_model_functions_give_the_variants_own_numbers():
     """A variant's model keeps what it shares with earlier ones to the bit, and only that."""
-    from ocp.collocation.reuse import interned
-    from ocp.elastic import build
-    from ocp.maps import mapped
-    from ocp.sweep.paths import set_leaf
+    from ocp.methods.collocation.reuse import interned
+    from ocp.model.elastic import build
+    from ocp.core.maps import mapped
+    from ocp.outputs.sweep.paths import set_leaf
 
     a, b = (build(parse(set_leaf(_data(), "object.mass", m), MODELS)) for m in (20.0, 30.0))
     own = dict(b.functions)  # b's Functions as built from its numbers
@@ -190,7 +190,7 @@ def test_interned_model_functions_give_the_variants_own_numbers():
 
 
 def test_signal_values_are_shared_only_by_equal_signals():
-    from ocp.profiles import Signal, Sine, Smoothstep
+    from ocp.core.profiles import Signal, Sine, Smoothstep
 
     t = np.linspace(0.0, 2.0, 101)
     one = Signal([Smoothstep(kind="smoothstep", start=0.2, end=0.3)], 1.0, 2.0)

@@ -19,15 +19,16 @@ import psutil
 import pytest
 
 from conftest import MODELS
-from ocp import runfolder, signals
+from ocp.results import runfolder
+from ocp.core import interrupts as signals
 from ocp.cli import main
 from ocp.errors import SpecError
 from ocp.spec import parse
-from ocp.sweep import parse_set, plan, sweep
-from ocp.sweep.journal import JOURNAL, Journal, read_journal
-from ocp.sweep.limits import MAX_VARIANTS, check_scheduler
-from ocp.sweep.table import read_table
-from ocp.yamlio import load_file
+from ocp.outputs.sweep import parse_set, plan, sweep
+from ocp.outputs.sweep.journal import JOURNAL, Journal, read_journal
+from ocp.outputs.sweep.limits import MAX_VARIANTS, check_scheduler
+from ocp.outputs.sweep.table import read_table
+from ocp.core.yamlio import load_file
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
 pytestmark = pytest.mark.heavy

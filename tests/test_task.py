@@ -9,10 +9,10 @@ from closed_forms import MODELS, book_object, septic
 from conftest import book_leader_data, shipped_spec
 from scipy.spatial.transform import Rotation
 
-from ocp.elastic import build
+from ocp.model.elastic import build
 from ocp.errors import SpecError
 from ocp.spec import parse
-from ocp.task import Task
+from ocp.model.task import Task
 
 
 @pytest.mark.parametrize("name, orders", [

@@ -12,15 +12,15 @@
   :func:`limited_inverse_kinematics` (the QP IK where the plain one leaves a limit).
 
 What depends on the space (task rows, node pose ↔ frame, the pose error) is the
-:class:`ocp.space.Space`'s.  Conventions: world frame, gravity along -z; contact forces ``F``
+:class:`ocp.core.space.Space`'s.  Conventions: world frame, gravity along -z; contact forces ``F``
 are the world wrench (force, then moment, at the node origin) that the contact applies to the
 elastic network, and the tool receives -F.
 """
-from .ik import IKResult, forward_kinematics, ik_kit, inverse_kinematics
-from .model import Arm, check_arm_spec, load_arm
-from .ik_qp import inverse_kinematics_qp
-from .pipeline import joint_columns, joint_nominal_columns, limit_violation, limited_inverse_kinematics
-from .torques import joint_torques, joint_torques_transpose, wrench_from_coords
+from ocp.arms.ik import IKResult, forward_kinematics, ik_kit, inverse_kinematics
+from ocp.arms.model import Arm, check_arm_spec, load_arm
+from ocp.arms.ik_qp import inverse_kinematics_qp
+from ocp.arms.pipeline import joint_columns, joint_nominal_columns, limit_violation, limited_inverse_kinematics
+from ocp.arms.torques import joint_torques, joint_torques_transpose, wrench_from_coords
 
 __all__ = [
     "Arm", "IKResult", "check_arm_spec", "ik_kit", "load_arm", "forward_kinematics", "inverse_kinematics",

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .model import Arm
+from ocp.arms.model import Arm
 
 __all__ = ["BIG", "MARGIN", "within_margins"]
 

@@ -1,6 +1,6 @@
 """Inverse kinematics (258): joint trajectories that put an arm's node frame on a node trajectory.
 
-The rows an arm follows are its space's task rows (:class:`ocp.space.Space`): line z; planar
+The rows an arm follows are its space's task rows (:class:`ocp.core.space.Space`): line z; planar
 (x, z, theta) plus the rotations about world x and z, which must stay zero (the node stays in
 the plane; its world y is free); spatial all six.  The orientation rows of velocities and
 accelerations are the world angular velocity and acceleration.
@@ -13,16 +13,16 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from .. import caches
-from ..errors import ModelError
-from ..space import Space
-from .model import Arm, batch, function_name
+from ocp.core import caches
+from ocp.errors import ModelError
+from ocp.core.space import Space
+from ocp.arms.model import Arm, batch, function_name
 
 __all__ = ["IKResult", "forward_kinematics", "inverse_kinematics", "as_space"]
 
 
 def as_space(space: str | Space) -> Space:
-    """The :class:`~ocp.space.Space` of a name (or the space itself); ValueError otherwise."""
+    """The :class:`~ocp.core.space.Space` of a name (or the space itself); ValueError otherwise."""
     return space if isinstance(space, Space) else Space.of(space)
 
 

@@ -43,12 +43,12 @@ import casadi as ca
 import numpy as np
 from proxsuite import proxqp
 
-from .. import caches
-from ..errors import ModelError
-from ..space import Space
-from .barrier import BIG as _BIG, MARGIN, _Margin, within_margins  # noqa: F401 (MARGIN, within_margins: public here too)
-from .ik import IKResult, ik_kit, _pose_residual, _task_rates, as_space, task_samples
-from .model import Arm
+from ocp.core import caches
+from ocp.errors import ModelError
+from ocp.core.space import Space
+from ocp.arms.barrier import BIG as _BIG, MARGIN, _Margin, within_margins  # noqa: F401 (MARGIN, within_margins: public here too)
+from ocp.arms.ik import IKResult, ik_kit, _pose_residual, _task_rates, as_space, task_samples
+from ocp.arms.model import Arm
 
 __all__ = ["MARGIN", "inverse_kinematics_qp", "within_margins"]
 

@@ -2,7 +2,7 @@
 
 Each contact may carry an arm (``ArmSpec``: URDF file or robot name, tool frame, base placement,
 tool offset, optional IK guess and limit overrides).  :func:`load_arm` turns it into an :class:`Arm`, whose
-CasADi functions (from :mod:`ocp.bridge`, i.e. Pinocchio on ``casadi::SX``) are composed with
+CasADi functions (from :mod:`ocp.arms.bridge`, i.e. Pinocchio on ``casadi::SX``) are composed with
 the base placement and the tool offset, so they give the *node* frame in the *world* and stay
 symbolic for use inside an NLP.
 
@@ -19,11 +19,11 @@ from typing import Any
 import casadi as ca
 import numpy as np
 
-from .. import caches
-from ..bridge import ArmFunctions, build_functions
-from ..errors import SpecError
-from ..maps import evaluate
-from ..rotations import np_rpy_to_matrix
+from ocp.core import caches
+from ocp.arms.bridge import ArmFunctions, build_functions
+from ocp.errors import SpecError
+from ocp.core.maps import evaluate
+from ocp.core.rotations import np_rpy_to_matrix
 
 __all__ = ["Arm", "check_arm_spec", "load_arm", "batch", "function_name"]
 
@@ -169,7 +169,7 @@ def function_name(name: str) -> str:
 
 def _read_urdf(arm_spec, base_dir, yaml_path: str) -> tuple[str, str]:
     """The URDF text of an arm spec and the YAML path of its ``urdf`` or ``robot`` key."""
-    from .robots import arm_urdf  # the one map from an arm spec to its URDF (file or robot set)
+    from ocp.arms.robots import arm_urdf  # the one map from an arm spec to its URDF (file or robot set)
 
     src = arm_urdf(arm_spec, base_dir, yaml_path)
     return src.text(), src.yaml_path
@@ -264,7 +264,7 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     limits = _limits(arm_spec, f, yaml_path)
     # the same functions (cached by the URDF text, frame and gravity) and the same numbers: the
     # same Arm, so that what is cached per arm (its inverse-kinematics kit, its maps) is reused.
-    # f is the one object of its URDF content (ocp.bridge), held here so that its id is not reused.
+    # f is the one object of its URDF content (ocp.arms.bridge), held here so that its id is not reused.
     key = (name, id(f), _spec_key(arm_spec))
     hit = _ARMS.get(key)
     if hit is not None and hit[0] is f:

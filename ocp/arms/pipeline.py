@@ -5,14 +5,14 @@ from collections import OrderedDict
 
 import numpy as np
 
-from .. import progress
-from ..errors import ModelError
-from ..space import Space
-from .ik import IKResult, inverse_kinematics
-from .barrier import MARGIN, within_margins
-from .ik_qp import inverse_kinematics_qp
-from .model import Arm, load_arm
-from .torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
+from ocp.core import progress
+from ocp.errors import ModelError
+from ocp.core.space import Space
+from ocp.arms.ik import IKResult, inverse_kinematics
+from ocp.arms.barrier import MARGIN, within_margins
+from ocp.arms.ik_qp import inverse_kinematics_qp
+from ocp.arms.model import Arm, load_arm
+from ocp.arms.torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
 
 __all__ = ["joint_columns", "joint_nominal_columns", "limited_inverse_kinematics", "limit_violation"]
 

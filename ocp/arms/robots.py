@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from ..errors import SpecError
+from ocp.errors import SpecError
 
 __all__ = ["ROBOTS", "UNSUPPORTED", "PACKAGE", "INSTALL_HINT", "Robot", "RobotFiles", "ArmUrdf",
            "resolve", "arm_urdf", "package_version", "lock_joints"]
@@ -217,9 +217,9 @@ class ArmUrdf:
         Raises
         ------
         SpecError
-            The file is missing, not a regular file, too large or not UTF-8 (:mod:`ocp.files`).
+            The file is missing, not a regular file, too large or not UTF-8 (:mod:`ocp.core.files`).
         """
-        from ..files import read_text  # regular files only, size-capped, UTF-8
+        from ocp.core.files import read_text  # regular files only, size-capped, UTF-8
 
         if not self.path.exists():
             raise SpecError(self.yaml_path, f"URDF file not found: {self.path}")

@@ -7,9 +7,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..space import Space
-from .ik import as_space
-from .model import Arm, batch
+from ocp.core.space import Space
+from ocp.arms.ik import as_space
+from ocp.arms.model import Arm, batch
 
 __all__ = ["wrench_from_coords", "joint_torques", "joint_torques_transpose", "check_joint_arrays"]
 

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from urllib.parse import unquote, urlparse
 
-from ..errors import SpecError
+from ocp.errors import SpecError
 
 __all__ = ["Visual", "visuals", "arm_visuals", "resolve_uri"]
 
@@ -65,7 +65,7 @@ def resolve_uri(uri: str, urdf_path: str | Path) -> Path | None:
     path relative to the URDF's folder.
     """
     if uri.startswith("package://"):
-        from .robots import _distribution, _robots_folder
+        from ocp.arms.robots import _distribution, _robots_folder
 
         dist = _distribution()
         folder = None if dist is None else _robots_folder(dist)
@@ -96,7 +96,7 @@ def visuals(urdf_path: str | Path, xml: str | None = None) -> list[Visual]:
         The file cannot be read, or is not XML (named ``urdf``).
     """
     if xml is None:
-        from ..files import read_text
+        from ocp.core.files import read_text
 
         xml = read_text(urdf_path, "urdf", "URDF file")
     try:
@@ -130,7 +130,7 @@ def visuals(urdf_path: str | Path, xml: str | None = None) -> list[Visual]:
 
 def arm_visuals(arm_spec, base_dir, yaml_path: str = "arm") -> list[Visual]:
     """The visuals of an arm spec's URDF (``urdf:`` or ``robot:``, :func:`ocp.arms.robots.arm_urdf`)."""
-    from .robots import arm_urdf
+    from ocp.arms.robots import arm_urdf
 
     src = arm_urdf(arm_spec, base_dir, yaml_path)
     return visuals(src.path)

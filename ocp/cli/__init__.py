@@ -18,7 +18,7 @@
 
 Every command that writes into a result folder (solve, compare, simulate, plot, and animate
 without ``--out``) builds its result in a private folder beside the target and swaps it in
-whole (:mod:`ocp.runfolder`): the folder holds one complete run, whose ``summary.json`` (``comparison.json`` for compare) lists every file with
+whole (:mod:`ocp.results.runfolder`): the folder holds one complete run, whose ``summary.json`` (``comparison.json`` for compare) lists every file with
 its SHA-256, or a failed run (``FAILED.json``, with ``nominal.partial.csv`` when there is a
 partial result), never a mix of two runs.
 
@@ -47,16 +47,17 @@ import json
 import os
 import sys
 
-from .. import runfolder, signals
-from ..errors import ModelError, OcpError, SolveError, SpecError
-from ..names import printable
-from .common import _load
-from .export import _export
-from .parser import _parser, check_arguments
-from .progress import reporting
-from .reach import _reach
-from .runs import _animate, _compare, _plot, _simulate, _solve
-from .studies import _sensitivity, _sweep
+from ocp.results import runfolder
+from ocp.core import interrupts as signals
+from ocp.errors import ModelError, OcpError, SolveError, SpecError
+from ocp.core.names import printable
+from ocp.cli.common import _load
+from ocp.cli.export import _export
+from ocp.cli.parser import _parser, check_arguments
+from ocp.cli.progress import reporting
+from ocp.cli.reach import _reach
+from ocp.cli.runs import _animate, _compare, _plot, _simulate, _solve
+from ocp.cli.studies import _sensitivity, _sweep
 
 #: The commands that ``main`` hands the parsed arguments to (``schema`` and ``validate`` are
 #: answered in :func:`_dispatch` itself).
@@ -67,13 +68,13 @@ COMMANDS = {"solve": _solve, "compare": _compare, "simulate": _simulate, "plot":
 
 def _dispatch(args) -> int:
     if args.command == "schema":
-        from ..spec import json_schema
+        from ocp.spec import json_schema
 
         print(json.dumps(json_schema(), indent=2))
     elif args.command == "validate":
         spec = _load(args)
         if any(c.arm is not None for c in spec.contacts):  # no arms: no IK, nor the compiled bridge
-            from ..reach import check_start
+            from ocp.outputs.reach import check_start
 
             check_start(spec)  # the IK of every arm at its start pose (SpecError naming the arm)
         print(f"{printable(args.spec)}: valid ({spec.space}, {len(spec.contacts)} contacts, "

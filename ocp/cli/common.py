@@ -6,16 +6,17 @@ import os
 import sys
 from pathlib import Path
 
-from .. import progress, runfolder, signals
-from ..errors import ModelError, SolveError, SpecError
-from ..names import printable
+from ocp.core import progress, interrupts as signals
+from ocp.results import runfolder
+from ocp.errors import ModelError, SolveError, SpecError
+from ocp.core.names import printable
 
 
 def _load(args):
     """The spec, with ``--memory-budget`` in force, ``--solver-option`` merged and checked, and
     the knobs sized by the spec (``--torque-points``, ``--samples``, ``--fps``) within the budget."""
-    from ..budget import check_run
-    from ..spec import load, with_collocation
+    from ocp.spec.budget import check_run
+    from ocp.spec import load, with_collocation
 
     if getattr(args, "memory_budget", None):
         os.environ["OCP_MEMORY_BUDGET_GB"] = args.memory_budget
@@ -45,7 +46,7 @@ def _options(args) -> dict:
 def _options_for(method: str, options: dict) -> dict:
     """The command line's method options (``_options``) where the method takes options, else none
     (``--solver`` is the collocation's; the book ignores it)."""
-    from ..methods import get
+    from ocp.methods import get
 
     return options if get(method).accepts_options else {}
 
@@ -60,14 +61,14 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
                 animation: bool = False):
     """Solve and write the result into ``folder`` (a private run folder, sealed here).
 
-    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.runcopy`),
+    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.results.runcopy`),
     so that the run is self-contained; its head record names the copy.
     Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
     other than "solved": then ``FAILED.json`` (and the partial result) is what ``folder`` holds.
     """
-    from .. import nominal as nominal_io
-    from ..runcopy import copy_spec
-    from ..solve import solve
+    from ocp.results import nominal as nominal_io
+    from ocp.results.runcopy import copy_spec
+    from ocp.pipeline import solve
 
     folder.mkdir(parents=True, exist_ok=True)
     about = _spec_record(spec, copy_spec(spec, folder))
@@ -89,12 +90,12 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
         nominal_io.write_files(nom, folder)
     if plots:
         with progress.stage("figures"):
-            from ..plots import write_figures
+            from ocp.outputs.plots import write_figures
 
             write_figures(nom, folder)
     if animation:
         with progress.stage("animation"):
-            from ..animate import animate
+            from ocp.outputs.animate import animate
 
             animate(spec, folder, nominal=nom, simulation=False)
     runfolder.seal(folder, "summary.json", extra={"spec": about})
@@ -126,7 +127,7 @@ def _wrote(folder: Path, record: str = "summary.json", only=None, first=()) -> s
 
 
 def _print_solved(nom, method: str, spec, where: Path) -> None:
-    from ..report import solve_lines
+    from ocp.outputs.report import solve_lines
 
     print("\n".join(solve_lines(nom, method, spec.name, where)))
 

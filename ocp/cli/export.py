@@ -10,7 +10,7 @@ import time
 
 #: Largest ``--start``: stamps are signed 64-bit nanoseconds (about the year 2262).
 MAX_START_S = 9_000_000_000
-#: ``--format`` and ``--storage`` choices: those of :mod:`ocp.export` (tests/test_export.py checks
+#: ``--format`` and ``--storage`` choices: those of :mod:`ocp.outputs.export` (tests/test_export.py checks
 #: they agree), repeated so that parsing a command line imports no numerical library.
 FORMATS = ("rosbag2", "joint-trajectory")
 STORAGES = ("mcap", "sqlite3")
@@ -60,8 +60,8 @@ def export_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _export(args) -> int:
-    from ..export import export
-    from .common import _wrote
+    from ocp.outputs.export import export
+    from ocp.cli.common import _wrote
 
     written = export(args.dir, args.format, args.out, start_ns=args.start, frame_id=args.frame_id,
                      storage=args.storage, command=getattr(args, "command_line", None))

@@ -12,8 +12,8 @@ import math
 import os
 import sys
 
-from .. import methods
-from ..solver_options import solver_names
+from ocp import methods
+from ocp.spec.solvers import solver_names
 
 #: The largest integer option: a C ``int`` (what the solvers and NumPy sizes take without wrapping).
 INT_MAX = 2**31 - 1
@@ -41,7 +41,7 @@ class _Parser(argparse.ArgumentParser):
         return super().parse_args(args, namespace)
 
     def error(self, message):
-        from ..names import printable
+        from ocp.core.names import printable
 
         prog, unknown = _unknown_flags(self, _Parser.argv)
         if message.startswith("unrecognized arguments:"):
@@ -118,8 +118,8 @@ def integer(lo: int, hi: int = INT_MAX, what: str = "an integer"):
 def check_arguments(args) -> None:
     """The checks of the output paths that need no spec, right after parsing (SpecError naming
     the flag): an animation or video file that names an existing folder, a video's suffix."""
-    from ..errors import SpecError
-    from ..names import printable
+    from ocp.errors import SpecError
+    from ocp.core.names import printable
 
     for flag, dest in (("--out", "out"), ("--video", "video")):
         path = getattr(args, dest, None)
@@ -308,7 +308,7 @@ def _parser() -> argparse.ArgumentParser:
     pl = add("plot", "(re)draw the figures of a result folder")
     pl.add_argument("dir", help="a result folder written by `ocp solve`")
     progress_args(pl)
-    from .export import export_arguments
+    from ocp.cli.export import export_arguments
 
     export_arguments(add("export", "a result folder's nominal for ROS 2: a rosbag2 of joint states, "
                          "wrenches and TF, or one JointTrajectory YAML per arm; see docs/ros2.md"))

@@ -1,11 +1,11 @@
-"""How the command line shows the stages of :mod:`ocp.progress`: one updating line on a terminal,
+"""How the command line shows the stages of :mod:`ocp.core.progress`: one updating line on a terminal,
 a log line per stage with ``--verbose``, nothing with ``--quiet`` or when stderr is not a terminal.
 
 The updating line (``\\r`` + clear to the end of the line) names the open stages from the
 outermost in, the elapsed time of the command, and, for a stage that knows its total (mesh
 rounds, arms, figures), how many are done and an estimate of the time left; a background
 thread redraws it a few times a second so that a long compile still shows its clock.  The
-style is the sweep's (:mod:`ocp.sweep.progress`), whose lines go through :meth:`Line.show`.
+style is the sweep's (:mod:`ocp.outputs.sweep.progress`), whose lines go through :meth:`Line.show`.
 """
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ import threading
 import time
 from contextlib import contextmanager
 
-from .. import progress
+from ocp.core import progress
 
 #: Seconds between redraws of the updating line.
 TICK = 0.2

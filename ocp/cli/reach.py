@@ -1,4 +1,4 @@
-"""``ocp reach SPEC``: can every arm follow its contact along the task? (:mod:`ocp.reach`).
+"""``ocp reach SPEC``: can every arm follow its contact along the task? (:mod:`ocp.outputs.reach`).
 
 One row per arm: whether the inverse kinematics converged at every checked sample (else where
 it first failed), the joint nearest to a position limit, the smallest manipulability and the
@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..names import printable
-from .common import _load
+from ocp.core.names import printable
+from ocp.cli.common import _load
 
 
 def _table(header: list[str], rows: list[list[str]]) -> str:
@@ -62,7 +62,7 @@ def _joint_rows(a) -> list[list[str]]:
 
 def _reach(args) -> int:
     """Print the reach table of ``args.spec`` (and the per-joint table with ``--verbose``)."""
-    from ..reach import MAX_SAMPLES, reach
+    from ocp.outputs.reach import MAX_SAMPLES, reach
 
     spec = _load(args)
     where = printable(args.spec)

@@ -4,11 +4,12 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import progress, runfolder, signals
-from ..errors import OcpError, SolveError, SpecError
-from ..names import printable
-from .. import methods
-from .common import _failed, _load, _options, _options_for, _print_solved, _solve_into, _spec_record, _wrote
+from ocp.core import progress, interrupts as signals
+from ocp.results import runfolder
+from ocp.errors import OcpError, SolveError, SpecError
+from ocp.core.names import printable
+from ocp import methods
+from ocp.cli.common import _failed, _load, _options, _options_for, _print_solved, _solve_into, _spec_record, _wrote
 
 #: ``ocp compare``'s two runs, each in the folder of its method's name: the registered methods,
 #: the reference (the book) first
@@ -30,9 +31,9 @@ def _solve(args) -> int:
 
 
 def _compare(args) -> int:
-    from .. import compare as compare_mod
-    from ..nominal import write_failure_files
-    from ..plots import write_comparison_figures
+    from ocp.outputs import compare as compare_mod
+    from ocp.results.nominal import write_failure_files
+    from ocp.outputs.plots import write_comparison_figures
 
     spec = _load(args)
     joints = not args.no_joints
@@ -80,7 +81,7 @@ def _largest_differences(cmp_) -> list[str]:
 
 
 def _checked(folder):
-    """The result folder ``folder`` checked whole (:func:`ocp.folder_reader.read_verified`):
+    """The result folder ``folder`` checked whole (:func:`ocp.results.folder_reader.read_verified`):
     nothing it holds is read unless its manifest lists it, and it holds nothing else.  A path
     that is no run folder is refused saying what it is (missing, a compare or sweep folder)."""
     _what_folder(Path(folder))
@@ -140,10 +141,10 @@ def _spec_of(args, checked):
 
 
 def _simulate(args) -> int:
-    from .. import simulate as sim_mod
-    from ..nominal import read
-    from ..simulation_figure import write_simulation_figure
-    from ..report import simulate_header, simulate_lines, simulation_mode
+    from ocp.outputs import simulate as sim_mod
+    from ocp.results.nominal import read
+    from ocp.outputs.simulation_figure import write_simulation_figure
+    from ocp.outputs.report import simulate_header, simulate_lines, simulation_mode
 
     _dir_and_spec(args)
     checked = _checked(args.dir)
@@ -170,7 +171,7 @@ def _simulate(args) -> int:
 def _simulated(out, files, deviation, tolerance: float, what: str) -> int:
     """Name the files a simulation added, then its exit code: 1 when the motion strays from the
     nominal beyond ``tolerance`` (said on stderr), else 0."""
-    from ..report import verdict
+    from ocp.outputs.report import verdict
 
     print(_wrote(out, only=[f.name for f in files]) + " (summary.json updated)")
     tracks, sentence = verdict(deviation, tolerance)
@@ -182,9 +183,9 @@ def _simulated(out, files, deviation, tolerance: float, what: str) -> int:
 
 def _simulate_mujoco(args, spec, nom) -> int:
     """``ocp simulate --engine mujoco``: MuJoCo's run, compared with the nominal and Pinocchio's."""
-    from .. import simulate as sim_mod
-    from .. import simulate_mujoco as mj_mod
-    from ..report import simulate_lines
+    from ocp.outputs import simulate as sim_mod
+    from ocp.outputs import simulate_mujoco as mj_mod
+    from ocp.outputs.report import simulate_lines
 
     mj_mod.import_mujoco()  # before any work: exit 2 saying how to install it
     opts = {"kp": args.kp, "kd": args.kd, "torque_points": args.torque_points}
@@ -207,8 +208,8 @@ def _simulate_mujoco(args, spec, nom) -> int:
 
 
 def _plot(args) -> int:
-    from ..nominal import read
-    from ..plots import write_figures
+    from ocp.results.nominal import read
+    from ocp.outputs.plots import write_figures
 
     nom = read(args.dir, _checked(args.dir))  # names a failed run or a file that does not match
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
@@ -222,8 +223,8 @@ def _plot(args) -> int:
 
 
 def _animate(args) -> int:
-    from ..animate import animate
-    from ..nominal import read
+    from ocp.outputs.animate import animate
+    from ocp.results.nominal import read
 
     _dir_and_spec(args)
     checked = _checked(args.dir)

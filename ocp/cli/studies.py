@@ -4,16 +4,17 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from .. import progress, runfolder, signals
-from ..errors import ModelError, SolveError, SpecError
-from ..names import printable
-from .common import _failed, _load, _options, _options_for, _print_solved, _spec_record, _wrote
+from ocp.core import progress, interrupts as signals
+from ocp.results import runfolder
+from ocp.errors import ModelError, SolveError, SpecError
+from ocp.core.names import printable
+from ocp.cli.common import _failed, _load, _options, _options_for, _print_solved, _spec_record, _wrote
 
 
 def _sweep(args) -> int:
-    from ..sweep import parse_sample, parse_set, plan, sweep
-    from ..sweep.limits import check_scheduler, check_workers
-    from ..yamlio import load_file
+    from ocp.outputs.sweep import parse_sample, parse_set, plan, sweep
+    from ocp.outputs.sweep.limits import check_scheduler, check_workers
+    from ocp.core.yamlio import load_file
 
     spec = _load(args)
     data = load_file(Path(args.spec))
@@ -44,12 +45,12 @@ def _sweep(args) -> int:
 
 
 def _sensitivity(args) -> int:
-    from .. import nominal as nominal_io
-    from ..sensitivity import sensitivities
-    from ..budget import check_run, joints_of
-    from ..parameters import parameters_of
-    from ..sensitivity.files import write_sensitivity_files
-    from ..trajectory import force_signals, pose_signals
+    from ocp.results import nominal as nominal_io
+    from ocp.outputs.sensitivity import sensitivities
+    from ocp.spec.budget import check_run, joints_of
+    from ocp.spec.parameters import parameters_of
+    from ocp.outputs.sensitivity.files import write_sensitivity_files
+    from ocp.spec.trajectory import force_signals, pose_signals
 
     spec = _load(args)
     wrt = list(args.wrt) or list(spec.sensitivity.wrt)
@@ -72,7 +73,7 @@ def _sensitivity(args) -> int:
                SpecError("sensitivity.wrt", f"{err.path}: {err.message}")) from None
     check_run(spec, parameters=len(wrt), joints=0 if args.no_joints else joints_of(spec))
     with runfolder.Run(args.out, command=args.command_line) as run:
-        from ..runcopy import copy_spec
+        from ocp.results.runcopy import copy_spec
 
         about = _spec_record(spec, copy_spec(spec, run.dir))
         try:

@@ -1,0 +1,209 @@
+"""Load distribution, second stage: the torque limits met by the written nominal's own torques.
+
+The per-sample QP of :mod:`ocp.distribution.qp` takes the arms' motion as given.  The written
+nominal's motion is the book's with the chosen forces: a massless contact node sits where its
+connection carries the contact's wrench, so the nodes, and the arms holding them, move with the
+forces, and their accelerations carry the forces' second derivative through the compliance.  Where
+a torque limit binds, the forces bend where it engages and releases, and the inertial torque of
+that acceleration takes a torque from its limit past it.  Feeding the written motion back into the
+per-sample QP does not converge: sample k's inertial term depends on the forces at its neighbours
+through the force spline's second derivative (of order 1/dt²), which a per-sample QP cannot see.
+
+This stage solves the phase's QP over all its samples at once, the torque rows linearized on the
+current written nominal, and runs the book (with the arms' IK and torques) again after each QP
+(a chord iteration: the sensitivities are those of the first written nominal)::
+
+    τ_c,k(x) ≈ τ_c,k(x_p) + B_c,k A_c,k (x_k − x_p,k) + E_c,k D_c,k Σ_j S[k, j] A_c,j (x_j − x_p,j)
+
+B = Jᵀ and A_c (F_c = a_c + A_c x) as in the per-sample QP; D_c,k = (∂F_e,c/∂Y_c)⁻¹ the contact
+node's compliance (the elastic model's Jacobian); E_c,k = ∂τ/∂Ÿ_c through the inverse kinematics
+(258) and RNEA, exact by differences (q̈ and τ are linear in Ÿ at given q, q̇); S the force
+spline's second-derivative operator on the samples, kept to |k − j| ≤ ``BAND`` (a cubic spline's
+influence decays as 0.27^|k − j|).  The objective and the squeeze rows are the per-sample QP's;
+the torque rows of the joints within 20 % of their limit enter, the phase's first sample excepted
+(it is the end of gripping, whose forces are prescribed).  The iteration stops when the written
+torques are within their limits to ``tol`` relative.
+
+On the pan-limited showcase it converges by a factor of 15-40 per pass: 6 and 7 passes to 1e-10
+on 0.05 s and 0.02 s grids, and 6 passes (8e-3 -> 1.9e-10) on the showcase's own 0.004 s grid
+(751 samples in one QP; ``tests/test_distribution.py``).  Should an iteration not get there (the
+linear model misjudging the inertial torque that the forces' sample-to-sample curvature buys at
+1/dt²), the stage stops once the excess has grown twice in a row, keeps its best iterate (at worst
+the per-sample QP's forces) and records the excess left (``Distribution.residual``).
+"""
+from __future__ import annotations
+
+import dataclasses
+import time
+
+import casadi as ca
+import numpy as np
+import scipy.sparse as sp
+from proxsuite import proxqp
+from scipy.interpolate import CubicSpline
+
+from ocp.arms import limited_inverse_kinematics
+from ocp.arms.model import batch
+from ocp.distribution.qp import Distribution, PhaseQP, effort_limits, with_forces, worst_excess
+from ocp.errors import SolveError
+from ocp.model.task import Task
+
+__all__ = ["BAND", "meet_torque_limits", "torque_excess"]
+
+BAND = 12      # samples either side kept of the spline's second-derivative operator
+NEAR = 0.8     # torque rows of joints above this fraction of their limit enter the QP
+
+
+def _written_torques(problem: PhaseQP, nominal) -> dict:
+    return {c: np.column_stack([nominal.columns[f"tau.{c}.{j}"][problem.idx] for j in arm.joint_names])
+            for c, (arm, _, _) in problem.arms.items()}
+
+
+def torque_excess(problem: PhaseQP, torques: dict) -> float:
+    """Largest (|τ| − limit)/limit over the phase's samples after its first, every arm and joint."""
+    return worst_excess(torques, {c: effort_limits(arm) for c, (arm, _, _) in problem.arms.items()})[0]
+
+
+class _Sensitivity:
+    """D_c,k and E_c,k (module docstring) on one written nominal, E computed per arm on demand."""
+
+    def __init__(self, spec, model, nominal, problem: PhaseQP):
+        self.spec, self.model, self.nominal, self.problem = spec, model, nominal, problem
+        Y = ca.SX.sym("Y", model.size)
+        P, Ps = ca.SX.sym("P", model.n), ca.SX.sym("Ps", model.n)
+        stiffness = ca.Function("elastic_jacobian", [Y, P, Ps], [ca.jacobian(model.elastic(Y, P, Ps), Y)])
+        P_k, Ps_k, _ = Task(model).reference_on(problem.t)
+        K = np.asarray(stiffness.map(len(problem.t))(problem.Y.T, P_k.T, Ps_k.T)).T.reshape(
+            len(problem.t), model.size, model.size).transpose(0, 2, 1)
+        self.D = {c: np.linalg.inv(K[:, model.slice(c), model.slice(c)]) for c in spec.contact_names}
+        self._E: dict = {}
+
+    def E(self, contact: str) -> np.ndarray:
+        """(N, nq, n): the arm's torques per unit node acceleration, N·m per (m/s², rad/s²)."""
+        if contact not in self._E:
+            arm, nom, space = self.problem.arms[contact][0], self.nominal, self.spec.space
+            Y, dY, ddY = (nom.block(b, contact) for b in ("Y", "dY", "ddY"))
+            base = limited_inverse_kinematics(arm, space, nom.t, Y, dY, ddY)[0]
+            idx = self.problem.idx
+            q, dq = base.q[idx], base.dq[idx]
+            (tau0,) = batch(arm.rnea, q, dq, base.ddq[idx])
+            out = np.empty((len(idx), arm.nq, self.model.n))
+            for i in range(self.model.n):
+                shifted = ddY.copy()
+                shifted[:, i] += 1.0  # q̈ is linear in Ÿ: a unit step is exact
+                ik = limited_inverse_kinematics(arm, space, nom.t, Y, dY, shifted)[0]
+                (tau,) = batch(arm.rnea, q, dq, ik.ddq[idx])
+                out[:, :, i] = tau - tau0
+            self._E[contact] = out
+        return self._E[contact]
+
+
+def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.ndarray, torques: dict):
+    """Solve the whole phase's QP; (X (N, nx), z (N, rows), seconds)."""
+    N, nx, m = len(problem.t), problem.nx, len(problem.names)
+    samples = [problem.sample(k) for k in range(N)]
+    H = sp.block_diag([s.H for s in samples], format="csc")
+    g = np.concatenate([s.g for s in samples])
+    rows, lo, hi, where = [], [], [], []   # where: (sample, row label index) of each QP row
+    for k, s in enumerate(samples):
+        for r in range(m):
+            rows.append(sp.coo_matrix((s.C[r], (np.zeros(nx, int), k * nx + np.arange(nx))), shape=(1, N * nx)))
+            lo.append(s.lo[r])
+            hi.append(s.hi[r])
+            where.append((k, r))
+    for c, (arm, _, _) in problem.arms.items():
+        near = np.flatnonzero(np.max(np.abs(torques[c][1:]), axis=0) >= NEAR * effort_limits(arm))
+        if near.size == 0:
+            continue
+        E, D = sens.E(c), sens.D[c]
+        for j in near:
+            r = problem.labels.index(f"torque.{c}.{arm.joint_names[j]}")
+            for k in range(1, N):
+                w = E[k, j] @ D[k]  # N·m per (N or N·m) of the contact's wrench's second derivative
+                coef = np.zeros(N * nx)
+                coef[k * nx:(k + 1) * nx] = samples[k].C[r]
+                shift = 0.0
+                for i in range(max(0, k - BAND), min(N, k + BAND + 1)):
+                    kij = S[k, i] * (w @ samples[i].A[c])
+                    coef[i * nx:(i + 1) * nx] += kij
+                    shift += kij @ X_p[i]
+                rows.append(sp.csr_matrix(coef))
+                lo.append(samples[k].lo[r] + shift)
+                hi.append(samples[k].hi[r] + shift)
+                where.append((k, r))
+    C = sp.vstack(rows, format="csc")
+    qp = proxqp.sparse.QP(N * nx, 0, C.shape[0])
+    qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.max_iter = 1e-10, 0.0, 20000
+    qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+    tic = time.perf_counter()
+    qp.init(H, g, None, None, C, np.array(lo), np.array(hi))
+    qp.solve()
+    seconds = time.perf_counter() - tic
+    if qp.results.info.status != proxqp.PROXQP_SOLVED:
+        return None, None, seconds
+    z = np.zeros((N, len(problem.labels)))
+    for (k, r), zr in zip(where, qp.results.z):
+        z[k, r] = zr
+    return qp.results.x.reshape(N, nx), z, seconds
+
+
+TOL = 1e-9  # relative: the written torques' allowed excess over their effort limits
+
+
+def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_nominal, *, tol: float = TOL,
+                       passes: int = 12):
+    """The second stage (module docstring) after the per-sample QP ``dist`` of phase ``phase``.
+
+    Parameters
+    ----------
+    spec : Spec
+        The spec with the distributed phase.
+    prescribed : Spec
+        ``spec`` with the phase's forces prescribed as ``dist``'s (:func:`ocp.distribution.qp.with_forces`).
+    solve_nominal : callable
+        ``(spec) -> (model, nominal with joint columns)``, as for :func:`ocp.distribution.distributed_spec`.
+
+    Returns
+    -------
+    dist : Distribution
+        The forces whose written nominal keeps its torques within the limits to ``tol``, or, if the
+        iteration does not get there (it stops once the excess has grown twice in a row), the
+        iterate with the smallest excess; ``torques`` are its written nominal's, ``passes`` the
+        whole-horizon QPs behind it (0: the per-sample QP's forces) and
+        ``residual["torque_excess_relative"]`` the largest (|τ| − limit)/limit left (0 inside).
+    prescribed : Spec
+        ``spec`` with those forces prescribed.
+
+    Raises
+    ------
+    SolveError
+        The whole-horizon QP has no solution (the squeeze bound and the torque limits exclude each
+        other on the written motion).
+    """
+    sens, S, seconds, best, grown, last = None, None, dist.seconds, None, 0, np.inf
+    ph = spec.phases[phase]
+    for p in range(passes + 1):
+        model, nominal = solve_nominal(prescribed)
+        problem = PhaseQP(spec, model, nominal, phase)
+        written = _written_torques(problem, nominal)
+        excess = torque_excess(problem, written)
+        if best is None or excess < best[0]:
+            best = (excess, p, dist, prescribed, written)
+        grown = grown + 1 if excess > last else 0
+        last = excess
+        if excess <= tol or grown >= 2 or p == passes:
+            break
+        if sens is None:
+            sens = _Sensitivity(spec, model, nominal, problem)
+            S = CubicSpline(problem.t, np.eye(len(problem.t)), bc_type="not-a-knot")(problem.t, 2)
+        X_p = np.hstack([nominal.block("F", f)[problem.idx] for f in spec.followers])
+        X, z, sec = _horizon_qp(problem, sens, X_p, S, written)
+        seconds += sec
+        if X is None:
+            raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution: the squeeze bound and the torque "
+                             f"limits exclude each other on the written motion (whole-horizon QP, pass {p + 1})")
+        dist = problem.result(X, z, np.zeros(len(problem.t), int), seconds)
+        prescribed = with_forces(prescribed, phase, dist)
+    excess, p, dist, prescribed, written = best
+    return dataclasses.replace(dist, torques=written, seconds=seconds, passes=p,
+                               residual={**dist.residual, "torque_excess_relative": max(excess, 0.0)}), prescribed

@@ -1,0 +1,311 @@
+"""The elastic system, written once, symbolically in CasADi.
+
+Nodes are stacked in the internal order (leader, followers, object); each has ``n`` generalized
+coordinates (see :mod:`ocp.core.rotations` for the conventions).  Everything the methods need is a
+named CasADi ``Function`` of the stacked pose ``Y``:
+
+- ``potential(Y, P, Ps) -> V``: elastic energy, J.
+- ``elastic(Y, P, Ps) -> Fe``: world wrench each node exerts on the network, ``∂V/∂ε`` for the
+  node perturbations ε (translation, then world rotation increment); ``= ∂V/∂Y`` in line/planar.
+- ``damping(Y, nu, P, Ps, dP) -> Fd``: damping wrench from ½ Σ δ̇ᵀ D δ̇ (nu: node twists).
+- ``inertial(Y, nu, dnu) -> Fi``: ``W ν̇ + bias`` (Newton–Euler; zero for massless nodes).
+- ``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``: ``Fi + Fe + Fd − G − col(Fc, 0)`` per node, with
+  ``Fd`` only when the spec's ``damping`` puts it in the nominal; zero along any nominal (Newton's
+  law of every node, the one place it is written: :mod:`ocp.model.task` assembles it from here).
+- ``twist(Y, dY) -> nu`` and ``twist_dot(Y, dY, ddY) -> dnu``: generalized rates to world twists.
+
+``P``/``Ps`` are the current and the start pose of the rigid reference that carries the unloaded
+state of a *matrix* K in general motion (eqs. (237)–(238), the fictitious unloaded state); ``dP``
+its rate.  The connection potential is frame-invariant, so it ignores them.
+
+With parameters ``theta`` (:func:`ocp.spec.parameters.parameters_of`), ``build`` also writes the
+same system with those spec leaves as CasADi symbols: ``model.parametric[name]`` is the Function
+``name`` with one trailing input ``theta``, ``model.parametric_G`` the gravity wrenches and
+``model.parametric_Yu`` the unloaded poses, SX in ``theta.symbol``.  The numeric Functions stay
+the spec's numbers (and their speed).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import casadi as ca
+import numpy as np
+
+from ocp.errors import ModelError
+from ocp.spec.linear import connection_matrices, stiffness_damping, unloaded_poses
+from ocp.spec.parameters import Parameters
+from ocp.core.rotations import rotvec_to_matrix
+from ocp.core.space import Space
+from ocp.spec import Spec, as_array
+from ocp.spec.trajectory import unloaded_parametric
+
+
+@dataclass(frozen=True)
+class ElasticModel:
+    """Immutable model of a spec's elastic system (build with :func:`build`)."""
+
+    spec: Spec
+    names: tuple[str, ...]
+    n: int
+    Yu: np.ndarray  # unloaded poses, stacked
+    K: np.ndarray  # linearized stiffness at the unloaded state (twist coordinates)
+    D: np.ndarray
+    G: np.ndarray  # gravity force per node, stacked
+    functions: dict = field(default_factory=dict, repr=False)
+    theta: Parameters | None = None
+    parametric: dict = field(default_factory=dict, repr=False)  # name -> Function(..., theta)
+    parametric_G: ca.SX | None = field(default=None, repr=False)  # gravity wrenches in theta.symbol
+    parametric_Yu: ca.SX | None = field(default=None, repr=False)  # unloaded poses in theta.symbol
+
+    @property
+    def space(self) -> Space:
+        """The :class:`~ocp.core.space.Space` of the nodes' coordinates."""
+        return Space.of(self.spec.space)
+
+    @property
+    def size(self) -> int:
+        return self.n * len(self.names)
+
+    def slice(self, name: str) -> slice:
+        j = self.names.index(name)
+        return slice(self.n * j, self.n * j + self.n)
+
+    # the numeric Functions, by name (module docstring)
+    potential = property(lambda self: self.functions["potential"], doc="``potential(Y, P, Ps) -> V``.")
+    elastic = property(lambda self: self.functions["elastic"], doc="``elastic(Y, P, Ps) -> Fe``.")
+    damping = property(lambda self: self.functions["damping"], doc="``damping(Y, nu, P, Ps, dP) -> Fd``.")
+    inertial = property(lambda self: self.functions["inertial"], doc="``inertial(Y, nu, dnu) -> Fi``.")
+    residual = property(lambda self: self.functions["residual"], doc="``residual(Y, nu, dnu, Fc, P, Ps, dP) -> R``.")
+    twist = property(lambda self: self.functions["twist"], doc="``twist(Y, dY) -> nu``.")
+    twist_dot = property(lambda self: self.functions["twist_dot"], doc="``twist_dot(Y, dY, ddY) -> dnu``.")
+    object_rotation = property(lambda self: self.functions["object_rotation"],
+                               doc="``object_rotation(Y0) -> R0`` (world rotation of the object, n_pos × n_pos).")
+
+    def with_functions(self, functions: dict) -> ElasticModel:
+        """A copy of this model whose numeric Functions are ``functions`` (the same names)."""
+        if set(functions) != set(self.functions):
+            raise ModelError(f"expected the Functions {sorted(self.functions)}, got {sorted(functions)}")
+        return replace(self, functions=dict(functions))
+
+
+def _object_rotation(space: Space, n: int) -> ca.Function:
+    Y0 = ca.SX.sym("Y0", n)
+    return ca.Function("object_rotation", [Y0], [space.rotation(Y0)], ["Y0"], ["R0"])
+
+
+class _Numbers:
+    """The spec's numbers the model is written in: numeric, or affine SX in ``theta`` where a parameter enters."""
+
+    def __init__(self, spec: Spec, theta: Parameters | None):
+        self.spec, self.theta, self.space = spec, theta, Space.of(spec.space)
+
+    def get(self, key: tuple, numeric):
+        return numeric if self.theta is None else self.theta.affine(key, numeric)
+
+    def touches(self, key: tuple) -> bool:
+        return self.theta is not None and self.theta.touches(key)
+
+    def mass(self, name: str):
+        spec = self.spec
+        m = spec.object.mass if name == spec.object.name else spec.contact(name).mass
+        return self.get(("mass", name), m)
+
+    def gravity(self):
+        return self.get(("gravity",), self.spec.gravity)
+
+
+def _connection_deltas(spec: Spec, nodes: dict, num: _Numbers) -> list[tuple]:
+    """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (docs/method.md, 'One model for every method')."""
+    space, out, obj = num.space, [], nodes[spec.object.name]
+    for k, conn in enumerate(spec.elastic.connections):
+        C, D = connection_matrices(spec, k)
+        C, D = num.get(("stiffness", k), C), num.get(("damping", k), D)
+        node = nodes[conn.contact]
+        if num.touches(("offset", k)) or num.touches(("angle", k)):
+            delta = _parametric_deformation(spec, k, obj, node, num)
+        else:
+            delta = space.deformation(obj, node, conn.offset, conn.angle)
+        out.append((delta, C, D))
+    return out
+
+
+def _parametric_deformation(spec: Spec, k: int, obj, node, num: _Numbers):
+    """δ_k with a symbolic offset ρ or angle φ (``Space.deformation`` takes numbers).
+
+    Its translational rows ``R0ᵀ(p − p0) − ρ`` are affine in ρ; its rotational rows are
+    affine in φ with one rotational coordinate (``o − o0 − φ``); in space the relative
+    rotation ``log(Φᵀ R0ᵀ R)`` is that of the node against the object frame turned by Φ.
+    """
+    space, conn = num.space, spec.elastic.connections[k]
+    pos, rdim = space.position_dim, space.rotation_dim
+    rho0 = np.atleast_1d(np.asarray(conn.offset, dtype=float))
+    phi0 = np.atleast_1d(np.asarray(conn.angle, dtype=float))[:rdim]
+    rho, phi = num.get(("offset", k), rho0), num.get(("angle", k), phi0)
+    base = space.deformation(obj, node, np.zeros(pos), conn.angle)
+    parts = [base[:pos] - rho]
+    if rdim == 1:
+        parts.append(base[pos:] - (phi - phi0))
+    elif rdim == 3:
+        p0, R0 = obj
+        turned = (p0, R0 @ rotvec_to_matrix(phi))
+        parts.append(space.deformation(turned, node, np.zeros(pos), np.zeros(3))[pos:])
+    return ca.vertcat(*parts)
+
+
+def _matrix_KD(spec: Spec, K: np.ndarray, D: np.ndarray, num: _Numbers):
+    """K, D of ``kind: matrix`` in the internal order, symbolic where a parameter enters."""
+    if not (num.touches(("K",)) or num.touches(("D",))):
+        return K, D
+    n, names, el = spec.n, spec.node_names, spec.elastic
+    perm = np.concatenate([np.arange(n) + n * el.order.index(nm) for nm in names]).tolist()
+    Ks = num.get(("K",), np.asarray(el.K, dtype=float))
+    Ds = num.get(("D",), np.zeros_like(K) if el.D is None else np.asarray(el.D, dtype=float))
+    Ks = Ks[perm, perm] if isinstance(Ks, ca.SX) else K
+    Ds = Ds[perm, perm] if isinstance(Ds, ca.SX) else D
+    return Ks, Ds
+
+
+def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
+    """y_r: displacements from the fictitious unloaded state carried by the reference P (237)."""
+    space = Space.of(spec.space)
+    return ca.vertcat(*[space.displacement(nodes[name], P, Ps, unloaded[name]) for name in spec.node_names])
+
+
+def _mass_matrix(spec: Spec, name: str, o, num: _Numbers) -> ca.SX:
+    """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`).
+
+    With parameters it is ``W_spec + Σ (θ_j − v_j) W(E_j)``: the mass matrix is linear in the
+    mass and in the inertia entries, and ``Space.mass_matrix`` gives each part.
+    """
+    if name == spec.object.name:
+        m, inertia = spec.object.mass, spec.object.inertia
+    else:
+        c = spec.contact(name)
+        m, inertia = c.mass, c.inertia
+    space = num.space
+    none = np.zeros((3, 3)) if space.rotation_dim == 3 else 0.0
+    if m == 0:  # a massless node carries no rotational inertia whatever the spec says
+        inertia = none
+    elif space.rotation_dim == 3:
+        inertia = as_array(inertia, 3, "inertia", "inertia", False)
+    W = space.mass_matrix(m, inertia, o)
+    if num.theta is not None:
+        for d, _ in num.theta.terms(("mass", name)):
+            W = W + d * space.mass_matrix(1.0, none, o)
+        for d, E in num.theta.terms(("inertia", name)):
+            W = W + d * space.mass_matrix(0.0, E if space.rotation_dim == 3 else float(E.ravel()[0]), o)
+    return W
+
+
+def build(spec: Spec, theta: Parameters | None = None) -> ElasticModel:
+    """Build the named CasADi Functions of the spec's elastic system.
+
+    Parameters
+    ----------
+    spec : Spec
+    theta : Parameters, optional
+        Spec leaves to write as symbols too (:func:`ocp.spec.parameters.parameters_of`): the model
+        then also carries ``parametric``, ``parametric_G`` and ``parametric_Yu``.
+    """
+    n, names = spec.n, spec.node_names
+    unloaded = unloaded_poses(spec)
+    Yu = np.concatenate([unloaded[nm] for nm in names])
+    K, D = stiffness_damping(spec, unloaded)
+    fns, G = _functions(spec, _Numbers(spec, None), unloaded, K, D)
+    if theta is None:
+        return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
+                            functions=fns)
+    num = _Numbers(spec, theta)
+    pfns, pG = _functions(spec, num, unloaded, K, D)
+    pY = unloaded_parametric(spec, theta)
+    return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
+                        functions=fns, theta=theta, parametric=pfns, parametric_G=ca.SX(pG),
+                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]))
+
+
+_PARAMETRIC = ("potential", "elastic", "damping", "inertial", "residual")
+
+
+def _functions(spec: Spec, num: _Numbers, unloaded: dict, K: np.ndarray, D: np.ndarray):
+    """The named Functions (numeric, or with a trailing ``theta`` input) and the gravity wrenches."""
+    n, names, space = spec.n, spec.node_names, num.space
+    symbolic = num.theta is not None
+    size = n * len(names)
+    zdim = space.vertical  # index of z in a node's coordinates
+    if symbolic:
+        G = ca.SX.zeros(size)
+        for j, nm in enumerate(names):
+            G[n * j + zdim] = -num.mass(nm) * num.gravity()
+    else:
+        G = np.zeros(size)
+        for j, nm in enumerate(names):
+            mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
+            G[n * j + zdim] = -mass * spec.gravity
+
+    Y = ca.SX.sym("Y", size)
+    eps = ca.SX.sym("eps", size)
+    nu = ca.SX.sym("nu", size)
+    P, Ps, dP = ca.SX.sym("P", n), ca.SX.sym("Ps", n), ca.SX.sym("dP", n)
+    nodes = {nm: space.perturb(space.split(Y[n * j:n * j + n]), eps[n * j:n * j + n]) for j, nm in enumerate(names)}
+
+    def mat(M):
+        return M if isinstance(M, ca.SX) else ca.DM(M)
+
+    if spec.elastic.kind == "connections":
+        terms = _connection_deltas(spec, nodes, num)
+        V = sum(0.5 * ca.dot(d, ca.mtimes(mat(C), d)) for d, C, _ in terms)
+        deltas = [(d, Dc) for d, _, Dc in terms]
+    else:
+        Km, Dm = _matrix_KD(spec, K, D, num)
+        y = _matrix_displacement(spec, nodes, unloaded, P, Ps)
+        V = 0.5 * ca.dot(y, ca.mtimes(mat(Km), y))
+        deltas = [(y, Dm)]
+    zero = ca.DM.zeros(eps.shape)
+
+    def at_rest(expr):
+        return ca.substitute(expr, eps, zero)
+
+    Fe = at_rest(ca.gradient(V, eps))
+    Fd = 0
+    for d, Dm in deltas:
+        Jd = ca.jacobian(d, eps)
+        ddot = Jd @ nu + ca.jacobian(d, P) @ dP
+        Fd = Fd + Jd.T @ ca.mtimes(mat(Dm), ddot)
+    Fd = at_rest(Fd) if not isinstance(Fd, int) else ca.SX.zeros(size)
+    V0 = at_rest(V)
+
+    # kinematics: generalized rates -> world twists, and inertial wrenches (Newton-Euler)
+    dY, ddY, dnu = ca.SX.sym("dY", Y.shape[0]), ca.SX.sym("ddY", Y.shape[0]), ca.SX.sym("dnu", Y.shape[0])
+    tw, Fi = [], []
+    for j, nm in enumerate(names):
+        sl = slice(n * j, n * j + n)
+        tw.append(space.twist(Y[sl], dY[sl]))
+        W = _mass_matrix(spec, nm, space.split(Y[sl])[1], num)
+        f = space.inertial_wrench(W, nu[sl], dnu[sl])
+        Fi.append(f)
+    twist = ca.vertcat(*tw)
+    twist_dot = ca.jtimes(twist, Y, dY) + ca.jtimes(twist, dY, ddY)
+    Fc = ca.SX.sym("Fc", n * (len(names) - 1))
+    Fi = ca.vertcat(*Fi)
+    R = Fi + Fe - G
+    if spec.damping:
+        R = R + Fd
+    R = R - ca.vertcat(Fc, ca.SX.zeros(n))
+
+    signatures = {
+        "potential": ([Y, P, Ps], V0, ["Y", "P", "Ps"], "V"),
+        "elastic": ([Y, P, Ps], Fe, ["Y", "P", "Ps"], "Fe"),
+        "damping": ([Y, nu, P, Ps, dP], Fd, ["Y", "nu", "P", "Ps", "dP"], "Fd"),
+        "inertial": ([Y, nu, dnu], Fi, ["Y", "nu", "dnu"], "Fi"),
+        "residual": ([Y, nu, dnu, Fc, P, Ps, dP], R, ["Y", "nu", "dnu", "Fc", "P", "Ps", "dP"], "R"),
+    }
+    if symbolic:
+        th = num.theta.symbol
+        fns = {name: ca.Function(name, [*ins, th], [out], [*labels, "theta"], [oname])
+               for name, (ins, out, labels, oname) in signatures.items()}
+        return fns, G
+    fns = {name: ca.Function(name, ins, [out], labels, [oname]) for name, (ins, out, labels, oname) in signatures.items()}
+    fns["twist"] = ca.Function("twist", [Y, dY], [twist], ["Y", "dY"], ["nu"])
+    fns["twist_dot"] = ca.Function("twist_dot", [Y, dY, ddY], [twist_dot], ["Y", "dY", "ddY"], ["dnu"])
+    fns["object_rotation"] = _object_rotation(space, n)
+    return fns, G

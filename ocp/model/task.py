@@ -1,0 +1,350 @@
+"""The phase task: the problem both methods solve, declared once from the spec and the model.
+
+For every phase the task holds the prescribed node (the object, or the leader) and its pose
+signal, the follower-force source (prescribed in its frame, coordinated Stage 1, or free), and
+the reference of the fictitious unloaded state (the prescribed pose at the end of gripping,
+carried rigidly in motion phases, (237)).  Once for the whole problem it classifies the unknown
+coordinates by their differential order and assembles Newton's law of the nodes through the
+model's one ``residual`` Function.
+
+The book (:mod:`ocp.methods.book`) integrates this task; the collocation (:mod:`ocp.methods.collocation`) lays
+it out as an NLP; :mod:`ocp.pipeline` and :mod:`ocp.results.columns` check a nominal against it.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Literal, Sequence
+
+import casadi as ca
+import numpy as np
+
+from ocp.model.elastic import ElasticModel
+from ocp.errors import ModelError
+from ocp.core.maps import evaluate
+from ocp.core.profiles import Signal
+from ocp.spec.trajectory import force_signals, pose_signals
+
+Source = Literal["prescribed", "coordinated", "free"]
+
+
+@dataclass(frozen=True)
+class TaskPhase:
+    """One phase of the task.
+
+    Attributes
+    ----------
+    pose : Signal
+        Prescribed pose of the object or the leader (m, rad).
+    forces : dict follower -> FollowerForce, or None
+        The follower forces' signals (None when the spec says ``coordinated``).
+    source : {"prescribed", "coordinated", "free"}
+        Where the follower forces come from in this phase.
+    reference : (n,) array
+        Pose of the prescribed node at the end of the latest gripping phase (the start of the
+        moving unloaded state; the start pose before any gripping).
+    moving : bool
+        True in motion phases: the unloaded state moves with the prescribed node.
+    reference_theta : casadi.SX or None
+        ``reference`` as an expression of the model's parameters (when the model has them).
+    """
+
+    index: int
+    name: str
+    kind: str
+    t0: float
+    t1: float
+    pose: Signal
+    forces: dict | None
+    source: Source
+    reference: np.ndarray
+    moving: bool
+    reference_theta: ca.SX | None = None  # ``reference`` in the model's parameters (theta.symbol)
+
+
+class Task:
+    """The nominal-synthesis task of a spec on its elastic model.
+
+    Parameters
+    ----------
+    model : ElasticModel
+    free : sequence of bool, optional
+        Per phase: the follower forces are unknowns of the method (the collocation's optimal
+        mode).  Default: none is free.
+
+    Notes
+    -----
+    When ``model.theta`` is set (:func:`ocp.model.elastic.build` with parameters) the phase signals are
+    parametric too, and ``balance``, ``prescribed_forces`` and ``coordinated_force`` take a
+    ``theta`` keyword (a symbol or value of ``theta``'s shape) that writes them in the
+    parameters; without it they are the spec's numbers, as without parameters.
+    """
+
+    def __init__(self, model: ElasticModel, free: Sequence[bool] | None = None):
+        spec = model.spec
+        self.model, self.spec, self.space, self.n = model, spec, model.space, model.n
+        self.theta = model.theta
+        poses, forces = pose_signals(spec, self.theta), force_signals(spec, self.theta)
+        free = [False] * len(spec.phases) if free is None else list(free)
+        ref = poses[0].evaluate([spec.t_start])[0]
+        ref_theta = None if self.theta is None else poses[0].parametric(spec.t_start, 0)
+        phases = []
+        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
+            if ph.kind == "gripping":
+                ref = poses[i].evaluate([t1])[0]
+                ref_theta = None if self.theta is None else poses[i].parametric(t1, 0)
+            f = forces[i]  # 'coordinated' only after a gripping phase (checked at load)
+            source = "free" if free[i] else ("coordinated" if f == "coordinated" else "prescribed")
+            phases.append(TaskPhase(i, ph.name, ph.kind, t0, t1, poses[i], None if f == "coordinated" else f,
+                                    source, ref.copy(), ph.kind == "motion", ref_theta))
+        self.phases: tuple[TaskPhase, ...] = tuple(phases)
+
+    # ------------------------------------------------------------------ parameters
+    def _theta(self, theta):
+        """The parameters' symbol or value to write in, checked against the model's ``theta``."""
+        if self.theta is None:
+            raise ValueError("expected a model built with parameters (ocp.model.elastic.build(spec, theta)) for a theta keyword")
+        return theta
+
+    @cached_property
+    def _reference_fns(self) -> tuple[ca.Function, ...]:
+        th = self.theta.symbol
+        return tuple(ca.Function(f"reference_{ph.index}", [th], [ca.SX(ph.reference_theta)], ["theta"], ["Ps"])
+                     for ph in self.phases)
+
+    @cached_property
+    def _gravity_fn(self) -> ca.Function:
+        th = self.theta.symbol
+        return ca.Function("G_theta", [th], [self.model.parametric_G], ["theta"], ["G"])
+
+    # ------------------------------------------------------------------ nodes
+    @cached_property
+    def prescribed(self) -> str:
+        """The node whose pose is given: the object (object conditions) or the leader."""
+        return self.spec.object.name if self.spec.conditions == "object" else self.spec.leader
+
+    @cached_property
+    def unknown(self) -> tuple[str, ...]:
+        """The nodes whose poses the methods find (internal order)."""
+        return tuple(nm for nm in self.model.names if nm != self.prescribed)
+
+    @cached_property
+    def eq_nodes(self) -> tuple[str, ...]:
+        """Nodes whose Newton law is an equation: all but the leader, whose row gives its force."""
+        return tuple(nm for nm in self.model.names if nm != self.spec.leader)
+
+    def rows(self, names) -> np.ndarray:
+        """Indices of the nodes ``names`` in the stacked node vector."""
+        return np.concatenate([np.arange(self.model.slice(nm).start, self.model.slice(nm).stop) for nm in names])
+
+    @cached_property
+    def y_index(self) -> np.ndarray:
+        """Stacked indices of the unknown coordinates."""
+        return self.rows(self.unknown)
+
+    @cached_property
+    def eq_rows(self) -> np.ndarray:
+        """Stacked indices of the equation rows (Newton's law of ``eq_nodes``)."""
+        return self.rows(self.eq_nodes)
+
+    @cached_property
+    def order(self) -> np.ndarray:
+        """Differential order of every unknown coordinate (``y_index`` order).
+
+        2 when its own row is an equation with inertia (its acceleration enters), 1 when the
+        nominal's damping couples its velocity into an equation row, 0 (algebraic) otherwise.
+        """
+        m, n = self.model, self.model.n
+        Y, dnu = ca.SX.sym("Y", m.size), ca.SX.sym("dnu", m.size)
+        W = np.asarray(ca.Function("W", [Y], [ca.jacobian(m.inertial(Y, ca.DM.zeros(m.size), dnu), dnu)])(m.Yu))
+        D = m.D if self.spec.damping else np.zeros_like(m.D)
+        out = []
+        for gi in self.y_index:
+            node = m.names[gi // n]
+            if node in self.eq_nodes and W[gi, gi] > 0:
+                out.append(2)
+            elif np.any(np.abs(D[self.eq_rows, gi]) > 0):
+                out.append(1)
+            else:
+                out.append(0)
+        return np.asarray(out)
+
+    def node_order(self) -> dict[str, int]:
+        """Unknown node -> order, for methods that integrate node by node.
+
+        Raises
+        ------
+        ModelError
+            When a node's coordinates have different orders.
+        """
+        out, n = {}, self.n
+        for j, nm in enumerate(self.unknown):
+            orders = set(self.order[j * n:(j + 1) * n].tolist())
+            if len(orders) != 1:
+                raise ModelError(f"node {nm!r}: its coordinates have different differential orders {sorted(orders)} "
+                                 "(mass without inertia, or damping on some coordinates only)")
+            out[nm] = orders.pop()
+        return out
+
+    # ------------------------------------------------------------------ time
+    def phase_of(self, t) -> np.ndarray:
+        """Phase index of each time (s); a boundary belongs to the phase that ends there."""
+        ends = np.array([ph.t1 for ph in self.phases])
+        tol = 1e-9 * max(1.0, abs(self.spec.t_end))
+        return np.minimum(np.searchsorted(ends, np.asarray(t, float) - tol, side="left"), len(ends) - 1)
+
+    # ------------------------------------------------------------------ reference
+    def reference(self, i: int, t):
+        """Symbolic (P, Ps, dP) of phase ``i`` at time ``t``: the rigid reference of the unloaded state."""
+        ph = self.phases[i]
+        return self.reference_at(i, ph.pose.symbolic(t, 0), ph.pose.symbolic(t, 1), ca.DM(ph.reference))
+
+    def reference_at(self, i: int, P, dP, Ps):
+        """(P, Ps, dP) of phase ``i`` from the prescribed pose ``P``, its rate ``dP`` and the
+        end-of-gripping pose ``Ps`` (numbers or symbols): carried in motion phases, at rest else."""
+        if self.phases[i].moving:
+            return P, Ps, dP
+        return Ps, Ps, 0 * dP
+
+    def reference_parametric(self, i: int, t, theta=None):
+        """(P, Ps, dP) of phase ``i`` at time ``t`` in the parameters (default ``theta.symbol``).
+
+        ``Ps`` is the prescribed pose at the end of the latest gripping phase, which depends on
+        that phase's profile numbers (and on the start pose, through held coordinates).
+        """
+        ph = self.phases[i]
+        theta = self.theta.symbol if self._theta(theta) is None else theta
+        Ps = self._reference_fns[i](theta)
+        if ph.moving:
+            return ph.pose.parametric(t, 0, theta), Ps, ph.pose.parametric(t, 1, theta)
+        return Ps, Ps, ca.DM.zeros(self.n)
+
+    def reference_on(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Numeric (P, Ps, dP) at times ``t`` (s), each (len(t), n)."""
+        t = np.atleast_1d(np.asarray(t, float))
+        P, Ps, dP = (np.zeros((t.size, self.n)) for _ in range(3))
+        ph_of = self.phase_of(t)
+        for ph in self.phases:
+            mask = ph_of == ph.index
+            if not np.any(mask):
+                continue
+            Ps[mask] = ph.reference
+            if ph.moving:
+                P[mask], dP[mask] = ph.pose.evaluate(t[mask], 0), ph.pose.evaluate(t[mask], 1)
+            else:
+                P[mask] = ph.reference
+        return P, Ps, dP
+
+    # ------------------------------------------------------------------ follower forces
+    def prescribed_forces(self, i: int, t, R0, theta=None):
+        """Stacked world wrenches of the followers from their signals (symbolic).
+
+        Object-frame forces rotate with the object (rotation ``R0``); a follower without a
+        signal exerts none.  With ``theta``: in the parameters.
+        """
+        f = self.phases[i].forces or {}
+        if theta is None:
+            values = {nm: f[nm].signal.symbolic(t, 0) for nm in f}
+        else:
+            values = {nm: f[nm].signal.parametric(t, 0, self._theta(theta)) for nm in f}
+        return self.prescribed_forces_from(i, values, R0)
+
+    def prescribed_forces_from(self, i: int, signals: dict, R0):
+        """Stacked world wrenches of the followers from their signals' values ``signals``
+        (follower -> wrench in the signal's frame; numbers or symbols)."""
+        f = self.phases[i].forces or {}
+        parts = []
+        for nm in self.spec.followers:
+            if nm not in f:
+                parts.append(ca.SX.zeros(self.n))
+                continue
+            w = signals[nm]
+            parts.append(self.space.rotate_wrench(R0, w) if f[nm].frame == "object" else w)
+        return ca.vertcat(*parts)
+
+    @cached_property
+    def _rotate_wrench(self) -> ca.Function:
+        """``(R, w) -> world wrench``: :meth:`Space.rotate_wrench` as one Function (numeric samples, mapped)."""
+        pos = self.space.position_dim
+        R, w = ca.SX.sym("R", pos, pos), ca.SX.sym("w", self.n)
+        return ca.Function("rotate_wrench", [R, w], [self.space.rotate_wrench(R, w)])
+
+    def prescribed_forces_on(self, i: int, t: np.ndarray, R0: np.ndarray) -> np.ndarray:
+        """Numeric stacked world wrenches (len(t), n·followers); ``R0`` (pos, pos·len(t)) per sample."""
+        f = self.phases[i].forces or {}
+        pos = self.space.position_dim
+        out = []
+        for nm in self.spec.followers:
+            if nm not in f:
+                out.append(np.zeros((len(t), self.n)))
+                continue
+            w = f[nm].signal.evaluate(t)
+            if f[nm].frame == "object":  # all samples in one call (R0 holds them side by side)
+                w = evaluate(self._rotate_wrench, len(t), np.asarray(R0, float), w.T)[0].T
+            out.append(w)
+        return np.hstack(out)
+
+    def coordinated_force(self, i: int, t, name: str, Y_end, F_end, theta=None):
+        """Stage-1 force of follower ``name`` in phase ``i`` (5.4.3 Steps 4–9), world wrench.
+
+        The follower's end-of-gripping pose ``Y_end`` is carried rigidly with the prescribed
+        node (237), its elastic force ``F_end + G`` rotates with it (238), gravity keeps its
+        direction (the (I − A_rᵀ) G correction) and the inertial force of that rigid motion is
+        added (244).  ``t`` must be a pure symbol (the rigid motion is differentiated in it).
+        With ``theta``: in the parameters (``Y_end``, ``F_end`` then given in them too).
+        """
+        ph = self.phases[i]
+        if theta is None:
+            P, dP, ddP = (ph.pose.symbolic(t, r) for r in range(3))
+            return self.coordinated_force_at(i, name, Y_end, F_end, P, dP, ddP, ca.DM(ph.reference))
+        theta = self._theta(theta)
+        P, dP, ddP = (ph.pose.parametric(t, r, theta) for r in range(3))
+        return self.coordinated_force_at(i, name, Y_end, F_end, P, dP, ddP, self._reference_fns[i](theta), theta)
+
+    def coordinated_force_at(self, i: int, name: str, Y_end, F_end, P, dP, ddP, Ps, theta=None):
+        """:meth:`coordinated_force` from the prescribed pose ``P`` and its first two rates (numbers
+        or symbols) and the end-of-gripping pose ``Ps``: the rigid motion's rates by the chain rule.
+        With ``theta``: the follower's mass and gravity in the parameters."""
+        m, n = self.model, self.n
+        if theta is None:
+            G, inertial = ca.DM(m.G[m.slice(name)]), m.inertial
+        else:
+            theta = self._theta(theta)
+            G = self._gravity_fn(theta)[m.slice(name)]
+
+            def inertial(Y, nu, dnu):
+                return m.parametric["inertial"](Y, nu, dnu, theta)
+        Pv = ca.SX.sym("P", n)
+        ref = Ps
+        Ys_of = self.space.transport(Y_end, ref, Pv)
+        Jp = ca.jacobian(Ys_of, Pv)
+        dYs_of = ca.mtimes(Jp, dP)
+        ddYs_of = ca.mtimes(ca.jacobian(dYs_of, Pv), dP) + ca.mtimes(Jp, ddP)
+        Ys, dYs, ddYs = (ca.substitute(e, Pv, P) for e in (Ys_of, dYs_of, ddYs_of))
+        Rr = self.space.relative_rotation(ref, P)
+        # only the follower carries mass terms here; the other nodes are placeholders at rest
+        place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
+                 for nm in m.names]
+        Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
+        Fi = inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
+        return Fi + self.space.rotate_wrench(Rr, F_end + G) - G
+
+    # ------------------------------------------------------------------ Newton's law
+    def balance(self, Y, dY, ddY, Fs, P, Ps, dP, theta=None):
+        """Newton's law of every node with the leader's force left out (symbolic, stacked).
+
+        ``Y``, ``dY``, ``ddY``: stacked poses and generalized rates; ``Fs``: the followers'
+        world wrenches (N, N·m).  The leader's row is then its required contact force.  With
+        ``theta``: the model's parametric residual at those parameters.
+        """
+        m, n = self.model, self.n
+        nu, dnu = m.twist(Y, dY), m.twist_dot(Y, dY, ddY)
+        Fc = ca.vertcat(ca.DM.zeros(n), Fs)
+        if theta is not None:
+            return m.parametric["residual"](Y, nu, dnu, Fc, P, Ps, dP, self._theta(theta))
+        return m.residual(Y, nu, dnu, Fc, P, Ps, dP)
+
+    def residual_on(self, Y, nu, dnu, Fc, P, Ps, dP) -> np.ndarray:
+        """Numeric Newton residual of every node, arrays (N, ·) in, (N, size) out."""
+        N = Y.shape[0]
+        return evaluate(self.model.residual, N, Y.T, nu.T, dnu.T, Fc.T, P.T, Ps.T, dP.T)[0].T

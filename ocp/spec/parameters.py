@@ -1,0 +1,320 @@
+"""Numeric leaves of a spec as CasADi parameters: what a nominal is differentiated in (or swept over).
+
+A parameter is a number of the spec named by its YAML path (:mod:`ocp.spec.leaves`), e.g.
+``object.mass``, ``elastic.connections[0].stiffness[2][2]`` or
+``phases[1].trajectory.z.amplitude``.  :func:`parameters_of` checks each path and gathers them
+into :class:`Parameters`, whose ``symbol`` (the column ``theta``) the model
+(:func:`ocp.model.elastic.build`) and the signals (:mod:`ocp.spec.trajectory`) are then written in.
+
+Every supported leaf enters one *quantity* of the spec affinely: a node's mass or inertia, a
+connection's stiffness/damping matrix, offset or angle, the matrix K or D, the gravity, or one
+number of a phase's pose/force profile.  So a quantity is
+``q(θ) = q_spec + Σ_p (θ_p − v_p) E_p`` with ``E_p`` the pattern of leaf ``p`` in it (a unit
+entry; both entries of an off-diagonal entry of a symmetric matrix, which stays symmetric); at
+``θ = v`` it is exactly the spec's number.
+
+Supported leaves (anything else is a :class:`~ocp.errors.SpecError` naming the path):
+
+- ``gravity``; ``object.mass``, ``contacts[i].mass`` (a massive contact: a mass of 0 decides
+  the structure, the node's differential order);
+- ``object.inertia``, ``contacts[i].inertia`` (planar: the number; spatial: ``[r]`` of a
+  diagonal list, ``[r][c]`` of a 3×3 matrix) of a massive node;
+- ``elastic.connections[k].stiffness`` / ``.damping``: the number (line), ``[r]`` of a diagonal
+  list, ``[r][c]`` of a matrix; ``.offset`` / ``.offset[r]``; ``.angle`` (planar) /
+  ``.angle[r]`` (spatial).  A contact pose given next to the offset follows it;
+- ``elastic.K[r][c]``, ``elastic.D[r][c]`` (``kind: matrix``);
+- every number of a phase's profile: ``phases[i].trajectory.<coord>.<field>`` and
+  ``phases[i].forces.<follower>.<coord>.<field>`` with field one of value, start, end, base,
+  offset, amplitude, period, phase (a bare number is a ``hold``: its path is the coordinate's).
+
+With ``damping: true`` a damping entry of exactly 0 is refused (whether a coordinate's velocity
+enters Newton's law is structure).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import casadi as ca
+import numpy as np
+
+from ocp.errors import SpecError
+from ocp.spec.leaves import holder, leaf_value, parse_path
+from ocp.core.space import Space
+from ocp.spec.model import Spec
+
+#: The numeric fields of the profiles (a table has none).
+PROFILE_FIELDS = {
+    "hold": ("value",), "linear": ("start", "end"), "smoothstep": ("start", "end"),
+    "exponential": ("base", "end"), "sine": ("offset", "amplitude", "period", "phase"), "table": (),
+}
+_STIFF = {(False, False): "N/m", (False, True): "N/rad", (True, False): "N", (True, True): "N*m/rad"}
+_DAMP = {(False, False): "N*s/m", (False, True): "N*s/rad", (True, False): "N*s", (True, True): "N*m*s/rad"}
+_SUPPORTED = ("gravity, object.mass, contacts[i].mass, .inertia entries, "
+              "elastic.connections[k].stiffness/damping/offset/angle (entries), elastic.K[r][c], "
+              "elastic.D[r][c], or a number of a phase's trajectory/forces profile")
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One numeric leaf of the spec.
+
+    Attributes
+    ----------
+    path : str
+        Its YAML path, as given.
+    value : float
+        The spec's number (SI units).
+    unit : str
+        Unit code, as the nominal's columns write them (``kg``, ``N/m``, ``rad``...).
+    kind : {"model", "signal"}
+        ``model``: it enters the elastic model; ``signal``: a prescribed pose or force signal.
+    """
+
+    path: str
+    value: float
+    unit: str
+    kind: str
+
+
+@dataclass(frozen=True)
+class Parameters:
+    """The parameters of a nominal and their CasADi column ``theta`` (build with :func:`parameters_of`).
+
+    ``targets[j]`` is ``(key, pattern)``: the quantity leaf ``j`` enters and its pattern there
+    (see the module docstring).
+    """
+
+    items: tuple[Parameter, ...]
+    symbol: ca.SX
+    targets: tuple[tuple[tuple, np.ndarray], ...] = ()
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    @property
+    def paths(self) -> tuple[str, ...]:
+        return tuple(p.path for p in self.items)
+
+    @property
+    def values(self) -> np.ndarray:
+        """The spec's numbers, shape (len,)."""
+        return np.array([p.value for p in self.items], dtype=float)
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        return tuple(p.unit for p in self.items)
+
+    def terms(self, key: tuple) -> list[tuple[ca.SX, np.ndarray]]:
+        """``(θ_j − v_j, E_j)`` of every parameter entering quantity ``key``."""
+        return [(self.symbol[j] - self.items[j].value, E) for j, (k, E) in enumerate(self.targets) if k == key]
+
+    def touches(self, key: tuple) -> bool:
+        return any(k == key for k, _ in self.targets)
+
+    def affine(self, key: tuple, numeric):
+        """Quantity ``key`` in θ: ``numeric`` itself when no parameter enters it, else the SX
+        ``numeric + Σ (θ_j − v_j) E_j`` (same shape; a 1-D array gives a column)."""
+        terms = self.terms(key)
+        if not terms:
+            return numeric
+        out = ca.SX(ca.DM(np.asarray(numeric, dtype=float)))
+        for d, E in terms:
+            out = out + d * ca.DM(np.asarray(E, dtype=float))
+        return out
+
+    def field(self, key: tuple):
+        """The symbol of the profile number ``key`` (``("profile", phase, owner, coord, field)``), or None."""
+        for j, (k, _) in enumerate(self.targets):
+            if k == key:
+                return self.symbol[j]
+        return None
+
+
+def parameters_of(spec: Spec, paths: Sequence[str]) -> Parameters:
+    """Check the leaves ``paths`` of ``spec`` and make them the parameters ``theta``.
+
+    Raises
+    ------
+    SpecError
+        Named the offending path: not a leaf of the spec, not a number, not a supported leaf
+        (see the module docstring), a value that decides the structure, or a leaf given twice.
+    """
+    data = spec.model_dump(mode="python", warnings=False)
+    items, targets, seen = [], [], {}
+    for path in paths:
+        tokens = parse_path(path)
+        item, key, E, canonical = _classify(spec, data, path, tokens)
+        if canonical in seen:
+            raise SpecError(path, f"expected each leaf once; it is the same number as {seen[canonical]!r}")
+        seen[canonical] = path
+        items.append(item)
+        targets.append((key, E))
+    sym = ca.SX.sym("theta", len(items))
+    return Parameters(items=tuple(items), symbol=sym, targets=tuple(targets))
+
+
+# ---------------------------------------------------------------------------- classification
+
+def _unit_entry(shape: tuple, idx: tuple, symmetric: bool) -> np.ndarray:
+    E = np.zeros(shape)
+    E[idx] = 1.0
+    if symmetric and len(idx) == 2:
+        E[idx[::-1]] = 1.0
+    return E
+
+
+def _matrix_leaf(path, tokens, base, value_raw, n, allow_scalar, what):
+    """(pattern n×n, (r, c)) of a stiffness/damping/inertia leaf; ``base`` tokens name the quantity."""
+    rest = tokens[len(base):]
+    a = np.asarray(value_raw, dtype=float)
+    if len(rest) == 0 and a.ndim == 0:
+        if not allow_scalar:
+            raise SpecError(path, f"expected an entry of {what} ([r] of a diagonal list, [r][c] of a matrix): "
+                            "a scalar here is not one number of the model")
+        return np.eye(n), (0, 0)
+    if len(rest) == 1 and a.ndim == 1:
+        r = rest[0]
+        return _unit_entry((n, n), (r, r), False), (r, r)
+    if len(rest) == 2 and a.ndim == 2:
+        r, c = rest
+        return _unit_entry((n, n), (r, c), True), tuple(sorted((r, c)))
+    raise SpecError(path, f"expected {what} itself when a number, [r] of its diagonal list, or [r][c] of its matrix")
+
+
+def _node(spec, tokens):
+    if tokens[0] == "object":
+        return spec.object.name, spec.object, "object"
+    c = spec.contacts[tokens[1]]
+    return c.name, c, f"contacts[{tokens[1]}]"
+
+
+def _classify(spec: Spec, data: dict, path: str, tokens: tuple):
+    """(Parameter, quantity key, pattern, canonical id) of one path."""
+    space = Space.of(spec.space)
+    head = tokens[0]
+    value = None
+    if head == "phases":
+        holder(data, tokens, path)  # every step exists; a bare hold's number is the coordinate's own path
+    else:
+        value = float(leaf_value(data, path))  # existence and numeric type, named errors
+
+    if tokens == ("gravity",):
+        return Parameter(path, value, "m/s^2", "model"), ("gravity",), np.ones(1), ("gravity",)
+
+    if head in ("object", "contacts") and tokens[-1] == "mass" and len(tokens) == (2 if head == "object" else 3):
+        name, node, where = _node(spec, tokens)
+        if value == 0.0:
+            raise SpecError(path, "expected a massive node: a mass of exactly 0 makes the node massless "
+                            "(its differential order, the structure), so it cannot be a parameter")
+        return Parameter(path, value, "kg", "model"), ("mass", name), np.ones(1), ("mass", name)
+
+    if head in ("object", "contacts") and "inertia" in tokens:
+        base = ("object", "inertia") if head == "object" else ("contacts", tokens[1], "inertia")
+        if tokens[:len(base)] != base:
+            raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED}")
+        name, node, where = _node(spec, tokens)
+        if space.rotation_dim == 0:
+            raise SpecError(path, "a line system has no orientation: the inertia enters nothing")
+        if node.mass == 0:
+            raise SpecError(path, "expected the inertia of a massive node: a massless node carries none")
+        if space.rotation_dim == 1:
+            if len(tokens) != len(base):
+                raise SpecError(path, "expected the planar inertia itself (one number, kg·m²)")
+            return Parameter(path, value, "kg*m^2", "model"), ("inertia", name), np.ones(1), ("inertia", name)
+        E, idx = _matrix_leaf(path, tokens, base, node.inertia, 3, False, f"{where}.inertia")
+        return Parameter(path, value, "kg*m^2", "model"), ("inertia", name), E, ("inertia", name, idx)
+
+    if head == "elastic" and len(tokens) >= 2:
+        return _elastic(spec, path, tokens, value, space)
+
+    if head == "phases":
+        return _profile(spec, data, path, tokens, value, space)
+
+    raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED}")
+
+
+def _elastic(spec, path, tokens, value, space):
+    n, rot = spec.n, space.rotational
+    if tokens[1] in ("K", "D") and len(tokens) == 4 and spec.elastic.kind == "matrix":
+        r, c = tokens[2], tokens[3]
+        if tokens[1] == "D" and spec.damping and value == 0.0:
+            raise SpecError(path, _ZERO_DAMPING)
+        size = n * len(spec.elastic.order)
+        table = _STIFF if tokens[1] == "K" else _DAMP
+        unit = table[(rot[r % n], rot[c % n])]
+        E = _unit_entry((size, size), (r, c), True)
+        key = (tokens[1],)
+        return Parameter(path, value, unit, "model"), key, E, (key, tuple(sorted((r, c))))
+    if tokens[1] == "connections" and len(tokens) >= 4 and spec.elastic.kind == "connections":
+        k, what = tokens[2], tokens[3]
+        conn = spec.elastic.connections[k]
+        base = tokens[:4]
+        where = f"elastic.connections[{k}].{what}"
+        if what in ("stiffness", "damping"):
+            if what == "damping" and spec.damping and value == 0.0:
+                raise SpecError(path, _ZERO_DAMPING)
+            E, idx = _matrix_leaf(path, tokens, base, getattr(conn, what), n, n == 1, where)
+            unit = (_STIFF if what == "stiffness" else _DAMP)[(rot[idx[0]], rot[idx[1]])]
+            return Parameter(path, value, unit, "model"), (what, k), E, (what, k, idx)
+        if what in ("offset", "angle"):
+            dim = space.position_dim if what == "offset" else space.rotation_dim
+            if dim == 0:
+                raise SpecError(path, "a line system has no orientation: the angle enters nothing")
+            raw = np.asarray(getattr(conn, what), dtype=float)
+            rest = tokens[4:]
+            if len(rest) == 0 and raw.ndim == 0 and dim == 1:
+                r = 0
+            elif len(rest) == 1 and raw.ndim == 1 and rest[0] < dim:
+                r = rest[0]
+            else:
+                raise SpecError(path, f"expected {where} itself when one number, or {where}[r] of its list")
+            E = np.zeros(dim)
+            E[r] = 1.0
+            return Parameter(path, value, "m" if what == "offset" else "rad", "model"), (what, k), E, (what, k, r)
+    raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED}")
+
+
+_ZERO_DAMPING = ("expected a nonzero damping entry: with damping: true a damping of exactly 0 decides "
+                 "whether a velocity enters Newton's law (the structure), so it cannot be a parameter")
+
+
+def _profile(spec, data, path, tokens, value, space):
+    """A number of a phase's pose (``trajectory``) or follower-force profile."""
+    i = tokens[1] if len(tokens) > 1 and isinstance(tokens[1], int) else None
+    if i is None or len(tokens) < 4 or tokens[2] not in ("trajectory", "forces"):
+        raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED} "
+                        "(a phase's name, kind, t_end or dt is structure)")
+    if tokens[2] == "trajectory":
+        owner, rest = "trajectory", tokens[3:]
+    else:
+        if len(tokens) < 5 or not isinstance(data["phases"][i]["forces"], dict):
+            raise SpecError(path, "expected phases[i].forces.<follower>.<coord>[.<field>] of explicit forces")
+        owner, rest = tokens[3], tokens[4:]
+    coord = rest[0]
+    if coord not in spec.coords:
+        raise SpecError(path, f"expected a coordinate of the {spec.space} space, one of {list(spec.coords)}")
+    given = data["phases"][i][tokens[2]] if owner == "trajectory" else data["phases"][i]["forces"].get(owner)
+    if given is None:
+        raise SpecError(path, f"phases[{i}].forces has no follower {owner!r}")
+    prof = given.get(coord)
+    if prof is None:
+        raise SpecError(path, "expected a given profile: an omitted coordinate holds a value of another "
+                        "phase (or zero force) and has no number of its own here")
+    fields = PROFILE_FIELDS[prof["kind"]]
+    if len(rest) == 1:
+        if prof["kind"] != "hold":
+            raise SpecError(path, f"expected one number of the {prof['kind']} profile: {path}.<field>, "
+                            f"field one of {list(fields)}")
+        field = "value"
+    elif len(rest) == 2 and rest[1] in fields:
+        field = rest[1]
+    else:
+        raise SpecError(path, f"expected a number of the {prof['kind']} profile: field one of {list(fields)}"
+                        + (" (a table has none: its samples are a file)" if not fields else ""))
+    value = float(prof[field])
+    k = spec.coords.index(coord)
+    kind = "F" if owner != "trajectory" else "Y"
+    unit = "rad" if field == "phase" else ("s" if field == "period" else space.units(kind)[k])
+    key = ("profile", i, owner, coord, field)
+    return Parameter(path, value, unit, "signal"), key, np.ones(1), key
