@@ -5,12 +5,27 @@ from pathlib import Path
 
 from ocp import methods
 from ocp.core import progress
-from ocp.results.acceptance import add_joints, checked
 from ocp.model.elastic import build
+from ocp.model.system import System, assemble
+from ocp.results.acceptance import add_joints, checked
 from ocp.results.nominal import Nominal, Status
 from ocp.spec import Spec, load
+from ocp.spec.parameters import Parameters
 
-__all__ = ["add_joints", "checked", "solve"]  # checked and add_joints live in ocp.results.acceptance
+__all__ = ["add_joints", "checked", "solve", "system_of"]  # checked and add_joints live in ocp.results.acceptance
+
+
+def system_of(spec: Spec, theta: Parameters | None = None) -> System:
+    """The :class:`~ocp.model.system.System` of a spec, built once: its nodes, phases and signals,
+    output grid, elastic model and arms (the spec's boundary: nothing below reads the spec).
+
+    Parameters
+    ----------
+    theta : Parameters, optional
+        Spec leaves written as CasADi parameters too (:func:`ocp.spec.parameters.parameters_of`):
+        the model and the signals are then also parametric (sensitivities).
+    """
+    return assemble(spec, build(spec, theta))
 
 
 def _distribute(spec: Spec, method: methods.Method, options: dict) -> tuple[Spec, list[str], list[str]]:

@@ -1,4 +1,4 @@
-"""The phase task: the problem both methods solve, declared once from the spec and the model.
+"""The phase task: the problem both methods solve, declared once from the system.
 
 For every phase the task holds the prescribed node (the object, or the leader) and its pose
 signal, the follower-force source (prescribed in its frame, coordinated Stage 1, or free), and
@@ -19,11 +19,14 @@ from typing import Literal, Sequence
 import casadi as ca
 import numpy as np
 
-from ocp.model.elastic import ElasticModel
 from ocp.errors import ModelError
 from ocp.core.maps import evaluate
 from ocp.core.profiles import Signal
-from ocp.spec.trajectory import force_signals, pose_signals
+from ocp.model.elastic import ElasticModel
+from ocp.model.system import System, assemble
+
+# phase index -> follower -> FollowerForce (a signal and its frame): load distribution's choice
+ForceSchedule = dict
 
 Source = Literal["prescribed", "coordinated", "free"]
 
@@ -63,47 +66,62 @@ class TaskPhase:
 
 
 class Task:
-    """The nominal-synthesis task of a spec on its elastic model.
+    """The nominal-synthesis task of a system: all a method sees.
 
     Parameters
     ----------
-    model : ElasticModel
+    system : System
+        Built once from a spec (:func:`ocp.pipeline.system_of`).
     free : sequence of bool, optional
         Per phase: the follower forces are unknowns of the method (the collocation's optimal
         mode).  Default: none is free.
+    forces : ForceSchedule, optional
+        The follower forces of the ``distributed`` phases, as load distribution chose them
+        (:mod:`ocp.distribution`); such a phase without a schedule reads as ``coordinated``,
+        the motion load distribution starts from.
 
     Notes
     -----
-    When ``model.theta`` is set (:func:`ocp.model.elastic.build` with parameters) the phase signals are
+    When ``system.theta`` is set (the system built with parameters) the phase signals are
     parametric too, and ``balance``, ``prescribed_forces`` and ``coordinated_force`` take a
     ``theta`` keyword (a symbol or value of ``theta``'s shape) that writes them in the
     parameters; without it they are the spec's numbers, as without parameters.
     """
 
-    def __init__(self, model: ElasticModel, free: Sequence[bool] | None = None):
-        spec = model.spec
-        self.model, self.spec, self.space, self.n = model, spec, model.space, model.n
-        self.theta = model.theta
-        poses, forces = pose_signals(spec, self.theta), force_signals(spec, self.theta)
-        free = [False] * len(spec.phases) if free is None else list(free)
-        ref = poses[0].evaluate([spec.t_start])[0]
-        ref_theta = None if self.theta is None else poses[0].parametric(spec.t_start, 0)
+    def __init__(self, system: System, free: Sequence[bool] | None = None, *, forces: ForceSchedule | None = None):
+        if isinstance(system, ElasticModel):  # transitional: a caller not converted yet hands the model
+            system = assemble(system.spec, system)
+        self.system, self.model, self.space, self.n = system, system.model, system.space, system.n
+        self.spec = system.model.spec  # transitional: read by callers not converted yet; goes with ElasticModel.spec
+        self.theta = system.theta
+        self.schedule = forces
+        free = [False] * len(system.phases) if free is None else list(free)
+        first = system.phases[0]
+        ref = first.pose.evaluate([first.t0])[0]
+        ref_theta = None if self.theta is None else first.pose.parametric(first.t0, 0)
         phases = []
-        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
+        for ph in system.phases:
+            i = ph.index
             if ph.kind == "gripping":
-                ref = poses[i].evaluate([t1])[0]
-                ref_theta = None if self.theta is None else poses[i].parametric(t1, 0)
-            f = forces[i]  # 'coordinated' only after a gripping phase (checked at load)
-            source = "free" if free[i] else ("coordinated" if f == "coordinated" else "prescribed")
-            phases.append(TaskPhase(i, ph.name, ph.kind, t0, t1, poses[i], None if f == "coordinated" else f,
-                                    source, ref.copy(), ph.kind == "motion", ref_theta))
+                ref = ph.pose.evaluate([ph.t1])[0]
+                ref_theta = None if self.theta is None else ph.pose.parametric(ph.t1, 0)
+            f = ph.signals if ph.forces == "prescribed" else (forces.get(i) if forces is not None else None)
+            # 'coordinated' only after a gripping phase (checked at load)
+            source = "free" if free[i] else ("prescribed" if f is not None else "coordinated")
+            phases.append(TaskPhase(i, ph.name, ph.kind, ph.t0, ph.t1, ph.pose, f, source, ref.copy(),
+                                    ph.kind == "motion", ref_theta))
         self.phases: tuple[TaskPhase, ...] = tuple(phases)
+
+    def with_forces(self, forces: ForceSchedule) -> Task:
+        """This task with the distributed phases' follower forces taken from ``forces``."""
+        free = [ph.source == "free" for ph in self.phases]
+        return Task(self.system, free, forces=forces)
 
     # ------------------------------------------------------------------ parameters
     def _theta(self, theta):
         """The parameters' symbol or value to write in, checked against the model's ``theta``."""
         if self.theta is None:
-            raise ValueError("expected a model built with parameters (ocp.model.elastic.build(spec, theta)) for a theta keyword")
+            raise ValueError("expected a model built with parameters (ocp.pipeline.system_of(spec, theta)) for a theta keyword")
         return theta
 
     @cached_property
@@ -121,7 +139,7 @@ class Task:
     @cached_property
     def prescribed(self) -> str:
         """The node whose pose is given: the object (object conditions) or the leader."""
-        return self.spec.object.name if self.spec.conditions == "object" else self.spec.leader
+        return self.system.object if self.system.conditions == "object" else self.system.leader
 
     @cached_property
     def unknown(self) -> tuple[str, ...]:
@@ -131,7 +149,7 @@ class Task:
     @cached_property
     def eq_nodes(self) -> tuple[str, ...]:
         """Nodes whose Newton law is an equation: all but the leader, whose row gives its force."""
-        return tuple(nm for nm in self.model.names if nm != self.spec.leader)
+        return tuple(nm for nm in self.model.names if nm != self.system.leader)
 
     def rows(self, names) -> np.ndarray:
         """Indices of the nodes ``names`` in the stacked node vector."""
@@ -157,7 +175,7 @@ class Task:
         m, n = self.model, self.model.n
         Y, dnu = ca.SX.sym("Y", m.size), ca.SX.sym("dnu", m.size)
         W = np.asarray(ca.Function("W", [Y], [ca.jacobian(m.inertial(Y, ca.DM.zeros(m.size), dnu), dnu)])(m.Yu))
-        D = m.D if self.spec.damping else np.zeros_like(m.D)
+        D = m.D if self.system.damping else np.zeros_like(m.D)
         out = []
         for gi in self.y_index:
             node = m.names[gi // n]
@@ -190,7 +208,7 @@ class Task:
     def phase_of(self, t) -> np.ndarray:
         """Phase index of each time (s); a boundary belongs to the phase that ends there."""
         ends = np.array([ph.t1 for ph in self.phases])
-        tol = 1e-9 * max(1.0, abs(self.spec.t_end))
+        tol = 1e-9 * max(1.0, abs(self.system.t_end))
         return np.minimum(np.searchsorted(ends, np.asarray(t, float) - tol, side="left"), len(ends) - 1)
 
     # ------------------------------------------------------------------ reference
@@ -254,7 +272,7 @@ class Task:
         (follower -> wrench in the signal's frame; numbers or symbols)."""
         f = self.phases[i].forces or {}
         parts = []
-        for nm in self.spec.followers:
+        for nm in self.system.followers:
             if nm not in f:
                 parts.append(ca.SX.zeros(self.n))
                 continue
@@ -274,7 +292,7 @@ class Task:
         f = self.phases[i].forces or {}
         pos = self.space.position_dim
         out = []
-        for nm in self.spec.followers:
+        for nm in self.system.followers:
             if nm not in f:
                 out.append(np.zeros((len(t), self.n)))
                 continue

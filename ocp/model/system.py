@@ -1,0 +1,164 @@
+"""The system: everything a method needs of a spec, built once (:func:`ocp.pipeline.system_of`).
+
+A :class:`System` holds the nodes in the internal order (leader, followers, object), their
+masses and unloaded poses, the coordinate space, the phases with their prescribed pose and
+follower-force signals, the output grid, the elastic model's named CasADi Functions
+(:mod:`ocp.model.elastic`) and the arms, loaded once.  Below the spec package nothing reads a
+:class:`~ocp.spec.Spec`: the methods see a :class:`~ocp.model.task.Task` of a System, the
+outputs read a System or a nominal.
+
+``name`` and ``hash`` are the asking spec's: a nominal records them whatever its method or load
+distribution did on the way (``ocp simulate`` and ``ocp animate`` recognize its spec by them).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ocp.core.profiles import Signal
+from ocp.core.space import Space
+from ocp.model.elastic import ElasticModel
+
+
+@dataclass(frozen=True)
+class Node:
+    """One node of the elastic system: a contact point or the object.
+
+    Attributes
+    ----------
+    mass : float
+        kg (0: massless).
+    inertia : float or (3, 3) array
+        Rotational inertia about its centre, kg·m² (0 for a massless node).
+    unloaded : (n,) array
+        Its pose in the unloaded state (m, rad).
+    """
+
+    name: str
+    mass: float
+    inertia: object
+    unloaded: np.ndarray
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase of the task as the spec states it.
+
+    Attributes
+    ----------
+    kind : {"gripping", "motion"}
+    forces : {"prescribed", "coordinated", "distributed"}
+        Where the followers' forces come from: their signals, the book's Stage 1, or load
+        distribution (:mod:`ocp.distribution`, whose schedule a :class:`~ocp.model.task.Task`
+        then takes).
+    pose : Signal
+        The prescribed node's pose (m, rad).
+    signals : dict follower -> FollowerForce
+        The follower-force signals of a ``prescribed`` phase (empty otherwise).
+    """
+
+    index: int
+    name: str
+    kind: str
+    t0: float
+    t1: float
+    forces: str
+    pose: Signal
+    signals: dict = field(default_factory=dict, repr=False)
+
+
+@dataclass(frozen=True)
+class System:
+    """A cooperative system and its task, ready for a method (build with :func:`ocp.pipeline.system_of`)."""
+
+    name: str
+    hash: str
+    space: Space
+    names: tuple[str, ...]  # internal node order: leader, followers, object
+    leader: str
+    followers: tuple[str, ...]
+    object: str
+    contacts: tuple[str, ...]  # the spec's order
+    conditions: str  # "object": the object's motion is prescribed; "leader": the leader's
+    damping: bool  # damping forces enter the nominal
+    gravity: float  # m/s², along −z
+    nodes: dict  # name -> Node
+    phases: tuple[Phase, ...]
+    t: np.ndarray = field(repr=False)  # the output grid, s
+    index: tuple = field(repr=False)  # per phase, the indices of its samples in ``t``
+    model: ElasticModel = field(repr=False)
+    arms: dict = field(default_factory=dict, repr=False)  # contact -> ocp.arms.Arm
+    base_dir: Path = Path(".")  # the spec's folder (its URDFs and meshes)
+    source: str = ""  # the spec file, when it came from one
+    dt: float = 0.0  # the output step, s
+
+    # ------------------------------------------------------------------ derived facts
+    @property
+    def n(self) -> int:
+        """Coordinates per node."""
+        return self.space.n
+
+    @property
+    def coords(self) -> tuple[str, ...]:
+        return self.space.coords
+
+    @property
+    def theta(self):
+        """The spec leaves written as CasADi parameters (:func:`ocp.spec.parameters.parameters_of`), or None."""
+        return self.model.theta
+
+    @property
+    def t_start(self) -> float:
+        return self.phases[0].t0
+
+    @property
+    def t_end(self) -> float:
+        return self.phases[-1].t1
+
+    def phase_times(self) -> list[tuple[float, float]]:
+        return [(ph.t0, ph.t1) for ph in self.phases]
+
+    @property
+    def distributed(self) -> list[int]:
+        """Indices of the phases whose follower forces load distribution sets."""
+        return [ph.index for ph in self.phases if ph.forces == "distributed"]
+
+    @property
+    def armed(self) -> tuple[str, ...]:
+        """The contacts that have an arm, in the spec's order."""
+        return tuple(c for c in self.contacts if c in self.arms)
+
+
+def assemble(spec, model: ElasticModel) -> System:
+    """The System of a spec on its elastic model.
+
+    Transitional: it lives here while callers below the pipeline still hand an ElasticModel to
+    :class:`~ocp.model.task.Task`; :func:`ocp.pipeline.system_of` is the entry point.
+    """
+    from ocp.spec.trajectory import force_signals, grid, pose_signals
+
+    theta = model.theta
+    space = Space.of(spec.space)
+    unloaded = dict(zip(model.names, np.split(model.Yu, len(model.names))))
+    nodes = {spec.object.name: Node(spec.object.name, spec.object.mass, spec.object.inertia, unloaded[spec.object.name])}
+    nodes.update({c.name: Node(c.name, c.mass, c.inertia, unloaded[c.name]) for c in spec.contacts})
+    poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
+    phases = tuple(
+        Phase(i, ph.name, ph.kind, t0, t1,
+              ph.forces if isinstance(ph.forces, str) else "prescribed", poses[i],
+              forces[i] if isinstance(forces[i], dict) else {})
+        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)))
+    t, index = grid(spec)
+    arms = {}
+    if any(c.arm is not None for c in spec.contacts):
+        from ocp.arms import load_arm  # the compiled bridge: only for specs with arms
+
+        arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
+                for i, c in enumerate(spec.contacts) if c.arm is not None}
+    return System(name=spec.name, hash=spec.hash, space=space, names=spec.node_names, leader=spec.leader,
+                  followers=spec.followers, object=spec.object.name, contacts=spec.contact_names,
+                  conditions=spec.conditions, damping=spec.damping, gravity=float(spec.gravity), nodes=nodes,
+                  phases=phases, t=t, index=tuple(index), model=model, arms=arms, base_dir=spec.base_dir,
+                  source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt))
