@@ -54,7 +54,7 @@ __all__ = ["MARGIN", "inverse_kinematics_qp", "within_margins"]
 
 
 @dataclass(frozen=True, eq=False)
-class _Task:
+class _PoseRows:
     """CasADi functions of one arm's pose task in one space."""
 
     U: np.ndarray            # (k, s) basis of the task rows the arm can move (as ocp.arms.ik)
@@ -65,7 +65,7 @@ class _Task:
 
 
 @caches.memoize("arms.ik_qp_tasks", 64)
-def _task(arm: Arm, space: Space) -> _Task:
+def _pose_rows(arm: Arm, space: Space) -> _PoseRows:
     nq, rows = arm.nq, space.constrained_rows
     q, Y = ca.SX.sym("q", nq), ca.SX.sym("Y", space.n)
     U = ik_kit(arm, space).U  # raises ModelError if the arm cannot move every row
@@ -78,7 +78,7 @@ def _task(arm: Arm, space: Space) -> _Task:
     # d/dt of the stationarity H_L dq + J_r^T dlam, less the terms in ddq and ddlam.
     curv = ca.jtimes(Hc @ dq + J_r.T @ dlam, ca.vertcat(q, lam), ca.vertcat(dq, dlam))
     name = arm.fk.name()
-    return _Task(
+    return _PoseRows(
         U=U,
         error=ca.Function(f"{name}_qp_error", [q, Y], [e_full, ca.DM(U).T @ e_full, J_r],
                           ["q", "Y"], ["e", "e_r", "J_r"]),
@@ -140,7 +140,7 @@ class _Solver:
 
     arm: Arm
     space: Space
-    task: _Task
+    task: _PoseRows
     q_ref: np.ndarray
     tol: float
     polish_tol: float
@@ -317,7 +317,7 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     """
     space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
     n, nq = space.n, arm.nq
-    task = _task(arm, space)
+    task = _pose_rows(arm, space)
     q_ref = arm.q_reference if q_reference is None else np.asarray(q_reference, float).ravel()
     if q_ref.shape != (nq,):
         raise ValueError(f"q_reference: expected {nq} values, got {q_ref.size}")
