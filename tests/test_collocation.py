@@ -6,13 +6,12 @@ import casadi as ca
 import numpy as np
 import pytest
 from closed_forms import CK, CP, DK, DP, G, M, MODELS, S1, S3, book_follower_force, book_object, planar, septic
+from collocation_setup import collocate, collocation_run
 from conftest import book_leader_data, shipped_spec, spec_data
 from scipy.integrate import solve_ivp
 
-from ocp.methods.collocation import solve_collocation
 from ocp.methods.collocation.blocks import Blocks
 from ocp.methods.collocation.coefficients import Coefficients
-from ocp.methods.collocation.method import run
 from ocp.methods.collocation.solvers import ipopt_status, unified_status
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SolveError
@@ -94,7 +93,7 @@ def test_known_answer_minimum_energy_double_integrator():
 def test_book_undamped_closed_form(intervals):
     """N = 8000 intervals over 4 s (the book's 0.0005 s, one per output step: the fixed mesh's
     default), and a coarse mesh (the default adaptive mesh: tests/test_mesh.py)."""
-    nom = solve_collocation(shipped_spec("book_linear"), intervals=intervals)
+    nom = collocate(shipped_spec("book_linear"), intervals=intervals)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
     t = nom.t
     Y2, _, ddY2 = book_object(t)
@@ -119,7 +118,7 @@ def test_book_damped_against_scipy_radau(overrides):
     """The damped book problem at the book's own step, N = 8000 over 4 s, one interval per output
     step (where IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre
     (Gauss) scheme.  The default adaptive mesh: tests/test_mesh.py."""
-    nom = solve_collocation(shipped_spec("book_linear_damped"), **overrides)
+    nom = collocate(shipped_spec("book_linear_damped"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 
     def rhs(t, y):
@@ -147,7 +146,7 @@ def test_book_damped_against_scipy_radau(overrides):
 
 
 def test_planar_closed_form():
-    nom = solve_collocation(shipped_spec("planar_two_arm"))
+    nom = collocate(shipped_spec("planar_two_arm"))
     assert nom.meta.status is Status.SOLVED
     ok = away(nom)
     sel = np.flatnonzero(ok)[::25]
@@ -162,7 +161,7 @@ def test_planar_closed_form():
 def test_leader_conditions_against_scipy():
     """Leader held, follower force ramps: the massive object is a second-order state."""
     spec = parse(book_leader_data(), MODELS)
-    nom = solve_collocation(spec, intervals=250)
+    nom = collocate(spec, intervals=250)
 
     def F2(t):
         return -20.0 - 80.0 * septic(t)
@@ -205,7 +204,7 @@ def test_radau_convergence_order_at_mesh_points(d, n):
     spec = _soft_spec()
     errs = []
     for N in (n, 2 * n):
-        r = run(spec, intervals=N, degree=d)
+        r = collocation_run(spec, intervals=N, degree=d)
         tm = r.tr.t_mesh
         traj = r.trajectories(tm)
         Y1, Y3 = _soft_exact(tm)
@@ -234,8 +233,8 @@ def _object_frame(nom, contact):
 @pytest.fixture(scope="module")
 def planar_runs():
     spec = shipped_spec("planar_two_arm")
-    feas = run(spec, intervals=300)
-    opt = {s: run(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, solver=s,
+    feas = collocation_run(spec, intervals=300)
+    opt = {s: collocation_run(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, solver=s,
                   optimality_tol=1e-9) for s in ("ipopt", "fatrop")}
     return spec, feas, opt
 
@@ -249,7 +248,7 @@ def test_optimal_planar_keeps_bounds_and_beats_prescribed_forces(planar_runs):
     assert np.nanmax(r.violation(w_feas)) < 1e-8, "the prescribed-force nominal must be feasible here"
     assert r.objective() < 0.9 * r.objective(w_feas)
     # bounds hold at collocation points, interval starts and (h = 10 output steps) every output sample
-    nom = solve_collocation(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS)
+    nom = collocate(spec, intervals=300, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS)
     tr_ = nom.t >= 1.0
     assert -65.0 - 1e-6 <= _object_frame(nom, "arm2")[tr_].min() and _object_frame(nom, "arm2")[tr_].max() <= -10.0 + 1e-6
     assert _object_frame(nom, "arm1")[tr_].min() >= 10.0 - 1e-6
@@ -274,7 +273,7 @@ def test_ipopt_and_fatrop_agree_on_optimal_planar(planar_runs):
 
 def test_solvers_agree_on_book_feasibility():
     spec = shipped_spec("book_linear")
-    noms = {s: solve_collocation(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
+    noms = {s: collocate(spec, intervals=400, solver=s) for s in ("ipopt", "fatrop", "proxqp", "newton")}
     ref = noms["ipopt"]
     for s, nom in noms.items():
         assert nom.meta.status is Status.SOLVED, s
@@ -284,7 +283,7 @@ def test_solvers_agree_on_book_feasibility():
 
 def test_planar_feasibility_fatrop_and_newton_agree_with_ipopt():
     spec = shipped_spec("planar_two_arm")
-    noms = {s: solve_collocation(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
+    noms = {s: collocate(spec, intervals=150, solver=s) for s in ("ipopt", "fatrop", "newton")}
     for s in ("fatrop", "newton"):
         for c in noms["ipopt"].names("Y.") + noms["ipopt"].names("F."):
             assert np.abs(noms[s][c] - noms["ipopt"][c]).max() < 1e-6, (s, c)
@@ -306,7 +305,7 @@ def test_status_mapping_keeps_outcomes_apart():
 def test_iteration_limit_raises_with_named_constraints():
     spec = shipped_spec("planar_two_arm")
     with pytest.raises(SolveError, match=r"iteration_limit.*(object_mc|contact_arm2)\[phase=") as err:
-        solve_collocation(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
+        collocate(spec, intervals=50, mode="optimal", objective=PLANAR_OBJECTIVE, bounds=PLANAR_BOUNDS, max_iter=2)
     assert err.value.status is Status.ITERATION_LIMIT
     assert err.value.partial is not None and not err.value.partial.meta.status.ok
 
@@ -323,7 +322,7 @@ def test_a_spec_that_makes_nan_never_reports_success(solver):
     data = _book_variant(hold, gravity=1e300)
     data["object"]["mass"] = 1e300  # m g overflows: inf enters Newton's law of the object
     with pytest.raises(SolveError, match=r"nan.*initial_object_mc\[t=0, coord=z\]") as err:
-        solve_collocation(parse(data, MODELS), solver=solver)
+        collocate(parse(data, MODELS), solver=solver)
     assert err.value.status is Status.NAN and err.value.partial is None
 
 
@@ -333,5 +332,5 @@ def test_newton_stalling_on_a_huge_residual_is_a_failure():
     for c in data["elastic"]["connections"]:
         c["stiffness"] = 1e300  # round-off of K·y is ~1e284 N: no answer can meet the tolerance
     with pytest.raises(SolveError) as err:
-        solve_collocation(parse(data, MODELS), solver="newton")
+        collocate(parse(data, MODELS), solver="newton")
     assert not err.value.status.ok and err.value.status is not Status.ACCEPTABLE

@@ -12,12 +12,12 @@ import casadi as ca
 import numpy as np
 import pytest
 from closed_forms import CK, CP, DK, DP, G, M, MODELS, S1, S3, book_follower_force, book_object, septic
+from collocation_setup import options_of, task_of
 from conftest import book_leader_data, shipped_spec
 
-from ocp.methods.collocation.method import mesh_intervals, options_for
+from ocp.methods.collocation.method import mesh_intervals
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.transcription import Transcription
-from ocp.model.elastic import build
 from ocp.spec import parse
 
 NODES = {  # collocation points on (0, 1], degree 3
@@ -27,9 +27,9 @@ NODES = {  # collocation points on (0, 1], degree 3
 
 
 def _transcribe(spec, scheme, intervals):
-    opts = options_for(spec, scheme=scheme, degree=3, intervals=intervals)
-    dae = ElasticDAE(spec, build(spec), opts)
-    tr = Transcription(dae.problem(mesh_intervals(spec, opts)), scheme, 3)
+    opts = options_of(spec, scheme=scheme, degree=3, intervals=intervals)
+    dae = ElasticDAE(task_of(spec), opts)
+    tr = Transcription(dae.problem(mesh_intervals(dae.system, opts)), scheme, 3)
     return dae, tr
 
 

@@ -12,6 +12,7 @@ import sys
 
 import pytest
 
+from collocation_setup import collocate
 from test_hostile_specs import CASES, ROOT, _write
 
 # the checks removed from ocp/methods/collocation/problem.py (bounds, effort) and the internal-force target
@@ -41,11 +42,10 @@ def test_solve_refuses_at_load_with_exit_2(name, tmp_path):
      "collocation.objective.internal_force"),
 ])
 def test_python_overrides_pass_the_same_checks(overrides, path):
-    from ocp.methods.collocation import solve_collocation
     from ocp.errors import SpecError
     from ocp.spec import load
 
     spec = load(ROOT / "models" / "book_linear.yaml")
     with pytest.raises(SpecError) as info:
-        solve_collocation(spec, intervals=10, **overrides)
+        collocate(spec, intervals=10, **overrides)
     assert info.value.path == path

@@ -13,12 +13,11 @@ import numpy as np
 import pytest
 import yaml
 
+from collocation_setup import collocation_run
 from conftest import MODELS
-from ocp.methods.collocation.method import run
 from ocp.methods.collocation.rates import output_trajectories, signal_jet
 from ocp.methods.collocation.sensitivity import node_sensitivities, solution_sensitivity
 from ocp.spec import parse
-from ocp.spec.trajectory import grid
 
 
 def _variant(name: str, set_leaf, value):
@@ -41,7 +40,7 @@ def _rel(a, b):
 
 def test_feasibility_sensitivity_equals_central_differences_of_newton_solves():
     a0, da = 10.0, 1e-3
-    runs = {a: run(_variant("book_linear", _force_amplitude, a), intervals=400) for a in (a0 - da, a0, a0 + da)}
+    runs = {a: collocation_run(_variant("book_linear", _force_amplitude, a), intervals=400) for a in (a0 - da, a0, a0 + da)}
     r, rp, rm = runs[a0], runs[a0 + da], runs[a0 - da]
     assert r.opts.chosen_solver == "newton" and r.result.status.ok
     dpar = (rp.tr.parameter_values() - rm.tr.parameter_values()) / (2 * da)
@@ -50,7 +49,7 @@ def test_feasibility_sensitivity_equals_central_differences_of_newton_solves():
     fd = (rp.w - rm.w) / (2 * da)
     assert _rel(dw[:, 0], fd) < 1e-7
     # the node columns: forward mode through the sample Function, the signals' own derivative included
-    t, _ = grid(r.spec)
+    t = r.system.t
 
     def ds_of(i, tm):  # the signals' jets move with the amplitude: their difference quotient (exact, linear)
         return ((signal_jet(rp.dae, i, tm) - signal_jet(rm.dae, i, tm)) / (2 * da))[..., None]
@@ -70,7 +69,7 @@ def test_feasibility_sensitivity_equals_central_differences_of_newton_solves():
 def test_optimal_mode_kkt_sensitivity_equals_central_differences_of_ipopt_solves(objective):
     a0, da = 0.02, 1e-5
     ov = dict(intervals=120, mode="optimal", tol=1e-10, optimality_tol=1e-10, objective=objective)
-    runs = {a: run(_variant("book_linear_damped", _pose_amplitude, a), **ov) for a in (a0 - da, a0, a0 + da)}
+    runs = {a: collocation_run(_variant("book_linear_damped", _pose_amplitude, a), **ov) for a in (a0 - da, a0, a0 + da)}
     r, rp, rm = runs[a0], runs[a0 + da], runs[a0 - da]
     assert r.opts.chosen_solver == "ipopt" and r.result.status.ok
     dpar = (rp.tr.parameter_values() - rm.tr.parameter_values()) / (2 * da)

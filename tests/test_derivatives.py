@@ -13,16 +13,15 @@ import casadi as ca
 import numpy as np
 import pytest
 
+from collocation_setup import collocate, collocation_run, options_of, task_of
 from conftest import modified_spec, shipped_spec, spec_data
 from ocp.methods.collocation.derivatives import IntervalDerivatives
-from ocp.methods.collocation.method import _output_taus, mesh_intervals, options_for, run
+from ocp.methods.collocation.method import _output_taus, mesh_intervals
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.transcription import Transcription
-from ocp.model.elastic import build
 from ocp.errors import SolveError
 from ocp.results.nominal import Status
 from ocp.spec import parse
-from ocp.methods.collocation import solve_collocation
 
 OPTIMAL = {"mode": "optimal", "objective": {"coordination": 1e6, "force_rate": 1e-2}}
 EFFORT = {"mode": "optimal", "objective": {"coordination": 1e6, "effort": 1e-3}}
@@ -52,10 +51,10 @@ CASES = [
 
 
 def _transcription(spec, overrides):
-    opts = options_for(spec, **overrides)
-    dae = ElasticDAE(spec, build(spec), opts)
-    iv = mesh_intervals(spec, opts)
-    return Transcription(dae.problem(iv), opts.scheme, opts.degree, _output_taus(spec, iv, opts))
+    opts = options_of(spec, **overrides)
+    dae = ElasticDAE(task_of(spec), opts)
+    iv = mesh_intervals(dae.system, opts)
+    return Transcription(dae.problem(iv), opts.scheme, opts.degree, _output_taus(dae.system, iv, opts))
 
 
 def _max_rel(A, B) -> float:
@@ -121,8 +120,8 @@ def _same_nominal(a, b):
 @pytest.mark.heavy
 def test_default_feasibility_path_reproduces_the_casadi_ipopt_nominal(name, dt, overrides):
     spec = shipped_spec(name) if dt is None else modified_spec(name, dt=dt)
-    new = solve_collocation(spec, **overrides)
-    old = solve_collocation(spec, solver="ipopt", derivatives="casadi", **overrides)
+    new = collocate(spec, **overrides)
+    old = collocate(spec, solver="ipopt", derivatives="casadi", **overrides)
     assert any("solver path: newton" in m for m in new.meta.messages)
     assert any("solver path: ipopt" in m and "CasADi" in m for m in old.meta.messages)
     _same_nominal(new, old)
@@ -132,8 +131,8 @@ def test_default_feasibility_path_reproduces_the_casadi_ipopt_nominal(name, dt, 
 def test_optimal_ipopt_with_interval_derivatives_reproduces_casadi(hessian, optimality_tol, rel):
     spec = shipped_spec("planar_two_arm")
     kw = {"intervals": 40, **OPTIMAL, "tol": 1e-10}
-    old = run(spec, derivatives="casadi", optimality_tol=1e-10, **kw)
-    new = run(spec, hessian=hessian, optimality_tol=optimality_tol, **kw)
+    old = collocation_run(spec, derivatives="casadi", optimality_tol=1e-10, **kw)
+    new = collocation_run(spec, hessian=hessian, optimality_tol=optimality_tol, **kw)
     assert old.result.status == Status.SOLVED
     assert new.result.status in (Status.SOLVED, Status.ACCEPTABLE)
     f_old, f_new = old.objective(), new.objective()
@@ -147,15 +146,15 @@ def test_newton_names_a_violated_bound_on_its_solution():
     data = spec_data("book_linear")
     data["collocation"] = {"intervals": 100, "bounds": [{"contact": "arm2", "coord": "z", "upper": -50.0}]}
     spec = parse(data, shipped_spec("book_linear").base_dir)
-    ref = solve_collocation(shipped_spec("book_linear"), intervals=100)
+    ref = collocate(shipped_spec("book_linear"), intervals=100)
     assert ref["F.arm2.z"].max() > -50.0  # the bound is broken by the unbounded solution
     with pytest.raises(SolveError) as err:
-        solve_collocation(spec)
+        collocate(spec)
     assert err.value.status == Status.INFEASIBLE
     assert "newton" in str(err.value) and "bound" in str(err.value) and "arm2" in str(err.value)
     # and the same bound well above the force is only checked, not an obstacle
     data["collocation"]["bounds"][0]["upper"] = ref["F.arm2.z"].max() + 1.0
-    nom = solve_collocation(parse(data, shipped_spec("book_linear").base_dir))
+    nom = collocate(parse(data, shipped_spec("book_linear").base_dir))
     assert np.abs(nom["F.arm2.z"] - ref["F.arm2.z"]).max() < 1e-9
 
 
@@ -163,7 +162,7 @@ def test_newton_names_a_violated_joint_limit():
     """A torque limit at half the motion's peak torques: the default path solves the equations, then
     finds the torque rows violated, names them and ends infeasible."""
     kw = {"intervals": 30, "joint_space": True}
-    ref = solve_collocation(shipped_spec("planar_two_arm"), **kw)
+    ref = collocate(shipped_spec("planar_two_arm"), **kw)
     arm = ref.contacts[1] if len(ref.contacts) > 1 else ref.contacts[0]
     taus = [c for c in ref.names(f"tau.{arm}.")]
     peak = [float(np.abs(ref[c]).max()) for c in taus]
@@ -172,6 +171,6 @@ def test_newton_names_a_violated_joint_limit():
     data["contacts"][k]["arm"]["limits"] = {"effort": [0.5 * p for p in peak]}
     spec = parse(data, shipped_spec("planar_two_arm").base_dir)
     with pytest.raises(SolveError) as err:
-        solve_collocation(spec, **kw)
+        collocate(spec, **kw)
     assert err.value.status == Status.INFEASIBLE
     assert "newton" in str(err.value) and "torque" in str(err.value).lower() and arm in str(err.value)

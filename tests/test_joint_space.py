@@ -18,10 +18,10 @@ import pytest
 import yaml
 from scipy.interpolate import CubicSpline
 
+from collocation_setup import collocate
 from conftest import spec_data
 from ocp import pipeline
 from ocp.arms import joint_torques, load_arm, wrench_from_coords
-from ocp.methods.collocation import solve_collocation
 from ocp.distribution.measures import rate_consistency
 from ocp.errors import ModelError, SolveError, SpecError
 from ocp.results.nominal import Status
@@ -62,7 +62,7 @@ def away(nom, k=3):
 def planar():
     """Feasibility, mesh points on the output grid (3 s / 150 = dt), so closure holds at every sample."""
     spec = parse(planar_data(0.02), MODELS)
-    return spec, solve_collocation(spec, joint_space=True, intervals=150)
+    return spec, collocate(spec, joint_space=True, intervals=150)
 
 
 # ------------------------------------------------------------------------ book example (line)
@@ -100,9 +100,9 @@ def test_effort_needs_joint_space():
     spec = parse(book_data(0.04), MODELS)
     # the spec layer's check (checks_collocation), applied to the caller's overrides too
     with pytest.raises(SpecError, match=r"^collocation\.objective\.effort: .*joint_space: true"):
-        solve_collocation(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
+        collocate(spec, mode="optimal", objective={"effort": 1.0}, intervals=10)
     with pytest.raises(SpecError, match=r"^collocation\.objective\.posture: .*joint_space: true"):
-        solve_collocation(spec, mode="optimal", objective={"posture": 1.0}, intervals=10)
+        collocate(spec, mode="optimal", objective={"posture": 1.0}, intervals=10)
 
 
 def test_redundant_arms_in_feasibility_mode_follow_the_posture_rule():
@@ -170,8 +170,8 @@ def test_planar_joint_space_matches_numeric_pinocchio(planar):
 @pytest.mark.heavy
 def test_joint_space_ipopt_and_fatrop_agree():
     spec = parse(planar_data(0.05), MODELS)
-    a = solve_collocation(spec, joint_space=True, intervals=60, solver="ipopt")
-    b = solve_collocation(spec, joint_space=True, intervals=60, solver="fatrop")
+    a = collocate(spec, joint_space=True, intervals=60, solver="ipopt")
+    b = collocate(spec, joint_space=True, intervals=60, solver="fatrop")
     assert a.meta.status is Status.SOLVED and b.meta.status is Status.SOLVED
     for name in a.names():
         if name.split(".")[0] in ("q", "dq", "ddq", "tau", "Y", "F"):
@@ -186,7 +186,7 @@ def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
     assert np.abs(feasible["tau.arm2.joint2"]).max() > 39.0
     effort2 = [150.0, 38.0, 40.0]
     spec = parse(planar_data(0.01, effort2=effort2), MODELS)
-    nom = solve_collocation(spec, joint_space=True, intervals=60, mode="optimal", objective={"internal_force": 1.0, "effort": 1e-3})
+    nom = collocate(spec, joint_space=True, intervals=60, mode="optimal", objective={"internal_force": 1.0, "effort": 1e-3})
     assert nom.meta.status is Status.SOLVED
     limits = {"arm1": [150.0, 100.0, 40.0], "arm2": effort2}
     for name, eff in limits.items():
@@ -222,7 +222,7 @@ def test_torque_limit_below_gravity_load_is_infeasible_and_named(tmp_path):
     """arm1 needs about 408 N (docs/examples.md, 'Book example'); an effort limit of 100 N cannot hold."""
     spec = parse(book_data(0.04, effort=100.0), MODELS)
     with pytest.raises(SolveError) as err:
-        solve_collocation(spec, joint_space=True, intervals=100)
+        collocate(spec, joint_space=True, intervals=100)
     assert err.value.status is Status.INFEASIBLE
     assert re.search(r"torque_limit\[[^\]]*arm=arm1, joint=slide\]", str(err.value))
 
@@ -245,7 +245,7 @@ def test_coordinated_forces_in_feasibility_mode_agree_with_book():
     """Stage-1 follower forces as functions of the NLP's end-of-gripping state (spatial example)."""
     spec = parse(spec_data("spatial_three_arm"), MODELS)
     book = pipeline.solve(spec, method="book", joints=False)
-    nom = solve_collocation(spec, intervals=150)
+    nom = collocate(spec, intervals=150)
     assert nom.meta.status is Status.SOLVED
     m = away(nom)
     for name in nom.names("Y."):

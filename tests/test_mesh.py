@@ -17,12 +17,13 @@ import casadi as ca
 import numpy as np
 import pytest
 import yaml
+from collocation_setup import collocate, collocation_run, dae_of, task_of
 from conftest import MODELS, shipped_spec, spec_data
 from scipy.integrate import solve_ivp
 
 from ocp.spec.checks_collocation import initial_intervals
-from ocp.methods.collocation import solve_collocation
 from ocp.methods.collocation.mesh import IntervalErrors, refine, residual_order
+from ocp.methods.collocation.mesh import initial_intervals as task_intervals
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SpecError
 from ocp.results.nominal import Status
@@ -102,7 +103,7 @@ def test_damped_book_reaches_1e9_m_with_default_settings(which):
     from the rows, as accurate (the first sample too)."""
     p = {"book": BOOK, "variant": VARIANT, "low_damping": LOW_DAMPING}[which]
     spec = shipped_spec("book_linear_damped") if which == "book" else parse(_variant_data(p), MODELS)
-    nom = solve_collocation(spec)
+    nom = collocate(spec)
     assert nom.meta.status is Status.SOLVED
     mesh = nom.meta.mesh
     assert mesh["kind"] == "adaptive" and mesh["accurate"] and mesh["stop"] == "tolerance"
@@ -124,12 +125,11 @@ def test_damped_book_reaches_1e9_m_with_default_settings(which):
 def test_output_rates_from_rows_beat_the_polynomial_derivatives():
     """The same mesh, the rates from the rows vs the polynomials' derivatives (fixed N = 400): the
     leader's force and the velocities are far closer to the integration, the first sample most."""
-    from ocp.methods.collocation.method import run
     from ocp.methods.collocation.result import Trajectories
 
     spec = shipped_spec("book_linear_damped")
-    nom = solve_collocation(spec, intervals=400)
-    r = run(spec, intervals=400)
+    nom = collocate(spec, intervals=400)
+    r = collocation_run(spec, intervals=400)
     poly = Trajectories(r.dae, r.tr, r.w, nom.t)
     ref = reference(nom.t, BOOK)
     e_poly = np.abs(poly.Fc[:, 0] - ref["F1"])
@@ -152,7 +152,7 @@ def _sharp_data() -> dict:
 
 
 def test_refinement_concentrates_intervals_at_a_sharp_feature():
-    nom = solve_collocation(parse(_sharp_data(), MODELS))
+    nom = collocate(parse(_sharp_data(), MODELS))
     assert nom.meta.status is Status.SOLVED
     edges = np.asarray(nom.meta.mesh["edges"])
     mid, h = 0.5 * (edges[1:] + edges[:-1]), np.diff(edges)
@@ -189,19 +189,16 @@ def test_refine_splits_the_first_interval_at_order_two():
 def test_split_exponent_follows_the_model():
     """Rates in Newton's law (the damped book's first-order arm nodes): d = 3; positions only
     (the undamped examples' massless nodes): d + 1 = 4; measured from the first mesh 3.0 and 3.3–3.9."""
-    from ocp.methods.collocation.problem import ElasticDAE
-    from ocp.model.elastic import build
-
     def order(name):
         spec = shipped_spec(name)
-        return residual_order(ElasticDAE(spec, build(spec), spec.collocation), spec.collocation.degree)
+        return residual_order(dae_of(spec), spec.collocation.degree)
 
     assert order("book_linear_damped") == 3.0
     assert order("book_linear") == order("planar_two_arm") == 4.0
 
 
 def test_inaccurate_when_the_budget_runs_out():
-    nom = solve_collocation(shipped_spec("book_linear_damped"), mesh_max_intervals=300)
+    nom = collocate(shipped_spec("book_linear_damped"), mesh_max_intervals=300)
     assert nom.meta.status is Status.INACCURATE and not nom.meta.status.ok
     assert nom.meta.mesh["stop"] == "mesh_max_intervals" and not nom.meta.mesh["accurate"]
     assert len(nom.meta.mesh["edges"]) - 1 <= 300
@@ -265,7 +262,7 @@ def test_every_shipped_example_solves_with_default_collocation(name):
 
 def test_two_panda_ur5_fast_twin_without_joints():
     """The slow case's collocation part (its joints take the time): default mesh, accurate."""
-    nom = solve_collocation(shipped_spec("two_panda_ur5"))
+    nom = collocate(shipped_spec("two_panda_ur5"))
     assert nom.meta.status is Status.SOLVED and nom.meta.mesh["accurate"]
 
 
@@ -274,6 +271,7 @@ def test_two_panda_ur5_fast_twin_without_joints():
 def test_spec_rules_of_the_mesh_keys():
     spec = shipped_spec("book_linear_damped")
     assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [16, 16, 128]  # 32 × 2 s / 0.5 s
+    assert task_intervals(task_of(spec)) == [16, 16, 128]  # the same rule on the system's phases
     data = spec_data("book_linear_damped")
     data["collocation"] = {"mesh": "adaptive", "intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.intervals: the adaptive mesh chooses its own intervals"):
@@ -298,7 +296,7 @@ def test_spec_rules_of_the_mesh_keys():
 
 
 def test_fixed_mesh_keeps_its_intervals():
-    nom = solve_collocation(shipped_spec("book_linear_damped"), intervals=200)
+    nom = collocate(shipped_spec("book_linear_damped"), intervals=200)
     mesh = nom.meta.mesh
     assert mesh["kind"] == "fixed" and len(mesh["history"]) == 1 and len(mesh["edges"]) == 201
     assert np.allclose(np.diff(mesh["edges"]), 4.0 / 200)
@@ -344,7 +342,7 @@ def test_a_fixed_mesh_too_coarse_for_the_states_is_inaccurate_and_says_why():
         data = spec_data(name)
         data["dt"] = 0.01
         spec = parse(data, MODELS)
-        nom = solve_collocation(spec, intervals=3)
+        nom = collocate(spec, intervals=3)
         if damping:
             assert nom.meta.status is Status.INACCURATE
             assert "the fixed mesh is too coarse" in nom.meta.messages[0]

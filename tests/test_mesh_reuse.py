@@ -6,19 +6,18 @@ from __future__ import annotations
 from dataclasses import replace
 
 import numpy as np
+from collocation_setup import collocation_run, task_of
 from conftest import shipped_spec
 
-from ocp.methods.collocation.method import run
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.solvers import solve_nlp
 from ocp.methods.collocation.transcription import Transcription
-from ocp.model.elastic import build
 
 
-def _fresh_solve(r):
-    """A new model, DAE, transcription and solver on ``r``'s final mesh, started where ``r``'s last solve started."""
-    spec, opts = r.spec, r.opts
-    dae = ElasticDAE(spec, build(spec), opts)
+def _fresh_solve(r, spec):
+    """A new system, DAE, transcription and solver on ``r``'s final mesh, started where ``r``'s last solve started."""
+    opts = r.opts
+    dae = ElasticDAE(task_of(spec), opts)
     edges = [ph.mesh_edges for ph in r.tr.problem.phases]
     problem = replace(dae.problem([e.size - 1 for e in edges], edges), guess=r.tr.problem.guess)
     tr = Transcription(problem, opts.scheme, opts.degree)
@@ -31,9 +30,10 @@ def test_reuse_across_mesh_iterations_gives_the_fresh_build_on_the_final_mesh():
     """planar_two_arm (nonlinear, Newton): two meshes at least; the final solution equals a fresh
     build's on the same mesh from the same start to rounding, and the shared Functions are as many
     as one mesh makes (none per mesh)."""
-    r = run(shipped_spec("planar_two_arm"))
+    spec = shipped_spec("planar_two_arm")
+    r = collocation_run(spec)
     assert len(r.mesh["history"]) >= 2 and r.mesh["accurate"]
-    tr, res = _fresh_solve(r)
+    tr, res = _fresh_solve(r, spec)
     assert tr.functions is not r.tr.functions
     assert np.array_equal(tr.t_mesh, r.tr.t_mesh)
     assert np.array_equal(tr.variables.init, r.tr.variables.init)  # the same start
@@ -44,7 +44,7 @@ def test_reuse_across_mesh_iterations_gives_the_fresh_build_on_the_final_mesh():
 
 
 def test_fn_is_made_once_per_output_set_until_new_parameters():
-    r = run(shipped_spec("book_linear_damped"), intervals=40)
+    r = collocation_run(shipped_spec("book_linear_damped"), intervals=40)
     tr = r.tr
     g = tr.fn("g", tr.g)
     assert tr.fn("g", tr.g) is g and tr.fn("f", tr.f) is not g

@@ -5,9 +5,9 @@ import casadi as ca
 import numpy as np
 import pytest
 from closed_forms import planar_follower_force, rot
+from collocation_setup import options_of, task_of
 from conftest import shipped_spec
 
-from ocp.methods.collocation.method import options_for
 from ocp.methods.collocation.objectives import (
     Coordination,
     Effort,
@@ -19,7 +19,6 @@ from ocp.methods.collocation.objectives import (
     objective_for,
 )
 from ocp.methods.collocation.problem import ElasticDAE
-from ocp.model.elastic import build
 
 WEIGHTS = {"coordination": 1e4, "jerk": 1e-6, "force_rate": 1e-4, "internal_force": 1e-2}
 
@@ -28,7 +27,7 @@ WEIGHTS = {"coordination": 1e4, "jerk": 1e-6, "force_rate": 1e-4, "internal_forc
 def planar():
     """The planar example in optimal mode: p = (Y of arm1, arm2: x, z, ry; F of arm2)."""
     spec = shipped_spec("planar_two_arm")
-    return ElasticDAE(spec, build(spec), options_for(spec, mode="optimal", objective=WEIGHTS))
+    return ElasticDAE(task_of(spec), options_of(spec, mode="optimal", objective=WEIGHTS))
 
 
 def _point(dae, rng, **given):
@@ -105,7 +104,7 @@ def test_the_objective_sums_weighted_terms_and_names_each_once(planar):
 
 def test_only_weighted_terms_are_registered():
     spec = shipped_spec("planar_two_arm")
-    dae = ElasticDAE(spec, build(spec), options_for(spec, mode="optimal", objective={"jerk": 1.0}))
+    dae = ElasticDAE(task_of(spec), options_of(spec, mode="optimal", objective={"jerk": 1.0}))
     assert list(objective_for(dae).terms) == ["jerk"]
     assert objective_for(dae).terms["jerk"].weight == 1.0
 
@@ -122,14 +121,14 @@ def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
     for c in data["contacts"]:
         c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": refs[c["name"]]}
     spec = parse(data, MODELS)
-    dae = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, intervals=40))
+    dae = ElasticDAE(task_of(spec), options_of(spec, joint_space=True, intervals=40))
     assert list(dae.objective.terms) == ["posture"] and dae.objective.terms["posture"].weight == 1.0
     q = np.array([0.1, 0.2, 0.3, 0.4, 0.5, 0.6])
     x = _point(dae, np.random.default_rng(3), q=ca.DM(q))
     expected = np.sum((q[:3] - refs["arm1"]) ** 2) + np.sum((q[3:] - refs["arm2"]) ** 2)
     assert _num(Posture(dae.L.joints).value(x)) == pytest.approx(expected, rel=1e-14)
     # in optimal mode it is switched on by its weight, next to the others
-    opt = ElasticDAE(spec, build(spec), options_for(spec, joint_space=True, mode="optimal", intervals=40,
+    opt = ElasticDAE(task_of(spec), options_of(spec, joint_space=True, mode="optimal", intervals=40,
                                                     objective={"posture": 2.0, "effort": 1e-3}))
     assert list(opt.objective.terms) == ["effort", "posture"]
     assert opt.objective.terms["posture"].weight == 2.0

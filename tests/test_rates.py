@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from collocation_setup import collocation_run
 from conftest import MODELS, spec_data
-from ocp.methods.collocation.method import run
 from ocp.methods.collocation.rates import output_trajectories
 from ocp.pipeline import solve
 from ocp.spec import parse
@@ -41,7 +41,7 @@ def test_every_equation_row_holds_at_every_output_sample():
     data = spec_data("book_linear_damped")
     data["dt"] = 0.01
     spec = parse(data, MODELS)
-    r = run(spec, intervals=40)
+    r = collocation_run(spec, intervals=40)
     t, _ = grid(spec)
     out = output_trajectories(r.dae, r.tr, r.w, t)
     raw = r.trajectories(t)

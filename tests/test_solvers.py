@@ -5,9 +5,8 @@ import warnings
 
 import pytest
 
+from collocation_setup import collocate, options_of
 from conftest import shipped_spec
-from ocp.methods.collocation import solve_collocation
-from ocp.methods.collocation.method import options_for
 from ocp.methods.collocation.solvers import FatropSetupWarning, fatrop_setup_estimate, solver_threads
 from ocp.errors import SpecError
 
@@ -21,7 +20,7 @@ def test_fatrop_warns_only_before_a_long_setup():
     spec = shipped_spec("book_linear")
     with warnings.catch_warnings():
         warnings.simplefilter("error", FatropSetupWarning)
-        short = solve_collocation(spec, intervals=200, solver="fatrop")  # ~0.05 s: no warning
+        short = collocate(spec, intervals=200, solver="fatrop")  # ~0.05 s: no warning
     assert "estimated" not in short.meta.messages[0]
     assert fatrop_setup_estimate(2100) > 5.0 > fatrop_setup_estimate(1900)
 
@@ -43,7 +42,7 @@ def test_thread_count_defaults_to_one_and_is_overridable(monkeypatch):
 
 def test_auto_picks_newton_in_feasibility_ipopt_in_optimal_and_follows_solver_options():
     spec = shipped_spec("planar_two_arm")
-    assert options_for(spec).chosen_solver == "newton"
-    assert options_for(spec, mode="optimal", objective={"coordination": 1.0}).chosen_solver == "ipopt"
-    assert options_for(spec, solver_options={"ipopt.max_iter": 3}).chosen_solver == "ipopt"
-    assert options_for(spec, solver="fatrop").chosen_solver == "fatrop"
+    assert options_of(spec).chosen_solver == "newton"
+    assert options_of(spec, mode="optimal", objective={"coordination": 1.0}).chosen_solver == "ipopt"
+    assert options_of(spec, solver_options={"ipopt.max_iter": 3}).chosen_solver == "ipopt"
+    assert options_of(spec, solver="fatrop").chosen_solver == "fatrop"

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from collocation_setup import collocation_run, options_of, task_of
 from conftest import MODELS
 from ocp.results.nominal import read
 from ocp.pipeline import solve
@@ -135,17 +136,18 @@ def test_the_warm_start_is_the_nearest_in_normalized_values():
 
 @pytest.mark.parametrize("solver", ["newton", "ipopt"])
 def test_a_cached_solver_follows_new_parameters_and_pays_no_setup(solver):
-    from ocp.methods.collocation.method import run
     from ocp.methods.collocation.reuse import build_run
     from ocp.outputs.sweep.paths import set_leaf
+    from ocp.spec.parameters import parameters_of
 
     data = _data(coarse=True)
     spec = parse(data, MODELS)
-    built, first = build_run(spec, ["object.mass", "elastic.connections[1].stiffness"], solver=solver)
+    theta = parameters_of(spec, ["object.mass", "elastic.connections[1].stiffness"])
+    built, first = build_run(task_of(spec, theta), options_of(spec, solver=solver), task_of(spec))
     assert first.result.timings["setup"] > 0
     variant = parse(set_leaf(set_leaf(data, "object.mass", 31.0), "elastic.connections[1].stiffness", 1.4e4), MODELS)
-    again = built.resolve(variant, [31.0, 1.4e4], first.w)
-    alone = run(variant, solver=solver)  # its own model, transcription and solver
+    again = built.resolve(task_of(variant), [31.0, 1.4e4], first.w)
+    alone = collocation_run(variant, solver=solver)  # its own model, transcription and solver
     assert again.result.status.ok and alone.result.status.ok
     assert again.result.timings["setup"] < 0.05 * first.result.timings["setup"]
     np.testing.assert_allclose(again.w, alone.w, rtol=0, atol=1e-9 * np.abs(alone.w).max())

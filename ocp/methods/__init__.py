@@ -134,9 +134,9 @@ class Collocation(_Base):
         """The spec's collocation options with ``overrides`` applied and validated with the spec
         (:func:`ocp.methods.collocation.method.options_for`)."""
         self.check(overrides)
-        from ocp.methods.collocation.method import options_for
+        from ocp.spec import with_collocation
 
-        return options_for(spec, **overrides)
+        return with_collocation(spec, **overrides).collocation if overrides else spec.collocation
 
     def distributes(self, spec, options: dict) -> bool:
         """Not in optimal mode: the follower forces of motion phases are the NLP's own unknowns there."""
@@ -146,16 +146,23 @@ class Collocation(_Base):
         """The collocation nominal (:func:`ocp.methods.collocation.solve_collocation`), without joints."""
         self.check(options)
         from ocp.methods.collocation import solve_collocation
+        from ocp.model.elastic import build
+        from ocp.model.system import assemble
+        from ocp.model.task import Task
 
-        return solve_collocation(spec, model=model, **options)
+        system = assemble(spec, model if model is not None else build(spec))
+        return solve_collocation(Task(system), self.options(spec, **options))
 
     def sensitivities(self, spec, theta, **options):
         """(nominal, ∂columns/∂θ, units): the implicit-function theorem on the solved NLP
         (:func:`ocp.methods.collocation.sensitivity.collocation_sensitivities`)."""
         self.check(options)
         from ocp.methods.collocation.sensitivity import collocation_sensitivities
+        from ocp.model.elastic import build
+        from ocp.model.system import assemble
+        from ocp.model.task import Task
 
-        return collocation_sensitivities(spec, theta, **options)
+        return collocation_sensitivities(Task(assemble(spec, build(spec, theta))), self.options(spec, **options))
 
 
 _REGISTRY: dict[str, Method] = {m.name: m for m in (Book(), Collocation())}

@@ -10,7 +10,6 @@ import casadi as ca
 import numpy as np
 
 
-
 def guess(dae, t: np.ndarray) -> np.ndarray:
     """Guessed polynomial values ``(n_p, len(t))`` at times ``t`` (s)."""
     t = np.asarray(t, dtype=float)
@@ -19,7 +18,7 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
     ph_of = _phase_index(dae, t)
     if L.n_q:
         Yall = _stacked(dae, t, out, ph_of)
-        out[L.sQ] = L.joints.guess({nm: Yall[:, dae.model.slice(nm)] for nm in dae.spec.contact_names})
+        out[L.sQ] = L.joints.guess({nm: Yall[:, dae.model.slice(nm)] for nm in dae.system.contacts})
         if L.n_dq:
             out[L.sDQ] = _rate(t, out[L.sQ])
     if L.n_c:
@@ -27,12 +26,12 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
         for ph in task.phases:
             if ph.kind == "motion":
                 before = [q for q in task.phases[:ph.index] if q.kind == "gripping"]
-                tc[ph_of == ph.index] = before[-1].pose.t1 if before else dae.spec.t_start
+                tc[ph_of == ph.index] = before[-1].pose.t1 if before else dae.system.t_start
         base = _nodes(dae, tc)
         ph_c = _phase_index(dae, tc)
         Yc = _stacked(dae, tc, base, ph_c)
-        n, nf = dae.model.n, len(dae.spec.followers)
-        out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, dae.model.slice(s)] for s in dae.spec.followers]).T
+        n, nf = dae.model.n, len(dae.system.followers)
+        out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, dae.model.slice(s)] for s in dae.system.followers]).T
         for i in np.unique(ph_c):
             m = ph_c == i
             out[L.sC.start + n * nf:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
@@ -68,12 +67,12 @@ def _nodes(dae, t: np.ndarray) -> np.ndarray:
     g0 = np.zeros(L.n_p)
     g0[L.sY] = dae.model.Yu[L.y_index]
     if L.n_f and not L.free[0]:
-        g0[L.sF] = dae.prescribed_numeric(0, dae.spec.t_start, g0)
-    Y0 = dae.solve_statics(0, dae.spec.t_start, g0)
-    Yp0 = task.phases[0].pose.evaluate([dae.spec.t_start])[0]
+        g0[L.sF] = dae.prescribed_numeric(0, dae.system.t_start, g0)
+    Y0 = dae.solve_statics(0, dae.system.t_start, g0)
+    Yp0 = task.phases[0].pose.evaluate([dae.system.t_start])[0]
     out = np.zeros((L.n_p, len(t)))
     a, b, c = ca.SX.sym("a", n), ca.SX.sym("b", n), ca.SX.sym("c", L.n_u)
-    moved = ca.vertcat(*[dae.model.space.transport(c[j * n:(j + 1) * n], b, a) for j in range(len(L.unknown))])
+    moved = ca.vertcat(*[dae.system.space.transport(c[j * n:(j + 1) * n], b, a) for j in range(len(L.unknown))])
     tr = ca.Function("transport", [a, b, c], [moved])
     ph_of = _phase_index(dae, t)
     for ph in task.phases:

@@ -40,7 +40,6 @@ from ocp.arms import (
     joint_torques_transpose,
     limit_violation,
     limited_inverse_kinematics,
-    load_arm,
     wrench_from_coords,
 )
 from ocp.errors import ModelError
@@ -72,23 +71,27 @@ class ArmSlot:
 
 
 class JointSpace:
-    """The arms of a spec inside the collocation (see the module docstring)."""
+    """The arms of a system inside the collocation (see the module docstring).
 
-    def __init__(self, spec, opts):
-        self.spec, self.space = spec, Space.of(spec.space)
+    The arms are the system's (:attr:`~ocp.model.system.System.arms`, loaded once with its
+    gravity), in the contacts' order.
+    """
+
+    def __init__(self, system, opts):
+        self.space = system.space
         self.limits = opts.limits
         slots, offset = [], 0
-        for i, c in enumerate(spec.contacts):
-            if c.arm is None:
+        for i, name in enumerate(system.contacts):
+            arm = system.arms.get(name)
+            if arm is None:
                 continue
-            arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
             rows = self.space.task_rows
             if self.space.fixed_rows and not self._stays_in_space(arm, self.space):
                 rows = self.space.constrained_rows
             if arm.nq < len(rows):
-                raise ModelError(f"contacts[{i}].arm: arm {c.name!r} has {arm.nq} joints, but its closure (258) in "
+                raise ModelError(f"contacts[{i}].arm: arm {name!r} has {arm.nq} joints, but its closure (258) in "
                                  f"{self.space.name!r} has {len(rows)} rows: it cannot follow the contact")
-            slots.append(ArmSlot(c.name, arm, offset, rows))
+            slots.append(ArmSlot(name, arm, offset, rows))
             offset += arm.nq
         if not slots:
             raise ModelError("collocation.joint_space: no contact has an 'arm:'")

@@ -19,10 +19,21 @@ from functools import cached_property
 
 import numpy as np
 
-from ocp.spec import Spec
+from ocp.model.system import System
 from ocp.model.task import Task
 from ocp.methods.collocation.joints import JointSpace
 from ocp.spec.options import CollocationSpec
+
+
+def free_phases(system: System, opts: CollocationSpec) -> list[bool]:
+    """Per phase: are the follower forces free unknowns of the NLP?  Only in optimal mode: the
+    phases ``opts.free_phases`` names (default: every motion phase), and every ``coordinated``
+    phase (the optimizer, not Stage 1, chooses its forces there)."""
+    if opts.mode != "optimal":
+        return [False] * len(system.phases)
+    if opts.free_phases is not None:
+        return [ph.name in opts.free_phases or ph.forces == "coordinated" for ph in system.phases]
+    return [ph.kind == "motion" or ph.forces == "coordinated" for ph in system.phases]
 
 
 @dataclass
@@ -33,8 +44,8 @@ class Layout:
     opts: CollocationSpec
 
     @property
-    def spec(self) -> Spec:
-        return self.task.spec
+    def system(self) -> System:
+        return self.task.system
 
     @property
     def model(self):
@@ -84,15 +95,15 @@ class Layout:
 
     @property
     def n_f(self) -> int:
-        return self.model.n * len(self.spec.followers) if any(self.free) else 0
+        return self.model.n * len(self.system.followers) if any(self.free) else 0
 
     @property
     def n_c(self) -> int:
-        return 2 * self.model.n * len(self.spec.followers) if any(self.coordinated) else 0
+        return 2 * self.model.n * len(self.system.followers) if any(self.coordinated) else 0
 
     @cached_property
     def joints(self) -> JointSpace | None:
-        return JointSpace(self.spec, self.opts) if self.opts.joint_space else None
+        return JointSpace(self.system, self.opts) if self.opts.joint_space else None
 
     @property
     def n_q(self) -> int:
@@ -141,25 +152,25 @@ class Layout:
     # ------------------------------------------------------------------ labels
     def coord_label(self, gi: int) -> tuple[str, str]:
         n = self.model.n
-        return self.model.names[gi // n], self.spec.coords[gi % n]
+        return self.model.names[gi // n], self.system.coords[gi % n]
 
     @cached_property
     def p_labels(self) -> tuple[str, ...]:
         lab = [f"Y.{nm}.{c}" for nm, c in map(self.coord_label, self.y_index)]
         lab += [f"V.{nm}.{c}" for nm, c in map(self.coord_label, self.y_index[self.order == 2])]
         if self.n_f:
-            lab += [f"F.{nm}.{c}" for nm in self.spec.followers for c in self.spec.coords]
+            lab += [f"F.{nm}.{c}" for nm in self.system.followers for c in self.system.coords]
         if self.n_q:
             lab += list(self.joints.labels)
         if self.n_dq:
             lab += ["d" + q for q in self.joints.labels]
         if self.n_c:
-            lab += [f"C.{k}.{nm}.{c}" for k in ("Y", "F") for nm in self.spec.followers for c in self.spec.coords]
+            lab += [f"C.{k}.{nm}.{c}" for k in ("Y", "F") for nm in self.system.followers for c in self.system.coords]
         return tuple(lab)
 
     def c_labels(self, family: str):
-        return [(family, f"node={nm}, coord={c}, of={k}") for k in ("Y", "F") for nm in self.spec.followers
-                for c in self.spec.coords]
+        return [(family, f"node={nm}, coord={c}, of={k}") for k in ("Y", "F") for nm in self.system.followers
+                for c in self.system.coords]
 
     def family(self, node: str) -> str:
-        return "object_mc" if node == self.spec.object.name else f"contact_{node}"
+        return "object_mc" if node == self.system.object else f"contact_{node}"

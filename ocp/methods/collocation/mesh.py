@@ -1,7 +1,7 @@
 """The collocation mesh: the phases' starting edges, the error of each interval, h-refinement.
 
-An adaptive run starts from a coarse mesh derived from the phases
-(:func:`ocp.spec.checks_collocation.initial_intervals`: the book's Step 3 rule), solves, and measures
+An adaptive run starts from a coarse mesh derived from the task's phases (:func:`initial_intervals`:
+the book's Step 3 rule, which :mod:`ocp.spec.checks_collocation` applies to a spec at load), solves, and measures
 each interval by Newton's law between its collocation points: the task's residual (the one
 :class:`~ocp.methods.collocation.result.Trajectories` computes for the output) at the midpoints between
 consecutive collocation points (and the interval start) and at the output samples inside the
@@ -18,12 +18,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocp.spec.checks_collocation import initial_intervals
-from ocp.spec import Spec
+from ocp.spec.checks_collocation import (
+    DEFAULT_BUDGET_FLOOR,
+    DEFAULT_BUDGET_STARTS,
+    INTERVALS_PER_SEGMENT,
+    MIN_INTERVALS_PER_PHASE,
+    POINTS_PER_PERIOD,
+)
 from ocp.methods.collocation.result import Trajectories
 
-__all__ = ["initial_edges", "uniform_edges", "IntervalErrors", "interval_errors", "refine", "residual_order",
-           "total_intervals"]
+__all__ = ["initial_edges", "initial_intervals", "max_mesh_intervals", "uniform_edges", "IntervalErrors",
+           "interval_errors", "refine", "residual_order", "total_intervals"]
 
 # The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
 # ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
@@ -45,14 +50,54 @@ MAX_SPLIT = 64      # parts of one interval per refinement (a solve costs more t
 TARGET = 0.5        # refine towards half the tolerance: the few intervals left just above it cost a whole solve
 
 
-def uniform_edges(spec: Spec, counts: list[int]) -> list[np.ndarray]:
-    """Per phase, ``counts[i] + 1`` equally spaced mesh points (s)."""
-    return [np.linspace(t0, t1, n + 1) for (t0, t1), n in zip(spec.phase_times(), counts)]
+def uniform_edges(system, counts: list[int]) -> list[np.ndarray]:
+    """Per phase of the system, ``counts[i] + 1`` equally spaced mesh points (s)."""
+    return [np.linspace(t0, t1, n + 1) for (t0, t1), n in zip(system.phase_times(), counts)]
 
 
-def initial_edges(spec: Spec) -> list[np.ndarray]:
+def _profiles(phase) -> list:
+    """The profiles of a task phase's prescribed pose and of its follower forces' signals."""
+    out = list(phase.pose.profiles)
+    for f in (phase.forces or {}).values():
+        out += list(f.signal.profiles)
+    return out
+
+
+def initial_intervals(task) -> list[int]:
+    """Intervals per phase of the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
+    period of any sine profile of the phase, ``INTERVALS_PER_SEGMENT`` per piece of a table's
+    spline (no more than the phase's output steps: a table sampled on the output grid), and
+    ``MIN_INTERVALS_PER_PHASE`` (:mod:`ocp.spec.checks_collocation` applies the same rule to a spec)."""
+    out = []
+    for ph in task.phases:
+        t0, t1 = ph.t0, ph.t1
+        n = MIN_INTERVALS_PER_PHASE
+        steps = max(1, math.floor((t1 - t0) / task.system.dt + 0.5))
+        for prof in _profiles(ph):
+            if prof.kind == "sine":
+                n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
+            elif prof.kind == "table":
+                i0, i1 = prof._pieces(t0, t1)
+                n = max(n, min(INTERVALS_PER_SEGMENT * (i1 - i0), steps))
+        out.append(n)
+    return out
+
+
+def initial_edges(task) -> list[np.ndarray]:
     """The adaptive mesh's start: the phases' Step 3 counts, uniform in each phase."""
-    return uniform_edges(spec, initial_intervals(spec))
+    return uniform_edges(task.system, initial_intervals(task))
+
+
+def max_mesh_intervals(task, opts) -> int:
+    """The adaptive mesh's budget of intervals: ``opts.mesh_max_intervals``; by default one per
+    output step, and at least ``DEFAULT_BUDGET_STARTS`` starting meshes up to
+    ``DEFAULT_BUDGET_FLOOR`` intervals."""
+    if opts.mesh_max_intervals:
+        return opts.mesh_max_intervals
+    system = task.system
+    steps = math.floor((system.t_end - system.t_start) / system.dt + 0.5)
+    start = sum(initial_intervals(task))
+    return max(1, steps, start, min(DEFAULT_BUDGET_STARTS * start, DEFAULT_BUDGET_FLOOR))
 
 
 def total_intervals(edges: list[np.ndarray]) -> int:

@@ -10,10 +10,9 @@ import numpy as np
 
 from ocp.core import progress
 from ocp.errors import SolveError
+from ocp.model.system import System
+from ocp.model.task import Task
 from ocp.results.nominal import Meta, Nominal, Phase, Status
-from ocp.spec.checks_collocation import max_mesh_intervals
-from ocp.spec import Spec, with_collocation
-from ocp.spec.trajectory import grid
 from ocp.spec.solvers import SOLVERS, auto_solver
 from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation import mesh
@@ -23,13 +22,7 @@ from ocp.methods.collocation.result import Trajectories, residual_report
 from ocp.methods.collocation.solvers import SolverResult, solve_nlp
 from ocp.methods.collocation.transcription import Transcription
 
-__all__ = ["solve_collocation", "run", "Run", "options_for", "mesh_intervals"]
-
-
-def options_for(spec: Spec, **overrides) -> CollocationSpec:
-    """The spec's collocation options with ``overrides`` applied, through the spec layer's one
-    gate (:func:`ocp.spec.with_collocation`: the models, every cross-field check, the budget)."""
-    return with_collocation(spec, **overrides).collocation if overrides else spec.collocation
+__all__ = ["solve_collocation", "run", "Run", "mesh_intervals"]
 
 
 def _redundant(dae) -> bool:
@@ -48,20 +41,20 @@ def solver_path(opts: CollocationSpec) -> str:
     return f"{solver} ({how}; {derivs}){' chosen by solver: auto' if opts.solver_is_auto else ''}"
 
 
-def mesh_intervals(spec: Spec, opts: CollocationSpec) -> list[int]:
+def mesh_intervals(system: System, opts: CollocationSpec) -> list[int]:
     """Intervals per phase of a fixed mesh: ``opts.intervals`` (default: one per output step) split by duration."""
-    T = spec.t_end - spec.t_start
-    total = opts.intervals or int(round(T / spec.dt))
-    return [max(1, int(round(total * (t1 - t0) / T))) for t0, t1 in spec.phase_times()]
+    T = system.t_end - system.t_start
+    total = opts.intervals or int(round(T / system.dt))
+    return [max(1, int(round(total * (t1 - t0) / T))) for t0, t1 in system.phase_times()]
 
 
-def _output_taus(spec: Spec, intervals: list[int], opts: CollocationSpec) -> np.ndarray:
+def _output_taus(system: System, intervals: list[int], opts: CollocationSpec) -> np.ndarray:
     """Unit times of the output samples inside a mesh interval, where bounds are enforced too
     (only when every phase's interval is the same whole number of output steps)."""
     limits = opts.joint_space and (opts.limits.position or opts.limits.velocity or opts.limits.torque)
     if not opts.bounds and not limits:
         return np.zeros(0)
-    ratios = {round((t1 - t0) / n / spec.dt, 9) for (t0, t1), n in zip(spec.phase_times(), intervals)}
+    ratios = {round((t1 - t0) / n / system.dt, 9) for (t0, t1), n in zip(system.phase_times(), intervals)}
     if len(ratios) != 1 or abs(next(iter(ratios)) - round(next(iter(ratios)))) > 1e-9:
         return np.zeros(0)
     r = int(round(next(iter(ratios))))
@@ -70,15 +63,18 @@ def _output_taus(spec: Spec, intervals: list[int], opts: CollocationSpec) -> np.
 
 @dataclass
 class Run:
-    """Everything one collocation solve produced."""
+    """Everything one collocation solve produced (its system: ``dae.system``)."""
 
-    spec: Spec
     opts: CollocationSpec
     dae: ElasticDAE
     tr: Transcription
     result: SolverResult
     timings: dict = field(default_factory=dict)
     mesh: dict = field(default_factory=dict)  # kind, tol, accurate, edges, history (see Meta.mesh)
+
+    @property
+    def system(self) -> System:
+        return self.dae.system
 
     @property
     def w(self) -> np.ndarray:
@@ -133,30 +129,28 @@ def _warm_start(tr: Transcription, w: np.ndarray):
     return lambda t: tr.sample(w, t)
 
 
-def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
+def run(task: Task, options: CollocationSpec) -> Run:
     """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
 
     With ``mesh: adaptive`` the mesh starts from the phases and is refined until Newton's law
     on the output grid is within ``mesh_tol`` or the budget (``mesh_max_iterations``,
     ``mesh_max_intervals``) is spent: :attr:`Run.mesh` holds the history and ``accurate``.
-    ``parameters`` (:class:`ocp.spec.parameters.Parameters`): spec leaves the NLP takes as parameters
-    (its ``theta``) instead of numbers, for sensitivities and re-solves; ignored with ``model``.
+    When ``task.system`` was built with parameters (``task.system.theta``), the NLP takes them
+    as its ``theta`` instead of numbers, for sensitivities and re-solves.
     """
-    from ocp.model.elastic import build
-
-    opts = options_for(spec, **overrides)
+    opts = options
     tic = time.perf_counter()
-    model = model if model is not None else build(spec, theta=parameters)
-    dae = ElasticDAE(spec, model, opts)
+    dae = ElasticDAE(task, opts)
+    system = dae.system
     if opts.solver_is_auto and SOLVERS[opts.chosen_solver].square_only and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
         opts = opts.model_copy(update={"solver": auto_solver(opts.mode, opts.solver_options, square=False)})
         dae.opts = opts
     adaptive = opts.mesh_kind == "adaptive"
-    edges = mesh.initial_edges(spec) if adaptive else mesh.uniform_edges(spec, mesh_intervals(spec, opts))
+    edges = mesh.initial_edges(dae.task) if adaptive else mesh.uniform_edges(system, mesh_intervals(system, opts))
     problem = dae.problem([e.size - 1 for e in edges], edges)
-    t_out, _ = grid(spec)
-    budget = max_mesh_intervals(spec, opts)
+    t_out = system.t
+    budget = mesh.max_mesh_intervals(dae.task, opts)
     timings = {"build": time.perf_counter() - tic, "solver_setup": 0.0, "solve": 0.0, "mesh": 0.0}
     history, stop, functions = [], "tolerance", None
     for _ in progress.steps("mesh round", itertools.count(), total=opts.mesh_max_iterations if adaptive else 1,
@@ -164,7 +158,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
         tic = time.perf_counter()
         counts = [e.size - 1 for e in edges]
         # bounds at the output samples inside an interval: on a uniform fixed mesh only
-        taus = np.zeros(0) if adaptive else _output_taus(spec, counts, opts)
+        taus = np.zeros(0) if adaptive else _output_taus(system, counts, opts)
         tr = Transcription(problem, opts.scheme, opts.degree, taus, functions)
         functions = tr.functions  # the phases' interval Functions and derivatives: made once, whatever the mesh
         timings["build"] += time.perf_counter() - tic
@@ -179,7 +173,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
         progress.note("mesh errors")
         errs = mesh.interval_errors(dae, tr, res.x, t_out)
         timings["mesh"] += time.perf_counter() - tic_m
-        history.append({"intervals": dict(zip((ph.name for ph in spec.phases), counts)),
+        history.append({"intervals": dict(zip((ph.name for ph in system.phases), counts)),
                         "worst_residual": errs.worst, "output_residual": errs.output, "force_scale": errs.scale,
                         "seconds": time.perf_counter() - tic})
         if not adaptive or errs.output <= opts.mesh_tol * errs.scale:
@@ -201,7 +195,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
               and errs.output > FIXED_MESH_LIMIT * errs.scale)
     info = {"kind": opts.mesh_kind, "tol": opts.mesh_tol, "stop": stop if adaptive else "fixed",
             "accurate": (stop == "tolerance") if adaptive else not coarse,
-            "intervals": dict(zip((ph.name for ph in spec.phases), (e.size - 1 for e in edges))),
+            "intervals": dict(zip((ph.name for ph in system.phases), (e.size - 1 for e in edges))),
             "edges": tr.t_mesh, "history": history}
     if coarse:
         name, worst, where = mesh.worst_phase(tr, errs)
@@ -218,7 +212,7 @@ def run(spec: Spec, model=None, parameters=None, **overrides) -> Run:
                            f"t = {where:.6g} s ({worst / errs.scale:.3g} of the force scale {errs.scale:.4g} N){grid_part}, "
                            f"above mesh_tol = {opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals "
                            f"now); raise collocation.{stop} or mesh_tol")
-    return Run(spec, opts, dae, tr, res, timings, info)
+    return Run(opts, dae, tr, res, timings, info)
 
 
 # A fixed mesh's nominal is refused above this residual of the polynomials on the output grid (relative
@@ -252,8 +246,8 @@ def mesh_summary(r: Run) -> str:
 def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> Nominal | None:
     from ocp.results.columns import node_columns
 
-    spec, model = r.spec, r.dae.model
-    t, _ = grid(spec)
+    system, model = r.system, r.dae.model
+    t = system.t
     traj = output_trajectories(r.dae, r.tr, r.w, t)  # rates where the rows give them exactly
     cols, units = node_columns(model, traj.Y, traj.nu, traj.dnu, traj.Fc)
     joints = r.dae.L.joints
@@ -265,13 +259,13 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
         jres.update(joints.closure_residual(traj.q, lambda nm: traj.Y[:, model.slice(nm)]))
         cols, units = {**cols, **jc}, {**units, **ju}
         residuals = {**residuals, **{k: v for k, v in jres.items() if np.isfinite(v)}}
-    phases = tuple(Phase(ph.name, t0, t1) for ph, (t0, t1) in zip(spec.phases, spec.phase_times()))
-    meta = Meta(method="collocation", status=status, spec_name=spec.name, spec_hash=spec.hash,
+    phases = tuple(Phase(ph.name, ph.t0, ph.t1) for ph in system.phases)
+    meta = Meta(method="collocation", status=status, spec_name=system.name, spec_hash=system.hash,
                 iterations=r.result.iterations, timings=r.timings, residuals=residuals, messages=tuple(messages),
                 mesh=r.mesh)
     try:
-        return Nominal(t=t, columns=cols, units=units, phases=phases, space=spec.space,
-                       nodes=(*spec.contact_names, spec.object.name), contacts=spec.contact_names, meta=meta)
+        return Nominal(t=t, columns=cols, units=units, phases=phases, space=system.space.name,
+                       nodes=(*system.contacts, system.object), contacts=system.contacts, meta=meta)
     except ValueError:  # non-finite samples: no partial nominal to hand back
         return None
 
@@ -312,16 +306,17 @@ def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[
     return [(n + " (at the equations' solution)", x) for n, x in C.worst(v, count) if x > r.opts.tol]
 
 
-def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
-    """The collocation nominal of ``spec`` on its output grid.
+def solve_collocation(task: Task, options: CollocationSpec) -> Nominal:
+    """The collocation nominal of ``task`` on its system's output grid.
 
     Parameters
     ----------
-    spec : Spec
-    model : ElasticModel, optional
-        Built from the spec when omitted.
-    **overrides
-        Fields of the ``collocation:`` options (e.g. ``solver="fatrop"``, ``intervals=1000``).
+    task : Task
+        The task of a system (:func:`ocp.pipeline.system_of`), with the follower forces of its
+        ``distributed`` phases when load distribution chose them.
+    options : CollocationSpec
+        The validated options (the spec's ``collocation:`` with any overrides applied by
+        :func:`ocp.spec.with_collocation`, as the pipeline resolves them).
 
     Returns
     -------
@@ -338,12 +333,12 @@ def solve_collocation(spec: Spec, model=None, **overrides) -> Nominal:
         Infeasible, iteration limit, NaN or failure; ``partial`` is the sampled nominal when it
         is finite, ``status`` the Status, and the message names the worst constraints.
     """
-    return nominal_of(run(spec, model, **overrides))
+    return nominal_of(run(task, options))
 
 
 def nominal_of(r: Run) -> Nominal:
     """The checked nominal of a run (see :func:`solve_collocation`, which is ``nominal_of(run(...))``)."""
-    spec = r.spec
+    system = r.system
     status = r.result.status
     if status is Status.SOLVED and not r.mesh.get("accurate", True):
         status = Status.INACCURATE
@@ -364,11 +359,10 @@ def nominal_of(r: Run) -> Nominal:
         j_of = np.tile(np.arange(1, r.tr.d + 1), r.tr.N)
 
         def label(s):
-            return f"phase={spec.phases[r.tr.phase_of[k_of[s]]].name}, k={r.tr.local_k[k_of[s]]}, j={j_of[s]}"
+            return f"phase={system.phases[r.tr.phase_of[k_of[s]]].name}, k={r.tr.local_k[k_of[s]]}, j={j_of[s]}"
 
         rc, worst_phys = residual_report(r.dae, r.tr, tc, "collocation", label)
-        t_out, _ = grid(spec)
-        ro, _ = residual_report(r.dae, r.tr, r.trajectories(t_out), "output")
+        ro, _ = residual_report(r.dae, r.tr, r.trajectories(system.t), "output")
         residuals.update(rc)
         residuals.update(ro)
         residuals = {k: v for k, v in residuals.items() if np.isfinite(v)}

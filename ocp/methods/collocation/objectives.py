@@ -115,13 +115,13 @@ class Coordination(Term):
         """The unknown nodes' grip poses moved with the prescribed pose ``Yp``."""
         L, n = self.L, self.L.model.n
         Yps = ca.DM(self.Yp_grip)
-        return ca.vertcat(*[L.model.space.transport(ca.DM(self.Y_grip[j * n:(j + 1) * n]), Yps, Yp)
+        return ca.vertcat(*[L.task.space.transport(ca.DM(self.Y_grip[j * n:(j + 1) * n]), Yps, Yp)
                             for j in range(len(L.unknown))])
 
     def value(self, x: PathPoint):
         L = self.L
         target = self.target(x.Y[L.model.slice(L.prescribed)])
-        return ca.sumsqr(pose_deviation(L.model.space, x.p[L.sY], target))
+        return ca.sumsqr(pose_deviation(L.task.space, x.p[L.sY], target))
 
 
 @register
@@ -139,7 +139,7 @@ class Jerk(Term):
 
     def value(self, x: PathPoint):
         L = self.L
-        contact = [k for k in range(L.n_u) if L.coord_label(L.y_index[k])[0] != L.spec.object.name]
+        contact = [k for k in range(L.n_u) if L.coord_label(L.y_index[k])[0] != L.system.object]
         o2 = list(np.flatnonzero(L.order == 2))
         return ca.sumsqr(ca.vertcat(*[x.ddp[L.sV][o2.index(k)] if L.order[k] == 2 else x.dddp[k] for k in contact]))
 
@@ -173,7 +173,7 @@ class InternalForce(Term):
 
     @classmethod
     def build(cls, dae):
-        return cls(dae.L.model.space, len(dae.L.spec.followers), dae.grip_forces_object_frame)
+        return cls(dae.system.space, len(dae.system.followers), dae.grip_forces_object_frame)
 
     def value(self, x: PathPoint):
         n = self.space.n
@@ -237,7 +237,7 @@ class Objective:
 
 
 def objective_for(dae) -> Objective:
-    """The registered terms the spec's ``collocation.objective`` switches on (weight ≠ 0), in
+    """The registered terms the options' ``objective`` switches on (weight ≠ 0), in
     :data:`TERMS`' order; in feasibility mode the posture term of redundant arms."""
     L, w, obj = dae.L, dae.opts.objective, Objective()
     for name, cls in TERMS.items():

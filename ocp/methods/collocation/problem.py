@@ -21,31 +21,38 @@ import casadi as ca
 import numpy as np
 
 from ocp.core import caches
-from ocp.spec.checks_collocation import free_phases
-from ocp.model.elastic import ElasticModel
 from ocp.core.maps import evaluate
-from ocp.spec import Spec
 from ocp.model.task import Task
 from ocp.methods.collocation import guess as initial_guess
-from ocp.methods.collocation.layout import Layout
+from ocp.methods.collocation.layout import Layout, free_phases
 from ocp.methods.collocation.objectives import PathPoint, objective_for
 from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE
 
 
 class ElasticDAE:
-    """Builds the :class:`DAEProblem` of a spec's task (plus the pieces the output needs)."""
+    """Builds the :class:`DAEProblem` of a task (plus the pieces the output needs).
 
-    def __init__(self, spec: Spec, model: ElasticModel, opts: CollocationSpec):
-        self.spec, self.model, self.opts = spec, model, opts
-        if opts != spec.collocation:
-            # options from options_for (checked there like the file's); the free phases follow
-            # the options the NLP is built with
-            spec = spec.model_copy(update={"collocation": opts})
-        self.task = Task(model, free_phases(spec))
+    Parameters
+    ----------
+    task : Task
+        The system's task (its follower-force schedule included); in optimal mode the follower
+        forces of the phases :func:`~.layout.free_phases` names become unknowns (a task of the
+        same system with those phases free).
+    opts : CollocationSpec
+        The validated options the NLP is built with.
+    """
+
+    def __init__(self, task: Task, opts: CollocationSpec):
+        system = task.system
+        self.system, self.model, self.opts = system, task.model, opts
+        free = free_phases(system, opts)
+        if [ph.source == "free" for ph in task.phases] != free:
+            task = Task(system, free, forces=task.schedule)
+        self.task = task
         self.L = Layout(self.task, opts)
-        # the model's parameters (None: a model of numbers); ``th`` the symbol the paths take
-        self.theta = model.theta if getattr(model, "theta", None) is not None and len(model.theta) else None
+        # the system's parameters (None: a system of numbers); ``th`` the symbol the paths take
+        self.theta = system.theta if system.theta is not None and len(system.theta) else None
         self.th = self.theta.symbol if self.theta is not None else ca.SX.sym("theta", 0)
         self._kw = {"theta": self.th} if self.theta is not None else {}
 
@@ -128,7 +135,7 @@ class ElasticDAE:
         return Y, dY, ddY
 
     def object_R(self, Y):
-        return self.model.object_rotation(Y[self.model.slice(self.spec.object.name)])
+        return self.model.object_rotation(Y[self.model.slice(self.system.object)])
 
     def reference(self, i: int, s):
         """(P, Ps, dP) of phase ``i``'s rigid reference from its signals (:meth:`ocp.model.task.Task.reference_at`)."""
@@ -151,17 +158,17 @@ class ElasticDAE:
 
     def coordinated_forces(self, i, s, p):
         """Stage-1 follower forces of phase ``i`` from the C block and the signals ``s``."""
-        n, nf, L = self.model.n, len(self.spec.followers), self.L
+        n, nf, L = self.model.n, len(self.system.followers), self.L
         sig = self._signals(i, s)
         c = p[L.sC]
         cY, cF = c[:n * nf], c[n * nf:]
         return ca.vertcat(*[self.task.coordinated_force_at(i, f, cY[j * n:(j + 1) * n], cF[j * n:(j + 1) * n],
                                                            sig["P"], sig["dP"], sig["ddP"], sig["Ps"], **self._kw)
-                            for j, f in enumerate(self.spec.followers)])
+                            for j, f in enumerate(self.system.followers)])
 
     def grip_copy(self, i, s, Y, p):
         """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases."""
-        Ys = ca.vertcat(*[Y[self.model.slice(f)] for f in self.spec.followers])
+        Ys = ca.vertcat(*[Y[self.model.slice(f)] for f in self.system.followers])
         return ca.vertcat(Ys, self.follower_forces(i, s, Y, p))
 
     def force_function(self, i: int) -> ca.Function:
@@ -197,9 +204,9 @@ class ElasticDAE:
     def contact_force(self, R, Fs, name: str):
         """Contact force of ``name`` (space coordinates): the leader's own row, or the follower's ``Fs``."""
         n = self.model.n
-        if name == self.spec.leader:
+        if name == self.system.leader:
             return R[self.model.slice(name)]
-        j = self.spec.followers.index(name)
+        j = self.system.followers.index(name)
         return Fs[j * n:(j + 1) * n]
 
     # ------------------------------------------------------------------ statics
@@ -230,7 +237,8 @@ class ElasticDAE:
         lab = [(f"initial_{L.family(nm)}", f"coord={c}") for nm, c in map(L.coord_label, L.eq_rows)]
         lab += [("initial_velocity", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, L.y_index[L.order == 2])]
         if L.n_f and not L.free[i]:
-            lab += [("initial_force", f"contact={nm}, coord={c}") for nm in self.spec.followers for c in self.spec.coords]
+            lab += [("initial_force", f"contact={nm}, coord={c}") for nm in self.system.followers
+                    for c in self.system.coords]
         if L.n_q:
             lab += L.joints.closure_labels("initial_closure")
             lab += L.joints.rate_labels("initial_joint_velocity") if L.n_dq else []
@@ -255,7 +263,7 @@ class ElasticDAE:
         L = self.L
         idx = [ph.index for ph in self.task.phases if ph.kind == "gripping"]
         i = idx[-1] if idx else 0
-        t = self.task.phases[i].pose.t1 if idx else self.spec.t_start
+        t = self.task.phases[i].pose.t1 if idx else self.system.t_start
         Yp = self.task.phases[i].pose.evaluate([t])[0]
         g = np.zeros(L.n_p)
         g[L.sY] = self.model.Yu[L.y_index]
@@ -266,9 +274,9 @@ class ElasticDAE:
     @cached_property
     def grip_forces_object_frame(self) -> np.ndarray:
         """Follower wrenches in the object frame at the end of gripping (internal-force target)."""
-        spec, n, L = self.spec, self.model.n, self.L
+        system, n, L = self.system, self.model.n, self.L
         # the spec layer guarantees one (checks_collocation: internal_force needs a prescribed grip)
-        i = [i for i, ph in enumerate(spec.phases) if ph.kind == "gripping" and not L.free[i]][-1]
+        i = [ph.index for ph in self.task.phases if ph.kind == "gripping" and not L.free[ph.index]][-1]
         Yp, Ys = self.grip_state
         p = np.zeros(L.n_p)
         p[L.sY] = Ys
@@ -276,9 +284,9 @@ class ElasticDAE:
         Yall = np.zeros(self.model.size)
         Yall[L.y_index] = Ys
         Yall[self.model.slice(L.prescribed)] = Yp
-        R0 = self.model.object_rotation(Yall[self.model.slice(spec.object.name)])
-        return np.concatenate([np.asarray(self.model.space.wrench_in_frame(ca.DM(R0), ca.DM(Fw[j * n:(j + 1) * n]))).ravel()
-                               for j in range(len(spec.followers))])
+        R0 = self.model.object_rotation(Yall[self.model.slice(system.object)])
+        return np.concatenate([np.asarray(system.space.wrench_in_frame(ca.DM(R0), ca.DM(Fw[j * n:(j + 1) * n]))).ravel()
+                               for j in range(len(system.followers))])
 
     @cached_property
     def objective(self):
@@ -286,7 +294,7 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ path rows
     def path_function(self, i: int) -> tuple[ca.Function, list, list, np.ndarray, np.ndarray]:
-        L, spec, n = self.L, self.spec, self.model.n
+        L, ph = self.L, self.task.phases[i]
         t = ca.SX.sym("t")
         p, dp, ddp, dddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp", "dddp"))
         s, theta = ca.SX.sym("s", self.n_signals(i)), self.th
@@ -299,9 +307,10 @@ class ElasticDAE:
         eq_lab += [("kinematics", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, o2)]
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
-            eq_lab += [("force_prescribed", f"contact={nm}, coord={c}") for nm in spec.followers for c in spec.coords]
+            eq_lab += [("force_prescribed", f"contact={nm}, coord={c}") for nm in self.system.followers
+                       for c in self.system.coords]
         if L.n_c:
-            if spec.phases[i].kind == "gripping":
+            if ph.kind == "gripping":
                 eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
                 eq_lab += L.c_labels("grip_state")
             else:
@@ -323,25 +332,25 @@ class ElasticDAE:
             hi += jhi
         cost = self.objective.density(PathPoint(t, p, dp, ddp, dddp, Y, Fs, self.object_R(Y), tau,
                                                 p[L.sQ] if L.n_q else None))
-        fn = ca.Function(f"path_{spec.phases[i].name}", [t, p, dp, ddp, dddp, s, theta],
+        fn = ca.Function(f"path_{ph.name}", [t, p, dp, ddp, dddp, s, theta],
                          [ca.vertcat(*eq), ca.vertcat(*ineq) if ineq else ca.SX(0, 1), cost],
                          ["t", "p", "dp", "ddp", "dddp", "s", "theta"], ["eq", "ineq", "cost"])
         return fn, eq_lab, lab, np.asarray(lo, float), np.asarray(hi, float)
 
     def _force_bounds(self, i, R, Fs, Y):
         """Contact-force bound rows of phase ``i`` (the leader's force is its own row's balance)."""
-        spec, n = self.spec, self.model.n
-        Fall = ca.vertcat(R[self.model.slice(spec.leader)], Fs)
+        system, n = self.system, self.model.n
+        Fall = ca.vertcat(R[self.model.slice(system.leader)], Fs)
         R0 = self.object_R(Y)
         ineq, lab, lo, hi = [], [], [], []
         for b in self.opts.bounds:
-            if b.phases and spec.phases[i].name not in b.phases:
+            if b.phases and system.phases[i].name not in b.phases:
                 continue
-            j = ([spec.leader, *spec.followers]).index(b.contact)
+            j = ([system.leader, *system.followers]).index(b.contact)
             wf = Fall[j * n:(j + 1) * n]
             if b.frame == "object":
-                wf = self.model.space.wrench_in_frame(R0, wf)
-            ineq.append(wf[spec.coords.index(b.coord)])
+                wf = system.space.wrench_in_frame(R0, wf)
+            ineq.append(wf[system.coords.index(b.coord)])
             lab.append(("force_bound", f"contact={b.contact}, coord={b.coord}, frame={b.frame}"))
             lo.append(-np.inf if b.lower is None else b.lower)
             hi.append(np.inf if b.upper is None else b.upper)
@@ -356,9 +365,10 @@ class ElasticDAE:
         """The DAE problem on ``intervals`` uniform intervals per phase, or on the phases' mesh
         ``edges`` (s; then ``intervals`` is their count)."""
         phases = []
-        for i, ((t0, t1), ph) in enumerate(zip(self.spec.phase_times(), self.spec.phases)):
+        for ph in self.system.phases:
+            i = ph.index
             fn, eq_lab, in_lab, lo, hi = self.path_function(i)
-            phases.append(PhaseDAE(ph.name, t0, t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
+            phases.append(PhaseDAE(ph.name, ph.t0, ph.t1, intervals[i], fn, tuple(eq_lab), tuple(in_lab), lo, hi,
                                    signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True),
                                    edges=None if edges is None else edges[i]))
         theta = self.theta_values

@@ -154,7 +154,7 @@ def _make_rates(dae, i: int) -> ca.Function:
         ddY[yi[i1].tolist()] = zds[n0:n0 + n1]
     Fs = dae.follower_forces(i, s, Y, p)
     R = task.balance(Y, dY, ddY, Fs, *dae.reference(i, s), **dae._kw)
-    Fc = ca.vertcat(R[m.slice(dae.spec.leader)], Fs)
+    Fc = ca.vertcat(R[m.slice(dae.system.leader)], Fs)
     return ca.Function(f"rates_{i}", args, [Y, dY, ddY, Fs, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
                        ["p", "dp", "ddp", "s", "ds", "dds", "theta"], ["Y", "dY", "ddY", "Fs", "nu", "dnu", "Fc"])
 

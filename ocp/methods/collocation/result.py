@@ -21,7 +21,7 @@ class Trajectories:
 
     def __init__(self, dae: ElasticDAE, tr: Transcription, w: np.ndarray, t: np.ndarray,
                  interval: np.ndarray | None = None, tau: np.ndarray | None = None, close: bool = True):
-        spec, m, L = dae.spec, dae.model, dae.L
+        system, m, L = dae.system, dae.model, dae.L
         self.t = t = np.asarray(t, float)
         M = t.size
         if interval is None:
@@ -40,7 +40,7 @@ class Trajectories:
         ddY[:, yi[o2]] = P[1][L.sV].T
         pres = m.slice(L.prescribed)
         Pref, Ps, dP = (np.zeros((M, m.n)) for _ in range(3))
-        Fs = np.zeros((M, m.n * len(spec.followers)))
+        Fs = np.zeros((M, m.n * len(system.followers)))
         for tp in task.phases:
             i, sig = tp.index, tp.pose
             mask = ph == i
@@ -56,7 +56,7 @@ class Trajectories:
             elif tp.source == "coordinated":  # Stage-1 forces of the sampled end-of-gripping state (C block)
                 Fs[mask] = dae.forces_on(i, tm, P[0][:, mask]).T
             else:
-                (R0,) = evaluate(m.object_rotation, int(mask.sum()), Y[mask][:, m.slice(spec.object.name)].T)
+                (R0,) = evaluate(m.object_rotation, int(mask.sum()), Y[mask][:, m.slice(system.object)].T)
                 Fs[mask] = task.prescribed_forces_on(i, tm, R0)
         self.Y, self.dY, self.ddY, self.Fs = Y, dY, ddY, Fs
         self.q, self.dq, self.ddq = (x.T for x in L.joint_motion(*P[:3]))  # joint polynomials (joint_space)
@@ -76,14 +76,14 @@ class Trajectories:
         """Twists, the leader's force and Newton's residual of every node from ``Y, dY, ddY, Fs``
         (again after a caller replaced some rates, :func:`ocp.methods.collocation.rates.output_trajectories`)."""
         dae = self._dae
-        spec, m, task = dae.spec, dae.model, dae.task
+        system, m, task = dae.system, dae.model, dae.task
         Y, dY, ddY, Fs = self.Y, self.dY, self.ddY, self.Fs
         M = Y.shape[0]
         self.nu = evaluate(m.twist, M, Y.T, dY.T)[0].T
         self.dnu = evaluate(m.twist_dot, M, Y.T, dY.T, ddY.T)[0].T
         Fc = np.hstack([np.zeros((M, m.n)), Fs])
         R = task.residual_on(Y, self.nu, self.dnu, Fc, *self._reference)  # the leader's row: its force
-        self.Fc = np.hstack([R[:, m.slice(spec.leader)], Fs])
+        self.Fc = np.hstack([R[:, m.slice(system.leader)], Fs])
         self.R = R - np.hstack([self.Fc - Fc, np.zeros((M, m.n))])  # Newton's law of every node
 
 

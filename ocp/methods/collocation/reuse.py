@@ -1,30 +1,31 @@
 """One built collocation problem re-solved at new parameter values: the variants of one structure.
 
 A spec leaf that does not change the structure (a mass, a stiffness, a profile's amplitude:
-:mod:`ocp.spec.parameters`) can be a parameter ``theta`` of the model and of the NLP instead of a
-number (:func:`ocp.methods.collocation.method.run` with ``parameters``).  A :class:`Built` keeps such a
-run: its model, its transcription and the solver the transcription caches
+:mod:`ocp.spec.parameters`) can be a parameter ``theta`` of the system and of the NLP instead of a
+number (:func:`ocp.methods.collocation.method.run` on a system built with ``theta``).  A :class:`Built`
+keeps such a run: its model, its transcription and the solver the transcription caches
 (:mod:`.solvers`).  :meth:`Built.resolve` makes a variant's values the NLP's parameters
 (:meth:`~.transcription.Transcription.set_parameters`, no new graph), starts from a given
 solution (an earlier variant's) and solves again: no model build, no transcription, no solver
 set-up.
 
 What is checked afterwards is the variant's own: :meth:`Built.variant_run` pairs the solution
-with a *numeric* model of the variant (``ElasticDAE(spec_v, build(spec_v), opts)``), so the
-output sampling and the independent Newton's-law residuals (:func:`.method.nominal_of`) are
-computed with the variant's numbers, not with the parametric graph that was solved.
+with the variant's *numeric* system (``ElasticDAE(Task(system_v), opts)``), so the output
+sampling and the independent Newton's-law residuals (:func:`.method.nominal_of`) are computed
+with the variant's numbers, not with the parametric graph that was solved.
 """
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import casadi as ca
 import numpy as np
 
 from ocp.core import caches
-from ocp.spec.parameters import Parameters, parameters_of
-from ocp.spec import Spec
+from ocp.model.task import Task
+from ocp.spec.options import CollocationSpec
+from ocp.spec.parameters import Parameters
 from ocp.methods.collocation.method import Run, run
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.solvers import solve_nlp
@@ -44,6 +45,11 @@ _INTERNED = caches.cache("collocation.interned_functions", KEPT_FUNCTIONS)
 def interned(model):
     """A copy of ``model`` whose numeric Functions are identical ones seen before, where there are."""
     return model.with_functions({name: _intern(fn) for name, fn in model.functions.items()})
+
+
+def interned_task(task: Task) -> Task:
+    """``task`` on a new system whose model's Functions are :func:`interned` (the same forces)."""
+    return Task(replace(task.system, model=interned(task.model)), forces=task.schedule)
 
 
 def _intern(fn: ca.Function) -> ca.Function:
@@ -90,7 +96,7 @@ class Built:
     parameters : Parameters
         The leaves (paths, the first variant's values, units, kinds).
     guess : ndarray
-        The transcription's own starting point (from the first variant's spec), used when no
+        The transcription's own starting point (from the first variant's system), used when no
         earlier solution is given.
     """
 
@@ -124,14 +130,14 @@ class Built:
             tr.set_parameters(theta=theta)
         self._theta = theta
 
-    def resolve(self, spec: Spec, theta, start: np.ndarray | None = None) -> Run:
-        """Solve the variant ``spec`` (whose swept leaves are ``theta``) on this build.
+    def resolve(self, task: Task, theta, start: np.ndarray | None = None) -> Run:
+        """Solve the variant whose task is ``task`` (its swept leaves ``theta``) on this build.
 
         Parameters
         ----------
-        spec : Spec
-            The variant, validated; the same structure as the first (only the leaves
-            :attr:`paths` differ).
+        task : Task
+            The variant's task, of a system of numbers (:func:`ocp.pipeline.system_of` without
+            ``theta``); the same structure as the first (only the leaves :attr:`paths` differ).
         theta : array_like
             Its values of :attr:`paths` (SI units).
         start : ndarray, optional
@@ -154,42 +160,48 @@ class Built:
                         o.solver_options, o.optimality_tol, o.derivatives, o.hessian)
         timings = {"build": 0.0, "parameters": t_par, "solver_setup": res.timings.get("setup", 0.0),
                    "solve": res.timings.get("solve", 0.0)}
-        return self.variant_run(spec, res, timings)
+        return self.variant_run(task, res, timings)
 
-    def variant_run(self, spec: Spec, result, timings: dict) -> Run:
-        """The solution ``result`` of this build's NLP paired with a numeric model of ``spec``.
+    def variant_run(self, task: Task, result, timings: dict) -> Run:
+        """The solution ``result`` of this build's NLP paired with the variant's numeric ``task``.
 
         The transcription (its mesh, its layout, its parameters: the variant's, just set) is
         shared; the model, the task and the layout the nominal is sampled and checked with are
         the variant's own numbers.
         """
-        from ocp.model.elastic import build
-
         tic = time.perf_counter()
-        dae = ElasticDAE(spec, interned(build(spec)), self.first.opts)
+        dae = ElasticDAE(interned_task(task), self.first.opts)
         timings = {**timings, "variant_model": time.perf_counter() - tic}
         # whatever else the first run records about its transcription (its options, its mesh) holds here too
         shared = {f.name: getattr(self.first, f.name) for f in fields(Run)}
-        return VariantRun(**{**shared, "spec": spec, "dae": dae, "result": result, "timings": timings})
+        return VariantRun(**{**shared, "dae": dae, "result": result, "timings": timings})
 
 
-def build_run(spec: Spec, paths, **overrides) -> tuple[Built, Run]:
-    """Build ``spec``'s collocation problem with the leaves ``paths`` as parameters and solve it.
+def build_run(task: Task, options: CollocationSpec, variant: Task) -> tuple[Built, Run]:
+    """Build the collocation problem of ``task``, whose system was built with the swept leaves as
+    parameters (``task.system.theta``), and solve it.
+
+    Parameters
+    ----------
+    task : Task
+        The first variant's task on a parametric system (:func:`ocp.pipeline.system_of` with
+        ``theta``: :func:`ocp.spec.parameters.parameters_of` refuses a leaf that changes the
+        structure).
+    options : CollocationSpec
+        The validated options.
+    variant : Task
+        The same variant's task on a system of numbers, its nominal checked with.
 
     Returns
     -------
     (Built, Run)
-        The build, and the first variant's run (:meth:`Built.variant_run`: checked with a
-        numeric model of ``spec``, like every later variant).
-
-    Raises
-    ------
-    SpecError
-        A path that is not a parameter (:func:`ocp.spec.parameters.parameters_of`): a leaf that
-        changes the structure (a time step, a phase's duration, a mass of 0, a mesh option).
+        The build, and the first variant's run (:meth:`Built.variant_run`: checked with the
+        numeric ``variant``, like every later variant).
     """
-    parameters = parameters_of(spec, list(paths))
-    first = run(spec, parameters=parameters, **overrides)
+    parameters = task.system.theta
+    if parameters is None:
+        raise ValueError("expected the task of a system built with parameters (ocp.pipeline.system_of(spec, theta))")
+    first = run(task, options)
     # the start the first solve used (the solvers start from tr.variables.init)
     built = Built(first, parameters, first.tr.variables.init.copy(), parameters.values)
-    return built, built.variant_run(spec, first.result, first.timings)
+    return built, built.variant_run(variant, first.result, first.timings)

@@ -170,31 +170,40 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
     return out
 
 
-def collocation_sensitivities(spec, theta, **options):
-    """(nominal, ∂columns/∂θ as (M, k) arrays, units): the NLP solved with ``theta`` as its
-    parameters, its nominal checked as ``ocp solve`` checks one (:func:`ocp.results.acceptance.checked`,
-    without joints), then the implicit-function theorem at its solution.
+def collocation_sensitivities(task, options):
+    """(nominal, ∂columns/∂θ as (M, k) arrays, units): the NLP solved with the system's
+    parameters ``task.system.theta`` as its own, its nominal checked as ``ocp solve`` checks one
+    (:func:`ocp.results.acceptance.checked`, without joints), then the implicit-function theorem
+    at its solution.
+
+    Parameters
+    ----------
+    task : Task
+        The task of a system built with parameters (:func:`ocp.pipeline.system_of` with ``theta``).
+    options : CollocationSpec
+        The validated options (as :func:`ocp.methods.collocation.solve_collocation` takes them).
 
     Raises
     ------
     SolveError
         The collocation failed or ended other than solved (as :func:`ocp.methods.collocation.solve_collocation`).
     """
-    from ocp.results.acceptance import checked
     from ocp.results.columns import node_columns
     from ocp.errors import SolveError
-    from ocp.spec.trajectory import grid
     from ocp.methods.collocation.method import nominal_of, run
     from ocp.methods.collocation.rates import signal_jet_jacobian
 
-    r = run(spec, parameters=theta, **options)
-    nominal = checked(spec, r.dae.model, nominal_of(r), "collocation", joints=False)
+    theta = task.system.theta
+    if theta is None:
+        raise ValueError("expected the task of a system built with parameters (ocp.pipeline.system_of(spec, theta))")
+    r = run(task, options)
+    nominal = _checked(r.dae.task, nominal_of(r))
     if not nominal.meta.status.ok:
         raise SolveError(f"collocation ended {nominal.meta.status.value!r}: no sensitivities of an unsolved nominal",
                          partial=nominal, status=nominal.meta.status)
     dpar = r.tr.parameter_jacobian()
     dw = solution_sensitivity(r, dpar)
-    t, _ = grid(spec)
+    t = r.system.t
     k = len(theta)
     d = node_sensitivities(r, t, dw, lambda i, tm: signal_jet_jacobian(r.dae, i, tm), np.eye(k))
     model = r.dae.model
@@ -205,3 +214,16 @@ def collocation_sensitivities(spec, theta, **options):
             columns.setdefault(c, np.zeros((t.size, k)))[:, j] = v
         units.update(u)
     return nominal, columns, units
+
+
+def _checked(task, nominal):
+    """The nominal checked as ``ocp solve`` checks one, without joints (:func:`ocp.results.acceptance.checked`).
+
+    Transitional: today's ``checked`` takes the spec for its file name only (``_source``); the
+    system records it as ``source``.
+    """
+    from types import SimpleNamespace
+
+    from ocp.results.acceptance import checked
+
+    return checked(SimpleNamespace(_source=task.system.source), task.model, nominal, "collocation", joints=False)

@@ -23,6 +23,7 @@ Reuse never decides a variant's outcome:
 from __future__ import annotations
 
 import json
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -117,6 +118,26 @@ def _checked(spec, r, reused: bool, note: str):
     return nom
 
 
+def _task(spec, theta=None):
+    """The collocation's task of a variant: its system (with ``theta``: the swept leaves as parameters)."""
+    from ocp.model.task import Task
+    from ocp.pipeline import system_of
+
+    return Task(system_of(spec, theta))
+
+
+def _build(spec, paths: list, options: dict):
+    """The build of a structure from its first variant (:func:`ocp.methods.collocation.reuse.build_run`)
+    with the leaves ``paths`` as parameters, and that variant's run."""
+    from ocp.methods.collocation.reuse import build_run
+    from ocp.spec import with_collocation
+    from ocp.spec.parameters import parameters_of
+
+    theta = parameters_of(spec, paths)  # SpecError: a leaf that changes the structure
+    opts = with_collocation(spec, **options).collocation if options else spec.collocation
+    return build_run(_task(spec, theta), opts, _task(spec))
+
+
 def _key(task: dict) -> tuple:
     return (task["structure"], json.dumps(task.get("options") or {}, sort_keys=True, default=str),
             tuple(task.get("paths") or ()), task["base_dir"])
@@ -163,10 +184,8 @@ def solve_variant(spec, task: dict):
         return _plain(spec, options)
     point = np.array([float(v) for v in task["values"]])
     if entry is False:
-        from ocp.methods.collocation.reuse import build_run
-
         try:
-            built, r = build_run(spec, paths, **options)
+            built, r = _build(spec, paths, options)
         except (OcpError, RuntimeError):  # not parameters (SpecError), or no build (a model or CasADi error)
             _remember(key, _PLAIN)
             return _plain(spec, options)
@@ -176,7 +195,11 @@ def solve_variant(spec, task: dict):
         timings = {"build": r.timings.get("build", 0.0) + r.timings.get("solver_setup", 0.0)}
     else:
         i = nearest(entry.points, point, task.get("scales") or np.ones(point.size))
-        r = entry.built.resolve(spec, point, None if i is None else entry.solutions[i])
+        tic = time.perf_counter()
+        variant = _task(spec)  # the variant's numeric system, its nominal checked with
+        t_system = time.perf_counter() - tic
+        r = entry.built.resolve(variant, point, None if i is None else entry.solutions[i])
+        r.timings["variant_model"] += t_system
         reused = True
         start = "the build's own starting guess" if i is None else "the solution of the nearest solved variant (" + ", ".join(
             f"{p}={v:.6g}" for p, v in zip(paths, entry.points[i])) + ")"
