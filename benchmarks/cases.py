@@ -72,6 +72,15 @@ def book(c, spec):
     return {"total": time.perf_counter() - tic, **_accuracy(nom, c), "status": nom.meta.status.value}
 
 
+def _task_and_options(spec, **overrides):
+    """The collocation's input: the spec's task (its system built once) and its options with ``overrides``."""
+    from ocp.model.task import Task
+    from ocp.pipeline import system_of
+    from ocp.spec import with_collocation
+
+    return Task(system_of(spec)), with_collocation(spec, **overrides).collocation if overrides else spec.collocation
+
+
 def collocation(c, spec, N=None):
     from ocp.methods.collocation import solve_collocation
     from ocp.errors import SolveError
@@ -82,7 +91,7 @@ def collocation(c, spec, N=None):
         kw.update(mode="optimal", objective=OBJECTIVE)
     tic = time.perf_counter()
     try:
-        nom = solve_collocation(spec, **kw)
+        nom = solve_collocation(*_task_and_options(spec, **kw))
         status, extra = nom.meta.status.value, {}
     except SolveError as err:
         nom, status, extra = err.partial, err.status.value, {"message": str(err)[:300]}
@@ -117,15 +126,14 @@ def floor(c, spec, N=None):
     from scipy.sparse import csc_matrix
     from scipy.sparse.linalg import splu
 
-    from ocp.methods.collocation.method import mesh_intervals, options_for
+    from ocp.methods.collocation.method import mesh_intervals
     from ocp.methods.collocation.problem import ElasticDAE
     from ocp.methods.collocation.transcription import Transcription
-    from ocp.model.elastic import build
 
     N = N or c["N"]
     tic = time.perf_counter()
-    opts = options_for(spec, intervals=N)
-    tr = Transcription(ElasticDAE(spec, build(spec), opts).problem(mesh_intervals(spec, opts)), opts.scheme, opts.degree)
+    task, opts = _task_and_options(spec, intervals=N)
+    tr = Transcription(ElasticDAE(task, opts).problem(mesh_intervals(task.system, opts)), opts.scheme, opts.degree)
     t_build = time.perf_counter() - tic
     tic = time.perf_counter()
     F = tr.fn("jac_g", tr.g, ca.jacobian(tr.g, tr.w))
@@ -156,16 +164,15 @@ def interval_floor(c, spec, N=None):
     from scipy.sparse.linalg import splu
 
     from ocp.methods.collocation.derivatives import IntervalDerivatives
-    from ocp.methods.collocation.method import _output_taus, mesh_intervals, options_for
+    from ocp.methods.collocation.method import _output_taus, mesh_intervals
     from ocp.methods.collocation.problem import ElasticDAE
     from ocp.methods.collocation.transcription import Transcription
-    from ocp.model.elastic import build
 
     N = N or c["N"]
-    opts = options_for(spec, intervals=N, **c.get("options", {}))
-    iv = mesh_intervals(spec, opts)
-    tr = Transcription(ElasticDAE(spec, build(spec), opts).problem(iv), opts.scheme, opts.degree,
-                       _output_taus(spec, iv, opts))
+    task, opts = _task_and_options(spec, intervals=N, **c.get("options", {}))
+    iv = mesh_intervals(task.system, opts)
+    tr = Transcription(ElasticDAE(task, opts).problem(iv), opts.scheme, opts.degree,
+                       _output_taus(task.system, iv, opts))
     F = IntervalDerivatives(tr, rows="equality", hessian_rows=None).jac_g
     eq = np.flatnonzero(tr.constraints.lb == tr.constraints.ub)
     x0 = tr.variables.init

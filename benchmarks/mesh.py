@@ -36,7 +36,9 @@ import numpy as np  # noqa: E402
 
 import reference  # noqa: E402
 from ocp.methods.collocation import solve_collocation  # noqa: E402
-from ocp.spec import load  # noqa: E402
+from ocp.model.task import Task  # noqa: E402
+from ocp.pipeline import system_of  # noqa: E402
+from ocp.spec import load, with_collocation  # noqa: E402
 
 POSITION_TOL = 1e-9  # m: the accuracy asked of the book example on the output grid
 SWEEP = {"book_linear_damped": (400, 600, 800, 1000, 1200, 1600, 2000, 3000, 4000, 8000),
@@ -62,11 +64,17 @@ def _errors(nom) -> dict:
             "residual_relative": _relative(nom)}
 
 
+def collocate(spec, **overrides):
+    """``solve_collocation`` on the spec's system (built here, inside the timed call as before)."""
+    opts = with_collocation(spec, **overrides).collocation if overrides else spec.collocation
+    return solve_collocation(Task(system_of(spec)), opts)
+
+
 def measure(spec, repeats: int, **overrides) -> dict:
     times, cpu, nom = [], [], None
     for _ in range(repeats):
         tic, tic_cpu = time.perf_counter(), time.process_time()
-        nom = solve_collocation(spec, **overrides)
+        nom = collocate(spec, **overrides)
         times.append(time.perf_counter() - tic)
         cpu.append(time.process_time() - tic_cpu)
     mesh = nom.meta.mesh
@@ -79,7 +87,7 @@ def measure(spec, repeats: int, **overrides) -> dict:
 
 def compare(name: str, repeats: int) -> dict:
     spec = load(ROOT / "models" / f"{name}.yaml")
-    solve_collocation(spec, intervals=50)  # warm-up: imports, CasADi's first compilation
+    collocate(spec, intervals=50)  # warm-up: imports, CasADi's first compilation
     adaptive = measure(spec, repeats)
     print(f"{name}: adaptive {adaptive['seconds']:.3f} s, N = {adaptive['intervals']}, {adaptive}", flush=True)
     fixed = []

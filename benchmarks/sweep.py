@@ -108,12 +108,16 @@ def resolve_against_lu(masses) -> dict:
     from ocp.methods.collocation.derivatives import IntervalDerivatives
     from ocp.methods.collocation.reuse import build_run, set_start
     from ocp.methods.collocation.solvers import solve_nlp
+    from ocp.model.task import Task
     from ocp.outputs.sweep.reuse import nearest
+    from ocp.pipeline import system_of
+    from ocp.spec.parameters import parameters_of
 
     # the case: the linear feasibility problem on a fixed mesh of N = 8000 intervals
     data = {**load_file(SPEC), "collocation": {"intervals": LU_INTERVALS}}
     spec = parse(data, SPEC.parent, str(SPEC))
-    built, first = build_run(spec, ["object.mass"])
+    built, first = build_run(Task(system_of(spec, parameters_of(spec, ["object.mass"]))), spec.collocation,
+                             Task(system_of(spec)))
     tr, o = built.first.tr, built.first.opts
     D = IntervalDerivatives(tr, rows="equality", hessian_rows=None)
     points, solutions = [np.array([spec.object.mass])], [first.w]
@@ -132,7 +136,7 @@ def resolve_against_lu(masses) -> dict:
         lus.append(time.perf_counter() - tic)
         shape = (int(J.shape[0]), int(J.nnz))
         iters.append(res.iterations)
-        worst = max(worst, float(np.nanmax(built.variant_run(variant, res, {}).violation())))
+        worst = max(worst, float(np.nanmax(built.variant_run(Task(system_of(variant)), res, {}).violation())))
         points.append(np.array([m]))
         solutions.append(res.x)
     ratios = [a / b for a, b in zip(times, lus)]
