@@ -24,6 +24,7 @@ from scipy.integrate import solve_ivp
 from ocp.spec.checks_collocation import initial_intervals
 from ocp.methods.collocation.mesh import IntervalErrors, refine, residual_order
 from ocp.methods.collocation.mesh import initial_intervals as task_intervals
+from ocp.methods.collocation.mesh import max_mesh_intervals as task_budget
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE, Transcription
 from ocp.errors import SpecError
 from ocp.results.nominal import Status
@@ -272,6 +273,9 @@ def test_spec_rules_of_the_mesh_keys():
     spec = shipped_spec("book_linear_damped")
     assert spec.collocation.mesh_kind == "adaptive" and initial_intervals(spec) == [16, 16, 128]  # 32 × 2 s / 0.5 s
     assert task_intervals(task_of(spec)) == [16, 16, 128]  # the same rule on the system's phases
+    # the budget: one interval per output step (4 s / 0.5 ms), above the floor min(64 × 160, 512)
+    assert task_budget(task_of(spec), spec.collocation) == 8000
+    assert task_budget(task_of(spec), spec.collocation.model_copy(update={"mesh_max_intervals": 300})) == 300
     data = spec_data("book_linear_damped")
     data["collocation"] = {"mesh": "adaptive", "intervals": 100}
     with pytest.raises(SpecError, match=r"^collocation\.intervals: the adaptive mesh chooses its own intervals"):

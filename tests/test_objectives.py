@@ -132,3 +132,19 @@ def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
                                                     objective={"posture": 2.0, "effort": 1e-3}))
     assert list(opt.objective.terms) == ["effort", "posture"]
     assert opt.objective.terms["posture"].weight == 2.0
+
+
+def test_free_phases_follow_the_systems_phases_and_the_options():
+    """Feasibility: none; optimal: the motion phases by default, the named ones otherwise, and a
+    ``coordinated`` phase always (book_linear: gripping, lifting, motion; spatial: its motion
+    phase is ``coordinated``)."""
+    from ocp.methods.collocation.layout import free_phases
+
+    spec = shipped_spec("book_linear")
+    system = task_of(spec).system
+    optimal = {"mode": "optimal", "objective": {"coordination": 1.0}}
+    assert free_phases(system, options_of(spec)) == [False, False, False]
+    assert free_phases(system, options_of(spec, **optimal)) == [False, True, True]
+    assert free_phases(system, options_of(spec, free_phases=["lifting"], **optimal)) == [False, True, False]
+    spatial = shipped_spec("spatial_three_arm")  # gripping (prescribed forces), transport (coordinated)
+    assert free_phases(task_of(spatial).system, options_of(spatial, free_phases=[], **optimal)) == [False, True]

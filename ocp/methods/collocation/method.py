@@ -145,7 +145,7 @@ def run(task: Task, options: CollocationSpec) -> Run:
     if opts.solver_is_auto and SOLVERS[opts.chosen_solver].square_only and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
         opts = opts.model_copy(update={"solver": auto_solver(opts.mode, opts.solver_options, square=False)})
-        dae.opts = opts
+        dae = ElasticDAE(dae.task, opts)
     adaptive = opts.mesh_kind == "adaptive"
     edges = mesh.initial_edges(dae.task) if adaptive else mesh.uniform_edges(system, mesh_intervals(system, opts))
     problem = dae.problem([e.size - 1 for e in edges], edges)

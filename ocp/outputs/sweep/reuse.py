@@ -135,7 +135,12 @@ def _build(spec, paths: list, options: dict):
 
     theta = parameters_of(spec, paths)  # SpecError: a leaf that changes the structure
     opts = with_collocation(spec, **options).collocation if options else spec.collocation
-    return build_run(_task(spec, theta), opts, _task(spec))
+    tic = time.perf_counter()
+    parametric, numeric = _task(spec, theta), _task(spec)
+    t_systems = time.perf_counter() - tic
+    built, r = build_run(parametric, opts, numeric)
+    r.timings["build"] = r.timings.get("build", 0.0) + t_systems  # the systems are part of this variant's build
+    return built, r
 
 
 def _key(task: dict) -> tuple:
