@@ -132,7 +132,7 @@ class Collocation(_Base):
 
     def options(self, spec, **overrides):
         """The spec's collocation options with ``overrides`` applied and validated with the spec
-        (:func:`ocp.methods.collocation.method.options_for`)."""
+        (:func:`ocp.spec.with_collocation`)."""
         self.check(overrides)
         from ocp.spec import with_collocation
 
