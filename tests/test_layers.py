@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1] / "ocp"
 # The layers, lowest first: each is a package of ``ocp/`` (or one of its few top-level modules),
 # read from the folders; a module's layer is its top-level package.  docs/architecture.md says
 # what each owns.  A new package must be placed here (test_every_module_has_a_layer).
-LAYERS = ["errors", "core", "arms", "spec", "model", "results", "methods", "distribution", "pipeline", "outputs",
+LAYERS = ["errors", "core", "arms", "elements", "spec", "model", "results", "methods", "distribution", "pipeline", "outputs",
           "cli", "__main__", ""]  # "": ocp/__init__.py, the public names
 # the two methods share the task and import nothing of each other
 SIBLINGS = [("methods.book", "methods.collocation")]

@@ -14,9 +14,13 @@ named CasADi ``Function`` of the stacked pose ``Y``:
   law of every node, the one place it is written: :mod:`ocp.model.task` assembles it from here).
 - ``twist(Y, dY) -> nu`` and ``twist_dot(Y, dY, ddY) -> dnu``: generalized rates to world twists.
 
-``P``/``Ps`` are the current and the start pose of the rigid reference that carries the unloaded
-state of a *matrix* K in general motion (eqs. (237)–(238), the fictitious unloaded state); ``dP``
-its rate.  The connection potential is frame-invariant, so it ignores them.
+The potential ``V`` and the deformations its dissipation is written in are the spec's elastic
+element's (:meth:`ocp.elements.base.Element.energy`); everything else here is the same for every
+element.  ``P``/``Ps`` are the current and the start pose of the rigid reference that carries the
+unloaded state of a *matrix* K in general motion (eqs. (237)–(238), the fictitious unloaded
+state); ``dP`` its rate.  A connection potential is frame-invariant, so it ignores them.
+``model.linear`` is the element's flag: False when its potential is not quadratic, so that the
+book's linear statics no longer hold (:mod:`ocp.methods.book.newton_statics`).
 
 With parameters ``theta`` (:func:`ocp.spec.parameters.parameters_of`), ``build`` also writes the
 same system with those spec leaves as CasADi symbols: ``model.parametric[name]`` is the Function
@@ -32,9 +36,8 @@ import casadi as ca
 import numpy as np
 
 from ocp.errors import ModelError
-from ocp.spec.linear import connection_matrices, stiffness_damping, unloaded_poses
+from ocp.spec.linear import nodes_of, stiffness_damping, unloaded_poses
 from ocp.spec.parameters import Parameters
-from ocp.core.rotations import rotvec_to_matrix
 from ocp.core.space import Space
 from ocp.spec import Spec, as_array
 from ocp.spec.trajectory import unloaded_parametric
@@ -56,6 +59,7 @@ class ElasticModel:
     parametric: dict = field(default_factory=dict, repr=False)  # name -> Function(..., theta)
     parametric_G: ca.SX | None = field(default=None, repr=False)  # gravity wrenches in theta.symbol
     parametric_Yu: ca.SX | None = field(default=None, repr=False)  # unloaded poses in theta.symbol
+    linear: bool = True  # the element's potential is quadratic: the book's linear statics (217)-(230) hold
 
     @property
     def space(self) -> Space:
@@ -114,63 +118,6 @@ class _Numbers:
         return self.get(("gravity",), self.spec.gravity)
 
 
-def _connection_deltas(spec: Spec, nodes: dict, num: _Numbers) -> list[tuple]:
-    """(δ_i, C_i, D_i) per connection, δ_i measured in the object frame (docs/method.md, 'One model for every method')."""
-    space, out, obj = num.space, [], nodes[spec.object.name]
-    for k, conn in enumerate(spec.elastic.connections):
-        C, D = connection_matrices(spec, k)
-        C, D = num.get(("stiffness", k), C), num.get(("damping", k), D)
-        node = nodes[conn.contact]
-        if num.touches(("offset", k)) or num.touches(("angle", k)):
-            delta = _parametric_deformation(spec, k, obj, node, num)
-        else:
-            delta = space.deformation(obj, node, conn.offset, conn.angle)
-        out.append((delta, C, D))
-    return out
-
-
-def _parametric_deformation(spec: Spec, k: int, obj, node, num: _Numbers):
-    """δ_k with a symbolic offset ρ or angle φ (``Space.deformation`` takes numbers).
-
-    Its translational rows ``R0ᵀ(p − p0) − ρ`` are affine in ρ; its rotational rows are
-    affine in φ with one rotational coordinate (``o − o0 − φ``); in space the relative
-    rotation ``log(Φᵀ R0ᵀ R)`` is that of the node against the object frame turned by Φ.
-    """
-    space, conn = num.space, spec.elastic.connections[k]
-    pos, rdim = space.position_dim, space.rotation_dim
-    rho0 = np.atleast_1d(np.asarray(conn.offset, dtype=float))
-    phi0 = np.atleast_1d(np.asarray(conn.angle, dtype=float))[:rdim]
-    rho, phi = num.get(("offset", k), rho0), num.get(("angle", k), phi0)
-    base = space.deformation(obj, node, np.zeros(pos), conn.angle)
-    parts = [base[:pos] - rho]
-    if rdim == 1:
-        parts.append(base[pos:] - (phi - phi0))
-    elif rdim == 3:
-        p0, R0 = obj
-        turned = (p0, R0 @ rotvec_to_matrix(phi))
-        parts.append(space.deformation(turned, node, np.zeros(pos), np.zeros(3))[pos:])
-    return ca.vertcat(*parts)
-
-
-def _matrix_KD(spec: Spec, K: np.ndarray, D: np.ndarray, num: _Numbers):
-    """K, D of ``kind: matrix`` in the internal order, symbolic where a parameter enters."""
-    if not (num.touches(("K",)) or num.touches(("D",))):
-        return K, D
-    n, names, el = spec.n, spec.node_names, spec.elastic
-    perm = np.concatenate([np.arange(n) + n * el.order.index(nm) for nm in names]).tolist()
-    Ks = num.get(("K",), np.asarray(el.K, dtype=float))
-    Ds = num.get(("D",), np.zeros_like(K) if el.D is None else np.asarray(el.D, dtype=float))
-    Ks = Ks[perm, perm] if isinstance(Ks, ca.SX) else K
-    Ds = Ds[perm, perm] if isinstance(Ds, ca.SX) else D
-    return Ks, Ds
-
-
-def _matrix_displacement(spec: Spec, nodes: dict, unloaded: dict, P, Ps):
-    """y_r: displacements from the fictitious unloaded state carried by the reference P (237)."""
-    space = Space.of(spec.space)
-    return ca.vertcat(*[space.displacement(nodes[name], P, Ps, unloaded[name]) for name in spec.node_names])
-
-
 def _mass_matrix(spec: Spec, name: str, o, num: _Numbers) -> ca.SX:
     """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`).
 
@@ -211,22 +158,22 @@ def build(spec: Spec, theta: Parameters | None = None) -> ElasticModel:
     unloaded = unloaded_poses(spec)
     Yu = np.concatenate([unloaded[nm] for nm in names])
     K, D = stiffness_damping(spec, unloaded)
-    fns, G = _functions(spec, _Numbers(spec, None), unloaded, K, D)
+    fns, G = _functions(spec, _Numbers(spec, None), unloaded)
     if theta is None:
         return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
-                            functions=fns)
+                            functions=fns, linear=spec.elastic.linear)
     num = _Numbers(spec, theta)
-    pfns, pG = _functions(spec, num, unloaded, K, D)
+    pfns, pG = _functions(spec, num, unloaded)
     pY = unloaded_parametric(spec, theta)
     return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
                         functions=fns, theta=theta, parametric=pfns, parametric_G=ca.SX(pG),
-                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]))
+                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]), linear=spec.elastic.linear)
 
 
 _PARAMETRIC = ("potential", "elastic", "damping", "inertial", "residual")
 
 
-def _functions(spec: Spec, num: _Numbers, unloaded: dict, K: np.ndarray, D: np.ndarray):
+def _functions(spec: Spec, num: _Numbers, unloaded: dict):
     """The named Functions (numeric, or with a trailing ``theta`` input) and the gravity wrenches."""
     n, names, space = spec.n, spec.node_names, num.space
     symbolic = num.theta is not None
@@ -251,15 +198,8 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict, K: np.ndarray, D: np.n
     def mat(M):
         return M if isinstance(M, ca.SX) else ca.DM(M)
 
-    if spec.elastic.kind == "connections":
-        terms = _connection_deltas(spec, nodes, num)
-        V = sum(0.5 * ca.dot(d, ca.mtimes(mat(C), d)) for d, C, _ in terms)
-        deltas = [(d, Dc) for d, _, Dc in terms]
-    else:
-        Km, Dm = _matrix_KD(spec, K, D, num)
-        y = _matrix_displacement(spec, nodes, unloaded, P, Ps)
-        V = 0.5 * ca.dot(y, ca.mtimes(mat(Km), y))
-        deltas = [(y, Dm)]
+    # the element's potential and the deformations of its dissipation (ocp.elements)
+    V, deltas = spec.elastic.energy(nodes_of(spec), nodes, unloaded, P, Ps, num)
     zero = ca.DM.zeros(eps.shape)
 
     def at_rest(expr):

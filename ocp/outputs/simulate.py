@@ -50,8 +50,9 @@ class Simulation:
 
 
 def _check(spec: Spec, nominal: Nominal) -> None:
-    if spec.elastic.kind != "connections":
-        raise ModelError("simulate: only the connection (potential) elastic model is supported")
+    if not spec.elastic.simulable:  # forces of the node poses alone (ocp.elements.base.Element)
+        raise ModelError(f"simulate: the elastic kind {spec.elastic.kind!r} is not simulated; only elements whose forces "
+                         "follow from the node poses alone (a potential, such as kind: connections) are")
     for c in spec.contacts:
         if c.arm is None:
             raise ModelError(f"simulate: contact {c.name!r} has no arm; every contact needs one")

@@ -12,7 +12,7 @@ import numpy as np
 from ocp.spec.budget import check_budget
 from ocp.spec.checks_collocation import check_collocation
 from ocp.errors import SpecError
-from ocp.spec.linear import block, connection_matrices, rigid_basis, stiffness_damping, unloaded_poses
+from ocp.spec.linear import block, nodes_of, stiffness_damping, unloaded_poses
 from ocp.core.profiles import Signal, Table
 from ocp.core.space import Space
 from ocp.spec.model import COORDS, Spec, as_array
@@ -54,20 +54,7 @@ def _names(spec: Spec) -> None:
         seen[c.name] = f"contacts[{i}].name"
     if spec.leader not in spec.contact_names:
         raise SpecError("leader", f"expected one of the contacts {list(spec.contact_names)}, got {spec.leader!r}")
-    if spec.elastic.kind == "connections":
-        conns = spec.elastic.connections
-        for k, conn in enumerate(conns):
-            if conn.contact not in spec.contact_names:
-                raise SpecError(f"elastic.connections[{k}].contact", f"expected one of the contacts {list(spec.contact_names)}, got {conn.contact!r}")
-            first = next(j for j, cn in enumerate(conns) if cn.contact == conn.contact)
-            if first != k:
-                raise SpecError(
-                    f"elastic.connections[{k}].contact",
-                    f"expected exactly one connection per contact, {conn.contact!r} already has elastic.connections[{first}]",
-                )
-        for c in spec.contacts:
-            if not any(conn.contact == c.name for conn in conns):
-                raise SpecError("elastic.connections", f"expected exactly one connection per contact, {c.name!r} has none")
+    spec.elastic.check_names(nodes_of(spec))
 
 
 def _inertia(value, space: str, path: str) -> None:
@@ -97,48 +84,9 @@ def _sizes_and_masses(spec: Spec) -> None:
             raise SpecError(f"contacts[{i}].inertia", "a massless contact (mass: 0) takes no inertia")
 
 
-def _psd(M: np.ndarray, path: str, what: str, definite: bool) -> None:
-    scale = max(np.abs(M).max(), 1.0)
-    if not np.allclose(M, M.T, rtol=0, atol=_TOL * scale):
-        raise SpecError(path, f"{what}: expected a symmetric matrix, max |M − Mᵀ| = {np.abs(M - M.T).max():.3g}")
-    lo = np.linalg.eigvalsh(0.5 * (M + M.T)).min()
-    if (definite and lo <= 0) or lo < -_TOL * scale:
-        kind = "positive definite" if definite else "positive semidefinite"
-        raise SpecError(path, f"{what}: expected {kind}, smallest eigenvalue {lo:.6g}")
-
-
 def _elastic(spec: Spec, poses) -> None:
-    n, names = spec.n, spec.node_names
-    if spec.elastic.kind == "connections":
-        for k in range(len(spec.elastic.connections)):
-            C, D = connection_matrices(spec, k)
-            _psd(C, f"elastic.connections[{k}].stiffness", "stiffness", definite=True)
-            _psd(D, f"elastic.connections[{k}].damping", "damping", definite=False)
-        return
-    el = spec.elastic
-    if sorted(el.order) != sorted(names) or len(el.order) != len(names):
-        raise SpecError("elastic.order", f"expected every node once, {sorted(names)}, got {el.order}")
-    for i, c in enumerate(spec.contacts):
-        if c.pose is None:
-            raise SpecError(f"contacts[{i}].pose", "a matrix elastic model needs every contact's unloaded pose")
-    size = n * len(names)
-    N = rigid_basis(spec, poses)
-    for key, M in (("K", el.K), ("D", el.D)):
-        if M is None:
-            continue
-        rows = [len(r) for r in M]
-        if len(M) != size or any(r != size for r in rows):
-            raise SpecError(f"elastic.{key}", f"expected a {size}×{size} matrix (n = {n} coordinates × {len(names)} nodes), got {len(M)} rows of lengths {sorted(set(rows))}")
-    K, D = stiffness_damping(spec, poses)
-    for key, M in (("K", K), ("D", D)):
-        _psd(M, f"elastic.{key}", key, definite=False)
-        scale = max(np.abs(M).max(), 1.0)
-        leak = np.abs(M @ N).max() / np.abs(N).max()
-        if leak > 1e-8 * scale:
-            raise SpecError(f"elastic.{key}", f"expected the rigid-body motions of the unloaded state in the null space of {key} (they cost nothing), max |{key}·N| = {leak:.3g}")
-    rank = np.linalg.matrix_rank(K, tol=1e-9 * max(np.abs(K).max(), 1.0))
-    if rank != size - n:
-        raise SpecError("elastic.K", f"expected rank {size - n} (null space = the {n} rigid-body motions), got rank {rank}")
+    """The element's own checks: its matrices' sizes, symmetry and definiteness (:mod:`ocp.elements`)."""
+    spec.elastic.check(nodes_of(spec), poses)
 
 
 def _phases(spec: Spec) -> None:
@@ -214,12 +162,7 @@ def _solvability(spec: Spec, poses) -> None:
     """The blocks the book's algorithms invert must be nonsingular (eqs. (235), (241))."""
     K, D = stiffness_damping(spec, poses)
     obj, lead = spec.object.name, spec.leader
-    kind = spec.elastic.kind
-    def conn_path(name: str, key: str) -> str:
-        if kind != "connections":
-            return "elastic.D" if key == "damping" else "elastic.K"
-        k = next(k for k, c in enumerate(spec.elastic.connections) if c.contact == name)
-        return f"elastic.connections[{k}].{key}"
+    conn_path = spec.elastic.path  # the YAML path of a contact's stiffness/damping in the element
 
     def smin(M):
         return np.linalg.svd(M, compute_uv=False).min() if M.size else np.inf

@@ -17,10 +17,8 @@ import json
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
-import numpy as np
 from pydantic import Discriminator, Field, PrivateAttr, Tag, model_serializer
 
-from ocp.errors import SpecError
 from ocp.core.files import read_bytes
 from ocp.core.profiles import Table
 from ocp.core.space import COORDS, POSITION_DIM, ROTATION_DIM  # noqa: F401 (re-exported)
@@ -33,6 +31,10 @@ from ocp.spec.options import (  # noqa: F401 (re-exported)
     SensitivitySpec,
 )
 from ocp.core.schema import Matrixish, Name, ProfileField, Scalar, Space, SpecName, Strict, Triple  # noqa: F401 (re-exported)
+from ocp.elements import Elastic
+from ocp.elements.base import as_array  # noqa: F401 (re-exported)
+from ocp.elements.connections import ConnectionsElastic, ConnectionSpec  # noqa: F401 (re-exported)
+from ocp.elements.matrix import MatrixElastic  # noqa: F401 (re-exported)
 
 
 class ObjectSpec(Strict):
@@ -97,33 +99,6 @@ class ContactSpec(Strict):
     mass: Scalar = Field(0.0, ge=0, description="lumped connection mass, kg (0 = massless)")
     inertia: Optional[Matrixish] = None
     arm: Optional[ArmSpec] = None
-
-
-class ConnectionSpec(Strict):
-    """One spring/damper between a contact and the object (docs/spec.md, `kind: connections`)."""
-
-    contact: Name
-    stiffness: Matrixish = Field(description="C_i in the object frame: scalar (line), diagonal list or n×n")
-    damping: Matrixish = 0.0
-    offset: Union[Scalar, list[Scalar]] = Field(description="ρ_i: unloaded contact position in the object frame (m)")
-    angle: Union[Scalar, list[Scalar]] = Field(0.0, description="φ_i: planar angle (rad) or spatial rotation vector")
-
-
-class ConnectionsElastic(Strict):
-    kind: Literal["connections"]
-    connections: list[ConnectionSpec]
-
-
-class MatrixElastic(Strict):
-    """Full K (and D) over the nodes, in the order ``order`` (docs/spec.md, `kind: matrix`)."""
-
-    kind: Literal["matrix"]
-    order: list[Name]
-    K: list[list[Scalar]]
-    D: Optional[list[list[Scalar]]] = None
-
-
-Elastic = Annotated[Union[ConnectionsElastic, MatrixElastic], Field(discriminator="kind")]
 
 
 class CoordProfiles(Strict):
@@ -226,9 +201,6 @@ class Spec(Strict):
     def contact(self, name: str) -> ContactSpec:
         return next(c for c in self.contacts if c.name == name)
 
-    def connection(self, name: str) -> ConnectionSpec:
-        return next(c for c in self.elastic.connections if c.contact == name)
-
     def phase_times(self) -> list[tuple[float, float]]:
         t0, out = self.t_start, []
         for ph in self.phases:
@@ -256,19 +228,3 @@ def _phase_profiles(ph: PhaseSpec):
     if isinstance(ph.forces, dict):
         for fp in ph.forces.values():
             yield from fp.given().values()
-
-
-def as_array(value, n: int, path: str, what: str, allow_scalar: bool) -> np.ndarray:
-    """Scalar / diagonal list / full matrix → n×n array, or SpecError naming ``path``."""
-    a = np.asarray(value, dtype=float)
-    if a.ndim == 0:
-        if not allow_scalar and n > 1:
-            raise SpecError(path, f"{what}: a scalar is ambiguous here (mixed units); expected a list of {n} or a {n}×{n} matrix")
-        return float(a) * np.eye(n)
-    if a.ndim == 1:
-        if a.size != n:
-            raise SpecError(path, f"{what}: expected {n} diagonal entries, got {a.size}")
-        return np.diag(a)
-    if a.shape != (n, n):
-        raise SpecError(path, f"{what}: expected a {n}×{n} matrix, got {a.shape[0]}×{a.shape[1]}")
-    return a

@@ -19,10 +19,12 @@ Supported leaves (anything else is a :class:`~ocp.errors.SpecError` naming the p
   the structure, the node's differential order);
 - ``object.inertia``, ``contacts[i].inertia`` (planar: the number; spatial: ``[r]`` of a
   diagonal list, ``[r][c]`` of a 3×3 matrix) of a massive node;
-- ``elastic.connections[k].stiffness`` / ``.damping``: the number (line), ``[r]`` of a diagonal
+- the numbers of the spec's elastic element, as it declares them
+  (:meth:`ocp.elements.base.Element.leaf`): for ``kind: connections``
+  ``elastic.connections[k].stiffness`` / ``.damping``: the number (line), ``[r]`` of a diagonal
   list, ``[r][c]`` of a matrix; ``.offset`` / ``.offset[r]``; ``.angle`` (planar) /
-  ``.angle[r]`` (spatial).  A contact pose given next to the offset follows it;
-- ``elastic.K[r][c]``, ``elastic.D[r][c]`` (``kind: matrix``);
+  ``.angle[r]`` (spatial) — a contact pose given next to the offset follows it; for
+  ``kind: matrix`` ``elastic.K[r][c]``, ``elastic.D[r][c]``;
 - every number of a phase's profile: ``phases[i].trajectory.<coord>.<field>`` and
   ``phases[i].forces.<follower>.<coord>.<field>`` with field one of value, start, end, base,
   offset, amplitude, period, phase (a bare number is a ``hold``: its path is the coordinate's).
@@ -38,8 +40,11 @@ from typing import Sequence
 import casadi as ca
 import numpy as np
 
+from ocp.elements import KINDS
+from ocp.elements.base import matrix_leaf
 from ocp.errors import SpecError
 from ocp.spec.leaves import holder, leaf_value, parse_path
+from ocp.spec.linear import nodes_of
 from ocp.core.space import Space
 from ocp.spec.model import Spec
 
@@ -48,11 +53,10 @@ PROFILE_FIELDS = {
     "hold": ("value",), "linear": ("start", "end"), "smoothstep": ("start", "end"),
     "exponential": ("base", "end"), "sine": ("offset", "amplitude", "period", "phase"), "table": (),
 }
-_STIFF = {(False, False): "N/m", (False, True): "N/rad", (True, False): "N", (True, True): "N*m/rad"}
-_DAMP = {(False, False): "N*s/m", (False, True): "N*s/rad", (True, False): "N*s", (True, True): "N*m*s/rad"}
+# the elements' leaves come from the registry, so a new element's reach this message too
 _SUPPORTED = ("gravity, object.mass, contacts[i].mass, .inertia entries, "
-              "elastic.connections[k].stiffness/damping/offset/angle (entries), elastic.K[r][c], "
-              "elastic.D[r][c], or a number of a phase's trajectory/forces profile")
+              + ", ".join(cls.leaves for cls in KINDS.values() if cls.leaves)
+              + ", or a number of a phase's trajectory/forces profile")
 
 
 @dataclass(frozen=True)
@@ -156,32 +160,6 @@ def parameters_of(spec: Spec, paths: Sequence[str]) -> Parameters:
 
 # ---------------------------------------------------------------------------- classification
 
-def _unit_entry(shape: tuple, idx: tuple, symmetric: bool) -> np.ndarray:
-    E = np.zeros(shape)
-    E[idx] = 1.0
-    if symmetric and len(idx) == 2:
-        E[idx[::-1]] = 1.0
-    return E
-
-
-def _matrix_leaf(path, tokens, base, value_raw, n, allow_scalar, what):
-    """(pattern n×n, (r, c)) of a stiffness/damping/inertia leaf; ``base`` tokens name the quantity."""
-    rest = tokens[len(base):]
-    a = np.asarray(value_raw, dtype=float)
-    if len(rest) == 0 and a.ndim == 0:
-        if not allow_scalar:
-            raise SpecError(path, f"expected an entry of {what} ([r] of a diagonal list, [r][c] of a matrix): "
-                            "a scalar here is not one number of the model")
-        return np.eye(n), (0, 0)
-    if len(rest) == 1 and a.ndim == 1:
-        r = rest[0]
-        return _unit_entry((n, n), (r, r), False), (r, r)
-    if len(rest) == 2 and a.ndim == 2:
-        r, c = rest
-        return _unit_entry((n, n), (r, c), True), tuple(sorted((r, c)))
-    raise SpecError(path, f"expected {what} itself when a number, [r] of its diagonal list, or [r][c] of its matrix")
-
-
 def _node(spec, tokens):
     if tokens[0] == "object":
         return spec.object.name, spec.object, "object"
@@ -222,7 +200,7 @@ def _classify(spec: Spec, data: dict, path: str, tokens: tuple):
             if len(tokens) != len(base):
                 raise SpecError(path, "expected the planar inertia itself (one number, kg·m²)")
             return Parameter(path, value, "kg*m^2", "model"), ("inertia", name), np.ones(1), ("inertia", name)
-        E, idx = _matrix_leaf(path, tokens, base, node.inertia, 3, False, f"{where}.inertia")
+        E, idx = matrix_leaf(path, tokens, base, node.inertia, 3, False, f"{where}.inertia")
         return Parameter(path, value, "kg*m^2", "model"), ("inertia", name), E, ("inertia", name, idx)
 
     if head == "elastic" and len(tokens) >= 2:
@@ -235,48 +213,11 @@ def _classify(spec: Spec, data: dict, path: str, tokens: tuple):
 
 
 def _elastic(spec, path, tokens, value, space):
-    n, rot = spec.n, space.rotational
-    if tokens[1] in ("K", "D") and len(tokens) == 4 and spec.elastic.kind == "matrix":
-        r, c = tokens[2], tokens[3]
-        if tokens[1] == "D" and spec.damping and value == 0.0:
-            raise SpecError(path, _ZERO_DAMPING)
-        size = n * len(spec.elastic.order)
-        table = _STIFF if tokens[1] == "K" else _DAMP
-        unit = table[(rot[r % n], rot[c % n])]
-        E = _unit_entry((size, size), (r, c), True)
-        key = (tokens[1],)
-        return Parameter(path, value, unit, "model"), key, E, (key, tuple(sorted((r, c))))
-    if tokens[1] == "connections" and len(tokens) >= 4 and spec.elastic.kind == "connections":
-        k, what = tokens[2], tokens[3]
-        conn = spec.elastic.connections[k]
-        base = tokens[:4]
-        where = f"elastic.connections[{k}].{what}"
-        if what in ("stiffness", "damping"):
-            if what == "damping" and spec.damping and value == 0.0:
-                raise SpecError(path, _ZERO_DAMPING)
-            E, idx = _matrix_leaf(path, tokens, base, getattr(conn, what), n, n == 1, where)
-            unit = (_STIFF if what == "stiffness" else _DAMP)[(rot[idx[0]], rot[idx[1]])]
-            return Parameter(path, value, unit, "model"), (what, k), E, (what, k, idx)
-        if what in ("offset", "angle"):
-            dim = space.position_dim if what == "offset" else space.rotation_dim
-            if dim == 0:
-                raise SpecError(path, "a line system has no orientation: the angle enters nothing")
-            raw = np.asarray(getattr(conn, what), dtype=float)
-            rest = tokens[4:]
-            if len(rest) == 0 and raw.ndim == 0 and dim == 1:
-                r = 0
-            elif len(rest) == 1 and raw.ndim == 1 and rest[0] < dim:
-                r = rest[0]
-            else:
-                raise SpecError(path, f"expected {where} itself when one number, or {where}[r] of its list")
-            E = np.zeros(dim)
-            E[r] = 1.0
-            return Parameter(path, value, "m" if what == "offset" else "rad", "model"), (what, k), E, (what, k, r)
-    raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED}")
-
-
-_ZERO_DAMPING = ("expected a nonzero damping entry: with damping: true a damping of exactly 0 decides "
-                 "whether a velocity enters Newton's law (the structure), so it cannot be a parameter")
+    """A number of the spec's element: the element says which of its leaves it is (:meth:`ocp.elements.base.Element.leaf`)."""
+    leaf = spec.elastic.leaf(path, tokens, value, nodes_of(spec), spec.damping)
+    if leaf is None:
+        raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED}")
+    return Parameter(path, value, leaf.unit, "model"), leaf.key, leaf.pattern, leaf.canonical
 
 
 def _profile(spec, data, path, tokens, value, space):

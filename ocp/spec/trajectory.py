@@ -16,28 +16,19 @@ import casadi as ca
 import numpy as np
 
 from ocp.errors import SpecError
-from ocp.spec.linear import unloaded_poses
+from ocp.spec.linear import nodes_of, unloaded_poses
 from ocp.spec.parameters import Parameters
 from ocp.core.profiles import Hold, Signal
-from ocp.core.space import Space
 from ocp.spec.model import Spec
 
 
 def unloaded_parametric(spec: Spec, theta: Parameters) -> dict:
     """Unloaded pose of every node, by name: an SX in ``theta.symbol`` for a contact whose
-    connection offset or angle is a parameter (the pose they imply, as
-    :func:`ocp.spec.linear.derived_pose`), else the numbers of :func:`ocp.spec.linear.unloaded_poses`."""
+    unloaded pose moves with a parameter (a connection's offset or angle: the pose they imply,
+    :meth:`ocp.elements.base.Element.unloaded_parametric`), else the numbers of
+    :func:`ocp.spec.linear.unloaded_poses`."""
     out = dict(unloaded_poses(spec))
-    if spec.elastic.kind != "connections":
-        return out
-    space = Space.of(spec.space)
-    p0 = np.asarray(spec.object.pose, dtype=float)
-    for k, conn in enumerate(spec.elastic.connections):
-        if theta.touches(("offset", k)) or theta.touches(("angle", k)):
-            rho = theta.affine(("offset", k), np.atleast_1d(np.asarray(conn.offset, dtype=float)))
-            phi = np.atleast_1d(np.asarray(conn.angle, dtype=float))[:space.rotation_dim]
-            phi = theta.affine(("angle", k), phi)
-            out[conn.contact] = space.compose(ca.DM(p0), ca.vertcat(rho, phi))
+    out.update(spec.elastic.unloaded_parametric(nodes_of(spec), theta))
     return out
 
 

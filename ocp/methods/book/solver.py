@@ -32,6 +32,7 @@ from ocp.spec import Spec
 from ocp.model.task import Task
 from ocp.spec.trajectory import grid
 from ocp.methods.book.formulation import build_phase, solve_rates, total_derivatives
+from ocp.methods.book.newton_statics import newton_statics
 from ocp.methods.book.statics import solve_statics
 
 
@@ -64,6 +65,8 @@ def statics_at_start(task: Task, t0: float):
         if forces[s].frame == "object":
             w = np.asarray(model.space.rotate_wrench(ca.DM(R0), ca.DM(w))).ravel()
         known_F[s] = model.G[model.slice(s)] + w
+    if not model.linear:  # a nonlinear element: (217)-(230) no longer hold, Newton on the model
+        return newton_statics(model, {pres: y_pres}, known_F)
     return solve_statics(model.K, model.names, n, {pres: y_pres}, known_F)
 
 

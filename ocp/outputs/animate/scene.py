@@ -195,8 +195,7 @@ def object_shape(spec: Spec) -> np.ndarray:
 
 
 def _fallback_radius(spec: Spec) -> float:
-    elastic = spec.elastic
-    offsets = [np.linalg.norm(np.atleast_1d(c.offset)) for c in getattr(elastic, "connections", [])]
+    offsets = [np.linalg.norm(o) for o in spec.elastic.offsets()]
     mean = float(np.mean(offsets)) if offsets else 0.0
     return 0.6 * mean if mean > 0 else 0.05
 
