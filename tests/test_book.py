@@ -9,15 +9,20 @@ from closed_forms import (
 )
 from conftest import shipped_spec, spec_data
 from ocp.methods import book
-from ocp.results.columns import equilibrium_residual
-from ocp.model.elastic import build
-from ocp.spec import parse
 from ocp.model.task import Task
+from ocp.pipeline import system_of
+from ocp.results.columns import equilibrium_residual
+from ocp.spec import parse
+
+
+def solve_book(spec):
+    """The book nominal of a spec's task (no joints)."""
+    return book.solve_book(Task(system_of(spec)))
 
 
 @pytest.fixture(scope="module")
 def undamped():
-    return book.solve_book(shipped_spec("book_linear"))
+    return solve_book(shipped_spec("book_linear"))
 
 
 def test_book_undamped_closed_form(undamped):
@@ -77,7 +82,7 @@ def _damped_reference(t_eval):
 
 
 def test_book_damped_matches_independent_ode_solve():
-    nom = book.solve_book(shipped_spec("book_linear_damped"))
+    nom = solve_book(shipped_spec("book_linear_damped"))
     ref = _damped_reference(nom.t)
     assert np.abs(nom["Y.arm1.z"] - ref[0]).max() < 1e-8
     assert np.abs(nom["Y.arm2.z"] - ref[1]).max() < 1e-8
@@ -97,7 +102,7 @@ def test_object_and_leader_conditions_agree(tmp_path):
     """
     data = spec_data("book_linear")
     data["dt"] = 0.002
-    nom = book.solve_book(parse(data, base_dir=MODELS))
+    nom = solve_book(parse(data, base_dir=MODELS))
     np.savetxt(tmp_path / "leader.csv", np.c_[nom.t, nom["Y.arm1.z"]], delimiter=",", header="t,z", comments="")
     data = spec_data("book_linear")
     data["dt"] = 0.002
@@ -106,7 +111,7 @@ def test_object_and_leader_conditions_agree(tmp_path):
         ph["trajectory"] = {"z": {"kind": "table", "file": "leader.csv", "column": "z"}}
     for c in data["contacts"]:
         c.pop("arm")
-    lead = book.solve_book(parse(data, base_dir=tmp_path))
+    lead = solve_book(parse(data, base_dir=tmp_path))
     mask = away_from_boundaries(nom.t, [1.0], 0.01) & (nom.t < 2.0)
     assert np.abs(lead["Y.object.z"] - nom["Y.object.z"])[mask].max() < 1e-6
     assert np.abs(lead["Y.arm2.z"] - nom["Y.arm2.z"])[mask].max() < 1e-6
@@ -120,7 +125,7 @@ def test_massive_connections_match_independent_ode_solve():
     mc = 0.5
     for c in data["contacts"]:
         c["mass"] = mc
-    nom = book.solve_book(parse(data, base_dir=MODELS))
+    nom = solve_book(parse(data, base_dir=MODELS))
 
     def rhs(t, y, a_, b_):
         y1, y3, v3 = y
@@ -151,7 +156,7 @@ def test_massive_connections_match_independent_ode_solve():
 
 
 def test_planar_closed_form():
-    nom = book.solve_book(shipped_spec("planar_two_arm"))
+    nom = solve_book(shipped_spec("planar_two_arm"))
     ref = planar(nom.t)
     mask = away_from_boundaries(nom.t, [1.0], 1e-9)
     for arm in ("arm1", "arm2"):
@@ -164,8 +169,9 @@ def test_planar_closed_form():
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_equilibrium_residual_planar_spatial(name):
     spec = shipped_spec(name)
-    nom = book.solve_book(spec)
-    res = equilibrium_residual(Task(build(spec)), nom)
+    task = Task(system_of(spec))
+    nom = book.solve_book(task)
+    res = equilibrium_residual(task, nom)
     assert res["equilibrium_max"] < 1e-8 * res["force_scale"]
     # the object really moves and turns
     assert np.ptp(nom["Y.object.ry" if spec.space == "planar" else "Y.object.rz"]) > 0.3
@@ -174,7 +180,7 @@ def test_equilibrium_residual_planar_spatial(name):
 def test_spatial_coordinated_forces_carry_gripping_forces():
     """Stage 1 rotates the end-of-gripping follower forces with the object (238)."""
     spec = shipped_spec("spatial_three_arm")
-    nom = book.solve_book(spec)
+    nom = solve_book(spec)
     from ocp.core.rotations import np_rotvec_to_matrix
 
     k_grip = int(np.argmin(np.abs(nom.t - 1.0)))
@@ -193,9 +199,10 @@ def test_start_is_the_books_statics_222(name):
     from ocp.methods.book.solver import statics_at_start
 
     spec = shipped_spec(name)
-    model = build(spec)
-    lin = statics_at_start(Task(model), 0.0)
-    nom = book.solve_book(spec, model)
+    task = Task(system_of(spec))
+    model = task.model
+    lin = statics_at_start(task, 0.0)
+    nom = book.solve_book(task)
     for c in spec.contact_names:
         y = lin.node(c)[0]
         for k, coord in enumerate(spec.coords):

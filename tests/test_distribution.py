@@ -14,11 +14,11 @@ import pytest
 
 from conftest import MODELS, spec_data
 from ocp.arms import joint_torques, load_arm, wrench_from_coords
-from ocp.methods.book import solve_book
-from ocp.distribution import distribute
-from ocp.model.elastic import build
+from ocp.distribution import distribute, distributed_forces, follower_forces
 from ocp.errors import SpecError
-from ocp.pipeline import add_joints, solve
+from ocp.methods.book import solve_book
+from ocp.model.task import Task
+from ocp.pipeline import add_joints, solve, system_of
 from ocp.spec import Spec, parse
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -47,10 +47,10 @@ def start():
     """The starting nominal (the distributed phase read as coordinated) with its joints, the
     distribution on it, and the indices of its samples."""
     spec = load_data(distributed_data(min_squeeze=10.0))
-    model = build(spec)
-    nominal = add_joints(spec, solve_book(spec, model=model))
+    system = system_of(spec)
+    nominal = _book(Task(system))
     idx = np.flatnonzero(nominal.t >= spec.phase_times()[1][0] - 1e-12)
-    return spec, model, nominal, idx, distribute(spec, model, nominal, 1)
+    return spec, system, nominal, idx, distribute(system, nominal, 1)
 
 
 def hand_object_equation(spec, nominal, idx, forces):
@@ -71,7 +71,7 @@ def hand_object_equation(spec, nominal, idx, forces):
 
 
 def test_the_object_equation_holds_at_every_sample_and_every_bound_holds(start):
-    spec, model, nominal, idx, d = start
+    spec, system, nominal, idx, d = start
     np.testing.assert_array_equal(d.t, nominal.t[idx])
     residual, scale = hand_object_equation(spec, nominal, idx, d.forces)
     assert np.abs(residual).max() / scale < 1e-9
@@ -93,7 +93,7 @@ def test_the_object_equation_holds_at_every_sample_and_every_bound_holds(start):
 def test_without_an_active_bound_the_qp_keeps_the_coordinated_squeeze(start):
     """No bound active: the optimum is the end-of-gripping object-frame wrench of each follower,
     which the book's Stage-1 forces (massless contacts) also keep."""
-    spec, model, nominal, idx, d = start
+    spec, system, nominal, idx, d = start
     assert not np.any(np.abs(d.multipliers) > 1e-9)
     for c in CONTACTS:
         F = nominal.block("F", c)[idx]
@@ -104,7 +104,7 @@ def test_without_an_active_bound_the_qp_keeps_the_coordinated_squeeze(start):
 def test_an_active_torque_limit_moves_load_off_the_leader(start):
     """The UR5's shoulder-lift effort limit set 15 % below what the coordinated forces need: the
     QP holds it at the limit (multiplier nonzero there) and the Pandas take the rest."""
-    spec, model, nominal, idx, free = start
+    spec, system, nominal, idx, free = start
     j = int(np.argmax(np.abs(free.torques["ur5"]).max(axis=0)))
     need = float(np.abs(free.torques["ur5"][:, j]).max())
     ur5 = load_arm("ur5", spec.contacts[0].arm, MODELS)
@@ -113,7 +113,7 @@ def test_an_active_torque_limit_moves_load_off_the_leader(start):
     data = distributed_data(min_squeeze=10.0)
     data["contacts"][0]["arm"]["limits"] = {"effort": effort.tolist()}
     tight = load_data(data)
-    d = distribute(tight, build(tight), nominal, 1)
+    d = distribute(system_of(tight), nominal, 1)
     label = f"torque.ur5.{ur5.joint_names[j]}"
     active = d.active(label)
     assert active.sum() > 10
@@ -149,22 +149,22 @@ def test_solve_feeds_the_distributed_forces_to_the_book():
         np.testing.assert_allclose(nominal.block("F", c), F, atol=1e-8 * np.abs(F).max(), err_msg=c)
 
 
-def _book(s):
-    m = build(s)
-    return m, add_joints(s, solve_book(s, model=m))
+def _book(task):
+    """The book nominal of a task, with its joints."""
+    return add_joints(task.system, solve_book(task))
 
 
 @pytest.fixture(scope="module")
 def pan_limited():
     """The pan-limited showcase on a 0.05 s grid: (spec, limit, starting nominal, the one-pass
-    distribution, distributed_spec's prescribed spec and distributions, the written nominal)."""
-    from ocp.distribution import distributed_spec
-
+    distribution, the task without forces, the distribution of distributed_forces, the written
+    nominal: the book's on the task with distributed_forces' schedule)."""
     spec, limit = pan_limited_spec(0.05)
-    model, nominal = _book(spec)
-    one = distribute(spec, model, nominal, 1)
-    prescribed, dists = distributed_spec(spec, _book)
-    return spec, limit, nominal, one, prescribed, dists[1], _book(prescribed)[1]
+    task = Task(system_of(spec))
+    nominal = _book(task)
+    one = distribute(task.system, nominal, 1)
+    schedule, dists = distributed_forces(task, _book)
+    return spec, limit, nominal, one, task, dists[1], _book(task.with_forces(schedule))
 
 
 def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limited):
@@ -175,15 +175,15 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limite
     from ocp.outputs.compare import compare
     from ocp.distribution.measures import squeeze_deviation
 
-    spec, limit, nominal, one, prescribed, d, written = pan_limited
-    got = squeeze_deviation(spec, written)["transport"]
+    spec, limit, nominal, one, task, d, written = pan_limited
+    got = squeeze_deviation(task.system, written)["transport"]
     assert got > 1e-3
     # the phase's first sample is the end of gripping (it belongs to the gripping phase): deviation 0
     # there in the written nominal, while the QP already moves load at that instant
     qp = d.objective.copy()
     qp[0] = 0.0
     assert got == pytest.approx(2 * np.trapezoid(qp, d.t), rel=1e-9)
-    assert abs(squeeze_deviation(spec, nominal)["transport"]) < 1e-12
+    assert abs(squeeze_deviation(task.system, nominal)["transport"]) < 1e-12
     notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=spec).info["notes"]
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
 
@@ -194,11 +194,9 @@ def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
     the whole-horizon passes the written nominal's own torques (RNEA with the tool wrench on its
     own joints) keep every limit to 1e-9 relative, with the pan limit active at 10+ samples, the
     object's equation still closed by the leader and the squeeze bound kept."""
-    from ocp.distribution import with_forces
-
-    spec, limit, nominal, one, prescribed, d, written = pan_limited
+    spec, limit, nominal, one, task, d, written = pan_limited
     idx = np.flatnonzero(written.t >= spec.phase_times()[1][0] - 1e-12)
-    first = _book(with_forces(spec, 1, one))[1]
+    first = _book(task.with_forces({1: follower_forces(task.system, 1, one)}))
     pan1 = np.abs(first.columns["tau.ur5.shoulder_pan_joint"][idx[1:]])
     assert pan1.max() > limit * (1 + 1e-4)
     assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
@@ -252,10 +250,8 @@ def test_the_second_stage_meets_the_limit_on_the_showcase_grid():
     whole-horizon QP): the one-pass forces leave the written pan torque 8e-3 (relative) over its limit; the
     whole-horizon passes bring every written torque within its limit to 1e-9 relative (measured: 6
     passes, 1.9e-10), the pan limit active, the object's equation closed by the leader."""
-    from ocp.distribution import distributed_spec
-
     spec, limit = pan_limited_spec(0.004)
-    prescribed, dists = distributed_spec(spec, _book)
+    _, dists = distributed_forces(Task(system_of(spec)), _book)
     d = dists[1]
     assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
     for c in spec.contacts:

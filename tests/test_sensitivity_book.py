@@ -11,11 +11,23 @@ import pytest
 
 from closed_forms import MODELS
 from conftest import book_leader_data, spec_data
-from ocp.methods.book import solve_book
-from ocp.methods.book.sensitivity import book_sensitivities
+from ocp.methods import book
+from ocp.methods.book import sensitivity
+from ocp.model.task import Task
+from ocp.pipeline import system_of
 from ocp.spec.parameters import parameters_of
 from ocp.spec import parse
 from test_parameters import _massive_planar_data, _matrix_data, _variant
+
+
+def solve_book(spec):
+    """The book nominal of a spec's task (no joints)."""
+    return book.solve_book(Task(system_of(spec)))
+
+
+def book_sensitivities(spec, theta):
+    """The book's node sensitivities of a spec in the leaves ``theta``."""
+    return sensitivity.book_sensitivities(Task(system_of(spec, theta)))
 
 
 def _dump(spec) -> dict:

@@ -9,7 +9,7 @@ from closed_forms import MODELS, book_object, septic
 from conftest import book_leader_data, shipped_spec
 from scipy.spatial.transform import Rotation
 
-from ocp.model.elastic import build
+from ocp.pipeline import system_of
 from ocp.errors import SpecError
 from ocp.spec import parse
 from ocp.model.task import Task
@@ -22,19 +22,19 @@ from ocp.model.task import Task
     ("spatial_three_arm", {"arm1": 0, "arm2": 0, "arm3": 0}),
 ])
 def test_orders_of_the_unknown_nodes(name, orders):
-    task = Task(build(shipped_spec(name)))
+    task = Task(system_of(shipped_spec(name)))
     assert task.prescribed == "object" and task.unknown == tuple(orders)
     assert task.node_order() == orders
     assert task.eq_nodes == (*task.unknown[1:], "object")  # every row but the leader's
 
 
 def test_leader_conditions_make_the_massive_object_second_order():
-    task = Task(build(parse(book_leader_data(), MODELS)))
+    task = Task(system_of(parse(book_leader_data(), MODELS)))
     assert task.prescribed == "arm1" and task.node_order() == {"arm2": 0, "object": 2}
 
 
 def test_reference_is_the_end_of_gripping_pose_carried_in_motion():
-    task = Task(build(shipped_spec("book_linear")))
+    task = Task(system_of(shipped_spec("book_linear")))
     t = np.array([0.5, 1.0, 1.5, 3.0])
     P, Ps, dP = task.reference_on(t)
     Y, dY, _ = book_object(t)
@@ -46,10 +46,10 @@ def test_reference_is_the_end_of_gripping_pose_carried_in_motion():
 
 
 def test_force_sources_per_phase():
-    task = Task(build(shipped_spec("spatial_three_arm")))
+    task = Task(system_of(shipped_spec("spatial_three_arm")))
     assert [ph.source for ph in task.phases] == ["prescribed", "coordinated"]
     assert [ph.moving for ph in task.phases] == [False, True]
-    free = Task(build(shipped_spec("spatial_three_arm")), free=[False, True])
+    free = Task(system_of(shipped_spec("spatial_three_arm")), free=[False, True])
     assert [ph.source for ph in free.phases] == ["prescribed", "free"]
 
 
@@ -64,7 +64,7 @@ def test_coordinated_forces_need_a_gripping_phase_before():
 
 def test_coordinated_force_of_a_massless_follower_rotates_with_the_object():
     """Massless follower: F(t) = R_r (F_end + G) − G with G = 0 and R_r = R(P(t)) R(P_grip)ᵀ (238)."""
-    task = Task(build(shipped_spec("spatial_three_arm")))
+    task = Task(system_of(shipped_spec("spatial_three_arm")))
     t = ca.SX.sym("t")
     Y_end = ca.DM([0.35, 0.13, 0.5, 0.0, 0.0, 0.0])
     F_end = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])

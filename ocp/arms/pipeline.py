@@ -1,4 +1,4 @@
-"""The arms in the pipeline: IK (258) and torques (259) of every arm of a spec, as nominal columns."""
+"""The arms in the pipeline: IK (258) and torques (259) of every arm of a system, as nominal columns."""
 from __future__ import annotations
 
 from collections import OrderedDict
@@ -11,7 +11,7 @@ from ocp.core.space import Space
 from ocp.arms.ik import IKResult, inverse_kinematics
 from ocp.arms.barrier import MARGIN, within_margins
 from ocp.arms.ik_qp import inverse_kinematics_qp
-from ocp.arms.model import Arm, load_arm
+from ocp.arms.model import Arm
 from ocp.arms.torques import check_joint_arrays, joint_torques, joint_torques_transpose, wrench_from_coords
 
 __all__ = ["joint_columns", "joint_nominal_columns", "limited_inverse_kinematics", "limit_violation"]
@@ -76,8 +76,11 @@ def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw
     return inverse_kinematics_qp(arm, space, t, Y, dY, ddY, margin=margin, **kw), "qp"
 
 
-def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
-    """IK (258) and torques (259) for every contact of ``spec`` that has an arm.
+def joint_nominal_columns(system, nominal) -> tuple[OrderedDict, dict, dict]:
+    """IK (258) and torques (259) for every contact of ``system`` that has an arm.
+
+    ``system`` is an :class:`ocp.model.system.System` (its ``arms``, loaded once, in the spec's
+    contact order ``armed``, and its ``space``); this layer does not import it.
 
     Returns
     -------
@@ -89,14 +92,12 @@ def joint_nominal_columns(spec, nominal) -> tuple[OrderedDict, dict, dict]:
         velocity limits (rad or m, per s), 0 inside them.
     """
     columns, units, residuals = OrderedDict(), {}, {}
-    arms = [(i, c) for i, c in enumerate(spec.contacts) if c.arm is not None]
-    for i, contact in progress.steps("inverse kinematics", arms, label=lambda a: a[1].name):
-        arm = load_arm(contact.name, contact.arm, spec.base_dir, gravity=spec.gravity,
-                       yaml_path=f"contacts[{i}].arm")
+    space = system.space.name
+    for name in progress.steps("inverse kinematics", system.armed, label=lambda a: a):
+        arm = system.arms[name]
         ik, _ = limited_inverse_kinematics(
-            arm, spec.space, nominal.t, nominal.block("Y", contact.name),
-            nominal.block("dY", contact.name), nominal.block("ddY", contact.name))
-        W = wrench_from_coords(spec.space, nominal.block("F", contact.name))
+            arm, space, nominal.t, nominal.block("Y", name), nominal.block("dY", name), nominal.block("ddY", name))
+        W = wrench_from_coords(space, nominal.block("F", name))
         tau = joint_torques(arm, ik.q, ik.dq, ik.ddq, W)
         check = joint_torques_transpose(arm, ik.q, ik.dq, ik.ddq, W)
         cols, us = joint_columns(arm, ik.q, ik.dq, ik.ddq, tau)

@@ -1,8 +1,11 @@
-"""Load distribution (``forces: distributed``): the spec whose distributed phases' follower forces are
-prescribed by the per-sample QP (:mod:`ocp.distribution.qp`) and, where a torque limit binds, by the
-whole-horizon second stage (:mod:`ocp.distribution.horizon`).
+"""Load distribution (``forces: distributed``): the follower forces of a task's distributed phases,
+chosen by the per-sample QP (:mod:`ocp.distribution.qp`) and, where a torque limit binds, by the
+whole-horizon second stage (:mod:`ocp.distribution.horizon`), handed back as a force schedule
+(:mod:`ocp.distribution.schedule`) that a :class:`~ocp.model.task.Task` takes.
 
-The QP's names are re-exported here (one definition, in :mod:`ocp.distribution.qp`).
+Nothing is rewritten: the system, and the spec name and hash its nominals record, stay those of
+the spec that asked.  The QP's names are re-exported here (one definition, in
+:mod:`ocp.distribution.qp`).
 """
 from __future__ import annotations
 
@@ -16,32 +19,35 @@ from ocp.distribution.qp import (
     distribute,
     effort_limits,
     object_equation,
-    with_forces,
 )
-from ocp.spec.model import Spec
+from ocp.distribution.schedule import follower_forces
+from ocp.model.task import ForceSchedule, Task
 
-__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "distributed_phases", "distributed_spec",
-           "effort_limits", "object_equation", "with_forces"]
-
-
-def distributed_phases(spec: Spec) -> list[int]:
-    """Indices of the phases with ``forces: distributed``."""
-    return [i for i, ph in enumerate(spec.phases) if ph.forces == "distributed"]
+__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "distributed_forces", "distributed_phases",
+           "effort_limits", "follower_forces", "object_equation"]
 
 
-def distributed_spec(spec: Spec, solve_nominal):
-    """``spec`` with every distributed phase's follower forces prescribed by :func:`distribute`.
+def distributed_phases(system) -> list[int]:
+    """Indices of the phases with ``forces: distributed`` of a System (or of a spec: the same
+    reading of its phases)."""
+    return [i for i, ph in enumerate(system.phases) if ph.forces == "distributed"]
+
+
+def distributed_forces(task: Task, solve_nominal) -> tuple[ForceSchedule, dict[int, Distribution]]:
+    """The force schedule of every distributed phase of ``task``'s system, by :func:`distribute`.
 
     Parameters
     ----------
-    spec : Spec
+    task : Task
+        Without a schedule: its distributed phases read as ``coordinated``.
     solve_nominal : callable
-        ``(spec) -> (model, nominal with joint columns)``: the book with the arms' IK, called
-        once on ``spec`` itself (a distributed phase read as ``coordinated``).
+        ``(task) -> nominal with joint columns``: the book with the arms' IK, called once on
+        ``task`` itself, then by the second stage on the task with the chosen forces.
 
     Returns
     -------
-    spec : Spec
+    schedule : ForceSchedule
+        ``{phase index: {follower: FollowerForce}}``, for ``task.with_forces``.
     distributions : dict of int to Distribution
 
     Notes
@@ -52,12 +58,13 @@ def distributed_spec(spec: Spec, solve_nominal):
     second stage (:func:`ocp.distribution.horizon.meet_torque_limits`) re-solves the phase over
     all its samples on the written motion until the written torques keep their limits.
     """
-    model, nominal = solve_nominal(spec)
-    current, dists = spec, {}
-    for i in distributed_phases(spec):
-        d = distribute(spec, model, nominal, i)
-        current = with_forces(current, i, d)
+    system = task.system
+    nominal = solve_nominal(task)
+    schedule, dists = {}, {}
+    for i in distributed_phases(system):
+        d = distribute(system, nominal, i)
+        schedule[i] = follower_forces(system, i, d)
         if any(np.any(np.abs(tau) >= 0.99 * d.limits[c]) for c, tau in d.torques.items()):
-            d, current = meet_torque_limits(spec, i, d, current, solve_nominal)
+            d, schedule[i] = meet_torque_limits(task.with_forces(dict(schedule)), i, d, solve_nominal)
         dists[i] = d
-    return current, dists
+    return schedule, dists

@@ -44,7 +44,8 @@ from scipy.interpolate import CubicSpline
 
 from ocp.arms import limited_inverse_kinematics
 from ocp.arms.model import batch
-from ocp.distribution.qp import Distribution, PhaseQP, effort_limits, with_forces, worst_excess
+from ocp.distribution.qp import Distribution, PhaseQP, effort_limits, worst_excess
+from ocp.distribution.schedule import follower_forces
 from ocp.errors import SolveError
 from ocp.model.task import Task
 
@@ -67,21 +68,22 @@ def torque_excess(problem: PhaseQP, torques: dict) -> float:
 class _Sensitivity:
     """D_c,k and E_c,k (module docstring) on one written nominal, E computed per arm on demand."""
 
-    def __init__(self, spec, model, nominal, problem: PhaseQP):
-        self.spec, self.model, self.nominal, self.problem = spec, model, nominal, problem
+    def __init__(self, task: Task, nominal, problem: PhaseQP):
+        model = task.model
+        self.system, self.model, self.nominal, self.problem = task.system, model, nominal, problem
         Y = ca.SX.sym("Y", model.size)
         P, Ps = ca.SX.sym("P", model.n), ca.SX.sym("Ps", model.n)
         stiffness = ca.Function("elastic_jacobian", [Y, P, Ps], [ca.jacobian(model.elastic(Y, P, Ps), Y)])
-        P_k, Ps_k, _ = Task(model).reference_on(problem.t)
+        P_k, Ps_k, _ = task.reference_on(problem.t)
         K = np.asarray(stiffness.map(len(problem.t))(problem.Y.T, P_k.T, Ps_k.T)).T.reshape(
             len(problem.t), model.size, model.size).transpose(0, 2, 1)
-        self.D = {c: np.linalg.inv(K[:, model.slice(c), model.slice(c)]) for c in spec.contact_names}
+        self.D = {c: np.linalg.inv(K[:, model.slice(c), model.slice(c)]) for c in self.system.contacts}
         self._E: dict = {}
 
     def E(self, contact: str) -> np.ndarray:
         """(N, nq, n): the arm's torques per unit node acceleration, N·m per (m/s², rad/s²)."""
         if contact not in self._E:
-            arm, nom, space = self.problem.arms[contact][0], self.nominal, self.spec.space
+            arm, nom, space = self.problem.arms[contact][0], self.nominal, self.system.space.name
             Y, dY, ddY = (nom.block(b, contact) for b in ("Y", "dY", "ddY"))
             base = limited_inverse_kinematics(arm, space, nom.t, Y, dY, ddY)[0]
             idx = self.problem.idx
@@ -150,18 +152,18 @@ def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.nda
 TOL = 1e-9  # relative: the written torques' allowed excess over their effort limits
 
 
-def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_nominal, *, tol: float = TOL,
+def meet_torque_limits(task: Task, phase: int, dist: Distribution, solve_nominal, *, tol: float = TOL,
                        passes: int = 12):
     """The second stage (module docstring) after the per-sample QP ``dist`` of phase ``phase``.
 
     Parameters
     ----------
-    spec : Spec
-        The spec with the distributed phase.
-    prescribed : Spec
-        ``spec`` with the phase's forces prescribed as ``dist``'s (:func:`ocp.distribution.qp.with_forces`).
+    task : Task
+        The task whose force schedule holds the phase's forces as ``dist``'s
+        (:func:`ocp.distribution.schedule.follower_forces`), and those of the distributed phases
+        before it.
     solve_nominal : callable
-        ``(spec) -> (model, nominal with joint columns)``, as for :func:`ocp.distribution.distributed_spec`.
+        ``(task) -> nominal with joint columns``, as for :func:`ocp.distribution.distributed_forces`.
 
     Returns
     -------
@@ -171,8 +173,8 @@ def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_n
         iterate with the smallest excess; ``torques`` are its written nominal's, ``passes`` the
         whole-horizon QPs behind it (0: the per-sample QP's forces) and
         ``residual["torque_excess_relative"]`` the largest (|τ| − limit)/limit left (0 inside).
-    prescribed : Spec
-        ``spec`` with those forces prescribed.
+    forces : dict follower -> FollowerForce
+        Those forces, the phase's entry of the force schedule.
 
     Raises
     ------
@@ -180,30 +182,33 @@ def meet_torque_limits(spec, phase: int, dist: Distribution, prescribed, solve_n
         The whole-horizon QP has no solution (the squeeze bound and the torque limits exclude each
         other on the written motion).
     """
+    system = task.system
     sens, S, seconds, best, grown, last = None, None, dist.seconds, None, 0, np.inf
-    ph = spec.phases[phase]
+    ph = system.phases[phase]
+    schedule = dict(task.schedule or {})
     for p in range(passes + 1):
-        model, nominal = solve_nominal(prescribed)
-        problem = PhaseQP(spec, model, nominal, phase)
+        nominal = solve_nominal(task)
+        problem = PhaseQP(system, nominal, phase)
         written = _written_torques(problem, nominal)
         excess = torque_excess(problem, written)
         if best is None or excess < best[0]:
-            best = (excess, p, dist, prescribed, written)
+            best = (excess, p, dist, task.phases[phase].forces, written)
         grown = grown + 1 if excess > last else 0
         last = excess
         if excess <= tol or grown >= 2 or p == passes:
             break
         if sens is None:
-            sens = _Sensitivity(spec, model, nominal, problem)
+            sens = _Sensitivity(task, nominal, problem)
             S = CubicSpline(problem.t, np.eye(len(problem.t)), bc_type="not-a-knot")(problem.t, 2)
-        X_p = np.hstack([nominal.block("F", f)[problem.idx] for f in spec.followers])
+        X_p = np.hstack([nominal.block("F", f)[problem.idx] for f in system.followers])
         X, z, sec = _horizon_qp(problem, sens, X_p, S, written)
         seconds += sec
         if X is None:
             raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution: the squeeze bound and the torque "
                              f"limits exclude each other on the written motion (whole-horizon QP, pass {p + 1})")
         dist = problem.result(X, z, np.zeros(len(problem.t), int), seconds)
-        prescribed = with_forces(prescribed, phase, dist)
-    excess, p, dist, prescribed, written = best
+        schedule[phase] = follower_forces(system, phase, dist)
+        task = task.with_forces(dict(schedule))
+    excess, p, dist, forces, written = best
     return dataclasses.replace(dist, torques=written, seconds=seconds, passes=p,
-                               residual={**dist.residual, "torque_excess_relative": max(excess, 0.0)}), prescribed
+                               residual={**dist.residual, "torque_excess_relative": max(excess, 0.0)}), forces

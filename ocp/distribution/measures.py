@@ -1,4 +1,4 @@
-"""Measures of any nominal of a spec with ``forces: distributed`` phases, one problem for every method.
+"""Measures of any nominal of a system with ``forces: distributed`` phases, one problem for every method.
 
 - :func:`squeeze_deviation`: the load distribution's objective (N²·s), read from a nominal's own
   columns; the collocation's ``internal_force`` term with W = 1;
@@ -14,16 +14,28 @@ from __future__ import annotations
 import numpy as np
 
 from ocp.distribution import Distribution, distribute, distributed_phases
-from ocp.model.elastic import build
-from ocp.core.space import Space
-from ocp.spec.model import Spec
+from ocp.model.system import System
 
 __all__ = ["on_own_motion", "rate_consistency", "squeeze_deviation"]
 
 
-def on_own_motion(spec: Spec, nominal, model=None) -> dict[str, Distribution]:
+def _system(of) -> System:
+    """``of`` itself, or the System of a spec.
+
+    Transitional: :mod:`ocp.outputs.compare` still hands a spec; it goes once it passes the
+    System (:func:`ocp.pipeline.system_of`).
+    """
+    if isinstance(of, System):
+        return of
+    from ocp.model.elastic import build
+    from ocp.model.system import assemble
+
+    return assemble(of, build(of))
+
+
+def on_own_motion(system: System, nominal) -> dict[str, Distribution]:
     """The per-sample QP of every distributed phase on the node and arm motion of any nominal of
-    ``spec`` with joint columns (ŵ_f from that nominal's end of gripping).
+    ``system`` with joint columns (ŵ_f from that nominal's end of gripping).
 
     A nominal whose forces are feasible for the QP on its own motion (every torque (259) from
     its own q, q̇, q̈ within the limits) cannot deviate less, sample by sample, than the QP's
@@ -33,38 +45,39 @@ def on_own_motion(spec: Spec, nominal, model=None) -> dict[str, Distribution]:
     collocation's optimal mode with ``joint_space`` did with q algebraic; it now carries q̇ as a
     state, :mod:`ocp.methods.collocation.joints`).
     """
-    model = build(spec) if model is None else model
-    return {spec.phases[i].name: distribute(spec, model, nominal, i) for i in distributed_phases(spec)}
+    system = _system(system)
+    return {system.phases[i].name: distribute(system, nominal, i) for i in distributed_phases(system)}
 
 
-def squeeze_deviation(spec: Spec, nominal) -> dict[str, float]:
-    """∫ Σ_f (Q F_f − ŵ_f)ᵀ W (Q F_f − ŵ_f) dt over each distributed phase of any nominal of ``spec``.
+def squeeze_deviation(system: System, nominal) -> dict[str, float]:
+    """∫ Σ_f (Q F_f − ŵ_f)ᵀ W (Q F_f − ŵ_f) dt over each distributed phase of any nominal of ``system``.
 
     The objective of the load distribution (twice the QP's, integrated by the trapezoidal rule on
     the nominal's grid) and, with W = 1, the collocation's ``internal_force`` term: ŵ_f is read from
     the nominal itself (the followers' object-frame wrenches at the phase's start, the end of
-    gripping), so two nominals of the same spec are measured alike.  N²·s (and (N·m)²·s).
+    gripping), so two nominals of the same system are measured alike.  N²·s (and (N·m)²·s).
     """
-    space = Space.of(spec.space)
+    system = _system(system)
+    space = system.space
     n = space.n
-    W = np.diag(np.asarray(spec.distribution.weights, float)[:n])
+    W = np.diag(np.asarray(system.distribution.weights, float)[:n])
     out = {}
-    for i in distributed_phases(spec):
-        t0, t1 = spec.phase_times()[i]
-        idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
-        Yo = nominal.block("Y", spec.object.name)
+    for i in distributed_phases(system):
+        ph = system.phases[i]
+        idx = np.flatnonzero((nominal.t >= ph.t0 - 1e-12) & (nominal.t <= ph.t1 + 1e-12))
+        Yo = nominal.block("Y", system.object)
         dens = np.zeros(len(idx))
-        for f in spec.followers:
+        for f in system.followers:
             F = nominal.block("F", f)
             w_hat = np.asarray(space.wrench_in_frame(space.frame(Yo[idx[0]])[1], F[idx[0]]), float).ravel()
             for m, k in enumerate(idx):
                 e = np.asarray(space.wrench_in_frame(space.frame(Yo[k])[1], F[k]), float).ravel() - w_hat
                 dens[m] += e @ W @ e
-        out[spec.phases[i].name] = float(np.trapezoid(dens, nominal.t[idx]))
+        out[ph.name] = float(np.trapezoid(dens, nominal.t[idx]))
     return out
 
 
-def rate_consistency(spec: Spec, nominal) -> dict[str, float]:
+def rate_consistency(system: System, nominal) -> dict[str, float]:
     """Largest |ẍ − d ẋ/dt| of a nominal, per node (``Y.<node>``: m/s² and rad/s², the largest
     coordinate) and per arm (``q.<arm>``: rad/s² or m/s²), d/dt by central differences on its
     grid, the samples next to a phase boundary left out (the rates of a phase may jump there).
@@ -84,9 +97,9 @@ def rate_consistency(spec: Spec, nominal) -> dict[str, float]:
 
     for node in nominal.nodes:
         out[f"Y.{node}"] = worst(nominal.block("dY", node), nominal.block("ddY", node))
-    for c in spec.contacts:
-        if c.arm is not None and nominal.names(f"q.{c.name}."):
-            dq, ddq = (np.column_stack([nominal.columns[n] for n in nominal.names(f"{k}.{c.name}.")])
+    for c in _system(system).armed:
+        if nominal.names(f"q.{c}."):
+            dq, ddq = (np.column_stack([nominal.columns[n] for n in nominal.names(f"{k}.{c}.")])
                        for k in ("dq", "ddq"))
-            out[f"q.{c.name}"] = worst(dq, ddq)
+            out[f"q.{c}"] = worst(dq, ddq)
     return out

@@ -18,30 +18,29 @@ network, the tool receives −F_c).  The leader is eliminated, so the equation h
 each QP is a ``proxsuite.proxqp.dense.QP`` warm-started from the previous sample's solution.
 
 The arm motions (q, q̇, q̈) and the node positions in T_c and d_c are those of the nominal the
-distribution starts from (the phase read as ``coordinated``).  The chosen forces are then fed to the
-book as the phase's prescribed follower forces (a C² spline through the samples); the node motion
-follows from the task as usual, which moves the nodes (and the arms) slightly (see
-:func:`ocp.distribution.distributed_spec`).  Contact node masses are left out of the object's equation (exact for massless contacts).
+distribution starts from (the phase read as ``coordinated``).  The chosen forces are then the
+phase's follower forces in the task's force schedule (a C² spline through the samples,
+:mod:`ocp.distribution.schedule`); the node motion follows from the task as usual, which moves the
+nodes (and the arms) slightly (see :func:`ocp.distribution.distributed_forces`).  Contact node
+masses are left out of the object's equation (exact for massless contacts).
+
+Everything is read from the :class:`~ocp.model.system.System`: its nodes, phases, arms (loaded
+once) and the ``distribution`` options (``min_squeeze``, ``weights``).
 """
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import ClassVar
 
 import numpy as np
 from proxsuite import proxqp
-from pydantic import PrivateAttr
-from scipy.interpolate import CubicSpline
 
-from ocp.arms import load_arm
 from ocp.arms.model import batch
-from ocp.errors import SolveError
-from ocp.core.profiles import Table
 from ocp.core.space import Space
-from ocp.spec.model import ForceProfiles, Spec
+from ocp.errors import SolveError
+from ocp.model.system import System
 
-__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "effort_limits", "object_equation", "with_forces", "worst_excess"]
+__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "effort_limits", "object_equation", "worst_excess"]
 
 
 def _transport(space: Space, r: np.ndarray) -> np.ndarray:
@@ -54,12 +53,12 @@ def _transport(space: Space, r: np.ndarray) -> np.ndarray:
     return np.block([[np.eye(3), np.zeros((3, 3))], [rx, np.eye(3)]])
 
 
-def object_equation(model, Y, dY, ddY):
+def object_equation(system: System, Y, dY, ddY):
     """The object's Newton–Euler equation ``Σ_c T_c F_c = b`` at every sample.
 
     Parameters
     ----------
-    model : ElasticModel
+    system : System
     Y, dY, ddY : numpy.ndarray, shape (N, n·nodes)
         Stacked node poses and rates (m, rad; per s, per s²).
 
@@ -70,16 +69,16 @@ def object_equation(model, Y, dY, ddY):
     b : numpy.ndarray, shape (N, n)
         The object's inertial wrench less its weight (N, N·m).
     """
-    spec, space, n = model.spec, model.space, model.n
-    N, obj = Y.shape[0], model.slice(spec.object.name)
+    model, space, n = system.model, system.space, system.n
+    N, obj = Y.shape[0], model.slice(system.object)
     nu = np.asarray(model.twist.map(N)(Y.T, dY.T)).T
     dnu = np.asarray(model.twist_dot.map(N)(Y.T, dY.T, ddY.T)).T
     inertial = np.asarray(model.inertial.map(N)(Y.T, nu.T, dnu.T)).T[:, obj]
     b = inertial - model.G[obj]
     pos = space.position_dim
-    T = np.empty((N, len(spec.contacts), n, n))
-    for c, contact in enumerate(spec.contacts):
-        r = Y[:, model.slice(contact.name)][:, :pos] - Y[:, obj][:, :pos]
+    T = np.empty((N, len(system.contacts), n, n))
+    for c, contact in enumerate(system.contacts):
+        r = Y[:, model.slice(contact)][:, :pos] - Y[:, obj][:, :pos]
         for k in range(N):
             T[k, c] = _transport(space, r[k])
     return T, b
@@ -186,20 +185,18 @@ class Distribution:
         return float(np.trapezoid(2.0 * self.objective, self.t))
 
 
-def _arm_data(spec: Spec, nominal, space: Space, idx):
+def _arm_data(system: System, nominal, space: Space, idx):
     """Per contact with an arm: (arm, τ₀ (N, nq), B (N, nq, n)) at the nominal's joints."""
     E = space.embed6(np.eye(space.n))  # (n, 6): space coordinates → world 6-wrench rows
     out = {}
-    for i, c in enumerate(spec.contacts):
-        if c.arm is None:
-            continue
-        arm = load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
-        q, dq, ddq = (np.column_stack([nominal.columns[f"{k}.{c.name}.{j}"][idx] for j in arm.joint_names])
+    for c in system.armed:
+        arm = system.arms[c]
+        q, dq, ddq = (np.column_stack([nominal.columns[f"{k}.{c}.{j}"][idx] for j in arm.joint_names])
                       for k in ("q", "dq", "ddq"))
         (tau0,) = batch(arm.rnea, q, dq, ddq)
         (J,) = batch(arm.jacobian, q)
         J = J.reshape(q.shape[0], 6, arm.nq)
-        out[c.name] = (arm, tau0, np.einsum("nri,sr->nis", J, E))
+        out[c] = (arm, tau0, np.einsum("nri,sr->nis", J, E))
     return out
 
 
@@ -227,23 +224,23 @@ class PhaseQP:
     chosen x per sample.
     """
 
-    def __init__(self, spec: Spec, model, nominal, phase: int):
-        space, n = model.space, model.n
-        self.spec, self.model, self.space, self.n, self.phase = spec, model, space, n, phase
-        self.names, self.followers = spec.contact_names, spec.followers
-        t0, t1 = spec.phase_times()[phase]
+    def __init__(self, system: System, nominal, phase: int):
+        model, space, n = system.model, system.space, system.n
+        self.system, self.model, self.space, self.n, self.phase = system, model, space, n, phase
+        self.names, self.followers = system.contacts, system.followers
+        t0, t1 = system.phases[phase].t0, system.phases[phase].t1
         self.idx = np.flatnonzero((nominal.t >= t0 - 1e-12) & (nominal.t <= t1 + 1e-12))
         self.t = nominal.t[self.idx]
         self.Y, dY, ddY = (np.hstack([nominal.block(b, nm) for nm in model.names])[self.idx] for b in ("Y", "dY", "ddY"))
-        self.T, self.b = object_equation(model, self.Y, dY, ddY)
+        self.T, self.b = object_equation(system, self.Y, dY, ddY)
         # desired internal wrenches: the followers' object-frame wrenches at the end of gripping
         k_grip = int(np.argmin(np.abs(nominal.t - t0)))
-        R_grip = space.frame(nominal.block("Y", spec.object.name)[k_grip])[1]
+        R_grip = space.frame(nominal.block("Y", system.object)[k_grip])[1]
         self.w_hat = {f: np.asarray(space.wrench_in_frame(R_grip, nominal.block("F", f)[k_grip]), float).ravel()
                       for f in self.followers}
-        w = spec.distribution.weights
+        w = system.distribution.weights
         self.W = np.diag(np.asarray(w, float)[:n] if len(w) >= n else np.ones(n))
-        self.arms = _arm_data(spec, nominal, space, self.idx)
+        self.arms = _arm_data(system, nominal, space, self.idx)
         self.nx = n * len(self.followers)
         labels = [f"squeeze.{c}" for c in self.names]
         for c, (arm, _, _) in self.arms.items():
@@ -251,18 +248,18 @@ class PhaseQP:
         self.labels = tuple(labels)
 
     def sample(self, k: int) -> SampleQP:
-        space, n, nx, spec, model = self.space, self.n, self.nx, self.spec, self.model
-        obj = model.slice(spec.object.name)
+        space, n, nx, system, model = self.space, self.n, self.nx, self.system, self.model
+        obj = model.slice(system.object)
         R0 = space.frame(self.Y[k, obj])[1]
         Q = np.column_stack([np.asarray(space.wrench_in_frame(R0, e), float).ravel() for e in np.eye(n)])
-        TL_inv = np.linalg.inv(self.T[k, self.names.index(spec.leader)])
+        TL_inv = np.linalg.inv(self.T[k, self.names.index(system.leader)])
         A, a = {}, {}
         for j, f in enumerate(self.followers):
             A[f] = np.zeros((n, nx))
             A[f][:, j * n:(j + 1) * n] = np.eye(n)
             a[f] = np.zeros(n)
-        A[spec.leader] = -TL_inv @ np.hstack([self.T[k, self.names.index(f)] for f in self.followers])
-        a[spec.leader] = TL_inv @ self.b[k]
+        A[system.leader] = -TL_inv @ np.hstack([self.T[k, self.names.index(f)] for f in self.followers])
+        a[system.leader] = TL_inv @ self.b[k]
         H, g = np.zeros((nx, nx)), np.zeros(nx)
         for j, f in enumerate(self.followers):
             s = slice(j * n, (j + 1) * n)
@@ -275,7 +272,7 @@ class PhaseQP:
             d = np.zeros(n)
             d[:pos] = r / np.linalg.norm(r)
             rows.append(d @ A[c])
-            lo.append(spec.distribution.min_squeeze - d @ a[c])
+            lo.append(system.distribution.min_squeeze - d @ a[c])
             hi.append(1e20)
         for c, (arm, tau0, B) in self.arms.items():
             lim = effort_limits(arm)
@@ -324,13 +321,12 @@ def effort_limits(arm) -> np.ndarray:
     return np.where(np.isfinite(arm.effort_limit) & (arm.effort_limit > 0), arm.effort_limit, 1e20)
 
 
-def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
+def distribute(system: System, nominal, phase: int) -> Distribution:
     """The per-sample QP (module docstring) on the output samples of motion phase ``phase``.
 
     Parameters
     ----------
-    spec : Spec
-    model : ElasticModel
+    system : System
     nominal : Nominal
         The starting nominal with the arms' joint columns (``ocp.pipeline.add_joints``): its node
         motion and arm motion enter the object's equation and the torques.
@@ -343,8 +339,8 @@ def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
         A sample whose QP has no solution (the squeeze and torque bounds exclude each other),
         naming the time.
     """
-    problem = PhaseQP(spec, model, nominal, phase)
-    N, ph, opts = len(problem.t), spec.phases[phase], spec.distribution
+    problem = PhaseQP(system, nominal, phase)
+    N, ph, opts = len(problem.t), system.phases[phase], system.distribution
     qp = _WarmQP(problem.nx, len(problem.labels))
     X, z_all, iters = np.empty((N, problem.nx)), np.empty((N, len(problem.labels))), np.empty(N, int)
     tic = time.perf_counter()
@@ -359,34 +355,3 @@ def distribute(spec: Spec, model, nominal, phase: int) -> Distribution:
                              f"t = {problem.t[k]:.6g} s: {why}")
         X[k], z_all[k], iters[k] = sol
     return problem.result(X, z_all, iters, time.perf_counter() - tic)
-
-
-class _Samples(Table):
-    """A ``table`` profile whose spline is given in memory: distributed forces fed to the book
-    (no file: the spec's hash is that of the spec that asked for the distribution)."""
-
-    in_memory: ClassVar[bool] = True
-    _given: object = PrivateAttr(default=None)
-
-    @property
-    def spline(self):
-        return self._given
-
-
-def _sampled(name: str, t: np.ndarray, v: np.ndarray) -> _Samples:
-    prof = _Samples.model_construct(kind="table", file=f"<distributed {name}>", column=name, time_column="t")
-    prof._given = CubicSpline(t, v, bc_type="not-a-knot")
-    return prof
-
-
-def with_forces(spec: Spec, phase: int, dist: Distribution) -> Spec:
-    """``spec`` with phase ``phase``'s follower forces prescribed (world frame) as ``dist``'s samples."""
-    forces = {}
-    for f in spec.followers:
-        profs = {c: _sampled(f"F.{f}.{c}", dist.t, dist.forces[f][:, j]) for j, c in enumerate(spec.coords)}
-        forces[f] = ForceProfiles.model_construct(frame="world", **profs)
-    phases = list(spec.phases)
-    phases[phase] = phases[phase].model_copy(update={"forces": forces})
-    out = spec.model_copy(update={"phases": phases})
-    out._base_dir, out._source = spec._base_dir, spec._source
-    return out

@@ -1,15 +1,18 @@
 """The methods, as plug-ins: one registered object per method, and the one place their names are
 compared.
 
-Every caller (:func:`ocp.pipeline.solve`, :func:`ocp.outputs.sensitivity.sensitivities`, the sweep, the
+Every caller (:func:`ocp.pipeline.solve`, :func:`ocp.pipeline.node_sensitivities`, the sweep, the
 command line) asks :func:`get` for a :class:`Method` and calls it, instead of comparing a
 method's name with a string: a new method is one more object in ``_REGISTRY``, and the
 command line's ``--method`` choices are :func:`names`.
 
-A method's options are keyword arguments of ``solve`` (``solve(spec, "collocation",
-intervals=10)``); :meth:`Method.check` refuses the ones it does not take, by name, before any
-work is done (the book takes none), and :meth:`Method.options` gives them validated against
-the spec.  Module level imports nothing heavy: the command line's parser reads :func:`names`.
+A method solves a :class:`~ocp.model.task.Task` (the system built once, the load distribution's
+forces in it) with its options, and knows nothing of the spec.  Its options are keyword
+arguments of ``solve`` (``solve(spec, "collocation", intervals=10)``); :meth:`Method.check`
+refuses the ones it does not take, by name, before any work is done (the book takes none), and
+``options_section`` names the spec's section that holds them, which :mod:`ocp.pipeline` alone
+resolves (validated with the spec) into the ``options`` the method is handed.  Module level
+imports nothing heavy: the command line's parser reads :func:`names`.
 """
 from __future__ import annotations
 
@@ -31,6 +34,9 @@ class Method(Protocol):
         The name of ``--method`` and of ``Meta.method``.
     option_names : frozenset of str
         The keyword options :meth:`solve` takes (empty: none).
+    options_section : str or None
+        The spec's section holding the method's options (``"collocation"``), None when it takes
+        none: :mod:`ocp.pipeline` resolves ``options`` from it.
     reuses_builds : bool
         The sweep builds one problem per structure and re-solves it per variant
         (:func:`ocp.outputs.sweep.reuse.solve_variant`) rather than solving each variant on its own.
@@ -38,20 +44,19 @@ class Method(Protocol):
 
     name: str
     option_names: frozenset
+    options_section: str | None
     reuses_builds: bool
 
     @property
     def accepts_options(self) -> bool: ...
 
-    def check(self, options: dict) -> None: ...
+    def check(self, overrides: dict) -> None: ...
 
-    def options(self, spec, **overrides): ...
+    def distributes(self, options) -> bool: ...
 
-    def distributes(self, spec, options: dict) -> bool: ...
+    def solve(self, task, options): ...
 
-    def solve(self, spec, model=None, **options): ...
-
-    def sensitivities(self, spec, theta, **options): ...
+    def sensitivities(self, task, options): ...
 
 
 class _Base:
@@ -59,6 +64,7 @@ class _Base:
 
     name = ""
     option_names: frozenset = frozenset()
+    options_section: str | None = None
     reuses_builds = False
 
     @property
@@ -66,7 +72,7 @@ class _Base:
         """Whether :meth:`solve` takes any keyword option (the command line passes its own only then)."""
         return bool(self.option_names)
 
-    def check(self, options: dict) -> None:
+    def check(self, overrides: dict) -> None:
         """Refuse an option this method does not take, naming it and the method.
 
         Raises
@@ -74,7 +80,7 @@ class _Base:
         SpecError
             ``path`` is the option; the message names the method and what it takes.
         """
-        for key in options:
+        for key in overrides:
             if key in self.option_names:
                 continue
             if not self.option_names:
@@ -86,8 +92,9 @@ class _Base:
             raise SpecError(key, f"the {self.name!r} method takes no option {key!r}{hint} "
                                  f"(it takes {', '.join(sorted(self.option_names))})")
 
-    def distributes(self, spec, options: dict) -> bool:
-        """Whether ``forces: distributed`` phases are prescribed (:mod:`ocp.distribution`) before it runs."""
+    def distributes(self, options) -> bool:
+        """Whether ``forces: distributed`` phases get their forces from :mod:`ocp.distribution`
+        (a force schedule in the task) before the method runs."""
         return True
 
 
@@ -96,25 +103,18 @@ class Book(_Base):
 
     name = "book"
 
-    def options(self, spec, **overrides) -> dict:
-        """The book's options: none (``overrides`` must be empty)."""
-        self.check(overrides)
-        return {}
-
-    def solve(self, spec, model=None, **options):
-        """The book nominal (:func:`ocp.methods.book.solve_book`), without joints."""
-        self.check(options)
+    def solve(self, task, options=None):
+        """The book nominal of ``task`` (:func:`ocp.methods.book.solve_book`), without joints."""
         from ocp.methods.book import solve_book
 
-        return solve_book(spec, model=model)
+        return solve_book(task)
 
-    def sensitivities(self, spec, theta, **options):
-        """(nominal, ∂columns/∂θ, units): the book's own steps differentiated
-        (:func:`ocp.methods.book.sensitivity.book_node_sensitivities`)."""
-        self.check(options)
+    def sensitivities(self, task, options=None):
+        """(nominal, ∂columns/∂θ, units) of a task whose system has parameters: the book's own
+        steps differentiated (:func:`ocp.methods.book.sensitivity.book_node_sensitivities`)."""
         from ocp.methods.book.sensitivity import book_node_sensitivities
 
-        return book_node_sensitivities(spec, theta)
+        return book_node_sensitivities(task)
 
 
 class Collocation(_Base):
@@ -122,6 +122,7 @@ class Collocation(_Base):
     spec's ``collocation:`` mapping (:class:`ocp.spec.options.CollocationSpec`)."""
 
     name = "collocation"
+    options_section = "collocation"
     reuses_builds = True
 
     @property
@@ -130,32 +131,22 @@ class Collocation(_Base):
 
         return frozenset(CollocationSpec.model_fields)
 
-    def options(self, spec, **overrides):
-        """The spec's collocation options with ``overrides`` applied and validated with the spec
-        (:func:`ocp.methods.collocation.method.options_for`)."""
-        self.check(overrides)
-        from ocp.methods.collocation.method import options_for
-
-        return options_for(spec, **overrides)
-
-    def distributes(self, spec, options: dict) -> bool:
+    def distributes(self, options) -> bool:
         """Not in optimal mode: the follower forces of motion phases are the NLP's own unknowns there."""
-        return options.get("mode", spec.collocation.mode) != "optimal"
+        return options.mode != "optimal"
 
-    def solve(self, spec, model=None, **options):
+    def solve(self, task, options):
         """The collocation nominal (:func:`ocp.methods.collocation.solve_collocation`), without joints."""
-        self.check(options)
         from ocp.methods.collocation import solve_collocation
 
-        return solve_collocation(spec, model=model, **options)
+        return solve_collocation(task, options)
 
-    def sensitivities(self, spec, theta, **options):
+    def sensitivities(self, task, options):
         """(nominal, ∂columns/∂θ, units): the implicit-function theorem on the solved NLP
         (:func:`ocp.methods.collocation.sensitivity.collocation_sensitivities`)."""
-        self.check(options)
         from ocp.methods.collocation.sensitivity import collocation_sensitivities
 
-        return collocation_sensitivities(spec, theta, **options)
+        return collocation_sensitivities(task, options)
 
 
 _REGISTRY: dict[str, Method] = {m.name: m for m in (Book(), Collocation())}

@@ -3,9 +3,9 @@
 A :class:`System` holds the nodes in the internal order (leader, followers, object), their
 masses and unloaded poses, the coordinate space, the phases with their prescribed pose and
 follower-force signals, the output grid, the elastic model's named CasADi Functions
-(:mod:`ocp.model.elastic`) and the arms, loaded once.  Below the spec package nothing reads a
-:class:`~ocp.spec.Spec`: the methods see a :class:`~ocp.model.task.Task` of a System, the
-outputs read a System or a nominal.
+(:mod:`ocp.model.elastic`), the arms and the options of load distribution, loaded once.  Below
+the spec package nothing reads a :class:`~ocp.spec.Spec`: the methods see a
+:class:`~ocp.model.task.Task` of a System, the outputs read a System or a nominal.
 
 ``name`` and ``hash`` are the asking spec's: a nominal records them whatever its method or load
 distribution did on the way (``ocp simulate`` and ``ocp animate`` recognize its spec by them).
@@ -93,6 +93,8 @@ class System:
     base_dir: Path = Path(".")  # the spec's folder (its URDFs and meshes)
     source: str = ""  # the spec file, when it came from one
     dt: float = 0.0  # the output step, s
+    # the options of load distribution (ocp.spec.options.DistributionSpec: min_squeeze, weights)
+    distribution: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ derived facts
     @property
@@ -161,4 +163,4 @@ def assemble(spec, model: ElasticModel) -> System:
                   followers=spec.followers, object=spec.object.name, contacts=spec.contact_names,
                   conditions=spec.conditions, damping=spec.damping, gravity=float(spec.gravity), nodes=nodes,
                   phases=phases, t=t, index=tuple(index), model=model, arms=arms, base_dir=spec.base_dir,
-                  source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt))
+                  source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt), distribution=spec.distribution)

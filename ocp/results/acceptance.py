@@ -1,5 +1,6 @@
 """What every method's nominal goes through before anyone sees it: Newton's law recomputed
-independently of the method, the spec file recorded, and the arms' joints added.
+independently of the method, the spec file recorded, and the arms' joints added, all from the
+:class:`~ocp.model.task.Task` and its :class:`~ocp.model.system.System`.
 
 It sits in the results layer, below the methods, so that each method's own sensitivity code
 (:mod:`ocp.methods.book.sensitivity`, :mod:`ocp.methods.collocation.sensitivity`) checks its nominal exactly as
@@ -13,25 +14,26 @@ from pathlib import Path
 from ocp.core import progress
 from ocp.results.columns import SCALES, equilibrium_residual
 from ocp.errors import SolveError
-from ocp.results.nominal import Nominal, Status
+from ocp.model.system import System
 from ocp.model.task import Task
+from ocp.results.nominal import Nominal, Status
 
 __all__ = ["add_joints", "checked"]
 
 
-def add_joints(spec, nominal: Nominal) -> Nominal:
-    """Inverse kinematics (258) and torques (259) for every contact that has an arm.
+def add_joints(system: System, nominal: Nominal) -> Nominal:
+    """Inverse kinematics (258) and torques (259) for every contact of ``system`` that has an arm.
 
     A nominal that already carries every arm's joint columns (collocation with
     ``joint_space: true``: q, dq, ddq, tau of the NLP solution) is returned as it is.
     """
-    arms = [c.name for c in spec.contacts if c.arm is not None]
+    arms = system.armed
     if not arms or all(nominal.names(f"q.{nm}.") for nm in arms):
         return nominal
     from ocp.arms import joint_nominal_columns
 
     tic = time.perf_counter()
-    cols, units, residuals = joint_nominal_columns(spec, nominal)
+    cols, units, residuals = joint_nominal_columns(system, nominal)
     out = nominal.with_columns(cols, units)
     return out.with_meta(
         timings={**nominal.meta.timings, "joints": time.perf_counter() - tic},
@@ -39,9 +41,10 @@ def add_joints(spec, nominal: Nominal) -> Nominal:
     )
 
 
-def checked(spec, model, nominal: Nominal, method: str, notes=(), joints: bool = True) -> Nominal:
-    """A method's nominal with Newton's law recomputed independently (``equilibrium_*`` residuals,
-    refused above 1e-6 relative), the spec file recorded, and the joints added.
+def checked(task: Task, nominal: Nominal, method: str, notes=(), joints: bool = True) -> Nominal:
+    """A method's nominal of ``task`` with Newton's law recomputed independently (``equilibrium_*``
+    residuals, refused above 1e-6 relative), the spec file recorded (``system.source``), ``notes``
+    added to its messages, and the joints added.
 
     Raises
     ------
@@ -51,12 +54,12 @@ def checked(spec, model, nominal: Nominal, method: str, notes=(), joints: bool =
     if notes:
         nominal = nominal.with_meta(messages=(*nominal.meta.messages, *notes))
     with progress.stage("Newton's law check"):
-        res = equilibrium_residual(Task(model), nominal)
+        res = equilibrium_residual(task, nominal)
     nominal = nominal.with_meta(
         residuals={**nominal.meta.residuals,
                    **{k: v for k, v in res.items() if isinstance(v, float) and k not in SCALES}},
         scales={**nominal.meta.scales, **{k: res[k] for k in SCALES}},
-        spec_file=str(Path(spec._source).resolve()) if getattr(spec, "_source", "") else "",
+        spec_file=str(Path(task.system.source).resolve()) if task.system.source else "",
         messages=(*nominal.meta.messages, f"worst equilibrium residual at node {res['equilibrium_worst_node']!r}"),
     )
     # an inaccurate nominal (the mesh budget ran out) is a failure already: keep it whole, with joints
@@ -66,4 +69,4 @@ def checked(spec, model, nominal: Nominal, method: str, notes=(), joints: bool =
             f"(relative {res['equilibrium_relative']:.3g}) at node {res['equilibrium_worst_node']!r}",
             partial=nominal,
         )
-    return add_joints(spec, nominal) if joints else nominal
+    return add_joints(task.system, nominal) if joints else nominal

@@ -1,43 +1,46 @@
 """From stacked arrays (internal node order) to named nominal columns, and the equilibrium check.
 
 Shared by every method, so that the book and the collocation nominals carry the same columns
-and the same independently recomputed residual.
+and the same independently recomputed residual.  Both read the :class:`~ocp.model.system.System`
+(its node orders and space) or the :class:`~ocp.model.task.Task`, nothing of the spec.
 """
 from __future__ import annotations
 
 import numpy as np
 
-from ocp.model.elastic import ElasticModel
 from ocp.core.space import UNITS
+from ocp.model.system import System
 from ocp.model.task import Task
 
-def node_columns(model: ElasticModel, Y, nu, dnu, Fc) -> tuple[dict, dict]:
+
+def node_columns(system: System, Y, nu, dnu, Fc) -> tuple[dict, dict]:
     """Columns ``Y.<node>.<coord>``, ``dY`` (twists), ``ddY`` (twist rates), ``F.<contact>.<coord>``.
 
-    Nodes are written in spec order (contacts as listed, then the object).
+    ``Y``, ``nu``, ``dnu`` (N, n·nodes) and ``Fc`` (N, n·contacts) are stacked in the internal
+    order; the nodes are written in the spec's order (contacts as listed, then the object).
     """
-    spec, rotational = model.spec, model.space.rotational
+    model, rotational = system.model, system.space.rotational
     cols, units = {}, {}
-    order = [*spec.contact_names, spec.object.name]
+    order = [*system.contacts, system.object]
     for kind, arr in (("Y", Y), ("dY", nu), ("ddY", dnu)):
         for nm in order:
             sl = model.slice(nm)
-            for k, c in enumerate(spec.coords):
+            for k, c in enumerate(system.coords):
                 key = f"{kind}.{nm}.{c}"
                 cols[key] = np.ascontiguousarray(arr[:, sl.start + k])
                 units[key] = UNITS[kind][rotational[k]]
-    for nm in spec.contact_names:
+    for nm in system.contacts:
         sl = model.slice(nm)
-        for k, c in enumerate(spec.coords):
+        for k, c in enumerate(system.coords):
             key = f"F.{nm}.{c}"
             cols[key] = np.ascontiguousarray(Fc[:, sl.start + k])
             units[key] = UNITS["F"][rotational[k]]
     return cols, units
 
 
-def stacked(model: ElasticModel, nominal, kind: str) -> np.ndarray:
+def stacked(system: System, nominal, kind: str) -> np.ndarray:
     """(N, n·nodes) array of a kind (Y, dY, ddY) from a Nominal, internal order."""
-    return np.hstack([nominal.block(kind, nm) for nm in model.names])
+    return np.hstack([nominal.block(kind, nm) for nm in system.names])
 
 
 # Keys of :func:`equilibrium_residual` that are scales a residual is measured against, not residuals.
@@ -52,7 +55,7 @@ def equilibrium_residual(task: Task, nominal) -> dict:
     their ratio ``equilibrium_relative``.
     """
     model, n = task.model, task.n
-    Y, nu, dnu = (stacked(model, nominal, k) for k in ("Y", "dY", "ddY"))
+    Y, nu, dnu = (stacked(task.system, nominal, k) for k in ("Y", "dY", "ddY"))
     Fc = np.hstack([nominal.block("F", nm) for nm in model.names[:-1]])
     R = task.residual_on(Y, nu, dnu, Fc, *task.reference_on(nominal.t))
     scale = max(np.abs(Fc).max(), np.abs(model.G).max(), 1e-300)

@@ -61,8 +61,8 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
     theta : casadi.SX, optional
         The model parameters' part of ``p`` (required with ``p``).
     """
-    model, ph = task.model, task.phases[i]
-    spec, n = model.spec, model.n
+    model, system, ph = task.model, task.system, task.phases[i]
+    n = model.n
     orders = task.node_order()
     unknown = tuple(orders)
     pres = task.prescribed
@@ -75,18 +75,18 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
             parts[kind].append(Yp[k] if nm == pres else sym[nm][kind])
     Y, dY, ddY = (ca.vertcat(*parts[k]) for k in ("Y", "dY", "ddY"))
     P, Ps, dP = task.reference(i, t) if p is None else task.reference_parametric(i, t, theta)
-    R0 = model.object_rotation(Y[model.slice(spec.object.name)])
+    R0 = model.object_rotation(Y[model.slice(system.object)])
     if ph.source == "coordinated":
         if grip_end is None:
             raise ValueError(f"phase {ph.name!r}: coordinated forces need the end-of-gripping state")
         Y_end, F_end = grip_end
         Fs = ca.vertcat(*[task.coordinated_force(i, t, s, _column(Y_end[s]), _column(F_end[s]), theta=theta)
-                          for s in spec.followers])
+                          for s in system.followers])
     else:
         Fs = task.prescribed_forces(i, t, R0, theta=theta)
     R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)
     g = R[task.eq_rows.tolist()]  # followers' rows and the object's
-    F_leader = R[model.slice(spec.leader)]  # with the leader's force left out, its row is that force
+    F_leader = R[model.slice(system.leader)]  # with the leader's force left out, its row is that force
     Fc_full = ca.vertcat(F_leader, Fs)
 
     x_parts = [(nm, "Y", 2) for nm in unknown if orders[nm] == 2] + [(nm, "dY", 2) for nm in unknown if orders[nm] == 2] \

@@ -2,7 +2,8 @@
 
 The book's nominal is a chain of solves (:mod:`ocp.methods.book.solver`); each is differentiated where
 it is, at its converged solution, with the model and the phase equations written in ``theta``
-(:func:`ocp.model.elastic.build` with parameters, :func:`ocp.methods.book.formulation.build_phase` with ``p``):
+(a task whose system is built with parameters, :func:`ocp.pipeline.system_of` with ``theta``;
+:func:`ocp.methods.book.formulation.build_phase` with ``p``):
 
 1. the static equilibrium at the start, ``g(t0, Y, 0, θ) = 0``: implicit-function theorem,
    ``dY/dθ = −g_Y⁻¹ g_θ``;
@@ -23,25 +24,21 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ocp.results.columns import node_columns
-from ocp.model.elastic import build
 from ocp.errors import SpecError
-from ocp.spec.parameters import Parameters
-from ocp.spec import Spec
 from ocp.model.task import Task
-from ocp.spec.trajectory import grid
+from ocp.results.columns import node_columns
 from ocp.methods.book.formulation import build_phase
 from ocp.methods.book.solver import solve_arrays
 
 
-def book_sensitivities(spec: Spec, theta: Parameters, return_arrays: bool = False):
+def book_sensitivities(task: Task, return_arrays: bool = False):
     """``d(column)/d(θ)`` of the book nominal's node columns on the output grid.
 
     Parameters
     ----------
-    spec : Spec
-    theta : Parameters
-        The leaves to differentiate in (:func:`ocp.spec.parameters.parameters_of`).
+    task : Task
+        Of a system built with the parameters θ to differentiate in
+        (:func:`ocp.pipeline.system_of` with :func:`ocp.spec.parameters.parameters_of`).
 
     Returns
     -------
@@ -50,24 +47,27 @@ def book_sensitivities(spec: Spec, theta: Parameters, return_arrays: bool = Fals
         and their rates, ``F.<contact>.<coord>``); the unit of an entry is the column's unit
         over the parameter's unit.
 
-    With ``return_arrays``: ``(derivatives, arrays, model)``, the book's own arrays of the same
-    solve (:func:`ocp.methods.book.solver.solve_arrays`) and the model, for the nominal.
+    With ``return_arrays``: ``(derivatives, arrays)``, the book's own arrays of the same solve
+    (:func:`ocp.methods.book.solver.solve_arrays`), for the nominal.
 
     Raises
     ------
     SpecError
         A phase with ``forces: distributed`` (its forces come from a per-sample QP, which is
-        not differentiated here), or a parameter that the signals refuse.
+        not differentiated here).
+    ValueError
+        A task whose system has no parameters.
     """
-    for i, ph in enumerate(spec.phases):
+    for ph in task.system.phases:
         if ph.forces == "distributed":
-            raise SpecError(f"phases[{i}].forces", "expected prescribed or coordinated forces: the sensitivities "
+            raise SpecError(f"phases[{ph.index}].forces", "expected prescribed or coordinated forces: the sensitivities "
                             "of a distributed load (its per-sample QP) are not available")
-    model = build(spec, theta)
+    theta, model = task.theta, task.model
+    if theta is None:
+        raise ValueError("expected a task whose system is built with parameters (ocp.pipeline.system_of(spec, theta))")
     record: list = []
-    arr = solve_arrays(spec, model, record)
-    task = Task(model)
-    t_all, _ = grid(spec)
+    arr = solve_arrays(task, record)
+    t_all = task.system.t
     M, nth, n = t_all.size, len(theta), model.n
     d = {k: np.zeros((M, model.size, nth)) for k in ("Y", "nu", "dnu")}
     d["Fc"] = np.zeros((M, n * (len(model.names) - 1), nth))
@@ -86,13 +86,13 @@ def book_sensitivities(spec: Spec, theta: Parameters, return_arrays: bool = Fals
         end = {nm: {"Y": out["Y"][-1][model.slice(nm)], "dY": out["dY"][-1][model.slice(nm)]} for nm in dae.unknown}
         if ph.kind == "gripping":
             grip = {nm: (out["Y"][-1][model.slice(nm)], out["Fc"][-1][model.slice(nm)]) for nm in model.names[:-1]}
-    cols = [node_columns(model, d["Y"][..., j], d["nu"][..., j], d["dnu"][..., j], d["Fc"][..., j])[0]
+    cols = [node_columns(task.system, d["Y"][..., j], d["nu"][..., j], d["dnu"][..., j], d["Fc"][..., j])[0]
             for j in range(nth)]
     out = {key: np.stack([c[key] for c in cols], axis=1) for key in cols[0]} if cols else {}
-    return (out, arr, model) if return_arrays else out
+    return (out, arr) if return_arrays else out
 
 
-def book_node_sensitivities(spec: Spec, theta: Parameters):
+def book_node_sensitivities(task: Task):
     """(nominal, ∂columns/∂θ as (M, k) arrays, units) of the book method: one book solve, whose
     arrays make the nominal, checked as ``ocp solve`` checks one (:func:`ocp.results.acceptance.checked`,
     without joints: :mod:`ocp.outputs.sensitivity.joints` adds them with their derivatives).
@@ -106,17 +106,17 @@ def book_node_sensitivities(spec: Spec, theta: Parameters):
     from ocp.methods.book import nominal_of_arrays
 
     # the model in theta has the spec's numeric Functions
-    columns, arrays, model = book_sensitivities(spec, theta, return_arrays=True)
-    nominal = checked(spec, model, nominal_of_arrays(spec, model, arrays), "book", joints=False)
+    columns, arrays = book_sensitivities(task, return_arrays=True)
+    nominal = checked(task, nominal_of_arrays(task, arrays), "book", joints=False)
     return nominal, columns, {c: nominal.units[c] for c in columns}
 
 
-def _phase_parameters(task: Task, ph, theta: Parameters, grip_end, grip):
+def _phase_parameters(task: Task, ph, theta, grip_end, grip):
     """The DAE's parameter column p, its value, dp/dθ and the symbols of the carried state."""
     nth = len(theta)
     if ph.source != "coordinated":
         return theta.symbol, theta.values, np.eye(nth), None
-    n, followers = task.n, task.spec.followers
+    n, followers = task.n, task.system.followers
     Ys = {s: ca.SX.sym(f"Y_end_{s}", n) for s in followers}
     Fs = {s: ca.SX.sym(f"F_end_{s}", n) for s in followers}
     p = ca.vertcat(theta.symbol, *[Ys[s] for s in followers], *[Fs[s] for s in followers])

@@ -25,12 +25,10 @@ import time
 import casadi as ca
 import numpy as np
 
-from ocp.model.elastic import ElasticModel, build
 from ocp.core import progress
 from ocp.errors import SolveError
-from ocp.spec import Spec
+from ocp.model.elastic import ElasticModel
 from ocp.model.task import Task
-from ocp.spec.trajectory import grid
 from ocp.methods.book.formulation import build_phase, solve_rates, total_derivatives
 from ocp.methods.book.statics import solve_statics
 
@@ -52,14 +50,14 @@ def statics_at_start(task: Task, t0: float):
     F_es = G_s + F_s known — variant (222).  Leader conditions: y_v, F_e0 = G_0 and F_es known —
     variant (229)–(230).  Returns the :class:`~ocp.methods.book.statics.Statics` in twist coordinates.
     """
-    model, ph = task.model, task.phases[0]
-    spec, n, forces = model.spec, model.n, ph.forces
+    model, system, ph = task.model, task.system, task.phases[0]
+    n, forces, obj = model.n, ph.forces, system.object
     pres = task.prescribed
     Yp = ph.pose.evaluate([t0])[0]
     y_pres = model.space.increment(model.Yu[model.slice(pres)], Yp)
-    R0 = np.asarray(model.object_rotation(Yp if pres == spec.object.name else model.Yu[model.slice(spec.object.name)]))
-    known_F = {spec.object.name: model.G[model.slice(spec.object.name)]}
-    for s in spec.followers:
+    R0 = np.asarray(model.object_rotation(Yp if pres == obj else model.Yu[model.slice(obj)]))
+    known_F = {obj: model.G[model.slice(obj)]}
+    for s in system.followers:
         w = forces[s].signal.evaluate([t0])[0]
         if forces[s].frame == "object":
             w = np.asarray(model.space.rotate_wrench(ca.DM(R0), ca.DM(w))).ravel()
@@ -162,8 +160,8 @@ def _state_at_end(model, dae, Y, dY, ddY) -> dict:
     return {nm: {"Y": Y[-1, model.slice(nm)], "dY": dY[-1, model.slice(nm)], "ddY": ddY[-1, model.slice(nm)]} for nm in dae.unknown}
 
 
-def solve_arrays(spec: Spec, model: ElasticModel | None = None, record: list | None = None) -> dict:
-    """Run the book method; return the time grid and stacked arrays (internal node order).
+def solve_arrays(task: Task, record: list | None = None) -> dict:
+    """Run the book method on ``task``; return the time grid and stacked arrays (internal node order).
 
     Returns a dict with ``t`` (N,), ``Y``, ``dY`` (generalized rates), ``ddY``, ``nu``
     (twists), ``dnu``, ``Fc`` (world contact forces, contacts in internal order) and timings.
@@ -171,9 +169,7 @@ def solve_arrays(spec: Spec, model: ElasticModel | None = None, record: list | N
     output samples), ``X``, ``Z`` (states and algebraic unknowns on them) and ``grip_end``
     (the end-of-gripping state it was given): what :mod:`ocp.methods.book.sensitivity` differentiates.
     """
-    model = build(spec) if model is None else model
-    task = Task(model)
-    t_all, index = grid(spec)
+    model, t_all, index = task.model, task.system.t, task.system.index
     size, nc = model.size, model.n * (len(model.names) - 1)
     out = {k: np.full((t_all.size, size), np.nan) for k in ("Y", "dY", "ddY")}
     out["Fc"] = np.full((t_all.size, nc), np.nan)
