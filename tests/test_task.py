@@ -9,10 +9,10 @@ from closed_forms import MODELS, book_object, septic
 from conftest import book_leader_data, shipped_spec
 from scipy.spatial.transform import Rotation
 
-from ocp.pipeline import system_of
 from ocp.errors import SpecError
-from ocp.spec import parse
 from ocp.model.task import Task
+from ocp.pipeline import system_of
+from ocp.spec import parse
 
 
 @pytest.mark.parametrize("name, orders", [

@@ -290,7 +290,6 @@ class Task:
     def prescribed_forces_on(self, i: int, t: np.ndarray, R0: np.ndarray) -> np.ndarray:
         """Numeric stacked world wrenches (len(t), n·followers); ``R0`` (pos, pos·len(t)) per sample."""
         f = self.phases[i].forces or {}
-        pos = self.space.position_dim
         out = []
         for nm in self.system.followers:
             if nm not in f:
