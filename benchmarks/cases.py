@@ -66,9 +66,11 @@ def _accuracy(nom, c, N=None) -> dict:
 
 def book(c, spec):
     from ocp.methods.book import solve_book
+    from ocp.model.task import Task
+    from ocp.pipeline import system_of
 
     tic = time.perf_counter()
-    nom = solve_book(spec)
+    nom = solve_book(Task(system_of(spec)))
     return {"total": time.perf_counter() - tic, **_accuracy(nom, c), "status": nom.meta.status.value}
 
 
@@ -104,8 +106,10 @@ def collocation(c, spec, N=None):
         out["nlp_violation"] = nom.meta.residuals.get("nlp.max_violation")
         if c.get("compare_book"):
             from ocp.methods.book import solve_book
+            from ocp.model.task import Task
+            from ocp.pipeline import system_of
 
-            ref = solve_book(spec)
+            ref = solve_book(Task(system_of(spec)))
             out["diff_book"] = float(max(np.max(np.abs(ref[k] - nom[k])) for k in ref.names() if k.startswith("Y.")))
         if c.get("keep"):
             out["sample"] = {k: nom[k][:: max(1, nom.t.size // 400)].tolist() for k in c["keep"]}

@@ -54,9 +54,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.arms import load_arm  # noqa: E402
-from ocp.distribution import with_forces  # noqa: E402
+from ocp.distribution import follower_forces  # noqa: E402
 from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation  # noqa: E402
-from ocp.pipeline import solve  # noqa: E402
+from ocp.methods.book import solve_book  # noqa: E402
+from ocp.model.task import Task  # noqa: E402
+from ocp.pipeline import checked, solve, system_of  # noqa: E402
 from ocp.spec import parse  # noqa: E402
 
 MODELS = ROOT / "models"
@@ -151,7 +153,9 @@ def compare(dt: float, out: dict, path: str) -> None:
                               **measures(spec, col)}
         moving = col.t >= spec.phase_times()[1][0] - 1e-12
         given = SimpleNamespace(t=col.t[moving], forces={f: col.block("F", f)[moving] for f in spec.followers})
-        out["collocation"]["forces_on_their_motion"] = measures(spec, solve(with_forces(spec, 1, given), method="book"))
+        system = system_of(spec)
+        task = Task(system, forces={1: follower_forces(system, 1, given)})
+        out["collocation"]["forces_on_their_motion"] = measures(spec, checked(task, solve_book(task), "book"))
     except Exception as err:  # noqa: BLE001 (a benchmark records the failure)
         out["collocation"] = {"seconds": time.perf_counter() - tic, "status": f"failed: {err}"[:300]}
     _dump(out, path)

@@ -232,24 +232,26 @@ def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
     from ocp.distribution import distributed_phases
     from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation
     from ocp.errors import OcpError
+    from ocp.pipeline import system_of
 
     if not distributed_phases(spec):
         return []
+    system = system_of(spec)
     out = []
     for label, nom in zip(labels, (a, b)):
-        dev = squeeze_deviation(spec, nom)
+        dev = squeeze_deviation(system, nom)
         how = next((m for m in nom.meta.messages if "forces distributed by" in m), None)
         line = (f"{label}: squeeze deviation ∫Σ|W^½(R₀ᵀF_f − ŵ_f)|² dt = "
                 + ", ".join(f"{v:.6g} N²·s in {k!r}" for k, v in dev.items())
                 + (f" ({how})" if how else f" ({nom.meta.method}: its follower forces are its own)"))
         if any(nom.names(f"q.{c.name}.") for c in spec.contacts if c.arm is not None):
             try:
-                qp = on_own_motion(spec, nom)
+                qp = on_own_motion(system, nom)
                 line += "; the per-sample QP on its own motion: " + ", ".join(
                     f"{d.deviation:.6g} N²·s in {k!r}" for k, d in qp.items())
             except OcpError as err:  # the QP may have no solution on another method's motion
                 line += f"; the per-sample QP on its own motion: none ({err})"
-            rates = rate_consistency(spec, nom)
+            rates = rate_consistency(system, nom)
             worst = max(rates, key=rates.get)
             line += (f"; accelerations against the rates' derivatives: worst {rates[worst]:.3g} "
                      f"in {worst!r} (m/s², rad/s²)")

@@ -249,7 +249,7 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
     system, model = r.system, r.dae.model
     t = system.t
     traj = output_trajectories(r.dae, r.tr, r.w, t)  # rates where the rows give them exactly
-    cols, units = node_columns(model, traj.Y, traj.nu, traj.dnu, traj.Fc)
+    cols, units = node_columns(system, traj.Y, traj.nu, traj.dnu, traj.Fc)
     joints = r.dae.L.joints
     if joints is not None and np.all(np.isfinite(traj.q)):
         def force_of(nm):

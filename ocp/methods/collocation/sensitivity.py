@@ -217,13 +217,7 @@ def collocation_sensitivities(task, options):
 
 
 def _checked(task, nominal):
-    """The nominal checked as ``ocp solve`` checks one, without joints (:func:`ocp.results.acceptance.checked`).
-
-    Transitional: today's ``checked`` takes the spec for its file name only (``_source``); the
-    system records it as ``source``.
-    """
-    from types import SimpleNamespace
-
+    """The nominal checked as ``ocp solve`` checks one, without joints (:func:`ocp.results.acceptance.checked`)."""
     from ocp.results.acceptance import checked
 
-    return checked(SimpleNamespace(_source=task.system.source), task.model, nominal, "collocation", joints=False)
+    return checked(task, nominal, "collocation", joints=False)

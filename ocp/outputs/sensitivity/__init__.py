@@ -145,7 +145,9 @@ def sensitivities(spec: Spec, wrt, method: str = "collocation", delta: float = 0
         raise ModelError("sensitivities of a spec with 'forces: distributed' phases are not available: the "
                          "per-sample load-distribution QPs are not differentiated")
     tic = time.perf_counter()
-    nominal, columns, units = m.sensitivities(spec, theta, **options)
+    from ocp.pipeline import node_sensitivities
+
+    nominal, columns, units = node_sensitivities(spec, m.name, theta, **options)
     t_nodes = time.perf_counter() - tic
     if joints:
         nominal, columns, units = with_joint_sensitivities(spec, nominal, columns, units, theta)

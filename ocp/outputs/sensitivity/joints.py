@@ -129,8 +129,8 @@ def _joint_jacobian(arm, space: Space) -> ca.Function:
 def with_joint_sensitivities(spec, nominal, columns: dict, units: dict, theta):
     """The nominal with its joints (:func:`ocp.pipeline.add_joints`) and the derivative columns
     extended by every arm's ``q``, ``dq``, ``ddq``, ``tau`` (:func:`joint_sensitivities`)."""
-    from ocp.pipeline import add_joints
+    from ocp.pipeline import add_joints, system_of
 
-    nominal = add_joints(spec, nominal)
+    nominal = add_joints(system_of(spec), nominal)
     joints = joint_sensitivities(spec, nominal, columns, theta)
     return nominal, {**columns, **joints}, {**units, **{c: nominal.units[c] for c in joints}}

@@ -107,11 +107,11 @@ def mesh_accurate(opts, nom) -> bool:
     return bool(worst <= opts.mesh_tol * nom.meta.scales["force_scale"])
 
 
-def _checked(spec, r, reused: bool, note: str):
+def _checked(r, reused: bool, note: str):
     from ocp.methods.collocation.method import nominal_of
-    from ocp.pipeline import checked
+    from ocp.results.acceptance import checked
 
-    nom = checked(spec, r.dae.model, nominal_of(r), "collocation", (note,) if note else ())
+    nom = checked(r.dae.task, nominal_of(r), "collocation", (note,) if note else ())
     require_solved(nom)
     if reused and not mesh_accurate(r.opts, nom):  # the first variant's run checked its own mesh
         raise SolveError("collocation: the reused mesh misses its accuracy on this variant", status=nom.meta.status)
@@ -213,7 +213,7 @@ def solve_variant(spec, task: dict):
         timings = {"build": sum(r.timings.get(k, 0.0) for k in ("parameters", "solver_setup", "variant_model"))}
     timings["solve"] = r.timings.get("solve")
     try:
-        nom = _checked(spec, r, reused, note)
+        nom = _checked(r, reused, note)
     except OcpError:
         nom, plain = _plain(spec, options)  # when it raises, that is the variant's outcome; the build stays
         _remember(key, _PLAIN)  # the build failed where the variant's own solved: no more reuse
