@@ -206,10 +206,9 @@ def collocation_sensitivities(task, options):
     t = r.system.t
     k = len(theta)
     d = node_sensitivities(r, t, dw, lambda i, tm: signal_jet_jacobian(r.dae, i, tm), np.eye(k))
-    model = r.dae.model
     columns, units = {}, {}
     for j in range(k):
-        cols, u = node_columns(model, d["Y"][j], d["nu"][j], d["dnu"][j], d["Fc"][j])
+        cols, u = node_columns(r.system, d["Y"][j], d["nu"][j], d["dnu"][j], d["Fc"][j])
         for c, v in cols.items():
             columns.setdefault(c, np.zeros((t.size, k)))[:, j] = v
         units.update(u)
