@@ -23,7 +23,7 @@ from ocp.cli import main
 from ocp.errors import ModelError, OcpError, SpecError
 from ocp.results.nominal import read, write
 from ocp.results.runfolder import Run, seal
-from ocp.pipeline import solve
+from ocp.pipeline import solve, system_of
 from ocp.spec import load
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -47,7 +47,7 @@ def results(tmp_path_factory):
         spec = load(models / f"{name}.yaml")
         folder = tmp_path_factory.mktemp(name)
         write(solve(spec, method="book"), folder)
-        animate(spec, folder)
+        animate(system_of(spec), folder)
         seal(folder, "summary.json")  # animation.html is one of the run's files
         out[name] = (spec, folder)
     return out
@@ -219,7 +219,7 @@ def test_drawn_links_are_the_forward_kinematics_of_q(results, name):
 def test_object_is_the_ellipsoid_of_its_inertia():
     """A uniform solid ellipsoid of semi-axes a, b, c has I_x = m (b^2 + c^2) / 5, ..."""
     spec = load(MODELS / "spatial_three_arm.yaml")
-    axes = object_shape(spec)
+    axes = object_shape(system_of(spec))
     a = np.linalg.norm(axes, axis=0)
     m = spec.object.mass
     inertia = m / 5 * np.array([a[1] ** 2 + a[2] ** 2, a[0] ** 2 + a[2] ** 2, a[0] ** 2 + a[1] ** 2])
@@ -328,7 +328,7 @@ def test_gif_has_one_frame_per_sample(results, tmp_path):
 
     spec, folder = results["planar_two_arm"]
     gif = tmp_path / "planar.gif"
-    written = animate(spec, folder, html=False, video=gif, samples=7)
+    written = animate(system_of(spec), folder, html=False, video=gif, samples=7)
     assert written == {"video": gif}
     with Image.open(gif) as im:
         assert im.n_frames == 7
@@ -345,14 +345,14 @@ def test_video_suffix_and_missing_ffmpeg_are_reported(results, tmp_path, monkeyp
 
     spec, folder = results["planar_two_arm"]
     with pytest.raises(OcpError, match=r"expected a \.gif or \.mp4 file, got '\.avi'"):
-        animate(spec, folder, html=False, video=tmp_path / "x.avi", samples=3)
+        animate(system_of(spec), folder, html=False, video=tmp_path / "x.avi", samples=3)
     monkeypatch.setattr(animation.writers, "is_available", lambda name: False)
     with pytest.raises(OcpError, match="writing MP4 needs ffmpeg"):
-        animate(spec, folder, html=False, video=tmp_path / "x.mp4", samples=3)
+        animate(system_of(spec), folder, html=False, video=tmp_path / "x.mp4", samples=3)
     assert not (tmp_path / "x.mp4").exists()
     # reported before any file is written
     with pytest.raises(OcpError, match="writing MP4 needs ffmpeg"):
-        animate(spec, folder, html=tmp_path / "never.html", video=tmp_path / "x.mp4")
+        animate(system_of(spec), folder, html=tmp_path / "never.html", video=tmp_path / "x.mp4")
     assert not (tmp_path / "never.html").exists()
 
 
@@ -362,7 +362,7 @@ def test_mp4_where_ffmpeg_is_installed(results, tmp_path):
     if not animation.writers.is_available("ffmpeg"):
         pytest.skip("ffmpeg is not installed: MP4 output is unavailable here (GIF is tested above)")
     spec, folder = results["planar_two_arm"]
-    mp4 = animate(spec, folder, html=False, video=tmp_path / "x.mp4", samples=4)["video"]
+    mp4 = animate(system_of(spec), folder, html=False, video=tmp_path / "x.mp4", samples=4)["video"]
     assert mp4.stat().st_size > 1000 and mp4.read_bytes()[4:8] == b"ftyp"
 
 
@@ -396,7 +396,7 @@ def test_contact_without_arm_is_a_spec_error(results):
     spec, folder = results["planar_two_arm"]
     bare = spec.model_copy(update={"contacts": [c.model_copy(update={"arm": None}) for c in spec.contacts]})
     with pytest.raises(SpecError, match=r"contacts\[0\]\.arm: expected an arm to animate"):
-        animate(bare, folder, nominal=read(folder).with_meta(spec_hash=""))
+        animate(system_of(bare), folder, nominal=read(folder).with_meta(spec_hash=""))
 
 
 @pytest.fixture(scope="module")
@@ -406,7 +406,7 @@ def simulated(results):
 
     spec, folder = results["planar_two_arm"]
     nom = read(folder)
-    return spec, nom, sim_mod.simulate(spec, nom, kp=2000.0, kd=100.0)
+    return spec, nom, sim_mod.simulate(system_of(spec), nom, kp=2000.0, kd=100.0)
 
 
 def test_simulation_is_drawn_with_the_nominal_as_ghost(simulated, tmp_path):
@@ -419,7 +419,7 @@ def test_simulation_is_drawn_with_the_nominal_as_ghost(simulated, tmp_path):
     with Run(run, update=True) as added:  # as `ocp simulate` adds it: listed in the manifest
         sim_mod.write(sim, nom, added.dir, 2000.0, 100.0)
         added.commit("summary.json")
-    data = embedded_scene(animate(spec, run, samples=4)["html"])
+    data = embedded_scene(animate(system_of(spec), run, samples=4)["html"])
     ghost, solid = data["layers"]
     assert (ghost["name"], ghost["ghost"], solid["name"], solid["ghost"]) == ("nominal", True, "simulation", False)
     k, row = 2, int(np.flatnonzero(nom.t == data["t"][2])[0])
@@ -433,7 +433,7 @@ def test_simulation_is_drawn_with_the_nominal_as_ghost(simulated, tmp_path):
     (run / "simulation.csv").write_text(header.replace(",q.arm2.joint1,", ",q.arm2.zero,") + "\n" + rest)
     seal(run, "summary.json")
     with pytest.raises(ModelError, match="simulation.csv lacks the column 'q.arm2.joint1'"):
-        animate(spec, run, samples=4)
+        animate(system_of(spec), run, samples=4)
     # `ocp solve --animate` draws the fresh nominal, never a simulation.csv left from an earlier run
     assert main(["solve", str(MODELS / "planar_two_arm.yaml"), "--out", str(run), "--no-plots", "--animate"]) == 0
     assert [layer["name"] for layer in embedded_scene(run / "animation.html")["layers"]] == ["nominal"]
@@ -473,7 +473,7 @@ def test_a_spec_name_with_markup_keeps_the_page_whole(tmp_path):
     data["dt"] = 0.05
     named = parse(data, MODELS)
     write(solve(named, method="book"), tmp_path / "res")
-    page = animate(named, tmp_path / "res", html=tmp_path / "a.html", samples=3)["html"]
+    page = animate(system_of(named), tmp_path / "res", html=tmp_path / "a.html", samples=3)["html"]
     text = page.read_text(encoding="utf-8")
     parser = _Scripts()
     parser.feed(text)
@@ -592,7 +592,7 @@ def meshed(results, tmp_path_factory):
         c.model_copy(update={"arm": c.arm.model_copy(update={"urdf": None, "robot": "ur5", "frame": "tool0"})})
         for c in spec.contacts]})
     page = tmp_path_factory.mktemp("meshed") / "animation.html"
-    animate(mspec, folder, html=page, nominal=read(folder).with_meta(spec_hash=""))
+    animate(system_of(mspec), folder, html=page, nominal=read(folder).with_meta(spec_hash=""))
     return mspec, folder, page, urdf
 
 
@@ -771,7 +771,7 @@ def test_meshes_from_a_package_tree_and_sticks_when_missing(results, tmp_path):
     urdf = _ur5_with_visuals(tmp_path / "ok", "package://testpkg/meshes/tetra.stl")
     (urdf.parents[1] / "meshes").mkdir()
     _binary_stl(urdf.parents[1] / "meshes" / "tetra.stl", tris)
-    page = animate(_with_urdf(spec, urdf, "contact"), folder, html=tmp_path / "ok.html", nominal=nom,
+    page = animate(system_of(_with_urdf(spec, urdf, "contact")), folder, html=tmp_path / "ok.html", nominal=nom,
                    samples=3)["html"]
     data = embedded_scene(page)
     base, box = data["meshes"]
@@ -791,7 +791,7 @@ def test_meshes_from_a_package_tree_and_sticks_when_missing(results, tmp_path):
     assert data["notes"] == []
     # the same URDF naming a mesh that is nowhere: sticks, and a note on the page
     missing = _ur5_with_visuals(tmp_path / "missing", "package://testpkg/meshes/none.stl")
-    page = animate(_with_urdf(spec, missing, "contact"), folder, html=tmp_path / "missing.html",
+    page = animate(system_of(_with_urdf(spec, missing, "contact")), folder, html=tmp_path / "missing.html",
                    nominal=nom, samples=3)["html"]
     data = embedded_scene(page)
     assert data["arm_meshes"] == {} and data["meshes"] == []
@@ -846,7 +846,7 @@ def test_ghost_within_a_pixel_is_said(simulated, tmp_path):
     with Run(run, update=True) as added:
         sim_mod.write(sim, nom, added.dir, 2000.0, 100.0)
         added.commit("summary.json")
-    page = animate(spec, run, samples=4)["html"]
+    page = animate(system_of(spec), run, samples=4)["html"]
     data = embedded_scene(page)
     nominal, simulated = data["layers"]
     gap = max(max(np.linalg.norm(np.array(simulated["links"][a]) - np.array(nominal["links"][a]), axis=-1).max()

@@ -16,7 +16,7 @@ import pytest
 from closed_forms import MODELS
 
 from ocp.outputs.simulate import simulate
-from ocp.pipeline import solve
+from ocp.pipeline import solve, system_of
 from ocp.spec import parse
 from ocp.core.yamlio import load_file
 
@@ -33,21 +33,21 @@ def _coarse(name: str, dt: float, phases: int):
     data = load_file(path)
     data["dt"], data["phases"] = dt, data["phases"][:phases]
     spec = parse(data, Path(path).parent, str(path))
-    return spec, solve(spec, method="book")
+    return system_of(spec), solve(spec, method="book")
 
 
 @pytest.fixture(scope="module")
 def book():
     """Book example, dt = 10 ms, gripping and lifting (t ≤ 2 s): the first kink of the force at 1 s included."""
-    spec, nom = _coarse("book_linear.yaml", 0.01, 2)
-    return spec, nom, simulate(spec, nom)
+    system, nom = _coarse("book_linear.yaml", 0.01, 2)
+    return system, nom, simulate(system, nom)
 
 
 @pytest.fixture(scope="module")
 def planar():
     """Planar two-arm example, dt = 5 ms, gripping (t ≤ 1 s)."""
-    spec, nom = _coarse("planar_two_arm.yaml", 0.005, 1)
-    return spec, nom, simulate(spec, nom)
+    system, nom = _coarse("planar_two_arm.yaml", 0.005, 1)
+    return system, nom, simulate(system, nom)
 
 
 def _worst(diff: dict) -> float:
@@ -56,14 +56,14 @@ def _worst(diff: dict) -> float:
 
 def test_book_open_loop_agrees_with_pinocchio_to_fourth_order(book):
     """Measured: 8.8e-7, 5.6e-8, 3.8e-9 m for 1, 2, 4 RK4 steps a sample (ratios 15.6, 14.6)."""
-    spec, nom, pin = book
-    diff = {k: _worst(mujoco_sim.difference(mujoco_sim.simulate(spec, nom, substeps=k), pin)) for k in (1, 2, 4)}
+    system, nom, pin = book
+    diff = {k: _worst(mujoco_sim.difference(mujoco_sim.simulate(system, nom, substeps=k), pin)) for k in (1, 2, 4)}
     assert diff[1] < 2e-6  # m: h = 10 ms already agrees to a micrometre over 2 s
     assert 10.0 < diff[1] / diff[2] < 25.0  # O(h⁴): 16 per halving
     assert 10.0 < diff[2] / diff[4] < 25.0
     assert diff[4] < 1e-8
     # and the motion itself is the Pinocchio engine's: the same drift after the kink at 1 s
-    mj = mujoco_sim.simulate(spec, nom, substeps=4)
+    mj = mujoco_sim.simulate(system, nom, substeps=4)
     assert mj.deviation == pytest.approx(pin.deviation, rel=1e-4)
     assert mj.deviation["Y.arm1"] > 1e-4
 
@@ -71,8 +71,8 @@ def test_book_open_loop_agrees_with_pinocchio_to_fourth_order(book):
 def test_planar_open_loop_agrees_with_pinocchio(planar):
     """Measured 2.4e-10 (rad or m) at h = dt/2 on t ≤ 0.5 s: the CVODES reference's own error, amplified
     by the open-loop instability of the arms under gravity; 1e-8 leaves room for that, not for a model error."""
-    spec, nom, pin = planar
-    mj = mujoco_sim.simulate(spec, nom, substeps=2, t_end=0.5)
+    system, nom, pin = planar
+    mj = mujoco_sim.simulate(system, nom, substeps=2, t_end=0.5)
     assert mj.t.size == 101 and mj.t[-1] == pytest.approx(0.5)
     assert _worst(mujoco_sim.difference(mj, pin)) < 1e-8
     assert _worst(mj.deviation) < 1e-6  # and both follow the nominal
@@ -83,8 +83,8 @@ def test_a_wrong_torque_sign_strays(planar, sign):
     """τ applied with the wrong sign: the arms fall away (metres), the check fails; the right sign tracks."""
     from ocp.outputs.report import verdict
 
-    spec, nom, _ = planar
-    mj = mujoco_sim.simulate(spec, nom, substeps=2, t_end=0.5, torque_sign=sign)
+    system, nom, _ = planar
+    mj = mujoco_sim.simulate(system, nom, substeps=2, t_end=0.5, torque_sign=sign)
     tracks, _ = verdict(mj.deviation, 1e-3)
     assert tracks is (sign > 0)
     assert (_worst(mj.deviation) > 0.1) is (sign < 0)

@@ -16,8 +16,8 @@ from closed_forms import MODELS
 from ocp.arms import limited_inverse_kinematics, load_arm
 from ocp.cli import main
 from ocp.errors import ModelError, SpecError
-from ocp.outputs.reach import check_start, reach
-from ocp.pipeline import solve
+from ocp.outputs import reach as reach_mod
+from ocp.pipeline import solve, system_of
 from ocp.spec import parse
 
 # the shipped specs on a coarser grid, checked on every 2nd sample
@@ -31,6 +31,16 @@ def _data(name: str, **changes) -> dict:
         c["arm"]["urdf"] = str(MODELS / c["arm"]["urdf"])
     data.update(changes)
     return data
+
+
+def reach(spec, **kw):
+    """``ocp reach``'s report of a spec: the IK along its book nominal without joints."""
+    return reach_mod.reach(system_of(spec), solve(spec, method="book", joints=False), **kw)
+
+
+def check_start(spec) -> None:
+    """``ocp validate``'s start check of a spec."""
+    reach_mod.check_start(system_of(spec))
 
 
 @pytest.fixture(scope="module", params=sorted(COARSE))

@@ -8,7 +8,7 @@ import pytest
 
 from closed_forms import MODELS
 from ocp.outputs.simulate import simulate
-from ocp.pipeline import solve
+from ocp.pipeline import solve, system_of
 from ocp.spec import load
 
 # several seconds a test (or a module fixture that is): `make test-fast` leaves them out
@@ -18,14 +18,14 @@ pytestmark = pytest.mark.heavy
 @pytest.fixture(scope="module")
 def planar():
     spec = load(MODELS / "planar_two_arm.yaml")
-    return spec, solve(spec, method="book")
+    return system_of(spec), solve(spec, method="book")
 
 
 def test_book_gripping_is_reproduced_open_loop():
     """Until the first kink of the force profile (T_ks = 1 s) the nominal is realizable exactly."""
     spec = load(MODELS / "book_linear.yaml")
     nom = solve(spec, method="book")
-    sim = simulate(spec, nom)
+    sim = simulate(system_of(spec), nom)
     mask = nom.t <= 1.0
     for node in ("arm1", "arm2", "object"):
         assert np.abs(sim.Y[node] - nom.block("Y", node))[mask].max() < 1e-8
@@ -34,19 +34,19 @@ def test_book_gripping_is_reproduced_open_loop():
 
 
 def test_planar_open_loop_then_stabilized(planar):
-    spec, nom = planar
-    open_loop = simulate(spec, nom)
+    system, nom = planar
+    open_loop = simulate(system, nom)
     early = nom.t <= 0.5
     assert np.abs(open_loop.Y["object"] - nom.block("Y", "object"))[early].max() < 1e-8
     # gravity makes the free arms unstable: without feedback small errors grow
     assert open_loop.deviation["Y.object"] > 1e-4
-    stab = simulate(spec, nom, kp=2000.0, kd=100.0)
+    stab = simulate(system, nom, kp=2000.0, kd=100.0)
     assert max(stab.deviation.values()) < 1e-6
 
 
 def test_stabilization_pulls_a_perturbed_start_back(planar):
-    spec, nom = planar
-    sim = simulate(spec, nom, kp=2000.0, kd=100.0, q_offset={"arm1": [0.01, 0.0, 0.0]})
+    system, nom = planar
+    sim = simulate(system, nom, kp=2000.0, kd=100.0, q_offset={"arm1": [0.01, 0.0, 0.0]})
     q = np.column_stack([nom[c] for c in nom.names("q.arm1.")])
     err = np.abs(sim.q["arm1"] - q).max(axis=1)
     assert err[0] == pytest.approx(0.01, abs=1e-12)
@@ -73,13 +73,13 @@ def test_locally_stabilized_torque_profiles_converge_to_the_nominal(planar):
     """
     from ocp.outputs.simulate import torque_profile
 
-    spec, nom = planar
+    system, nom = planar
     cols = nom.names("tau.arm1.")
     tau = np.column_stack([nom[c] for c in cols])
     lin = torque_profile(nom, tau, 2)
     k = int(np.argmin(np.abs(nom.t - 1.0)))  # end of gripping: the end points are kept exactly
     assert np.allclose(lin[[0, k, -1]], tau[[0, k, -1]])
-    dev = {K: max(simulate(spec, nom, kp=2000.0, kd=100.0, torque_points=K).deviation.values()) for K in (2, 5, 40)}
+    dev = {K: max(simulate(system, nom, kp=2000.0, kd=100.0, torque_points=K).deviation.values()) for K in (2, 5, 40)}
     assert dev[2] < 0.01  # rad / m: the linear profile is a fair approximation, stabilized
     assert dev[40] < dev[5] < dev[2]
     with pytest.raises(ValueError, match="at least 2"):

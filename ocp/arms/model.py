@@ -83,6 +83,9 @@ class Arm:
         ``(q, dq, tau, F[6]) -> ddq``: the inverse of ``torque`` (ABA).
     mass_matrix : casadi.Function
         ``(q) -> H[nq x nq]`` (CRBA).
+    urdf : ocp.arms.robots.ArmUrdf or None
+        Where its URDF came from (the file, the spec path that named it, the robot of the set):
+        what draws the arm (its meshes) or hands it to another engine reads the same file.
     """
 
     name: str
@@ -105,6 +108,7 @@ class Arm:
     torque: ca.Function = field(repr=False)
     forward_dynamics: ca.Function = field(repr=False)
     mass_matrix: ca.Function = field(repr=False)
+    urdf: Any = field(default=None, repr=False)  # ocp.arms.robots.ArmUrdf
 
     @property
     def q_reference(self) -> np.ndarray:
@@ -167,11 +171,16 @@ def function_name(name: str) -> str:
     return out if out[:1].isalpha() else f"arm_{out}"
 
 
-def _read_urdf(arm_spec, base_dir, yaml_path: str) -> tuple[str, str]:
-    """The URDF text of an arm spec and the YAML path of its ``urdf`` or ``robot`` key."""
+def _urdf_of(arm_spec, base_dir, yaml_path: str):
+    """The :class:`~ocp.arms.robots.ArmUrdf` of an arm spec (its file or the robot set's)."""
     from ocp.arms.robots import arm_urdf  # the one map from an arm spec to its URDF (file or robot set)
 
-    src = arm_urdf(arm_spec, base_dir, yaml_path)
+    return arm_urdf(arm_spec, base_dir, yaml_path)
+
+
+def _read_urdf(arm_spec, base_dir, yaml_path: str) -> tuple[str, str]:
+    """The URDF text of an arm spec and the YAML path of its ``urdf`` or ``robot`` key."""
+    src = _urdf_of(arm_spec, base_dir, yaml_path)
     return src.text(), src.yaml_path
 
 
@@ -264,17 +273,19 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     limits = _limits(arm_spec, f, yaml_path)
     # the same functions (cached by the URDF text, frame and gravity) and the same numbers: the
     # same Arm, so that what is cached per arm (its inverse-kinematics kit, its maps) is reused.
-    # f is the one object of its URDF content (ocp.arms.bridge), held here so that its id is not reused.
-    key = (name, id(f), _spec_key(arm_spec))
+    # f is the one object of its URDF content (ocp.arms.bridge), held here so that its id is not reused;
+    # the file itself is part of the key, as the arm names it (its meshes are found beside it).
+    urdf = _urdf_of(arm_spec, base_dir, yaml_path)
+    key = (name, id(f), _spec_key(arm_spec), str(urdf.path), urdf.yaml_path)
     hit = _ARMS.get(key)
     if hit is not None and hit[0] is f:
         return hit[1]
-    arm = _new_arm(name, arm_spec, f, limits)
+    arm = _new_arm(name, arm_spec, f, limits, urdf)
     _ARMS.put(key, (f, arm))
     return arm
 
 
-_ARMS = caches.cache("arms.arms", 64)  # (name, id of its ArmFunctions, arm spec) -> (ArmFunctions, Arm)
+_ARMS = caches.cache("arms.arms", 64)  # (name, id of its ArmFunctions, arm spec, URDF) -> (ArmFunctions, Arm)
 
 
 def _spec_key(arm_spec) -> str:
@@ -282,7 +293,7 @@ def _spec_key(arm_spec) -> str:
     return json.dumps(data, sort_keys=True, default=repr)
 
 
-def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict) -> Arm:
+def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict, urdf=None) -> Arm:
     Rb, pb = _placement(_get(arm_spec, "base"))
     Ro, po = _placement(_get(arm_spec, "tool_offset"))
     q_guess = _get(arm_spec, "q_guess")
@@ -293,7 +304,7 @@ def _new_arm(name: str, arm_spec, f: ArmFunctions, limits: dict) -> Arm:
         velocity_limit=limits["velocity"], effort_limit=limits["effort"],
         base_rotation=Rb, base_translation=pb, tool_rotation=Ro, tool_translation=po,
         q_guess=None if q_guess is None else np.asarray(q_guess, dtype=float),
-        bridge=f, **funcs,
+        bridge=f, urdf=urdf, **funcs,
     )
 
 

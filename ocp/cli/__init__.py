@@ -75,8 +75,9 @@ def _dispatch(args) -> int:
         spec = _load(args)
         if any(c.arm is not None for c in spec.contacts):  # no arms: no IK, nor the compiled bridge
             from ocp.outputs.reach import check_start
+            from ocp.pipeline import system_of
 
-            check_start(spec)  # the IK of every arm at its start pose (SpecError naming the arm)
+            check_start(system_of(spec))  # the IK of every arm at its start pose (SpecError naming the arm)
         print(f"{printable(args.spec)}: valid ({spec.space}, {len(spec.contacts)} contacts, "
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
     else:

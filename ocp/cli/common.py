@@ -96,8 +96,9 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
     if animation:
         with progress.stage("animation"):
             from ocp.outputs.animate import animate
+            from ocp.pipeline import system_of
 
-            animate(spec, folder, nominal=nom, simulation=False)
+            animate(system_of(spec), folder, nominal=nom, simulation=False)
     runfolder.seal(folder, "summary.json", extra={"spec": about})
     return nom, None
 

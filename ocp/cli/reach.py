@@ -63,13 +63,16 @@ def _joint_rows(a) -> list[list[str]]:
 def _reach(args) -> int:
     """Print the reach table of ``args.spec`` (and the per-joint table with ``--verbose``)."""
     from ocp.outputs.reach import MAX_SAMPLES, reach
+    from ocp.pipeline import solve, system_of
 
     spec = _load(args)
     where = printable(args.spec)
     if not any(c.arm is not None for c in spec.contacts):
         print(f"ocp reach: {where} has no arm (no contacts[i].arm); nothing checked, nothing written")
         return 0
-    rep = reach(spec, stride=args.stride, max_samples=MAX_SAMPLES)
+    # the node motion a solve hands the inverse kinematics: the book's, without joints
+    nominal = solve(spec, method="book", joints=False)
+    rep = reach(system_of(spec), nominal, stride=args.stride, max_samples=MAX_SAMPLES)
     print(f"{spec.name}: inverse kinematics (ocp.arms, as a solve runs it) on {_every(rep.stride)} of the "
           f"{rep.total} samples and the last ({rep.samples} per arm, at most {rep.gap:.4g} s apart), along "
           "the contact nodes of the book method's solve without joints (the prescribed motion plus the "

@@ -48,8 +48,10 @@ def _compare(args) -> int:
                                 spec=_spec_record(spec, None))
             out = run.commit("FAILED.json")
         else:
+            from ocp.pipeline import system_of
+
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
-                                       labels=_COMPARED, spec=spec)
+                                       labels=_COMPARED, system=system_of(spec))
             compare_mod.write(cmp_, run.dir)
             with progress.stage("overlay figures"):
                 write_comparison_figures(a, b, run.dir)
@@ -145,6 +147,7 @@ def _simulate(args) -> int:
     from ocp.results.nominal import read
     from ocp.outputs.simulation_figure import write_simulation_figure
     from ocp.outputs.report import simulate_header, simulate_lines, simulation_mode
+    from ocp.pipeline import system_of
 
     _dir_and_spec(args)
     checked = _checked(args.dir)
@@ -155,7 +158,7 @@ def _simulate(args) -> int:
         return _simulate_mujoco(args, spec, nom)
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("simulation"):
-            sim = sim_mod.simulate(spec, nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
+            sim = sim_mod.simulate(system_of(spec), nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)
         signals.check_interrupted()
         paths = sim_mod.write(sim, nom, run.dir, args.kp, args.kd, args.torque_points, args.tolerance)
         with progress.stage("figures"):
@@ -186,15 +189,17 @@ def _simulate_mujoco(args, spec, nom) -> int:
     from ocp.outputs import simulate as sim_mod
     from ocp.outputs import simulate_mujoco as mj_mod
     from ocp.outputs.report import simulate_lines
+    from ocp.pipeline import system_of
 
     mj_mod.import_mujoco()  # before any work: exit 2 saying how to install it
     opts = {"kp": args.kp, "kd": args.kd, "torque_points": args.torque_points}
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("simulation (MuJoCo)"):
-            sim = mj_mod.simulate(spec, nom, substeps=args.substeps, **opts)
+            system = system_of(spec)
+            sim = mj_mod.simulate(system, nom, substeps=args.substeps, **opts)
         signals.check_interrupted()
         with progress.stage("simulation (Pinocchio, for comparison)"):
-            reference = sim_mod.simulate(spec, nom, **opts)
+            reference = sim_mod.simulate(system, nom, **opts)
         signals.check_interrupted()
         with progress.stage("files and figure"):
             paths = mj_mod.write(sim, reference, nom, run.dir, args.kp, args.kd, args.torque_points,
@@ -224,6 +229,7 @@ def _plot(args) -> int:
 
 def _animate(args) -> int:
     from ocp.outputs.animate import animate
+    from ocp.pipeline import system_of
     from ocp.results.nominal import read
 
     _dir_and_spec(args)
@@ -234,12 +240,12 @@ def _animate(args) -> int:
                    simulation=not args.no_simulation, nominal=nom, checked=checked)
     if args.out:  # a file of its own: the result folder is only read
         with progress.stage("animation"):
-            written = animate(spec, args.dir, html=Path(args.out), **options)
+            written = animate(system_of(spec), args.dir, html=Path(args.out), **options)
         last = printable(f"wrote {', '.join(str(p) for p in written.values())}")
     else:
         with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
             with progress.stage("animation"):
-                written = animate(spec, run.dir, **options)
+                written = animate(system_of(spec), run.dir, **options)
             out = run.commit("summary.json")
         written["html"] = out / written["html"].name
         inside = [Path(p).name for p in written.values() if Path(p).parent == out]

@@ -46,7 +46,7 @@ def _sweep(args) -> int:
 
 def _sensitivity(args) -> int:
     from ocp.results import nominal as nominal_io
-    from ocp.outputs.sensitivity import sensitivities
+    from ocp.cli.sensitivity import sensitivities
     from ocp.spec.budget import check_run, joints_of
     from ocp.spec.parameters import parameters_of
     from ocp.outputs.sensitivity.files import write_sensitivity_files

@@ -155,7 +155,7 @@ class Comparison:
 
 
 def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
-            labels: tuple[str, str] | None = None, spec=None) -> Comparison:
+            labels: tuple[str, str] | None = None, system=None) -> Comparison:
     """Differences ``b − a`` of every common column, overall and per phase of ``a``.
 
     Parameters
@@ -167,8 +167,9 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
         Samples within this distance (s) of an interior phase boundary of ``a`` are left out.
     labels : (str, str), optional
         Report names; default the two methods (``"a"``/``"b"`` appended if equal).
-    spec : Spec, optional
-        The spec of both; where it has ``forces: distributed`` phases the notes give each
+    system : System, optional
+        The system of both (:func:`ocp.pipeline.system_of`); where it has ``forces: distributed``
+        phases the notes give each
         nominal's squeeze deviation (:func:`ocp.distribution.measures.squeeze_deviation`: the load
         distribution's objective, the collocation's ``internal_force`` term), the per-sample QP's
         optimum on its own motion (both N²·s), how far its accelerations are from the derivatives
@@ -214,8 +215,8 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
     if not in_span.all():
         notes.append(f"{int((~in_span).sum())} samples of {labels[0]} lie outside "
                      f"{labels[1]}'s time span")
-    if spec is not None:
-        notes += _distribution_notes(spec, a, b, labels)
+    if system is not None:
+        notes += _distribution_notes(system, a, b, labels)
     side = lambda n: {"method": n.meta.method, "status": n.meta.status.value,  # noqa: E731
                       "spec_hash": n.meta.spec_hash, "N": int(n.t.size)}
     return Comparison(tuple(labels), tuple(rows), a.phases, float(boundary_exclusion),
@@ -225,7 +226,7 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
                       MappingProxyType({"a": side(a), "b": side(b), "notes": tuple(notes)}))
 
 
-def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
+def _distribution_notes(system, a: Nominal, b: Nominal, labels) -> list[str]:
     """Per nominal, in N²·s: its squeeze deviation, and the per-sample QP's optimum on its own
     motion (one problem: a nominal within the limits cannot be below it); the arms' rate
     consistency says whether its torques are those of a motion the arms can make."""
@@ -233,23 +234,23 @@ def _distribution_notes(spec, a: Nominal, b: Nominal, labels) -> list[str]:
     from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation
     from ocp.errors import OcpError
 
-    if not distributed_phases(spec):
+    if not distributed_phases(system):
         return []
     out = []
     for label, nom in zip(labels, (a, b)):
-        dev = squeeze_deviation(spec, nom)
+        dev = squeeze_deviation(system, nom)
         how = next((m for m in nom.meta.messages if "forces distributed by" in m), None)
         line = (f"{label}: squeeze deviation ∫Σ|W^½(R₀ᵀF_f − ŵ_f)|² dt = "
                 + ", ".join(f"{v:.6g} N²·s in {k!r}" for k, v in dev.items())
                 + (f" ({how})" if how else f" ({nom.meta.method}: its follower forces are its own)"))
-        if any(nom.names(f"q.{c.name}.") for c in spec.contacts if c.arm is not None):
+        if any(nom.names(f"q.{name}.") for name in system.armed):
             try:
-                qp = on_own_motion(spec, nom)
+                qp = on_own_motion(system, nom)
                 line += "; the per-sample QP on its own motion: " + ", ".join(
                     f"{d.deviation:.6g} N²·s in {k!r}" for k, d in qp.items())
             except OcpError as err:  # the QP may have no solution on another method's motion
                 line += f"; the per-sample QP on its own motion: none ({err})"
-            rates = rate_consistency(spec, nom)
+            rates = rate_consistency(system, nom)
             worst = max(rates, key=rates.get)
             line += (f"; accelerations against the rates' derivatives: worst {rates[worst]:.3g} "
                      f"in {worst!r} (m/s², rad/s²)")

@@ -23,10 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocp.arms import Arm, inverse_kinematics, limit_violation, limited_inverse_kinematics, load_arm
+from ocp.arms import Arm, inverse_kinematics, limit_violation, limited_inverse_kinematics
 from ocp.arms.ik import _first_sample, _pose_residual, _random_configs, as_space, ik_kit
 from ocp.arms.model import batch
 from ocp.errors import ModelError, SpecError
+from ocp.model.system import System
+from ocp.model.task import Task
+from ocp.results.nominal import Nominal
 
 _ik = limited_inverse_kinematics  # the IK a solve runs: (IKResult, route)
 
@@ -244,23 +247,18 @@ def _arm_reach(arm: Arm, path: str, space, t, Y, dY, ddY, phase_of) -> ArmReach:
                     manipulability=manipulability(arm, space, q), q_guess=suggestion)
 
 
-def _arms(spec):
-    """``(index, contact, Arm)`` of every contact with an arm."""
-    return [(i, c, load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm"))
-            for i, c in enumerate(spec.contacts) if c.arm is not None]
+def _arms(system: System):
+    """``(index, contact, Arm)`` of every contact with an arm (``index``: its place in the spec's
+    ``contacts``)."""
+    return [(i, name, system.arms[name]) for i, name in enumerate(system.contacts) if name in system.arms]
 
 
-def reach(spec, stride: int | None = None, max_samples: int = MAX_SAMPLES) -> Reach:
-    """The IK of every arm of ``spec`` along the book's node motion, on every ``stride``-th
-    sample of the grid and the last (default stride: the smallest that keeps at most
-    ``max_samples``).  Raises SolveError or ModelError when the book method fails."""
-    from ocp.model.elastic import build
-    from ocp.pipeline import solve
-    from ocp.model.task import Task
-
-    space = as_space(spec.space)
-    nominal = solve(spec, method="book", joints=False)
-    task = Task(build(spec))
+def reach(system: System, nominal: Nominal, stride: int | None = None, max_samples: int = MAX_SAMPLES) -> Reach:
+    """The IK of every arm of ``system`` along the node motion of ``nominal`` (the book's, without
+    joints: what a solve hands the inverse kinematics), on every ``stride``-th sample of its grid
+    and the last (default stride: the smallest that keeps at most ``max_samples``)."""
+    space = system.space
+    task = Task(system)
     idx, stride = strided(len(nominal.t), stride, max_samples)
     t = np.asarray(nominal.t, float)[idx]
 
@@ -268,31 +266,29 @@ def reach(spec, stride: int | None = None, max_samples: int = MAX_SAMPLES) -> Re
         return task.phases[int(task.phase_of([time])[0])].name
 
     arms = []
-    for i, c, arm in _arms(spec):
-        Y, dY, ddY = (nominal.block(kind, c.name)[idx] for kind in ("Y", "dY", "ddY"))
+    for i, name, arm in _arms(system):
+        Y, dY, ddY = (nominal.block(kind, name)[idx] for kind in ("Y", "dY", "ddY"))
         arms.append(_arm_reach(arm, f"contacts[{i}].arm", space, t, Y, dY, ddY, phase_of))
     gap = float(np.diff(t).max()) if len(t) > 1 else 0.0
     return Reach(arms=tuple(arms), total=len(nominal.t), samples=len(idx), stride=stride, gap=gap)
 
 
-def start_poses(spec) -> tuple[float, dict[str, np.ndarray]]:
+def start_poses(system: System) -> tuple[float, dict[str, np.ndarray]]:
     """The start time (s) and every contact's pose there (n,): the book's linear statics at the
     start (Steps 1–3, which its first sample is), the unloaded poses if those fail."""
     from ocp.methods.book.solver import statics_at_start
-    from ocp.model.elastic import build
-    from ocp.model.task import Task
 
-    model = build(spec)
-    task = Task(model)
+    model = system.model
+    task = Task(system)
     t0 = float(task.phases[0].t0)
     try:
         statics = statics_at_start(task, t0)
     except ModelError:  # a solve reports it; the unloaded pose is close enough for this check
         statics = None
     out = {}
-    for c in spec.contacts:
-        Yu = model.Yu[model.slice(c.name)]
-        out[c.name] = Yu if statics is None else np.asarray(model.space.moved(Yu, statics.node(c.name)[0]), float).ravel()
+    for name in system.contacts:
+        Yu = model.Yu[model.slice(name)]
+        out[name] = Yu if statics is None else np.asarray(model.space.moved(Yu, statics.node(name)[0]), float).ravel()
     return t0, out
 
 
@@ -300,8 +296,8 @@ def _vector(x) -> str:
     return "[" + ", ".join(repr(v) for v in _rounded(np.ravel(x))) + "]"
 
 
-def check_start(spec) -> None:
-    """Refuse a spec one of whose arms cannot reach its start pose (the IK at t0 only: fast).
+def check_start(system: System) -> None:
+    """Refuse a system one of whose arms cannot reach its start pose (the IK at t0 only: fast).
 
     Raises
     ------
@@ -312,27 +308,27 @@ def check_start(spec) -> None:
         beyond the limits, or singular there); the message names the arm and the residual
         (m or rad).
     """
-    arms = _arms(spec)
+    arms = _arms(system)
     if not arms:
         return
-    space = as_space(spec.space)
-    t0, poses = start_poses(spec)
-    for i, c, arm in arms:
-        why = _start_verdict(arm, space, t0, poses[c.name])
+    space = system.space
+    t0, poses = start_poses(system)
+    for i, name, arm in arms:
+        why = _start_verdict(arm, space, t0, poses[name])
         if why is None:
             continue
         path = f"contacts[{i}].arm.{why.key}"
         if why.key == "q_guess":
             given = (f"q_guess {_vector(arm.q_guess)}" if arm.q_guess is not None
                      else "the joint limits' mid-point (no q_guess)")
-            raise SpecError(path, f"arm {c.name!r} does not reach its start pose at t = {t0:g} s from {given}: "
+            raise SpecError(path, f"arm {name!r} does not reach its start pose at t = {t0:g} s from {given}: "
                                   f"{'only beyond its limits' if why.residual <= TOL else f'residual {why.residual:.3g} (m/rad)'}; "
                                   "expected a q_guess near a solution "
                                   f"within the limits, e.g. q_guess: {_vector(why.q)} (`ocp reach` suggests "
                                   f"one) ({why.message})")
-        p_node = np.asarray(space.frame(poses[c.name])[0], float).ravel()
+        p_node = np.asarray(space.frame(poses[name])[0], float).ravel()
         far = float(np.linalg.norm(p_node - arm.base_translation))
-        raise SpecError(path, f"arm {c.name!r} cannot reach its start pose at t = {t0:g} s, {far:.3g} m from "
+        raise SpecError(path, f"arm {name!r} cannot reach its start pose at t = {t0:g} s, {far:.3g} m from "
                               f"its base: residual {why.residual:.3g} (m/rad) at best from q_guess and "
                               f"{STARTS} random starts within the limits; expected a base within the arm's "
                               f"reach ({why.message})")

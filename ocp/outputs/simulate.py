@@ -19,12 +19,11 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from ocp.arms import forward_kinematics, load_arm
-from ocp.model.elastic import ElasticModel, build
+from ocp.arms import forward_kinematics
+from ocp.model.elastic import ElasticModel
+from ocp.model.system import System
 from ocp.errors import ModelError, SolveError
 from ocp.results.nominal import Nominal
-from ocp.core.space import Space
-from ocp.spec import Spec
 
 
 @dataclass(frozen=True)
@@ -38,27 +37,18 @@ class Simulation:
     deviation: dict  # name -> max |simulated − nominal| (m, rad)
     stabilized: bool
 
-    def columns(self, spec: Spec) -> dict:
-        cols = {}
-        for arm, q in self.q.items():
-            for j in range(q.shape[1]):
-                cols[f"sim.q.{arm}.{j}"] = q[:, j]
-        for node, Y in self.Y.items():
-            for k, c in enumerate(spec.coords):
-                cols[f"sim.Y.{node}.{c}"] = Y[:, k]
-        return cols
 
-
-def _check(spec: Spec, nominal: Nominal) -> None:
+def _check(system: System, nominal: Nominal) -> None:
+    spec = system.model.spec  # the elastic element (the System does not carry it yet): the line below
     if spec.elastic.kind != "connections":
         raise ModelError("simulate: only the connection (potential) elastic model is supported")
-    for c in spec.contacts:
-        if c.arm is None:
-            raise ModelError(f"simulate: contact {c.name!r} has no arm; every contact needs one")
-        if c.mass > 0:
-            raise ModelError(f"simulate: contact {c.name!r} has a lumped connection mass; only massless connections are simulated")
-        if not nominal.names(f"tau.{c.name}."):
-            raise ModelError(f"simulate: the nominal has no torques for arm {c.name!r} (solve with joints)")
+    for name in system.contacts:
+        if name not in system.arms:
+            raise ModelError(f"simulate: contact {name!r} has no arm; every contact needs one")
+        if system.nodes[name].mass > 0:
+            raise ModelError(f"simulate: contact {name!r} has a lumped connection mass; only massless connections are simulated")
+        if not nominal.names(f"tau.{name}."):
+            raise ModelError(f"simulate: the nominal has no torques for arm {name!r} (solve with joints)")
 
 
 def torque_profile(nominal: Nominal, tau: np.ndarray, points: int | None) -> np.ndarray:
@@ -98,17 +88,18 @@ def network_forces(model: ElasticModel, damping: bool) -> ca.Function:
     return ca.Function("network_forces", [Y, nu], [F], ["Y", "nu"], ["F"])
 
 
-def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
-             q_offset: dict | None = None, torque_points: int | None = None,
-             model: ElasticModel | None = None) -> Simulation:
-    """Simulate the arms and the object under the nominal torques.
+def simulate(system: System, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
+             q_offset: dict | None = None, torque_points: int | None = None) -> Simulation:
+    """Simulate the arms and the object of ``system`` under the nominal torques.
 
     Parameters
     ----------
+    system : System
+        The nominal's system (:func:`ocp.pipeline.system_of`): its arms, elastic model and object.
     kp, kd : float
         Joint PD gains of the local stabilization (N·m/rad, N·m·s/rad or N/m, N·s/m); 0 is open loop.
     damping : bool, optional
-        Include the connections' damping; default: as in the nominal (``spec.damping``).
+        Include the connections' damping; default: as in the nominal (``system.damping``).
     q_offset : dict arm -> array, optional
         Added to the arms' initial joint positions (to see the stabilization at work).
     torque_points : int, optional
@@ -116,12 +107,11 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         (the book's Steps 4a–7a / 10a–12a); with feedback (kp, kd) this is the locally
         stabilized system they simulate.
     """
-    _check(spec, nominal)
-    model = build(spec) if model is None else model
-    damping = spec.damping if damping is None else damping
-    space, n = Space.of(spec.space), spec.n
-    arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
-            for i, c in enumerate(spec.contacts)}
+    _check(system, nominal)
+    model = system.model
+    damping = system.damping if damping is None else damping
+    space, n = system.space, system.n
+    arms = {name: system.arms[name] for name in system.contacts}
     t = nominal.t
     N = t.size
     qs = {a: ca.SX.sym(f"q_{a}", arm.nq) for a, arm in arms.items()}
@@ -137,7 +127,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     nu = ca.vertcat(*nun, V0)
     F = network_forces(model, damping)(Y, nu)
     # object: W ν̇ + b = −F_0 + G_0 (the inertial Function is linear in ν̇: read W and b off it)
-    sl0 = model.slice(spec.object.name)
+    sl0 = model.slice(system.object)
     dnu = ca.SX.sym("dnu", model.size)
     Fi = model.inertial(Y, nu, dnu)[sl0]
     zero_acc = ca.DM.zeros(model.size)
@@ -171,7 +161,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     for name, arm in arms.items():
         q0[k0:k0 + arm.nq] += np.asarray((q_offset or {}).get(name, np.zeros(arm.nq)), dtype=float)
         k0 += arm.nq
-    x0 = np.concatenate([q0, series["dq"][0], nominal.block("Y", spec.object.name)[0], nominal.block("dY", spec.object.name)[0]])
+    x0 = np.concatenate([q0, series["dq"][0], nominal.block("Y", system.object)[0], nominal.block("dY", system.object)[0]])
     xs, ps = ca.MX.sym("x", x.shape[0]), ca.MX.sym("p", par.shape[0])
     run = ca.Function("run", [xs, ps], [step(x0=xs, p=ps)["xf"]])
     try:
@@ -189,7 +179,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         k += arm.nq
     Yobj = X[:, k:k + n]
     Ysim = {name: forward_kinematics(arms[name], space, out_q[name]) for name in model.names[:-1]}
-    Ysim[spec.object.name] = Yobj
+    Ysim[system.object] = Yobj
     dev = {}
     for a in arms:
         qn = np.column_stack([nominal[c] for c in nominal.names(f"q.{a}.")])

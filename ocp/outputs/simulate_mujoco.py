@@ -34,14 +34,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.arms import load_arm
-from ocp.model.elastic import ElasticModel, build
+from ocp.model.elastic import ElasticModel
+from ocp.model.system import System
 from ocp.errors import ModelError, OcpError, SolveError, SpecError
 from ocp.core.files import read_text
 from ocp.results.nominal import Nominal
 from ocp.outputs.simulate import Simulation, _check, network_forces, torque_profile
 from ocp.core.space import Space
-from ocp.spec import Spec, as_array
+from ocp.spec import as_array
 
 INSTALL_HINT = "install it with: pip install 'ocp-nominals[sim]' (or pip install mujoco==4.2.0)"
 
@@ -79,37 +79,40 @@ def _arm_spec(mujoco, urdf: Path, where: str):
         raise SpecError(where, f"MuJoCo cannot read {urdf}: {err}") from None
 
 
-def build_model(spec: Spec, arms: dict, substeps: int):
-    """The MuJoCo world of the spec: arms at their bases, tool sites, the object on its joints.
+def build_model(system: System, substeps: int):
+    """The MuJoCo world of the system: its arms at their bases (each from its own URDF file),
+    tool sites, the object on its joints.
 
     Returns ``(MjModel, layout)``; ``layout`` holds per arm its qpos/dof addresses (in the
     order of ``arm.joint_names``) and site id, and the object's qpos/dof addresses and body id.
     """
     mujoco = import_mujoco()
-    space = Space.of(spec.space)
+    space, arms = system.space, system.arms
     world = mujoco.MjSpec()
-    world.option.gravity = [0.0, 0.0, -float(spec.gravity)]
+    world.option.gravity = [0.0, 0.0, -float(system.gravity)]
     world.option.integrator = mujoco.mjtIntegrator.mjINT_RK4
-    world.option.timestep = float(spec.dt) / substeps
+    world.option.timestep = float(system.dt) / substeps
     off = mujoco.mjtDisableBit
     for flag in ("mjDSBL_CONSTRAINT", "mjDSBL_CONTACT", "mjDSBL_LIMIT", "mjDSBL_EQUALITY",
                  "mjDSBL_FRICTIONLOSS", "mjDSBL_SPRING", "mjDSBL_DAMPER", "mjDSBL_AUTORESET"):
         world.option.disableflags |= int(getattr(off, flag))
-    for i, c in enumerate(spec.contacts):
-        arm, where = arms[c.name], f"contacts[{i}].arm.urdf"
-        sub = _arm_spec(mujoco, Path(spec.base_dir) / str(c.arm.urdf), where)
+    for i, name in enumerate(system.contacts):
+        arm = arms[name]
+        sub = _arm_spec(mujoco, arm.urdf.path, arm.urdf.yaml_path)
         for j in sub.joints:
             j.damping = np.zeros_like(np.asarray(j.damping, dtype=float)) if np.ndim(j.damping) else 0.0
             j.armature, j.frictionloss, j.limited = 0.0, 0.0, mujoco.mjtLimited.mjLIMITED_FALSE
             j.stiffness = np.zeros_like(np.asarray(j.stiffness, dtype=float)) if np.ndim(j.stiffness) else 0.0
-        tool = next((b for b in sub.bodies if b.name == str(c.arm.frame)), None)
+        frame_name = arm.bridge.frame
+        tool = next((b for b in sub.bodies if b.name == frame_name), None)
         if tool is None:
-            raise SpecError(f"contacts[{i}].arm.frame", f"MuJoCo's reading of the URDF has no link named {c.arm.frame!r}")
+            raise SpecError(f"contacts[{i}].arm.frame", f"MuJoCo's reading of the URDF has no link named {frame_name!r}")
         tool.add_site(name="ocp_node", pos=arm.tool_translation, quat=_quat(mujoco, arm.tool_rotation))
         frame = world.worldbody.add_frame(pos=arm.base_translation, quat=_quat(mujoco, arm.base_rotation))
         frame.attach_body(sub.worldbody.first_body(), f"ocp_arm{i}/", "")
     body = world.worldbody.add_body(name="ocp_object")
-    mass, inertia = float(spec.object.mass), spec.object.inertia
+    obj = system.nodes[system.object]
+    mass, inertia = float(obj.mass), obj.inertia
     body.mass = mass
     if space.rotation_dim == 3:
         body.fullinertia = _full(as_array(inertia, 3, "inertia", "inertia", False))
@@ -120,7 +123,7 @@ def build_model(spec: Spec, arms: dict, substeps: int):
         body.add_freejoint(name="ocp_object_free")
     else:
         axes = {"x": [1, 0, 0], "y": [0, 1, 0], "z": [0, 0, 1]}
-        for k, coord in enumerate(spec.coords[:space.position_dim]):
+        for k, coord in enumerate(system.coords[:space.position_dim]):
             body.add_joint(name=f"ocp_object_{coord}", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=axes[coord])
         if space.rotation_dim == 1:
             body.add_joint(name="ocp_object_ry", type=mujoco.mjtJoint.mjJNT_HINGE, axis=[0, 1, 0])
@@ -129,10 +132,10 @@ def build_model(spec: Spec, arms: dict, substeps: int):
     except ValueError as err:  # MuJoCo's compiler message
         raise ModelError(f"simulate --engine mujoco: MuJoCo cannot build the model: {err}") from None
     layout = {"arms": {}, "object": {}}
-    for i, c in enumerate(spec.contacts):
-        ids = [model.joint(f"ocp_arm{i}/{name}").id for name in arms[c.name].joint_names]
-        layout["arms"][c.name] = {"qpos": model.jnt_qposadr[ids], "dof": model.jnt_dofadr[ids],
-                                  "site": model.site(f"ocp_arm{i}/ocp_node").id}
+    for i, name in enumerate(system.contacts):
+        ids = [model.joint(f"ocp_arm{i}/{joint}").id for joint in arms[name].joint_names]
+        layout["arms"][name] = {"qpos": model.jnt_qposadr[ids], "dof": model.jnt_dofadr[ids],
+                                "site": model.site(f"ocp_arm{i}/ocp_node").id}
     ob = model.body("ocp_object").id
     j0 = model.body_jntadr[ob]
     layout["object"] = {"body": ob, "qpos": int(model.jnt_qposadr[j0]), "dof": int(model.jnt_dofadr[j0])}
@@ -190,13 +193,15 @@ def _object_state(mujoco, space: Space, Y0: np.ndarray, dY0: np.ndarray) -> tupl
     return np.concatenate([p, _quat(mujoco, R)]), np.concatenate([nu[:3], np.asarray(R).T @ nu[3:]])
 
 
-def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
+def simulate(system: System, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, damping: bool | None = None,
              torque_points: int | None = None, substeps: int = 4, t_end: float | None = None,
-             torque_sign: float = 1.0, model: ElasticModel | None = None) -> Simulation:
-    """Simulate the arms and the object under the nominal torques in MuJoCo (RK4).
+             torque_sign: float = 1.0) -> Simulation:
+    """Simulate the arms and the object of ``system`` under the nominal torques in MuJoCo (RK4).
 
     Parameters
     ----------
+    system : System
+        The nominal's system (:func:`ocp.pipeline.system_of`).
     kp, kd, damping, torque_points
         As in :func:`ocp.outputs.simulate.simulate` (joint PD gains, connection damping, torque profile).
     substeps : int
@@ -214,14 +219,13 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         :mod:`ocp.outputs.simulate`.
     """
     mujoco = import_mujoco()
-    _check(spec, nominal)
+    _check(system, nominal)
     if int(substeps) < 1:
         raise ValueError(f"substeps: expected an integer >= 1, got {substeps}")
-    model = build(spec) if model is None else model
-    damping = spec.damping if damping is None else damping
-    space = Space.of(spec.space)
-    arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
-            for i, c in enumerate(spec.contacts)}
+    model = system.model
+    damping = system.damping if damping is None else damping
+    space = system.space
+    arms = {name: system.arms[name] for name in system.contacts}
     t_all = nominal.t
     N = t_all.size if t_end is None else int(np.searchsorted(t_all, t_end, side="right"))
     if N < 2:
@@ -230,7 +234,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     dt = np.diff(t)
     if not np.allclose(dt, dt[0], rtol=1e-9, atol=0.0):
         raise ModelError("simulate --engine mujoco: the nominal's samples must be equally spaced")
-    mj, lay = build_model(spec, arms, int(substeps))
+    mj, lay = build_model(system, int(substeps))
     mj.opt.timestep = float(dt[0]) / int(substeps)  # the nominal's own step (as written)
     data = mujoco.MjData(mj)
     series = {kind: np.column_stack([nominal[c.replace("tau.", f"{kind}.", 1)] for a in arms
@@ -242,7 +246,7 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
     sites = [lay["arms"][name]["site"] for name in model.names[:-1]]
     ob, oq, ov = lay["object"]["body"], lay["object"]["qpos"], lay["object"]["dof"]
     stage = _StageForces(model, network_forces(model, damping), len(sites) + 1)
-    Y0, dY0 = nominal.block("Y", spec.object.name)[0], nominal.block("dY", spec.object.name)[0]
+    Y0, dY0 = nominal.block("Y", system.object)[0], nominal.block("dY", system.object)[0]
     qo, vo = _object_state(mujoco, space, Y0, dY0)
     data.qpos[qadr], data.qvel[dofs] = series["q"][0], series["dq"][0]
     data.qpos[oq:oq + qo.size], data.qvel[ov:ov + vo.size] = qo, vo
@@ -284,8 +288,8 @@ def simulate(spec: Spec, nominal: Nominal, kp: float = 0.0, kd: float = 0.0, dam
         q_out[i], dq_out[i] = data.qpos[qadr], data.qvel[dofs]
         for name, site in zip(model.names[:-1], sites):
             frames[name][0][i], frames[name][1][i] = data.site_xpos[site], data.site_xmat[site].reshape(3, 3)
-        frames[spec.object.name][0][i] = data.xpos[ob]
-        frames[spec.object.name][1][i] = data.xmat[ob].reshape(3, 3)
+        frames[system.object][0][i] = data.xpos[ob]
+        frames[system.object][1][i] = data.xmat[ob].reshape(3, 3)
 
     previous = mujoco.get_mjcb_control()
     mujoco.set_mjcb_control(apply)

@@ -16,14 +16,15 @@ __all__ = ["animate", "Scene", "build_scene", "pick_samples", "DEFAULT_FPS"]
 DEFAULT_FPS = 30.0
 
 
-def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samples: int | None = None,
+def animate(system, out_dir, html=None, video=None, fps: float | None = None, samples: int | None = None,
             simulation: bool = True, nominal=None, checked=None) -> dict[str, Path]:
     """Write the animation of the result in ``out_dir``.
 
     Parameters
     ----------
-    spec : Spec or path
-        The spec the result was computed from (its arms, base placements and object).
+    system : System
+        The system the result was computed from (:func:`ocp.pipeline.system_of` of its spec:
+        its arms, base placements and object).
     out_dir : path
         A result folder written by ``ocp solve`` with joints.
     html : path, optional
@@ -51,14 +52,11 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
     Raises
     ------
     SpecError, ModelError, OcpError
-        Bad spec or options, a result without joints or from another spec, a missing writer.
+        Bad options, a result without joints or from another spec, a missing writer.
     """
     from ocp.results.folder_reader import read_verified
     from ocp.results.nominal import read
-    from ocp.spec import load
 
-    if not hasattr(spec, "contacts"):
-        spec = load(spec)
     if video:
         from ocp.outputs.animate.video import writer_for
 
@@ -70,7 +68,7 @@ def animate(spec, out_dir, html=None, video=None, fps: float | None = None, samp
     rows = pick_samples(nom.t, fps=DEFAULT_FPS if fps is None and samples is None else fps,
                         samples=samples)
     sim = read_simulation(checked, nom) if simulation else None
-    scene = build_scene(spec, nom, rows, sim)
+    scene = build_scene(system, nom, rows, sim)
     written = {}
     if html is not False:
         from ocp.outputs.animate.html import write_html

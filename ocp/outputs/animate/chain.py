@@ -1,7 +1,7 @@
 """Numeric forward kinematics of one drawn arm: link points, node frame and mesh placements.
 
-Pinocchio's numeric model of the arm's URDF (the one the arm model is built from), placed by
-the spec's ``base``: per configuration, the joint frame origins (``data.oMi`` after
+Pinocchio's numeric model of the arm's URDF (the one the arm model is built from,
+:attr:`ocp.arms.Arm.urdf`), placed by the arm's base: per configuration, the joint frame origins (``data.oMi`` after
 ``forwardKinematics``), the tool frame and the node (tool times ``tool_offset``), and, when the
 URDF has visual meshes (:mod:`ocp.outputs.animate.meshes`), every mesh's placement in the world
 (``updateGeometryPlacements``: its joint's placement times the URDF's visual origin).
@@ -16,17 +16,15 @@ from ocp.outputs.animate.meshes import load_visual, package_dirs
 __all__ = ["Chain"]
 
 
-def _urdf(spec, contact, yaml_path: str):
-    """(URDF text, its path, the robot set's share folder or None) of a contact's arm: the text
-    the arm model is built from (a robot's gripper joints locked), by :func:`ocp.arms.robots.arm_urdf`."""
-    from ocp.arms.robots import arm_urdf
-
-    files = arm_urdf(contact.arm, spec.base_dir, yaml_path)
+def _urdf(arm):
+    """(URDF text, its path, the robot set's share folder or None) of an arm: the text the arm
+    model is built from (a robot's gripper joints locked, :class:`ocp.arms.robots.ArmUrdf`)."""
+    files = arm.urdf
     return files.text(), files.path, None if files.robot is None else files.robot.share
 
 
 class Chain:
-    """One arm of a spec, drawn: its numeric Pinocchio model, base placement and meshes.
+    """One arm, drawn: its numeric Pinocchio model, base placement and meshes.
 
     Attributes
     ----------
@@ -41,19 +39,15 @@ class Chain:
         Empty, or why an arm with visual geometry is drawn as sticks.
     """
 
-    def __init__(self, spec, contact):
+    def __init__(self, arm):
         import pinocchio as pin
 
-        from ocp.arms import load_arm
-
-        path = f"contacts[{[c.name for c in spec.contacts].index(contact.name)}].arm"
-        arm = load_arm(contact.name, contact.arm, spec.base_dir, spec.gravity, yaml_path=path)
-        text, urdf_path, share = _urdf(spec, contact, path)
+        text, urdf_path, share = _urdf(arm)
         self.pin = pin
         self.arm = arm
         self.model = pin.buildModelFromXML(text)
         self.data = self.model.createData()
-        self.frame = self.model.getFrameId(contact.arm.frame)
+        self.frame = self.model.getFrameId(arm.bridge.frame)
         # The nominal's joint order is the arm's; map it onto Pinocchio's configuration vector.
         order = [self.model.getJointId(j) for j in arm.joint_names]
         self.idx_q = [self.model.joints[j].idx_q for j in order]

@@ -24,9 +24,9 @@ import io
 import numpy as np
 
 from ocp.errors import ModelError, OcpError, SpecError
+from ocp.model.system import System
 from ocp.results.nominal import Nominal
 from ocp.core.space import Space
-from ocp.spec import Spec
 from ocp.outputs.animate.chain import Chain
 
 __all__ = ["Layer", "Scene", "build_scene", "object_shape", "pick_samples", "read_simulation"]
@@ -168,18 +168,19 @@ def pick_samples(t: np.ndarray, fps: float | None = None, samples: int | None = 
     return np.unique(np.round(np.linspace(0, n - 1, samples)).astype(int))
 
 
-def object_shape(spec: Spec) -> np.ndarray:
+def object_shape(system: System) -> np.ndarray:
     """Semi-axes (m) of the drawn object, as the columns of a 3x3 matrix in the object frame.
 
-    The spec gives no shape, only a mass m and an inertia I about the mass centre.  The drawn
+    The system gives no shape, only the object's mass m and inertia I about its mass centre.  The drawn
     solid is the uniform ellipsoid of the same mass and inertia (its *equivalent ellipsoid*):
     along each principal axis, a_i^2 = 5 (tr I / 2 - I_i) / m.  A planar spec gives only I_yy:
     the sphere with that inertia is drawn.  Without inertia, a sphere of 0.6 times the mean
     distance of the contacts' unloaded positions (0.05 m when they coincide).
     """
-    inertia = spec.object.inertia
+    obj = system.nodes[system.object]
+    inertia = obj.inertia
     if inertia is None:
-        return np.eye(3) * _fallback_radius(spec)
+        return np.eye(3) * _fallback_radius(system)
     arr = np.asarray(inertia, dtype=float)
     if arr.ndim == 0:
         I = np.eye(3) * float(arr)
@@ -189,12 +190,13 @@ def object_shape(spec: Spec) -> np.ndarray:
         I = 0.5 * (arr + arr.T)
     moments, axes = np.linalg.eigh(I)
     # A physical inertia satisfies the triangle inequality; clip so a degenerate one still draws.
-    sq = 5.0 * np.clip(0.5 * moments.sum() - moments, 0.0, None) / spec.object.mass
+    sq = 5.0 * np.clip(0.5 * moments.sum() - moments, 0.0, None) / obj.mass
     radii = np.sqrt(np.maximum(sq, (0.02 * max(np.sqrt(sq.max()), 0.05)) ** 2))
     return axes * radii
 
 
-def _fallback_radius(spec: Spec) -> float:
+def _fallback_radius(system: System) -> float:
+    spec = system.model.spec  # the elastic element (the System does not carry it yet): the lines below
     elastic = spec.elastic
     offsets = [np.linalg.norm(np.atleast_1d(c.offset)) for c in getattr(elastic, "connections", [])]
     mean = float(np.mean(offsets)) if offsets else 0.0
@@ -261,32 +263,33 @@ def read_simulation(checked, nominal: Nominal) -> dict | None:
     return cols
 
 
-def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict | None = None) -> Scene:
-    """The scene of ``nominal`` (and of ``simulation`` columns, if given) at grid ``rows``.
+def build_scene(system: System, nominal: Nominal, rows: np.ndarray, simulation: dict | None = None) -> Scene:
+    """The scene of ``nominal`` of ``system`` (and of ``simulation`` columns, if given) at grid ``rows``.
 
     Raises
     ------
     SpecError
-        The nominal was computed from another spec, or a contact has no arm.
+        The nominal was computed from another spec than the system's, or a contact has no arm.
     ModelError
         The nominal lacks the joint columns of an arm (solved with ``--no-joints``).
     """
-    if nominal.meta.spec_hash and nominal.meta.spec_hash != spec.hash:
+    if nominal.meta.spec_hash and nominal.meta.spec_hash != system.hash:
         raise SpecError("<file>", f"the nominal was computed from another spec (hash "
-                                  f"{nominal.meta.spec_hash[:12]}, this one {spec.hash[:12]})")
+                                  f"{nominal.meta.spec_hash[:12]}, this one {system.hash[:12]})")
     rows = np.asarray(rows, dtype=int)
+    space = system.space.name
     chains = {}
-    for k, c in enumerate(spec.contacts):
-        if c.arm is None:
+    for k, name in enumerate(system.contacts):
+        if name not in system.arms:
             raise SpecError(f"contacts[{k}].arm", "expected an arm to animate; this contact has none")
-        if not nominal.names(f"q.{c.name}."):
-            raise ModelError(f"animate: the nominal has no joint columns for arm {c.name!r} "
+        if not nominal.names(f"q.{name}."):
+            raise ModelError(f"animate: the nominal has no joint columns for arm {name!r} "
                              "(solve without --no-joints)")
-        chains[c.name] = Chain(spec, c)
+        chains[name] = Chain(system.arms[name])
     coords = nominal.coords
 
     def node_frames(col):
-        return {n: _frames(spec.space, np.column_stack([col(n, c)[rows] for c in coords]))
+        return {n: _frames(space, np.column_stack([col(n, c)[rows] for c in coords]))
                 for n in nominal.nodes}
 
     layers = [_arm_layer(
@@ -304,12 +307,12 @@ def build_scene(spec: Spec, nominal: Nominal, rows: np.ndarray, simulation: dict
             "simulation", chains,
             lambda a, arm: np.column_stack([simulation[f"q.{a}.{j}"][rows] for j in arm.joint_names]),
             node_frames(lambda n, c: simulation[f"Y.{n}.{c}"])))
-    forces = {c: _world_forces(spec.space, np.column_stack([nominal[f"F.{c}.{k}"][rows] for k in coords]))
+    forces = {c: _world_forces(space, np.column_stack([nominal[f"F.{c}.{k}"][rows] for k in coords]))
               for c in nominal.contacts}
     phase = tuple(_phase_at(nominal, float(t)) for t in nominal.t[rows])
-    return Scene(name=spec.name, space=spec.space, t=np.array(nominal.t[rows]), rows=rows,
+    return Scene(name=system.name, space=space, t=np.array(nominal.t[rows]), rows=rows,
                  phase=phase, layers=tuple(layers), forces=forces,
-                 object_name=nominal.nodes[-1], object_axes=object_shape(spec),
+                 object_name=nominal.nodes[-1], object_axes=object_shape(system),
                  bases={a: ch.base for a, ch in chains.items()},
                  visuals={a: ch.visual for a, ch in chains.items()},
                  notes=tuple(ch.note for ch in chains.values() if ch.note))

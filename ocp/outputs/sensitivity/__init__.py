@@ -12,6 +12,10 @@ comes from, never from re-solves:
 - joints and torques of both: the inverse kinematics and the torques linearized at the
   nominal (:mod:`ocp.outputs.sensitivity.joints`).
 
+This package computes from a nominal and its node derivatives: the joints' derivatives and the
+:class:`Sensitivity` that ranks them.  Solving a spec's nominal with its derivatives is the
+boundary's (:func:`ocp.cli.sensitivity.sensitivities`, which ``ocp sensitivity`` runs).
+
 ``δp`` is the uncertainty a parameter is shown with: ``delta`` times its value (``delta`` itself,
 in SI units, for a parameter whose value is 0).  The summary ranks, per parameter, the largest
 ``|∂τ/∂p| · δp`` of every joint: which uncertainty matters most.
@@ -22,12 +26,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ocp.results.nominal import Nominal
 from ocp.results.nominal.meta import PRETTY_UNITS
-from ocp.spec.parameters import Parameters, parameters_of
-from ocp.spec import Spec
+from ocp.spec.parameters import Parameters
 
-__all__ = ["Sensitivity", "sensitivities", "delta_of"]
+__all__ = ["Sensitivity", "delta_of", "ratio_unit"]
 
 
 def delta_of(parameters: Parameters, delta: float) -> np.ndarray:
@@ -116,38 +118,3 @@ class Sensitivity:
             out.append(f"  {path} ± {self.delta[j]:.3g} {PRETTY_UNITS.get(self.parameters.items[j].unit, self.parameters.items[j].unit)}"
                        f": largest torque change {v:.3g} {unit} ({col})")
         return out
-
-
-def sensitivities(spec: Spec, wrt, method: str = "collocation", delta: float = 0.1, joints: bool = True,
-                  **options) -> tuple[Nominal, Sensitivity]:
-    """The nominal of ``spec`` and its sensitivities to the spec leaves ``wrt`` (paths).
-
-    Raises
-    ------
-    SpecError
-        A path that is not a parameter (named), an unknown method, or an option the method does
-        not take (:meth:`ocp.methods.Method.check`).
-    SolveError
-        The nominal could not be computed (as :func:`ocp.pipeline.solve`).
-    """
-    import time
-
-    from ocp.outputs.sensitivity.joints import with_joint_sensitivities
-
-    from ocp import methods
-    from ocp.distribution import distributed_phases
-    from ocp.errors import ModelError
-
-    m = methods.get(method)
-    m.check(options)
-    theta = parameters_of(spec, list(wrt))
-    if distributed_phases(spec):
-        raise ModelError("sensitivities of a spec with 'forces: distributed' phases are not available: the "
-                         "per-sample load-distribution QPs are not differentiated")
-    tic = time.perf_counter()
-    nominal, columns, units = m.sensitivities(spec, theta, **options)
-    t_nodes = time.perf_counter() - tic
-    if joints:
-        nominal, columns, units = with_joint_sensitivities(spec, nominal, columns, units, theta)
-    timings = {"nodes": t_nodes, "total": time.perf_counter() - tic}
-    return nominal, Sensitivity(nominal.t, theta, delta_of(theta, delta), columns, units, m.name, timings)

@@ -23,52 +23,61 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from ocp.arms import ik_kit, load_arm
+from ocp.arms import ik_kit
 from ocp.arms.model import batch
-from ocp.spec.parameters import Parameters
 from ocp.core.space import Space
-from ocp.spec import Spec
+from ocp.model.system import System
+from ocp.spec.parameters import Parameters
 
 KINDS = ("q", "dq", "ddq", "tau")
 
 
-def joint_sensitivities(spec: Spec, nominal, node_derivatives: dict[str, np.ndarray],
+def joint_sensitivities(system: System, nominal, node_derivatives: dict[str, np.ndarray],
                         theta: Parameters | None = None) -> dict[str, np.ndarray]:
     """Derivatives of the joint columns of ``nominal`` in parameters θ.
 
     Parameters
     ----------
-    spec : Spec
+    system : System
+        The nominal's system (its arms and space, :func:`ocp.pipeline.system_of`).
     nominal : Nominal
         With joint columns (``q.<arm>.<joint>`` ...), as :func:`ocp.pipeline.solve` writes them.
     node_derivatives : dict of str to array, shape (M, P)
         ``d(column)/dθ`` of at least the arms' contacts' ``Y``, ``dY``, ``ddY`` and ``F``
         columns (e.g. :func:`ocp.methods.book.sensitivity.book_sensitivities`).
     theta : Parameters, optional
-        The parameters, needed when ``gravity`` is one of them (it also loads the arms).
+        The parameters, needed when ``gravity`` is one of them (it also acts on the arms).
 
     Returns
     -------
     dict of str to numpy.ndarray, shape (M, P)
         ``d(q|dq|ddq|tau.<arm>.<joint>)/dθ``, for every contact with an arm.
     """
-    space = Space.of(spec.space)
+    space = system.space
     out = {}
-    for i, contact in enumerate(spec.contacts):
-        if contact.arm is None:
-            continue
-        arm = load_arm(contact.name, contact.arm, spec.base_dir, gravity=spec.gravity,
-                       yaml_path=f"contacts[{i}].arm")
-        d = _arm_derivatives(arm, space, nominal, contact.name, node_derivatives)
+    for name in system.armed:
+        arm = system.arms[name]
+        d = _arm_derivatives(arm, space, nominal, name, node_derivatives)
         if theta is not None and "gravity" in theta.paths:
-            unit = load_arm(contact.name, contact.arm, spec.base_dir, gravity=1.0, yaml_path=f"contacts[{i}].arm")
             q = np.column_stack([nominal.columns[f"q.{arm.name}.{jn}"] for jn in arm.joint_names])
-            (static,) = batch(unit.rnea, q, np.zeros_like(q), np.zeros_like(q))
+            (static,) = batch(_unit_gravity_rnea(arm), q, np.zeros_like(q), np.zeros_like(q))
             j = theta.paths.index("gravity")
             for k, jn in enumerate(arm.joint_names):
                 d[f"tau.{arm.name}.{jn}"][:, j] += static[:, k]
         out.update(d)
     return out
+
+
+def _unit_gravity_rnea(arm) -> ca.Function:
+    """``(q, dq, ddq) -> tau`` of ``arm`` under a unit gravity along −z (m/s²): the bridge's RNEA
+    of the arm's own URDF and tool frame, gravity in its root frame (as :func:`ocp.arms.load_arm`
+    writes it)."""
+    from ocp.arms.bridge import build_functions
+
+    g_root = arm.base_rotation.T @ np.array([0.0, 0.0, -1.0])
+    f = build_functions(arm.urdf.text(), arm.bridge.frame, tuple(g_root))
+    q, dq, ddq = (ca.SX.sym(k, arm.nq) for k in ("q", "dq", "ddq"))
+    return ca.Function(f"{arm.name}_rnea", [q, dq, ddq], [f.rnea(q, dq, ddq)], ["q", "dq", "ddq"], ["tau"])
 
 
 def _arm_derivatives(arm, space: Space, nominal, contact: str, node_derivatives: dict) -> dict:
@@ -126,11 +135,9 @@ def _joint_jacobian(arm, space: Space) -> ca.Function:
                        ["x0", "Y", "nu", "dnu", "F"], ["J"])
 
 
-def with_joint_sensitivities(spec, nominal, columns: dict, units: dict, theta):
-    """The nominal with its joints (:func:`ocp.pipeline.add_joints`) and the derivative columns
-    extended by every arm's ``q``, ``dq``, ``ddq``, ``tau`` (:func:`joint_sensitivities`)."""
-    from ocp.pipeline import add_joints
-
-    nominal = add_joints(spec, nominal)
-    joints = joint_sensitivities(spec, nominal, columns, theta)
-    return nominal, {**columns, **joints}, {**units, **{c: nominal.units[c] for c in joints}}
+def with_joint_derivatives(system: System, nominal, columns: dict, units: dict, theta) -> tuple[dict, dict]:
+    """The derivative columns ``columns`` (their ``units``) of a nominal with joints
+    (:func:`ocp.pipeline.add_joints`), extended by every arm's ``q``, ``dq``, ``ddq``, ``tau``
+    (:func:`joint_sensitivities`)."""
+    joints = joint_sensitivities(system, nominal, columns, theta)
+    return {**columns, **joints}, {**units, **{c: nominal.units[c] for c in joints}}
