@@ -88,7 +88,7 @@ def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str):
     variants = plan(spec, data, axes, method)
     stamps = []
     tic, cpu = time.perf_counter(), time.process_time()
-    res = sweep(spec, variants, tmp / name, method=method, workers=workers,
+    res = sweep(variants, tmp / name, method=method, workers=workers,
                 report=lambda line: stamps.append(time.perf_counter()) if " done, " in line else None)
     wall = time.perf_counter() - tic
     later = [(r["time"], r["cpu"]) for r in res.rows if r.get("reused")]

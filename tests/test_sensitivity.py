@@ -18,7 +18,7 @@ import pytest
 from conftest import MODELS
 from ocp.cli import main
 from ocp.errors import SpecError
-from ocp.outputs.sensitivity import sensitivities
+from ocp.cli.sensitivity import sensitivities
 from ocp.pipeline import solve
 from ocp.spec import load, parse
 from ocp.outputs.sweep.paths import set_leaf

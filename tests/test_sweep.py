@@ -24,7 +24,7 @@ from ocp.pipeline import solve
 from ocp.spec import parse
 from ocp.outputs.sweep import parse_sample, parse_set, plan, sweep
 from ocp.outputs.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
-from ocp.outputs.sweep.plan import points, structure_hash
+from ocp.spec.variants import points, structure_hash
 from ocp.outputs.sweep.progress import Progress
 from ocp.outputs.sweep.table import JOURNAL, PARQUET, read_journal, read_table, write_table
 from ocp.core.yamlio import load_file
@@ -152,7 +152,7 @@ def test_progress_counts_rate_and_time_left():
 def test_mass_sweep_reproduces_single_solves_and_the_closed_form(tmp_path):
     masses = [20.0, 30.0, 40.0]
     spec, vs = _book_plan(masses)
-    res = sweep(spec, vs, tmp_path / "sw", workers=2, keep_nominals=True)
+    res = sweep(vs, tmp_path / "sw", workers=2, keep_nominals=True)
     assert (res.run, res.skipped, res.solved, res.failed) == (3, 0, 3, 0)
     rows = read_table(tmp_path / "sw")
     assert [float(r["object.mass"]) for r in rows] == masses
@@ -199,7 +199,7 @@ def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
     spec = parse(data, MODELS)
     vs = plan(spec, data, [parse_set("collocation.intervals=3,1600")], "collocation")
     lines = []
-    res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=2, report=lines.append)
+    res = sweep(vs, tmp_path / "sw", method="collocation", workers=2, report=lines.append)
     assert (res.solved, res.failed) == (1, 1)
     rows = {int(r["collocation.intervals"]): r for r in read_table(tmp_path / "sw")}
     assert rows[3]["status"] == "inaccurate" and "the fixed mesh is too coarse" in rows[3]["message"]
@@ -208,7 +208,7 @@ def test_a_failed_variant_is_a_row_and_a_rerun_skips_done_work(tmp_path):
     # a rerun with one more variant runs only that one, and says so
     more = plan(spec, data, [parse_set("collocation.intervals=3,1600,2000")], "collocation")
     lines.clear()
-    res2 = sweep(spec, more, tmp_path / "sw", method="collocation", workers=1, report=lines.append)
+    res2 = sweep(more, tmp_path / "sw", method="collocation", workers=1, report=lines.append)
     assert (res2.run, res2.skipped, res2.solved, res2.failed) == (1, 2, 2, 1)
     assert f"sweep: 2 of 3 variants already done in {tmp_path / 'sw'} (by hash), skipped" in lines
     journal = (tmp_path / "sw" / JOURNAL).read_text().splitlines()
@@ -286,7 +286,7 @@ def test_a_folder_of_other_files_is_refused(tmp_path):
     (tmp_path / "sw" / "notes.txt").write_text("mine")
     spec, vs = _book_plan([25.0])
     with pytest.raises(runfolder.RunFolderError, match="not a sweep"):
-        sweep(spec, vs, tmp_path / "sw", workers=1)
+        sweep(vs, tmp_path / "sw", workers=1)
 
 
 def _gone(pid: int) -> bool:
@@ -300,9 +300,9 @@ def _gone(pid: int) -> bool:
 def test_dask_local_cluster_gives_the_process_pool_table(tmp_path):
     pytest.importorskip("distributed")
     spec, vs = _book_plan([20.0, 35.0])
-    sweep(spec, vs, tmp_path / "pool", workers=2)
+    sweep(vs, tmp_path / "pool", workers=2)
     with ThreadPoolExecutor(1) as runner:  # bounded: a cluster that hangs fails the test
-        res = runner.submit(sweep, spec, vs, tmp_path / "dask", workers=2, dask_local=True).result(timeout=240)
+        res = runner.submit(sweep, vs, tmp_path / "dask", workers=2, dask_local=True).result(timeout=240)
     assert "Dask LocalCluster of 2 worker processes" in res.engine
     a, b = read_table(tmp_path / "pool"), read_table(tmp_path / "dask")
     assert [{k: r[k] for k in MERIT} for r in a] == [{k: r[k] for k in MERIT} for r in b]
@@ -318,12 +318,12 @@ def test_dask_local_cluster_gives_the_process_pool_table(tmp_path):
 def test_a_running_scheduler_takes_the_variants(tmp_path):
     distributed = pytest.importorskip("distributed")
     spec, vs = _book_plan([20.0, 35.0])
-    sweep(spec, vs, tmp_path / "pool", workers=1)
+    sweep(vs, tmp_path / "pool", workers=1)
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=":0") as cluster:
         address = cluster.scheduler_address
         with ThreadPoolExecutor(1) as runner:
-            res = runner.submit(sweep, spec, vs, tmp_path / "tcp", scheduler=address).result(timeout=240)
+            res = runner.submit(sweep, vs, tmp_path / "tcp", scheduler=address).result(timeout=240)
     assert res.engine == f"the Dask scheduler {address} (1 worker now)"
     a, b = read_table(tmp_path / "pool"), read_table(tmp_path / "tcp")
     assert [{k: r[k] for k in MERIT} for r in a] == [{k: r[k] for k in MERIT} for r in b]
@@ -335,7 +335,7 @@ def test_a_second_sweep_into_a_busy_folder_is_refused(tmp_path):
     spec, vs = _book_plan([25.0])
     with _locked(tmp_path / "sw", "ocp sweep (the first)"):
         with pytest.raises(runfolder.BusyError, match=r"in use by another run: pid \d+ \(ocp sweep \(the first\)\)"):
-            sweep(spec, vs, tmp_path / "sw", workers=1)
+            sweep(vs, tmp_path / "sw", workers=1)
 
 
 def test_cli_sweep_and_its_errors(tmp_path, capsys):
@@ -387,11 +387,16 @@ def test_figures_draw_each_merit_and_the_envelope():
 
 
 def test_sweep_figures_label_units_keep_dots_and_name_the_min_max_lines():
-    from ocp.spec import load
-    from ocp.outputs.sweep.figures import plot_envelope, plot_merit, sweep_units, unit_of
+    from ocp.core.yamlio import load_file
+    from ocp.outputs.sweep.figures import plot_envelope, plot_merit, torque_units, unit_of
     from ocp.outputs.sweep.table import Envelope
+    from ocp.pipeline import system_of
+    from ocp.spec import load
 
-    units = sweep_units(load(MODELS / "planar_two_arm.yaml"), ["object.mass", "elastic.connections[0].stiffness[2]"])
+    spec = load(MODELS / "planar_two_arm.yaml")
+    swept = plan(spec, load_file(MODELS / "planar_two_arm.yaml"),
+                 [parse_set("object.mass=20,30"), parse_set("elastic.connections[0].stiffness[2]=1,2")], "book")
+    units = {**swept.units(), **torque_units(system_of(spec))}
     assert units["object.mass"] == "kg" and units["elastic.connections[0].stiffness[2]"] == "N*m/rad"
     assert units["tau.arm1.joint1"] == "N*m"                      # revolute: from the arm's URDF
     assert unit_of("max_tau.arm1.joint1", units) == "N*m" and unit_of("contacts[0].mass") == "kg"

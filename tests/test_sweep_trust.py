@@ -26,7 +26,8 @@ from ocp.errors import SpecError
 from ocp.spec import parse
 from ocp.outputs.sweep import parse_set, plan, sweep
 from ocp.outputs.sweep.journal import JOURNAL, Journal, read_journal
-from ocp.outputs.sweep.limits import MAX_VARIANTS, check_scheduler
+from ocp.outputs.sweep.limits import check_scheduler
+from ocp.spec.axes import MAX_VARIANTS
 from ocp.outputs.sweep.table import read_table
 from ocp.core.yamlio import load_file
 
@@ -176,7 +177,7 @@ def test_scheduler_addresses_that_are_fine():
 def test_workers_are_capped_at_the_cores_and_the_variants(tmp_path):
     spec, vs = _book("object.mass=20,30")
     lines = []
-    res = sweep(spec, vs, tmp_path / "sw", workers=1000, report=lines.append)
+    res = sweep(vs, tmp_path / "sw", workers=1000, report=lines.append)
     cores = len(os.sched_getaffinity(0))
     n = min(cores, 2)
     assert res.engine == f"a local pool of {n} worker process{'es' if n > 1 else ''}"
@@ -198,7 +199,7 @@ def test_a_torn_last_line_does_not_swallow_the_next_row(tmp_path):
 
 def test_a_bad_journal_line_is_skipped_with_a_warning_and_its_variant_rerun(tmp_path):
     spec, vs = _book("object.mass=20,30,40")
-    sweep(spec, vs, tmp_path / "sw", workers=1)
+    sweep(vs, tmp_path / "sw", workers=1)
     lines = (tmp_path / "sw" / JOURNAL).read_bytes().splitlines(keepends=True)
     assert len(lines) == 3
     bad = [lines[0][:10] + b"\xff" + lines[0][10:],  # not UTF-8
@@ -206,7 +207,7 @@ def test_a_bad_journal_line_is_skipped_with_a_warning_and_its_variant_rerun(tmp_
            lines[2]]
     (tmp_path / "sw" / JOURNAL).write_bytes(b"".join(bad))
     warned = []
-    res = sweep(spec, vs, tmp_path / "sw", workers=1, report=warned.append)
+    res = sweep(vs, tmp_path / "sw", workers=1, report=warned.append)
     assert (res.run, res.skipped, res.solved) == (2, 1, 3)
     skipped = [w for w in warned if "skipped" in w and JOURNAL in w]
     assert len(skipped) == 2 and "not UTF-8" in skipped[0] and "no status" in skipped[1]
@@ -216,12 +217,12 @@ def test_a_bad_journal_line_is_skipped_with_a_warning_and_its_variant_rerun(tmp_
 
 def test_a_killed_sweeps_temporary_files_are_never_sealed(tmp_path):
     spec, vs = _book("object.mass=20,30")
-    sweep(spec, vs, tmp_path / "sw", workers=1)
+    sweep(vs, tmp_path / "sw", workers=1)
     leftover = tmp_path / "sw" / ".merit_object.mass.png.k3j_9x2a.tmp"  # atomic_path's name, 0 bytes
     leftover.write_bytes(b"")
     (tmp_path / "sw" / "nominals").mkdir()
     (tmp_path / "sw" / "nominals" / ".0123456789abcdef.tmp-1a2b3c4d").mkdir()  # a worker's run cut short
-    sweep(spec, plan(spec, load_file(BOOK), [parse_set("object.mass=20,30,40")], "book"), tmp_path / "sw", workers=1)
+    sweep(plan(spec, load_file(BOOK), [parse_set("object.mass=20,30,40")], "book"), tmp_path / "sw", workers=1)
     record = json.loads((tmp_path / "sw" / "sweep.json").read_text())
     assert not [n for n in record["manifest"] if n.startswith(".") or "/." in n]
     assert all(e["size"] > 0 for e in record["manifest"].values())

@@ -12,9 +12,12 @@ from ocp.cli.common import _failed, _load, _options, _options_for, _print_solved
 
 
 def _sweep(args) -> int:
-    from ocp.outputs.sweep import parse_sample, parse_set, plan, sweep
-    from ocp.outputs.sweep.limits import check_scheduler, check_workers
     from ocp.core.yamlio import load_file
+    from ocp.outputs.sweep import sweep
+    from ocp.outputs.sweep.limits import check_scheduler, check_workers
+    from ocp.pipeline import system_of
+    from ocp.spec.axes import parse_sample, parse_set
+    from ocp.spec.variants import plan
 
     spec = _load(args)
     data = load_file(Path(args.spec))
@@ -29,7 +32,7 @@ def _sweep(args) -> int:
     variants = plan(spec, data, axes, args.method, sample, args.seed, _options(args))
     print(f"sweep: {len(variants)} variants of {spec.name}, each validated as it is run")
     try:
-        res = sweep(spec, variants, args.out, method=args.method, options=_options(args),
+        res = sweep(variants, args.out, method=args.method, options=_options(args), system=system_of(spec),
                     workers=args.workers, scheduler=args.scheduler, dask_local=args.dask == "local",
                     keep_nominals=args.keep == "nominals", command=args.command_line,
                     report=args.reporter.show,  # on a terminal, one updating line (ocp.cli.progress)

@@ -1,10 +1,14 @@
 """Parameter sweeps: many nominals of one spec, on a local process pool or on Dask.
 
+The plan is the spec layer's (:mod:`ocp.spec.axes`: the ``--set`` axes, the sample, the variant
+budget and the integer leaves; :mod:`ocp.spec.variants`: grids, lists, their product or a
+Latin-hypercube / random sample of a box, as a lazy plan: each variant made, validated as a
+spec and hashed when it is reached); :func:`plan`, :func:`parse_set` and :func:`parse_sample`
+are named here too.  This package runs a plan's variants and reads what they return:
+
 - :mod:`ocp.outputs.sweep.paths`: numeric-leaf paths on spec data (``elastic.connections[1].stiffness``);
-- :mod:`ocp.outputs.sweep.plan`: grids, lists, their product or a Latin-hypercube / random sample of a
-  box, as a lazy plan: each variant made, validated as a spec and hashed when it is reached;
-- :mod:`ocp.outputs.sweep.limits`: the budget (variants, their rows' memory), integer leaves,
-  ``--workers`` and ``--scheduler``, checked before anything is built or written;
+- :mod:`ocp.outputs.sweep.limits`: ``--workers`` and ``--scheduler``, checked before anything is
+  built or written;
 - :mod:`ocp.outputs.sweep.engines`: the executor seam (ProcessPoolExecutor, Dask distributed) and the
   worker's :func:`~ocp.outputs.sweep.engines.run_variant`; workers that die with the sweep;
 - :mod:`ocp.outputs.sweep.reuse`: a worker's collocation build per structure, re-solved for each
@@ -18,7 +22,8 @@
 
 See ``docs/sweep.md``.
 """
-from ocp.outputs.sweep.plan import Axis, Plan, Variant, parse_sample, parse_set, plan
 from ocp.outputs.sweep.run import SweepResult, sweep
+from ocp.spec.axes import Axis, parse_sample, parse_set
+from ocp.spec.variants import Plan, Variant, plan
 
 __all__ = ["Axis", "Plan", "Variant", "SweepResult", "parse_sample", "parse_set", "plan", "sweep"]

@@ -134,7 +134,7 @@ def _solve(spec, task: dict) -> dict:
         "iterations": nom.meta.iterations,
         "residual": nom.meta.residuals.get("equilibrium_relative"),
         **how,
-        **figures_of_merit(spec, Task(build(spec) if model is None else model), nom),
+        **figures_of_merit(Task(build(spec) if model is None else model), nom),
         "t": np.array(nom.t),  # numpy arrays pickle as one buffer each
         "tau": {name: np.array(nom[name]) for name in nom.names("tau.")},
     }

@@ -3,8 +3,8 @@
 matplotlib is imported lazily, inside the functions, and only through ``Figure`` objects (no
 pyplot state, rcParams untouched), as in :mod:`ocp.outputs.plots`; every function returns the figure.
 Every axis carries its unit (``object.mass (kg)``, ``max_F.arm1 (N)``, ``tau.arm1.slide (N)``):
-the swept parameters' from the spec layer (:func:`ocp.spec.parameters.parameters_of`), the torque
-columns' from the arms' joint kinds (prismatic N, revolute N·m), see :func:`sweep_units`.
+the swept parameters' from the spec layer (:meth:`ocp.spec.variants.Plan.units`), the torque
+columns' from the arms' joint kinds (prismatic N, revolute N·m), see :func:`torque_units`.
 """
 from __future__ import annotations
 
@@ -34,42 +34,20 @@ _ENVELOPE_LABELS = ("min–max over the sweep", "min over the sweep", "max over 
 
 
 
-def sweep_units(spec, params) -> dict[str, str]:
-    """Unit code of every swept path and torque column of ``spec``'s nominals.
-
-    A path's unit is the spec layer's (:func:`ocp.spec.parameters.parameters_of`: ``kg``, ``N/m``,
-    ``N*m/rad``...; a path it does not support is left out, :func:`unit_of` then falls back on
-    the leaf's name); ``tau.<arm>.<joint>`` is ``N`` for a prismatic joint, ``N*m`` for a
-    revolute one (the arm's URDF, as :func:`ocp.arms.pipeline.joint_columns` writes them).
-    """
-    from ocp.arms import load_arm
-    from ocp.errors import SpecError
-    from ocp.spec.parameters import parameters_of
-
-    units = {}
-    for path in params:
-        try:
-            units[path] = parameters_of(spec, [path]).items[0].unit
-        except SpecError:
-            continue
-    for i, c in enumerate(spec.contacts):
-        if c.arm is None:
-            continue
-        try:
-            arm = load_arm(c.name, c.arm, spec.base_dir, spec.gravity, yaml_path=f"contacts[{i}].arm")
-        except Exception:  # noqa: BLE001 (the solve reports a bad arm; a figure goes without its unit)
-            continue
-        for joint, prismatic in zip(arm.joint_names, arm.prismatic):
-            units[f"tau.{c.name}.{joint}"] = "N" if prismatic else "N*m"
-    return units
+def torque_units(system) -> dict[str, str]:
+    """Unit code of every torque column of ``system``'s nominals: ``tau.<arm>.<joint>`` is ``N``
+    for a prismatic joint, ``N*m`` for a revolute one (the arm's URDF, as
+    :func:`ocp.arms.pipeline.joint_columns` writes them)."""
+    return {f"tau.{name}.{joint}": "N" if prismatic else "N*m"
+            for name, arm in system.arms.items() for joint, prismatic in zip(arm.joint_names, arm.prismatic)}
 
 
 def unit_of(name: str, units: dict | None = None) -> str | None:
     """Unit code of a table or envelope column ``name``, or None when nothing says.
 
-    ``units`` (see :func:`sweep_units`) first; ``max_tau.<arm>.<joint>`` is the unit of
-    ``tau.<arm>.<joint>``; then the figures of merit's table, then the path's last name
-    (``object.mass`` → kg).
+    ``units`` (a plan's :meth:`~ocp.spec.variants.Plan.units` and :func:`torque_units`) first;
+    ``max_tau.<arm>.<joint>`` is the unit of ``tau.<arm>.<joint>``; then the figures of merit's
+    table, then the path's last name (``object.mass`` → kg).
     """
     units = units or {}
     if name in units:
@@ -99,7 +77,7 @@ def _merit_columns(rows: list[dict], params: list[str]) -> list[str]:
 def plot_merit(rows: list[dict], param: str, params: list[str], units: dict | None = None):
     """Every figure of merit of the solved rows against the swept ``param`` (one axes each).
 
-    ``units`` maps column names to unit codes (:func:`sweep_units`); the axes are labelled
+    ``units`` maps column names to unit codes (:func:`unit_of`); the axes are labelled
     ``name (unit)``.
     """
     from matplotlib.figure import Figure
@@ -159,7 +137,7 @@ def write_figures(folder: str | os.PathLike, rows: list[dict], params: list[str]
                   env: Envelope, units: dict | None = None) -> list[Path]:
     """``merit_<param>.png`` for every swept parameter and ``envelope.png``; the paths.
 
-    ``units``: see :func:`sweep_units` (without it a torque's unit is unknown on the axes).
+    ``units``: see :func:`unit_of` (without it a torque's unit is unknown on the axes).
     """
     folder = Path(folder)
     out = []

@@ -1,14 +1,8 @@
-"""What a sweep is allowed to ask for, checked before any variant is built or any folder touched.
+"""Where a sweep may run, checked before any variant is built or any folder touched.
 
-- the **variant budget**: the number of variants (the product of the axes' counts, or the
-  sample's size) and an estimate of the memory the sweep process holds for them (each finished
-  row in the journal's index and again in the table, its CSV and Parquet buffers), against
-  :data:`MAX_VARIANTS` (``OCP_SWEEP_MAX_VARIANTS`` raises it) and the memory budget of
-  :mod:`ocp.spec.budget` (``--memory-budget``).  Both are known from the axes alone, so a grid of
-  10⁸ points is refused at once instead of being built;
-- the **integer leaves**: a leaf the spec file writes as an integer (an interval count, an
-  iteration limit) stays an integer in every variant, so each of its values must be a whole
-  number within the C ``int`` range the solvers read it into;
+(What it may vary, the variant budget and the integer leaves, is the plan's:
+:mod:`ocp.spec.axes`.)
+
 - ``--workers``: a whole number from 1 to :data:`MAX_WORKERS`; what runs is capped at the
   cores this process may use and at the number of variants;
 - ``--scheduler``: a Dask address ``tcp://HOST:PORT`` or ``tls://HOST:PORT`` (an IPv6 host in
@@ -19,76 +13,14 @@ Every refusal is a :class:`~ocp.errors.SpecError` named by the flag (the command
 from __future__ import annotations
 
 import ipaddress
-import math
-import os
 import re
 import urllib.parse
 
 from ocp.errors import SpecError
-from ocp.core.interrupts import check_interrupted
 
-MAX_VARIANTS = 100_000
-ENV_MAX_VARIANTS = "OCP_SWEEP_MAX_VARIANTS"
-# bytes the sweep process holds per variant: its row in the journal's index and in the table
-# (two dicts of about 30 entries), the CSV text and the Parquet columns built from them
-ROW_BYTES = 12_000
 MAX_WORKERS = 4096
-C_INT = (-(2**31), 2**31 - 1)
 SCHEMES = ("tcp", "tls")
 _HOST = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9-]*[A-Za-z0-9])?(\.[A-Za-z0-9]([A-Za-z0-9-]*[A-Za-z0-9])?)*$")
-
-
-def max_variants() -> int:
-    """The variant limit: ``OCP_SWEEP_MAX_VARIANTS`` from the environment, else :data:`MAX_VARIANTS`."""
-    raw = os.environ.get(ENV_MAX_VARIANTS, "").strip()
-    if not raw:
-        return MAX_VARIANTS
-    try:
-        value = int(raw)
-    except ValueError:
-        value = 0
-    if value < 1:
-        raise SpecError(ENV_MAX_VARIANTS, f"expected a positive whole number of variants, got {raw!r}")
-    return value
-
-
-def _gb(n: float) -> str:
-    return f"{n / 1e9:.3g} GB"
-
-
-def check_budget(counts: dict[str, int], flag: str) -> int:
-    """The number of variants, or SpecError when it or its memory is over the budget.
-
-    Parameters
-    ----------
-    counts : dict
-        What makes the count: each ``--set`` path with its number of values (their product is
-        the count), or ``{"--sample": N}``.
-    flag : str
-        The flag the refusal is named by (``--set`` or ``--sample``).
-    """
-    from ocp.spec.budget import budget_bytes
-
-    total = math.prod(counts.values()) if counts else 0
-    limit, memory = max_variants(), budget_bytes()
-    estimate = total * ROW_BYTES
-    if total <= limit and estimate <= memory:
-        return total
-    made = " × ".join(f"{n} ({p})" for p, n in counts.items())
-    raise SpecError(flag, f"expected at most {limit} variants ({ENV_MAX_VARIANTS}) and at most "
-                    f"{_gb(memory)} of sweep rows in memory (--memory-budget), got {total} variants "
-                    f"[{made}] needing about {_gb(estimate)}")
-
-
-def check_integer_leaf(path: str, values) -> None:
-    """Refuse a value that an integer leaf cannot take (not whole, or beyond the C ``int`` range)."""
-    lo, hi = C_INT
-    for i, v in enumerate(values):
-        if i % 4096 == 0:
-            check_interrupted()
-        if not (math.isfinite(v) and float(v).is_integer() and lo <= v <= hi):
-            raise SpecError(f"--set {path}", f"expected whole numbers from {lo} to {hi} (the spec file "
-                            f"writes this leaf as an integer), got {v:.6g}")
 
 
 def check_workers(workers) -> None:

@@ -25,24 +25,21 @@ import numpy as np
 
 from ocp.core import caches
 from ocp.core.maps import mapped
-from ocp.results.nominal import Nominal
-from ocp.spec import POSITION_DIM, Spec
+from ocp.model.system import System
 from ocp.model.task import Task
+from ocp.results.nominal import Nominal
 
 
-def _torques(spec: Spec, nom: Nominal) -> dict[str, float]:
-    from ocp.arms import load_arm
-
+def _torques(system: System, nom: Nominal) -> dict[str, float]:
     out = {}
-    for i, c in enumerate(spec.contacts):
-        if c.arm is None or not nom.names(f"tau.{c.name}."):
+    for name, arm in system.arms.items():
+        if not nom.names(f"tau.{name}."):
             continue
-        arm = load_arm(c.name, c.arm, spec.base_dir, spec.gravity, yaml_path=f"contacts[{i}].arm")
         for j, joint in enumerate(arm.joint_names):
-            peak = float(np.max(np.abs(nom[f"tau.{c.name}.{joint}"])))
+            peak = float(np.max(np.abs(nom[f"tau.{name}.{joint}"])))
             limit = float(arm.effort_limit[j])
-            out[f"max_tau.{c.name}.{joint}"] = peak
-            out[f"tau_ratio.{c.name}.{joint}"] = peak / limit if 0 < limit < math.inf else None
+            out[f"max_tau.{name}.{joint}"] = peak
+            out[f"tau_ratio.{name}.{joint}"] = peak / limit if 0 < limit < math.inf else None
     return out
 
 
@@ -50,17 +47,17 @@ def _positions(nom: Nominal, node: str, dim: int) -> np.ndarray:
     return nom.block("Y", node)[:, :dim]
 
 
-def _forces(spec: Spec, nom: Nominal, dim: int) -> dict[str, float]:
+def _forces(system: System, nom: Nominal, dim: int) -> dict[str, float]:
     return {f"max_F.{nm}": float(np.max(np.linalg.norm(nom.block("F", nm)[:, :dim], axis=1)))
-            for nm in spec.contact_names}
+            for nm in system.contacts}
 
 
-def min_squeeze(spec: Spec, nom: Nominal) -> float | None:
+def min_squeeze(system: System, nom: Nominal) -> float | None:
     """Least squeeze force (N) of the followers over the grid; None without a follower."""
-    dim = _dim(spec)
-    p_o = _positions(nom, spec.object.name, dim)
+    dim = system.space.position_dim
+    p_o = _positions(nom, system.object, dim)
     worst = None
-    for nm in spec.followers:
+    for nm in system.followers:
         d = p_o - _positions(nom, nm, dim)
         u = d / np.maximum(np.linalg.norm(d, axis=1, keepdims=True), 1e-300)
         s = float(np.min(np.sum(nom.block("F", nm)[:, :dim] * u, axis=1)))
@@ -77,10 +74,11 @@ def _transport(space) -> ca.Function:
 
 def max_deviation(task: Task, nom: Nominal) -> float:
     """Largest node distance (m) from the rigid transport of its end-of-gripping position."""
-    space, spec, dim = task.space, task.spec, _dim(task.spec)
+    system = task.system
+    space, dim = task.space, system.space.position_dim
     P, Ps, _ = task.reference_on(nom.t)
     ph_of = task.phase_of(nom.t)
-    worst, t_ref = 0.0, spec.t_start
+    worst, t_ref = 0.0, system.t_start
     for ph in task.phases:
         if ph.kind == "gripping":
             t_ref = ph.t1
@@ -89,20 +87,18 @@ def max_deviation(task: Task, nom: Nominal) -> float:
             continue
         move = mapped(_transport(space), rows.size)
         for node in task.model.names:
-            Y0 = np.array([nom.sample(f"Y.{node}.{c}", [t_ref])[0] for c in spec.coords])
+            Y0 = np.array([nom.sample(f"Y.{node}.{c}", [t_ref])[0] for c in system.coords])
             ref = np.asarray(move(np.tile(Y0[:, None], rows.size), Ps[rows].T, P[rows].T)).T
             dev = np.linalg.norm(nom.block("Y", node)[rows, :dim] - ref[:, :dim], axis=1)
             worst = max(worst, float(dev.max()))
     return worst
 
 
-def _dim(spec: Spec) -> int:
-    return POSITION_DIM[spec.space]
-
-
-def figures_of_merit(spec: Spec, task: Task, nom: Nominal) -> dict[str, float | None]:
-    """Every figure of merit of ``nom`` (see the module's description), by column name."""
-    out = {**_torques(spec, nom), **_forces(spec, nom, _dim(spec))}
-    out["min_squeeze"] = min_squeeze(spec, nom)
+def figures_of_merit(task: Task, nom: Nominal) -> dict[str, float | None]:
+    """Every figure of merit of ``nom``, a nominal of ``task`` (see the module's description), by
+    column name."""
+    system = task.system
+    out = {**_torques(system, nom), **_forces(system, nom, system.space.position_dim)}
+    out["min_squeeze"] = min_squeeze(system, nom)
     out["max_deviation"] = max_deviation(task, nom)
     return out

@@ -33,14 +33,13 @@ from typing import Callable
 
 from ocp.results import runfolder
 from ocp.core.interrupts import check_interrupted
-from ocp.spec import Spec
 from ocp.outputs.sweep import table as tbl
 from ocp.outputs.sweep.engines import default_workers, executor, run_variant
-from ocp.outputs.sweep.figures import sweep_units, write_figures
+from ocp.outputs.sweep.figures import torque_units, write_figures
 from ocp.outputs.sweep.journal import Journal, read_journal
 from ocp.outputs.sweep.limits import check_scheduler, check_workers, worker_count
-from ocp.outputs.sweep.plan import Variant, base_dir_of, structure_hash
 from ocp.outputs.sweep.progress import Progress
+from ocp.spec.variants import Base, Variant, structure_hash
 
 HEAD = "sweep.json"
 _ENVELOPE_EVERY = 5.0  # s between envelope writes while the sweep runs
@@ -164,19 +163,18 @@ def _envelope(out: Path, warn) -> tbl.Envelope:
         return tbl.Envelope()
 
 
-def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None = None,
+def sweep(variants, out, method: str = "book", options: dict | None = None,
           workers: int | None = None, scheduler: str | None = None, dask_local: bool = False,
           keep_nominals: bool = False, report: Callable[[str], None] | None = None,
-          command: str = "ocp sweep", definition: dict | None = None) -> SweepResult:
+          command: str = "ocp sweep", definition: dict | None = None, system=None) -> SweepResult:
     """Run every variant not yet in ``out`` and write the sweep's files.
 
     Parameters
     ----------
-    spec : Spec
-        The base spec (its folder resolves the variants' files).
     variants : Plan
-        From :func:`ocp.outputs.sweep.plan.plan` (a sequence of :class:`~ocp.outputs.sweep.plan.Variant`,
-        made one at a time).
+        From :func:`ocp.spec.variants.plan` (a sequence of :class:`~ocp.spec.variants.Variant`,
+        made one at a time): its :class:`~ocp.spec.variants.Base` names the base spec in the
+        record and its folder resolves the variants' files.
     out : path
         The sweep folder (new, empty, or an earlier sweep's: its finished variants are skipped).
     method, options
@@ -193,6 +191,9 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
     definition : dict, optional
         The sweep's definition as given (the ``--set`` texts, the sample, the seed), recorded in
         ``sweep.json``.
+    system : System, optional
+        The base spec's (:func:`ocp.pipeline.system_of`): its arms give the torque columns'
+        units on the figures (N or N·m per joint), as the plan gives the swept leaves'.
 
     Raises
     ------
@@ -208,7 +209,9 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
     total = len(variants)
     n, capped = (workers or 0, "") if scheduler else worker_count(workers, total, default_workers())
     window = _IN_FLIGHT_SCHEDULER if scheduler else _IN_FLIGHT_PER_WORKER * n
-    base_dir = str(base_dir_of(spec))
+    base: Base = variants.base
+    units = {**(variants.units() if hasattr(variants, "units") else {}),
+             **(torque_units(system) if system is not None else {})}
     tic = time.monotonic()
     started = datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")
     with _locked(out, command):
@@ -265,7 +268,7 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
                             report(f"sweep: running on {state['engine']}" + (f" ({capped})" if capped else ""))
                     while len(inflight) >= window:
                         collect(block=True)
-                    inflight[pool.submit(run_variant, _task(v, spec, base_dir, method, options, paths,
+                    inflight[pool.submit(run_variant, _task(v, base, method, options, paths,
                                                             scales, out, keep_nominals))] = v
                     if inflight:
                         collect(block=False)
@@ -279,10 +282,10 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
         rows = [{**done[key], "index": i, **params} for i, (key, params) in enumerate(order)]
         written = tbl.write_table(out, rows, paths)
         env.write(out)
-        written += write_figures(out, rows, paths, env, units=sweep_units(spec, paths))
+        written += write_figures(out, rows, paths, env, units=units)
         solved = sum(r["status"] == "solved" for r in rows)
         record_ = {
-            "kind": "sweep", "spec": spec._source, "spec_name": spec.name, "spec_hash": spec.hash,
+            "kind": "sweep", "spec": base.source, "spec_name": base.name, "spec_hash": base.hash,
             "method": method, "options": options or {}, "definition": definition or {},
             "parameters": paths, "variants": total, "run": total - skipped, "skipped": skipped,
             "solved": solved, "failed": len(rows) - solved, "engine": state["engine"],
@@ -296,10 +299,9 @@ def sweep(spec: Spec, variants, out, method: str = "book", options: dict | None 
                        time.monotonic() - tic)
 
 
-def _task(v: Variant, spec: Spec, base_dir: str, method: str, options, paths, scales, out: Path,
-          keep: bool) -> dict:
-    """What a worker receives for one variant (plain data)."""
-    return {"data": v.data, "base_dir": base_dir, "source": spec._source, "method": method,
+def _task(v: Variant, base: Base, method: str, options, paths, scales, out: Path, keep: bool) -> dict:
+    """What a worker receives for one variant (plain data: its spec data, not a spec)."""
+    return {"data": v.data, "base_dir": str(base.folder), "source": base.source, "method": method,
             "options": options or {}, "key": v.key, "structure": structure_hash(v.data, paths),
             "paths": paths, "values": [v.params[p] for p in paths], "scales": scales,
             "keep": str(out / "nominals" / v.key) if keep else None}

@@ -1,68 +1,63 @@
-"""The variants of a sweep: grids, lists, their product, or a sample of a box; each one a spec.
+"""The variants of a sweep: the base spec's data with its swept leaves set, each one a spec.
 
-``--set PATH=VALUES`` gives one swept leaf (:mod:`ocp.outputs.sweep.paths`) and its values:
+Without a sample, the variants are the cartesian product of the axes' lists (:mod:`ocp.spec.axes`;
+the first ``--set`` varies slowest).  With ``--sample latin:N`` or ``--sample random:N`` they
+are ``N`` points of the axes' box: a Latin hypercube (scipy's ``qmc.LatinHypercube``) or
+independent uniform draws, both from ``--seed``.
 
-- ``a:b:n``: ``n`` values evenly spaced from ``a`` to ``b`` inclusive (``n ≥ 2``);
-- ``a,b,c``: a list; a single number is a list of one.
-
-Without a sample, the variants are the cartesian product of the lists (the first ``--set``
-varies slowest).  With ``--sample latin:N`` or ``--sample random:N`` each ``--set`` is a box
-``low:high`` and the variants are ``N`` points of that box: a Latin hypercube (scipy's
-``qmc.LatinHypercube``) or independent uniform draws, both from ``--seed``.
-
-A :class:`Plan` is lazy: making it checks the paths, the budget (:mod:`ocp.outputs.sweep.limits`, from
-the axes' counts alone) and the integer leaves, and builds no variant.  Variant ``i`` is made
-when it is asked for: its values set into the spec data, validated like a spec file
+A :class:`Plan` is lazy: making it checks the paths, the budget (from the axes' counts alone)
+and the integer leaves, and builds no variant.  Variant ``i`` is made when it is asked for: its
+values set into the spec data (:func:`set_leaf`), validated like a spec file
 (:func:`ocp.spec.parse`), with its spec hash and its key (the hash of the spec hash and the
 method's settings: the identity a rerun skips by).  A variant that is not a valid spec carries
 the error instead, and the sweep records it as an ``invalid`` row.
+
+This is the sweep's spec-level part; running the variants, their table, figures and figures
+of merit are :mod:`ocp.outputs.sweep`'s, which read a plan's :class:`Variant` data, its
+:class:`Base` and its units, never the spec.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import json
-import math
 from dataclasses import dataclass, field
-from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 
-from ocp.errors import SpecError
 from ocp.core.interrupts import check_interrupted
+from ocp.errors import SpecError
 from ocp.spec import Spec, parse
-from ocp.outputs.sweep.limits import check_budget, check_integer_leaf
-from ocp.outputs.sweep.paths import leaf_value, parse_path, set_leaf, without_leaves
+from ocp.spec.axes import Axis, check_axes, check_budget, check_integer_leaf, counts
+from ocp.spec.leaves import get_leaf, holder, leaf_value, parse_path
 
-SAMPLERS = ("latin", "random")
+__all__ = ["Base", "Plan", "Variant", "plan", "points", "set_leaf", "structure_hash", "variant_key",
+           "without_leaves"]
 
 
-class Axis:
-    """One swept leaf: its path and its values (a list), its grid ``(a, b, n)``, or its box.
+def set_leaf(data: dict, path: str, value: float) -> dict:
+    """A deep copy of ``data`` with the number at ``path`` replaced by ``value``.
 
-    A grid's values are made only when they are read (:attr:`values`), so that its count
-    (:attr:`count`) can be checked against the budget first.
+    An integer leaf stays an integer when ``value`` is integral (an interval count), else the
+    leaf becomes a float.
     """
+    get_leaf(data, path)  # checks the path and the leaf
+    tokens = parse_path(path)
+    out = copy.deepcopy(data)
+    box = holder(out, tokens, path)
+    was_int = isinstance(box[tokens[-1]], int)
+    box[tokens[-1]] = int(value) if was_int and float(value).is_integer() else float(value)
+    return out
 
-    def __init__(self, path: str, values=(), grid: tuple[float, float, int] | None = None):
-        self.path = path
-        self.grid = grid
-        if grid is None:
-            self.__dict__["values"] = tuple(values)
 
-    @cached_property
-    def values(self) -> tuple[float, ...]:
-        """The values, in order (a box: ``(low, high)``)."""
-        a, b, n = self.grid
-        return tuple(float(v) for v in np.linspace(a, b, n))
-
-    @property
-    def count(self) -> int:
-        """The number of values (without making them)."""
-        return self.grid[2] if self.grid is not None else len(self.values)
-
-    def __repr__(self) -> str:
-        return f"Axis({self.path!r}, {'grid=' + repr(self.grid) if self.grid else repr(self.values)})"
+def without_leaves(data: dict, paths) -> dict:
+    """``data`` with the leaves at ``paths`` replaced by a marker: what the structure hash reads."""
+    out = copy.deepcopy(data)
+    for path in paths:
+        tokens = parse_path(path)
+        holder(out, tokens, path)[tokens[-1]] = "<swept>"
+    return out
 
 
 @dataclass(frozen=True)
@@ -94,81 +89,24 @@ class Variant:
     error: str = ""
 
 
-def _number(text: str, where: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise SpecError(where, f"expected a number, got {text.strip()!r}") from None
-    if not math.isfinite(value):
-        raise SpecError(where, f"expected a finite number, got {text.strip()!r}")
-    return value
+@dataclass(frozen=True)
+class Base:
+    """The base spec of a sweep, as the sweep's record and its workers need it.
 
-
-def parse_set(text: str, box: bool = False) -> Axis:
-    """One ``--set PATH=VALUES`` (``box``: ``PATH=LOW:HIGH``, for a sample).
-
-    Raises
-    ------
-    SpecError
-        Named ``--set PATH``, saying what was expected.
+    Attributes
+    ----------
+    name, hash : str
+        The base spec's name and :attr:`ocp.spec.Spec.hash`.
+    source : str
+        Its file ('' when it came from data).
+    folder : Path
+        Its folder, absolute: where a worker resolves the variants' relative files.
     """
-    path, sep, values = str(text).partition("=")
-    path, values = path.strip(), values.strip()
-    if not sep or not path or not values:
-        raise SpecError("--set", f"expected PATH=VALUES (e.g. object.mass=20:40:11), got {text!r}")
-    parse_path(path)
-    where = f"--set {path}"
-    parts = values.split(":")
-    if box:
-        if len(parts) != 2:
-            raise SpecError(where, f"expected a box LOW:HIGH for a sample, got {values!r}")
-        low, high = (_number(p, where) for p in parts)
-        if not high > low:
-            raise SpecError(where, f"expected LOW < HIGH, got {values!r}")
-        return Axis(path, (low, high))
-    if len(parts) == 3:
-        a, b = _number(parts[0], where), _number(parts[1], where)
-        try:
-            n = int(parts[2])
-        except ValueError:
-            raise SpecError(where, f"expected a whole count n in a:b:n, got {parts[2]!r}") from None
-        if n < 2:
-            raise SpecError(where, f"expected n >= 2 in a:b:n, got {n}")
-        return Axis(path, grid=(a, b, n))
-    if len(parts) != 1:
-        raise SpecError(where, f"expected a:b:n or a list a,b,c, got {values!r}")
-    return Axis(path, tuple(_number(p, where) for p in values.split(",")))
 
-
-def parse_sample(text: str | None) -> tuple[str, int] | None:
-    """``latin:N`` / ``random:N`` → ``(kind, N)``; None stays None."""
-    if text is None:
-        return None
-    kind, _, count = str(text).partition(":")
-    if kind not in SAMPLERS:
-        raise SpecError("--sample", f"expected latin:N or random:N, got {text!r}")
-    try:
-        n = int(count)
-    except ValueError:
-        n = 0
-    if n < 1:
-        raise SpecError("--sample", f"expected a positive whole number of points, got {text!r}")
-    return kind, n
-
-
-def _check_axes(axes: list[Axis]) -> None:
-    if not axes:
-        raise SpecError("--set", "expected at least one --set PATH=VALUES")
-    paths = [a.path for a in axes]
-    if len(set(paths)) != len(paths):
-        dup = next(p for p in paths if paths.count(p) > 1)
-        raise SpecError(f"--set {dup}", "given twice; expected each path once")
-
-
-def _counts(axes: list[Axis], sample) -> tuple[dict[str, int], str]:
-    if sample is not None:
-        return {"--sample": sample[1]}, "--sample"
-    return {a.path: a.count for a in axes}, "--set"
+    name: str
+    hash: str
+    source: str
+    folder: Path
 
 
 def _sample(axes: list[Axis], sample: tuple[str, int], seed: int) -> np.ndarray:
@@ -195,8 +133,8 @@ def _grid_point(axes: list[Axis], i: int) -> tuple[float, ...]:
 def points(axes: list[Axis], sample: tuple[str, int] | None = None, seed: int = 0) -> list[tuple[float, ...]]:
     """The parameter points: the grid product, or ``sample`` points of the axes' boxes (checked
     against the budget first)."""
-    _check_axes(axes)
-    total = check_budget(*_counts(axes, sample))
+    check_axes(axes)
+    total = check_budget(*counts(axes, sample))
     if sample is None:
         return [_grid_point(axes, i) for i in range(total)]
     return [tuple(float(v) for v in row) for row in _sample(axes, sample, seed)]
@@ -229,18 +167,21 @@ class Plan:
     ----------
     paths : list of str
         The swept leaves, in ``--set`` order.
+    base : Base
+        The base spec's name, hash, file and folder.
     """
 
     def __init__(self, spec: Spec, data: dict, axes: list[Axis], method: str, sample, seed: int,
                  options: dict | None):
-        _check_axes(axes)
+        check_axes(axes)
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise SpecError("--seed", f"expected a whole number >= 0, got {seed!r}")
         leaves = [leaf_value(data, a.path) for a in axes]  # a path that names no number, before the count
-        self._total = check_budget(*_counts(axes, sample))
+        self._total = check_budget(*counts(axes, sample))
         self.spec, self.data, self.axes, self.method = spec, data, list(axes), method
         self.options = options or {}
         self.paths = [a.path for a in axes]
+        self.base = Base(spec.name, spec.hash, spec._source, Path(spec.base_dir).resolve())
         self._sampled = None if sample is None else _sample(axes, sample, seed)
         for k, (a, leaf) in enumerate(zip(axes, leaves)):
             if isinstance(leaf, int) and not isinstance(leaf, bool):
@@ -262,6 +203,19 @@ class Plan:
         else:
             span = [max(a.values) - min(a.values) for a in self.axes]
         return [float(x) if x > 0 and np.isfinite(x) else 1.0 for x in span]
+
+    def units(self) -> dict[str, str]:
+        """Unit code of every swept path the spec layer can name (:func:`ocp.spec.parameters.parameters_of`:
+        ``kg``, ``N/m``, ``N*m/rad``...); a path it does not support is left out."""
+        from ocp.spec.parameters import parameters_of
+
+        out = {}
+        for path in self.paths:
+            try:
+                out[path] = parameters_of(self.spec, [path]).items[0].unit
+            except SpecError:
+                continue
+        return out
 
     def __getitem__(self, i: int) -> Variant:
         if not isinstance(i, (int, np.integer)):
@@ -302,10 +256,10 @@ def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, see
     data : dict
         Its data (``spec.model_dump(mode="json")`` or the parsed YAML).
     axes : list of Axis
-        From :func:`parse_set`.
+        From :func:`ocp.spec.axes.parse_set`.
     method : {"book", "collocation"}
     sample : (kind, N), optional
-        From :func:`parse_sample`; None for the grid product.
+        From :func:`ocp.spec.axes.parse_sample`; None for the grid product.
     seed : int
         The sample's seed.
     options : dict, optional
@@ -315,13 +269,8 @@ def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, see
     ------
     SpecError
         A path given twice or naming no number of the spec, too many variants or too much
-        memory for their rows (:func:`ocp.outputs.sweep.limits.check_budget`), or a value an integer
+        memory for their rows (:func:`ocp.spec.axes.check_budget`), or a value an integer
         leaf cannot take.  A variant that is not a valid spec raises nothing here: it carries
         its error (:attr:`Variant.error`).
     """
     return Plan(spec, data, axes, method, sample, seed, options)
-
-
-def base_dir_of(spec: Spec) -> Path:
-    """The folder a worker resolves the spec's relative files from (absolute)."""
-    return Path(spec.base_dir).resolve()
