@@ -52,7 +52,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.spec import load, parse  # noqa: E402
-from ocp.outputs.sweep import parse_set, plan, sweep  # noqa: E402
+from ocp.cli.plan import plan  # noqa: E402
+from ocp.outputs.sweep import parse_set, sweep  # noqa: E402
 from ocp.outputs.sweep.paths import set_leaf  # noqa: E402
 from ocp.core.yamlio import load_file  # noqa: E402
 

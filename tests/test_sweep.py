@@ -22,7 +22,8 @@ from ocp.errors import SpecError
 from ocp.results.nominal import read
 from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.outputs.sweep import parse_sample, parse_set, plan, sweep
+from ocp.cli.plan import plan
+from ocp.outputs.sweep import parse_sample, parse_set, sweep
 from ocp.outputs.sweep.paths import get_leaf, parse_path, set_leaf, without_leaves
 from ocp.spec.variants import points, structure_hash
 from ocp.outputs.sweep.progress import Progress

@@ -24,7 +24,8 @@ from ocp.core import interrupts as signals
 from ocp.cli import main
 from ocp.errors import SpecError
 from ocp.spec import parse
-from ocp.outputs.sweep import parse_set, plan, sweep
+from ocp.cli.plan import plan
+from ocp.outputs.sweep import parse_set, sweep
 from ocp.outputs.sweep.journal import JOURNAL, Journal, read_journal
 from ocp.outputs.sweep.limits import check_scheduler
 from ocp.spec.axes import MAX_VARIANTS

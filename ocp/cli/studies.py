@@ -17,7 +17,7 @@ def _sweep(args) -> int:
     from ocp.outputs.sweep.limits import check_scheduler, check_workers
     from ocp.pipeline import system_of
     from ocp.spec.axes import parse_sample, parse_set
-    from ocp.spec.variants import plan
+    from ocp.cli.plan import plan
 
     spec = _load(args)
     data = load_file(Path(args.spec))

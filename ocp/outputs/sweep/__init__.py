@@ -1,10 +1,11 @@
 """Parameter sweeps: many nominals of one spec, on a local process pool or on Dask.
 
-The plan is the spec layer's (:mod:`ocp.spec.axes`: the ``--set`` axes, the sample, the variant
-budget and the integer leaves; :mod:`ocp.spec.variants`: grids, lists, their product or a
-Latin-hypercube / random sample of a box, as a lazy plan: each variant made, validated as a
-spec and hashed when it is reached); :func:`plan`, :func:`parse_set` and :func:`parse_sample`
-are named here too.  This package runs a plan's variants and reads what they return:
+The plan is made at the spec's boundary: :mod:`ocp.spec.axes` (the ``--set`` axes, the sample,
+the variant budget and the integer leaves, :func:`parse_set` and :func:`parse_sample` named
+here too), :mod:`ocp.spec.variants` (grids, lists, their product or a Latin-hypercube / random
+sample of a box, a variant's data and key) and :mod:`ocp.cli.plan` (the lazy plan: each variant
+made, validated as a spec and hashed when it is reached).  This package runs a plan's variants
+and reads what they return:
 
 - :mod:`ocp.outputs.sweep.paths`: numeric-leaf paths on spec data (``elastic.connections[1].stiffness``);
 - :mod:`ocp.outputs.sweep.limits`: ``--workers`` and ``--scheduler``, checked before anything is
@@ -24,6 +25,6 @@ See ``docs/sweep.md``.
 """
 from ocp.outputs.sweep.run import SweepResult, sweep
 from ocp.spec.axes import Axis, parse_sample, parse_set
-from ocp.spec.variants import Plan, Variant, plan
+from ocp.spec.variants import Variant
 
-__all__ = ["Axis", "Plan", "Variant", "SweepResult", "parse_sample", "parse_set", "plan", "sweep"]
+__all__ = ["Axis", "Variant", "SweepResult", "parse_sample", "parse_set", "sweep"]

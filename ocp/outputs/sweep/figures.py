@@ -3,7 +3,7 @@
 matplotlib is imported lazily, inside the functions, and only through ``Figure`` objects (no
 pyplot state, rcParams untouched), as in :mod:`ocp.outputs.plots`; every function returns the figure.
 Every axis carries its unit (``object.mass (kg)``, ``max_F.arm1 (N)``, ``tau.arm1.slide (N)``):
-the swept parameters' from the spec layer (:meth:`ocp.spec.variants.Plan.units`), the torque
+the swept parameters' from the plan (:meth:`ocp.cli.plan.Plan.units`: the spec layer's), the torque
 columns' from the arms' joint kinds (prismatic N, revolute N·m), see :func:`torque_units`.
 """
 from __future__ import annotations
@@ -45,7 +45,7 @@ def torque_units(system) -> dict[str, str]:
 def unit_of(name: str, units: dict | None = None) -> str | None:
     """Unit code of a table or envelope column ``name``, or None when nothing says.
 
-    ``units`` (a plan's :meth:`~ocp.spec.variants.Plan.units` and :func:`torque_units`) first;
+    ``units`` (a plan's :meth:`~ocp.cli.plan.Plan.units` and :func:`torque_units`) first;
     ``max_tau.<arm>.<joint>`` is the unit of ``tau.<arm>.<joint>``; then the figures of merit's
     table, then the path's last name (``object.mass`` → kg).
     """

@@ -171,8 +171,8 @@ def sweep(variants, out, method: str = "book", options: dict | None = None,
 
     Parameters
     ----------
-    variants : Plan
-        From :func:`ocp.spec.variants.plan` (a sequence of :class:`~ocp.spec.variants.Variant`,
+    variants : ocp.cli.plan.Plan
+        From :func:`ocp.cli.plan.plan` (a sequence of :class:`~ocp.spec.variants.Variant`,
         made one at a time): its :class:`~ocp.spec.variants.Base` names the base spec in the
         record and its folder resolves the variants' files.
     out : path
