@@ -84,7 +84,7 @@ class Arm:
     mass_matrix : casadi.Function
         ``(q) -> H[nq x nq]`` (CRBA).
     urdf : ocp.arms.robots.ArmUrdf or None
-        Where its URDF came from (the file, the spec path that named it, the robot of the set):
+        Where its URDF came from (the file, and the robot of the set when the spec names one):
         what draws the arm (its meshes) or hands it to another engine reads the same file.
     """
 
@@ -276,7 +276,7 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     # f is the one object of its URDF content (ocp.arms.bridge), held here so that its id is not reused;
     # the file itself is part of the key, as the arm names it (its meshes are found beside it).
     urdf = _urdf_of(arm_spec, base_dir, yaml_path)
-    key = (name, id(f), _spec_key(arm_spec), str(urdf.path), urdf.yaml_path)
+    key = (name, id(f), _spec_key(arm_spec), str(urdf.path))
     hit = _ARMS.get(key)
     if hit is not None and hit[0] is f:
         return hit[1]
@@ -285,7 +285,7 @@ def load_arm(name: str, arm_spec, base_dir, gravity: float = 9.81,
     return arm
 
 
-_ARMS = caches.cache("arms.arms", 64)  # (name, id of its ArmFunctions, arm spec, URDF) -> (ArmFunctions, Arm)
+_ARMS = caches.cache("arms.arms", 64)  # (name, id of its ArmFunctions, arm spec, URDF file) -> (ArmFunctions, Arm)
 
 
 def _spec_key(arm_spec) -> str:

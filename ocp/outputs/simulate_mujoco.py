@@ -98,7 +98,8 @@ def build_model(system: System, substeps: int):
         world.option.disableflags |= int(getattr(off, flag))
     for i, name in enumerate(system.contacts):
         arm = arms[name]
-        sub = _arm_spec(mujoco, arm.urdf.path, arm.urdf.yaml_path)
+        key = arm.urdf.yaml_path.rsplit(".", 1)[-1]  # urdf, or robot: the spec key that named the file
+        sub = _arm_spec(mujoco, arm.urdf.path, f"contacts[{i}].arm.{key}")
         for j in sub.joints:
             j.damping = np.zeros_like(np.asarray(j.damping, dtype=float)) if np.ndim(j.damping) else 0.0
             j.armature, j.frictionloss, j.limited = 0.0, 0.0, mujoco.mjtLimited.mjLIMITED_FALSE
