@@ -52,7 +52,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from ocp.spec import load, parse  # noqa: E402
-from ocp.outputs.sweep import parse_set, plan, sweep  # noqa: E402
+from ocp.cli.plan import plan  # noqa: E402
+from ocp.outputs.sweep import parse_set, sweep  # noqa: E402
 from ocp.outputs.sweep.paths import set_leaf  # noqa: E402
 from ocp.core.yamlio import load_file  # noqa: E402
 
@@ -88,7 +89,7 @@ def run_sweep(tmp: Path, name: str, n: int, workers: int, method: str):
     variants = plan(spec, data, axes, method)
     stamps = []
     tic, cpu = time.perf_counter(), time.process_time()
-    res = sweep(spec, variants, tmp / name, method=method, workers=workers,
+    res = sweep(variants, tmp / name, method=method, workers=workers,
                 report=lambda line: stamps.append(time.perf_counter()) if " done, " in line else None)
     wall = time.perf_counter() - tic
     later = [(r["time"], r["cpu"]) for r in res.rows if r.get("reused")]
