@@ -184,7 +184,7 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limite
     qp[0] = 0.0
     assert got == pytest.approx(2 * np.trapezoid(qp, d.t), rel=1e-9)
     assert abs(squeeze_deviation(task.system, nominal)["transport"]) < 1e-12
-    notes = compare(nominal, written, labels=("coordinated", "distributed"), spec=spec).info["notes"]
+    notes = compare(nominal, written, labels=("coordinated", "distributed"), system=system_of(spec)).info["notes"]
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
 
 

@@ -351,10 +351,12 @@ def test_showcase_simulations_of_book_and_collocation_follow_their_nominals(coar
     kd = 90 N·m·s/rad keep the arms and the box of both methods' nominals within 1e-4 m or rad
     (ocp simulate's default tolerance is 1e-3), Panda wrist limit included."""
     from ocp.outputs.simulate import simulate
+    from ocp.pipeline import system_of
 
+    system = system_of(coarse)
     for method in ("book", "collocation"):
         nom = solve(coarse, method=method)
-        sim = simulate(coarse, nom, kp=2000.0, kd=90.0)
+        sim = simulate(system, nom, kp=2000.0, kd=90.0)
         assert sim.stabilized
         worst = max(sim.deviation.values())
         assert worst < 1e-4, (method, sim.deviation)

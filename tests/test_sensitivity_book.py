@@ -200,14 +200,14 @@ def test_joint_chain_equals_differences_of_re_solved_joints(name):
     """d(q, dq, ddq, tau)/dθ from the node derivatives (IK and RNEA Jacobians, and gravity's
     direct pull on the arms' links) = central differences of full re-solves with joints."""
     from ocp.outputs.sensitivity.joints import joint_sensitivities
-    from ocp.pipeline import solve
+    from ocp.pipeline import solve, system_of
 
     data = _coarse(name, 0.02)
     spec = parse(data, MODELS)
     paths = JOINT_CASES[name]
     theta = parameters_of(spec, paths)
     nominal = solve(spec, method="book")
-    D = joint_sensitivities(spec, nominal, book_sensitivities(spec, theta), theta)
+    D = joint_sensitivities(system_of(spec), nominal, book_sensitivities(spec, theta), theta)
     assert set(D) == {k for k in nominal.columns if k.split(".")[0] in ("q", "dq", "ddq", "tau")}
     dump = _dump(spec)
     for j, path in enumerate(paths):

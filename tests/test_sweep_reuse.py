@@ -15,7 +15,8 @@ from conftest import MODELS
 from ocp.results.nominal import read
 from ocp.pipeline import solve
 from ocp.spec import parse
-from ocp.outputs.sweep import parse_set, plan, sweep
+from ocp.cli.plan import plan
+from ocp.outputs.sweep import parse_set, sweep
 from ocp.outputs.sweep.reuse import nearest, scales_of
 from ocp.outputs.sweep.table import read_table
 from ocp.core.yamlio import load_file
@@ -71,7 +72,7 @@ def test_mass_sweep_reuses_one_build_and_reproduces_single_solves(tmp_path):
     # differently from the build it is re-solved on, and then the two agree only to the mesh's accuracy
     data["collocation"] = {"intervals": 8000}
     spec, vs = _plan(data, "object.mass=" + ",".join(map(repr, masses)))
-    res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
+    res = sweep(vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
     assert (res.solved, res.failed) == (4, 0)
     rows = read_table(tmp_path / "sw")
     assert [r["reused"] for r in rows] == ["False", "True", "True", "True"]
@@ -94,7 +95,7 @@ def test_mass_sweep_reuses_one_build_and_reproduces_single_solves(tmp_path):
 def test_a_leaf_that_is_not_a_parameter_gets_its_own_build(tmp_path):
     # the output step decides the grid (the structure): each variant is a plain solve
     spec, vs = _plan(_data(coarse=True), "dt=0.01,0.02")
-    res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
+    res = sweep(vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
     assert res.solved == 2
     rows = read_table(tmp_path / "sw")
     assert [r["reused"] for r in rows] == ["False", "False"]
@@ -109,7 +110,7 @@ def test_a_failed_variant_does_not_poison_the_build(tmp_path):
     # a sine of 0.4 m at 1 s drives the sliders past their 2 m/s velocity limit: the IK fails
     # after the NLP solved; the next variant starts from the solved 0.02 m, not from the nearer 0.4 m
     spec, vs = _plan(_data(coarse=True), "phases[2].trajectory.z.amplitude=0.02,0.4,0.3")
-    res = sweep(spec, vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
+    res = sweep(vs, tmp_path / "sw", method="collocation", workers=1, keep_nominals=True)
     assert (res.solved, res.failed) == (2, 1)
     rows = read_table(tmp_path / "sw")
     assert [r["status"] for r in rows] == ["solved", "failed", "solved"]
