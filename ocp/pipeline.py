@@ -13,16 +13,22 @@ from pathlib import Path
 
 from ocp import methods
 from ocp.core import progress
-from ocp.model.elastic import build
-from ocp.model.system import System, assemble
+import numpy as np
+
+from ocp.core.space import Space
+from ocp.model.elastic import Plant, build
+from ocp.model.system import Node, Phase, System
 from ocp.model.task import Task
 from ocp.results.acceptance import add_joints, checked
 from ocp.results.nominal import Nominal, Status
-from ocp.spec import Spec, load, with_collocation
+from ocp.spec import Spec, as_array, load, with_collocation
+from ocp.spec.linear import nodes_of, stiffness_damping, unloaded_poses
 from ocp.spec.parameters import Parameters
+from ocp.spec.trajectory import force_signals, grid, pose_signals, unloaded_parametric
 
 # checked and add_joints live in ocp.results.acceptance
-__all__ = ["add_joints", "checked", "method_options", "node_sensitivities", "solve", "system_of"]
+__all__ = ["Variant", "add_joints", "checked", "method_options", "node_sensitivities", "plant_of", "solve",
+           "system_of"]
 
 # The spec layer's validation gate of each section that holds a method's options
 # (:attr:`ocp.methods.Method.options_section`): the section with overrides, validated with the spec.
@@ -39,7 +45,52 @@ def system_of(spec: Spec, theta: Parameters | None = None) -> System:
         Spec leaves written as CasADi parameters too (:func:`ocp.spec.parameters.parameters_of`):
         the model and the signals are then also parametric (sensitivities).
     """
-    return assemble(spec, build(spec, theta))
+    model = build(plant_of(spec, theta), theta)
+    unloaded = dict(zip(model.names, np.split(model.Yu, len(model.names))))
+    nodes = {nm: Node(nm, mass, inertia, unloaded[nm]) for nm, (mass, inertia) in _masses(spec).items()}
+    poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
+    phases = tuple(
+        Phase(i, ph.name, ph.kind, t0, t1, ph.forces if isinstance(ph.forces, str) else "prescribed", poses[i],
+              forces[i] if isinstance(forces[i], dict) else {})
+        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)))
+    t, index = grid(spec)
+    arms = {}
+    if any(c.arm is not None for c in spec.contacts):
+        from ocp.arms import load_arm  # the compiled bridge: only for specs with arms
+
+        arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
+                for i, c in enumerate(spec.contacts) if c.arm is not None}
+    return System(name=spec.name, hash=spec.hash, space=model.space, names=spec.node_names, leader=spec.leader,
+                  followers=spec.followers, object=spec.object.name, contacts=spec.contact_names,
+                  conditions=spec.conditions, damping=spec.damping, gravity=float(spec.gravity), nodes=nodes,
+                  phases=phases, t=t, index=tuple(index), model=model, arms=arms, base_dir=spec.base_dir,
+                  source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt), distribution=spec.distribution,
+                  element=spec.elastic)
+
+
+def _masses(spec: Spec) -> dict:
+    """name -> (mass, inertia) of every node, the inertia as the mass matrix takes it: a (3, 3)
+    array in space, a number in the plane, zero for a massless node (whatever the spec says)."""
+    rot = Space.of(spec.space).rotation_dim
+    out = {}
+    for name, m, inertia in [(spec.object.name, spec.object.mass, spec.object.inertia),
+                             *((c.name, c.mass, c.inertia) for c in spec.contacts)]:
+        if m == 0:
+            inertia = np.zeros((3, 3)) if rot == 3 else 0.0
+        elif rot == 3:
+            inertia = as_array(inertia, 3, "inertia", "inertia", False)
+        out[name] = (m, inertia)
+    return out
+
+
+def plant_of(spec: Spec, theta: Parameters | None = None) -> Plant:
+    """What the elastic model is written from (:class:`~ocp.model.elastic.Plant`): the spec's
+    element, nodes, masses, unloaded poses and hand-assembled K, D."""
+    unloaded = unloaded_poses(spec)
+    K, D = stiffness_damping(spec, unloaded)
+    return Plant(element=spec.elastic, nodes=nodes_of(spec), masses=_masses(spec), unloaded=unloaded, K=K, D=D,
+                 gravity=float(spec.gravity), damping=spec.damping,
+                 unloaded_theta=None if theta is None else unloaded_parametric(spec, theta))
 
 
 def method_options(spec: Spec, method: methods.Method, overrides: dict):
@@ -156,3 +207,39 @@ def node_sensitivities(spec: Spec | str | Path, method: str, theta: Parameters, 
     spec = load(spec) if not isinstance(spec, Spec) else spec
     opts = method_options(spec, m, options)
     return m.sensitivities(Task(system_of(spec, theta)), opts)
+
+
+class Variant:
+    """One variant of a sweep, as its worker solves it: the spec stays here, the sweep
+    (:mod:`ocp.outputs.sweep`) asks for Tasks, options and nominals.
+
+    Parameters
+    ----------
+    spec : Spec
+        The variant, validated.
+    """
+
+    def __init__(self, spec: Spec):
+        self._spec = spec
+
+    @property
+    def distributed(self) -> bool:
+        """Whether some phase has ``forces: distributed`` (load distribution runs before the method)."""
+        return any(ph.forces == "distributed" for ph in self._spec.phases)
+
+    def solve(self, method: str, **options) -> Nominal:
+        """The variant's own nominal (:func:`solve`)."""
+        return solve(self._spec, method=method, **options)
+
+    def options(self, method: str, overrides: dict):
+        """The method's options for this variant (:func:`method_options`)."""
+        return method_options(self._spec, methods.get(method), overrides)
+
+    def task(self, paths=()) -> Task:
+        """The variant's Task; with ``paths``, of a system whose spec leaves ``paths`` are CasADi
+        parameters (SpecError: a leaf that changes the structure)."""
+        if not paths:
+            return Task(system_of(self._spec))
+        from ocp.spec.parameters import parameters_of
+
+        return Task(system_of(self._spec, parameters_of(self._spec, list(paths))))

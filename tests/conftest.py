@@ -63,3 +63,10 @@ def modified():
 def data_of():
     """``data_of(name)`` -> editable YAML data of a shipped spec."""
     return spec_data
+
+
+def model_of(spec, theta=None):
+    """The elastic model of a spec, as the pipeline builds it (:func:`ocp.pipeline.system_of`)."""
+    from ocp.pipeline import system_of
+
+    return system_of(spec, theta).model

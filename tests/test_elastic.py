@@ -4,7 +4,7 @@ import pytest
 
 from closed_forms import CK, CP, MODELS
 from conftest import shipped_spec, spec_data
-from ocp.model.elastic import build
+from conftest import model_of
 from ocp.spec.linear import rigid_basis, stiffness_damping, unloaded_poses
 from ocp.core.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
 from ocp.spec import parse
@@ -46,7 +46,7 @@ def _stiffness_fd(model, Y, h=1e-6):
 @pytest.mark.parametrize("name", SPECS)
 def test_model_stiffness_equals_hand_assembly_and_has_rigid_null_space(name):
     spec = shipped_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     K_fd = _stiffness_fd(model, model.Yu)
     K_lin, _ = stiffness_damping(spec)
     scale = np.abs(K_lin).max()
@@ -68,7 +68,7 @@ def test_book_stiffness_matrix():
 @pytest.mark.parametrize("name", SPECS)
 def test_small_displacements_give_K_y(name):
     spec = shipped_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     rng = np.random.default_rng(1)
     y = rng.standard_normal(model.size)
     for scale in (1e-3, 1e-4):
@@ -125,7 +125,7 @@ def _rotate_forces(space, F, n, angle):
 )
 def test_frame_invariance_of_a_loaded_state(name, angle, shift):
     spec = shipped_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     Y = _loaded_state(model)
     F = _fe(model, Y)
     assert np.abs(F).max() > 1.0  # really loaded
@@ -153,7 +153,7 @@ def _matrix_spec(name):
 def test_matrix_K_co_rotates_with_the_reference(name, angle):
     """Eqs. (237)–(238): carried by the reference, a matrix-K loaded state keeps its (rotated) forces."""
     spec = _matrix_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     n = spec.n
     Y = _loaded_state(model, seed=3)
     Ps = model.Yu[model.slice(spec.object.name)]
@@ -170,7 +170,7 @@ def test_matrix_K_co_rotates_with_the_reference(name, angle):
 @pytest.mark.parametrize("name", ["planar_two_arm", "spatial_three_arm"])
 def test_rigid_motion_dissipates_nothing(name):
     spec = shipped_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     Y = _loaded_state(model, seed=5)
     n = spec.n
     rng = np.random.default_rng(7)
@@ -191,7 +191,7 @@ def test_rigid_motion_dissipates_nothing(name):
 
 def test_spatial_moment_is_the_rotation_derivative_of_the_energy():
     spec = shipped_spec("spatial_three_arm")
-    model = build(spec)
+    model = model_of(spec)
     Y = _loaded_state(model, seed=11, size=5e-2)
     F = _fe(model, Y)
     z = np.zeros(spec.n)

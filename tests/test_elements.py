@@ -13,19 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import model_of, shipped_spec
+from source_scan import string_comparisons
 
 import ocp.elements as elements
-from conftest import shipped_spec
 from ocp.elements import KINDS
 from ocp.elements.base import Element
 from ocp.errors import ModelError
 from ocp.methods.book import solver
 from ocp.methods.book.newton_statics import newton_statics
 from ocp.methods.book.statics import solve_statics
-from ocp.model.elastic import build
 from ocp.model.task import Task
+from ocp.pipeline import system_of
 from ocp.spec.model import Spec
-from source_scan import string_comparisons
 
 ROOT = Path(__file__).resolve().parents[1] / "ocp"
 PACKAGE = ROOT / "elements"
@@ -93,7 +93,7 @@ def test_no_module_outside_the_elements_compares_an_elastic_kind():
 @pytest.mark.parametrize("name", SPECS)
 def test_the_model_carries_the_elements_linear_flag(name):
     spec = shipped_spec(name)
-    assert build(spec).linear is spec.elastic.linear is True
+    assert model_of(spec).linear is spec.elastic.linear is True
 
 
 def _pose_of(model, statics) -> np.ndarray:
@@ -106,7 +106,7 @@ def test_newton_statics_solves_the_models_equations_with_the_linear_knowns(name)
     """Any choice of knowns: the poses Newton finds make the model's elastic forces the known
     ones; on the line the model is linear and Newton is the linear statics."""
     spec = shipped_spec(name)
-    model = build(spec)
+    model = model_of(spec)
     n, obj, lead = model.n, spec.object.name, spec.leader
     rng = np.random.default_rng(4)
     known_F = {nm: rng.standard_normal(n) * 2.0 for nm in spec.followers}
@@ -125,7 +125,7 @@ def test_newton_statics_solves_the_models_equations_with_the_linear_knowns(name)
 
 
 def test_newton_statics_refuses_the_knowns_the_linear_statics_refuses():
-    model = build(shipped_spec("book_linear"))
+    model = model_of(shipped_spec("book_linear"))
     with pytest.raises(ModelError, match="under-determined"):
         newton_statics(model, {}, {"arm2": np.zeros(1)})
     with pytest.raises(ModelError, match="singular"):
@@ -134,7 +134,7 @@ def test_newton_statics_refuses_the_knowns_the_linear_statics_refuses():
 
 @pytest.mark.parametrize("name", SPECS)
 def test_the_books_statics_take_newton_for_a_nonlinear_element(name, monkeypatch):
-    model = build(shipped_spec(name))
+    system = system_of(shipped_spec(name))
     calls = []
 
     def recorded(*args):
@@ -142,10 +142,11 @@ def test_the_books_statics_take_newton_for_a_nonlinear_element(name, monkeypatch
         return newton_statics(*args)
 
     monkeypatch.setattr(solver, "newton_statics", recorded)
-    t0 = float(Task(model).phases[0].t0)
-    linear = solver.statics_at_start(Task(model), t0)
+    t0 = float(Task(system).phases[0].t0)
+    linear = solver.statics_at_start(Task(system), t0)
     assert calls == []
-    newton = solver.statics_at_start(Task(dataclasses.replace(model, linear=False)), t0)
+    nonlinear = dataclasses.replace(system, model=dataclasses.replace(system.model, linear=False))
+    newton = solver.statics_at_start(Task(nonlinear), t0)
     assert len(calls) == 1
     # the start state here is nearly linear: both agree to the nonlinear terms
     assert np.abs(newton.y - linear.y).max() < 1e-6 * max(np.abs(linear.y).max(), 1e-3)

@@ -15,24 +15,46 @@ import casadi as ca
 import numpy as np
 import pytest
 import yaml
+from closed_forms import (
+    CK,
+    CP,
+    GVEC,
+    MODELS,
+    PI,
+    PM,
+    RHO,
+    S1,
+    S3,
+    G,
+    M,
+    book_follower_force,
+    book_object,
+    cross,
+    planar_follower_force,
+    planar_object,
+    rot,
+    septic,
+)
+from closed_forms import C as PLANAR_C
+from conftest import book_leader_data, model_of, spec_data
 from scipy.integrate import solve_ivp
+from test_elastic import _fe, _loaded_state, _rotate_forces, _stiffness_fd, _transport
+from test_sensitivity_book import _check_against_differences
 
-from closed_forms import (CK, CP, GVEC, MODELS, PI, PM, RHO, S1, S3, G, M, C as PLANAR_C, book_follower_force,
-                          book_object, cross, planar_follower_force, planar_object, rot, septic)
-from conftest import book_leader_data, spec_data
+from ocp.cli.sensitivity import sensitivities
+from ocp.core.rotations import (
+    np_matrix_to_rotvec,
+    np_planar_matrix,
+    np_rotvec_to_matrix,
+)
 from ocp.elements.hardening import HardeningElastic
 from ocp.errors import SpecError
 from ocp.methods.book.solver import statics_at_start
-from ocp.model.elastic import build
 from ocp.model.task import Task
-from ocp.outputs.sensitivity import sensitivities
-from ocp.pipeline import solve
+from ocp.pipeline import solve, system_of
 from ocp.spec import load, parse
 from ocp.spec.linear import stiffness_damping
 from ocp.spec.parameters import parameters_of
-from ocp.core.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
-from test_elastic import _fe, _loaded_state, _rotate_forces, _stiffness_fd, _transport
-from test_sensitivity_book import _check_against_differences
 
 K3 = 1.0e8  # N/m³, both pads of models/book_hardening.yaml
 PLANAR_K3 = {"arm1": [5.0e8, 5.0e8, 1.0e3], "arm2": [4.0e8, 4.0e8, 1.0e3]}
@@ -97,9 +119,9 @@ def test_each_pad_deforms_by_the_root_of_its_cubic_on_the_line(method):
 
 def test_the_start_statics_solve_the_cubics_where_the_linear_statics_do_not():
     spec = parse(_line(), MODELS)
-    model = build(spec)
-    assert not model.linear
-    st = statics_at_start(Task(model), spec.t_start)
+    system = system_of(spec)
+    assert not system.model.linear
+    st = statics_at_start(Task(system), spec.t_start)
     F2 = float(book_follower_force(0.0))
     F1 = M * G - F2
     assert st.node("arm2")[0][0] == pytest.approx(root(CK, K3, F2), abs=1e-14)
@@ -283,7 +305,7 @@ def _delta(space: str, Y0: np.ndarray, Yi: np.ndarray, rho, phi) -> np.ndarray:
 @pytest.mark.parametrize("make", [_line, _planar, _spatial], ids=["line", "planar", "spatial"])
 def test_the_models_stiffness_at_rest_is_the_connections_and_its_energy_has_the_quartic(make):
     spec = parse(make(), MODELS)
-    model = build(spec)
+    model = model_of(spec)
     K, _ = stiffness_damping(spec)
     assert np.abs(_stiffness_fd(model, model.Yu) - K).max() < 1e-6 * np.abs(K).max()
     # a loaded state: V = Σ ½ δᵀ C δ + ¼ Σ k₃ δ⁴
@@ -302,7 +324,7 @@ def test_the_models_stiffness_at_rest_is_the_connections_and_its_energy_has_the_
 
 def test_spatial_hardening_is_frame_invariant():
     spec = parse(_spatial(), MODELS)
-    model = build(spec)
+    model = model_of(spec)
     Y = _loaded_state(model, seed=8, size=2e-2)
     angle, shift = np.array([0.7, -1.1, 0.4]), np.array([0.3, -0.2, 0.1])
     F = _fe(model, Y)
@@ -313,7 +335,7 @@ def test_spatial_hardening_is_frame_invariant():
 def test_the_cubic_enters_the_parametric_model_as_a_quarter_of_delta_to_the_fourth():
     spec = parse(_line(), MODELS)
     theta = parameters_of(spec, ["elastic.connections[1].cubic"])
-    model = build(spec, theta)
+    model = model_of(spec, theta)
     Y, z = model.Yu + np.array([0.0, 0.007, 0.0]), np.zeros(1)
     th = ca.SX.sym("t", 1)
     dV = ca.Function("dV", [th], [ca.jacobian(model.parametric["potential"](Y, z, z, th), th)])
@@ -380,6 +402,6 @@ def test_the_gripping_on_hardening_pads_is_reproduced_open_loop():
     data["phases"] = data["phases"][:1]
     spec = parse(data, MODELS)
     nom = solve(spec, method="book")
-    sim = simulate(spec, nom)
+    sim = simulate(system_of(spec), nom)
     for node in ("arm1", "arm2", "object"):
         assert np.abs(sim.Y[node] - nom.block("Y", node)).max() < 1e-8

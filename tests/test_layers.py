@@ -113,7 +113,7 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
 def test_the_reader_sees_real_imports():
     """The import reader itself: known edges of the code base are found (else every test below is vacuous)."""
     assert "model.task" in GRAPH["methods.book.formulation"]
-    assert "model.elastic" in GRAPH["model.task"]
+    assert "model.system" in GRAPH["model.task"] and "model.elastic" in GRAPH["model.system"]
     assert {"results.acceptance", "methods"} <= GRAPH["pipeline"]
     assert {"results.columns", "model.task"} <= GRAPH["results.acceptance"]
     assert _upward({"errors": {"cli"}, "cli": {"errors"}}) == ["errors (errors) imports cli (cli)"]

@@ -12,7 +12,8 @@ import pytest
 
 from closed_forms import MODELS
 from conftest import shipped_spec
-from ocp.model.elastic import build
+from conftest import model_of
+from ocp.pipeline import system_of
 from ocp.errors import SpecError
 from ocp.spec.linear import stiffness_damping, unloaded_poses
 from ocp.spec.parameters import parameters_of
@@ -105,7 +106,7 @@ def _point(model, seed: int):
     rng = np.random.default_rng(seed)
     m, n = model.size, model.n
     Y = model.Yu + 0.03 * rng.standard_normal(m)
-    P0 = model.Yu[model.slice(model.spec.object.name)]
+    P0 = model.Yu[-n:]  # the object is the last node
     return {"Y": Y, "nu": rng.standard_normal(m), "dnu": rng.standard_normal(m),
             "Fc": 10 * rng.standard_normal(m - n), "P": P0 + 0.05 * rng.standard_normal(n),
             "Ps": P0 + 0.02 * rng.standard_normal(n), "dP": rng.standard_normal(n)}
@@ -123,7 +124,7 @@ def test_parametric_functions_at_the_spec_values_are_the_numeric_ones(case):
     make, paths = CASES[case]
     spec = parse(make(), MODELS)
     theta = parameters_of(spec, paths)
-    model = build(spec, theta)
+    model = model_of(spec, theta)
     np.testing.assert_array_equal(theta.values, [get_leaf(_data(spec), p) for p in paths])
     for seed in range(3):
         point = _point(model, seed)
@@ -150,7 +151,7 @@ def test_parametric_jacobians_equal_differences_of_rebuilt_models(case):
     data = make()
     spec = parse(data, MODELS)
     theta = parameters_of(spec, paths)
-    model = build(spec, theta)
+    model = model_of(spec, theta)
     point = _point(model, 7)
     th = theta.symbol
     jac = {}
@@ -162,7 +163,7 @@ def test_parametric_jacobians_equal_differences_of_rebuilt_models(case):
     for j, path in enumerate(paths):
         scale = np.abs(data["elastic"][path[8]]).max() if path.startswith(("elastic.K", "elastic.D")) else 1.0
         v, h = theta.values[j], _step(theta.values[j], scale)
-        hi, lo = build(_variant(data, path, v + h)), build(_variant(data, path, v - h))
+        hi, lo = model_of(_variant(data, path, v + h)), model_of(_variant(data, path, v - h))
         for name in jac:
             if name == "G":
                 f_hi, f_lo = hi.G, lo.G
@@ -242,7 +243,7 @@ def test_task_with_parameters_equals_the_numeric_task_and_differentiates():
     paths = ["object.mass", "contacts[2].mass", "gravity", "phases[0].trajectory.ry",
              "phases[1].trajectory.rz.end", "elastic.connections[2].stiffness[1]"]
     theta = parameters_of(spec, paths)
-    task = Task(build(spec, theta))
+    task = Task(system_of(spec, theta))
     th = theta.symbol
     rng = np.random.default_rng(3)
     m = task.model
@@ -268,15 +269,15 @@ def test_task_with_parameters_equals_the_numeric_task_and_differentiates():
     def num(x):
         return np.asarray(ca.evalf(ca.SX(x))).ravel()
 
-    ref = num(pieces(Task(build(spec))))
+    ref = num(pieces(Task(system_of(spec))))
     np.testing.assert_allclose(num(ca.substitute(pieces(task, th), th, ca.DM(theta.values))), ref,
                                rtol=1e-13, atol=1e-13 * np.abs(ref).max())
     expr = pieces(task, th)
     J = np.asarray(ca.Function("J", [th], [ca.jacobian(expr, th)])(theta.values))
     for j, path in enumerate(paths):
         v, h = theta.values[j], _step(theta.values[j])
-        fd = (num(pieces(Task(build(_variant(data, path, v + h))))) -
-              num(pieces(Task(build(_variant(data, path, v - h)))))) / (2 * h)
+        fd = (num(pieces(Task(system_of(_variant(data, path, v + h))))) -
+              num(pieces(Task(system_of(_variant(data, path, v - h)))))) / (2 * h)
         np.testing.assert_allclose(J[:, j], fd, rtol=0, atol=1e-7 * np.abs(fd).max(), err_msg=path)
 
 

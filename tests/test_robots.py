@@ -20,7 +20,7 @@ from ocp.arms import load_arm, robots
 from ocp.arms.robots import ROBOTS, arm_urdf, lock_joints, resolve
 from ocp.arms.visuals import visuals
 from ocp.errors import SpecError
-from ocp.results.runcopy import copy_spec
+from ocp.cli.runcopy import copy_spec
 from ocp.pipeline import solve
 from ocp.spec import ArmSpec, load, parse
 

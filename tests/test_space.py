@@ -225,12 +225,12 @@ def test_rigid_motions_are_the_derivative_of_transport():
 
 def test_transported_loaded_state_keeps_rotated_forces():
     """A loaded static state carried rigidly: the elastic forces rotate with it (frame invariance)."""
-    from ocp.model.elastic import build
+    from conftest import model_of
     from ocp.spec import load
 
     for file in ("planar_two_arm.yaml", "spatial_three_arm.yaml"):
         spec = load(MODELS / file)
-        S, model = SPACES[spec.space], build(spec)
+        S, model = SPACES[spec.space], model_of(spec)
         n, k = S.n, len(model.names)
         Y = model.Yu + 0.01 * RNG.normal(size=model.Yu.size)  # loaded: deformed connections
         P_from, P_to = Y[model.slice(spec.object.name)], random_pose(S)

@@ -174,11 +174,11 @@ def test_a_reused_adaptive_mesh_must_meet_its_tolerance_again():
 def test_interned_model_functions_give_the_variants_own_numbers():
     """A variant's model keeps what it shares with earlier ones to the bit, and only that."""
     from ocp.methods.collocation.reuse import interned
-    from ocp.model.elastic import build
+    from conftest import model_of
     from ocp.core.maps import mapped
     from ocp.outputs.sweep.paths import set_leaf
 
-    a, b = (build(parse(set_leaf(_data(), "object.mass", m), MODELS)) for m in (20.0, 30.0))
+    a, b = (model_of(parse(set_leaf(_data(), "object.mass", m), MODELS)) for m in (20.0, 30.0))
     own = dict(b.functions)  # b's Functions as built from its numbers
     a, b = interned(a), interned(b)
     assert b.twist is a.twist and b.twist_dot is a.twist_dot  # kinematics: no mass in them

@@ -61,13 +61,13 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
                 animation: bool = False):
     """Solve and write the result into ``folder`` (a private run folder, sealed here).
 
-    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.results.runcopy`),
+    The spec and the files it names are copied into ``folder/spec/`` first (:mod:`ocp.cli.runcopy`),
     so that the run is self-contained; its head record names the copy.
     Returns ``(nominal, None)`` on success, ``(None, error)`` when the method failed or ended
     other than "solved": then ``FAILED.json`` (and the partial result) is what ``folder`` holds.
     """
     from ocp.results import nominal as nominal_io
-    from ocp.results.runcopy import copy_spec
+    from ocp.cli.runcopy import copy_spec
     from ocp.pipeline import solve
 
     folder.mkdir(parents=True, exist_ok=True)
@@ -76,14 +76,14 @@ def _solve_into(folder: Path, spec, method: str, joints: bool, plots: bool, opti
         nom = solve(spec, method=method, joints=joints, **_options_for(method, options))
     except (SolveError, ModelError) as err:
         signals.check_interrupted()  # a solver that swallowed Ctrl-C is no solver failure
-        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None), spec=about)
+        nominal_io.write_failure_files(folder, err, getattr(err, "partial", None), spec_info=about)
         runfolder.seal(folder, "FAILED.json")
         return None, err
     signals.check_interrupted()
     if not nom.meta.status.ok:
         err = SolveError(f"{method} ended {nom.meta.status.value!r}, not 'solved'",
                          partial=nom, status=nom.meta.status)
-        nominal_io.write_failure_files(folder, err, nom, spec=about)
+        nominal_io.write_failure_files(folder, err, nom, spec_info=about)
         runfolder.seal(folder, "FAILED.json")
         return nom, err
     with progress.stage("writing files"):

@@ -76,7 +76,7 @@ def _sensitivity(args) -> int:
                SpecError("sensitivity.wrt", f"{err.path}: {err.message}")) from None
     check_run(spec, parameters=len(wrt), joints=0 if args.no_joints else joints_of(spec))
     with runfolder.Run(args.out, command=args.command_line) as run:
-        from ocp.results.runcopy import copy_spec
+        from ocp.cli.runcopy import copy_spec
 
         about = _spec_record(spec, copy_spec(spec, run.dir))
         try:
@@ -85,7 +85,7 @@ def _sensitivity(args) -> int:
                                           **_options_for(args.method, _options(args)))
         except (SolveError, ModelError) as err:
             signals.check_interrupted()
-            nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None), spec=about)
+            nominal_io.write_failure_files(run.dir, err, getattr(err, "partial", None), spec_info=about)
             out = run.commit("FAILED.json")
             _failed(err, args.method, spec, out, getattr(err, "partial", None))
             return 1

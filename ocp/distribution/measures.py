@@ -19,20 +19,6 @@ from ocp.model.system import System
 __all__ = ["on_own_motion", "rate_consistency", "squeeze_deviation"]
 
 
-def _system(of) -> System:
-    """``of`` itself, or the System of a spec.
-
-    Transitional: :mod:`ocp.outputs.compare` still hands a spec; it goes once it passes the
-    System (:func:`ocp.pipeline.system_of`).
-    """
-    if isinstance(of, System):
-        return of
-    from ocp.model.elastic import build
-    from ocp.model.system import assemble
-
-    return assemble(of, build(of))
-
-
 def on_own_motion(system: System, nominal) -> dict[str, Distribution]:
     """The per-sample QP of every distributed phase on the node and arm motion of any nominal of
     ``system`` with joint columns (ŵ_f from that nominal's end of gripping).
@@ -45,7 +31,6 @@ def on_own_motion(system: System, nominal) -> dict[str, Distribution]:
     collocation's optimal mode with ``joint_space`` did with q algebraic; it now carries q̇ as a
     state, :mod:`ocp.methods.collocation.joints`).
     """
-    system = _system(system)
     return {system.phases[i].name: distribute(system, nominal, i) for i in distributed_phases(system)}
 
 
@@ -57,7 +42,6 @@ def squeeze_deviation(system: System, nominal) -> dict[str, float]:
     the nominal itself (the followers' object-frame wrenches at the phase's start, the end of
     gripping), so two nominals of the same system are measured alike.  N²·s (and (N·m)²·s).
     """
-    system = _system(system)
     space = system.space
     n = space.n
     W = np.diag(np.asarray(system.distribution.weights, float)[:n])
@@ -97,7 +81,7 @@ def rate_consistency(system: System, nominal) -> dict[str, float]:
 
     for node in nominal.nodes:
         out[f"Y.{node}"] = worst(nominal.block("dY", node), nominal.block("ddY", node))
-    for c in _system(system).armed:
+    for c in system.armed:
         if nominal.names(f"q.{c}."):
             dq, ddq = (np.column_stack([nominal.columns[n] for n in nominal.names(f"{k}.{c}.")])
                        for k in ("dq", "ddq"))

@@ -35,19 +35,57 @@ from dataclasses import dataclass, field, replace
 import casadi as ca
 import numpy as np
 
-from ocp.errors import ModelError
-from ocp.spec.linear import nodes_of, stiffness_damping, unloaded_poses
-from ocp.spec.parameters import Parameters
 from ocp.core.space import Space
-from ocp.spec import Spec, as_array
-from ocp.spec.trajectory import unloaded_parametric
+from ocp.elements.base import Element, Nodes
+from ocp.errors import ModelError
+from ocp.spec.parameters import Parameters
+
+
+@dataclass(frozen=True)
+class Plant:
+    """What the elastic model is written from, read off a spec at its boundary
+    (:func:`ocp.pipeline.plant_of`).
+
+    Attributes
+    ----------
+    element : Element
+        The elastic interconnection (:mod:`ocp.elements`): its potential and dissipation.
+    nodes : Nodes
+        What the element sees of the nodes (internal order, space, the object).
+    masses : dict name -> (mass, inertia)
+        kg and kg·m² (a (3, 3) array in space, a number in the plane; zero for a massless node).
+    unloaded : dict name -> (n,) array
+        The unloaded poses.
+    K, D : arrays
+        The element's hand-assembled linearization at the unloaded state (internal order).
+    gravity : float
+        m/s², along −z.
+    damping : bool
+        Damping forces enter Newton's law of the nominal.
+    unloaded_theta : dict name -> SX, optional
+        The unloaded poses in the parameters (with ``theta``).
+    """
+
+    element: Element
+    nodes: Nodes
+    masses: dict
+    unloaded: dict
+    K: np.ndarray
+    D: np.ndarray
+    gravity: float
+    damping: bool
+    unloaded_theta: dict | None = None
+
+    @property
+    def space(self) -> Space:
+        return self.nodes.space
 
 
 @dataclass(frozen=True)
 class ElasticModel:
-    """Immutable model of a spec's elastic system (build with :func:`build`)."""
+    """Immutable model of an elastic system (build with :func:`build`)."""
 
-    spec: Spec
+    space: Space
     names: tuple[str, ...]
     n: int
     Yu: np.ndarray  # unloaded poses, stacked
@@ -60,11 +98,6 @@ class ElasticModel:
     parametric_G: ca.SX | None = field(default=None, repr=False)  # gravity wrenches in theta.symbol
     parametric_Yu: ca.SX | None = field(default=None, repr=False)  # unloaded poses in theta.symbol
     linear: bool = True  # the element's potential is quadratic: the book's linear statics (217)-(230) hold
-
-    @property
-    def space(self) -> Space:
-        """The :class:`~ocp.core.space.Space` of the nodes' coordinates."""
-        return Space.of(self.spec.space)
 
     @property
     def size(self) -> int:
@@ -98,10 +131,10 @@ def _object_rotation(space: Space, n: int) -> ca.Function:
 
 
 class _Numbers:
-    """The spec's numbers the model is written in: numeric, or affine SX in ``theta`` where a parameter enters."""
+    """The plant's numbers the model is written in: numeric, or affine SX in ``theta`` where a parameter enters."""
 
-    def __init__(self, spec: Spec, theta: Parameters | None):
-        self.spec, self.theta, self.space = spec, theta, Space.of(spec.space)
+    def __init__(self, plant: Plant, theta: Parameters | None):
+        self.plant, self.theta, self.space = plant, theta, plant.space
 
     def get(self, key: tuple, numeric):
         return numeric if self.theta is None else self.theta.affine(key, numeric)
@@ -110,31 +143,21 @@ class _Numbers:
         return self.theta is not None and self.theta.touches(key)
 
     def mass(self, name: str):
-        spec = self.spec
-        m = spec.object.mass if name == spec.object.name else spec.contact(name).mass
-        return self.get(("mass", name), m)
+        return self.get(("mass", name), self.plant.masses[name][0])
 
     def gravity(self):
-        return self.get(("gravity",), self.spec.gravity)
+        return self.get(("gravity",), self.plant.gravity)
 
 
-def _mass_matrix(spec: Spec, name: str, o, num: _Numbers) -> ca.SX:
+def _mass_matrix(name: str, o, num: _Numbers) -> ca.SX:
     """World-frame mass matrix of a node (n × n) at orientation ``o`` (see :meth:`Space.split`).
 
-    With parameters it is ``W_spec + Σ (θ_j − v_j) W(E_j)``: the mass matrix is linear in the
-    mass and in the inertia entries, and ``Space.mass_matrix`` gives each part.
+    With parameters it is ``W + Σ (θ_j − v_j) W(E_j)``: the mass matrix is linear in the mass and
+    in the inertia entries, and ``Space.mass_matrix`` gives each part.
     """
-    if name == spec.object.name:
-        m, inertia = spec.object.mass, spec.object.inertia
-    else:
-        c = spec.contact(name)
-        m, inertia = c.mass, c.inertia
+    m, inertia = num.plant.masses[name]
     space = num.space
     none = np.zeros((3, 3)) if space.rotation_dim == 3 else 0.0
-    if m == 0:  # a massless node carries no rotational inertia whatever the spec says
-        inertia = none
-    elif space.rotation_dim == 3:
-        inertia = as_array(inertia, 3, "inertia", "inertia", False)
     W = space.mass_matrix(m, inertia, o)
     if num.theta is not None:
         for d, _ in num.theta.terms(("mass", name)):
@@ -144,38 +167,38 @@ def _mass_matrix(spec: Spec, name: str, o, num: _Numbers) -> ca.SX:
     return W
 
 
-def build(spec: Spec, theta: Parameters | None = None) -> ElasticModel:
-    """Build the named CasADi Functions of the spec's elastic system.
+def build(plant: Plant, theta: Parameters | None = None) -> ElasticModel:
+    """Build the named CasADi Functions of a plant's elastic system.
 
     Parameters
     ----------
-    spec : Spec
+    plant : Plant
     theta : Parameters, optional
-        Spec leaves to write as symbols too (:func:`ocp.spec.parameters.parameters_of`): the model
-        then also carries ``parametric``, ``parametric_G`` and ``parametric_Yu``.
+        Spec leaves to write as symbols too (:func:`ocp.spec.parameters.parameters_of`; the plant
+        then carries ``unloaded_theta``): the model also carries ``parametric``,
+        ``parametric_G`` and ``parametric_Yu``.
     """
-    n, names = spec.n, spec.node_names
-    unloaded = unloaded_poses(spec)
-    Yu = np.concatenate([unloaded[nm] for nm in names])
-    K, D = stiffness_damping(spec, unloaded)
-    fns, G = _functions(spec, _Numbers(spec, None), unloaded)
+    nodes = plant.nodes
+    n, names = nodes.space.n, nodes.names
+    Yu = np.concatenate([plant.unloaded[nm] for nm in names])
+    fns, G = _functions(plant, _Numbers(plant, None))
+    common = dict(space=nodes.space, names=names, n=n, Yu=Yu, K=plant.K, D=plant.D,
+                  G=np.asarray(G, dtype=float).ravel(), functions=fns, linear=plant.element.linear)
     if theta is None:
-        return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
-                            functions=fns, linear=spec.elastic.linear)
-    num = _Numbers(spec, theta)
-    pfns, pG = _functions(spec, num, unloaded)
-    pY = unloaded_parametric(spec, theta)
-    return ElasticModel(spec=spec, names=names, n=n, Yu=Yu, K=K, D=D, G=np.asarray(G, dtype=float).ravel(),
-                        functions=fns, theta=theta, parametric=pfns, parametric_G=ca.SX(pG),
-                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]), linear=spec.elastic.linear)
+        return ElasticModel(**common)
+    pfns, pG = _functions(plant, _Numbers(plant, theta))
+    pY = plant.unloaded_theta
+    return ElasticModel(**common, theta=theta, parametric=pfns, parametric_G=ca.SX(pG),
+                        parametric_Yu=ca.vertcat(*[ca.SX(pY[nm]) for nm in names]))
 
 
 _PARAMETRIC = ("potential", "elastic", "damping", "inertial", "residual")
 
 
-def _functions(spec: Spec, num: _Numbers, unloaded: dict):
+def _functions(plant: Plant, num: _Numbers):
     """The named Functions (numeric, or with a trailing ``theta`` input) and the gravity wrenches."""
-    n, names, space = spec.n, spec.node_names, num.space
+    space, names = num.space, plant.nodes.names
+    n = space.n
     symbolic = num.theta is not None
     size = n * len(names)
     zdim = space.vertical  # index of z in a node's coordinates
@@ -186,8 +209,7 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict):
     else:
         G = np.zeros(size)
         for j, nm in enumerate(names):
-            mass = spec.object.mass if nm == spec.object.name else spec.contact(nm).mass
-            G[n * j + zdim] = -mass * spec.gravity
+            G[n * j + zdim] = -plant.masses[nm][0] * plant.gravity
 
     Y = ca.SX.sym("Y", size)
     eps = ca.SX.sym("eps", size)
@@ -199,7 +221,7 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict):
         return M if isinstance(M, ca.SX) else ca.DM(M)
 
     # the element's potential and the deformations of its dissipation (ocp.elements)
-    V, deltas = spec.elastic.energy(nodes_of(spec), nodes, unloaded, P, Ps, num)
+    V, deltas = plant.element.energy(plant.nodes, nodes, plant.unloaded, P, Ps, num)
     zero = ca.DM.zeros(eps.shape)
 
     def at_rest(expr):
@@ -220,7 +242,7 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict):
     for j, nm in enumerate(names):
         sl = slice(n * j, n * j + n)
         tw.append(space.twist(Y[sl], dY[sl]))
-        W = _mass_matrix(spec, nm, space.split(Y[sl])[1], num)
+        W = _mass_matrix(nm, space.split(Y[sl])[1], num)
         f = space.inertial_wrench(W, nu[sl], dnu[sl])
         Fi.append(f)
     twist = ca.vertcat(*tw)
@@ -228,7 +250,7 @@ def _functions(spec: Spec, num: _Numbers, unloaded: dict):
     Fc = ca.SX.sym("Fc", n * (len(names) - 1))
     Fi = ca.vertcat(*Fi)
     R = Fi + Fe - G
-    if spec.damping:
+    if plant.damping:
         R = R + Fd
     R = R - ca.vertcat(Fc, ca.SX.zeros(n))
 

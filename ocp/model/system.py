@@ -95,6 +95,7 @@ class System:
     dt: float = 0.0  # the output step, s
     # the options of load distribution (ocp.spec.options.DistributionSpec: min_squeeze, weights)
     distribution: object = field(default=None, repr=False)
+    element: object = field(default=None, repr=False)  # the elastic interconnection (ocp.elements.base.Element)
 
     # ------------------------------------------------------------------ derived facts
     @property
@@ -132,35 +133,3 @@ class System:
         """The contacts that have an arm, in the spec's order."""
         return tuple(c for c in self.contacts if c in self.arms)
 
-
-def assemble(spec, model: ElasticModel) -> System:
-    """The System of a spec on its elastic model.
-
-    Transitional: it lives here while callers below the pipeline still hand an ElasticModel to
-    :class:`~ocp.model.task.Task`; :func:`ocp.pipeline.system_of` is the entry point.
-    """
-    from ocp.spec.trajectory import force_signals, grid, pose_signals
-
-    theta = model.theta
-    space = Space.of(spec.space)
-    unloaded = dict(zip(model.names, np.split(model.Yu, len(model.names))))
-    nodes = {spec.object.name: Node(spec.object.name, spec.object.mass, spec.object.inertia, unloaded[spec.object.name])}
-    nodes.update({c.name: Node(c.name, c.mass, c.inertia, unloaded[c.name]) for c in spec.contacts})
-    poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
-    phases = tuple(
-        Phase(i, ph.name, ph.kind, t0, t1,
-              ph.forces if isinstance(ph.forces, str) else "prescribed", poses[i],
-              forces[i] if isinstance(forces[i], dict) else {})
-        for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)))
-    t, index = grid(spec)
-    arms = {}
-    if any(c.arm is not None for c in spec.contacts):
-        from ocp.arms import load_arm  # the compiled bridge: only for specs with arms
-
-        arms = {c.name: load_arm(c.name, c.arm, spec.base_dir, gravity=spec.gravity, yaml_path=f"contacts[{i}].arm")
-                for i, c in enumerate(spec.contacts) if c.arm is not None}
-    return System(name=spec.name, hash=spec.hash, space=space, names=spec.node_names, leader=spec.leader,
-                  followers=spec.followers, object=spec.object.name, contacts=spec.contact_names,
-                  conditions=spec.conditions, damping=spec.damping, gravity=float(spec.gravity), nodes=nodes,
-                  phases=phases, t=t, index=tuple(index), model=model, arms=arms, base_dir=spec.base_dir,
-                  source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt), distribution=spec.distribution)

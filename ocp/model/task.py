@@ -22,8 +22,7 @@ import numpy as np
 from ocp.errors import ModelError
 from ocp.core.maps import evaluate
 from ocp.core.profiles import Signal
-from ocp.model.elastic import ElasticModel
-from ocp.model.system import System, assemble
+from ocp.model.system import System
 
 # phase index -> follower -> FollowerForce (a signal and its frame): load distribution's choice
 ForceSchedule = dict
@@ -89,10 +88,7 @@ class Task:
     """
 
     def __init__(self, system: System, free: Sequence[bool] | None = None, *, forces: ForceSchedule | None = None):
-        if isinstance(system, ElasticModel):  # transitional: a caller not converted yet hands the model
-            system = assemble(system.spec, system)
         self.system, self.model, self.space, self.n = system, system.model, system.space, system.n
-        self.spec = system.model.spec  # transitional: read by callers not converted yet; goes with ElasticModel.spec
         self.theta = system.theta
         self.schedule = forces
         free = [False] * len(system.phases) if free is None else list(free)

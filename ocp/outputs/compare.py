@@ -233,11 +233,9 @@ def _distribution_notes(system, a: Nominal, b: Nominal, labels) -> list[str]:
     from ocp.distribution import distributed_phases
     from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation
     from ocp.errors import OcpError
-    from ocp.pipeline import system_of
 
     if not distributed_phases(system):
         return []
-    system = system_of(spec)
     out = []
     for label, nom in zip(labels, (a, b)):
         dev = squeeze_deviation(system, nom)

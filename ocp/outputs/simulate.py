@@ -39,7 +39,7 @@ class Simulation:
 
 
 def _check(system: System, nominal: Nominal) -> None:
-    element = system.model.spec.elastic  # the elastic element (ocp.elements.base.Element)
+    element = system.element  # the elastic interconnection (ocp.elements.base.Element)
     if not element.simulable:  # forces of the node poses alone
         raise ModelError(f"simulate: the elastic kind {element.kind!r} is not simulated; only elements whose forces "
                          "follow from the node poses alone (a potential, such as kind: connections) are")

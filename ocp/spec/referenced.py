@@ -1,7 +1,7 @@
 """The files a spec names besides itself (arm URDFs, table CSVs): what a self-contained copy of
 the spec must carry along.  Arms given by robot name (``arm.robot``) name no file: their URDF
 and meshes are the example-robot-data package's, which a copy records by version instead
-(:func:`robot_names`, :mod:`ocp.results.runcopy`).
+(:func:`robot_names`, :mod:`ocp.cli.runcopy`).
 
 A spec names files relative to its own folder; :func:`referenced_files` lists them in spec order
 (each once) so that a result folder can copy them beside the spec's copy and the copy loads

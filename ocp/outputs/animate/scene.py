@@ -196,7 +196,7 @@ def object_shape(system: System) -> np.ndarray:
 
 
 def _fallback_radius(system: System) -> float:
-    offsets = [np.linalg.norm(o) for o in system.model.spec.elastic.offsets()]  # the element's (ocp.elements)
+    offsets = [np.linalg.norm(o) for o in system.element.offsets()]  # the element's (ocp.elements)
     mean = float(np.mean(offsets)) if offsets else 0.0
     return 0.6 * mean if mean > 0 else 0.05
 

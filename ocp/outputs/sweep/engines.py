@@ -90,18 +90,19 @@ def run_variant(task: dict) -> dict:
         collocation's build and set-up this variant paid, and its NLP solve), ``worker`` (pid), and ``t`` and ``tau``
         (the time grid and the torque columns, numpy arrays, for the envelope) when solved.
     """
+    from ocp.pipeline import Variant
     from ocp.spec import parse
 
     tic, cpu = time.perf_counter(), time.process_time()
     structure = task["structure"]
     row = {"key": task["key"], "worker": os.getpid(), "warm": _SOLVED.get(structure, 0) > 0}
     try:
-        spec = parse(task["data"], Path(task["base_dir"]), task.get("source", ""))
+        variant = Variant(parse(task["data"], Path(task["base_dir"]), task.get("source", "")))
     except SpecError as err:
         return {**row, "status": "invalid", "message": str(err), "time": time.perf_counter() - tic,
                 "cpu": time.process_time() - cpu}
     try:
-        row.update(_solve(spec, task))
+        row.update(_solve(variant, task))
     except OcpError as err:  # SolveError, ModelError, an arm out of reach, ...
         row.update(_failure("failed", err))
     except Exception as err:  # noqa: BLE001 (a bug in one variant must not end the sweep)
@@ -111,11 +112,8 @@ def run_variant(task: dict) -> dict:
     return row
 
 
-def _solve(spec, task: dict) -> dict:
-    from ocp.model.elastic import build
+def _solve(variant, task: dict) -> dict:
     from ocp.results.nominal import write
-    from ocp.pipeline import solve
-    from ocp.model.task import Task
     from ocp.outputs.sweep.merit import figures_of_merit
     from ocp.outputs.sweep.reuse import require_solved, solve_variant
 
@@ -123,18 +121,18 @@ def _solve(spec, task: dict) -> dict:
 
     method = task["method"]
     if methods.get(method).reuses_builds:
-        nom, how = solve_variant(spec, task)
+        nom, how = solve_variant(variant, task)
     else:  # a method with no problem to build once (the book): each variant is its own solve
-        nom = solve(spec, method=method)
+        nom = variant.solve(method)
         how = {"reused": False, "build": None, "solve": None}
     require_solved(nom, method)
-    model = how.pop("model", None)  # the variant's numeric model, where the solve made one
+    task_ = how.pop("task", None)  # the variant's numeric task, where the solve made one
     out = {
         "status": "solved", "message": "",
         "iterations": nom.meta.iterations,
         "residual": nom.meta.residuals.get("equilibrium_relative"),
         **how,
-        **figures_of_merit(Task(build(spec) if model is None else model), nom),
+        **figures_of_merit(variant.task() if task_ is None else task_, nom),
         "t": np.array(nom.t),  # numpy arrays pickle as one buffer each
         "tau": {name: np.array(nom[name]) for name in nom.names("tau.")},
     }

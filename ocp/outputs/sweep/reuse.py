@@ -76,10 +76,8 @@ def scales_of(values: np.ndarray) -> list[float]:
     return [float(x) if x > 0 and np.isfinite(x) else 1.0 for x in span]
 
 
-def _plain(spec, options: dict):
-    from ocp.pipeline import solve
-
-    nom = solve(spec, method="collocation", **options)
+def _plain(variant, options: dict):
+    nom = variant.solve("collocation", **options)
     require_solved(nom)
     t = nom.meta.timings
     return nom, {"reused": False, "build": t.get("build", 0.0) + t.get("solver_setup", 0.0), "solve": t.get("solve")}
@@ -118,25 +116,15 @@ def _checked(r, reused: bool, note: str):
     return nom
 
 
-def _task(spec, theta=None):
-    """The collocation's task of a variant: its system (with ``theta``: the swept leaves as parameters)."""
-    from ocp.model.task import Task
-    from ocp.pipeline import system_of
-
-    return Task(system_of(spec, theta))
-
-
-def _build(spec, paths: list, options: dict):
+def _build(variant, paths: list, options: dict):
     """The build of a structure from its first variant (:func:`ocp.methods.collocation.reuse.build_run`)
     with the leaves ``paths`` as parameters, and that variant's run."""
     from ocp.methods.collocation.reuse import build_run
-    from ocp.spec import with_collocation
-    from ocp.spec.parameters import parameters_of
 
-    theta = parameters_of(spec, paths)  # SpecError: a leaf that changes the structure
-    opts = with_collocation(spec, **options).collocation if options else spec.collocation
     tic = time.perf_counter()
-    parametric, numeric = _task(spec, theta), _task(spec)
+    parametric = variant.task(paths)  # SpecError: a leaf that changes the structure
+    opts = variant.options("collocation", options)
+    numeric = variant.task()
     t_systems = time.perf_counter() - tic
     built, r = build_run(parametric, opts, numeric)
     r.timings["build"] = r.timings.get("build", 0.0) + t_systems  # the systems are part of this variant's build
@@ -152,12 +140,12 @@ def _remember(key: tuple, entry) -> None:
     _BUILDS.put(key, entry)
 
 
-def solve_variant(spec, task: dict):
+def solve_variant(variant, task: dict):
     """The checked collocation nominal of one variant, on this worker's build of its structure.
 
     Parameters
     ----------
-    spec : Spec
+    variant : ocp.pipeline.Variant
         The variant, validated.
     task : dict
         As :func:`ocp.outputs.sweep.engines.run_variant` gets it; here ``options`` (the collocation
@@ -169,31 +157,29 @@ def solve_variant(spec, task: dict):
     (Nominal, dict)
         The nominal, and ``reused`` (whether the solve used an earlier variant's build),
         ``build`` (s: model, transcription and solver set-up this variant paid), ``solve``
-        (s: the NLP solve) and, when solved on the build, ``model``: the variant's numeric
-        model its nominal was checked with.
+        (s: the NLP solve) and, when solved on the build, ``task``: the variant's numeric
+        task its nominal was checked with.
 
     Raises
     ------
     OcpError
         The variant's outcome when it is not solved (from the plain solve).
     """
-    from ocp.distribution import distributed_phases
-
     options = dict(task.get("options") or {})
     paths = list(task.get("paths") or ())
     key = _key(task)
-    if not paths or distributed_phases(spec):
-        return _plain(spec, options)
+    if not paths or variant.distributed:
+        return _plain(variant, options)
     entry = _BUILDS.get(key, False)
     if entry is _PLAIN:
-        return _plain(spec, options)
+        return _plain(variant, options)
     point = np.array([float(v) for v in task["values"]])
     if entry is False:
         try:
-            built, r = _build(spec, paths, options)
+            built, r = _build(variant, paths, options)
         except (OcpError, RuntimeError):  # not parameters (SpecError), or no build (a model or CasADi error)
             _remember(key, _PLAIN)
-            return _plain(spec, options)
+            return _plain(variant, options)
         entry = _Entry(built)
         _remember(key, entry)
         reused, note = False, ""
@@ -201,9 +187,9 @@ def solve_variant(spec, task: dict):
     else:
         i = nearest(entry.points, point, task.get("scales") or np.ones(point.size))
         tic = time.perf_counter()
-        variant = _task(spec)  # the variant's numeric system, its nominal checked with
+        numeric = variant.task()  # the variant's numeric system, its nominal checked with
         t_system = time.perf_counter() - tic
-        r = entry.built.resolve(variant, point, None if i is None else entry.solutions[i])
+        r = entry.built.resolve(numeric, point, None if i is None else entry.solutions[i])
         r.timings["variant_model"] += t_system
         reused = True
         start = "the build's own starting guess" if i is None else "the solution of the nearest solved variant (" + ", ".join(
@@ -215,8 +201,8 @@ def solve_variant(spec, task: dict):
     try:
         nom = _checked(r, reused, note)
     except OcpError:
-        nom, plain = _plain(spec, options)  # when it raises, that is the variant's outcome; the build stays
+        nom, plain = _plain(variant, options)  # when it raises, that is the variant's outcome; the build stays
         _remember(key, _PLAIN)  # the build failed where the variant's own solved: no more reuse
         return nom, plain
     entry.add(point, r.w)
-    return nom, {"reused": reused, **timings, "model": r.dae.model}
+    return nom, {"reused": reused, **timings, "task": r.dae.task}

@@ -106,11 +106,11 @@ def write(nominal: Nominal, out_dir: str | os.PathLike) -> dict[str, Path]:
 
 def write_failure_files(folder: str | os.PathLike, error: BaseException,
                         partial: Nominal | Mapping | None = None,
-                        spec: Mapping | None = None) -> dict[str, Path]:
+                        spec_info: Mapping | None = None) -> dict[str, Path]:
     """Write ``FAILED.json`` and, if given, ``nominal.partial.csv`` into ``folder`` as they are.
 
     ``partial`` is a :class:`Nominal` or a mapping with ``"t"`` and columns (which may hold
-    NaN, to show where a solve broke).  ``spec`` (``name``, ``hash``, ``file``, ...) says which
+    NaN, to show where a solve broke).  ``spec_info`` (``name``, ``hash``, ``file``, ...) says which
     spec failed, so that the failure can be reproduced from the folder alone.
     """
     out = Path(folder)
@@ -120,8 +120,8 @@ def write_failure_files(folder: str | os.PathLike, error: BaseException,
     record = {"error_type": type(error).__name__, "message": str(error),
               "time": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
               "versions": library_versions()}
-    if spec is not None:
-        record["spec"] = dict(spec)
+    if spec_info is not None:
+        record["spec"] = dict(spec_info)
     if isinstance(partial, Nominal):
         record["partial_meta"] = partial.meta.to_dict()
         status = status or partial.meta.status
