@@ -200,7 +200,7 @@ def test_optimal_mode_with_active_torque_limit_keeps_every_bound(planar):
     # torques to 8 % of their size (4.5 % measured) and keeps the limited elbow within 3 % of its limit (1.8 %).  (With q
     # algebraic, the optimal mode put velocity changes into jumps of q̇ at mesh points: 74 % and
     # 55 N·m; rate_consistency measured 98 rad/s², now 9 rad/s²: q̈ jumps at mesh points.)
-    assert max(v for k, v in rate_consistency(spec, nom).items() if k.startswith("q.")) < 15.0
+    assert max(v for k, v in rate_consistency(pipeline.system_of(spec), nom).items() if k.startswith("q.")) < 15.0
     for name in limits:
         arm = load_arm(name, PLANAR_ARMS[name], MODELS, gravity=G)
         for t0, t1 in spec.phase_times():

@@ -45,7 +45,7 @@ def _compare(args) -> int:
             which = [f"{m}: {e}" for m, e in ((first, ea), (second, eb)) if e]
             write_failure_files(run.dir, SolveError("; ".join(which),
                                                     status=getattr(ea or eb, "status", None)),
-                                spec=_spec_record(spec, None))
+                                spec_info=_spec_record(spec, None))
             out = run.commit("FAILED.json")
         else:
             from ocp.pipeline import system_of
