@@ -188,6 +188,19 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limite
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
 
 
+def test_the_written_nominal_where_a_limit_binds_is_not_called_trackable(pan_limited):
+    """Where the pan limit binds, the per-sample active set switches and the written torques chatter
+    (issue 25): the smoothness check says so by name instead of calling the nominal solved."""
+    from ocp.results.acceptance import smooth
+    from ocp.results.nominal import Status
+
+    written = smooth(pan_limited[-1])
+    assert written.meta.status is Status.INACCURATE
+    assert any("not trackable" in m for m in written.meta.messages)
+    # the same check on the coordinated start of that spec finds it smooth
+    assert smooth(pan_limited[2]).meta.status is Status.SOLVED
+
+
 def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
     """The one-pass forces, fed to the book, leave the UR5's pan torque 3e-4 (relative) over its
     limit (the nodes and arms move with the forces, whose curvature brings inertial torque); after

@@ -1,6 +1,7 @@
 """What every method's nominal goes through before anyone sees it: Newton's law recomputed
-independently of the method, the spec file recorded, and the arms' joints added, all from the
-:class:`~ocp.model.task.Task` and its :class:`~ocp.model.system.System`.
+independently of the method, the spec file recorded, the arms' joints added, all from the
+:class:`~ocp.model.task.Task` and its :class:`~ocp.model.system.System`, and its smoothness
+measured (:mod:`ocp.results.smoothness`): a nominal a controller cannot track is not ``solved``.
 
 It sits in the results layer, below the methods, so that each method's own sensitivity code
 (:mod:`ocp.methods.book.sensitivity`, :mod:`ocp.methods.collocation.sensitivity`) checks its nominal exactly as
@@ -17,8 +18,9 @@ from ocp.errors import SolveError
 from ocp.model.system import System
 from ocp.model.task import Task
 from ocp.results.nominal import Nominal, Status
+from ocp.results.smoothness import measure, verdict
 
-__all__ = ["add_joints", "checked"]
+__all__ = ["add_joints", "checked", "smooth"]
 
 
 def add_joints(system: System, nominal: Nominal) -> Nominal:
@@ -69,4 +71,17 @@ def checked(task: Task, nominal: Nominal, method: str, notes=(), joints: bool = 
             f"(relative {res['equilibrium_relative']:.3g}) at node {res['equilibrium_worst_node']!r}",
             partial=nominal,
         )
-    return add_joints(task.system, nominal) if joints else nominal
+    nominal = add_joints(task.system, nominal) if joints else nominal
+    return smooth(nominal)
+
+
+def smooth(nominal: Nominal) -> Nominal:
+    """The nominal with its smoothness measured (:mod:`ocp.results.smoothness`: ``smoothness_rate``,
+    ``smoothness_chatter`` in its residuals); a solved nominal beyond a tolerance is
+    ``inaccurate``, with the column and time named: it is not one a controller can track."""
+    m = measure(nominal)
+    found = verdict(m)
+    status = Status.INACCURATE if found and nominal.meta.status is Status.SOLVED else nominal.meta.status
+    return nominal.with_meta(status=status, messages=(*nominal.meta.messages, *found),
+                             residuals={**nominal.meta.residuals, "smoothness_rate": m["rate"],
+                                        "smoothness_chatter": m["chatter"]})
