@@ -102,6 +102,7 @@ def verdict(m: dict) -> list[str]:
         out.append(f"not trackable: {m['rate_column']} is not the derivative of its rate at t = {m['rate_time']:.4g} s "
                    f"(|ẍ − dẋ/dt| {m['rate']:.3g} of its largest |ẍ|, tolerance {RATE_TOL:g})")
     if m["chatter"] > CHATTER_TOL:
-        out.append(f"not trackable: {m['chatter_column']} chatters at t = {m['chatter_time']:.4g} s (second "
-                   f"difference {m['chatter']:.3g} of its range, tolerance {CHATTER_TOL:g})")
+        out.append(f"not trackable: {m['chatter_column']} chatters at t = {m['chatter_time']:.4g} s (its second "
+                   f"differences at the step and at twice the step differ by {m['chatter']:.3g} of its range, "
+                   f"tolerance {CHATTER_TOL:g})")
     return out
