@@ -217,9 +217,9 @@ class ArmUrdf:
         Raises
         ------
         SpecError
-            The file is missing, not a regular file, too large or not UTF-8 (:mod:`ocp.core.files`).
+            The file is missing, not a regular file, too large or not UTF-8 (:mod:`ocp.core.input_files`).
         """
-        from ocp.core.files import read_text  # regular files only, size-capped, UTF-8
+        from ocp.core.input_files import read_text  # regular files only, size-capped, UTF-8
 
         if not self.path.exists():
             raise SpecError(self.yaml_path, f"URDF file not found: {self.path}")

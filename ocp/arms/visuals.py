@@ -96,7 +96,7 @@ def visuals(urdf_path: str | Path, xml: str | None = None) -> list[Visual]:
         The file cannot be read, or is not XML (named ``urdf``).
     """
     if xml is None:
-        from ocp.core.files import read_text
+        from ocp.core.input_files import read_text
 
         xml = read_text(urdf_path, "urdf", "URDF file")
     try:

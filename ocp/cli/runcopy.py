@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 
 from ocp.errors import SpecError
-from ocp.core.files import read_bytes
+from ocp.core.input_files import read_bytes
 from ocp.spec.referenced import referenced_files, robot_names
 from ocp.core.yamlio import MAX_SPEC_BYTES
 

@@ -52,7 +52,7 @@ def _sensitivity(args) -> int:
     from ocp.cli.sensitivity import sensitivities
     from ocp.spec.budget import check_run, joints_of
     from ocp.spec.parameters import parameters_of
-    from ocp.outputs.sensitivity.files import write_sensitivity_files
+    from ocp.outputs.sensitivity.folder import write_sensitivity_files
     from ocp.spec.trajectory import force_signals, pose_signals
 
     spec = _load(args)

@@ -144,7 +144,7 @@ class Table(_Profile):
     @property
     def spline(self):
         """The spline through the file's samples (made once per file content and columns)."""
-        from ocp.core.files import read_text  # a regular file with a size cap, UTF-8 (ValueError → SpecError)
+        from ocp.core.input_files import read_text  # a regular file with a size cap, UTF-8 (ValueError → SpecError)
 
         path = self._base_dir / self.file
         if not path.exists():

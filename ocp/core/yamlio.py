@@ -28,7 +28,7 @@ from pathlib import Path
 import yaml
 
 from ocp.errors import SpecError
-from ocp.core.files import decode, read_bytes
+from ocp.core.input_files import decode, read_bytes
 
 #: Largest spec file read, bytes.
 MAX_SPEC_BYTES = 8 * 1024 * 1024

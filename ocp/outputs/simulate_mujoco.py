@@ -37,7 +37,7 @@ import numpy as np
 from ocp.model.elastic import ElasticModel
 from ocp.model.system import System
 from ocp.errors import ModelError, OcpError, SolveError, SpecError
-from ocp.core.files import read_text
+from ocp.core.input_files import read_text
 from ocp.results.nominal import Nominal
 from ocp.outputs.simulate import Simulation, _check, network_forces, torque_profile
 from ocp.core.space import Space

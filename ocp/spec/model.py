@@ -19,7 +19,7 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import Discriminator, Field, PrivateAttr, Tag, model_serializer
 
-from ocp.core.files import read_bytes
+from ocp.core.input_files import read_bytes
 from ocp.core.profiles import Table
 from ocp.core.space import COORDS, POSITION_DIM, ROTATION_DIM  # noqa: F401 (re-exported)
 from ocp.spec.options import (  # noqa: F401 (re-exported)

@@ -1,4 +1,4 @@
-"""The files of a sensitivity run: the nominal's own files, ``sensitivity.csv`` and a summary section."""
+"""A sensitivity run's result folder: the nominal's own files, ``sensitivity.csv`` and a summary section."""
 from __future__ import annotations
 
 import json
