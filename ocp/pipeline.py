@@ -27,7 +27,7 @@ from ocp.spec.parameters import Parameters
 from ocp.spec.trajectory import force_signals, grid, pose_signals, unloaded_parametric
 
 # checked and add_joints live in ocp.results.acceptance
-__all__ = ["Variant", "add_joints", "checked", "method_options", "node_sensitivities", "plant_of", "solve",
+__all__ = ["WorkerVariant", "add_joints", "checked", "method_options", "node_sensitivities", "plant_of", "solve",
            "system_of"]
 
 # The spec layer's validation gate of each section that holds a method's options
@@ -209,9 +209,10 @@ def node_sensitivities(spec: Spec | str | Path, method: str, theta: Parameters, 
     return m.sensitivities(Task(system_of(spec, theta)), opts)
 
 
-class Variant:
+class WorkerVariant:
     """One variant of a sweep, as its worker solves it: the spec stays here, the sweep
-    (:mod:`ocp.outputs.sweep`) asks for Tasks, options and nominals.
+    (:mod:`ocp.outputs.sweep`) asks for Tasks, options and nominals.  The plan's record of a
+    variant (its index, values, hash and key) is :class:`ocp.spec.variants.Variant`.
 
     Parameters
     ----------

@@ -26,7 +26,7 @@ def collocate(spec, **overrides):
 
 
 def collocation_run(spec, theta=None, **overrides):
-    """The collocation :class:`~ocp.methods.collocation.method.Run` of ``spec``."""
+    """The collocation :class:`~ocp.methods.collocation.method.CollocationRun` of ``spec``."""
     return run(task_of(spec, theta), options_of(spec, **overrides))
 
 

@@ -22,7 +22,7 @@ import numpy as np
 from ocp.core.interrupts import check_interrupted
 from ocp.errors import SpecError
 from ocp.spec import Spec, parse
-from ocp.spec.axes import Axis, check_axes, check_budget, check_integer_leaf, counts
+from ocp.spec.axes import Axis, check_axes, check_integer_leaf, check_sweep_budget, counts
 from ocp.spec.leaves import leaf_value
 from ocp.spec.variants import Base, Variant, grid_point, sample_points, set_leaf, variant_key
 
@@ -50,7 +50,7 @@ class Plan:
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise SpecError("--seed", f"expected a whole number >= 0, got {seed!r}")
         leaves = [leaf_value(data, a.path) for a in axes]  # a path that names no number, before the count
-        self._total = check_budget(*counts(axes, sample))
+        self._total = check_sweep_budget(*counts(axes, sample))
         self.spec, self.data, self.axes, self.method = spec, data, list(axes), method
         self.options = options or {}
         self.paths = [a.path for a in axes]
@@ -142,7 +142,7 @@ def plan(spec: Spec, data: dict, axes: list[Axis], method: str, sample=None, see
     ------
     SpecError
         A path given twice or naming no number of the spec, too many variants or too much
-        memory for their rows (:func:`ocp.spec.axes.check_budget`), or a value an integer
+        memory for their rows (:func:`ocp.spec.axes.check_sweep_budget`), or a value an integer
         leaf cannot take.  A variant that is not a valid spec raises nothing here: it carries
         its error (:attr:`~ocp.spec.variants.Variant.error`).
     """

@@ -55,7 +55,7 @@ def _show(name: str) -> str:
     return text if len(text) <= 80 else text[:77] + "..."
 
 
-def check_name(name, where: str) -> tuple[str, ...]:
+def check_manifest_name(name, where: str) -> tuple[str, ...]:
     """The components of a manifest name, or ManifestError if it could leave the folder.
 
     Parameters
@@ -97,7 +97,7 @@ def _check_entry(name: str, entry, where: str) -> dict:
 def _checked_fd(root_fd: int, name: str, entry: dict, folder: Path, head: str) -> tuple[int, tuple]:
     shown = folder / name
     try:
-        fd = open_inside(root_fd, check_name(name, str(folder / head)), shown)
+        fd = open_inside(root_fd, check_manifest_name(name, str(folder / head)), shown)
     except NoRunError:
         raise ManifestError(f"{shown} is listed in the manifest of {head} but missing: the folder "
                             "does not hold one complete run") from None
@@ -170,7 +170,7 @@ def read_record(folder: Path, head: str, max_bytes: int = MAX_HEAD_BYTES) -> dic
     """
     folder, shown = Path(folder), Path(folder) / head
     with dir_fd(folder) as root:
-        fd = open_inside(root, check_name(head, str(folder)), shown)
+        fd = open_inside(root, check_manifest_name(head, str(folder)), shown)
     try:
         size = os.fstat(fd).st_size
         if size > max_bytes:
@@ -207,7 +207,7 @@ def read_record(folder: Path, head: str, max_bytes: int = MAX_HEAD_BYTES) -> dic
         raise ManifestError(f"{shown} has no manifest of its files, so they cannot be checked")
     checked = {}
     for name, entry in listed.items():
-        check_name(name, str(shown))
+        check_manifest_name(name, str(shown))
         if name == head:
             raise ManifestError(f"{shown}: the manifest lists the record itself")
         checked[name] = _check_entry(name, entry, str(shown))
@@ -264,7 +264,7 @@ class Verified:
         """
         entry = self._entry(name, max_bytes)
         with dir_fd(self.folder) as root:
-            fd = open_inside(root, check_name(name, str(self.folder / self.head)), self.folder / name)
+            fd = open_inside(root, check_manifest_name(name, str(self.folder / self.head)), self.folder / name)
         if identity(os.fstat(fd)) != self._ids.get(name):
             os.close(fd)
             with dir_fd(self.folder) as root:

@@ -34,7 +34,7 @@ from ocp.errors import SpecError
 from ocp.spec.leaves import parse_path
 
 __all__ = ["Axis", "C_INT", "ENV_MAX_VARIANTS", "MAX_VARIANTS", "ROW_BYTES", "SAMPLERS", "check_axes",
-           "check_budget", "check_integer_leaf", "counts", "max_variants", "parse_sample", "parse_set"]
+           "check_integer_leaf", "check_sweep_budget", "counts", "max_variants", "parse_sample", "parse_set"]
 
 SAMPLERS = ("latin", "random")
 MAX_VARIANTS = 100_000
@@ -170,7 +170,7 @@ def _gb(n: float) -> str:
     return f"{n / 1e9:.3g} GB"
 
 
-def check_budget(counts: dict[str, int], flag: str) -> int:
+def check_sweep_budget(counts: dict[str, int], flag: str) -> int:
     """The number of variants, or SpecError when it or its memory is over the budget.
 
     Parameters

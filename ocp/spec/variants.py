@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ocp.spec.axes import Axis, check_axes, check_budget, counts
+from ocp.spec.axes import Axis, check_axes, check_sweep_budget, counts
 from ocp.spec.leaves import get_leaf, holder, parse_path
 
 __all__ = ["Base", "Variant", "grid_point", "points", "sample_points", "set_leaf", "structure_hash",
@@ -129,7 +129,7 @@ def points(axes: list[Axis], sample: tuple[str, int] | None = None, seed: int = 
     """The parameter points: the grid product, or ``sample`` points of the axes' boxes (checked
     against the budget first)."""
     check_axes(axes)
-    total = check_budget(*counts(axes, sample))
+    total = check_sweep_budget(*counts(axes, sample))
     if sample is None:
         return [grid_point(axes, i) for i in range(total)]
     return [tuple(float(v) for v in row) for row in sample_points(axes, sample, seed)]

@@ -11,7 +11,7 @@ Public API
   The mesh is adaptive unless ``intervals`` is given (:mod:`.mesh`); the output's rates come
   from the model's rows where they are its unknowns (:mod:`.rates`).  With ``joint_space=True`` the arms' joints are NLP unknowns
   (:mod:`.joints`) and the nominal's q/dq/ddq/tau columns come from the NLP solution.
-- :func:`run`: the same, returning the :class:`~ocp.methods.collocation.method.Run` (transcription, raw
+- :func:`run`: the same, returning the :class:`~ocp.methods.collocation.method.CollocationRun` (transcription, raw
   solution, objective) before the status check, for benchmarks and extensions.
 - :func:`ocp.methods.collocation.sensitivity.collocation_sensitivities` ``(task, options)``: the
   nominal and its columns' derivatives in the system's parameters (``task.system.theta``).

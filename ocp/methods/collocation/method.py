@@ -22,7 +22,7 @@ from ocp.methods.collocation.result import Trajectories, residual_report
 from ocp.methods.collocation.solvers import SolverResult, solve_nlp
 from ocp.methods.collocation.transcription import Transcription
 
-__all__ = ["solve_collocation", "run", "Run", "mesh_intervals"]
+__all__ = ["solve_collocation", "run", "CollocationRun", "mesh_intervals"]
 
 
 def _redundant(dae) -> bool:
@@ -62,7 +62,7 @@ def _output_taus(system: System, intervals: list[int], opts: CollocationSpec) ->
 
 
 @dataclass
-class Run:
+class CollocationRun:
     """Everything one collocation solve produced (its system: ``dae.system``)."""
 
     opts: CollocationSpec
@@ -100,7 +100,7 @@ class Run:
         tau = np.tile(tr.coef.tau[1:], tr.N)
         return Trajectories(self.dae, tr, self.w, tr.t_colloc.ravel(), interval=i, tau=tau)
 
-    def variables_from(self, other: "Run") -> np.ndarray:
+    def variables_from(self, other: "CollocationRun") -> np.ndarray:
         """This run's variables filled from another run's polynomials on the same mesh (by label);
         free forces this run has and ``other`` lacks are taken from ``other``'s contact forces."""
         tr, L = self.tr, self.dae.L
@@ -129,12 +129,12 @@ def _warm_start(tr: Transcription, w: np.ndarray):
     return lambda t: tr.sample(w, t)
 
 
-def run(task: Task, options: CollocationSpec) -> Run:
+def run(task: Task, options: CollocationSpec) -> CollocationRun:
     """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
 
     With ``mesh: adaptive`` the mesh starts from the phases and is refined until Newton's law
     on the output grid is within ``mesh_tol`` or the budget (``mesh_max_iterations``,
-    ``mesh_max_intervals``) is spent: :attr:`Run.mesh` holds the history and ``accurate``.
+    ``mesh_max_intervals``) is spent: :attr:`CollocationRun.mesh` holds the history and ``accurate``.
     When ``task.system`` was built with parameters (``task.system.theta``), the NLP takes them
     as its ``theta`` instead of numbers, for sensitivities and re-solves.
     """
@@ -212,7 +212,7 @@ def run(task: Task, options: CollocationSpec) -> Run:
                            f"t = {where:.6g} s ({worst / errs.scale:.3g} of the force scale {errs.scale:.4g} N){grid_part}, "
                            f"above mesh_tol = {opts.mesh_tol:g}, when the budget ran out ({limit}, {tr.N} intervals "
                            f"now); raise collocation.{stop} or mesh_tol")
-    return Run(opts, dae, tr, res, timings, info)
+    return CollocationRun(opts, dae, tr, res, timings, info)
 
 
 # A fixed mesh's nominal is refused above this residual of the polynomials on the output grid (relative
@@ -229,7 +229,7 @@ def _has_states(dae, opts) -> bool:
     return bool(np.any(dae.L.order >= 1))
 
 
-def mesh_summary(r: Run) -> str:
+def mesh_summary(r: CollocationRun) -> str:
     """The mesh in words (the nominal's messages carry it to summary.json)."""
     m, n = r.mesh, r.tr.N
     per_phase = ", ".join(f"{k} {v}" for k, v in m.get("intervals", {}).items())
@@ -243,7 +243,7 @@ def mesh_summary(r: Run) -> str:
     return out
 
 
-def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> Nominal | None:
+def _nominal(r: CollocationRun, status: Status, residuals: dict, messages: list[str]) -> Nominal | None:
     from ocp.results.columns import node_columns
 
     system, model = r.system, r.dae.model
@@ -270,7 +270,7 @@ def _nominal(r: Run, status: Status, residuals: dict, messages: list[str]) -> No
         return None
 
 
-def _worst_inequalities(r: Run, viol: np.ndarray, count: int = 3) -> list[tuple[str, float]]:
+def _worst_inequalities(r: CollocationRun, viol: np.ndarray, count: int = 3) -> list[tuple[str, float]]:
     """The most violated inequality rows (bounds, joint limits) at the returned point, named; where the
     solver left them satisfied, the ones the equations alone would break (feasibility mode: the
     equations fix the solution, so their Newton solution tells which limit makes it infeasible)."""
@@ -336,7 +336,7 @@ def solve_collocation(task: Task, options: CollocationSpec) -> Nominal:
     return nominal_of(run(task, options))
 
 
-def nominal_of(r: Run) -> Nominal:
+def nominal_of(r: CollocationRun) -> Nominal:
     """The checked nominal of a run (see :func:`solve_collocation`, which is ``nominal_of(run(...))``)."""
     system = r.system
     status = r.result.status

@@ -26,7 +26,7 @@ from ocp.core import caches
 from ocp.model.task import Task
 from ocp.spec.options import CollocationSpec
 from ocp.spec.parameters import Parameters
-from ocp.methods.collocation.method import Run, run
+from ocp.methods.collocation.method import CollocationRun, run
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.solvers import solve_nlp
 
@@ -63,8 +63,8 @@ def set_start(tr, w: np.ndarray) -> None:
 
 
 @dataclass
-class VariantRun(Run):
-    """A variant's :class:`~.method.Run` on a shared build.
+class VariantRun(CollocationRun):
+    """A variant's :class:`~.method.CollocationRun` on a shared build.
 
     The same run, but its samples at a time grid are computed once: :func:`.method.nominal_of`
     samples the output grid twice (the residuals, then the columns), which on a re-solve costs
@@ -90,7 +90,7 @@ class Built:
 
     Attributes
     ----------
-    first : Run
+    first : CollocationRun
         The run it was built (and first solved) with: its options, parametric model and
         transcription are what every re-solve uses.
     parameters : Parameters
@@ -100,7 +100,7 @@ class Built:
         earlier solution is given.
     """
 
-    first: Run
+    first: CollocationRun
     parameters: Parameters
     guess: np.ndarray
     _theta: np.ndarray = field(default=None, repr=False)
@@ -130,7 +130,7 @@ class Built:
             tr.set_parameters(theta=theta)
         self._theta = theta
 
-    def resolve(self, task: Task, theta, start: np.ndarray | None = None) -> Run:
+    def resolve(self, task: Task, theta, start: np.ndarray | None = None) -> CollocationRun:
         """Solve the variant whose task is ``task`` (its swept leaves ``theta``) on this build.
 
         Parameters
@@ -145,7 +145,7 @@ class Built:
 
         Returns
         -------
-        Run
+        CollocationRun
             The variant's run (:meth:`variant_run`); never raises on a solver failure.
             ``timings``: ``build`` 0, ``parameters`` (setting the values, s), ``solver_setup``
             and ``solve`` (s).
@@ -162,7 +162,7 @@ class Built:
                    "solve": res.timings.get("solve", 0.0)}
         return self.variant_run(task, res, timings)
 
-    def variant_run(self, task: Task, result, timings: dict) -> Run:
+    def variant_run(self, task: Task, result, timings: dict) -> CollocationRun:
         """The solution ``result`` of this build's NLP paired with the variant's numeric ``task``.
 
         The transcription (its mesh, its layout, its parameters: the variant's, just set) is
@@ -173,11 +173,11 @@ class Built:
         dae = ElasticDAE(interned_task(task), self.first.opts)
         timings = {**timings, "variant_model": time.perf_counter() - tic}
         # whatever else the first run records about its transcription (its options, its mesh) holds here too
-        shared = {f.name: getattr(self.first, f.name) for f in fields(Run)}
+        shared = {f.name: getattr(self.first, f.name) for f in fields(CollocationRun)}
         return VariantRun(**{**shared, "dae": dae, "result": result, "timings": timings})
 
 
-def build_run(task: Task, options: CollocationSpec, variant: Task) -> tuple[Built, Run]:
+def build_run(task: Task, options: CollocationSpec, variant: Task) -> tuple[Built, CollocationRun]:
     """Build the collocation problem of ``task``, whose system was built with the swept leaves as
     parameters (``task.system.theta``), and solve it.
 
@@ -194,7 +194,7 @@ def build_run(task: Task, options: CollocationSpec, variant: Task) -> tuple[Buil
 
     Returns
     -------
-    (Built, Run)
+    (Built, CollocationRun)
         The build, and the first variant's run (:meth:`Built.variant_run`: checked with the
         numeric ``variant``, like every later variant).
     """

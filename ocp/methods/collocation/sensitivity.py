@@ -42,7 +42,7 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    run : ocp.methods.collocation.method.Run
+    run : ocp.methods.collocation.method.CollocationRun
         A solved run (status ok).
     dpar : (n_par, k) array
         Directions in the NLP's parameter space (a column per parameter of interest).
@@ -119,7 +119,7 @@ def node_sensitivities(run, t: np.ndarray, dw: np.ndarray, ds_of=None, dtheta: n
 
     Parameters
     ----------
-    run : Run
+    run : CollocationRun
     t : (M,) array
         Times (s), the output grid usually.
     dw : (n_w, k) array

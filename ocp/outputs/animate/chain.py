@@ -32,7 +32,7 @@ class Chain:
         The arm model (joint order of the nominal's columns).
     base : numpy.ndarray, shape (4, 4)
         The URDF root frame in the world (the spec's ``base``).
-    visual : ocp.outputs.animate.meshes.Visual or None
+    visual : ocp.outputs.animate.meshes.ArmMeshes or None
         The meshes drawn, or None (sticks): the URDF has no visual geometry, or it could not be
         loaded (:attr:`note` says why).
     note : str

@@ -21,14 +21,14 @@ import numpy as np
 
 from ocp.core import caches
 
-__all__ = ["TRIANGLE_BUDGET", "Visual", "load_visual", "decimate", "package_dirs"]
+__all__ = ["TRIANGLE_BUDGET", "ArmMeshes", "load_visual", "decimate_mesh", "package_dirs"]
 
 #: Triangles embedded per arm model (URDF), over all its meshes.
 TRIANGLE_BUDGET = 20_000
 
 
 @dataclasses.dataclass(frozen=True)
-class Visual:
+class ArmMeshes:
     """The drawn meshes of one arm model.
 
     Attributes
@@ -138,7 +138,7 @@ def _compact(V: np.ndarray, F: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return V[used], inv.reshape(-1, 3)
 
 
-def decimate(V: np.ndarray, F: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
+def decimate_mesh(V: np.ndarray, F: np.ndarray, budget: int) -> tuple[np.ndarray, np.ndarray]:
     """The mesh (V, F) with at most ``budget`` triangles, by vertex clustering.
 
     The finest grid (cells per side of the bounding box, found by bisection) whose clustered
@@ -176,11 +176,11 @@ def _shares(sizes: list[int], budget: int) -> list[int]:
     return out
 
 
-_VISUALS = caches.cache("animate.visuals", 16)  # (key, SHA-256 of the URDF, folders, budget) -> Visual
+_VISUALS = caches.cache("animate.visuals", 16)  # (key, SHA-256 of the URDF, folders, budget) -> ArmMeshes
 
 
 def load_visual(pin, model, urdf_text: str, key: str, dirs: list[str],
-                budget: int = TRIANGLE_BUDGET) -> Visual | None:
+                budget: int = TRIANGLE_BUDGET) -> ArmMeshes | None:
     """The visual meshes of the URDF ``urdf_text`` (of ``model``), or None if it has none.
 
     Parameters
@@ -215,8 +215,8 @@ def load_visual(pin, model, urdf_text: str, key: str, dirs: list[str],
     visual = None
     if meshes:
         shares = _shares([len(F) for _, F in meshes], budget)
-        small = [decimate(V, F, s) for (V, F), s in zip(meshes, shares)]
-        visual = Visual(key=key, geometry=kept,
+        small = [decimate_mesh(V, F, s) for (V, F), s in zip(meshes, shares)]
+        visual = ArmMeshes(key=key, geometry=kept,
                         vertices=tuple(np.ascontiguousarray(V, dtype="<f4") for V, _ in small),
                         faces=tuple(np.ascontiguousarray(F, dtype="<u4") for _, F in small),
                         source_triangles=tuple(len(F) for _, F in meshes))

@@ -80,8 +80,8 @@ class Scene:
         Columns: the drawn ellipsoid's semi-axes (m) in the object frame.
     bases : dict of str to numpy.ndarray, shape (4, 4)
         Per arm, its URDF root frame in the world (the spec's ``base``).
-    visuals : dict of str to Visual or None
-        Per arm, its meshes (:class:`ocp.outputs.animate.meshes.Visual`), or None: drawn as sticks.
+    visuals : dict of str to ArmMeshes or None
+        Per arm, its meshes (:class:`ocp.outputs.animate.meshes.ArmMeshes`), or None: drawn as sticks.
     notes : tuple of str
         Why an arm with visual geometry is drawn as sticks (meshes not found).
     """

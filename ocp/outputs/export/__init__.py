@@ -14,10 +14,10 @@ from __future__ import annotations
 import os
 from pathlib import Path
 
-from ocp.outputs.export.source import ExportError, Source, load
+from ocp.outputs.export.source import ExportError, Source, read_source
 from ocp.outputs.export.target import KINDS, check_target, write_export
 
-__all__ = ["FORMATS", "ExportError", "Source", "export", "load"]
+__all__ = ["FORMATS", "ExportError", "Source", "export", "read_source"]
 
 #: The ``--format`` choices.
 FORMATS = KINDS
@@ -59,7 +59,7 @@ def export(folder: str | os.PathLike, fmt: str, out: str | os.PathLike, start_ns
     if fmt not in FORMATS:
         raise ExportError(f"--format: expected one of {', '.join(FORMATS)}, got {fmt!r}")
     check_target(out, folder)
-    source = load(folder)
+    source = read_source(folder)
     record = {"export": fmt, "source": source.record(), "frame_id": frame_id}
     if fmt == "rosbag2":
         from ocp.outputs.export import rosbag2

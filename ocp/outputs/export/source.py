@@ -86,7 +86,7 @@ def arms_of(nominal: Nominal) -> dict[str, tuple[str, ...]]:
     return {arm: tuple(joints) for arm, joints in arms.items()}
 
 
-def load(folder: str | os.PathLike) -> Source:
+def read_source(folder: str | os.PathLike) -> Source:
     """The nominal with joints in the result folder ``folder``, checked whole.
 
     Raises

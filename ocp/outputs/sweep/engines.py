@@ -90,14 +90,14 @@ def run_variant(task: dict) -> dict:
         collocation's build and set-up this variant paid, and its NLP solve), ``worker`` (pid), and ``t`` and ``tau``
         (the time grid and the torque columns, numpy arrays, for the envelope) when solved.
     """
-    from ocp.pipeline import Variant
+    from ocp.pipeline import WorkerVariant
     from ocp.spec import parse
 
     tic, cpu = time.perf_counter(), time.process_time()
     structure = task["structure"]
     row = {"key": task["key"], "worker": os.getpid(), "warm": _SOLVED.get(structure, 0) > 0}
     try:
-        variant = Variant(parse(task["data"], Path(task["base_dir"]), task.get("source", "")))
+        variant = WorkerVariant(parse(task["data"], Path(task["base_dir"]), task.get("source", "")))
     except SpecError as err:
         return {**row, "status": "invalid", "message": str(err), "time": time.perf_counter() - tic,
                 "cpu": time.process_time() - cpu}

@@ -145,7 +145,7 @@ def solve_variant(variant, task: dict):
 
     Parameters
     ----------
-    variant : ocp.pipeline.Variant
+    variant : ocp.pipeline.WorkerVariant
         The variant, validated.
     task : dict
         As :func:`ocp.outputs.sweep.engines.run_variant` gets it; here ``options`` (the collocation
