@@ -26,7 +26,7 @@ import results_md  # benchmarks/, beside this script
 
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
-SECTION = "## Command-line overhead (issue 23)"
+SECTION = results_md.CLI_OVERHEAD
 EXAMPLES = ("book_linear", "planar_two_arm", "spatial_three_arm")
 TARGET = 1.5
 THREADS = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "OCP_SOLVER_THREADS")}

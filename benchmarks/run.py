@@ -23,6 +23,7 @@ HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
 import report  # noqa: E402
+import results_md  # noqa: E402
 
 
 def plan(quick: bool) -> list[dict]:
@@ -174,8 +175,11 @@ def main(argv=None) -> int:
         data = json.loads(Path(a.from_json).read_text())
     else:
         (HERE / (Path(name).stem + ".json")).write_text(json.dumps(data, indent=1, default=float))
+    text = report.markdown(data)
+    if out.is_file():  # the sections other scripts wrote, and the hand-kept one (results_md.KEPT)
+        text = results_md.keep_sections(out.read_text(encoding="utf-8"), text)
     tmp = out.with_suffix(".md.tmp")
-    tmp.write_text(report.markdown(data))
+    tmp.write_text(text, encoding="utf-8")
     os.replace(tmp, out)
     print(f"wrote {out} ({elapsed:.0f} s)")
     return 0

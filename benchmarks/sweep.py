@@ -61,7 +61,7 @@ import results_md  # noqa: E402  (benchmarks/, beside this script)
 
 SPEC = ROOT / "models" / "book_linear.yaml"
 HERE = Path(__file__).resolve().parent
-SECTION = "## Sweeps: the problem built once per structure (issue 11)"
+SECTION = results_md.SWEEP
 LU_INTERVALS = 8000  # mesh of the warm re-solves timed against one sparse LU
 
 
