@@ -53,10 +53,11 @@ def limit_violation(arm: Arm, q, dq) -> float:
 def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw) -> tuple[IKResult, str]:
     """IK (258) within the joint limits: the unconstrained IK, replaced where it needs to be.
 
-    :func:`~ocp.arms.inverse_kinematics` runs first (Newton, about 3× faster than the QP IK);
-    where its joints enter the margin of a position limit (``margin``, a fraction of the range,
-    where the QP IK's barrier acts) or leave a velocity limit, or it fails (a redundant arm
-    whose posture-nearest branch is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
+    :func:`~ocp.arms.inverse_kinematics` runs first (Newton, faster than the QP IK:
+    benchmarks/RESULTS.md, "Measurements behind the code's choices"); where its joints enter the
+    margin of a position limit (``margin``, a fraction of the range, where the QP IK's barrier
+    acts) or leave a velocity limit, or it fails (a redundant arm whose posture-nearest branch
+    is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
     solves the trajectory again.  Outside the margins the two give the same solution (to
     1e-10), so the result does not depend on which one ran.
 

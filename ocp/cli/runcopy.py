@@ -9,7 +9,7 @@ loading it: when it does not reproduce the spec's hash (the spec was changed aft
 e.g. by ``--solver-option``), the validated spec itself is written instead of the file.
 
 An arm given by robot name (``arm.robot``, docs/robots.md) names no file: its URDF and meshes
-(about 400 MB for the whole example-robot-data package) are not copied; the copy records the
+(a whole robot-description package, far larger than any spec) are not copied; the copy records the
 package's name and installed version instead (``"packages"``), so that the run says what it
 needs to load again with the same meaning.
 """

@@ -1,15 +1,16 @@
 """CasADi maps made once per Function and sample count.
 
-``fn.map(n)`` is a new Function whose making costs O(n) (about 0.5 µs per sample): sampling
-with the same Function on the same number of samples again (every variant of a sweep samples
-the same output grid, a nominal samples it for its columns and again for its checks) should
-make the map once.  CasADi keeps a Function's maps only while something holds them; this
-module holds the most recent ones (and their Functions, so an id is never reused under it).
+``fn.map(n)`` is a new Function whose making costs O(n): sampling with the same Function on the same
+number of samples again (every variant of a sweep samples the same output grid, a nominal samples it
+for its columns and again for its checks) should make the map once.  CasADi keeps a Function's maps
+only while something holds them; this module holds the most recent ones (and their Functions, so an
+id is never reused under it).
 
 :func:`evaluate` calls such a map on numpy arrays through a CasADi buffer (``Function.buffer``):
 CasADi reads the arguments and writes the results in place, where a plain call converts every
-argument to a DM and every result back through a Python list (on an output grid of 8000
-samples that conversion costs as much as the evaluation).
+argument to a DM and every result back through a Python list (on a long output grid that
+conversion costs as much as the evaluation: benchmarks/RESULTS.md, "Measurements behind the
+code's choices").
 """
 from __future__ import annotations
 

@@ -32,9 +32,10 @@ from ocp.core.input_files import decode, read_bytes
 
 #: Largest spec file read, bytes.
 MAX_SPEC_BYTES = 8 * 1024 * 1024
-#: Most nodes (scalars, mappings, lists) in a spec.  PyYAML resolves every scalar in Python,
-#: ~12 µs per node from parsing to the constructed value, so 250 000 nodes take ~3 s of CPU
-#: and ~170 MB; a condensed FEM stiffness over 80 spatial nodes (480×480 numbers) has 230 000.
+#: Most nodes (scalars, mappings, lists) in a spec.  PyYAML resolves every scalar in Python, so
+#: time and memory grow with the nodes; this many still read in seconds (benchmarks/RESULTS.md,
+#: "Measurements behind the code's choices"), and a condensed FEM stiffness over 80 spatial
+#: nodes (480×480 numbers) has 230 000.
 MAX_NODES = 250_000
 #: Deepest nesting of mappings and lists accepted.
 MAX_DEPTH = 64

@@ -24,12 +24,13 @@ the torque rows of the joints within 20 % of their limit enter, the phase's firs
 (it is the end of gripping, whose forces are prescribed).  The iteration stops when the written
 torques are within their limits to ``tol`` relative.
 
-On the pan-limited showcase it converges by a factor of 15-40 per pass: 6 and 7 passes to 1e-10
-on 0.05 s and 0.02 s grids, and 6 passes (8e-3 -> 1.9e-10) on the showcase's own 0.004 s grid
-(751 samples in one QP; ``tests/test_distribution.py``).  Should an iteration not get there (the
-linear model misjudging the inertial torque that the forces' sample-to-sample curvature buys at
-1/dt²), the stage stops once the excess has grown twice in a row, keeps its best iterate (at worst
-the per-sample QP's forces) and records the excess left (``Distribution.residual``).
+The iteration converges linearly, by a large factor per pass on the pan-limited showcase
+(``tests/test_distribution.py``; the passes it takes per grid: benchmarks/RESULTS.md,
+"Measurements behind the code's choices"), so ``passes`` only caps it.  Should an iteration not
+get there (the linear model misjudging the inertial torque that the forces' sample-to-sample
+curvature buys at 1/dt²), the stage stops once the excess has grown twice in a row, keeps its
+best iterate (at worst the per-sample QP's forces) and records the excess left
+(``Distribution.residual``).
 """
 from __future__ import annotations
 

@@ -3,54 +3,30 @@
 ``dt: 1.0e-9`` or ``collocation.intervals: 1000000000`` are valid numbers, but the first asks
 for 4·10⁹ output samples and the second for a 10⁹-interval NLP: left alone they allocate
 until the operating system kills the process.  The estimate below is computed from the spec
-alone, in microseconds, and a spec over the budget is refused with the estimate and the way to
-raise the budget.
+alone, before anything is built, and a spec over the budget is refused with the estimate and the
+way to raise the budget.
 
 The budget is ``OCP_MEMORY_BUDGET_GB`` from the environment (the command line's
 ``--memory-budget`` sets it), else :data:`DEFAULT_BUDGET_GB`, and never more than
 :data:`MAX_FRACTION` of the physical memory.  A spec cannot raise its own budget.
 
-Calibration (peak RSS above the interpreter with the package imported, ~71 MB; one thread,
-IPOPT + MUMPS, Radau degree 3, ``resource.getrusage`` on a 2-core, 24 GiB x86-64; "points" are
-intervals × (degree + 1), u the unknowns per point counted as in :func:`estimate`):
-
-=====================================================  =======  ================  ========
-run                                                    samples  points × u        RSS−base
-=====================================================  =======  ================  ========
-book method, book_linear, dt = 5e-4                    8 001    —                 29 MB
-book method, book_linear, dt = 5e-5                    80 001   —                 88 MB
-book method, spatial_three_arm (three UR5)             1 501    —                 45 MB
-collocation, book_linear, N = 2 000                    8 001    8 000 × 10        66 MB
-collocation, book_linear, N = 8 000                    8 001    32 000 × 10       184 MB
-collocation, book_linear, N = 32 000                   80 001   128 000 × 10      646 MB
-collocation, planar_two_arm, N = 3 000                 3 001    12 000 × 30       338 MB
-collocation, spatial_three_arm, N = 300                301      1 200 × 84        531 MB
-collocation, spatial_three_arm, N = 600                601      2 400 × 84        864 MB
-collocation, spatial_three_arm, N = 1 500 (its dt)     1 501    6 000 × 84        1 949 MB
-collocation, planar_two_arm, joint space, N = 300      301      1 200 × (30 + 6)  294 MB
-collocation, spatial_three_arm, joint space, N = 30    31       120 × (84 + 18)   923 MB
-collocation, spatial_three_arm, joint space, N = 60    61       240 × (84 + 18)   1 034 MB
-=====================================================  =======  ================  ========
-
-So an output value (one sample of one column) costs ~55 B (about seven float64 copies: the
-method's arrays, the nominal, CSV/NPZ buffers); a node/force unknown at a collocation point
-~0.45 kB in line, ~0.9 kB in planar and ~3.3 kB in spatial (the SX graph of the rotations,
-the Jacobian and Hessian nonzeros, MUMPS fill; spatial N = 300 → 600 adds 333 MB); a joint unknown ~27 kB per point (the arm's
-symbolic RNEA and Jacobian) and ~42 MB per joint once (the arms' CasADi functions and their
-derivatives).  The constants below are these slopes × 1.5 to 2.5, so that an allowed run is
-not killed for memory (the estimates of the runs above are 1.9 to 3.9 times their peaks: 3.9 GB
-for the spatial N = 1 500 run, 2.1 GB for the joint-space N = 60 one).
+The estimate is linear in what the spec asks for: bytes per output value (one sample of one
+column: the method's arrays, the nominal, the CSV/NPZ buffers), per node/force unknown at a
+collocation point (by space: the SX graph of the rotations, the Jacobian and Hessian nonzeros,
+MUMPS fill), per joint unknown at a point (the arm's symbolic RNEA and Jacobian) and per joint
+once (the arms' CasADi functions and their derivatives).  Each constant below is a slope of
+peak RSS calibrated on the examples, times 1.5 to 2.5, so that an allowed run is not killed for
+memory; the calibration runs, their peaks, the slopes and how far the estimates exceed the
+peaks are in benchmarks/RESULTS.md, "Measurements behind the code's choices".
 
 The collocation also evaluates its polynomials on the whole output grid, at every refinement of
-the adaptive mesh, whatever the mesh's own size: book_linear without joints and a mesh of at
-most 200 intervals peaks at 370 MB above the base for dt = 2e-5 (2·10⁵ samples) and 664 MB for
-dt = 1e-5, ~120 B per output value, in 3.4 and 6.9 s (~1.7 µs per sample and refinement).
+the adaptive mesh, whatever the mesh's own size: that part has its own slopes, bytes per output
+value and seconds per sample and refinement, calibrated the same way.
 
 Knobs of the command line are estimated too (:func:`check_run`), before any work:
 
-- ``ocp sensitivity``: each parameter adds a derivative of every column at every sample;
-  book_linear, 2 → 14 parameters: +6.6 MB (book) and +10.6 MB (collocation) per parameter,
-  ~40 and ~66 B per output value, 0.03 and 0.17 s;
+- ``ocp sensitivity``: each parameter adds a derivative of every column at every sample
+  (calibrated on book_linear from 2 to 14 parameters, both methods);
 - ``ocp simulate --torque-points K``: per phase K instants and their grid rows (16 B each);
 - ``ocp animate --samples``/``--fps``: per drawn sample, every arm's link points, every node's
   and tool's 4×4 frame and every force, as numbers in memory and as JSON text.
@@ -68,6 +44,8 @@ DEFAULT_BUDGET_GB = 8.0
 MAX_FRACTION = 0.5
 ENV = "OCP_MEMORY_BUDGET_GB"
 
+# Bytes and seconds per unit of work: the calibrated slopes with their margin (module docstring;
+# the calibration: benchmarks/RESULTS.md, "Measurements behind the code's choices").
 _BASE = 150e6            # interpreter, CasADi, Pinocchio, plotting
 _PER_OUTPUT_VALUE = 110.0
 _PER_GRID_VALUE = 250.0   # collocation: its polynomials on the output grid (adaptive refinements)

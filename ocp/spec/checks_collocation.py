@@ -113,9 +113,9 @@ def _solver(spec: Spec) -> None:
 # fastest oscillation and every spline piece; the refinement adds the rest where it is needed.
 POINTS_PER_PERIOD = 32
 INTERVALS_PER_SEGMENT = 2
-# 16, not fewer: from 4 intervals a phase's residual is not yet in its asymptotic order (measured on
-# the damped book example's lifting, ~2.5 instead of 3), and the refinement's prediction then needs
-# a third solve
+# 16, not fewer: from fewer intervals a phase's residual is not yet in its asymptotic order (the
+# damped book example's lifting from 4: benchmarks/RESULTS.md, "Measurements behind the code's
+# choices"), and the refinement's prediction then needs a third solve
 MIN_INTERVALS_PER_PHASE = 16
 
 

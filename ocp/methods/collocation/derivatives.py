@@ -1,9 +1,11 @@
 """The NLP's first and second derivatives assembled interval by interval.
 
-CasADi's own derivatives of the whole NLP differentiate the mapped interval function as one
-graph: on the joint-space examples the forward derivative Function is ~90× the interval
-function and its forward-over-adjoint Hessian ~100× (set-up seconds, hundreds of MB, and most
-of the solve).  Here each phase's interval is differentiated once, symbolically (SX, pruned):
+CasADi's own derivatives of the whole NLP differentiate the mapped interval function as one graph:
+on the joint-space examples its forward derivative Function and its forward-over-adjoint Hessian are
+many times the interval function, and they cost set-up time, memory and most of the solve
+(benchmarks/RESULTS.md, "Real arms: interval derivatives against CasADi's derivatives of the whole
+NLP"; the sizes: "Measurements behind the code's choices").  Here each phase's interval is
+differentiated once, symbolically (SX, pruned):
 
 - the Jacobian of its rows ``(gap, path)`` with respect to ``z = (X_k, U_k, X_k+1)``,
 - the Hessian of its Lagrangian contribution ``λᵀ(gap, path) + σ·cost`` (upper triangle),

@@ -11,8 +11,9 @@ rest, as the nodes), q̈ in the torques the rate of the q̇ polynomial.  q̇ is 
 points and q̈ its derivative, so the torques are those of a motion the arm makes; with q
 algebraic, the free forces' polynomials (continuous, their rates not) let the nodes' and joints'
 velocities jump at mesh points, and the optimizer put the velocity changes into those jumps, where
-no torque row sees them (the per-sample QP of :mod:`ocp.distribution` measured 13-122 rad/s² of
-q̈ that was not the rate of q̇, and forces that broke a torque limit on the motion they give).
+no torque row sees them (the per-sample QP of :mod:`ocp.distribution` found a q̈ that was not the
+rate of q̇, and forces that broke a torque limit on the motion they give: benchmarks/RESULTS.md,
+"Measurements behind the code's choices").
 q is tied to the contact node by the closure (258)
 
     e(q, Y_c) = 0,   e = (p(q) − p_c,  2 tan(φ/2) u)   in the space's rows,
@@ -176,9 +177,10 @@ class JointSpace:
         limits (after the whole-turn shift of :meth:`_into_limits`).  Where it leaves a limit or
         fails (a redundant arm whose posture-nearest branch is out of reach) and the limits enter
         the NLP, :func:`~ocp.arms.limited_inverse_kinematics` (the QP IK) solves it again; the
-        samples are spaced 1 s apart for it.  (The QP IK costs about 20× the plain one per sample;
-        routing every arm near a limit through it made the joint-space build of three UR5s ~15×
-        slower.)
+        samples are spaced 1 s apart for it.  (The QP IK costs many times the plain one per
+        sample, and routing every arm near a limit through it slowed the joint-space build of
+        three UR5s by a large factor: benchmarks/RESULTS.md, "Measurements behind the code's
+        choices".)
         """
         out = []
         for s in self.slots:

@@ -30,20 +30,20 @@ from ocp.methods.collocation.result import Trajectories
 __all__ = ["initial_edges", "initial_intervals", "max_mesh_intervals", "uniform_edges", "IntervalErrors",
            "interval_errors", "refine", "residual_order", "total_intervals"]
 
-# The output-grid residual converges as about h^3.5 on Radau IIA, d = 3 (positions ≈ 4, rates
-# ≈ 3 between collocation points); 3 keeps the split on the safe side for lower degrees too.
-# Measured from the first mesh to the second (per split interval): 3.0 on the damped book
-# example's motion, 3.3–3.9 on the planar example.  The difference is the model's: where an
-# unknown node's rate enters Newton's law (a damped connection, a mass) the residual holds a
-# derivative of the polynomials, whose error between collocation points is O(h^d); with the
-# unknown nodes all massless and undamped (order 0) it holds their positions only, O(h^(d+1))
-# (from a start of 16 per phase with exponent 4: planar 32 -> 315 intervals at 1.26e-8, spatial
-# 32 -> 364 at 1.1e-8, both in 2 solves; with exponent 3 they took 614 and 767).
+# The order in h of the output-grid residual on Radau IIA, d = 3, between collocation points:
+# d + 1 for positions, d for rates; 3 keeps the split on the safe side for lower degrees too.
+# Which one the residual shows is the model's: where an unknown node's rate enters Newton's law
+# (a damped connection, a mass) the residual holds a derivative of the polynomials, whose error
+# between collocation points is O(h^d); with the unknown nodes all massless and undamped (order
+# 0) it holds their positions only, O(h^(d+1)), and the split assumes POSITION_ORDER_GAIN more
+# (fewer intervals for the same number of solves).  The orders measured from the first mesh to the
+# second and the meshes both exponents give: benchmarks/RESULTS.md, "Measurements behind the
+# code's choices".
 RESIDUAL_ORDER = 3.0
 POSITION_ORDER_GAIN = 1.0
 # The horizon's first interval: its output sample at the start is an interval start, not a
 # collocation point, where the rates converge an order slower (measured on the damped book
-# example's gripping start: 1.95 from 4 to 44 parts)
+# example's gripping start, the same section)
 START_ORDER = 2.0
 SAFETY = 1.2        # split a little finer than the order predicts: one more solve costs more
 MAX_SPLIT = 64      # parts of one interval per refinement (a solve costs more than intervals do)

@@ -261,7 +261,7 @@ def sweep(variants, out, method: str = "book", options: dict | None = None,
                         record(v, {"status": "invalid", "message": v.error})
                         continue
                     if state["engine"] == "nothing to run":
-                        # matplotlib's import (about 0.7 s) while the workers run, not after the last variant
+                        # matplotlib's import (a noticeable wait) while the workers run, not after the last variant
                         threading.Thread(target=_import_matplotlib, name="ocp-sweep-figures", daemon=True).start()
                         pool, state["engine"] = stack.enter_context(executor(n or None, scheduler, dask_local))
                         if report is not None:

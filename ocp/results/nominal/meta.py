@@ -76,7 +76,8 @@ def library_versions() -> dict[str, str]:
 
     Versions come from the installed distributions (``pin`` for pinocchio, ``ocp-nominals``
     for ocp) without importing them, else from the module's ``__version__``; read once per
-    process (reading the distributions' metadata costs about 10 ms, once per nominal otherwise).
+    process (reading the distributions' metadata has a cost that would otherwise be paid once per
+    nominal: benchmarks/RESULTS.md, "Measurements behind the code's choices").
     """
     return dict(_library_versions())
 

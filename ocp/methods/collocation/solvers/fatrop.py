@@ -2,8 +2,9 @@
 
 The layout is passed as the explicit structure (``structure_detection='manual'``).  Its set-up
 grows as N² (CasADi 3.8.2's ``FatropInterface::blocksparsity``): a :class:`FatropSetupWarning`
-and a note in the result's message when the estimate exceeds 5 s; it takes CasADi's derivatives
-only.  Use it for N up to ~2000.
+and a note in the result's message when the estimate exceeds :data:`FATROP_WARN_S`; it takes
+CasADi's derivatives only.  Use it on meshes small enough to stay below that: ipopt sets up in
+linear time.
 """
 from __future__ import annotations
 
@@ -21,10 +22,11 @@ from ocp.methods.collocation.solvers.common import (
 )
 
 # CasADi 3.8.2's fatrop interface builds its stage block sparsities by repeated assignment into a
-# growing sparse matrix (FatropInterface::blocksparsity): set-up grows as N².  Measured on the book
-# example, whatever the structure option: 0.25 / 0.93 / 3.98 / 19.8 s at N = 500 / 1000 / 2000 / 4000.
+# growing sparse matrix (FatropInterface::blocksparsity): set-up grows as N².  The coefficient is
+# fitted to set-up times on the book example, whatever the structure option (the times:
+# benchmarks/RESULTS.md, "Measurements behind the code's choices"); it only decides the warning.
 FATROP_SETUP_S_PER_N2 = 1.24e-6
-FATROP_WARN_S = 5.0
+FATROP_WARN_S = 5.0  # s of estimated set-up above which the run is warned
 
 
 class FatropSetupWarning(UserWarning):
@@ -32,7 +34,7 @@ class FatropSetupWarning(UserWarning):
 
 
 def fatrop_setup_estimate(intervals: int) -> float:
-    """Estimated fatrop set-up time (s) at ``intervals`` mesh intervals (the measured N² law)."""
+    """Estimated fatrop set-up time (s) at ``intervals`` mesh intervals (the fitted N² law)."""
     return FATROP_SETUP_S_PER_N2 * float(intervals) ** 2
 
 

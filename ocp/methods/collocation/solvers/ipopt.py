@@ -62,13 +62,13 @@ def _ipopt(tr, feasibility, tol, max_iter, verbose, extra, optimality_tol=1e-6, 
         # zero Hessian + square Jacobian: MUMPS' default permuting/scaling breaks down (docs/examples.md, 'Solver notes the defaults rest on')
         opts.update({"ipopt.mumps_permuting_scaling": 0, "ipopt.mumps_scaling": 0})
     else:
-        # MUMPS' QAMD ordering in the optimal mode: IPOPT 1.2-3.4x faster than with MUMPS' own choice on
-        # the joint-space arms, the same optimum (benchmarks/RESULTS.md, "MUMPS ordering in the optimal mode")
+        # MUMPS' QAMD ordering in the optimal mode: IPOPT is faster than with MUMPS' own choice on the
+        # joint-space arms, at the same optimum (benchmarks/RESULTS.md, "MUMPS ordering in the optimal mode")
         opts["ipopt.mumps_pivot_order"] = 6
     if tr.square:
         opts["ipopt.hessian_approximation"] = "exact"
     if hessian == "limited-memory":
-        # MUMPS' AMD ordering: 0.86x the solve time of its default with this Hessian (benchmarks/RESULTS.md,
+        # MUMPS' AMD ordering: a shorter solve than its default with this Hessian (benchmarks/RESULTS.md,
         # "MUMPS ordering"; no gain with the exact one, which keeps the default); a solver option overrides it
         opts.update({"ipopt.hessian_approximation": "limited-memory", "ipopt.mumps_pivot_order": 0})
     derivs_setup = 0.0

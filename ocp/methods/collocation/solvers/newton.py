@@ -45,10 +45,10 @@ class Newton(SolverAdapter):
 class _Evaluation:
     """``(x, p) -> (g, J)`` of a Function ``F(x, p) -> (g, J)`` through one CasADi buffer, made once.
 
-    The arguments and results are numpy arrays CasADi reads and writes in place: no conversion
-    to and from DM per call, which on the book example at N = 8000 costs ten times the
-    evaluation itself.  ``J`` comes back as a scipy CSC matrix on F's sparsity.  One buffer:
-    not for concurrent calls on one transcription.
+    The arguments and results are numpy arrays CasADi reads and writes in place: no conversion to
+    and from DM per call, which on a long mesh costs many times the evaluation itself
+    (benchmarks/RESULTS.md, "Measurements behind the code's choices").  ``J`` comes back as a scipy
+    CSC matrix on F's sparsity.  One buffer: not for concurrent calls on one transcription.
     """
 
     def __init__(self, F: ca.Function):

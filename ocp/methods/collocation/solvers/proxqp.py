@@ -1,9 +1,9 @@
 """The ``proxqp`` adapter: ``casadi.conic('proxqp')`` on the exact QP data.
 
 Refused unless the problem is linear-quadratic (checked numerically: Jacobian and Hessian
-constant between two points).  Fast on the undamped book problem (0.6 s at N = 8000) but slow
-to converge on the damped one (45 s at N = 1000).  Its QP data are numbers of the current
-parameters: it is set up at every call.
+constant between two points).  Fast on the undamped book problem but slow to converge on the
+damped one (benchmarks/RESULTS.md, "Solvers: ipopt, fatrop, proxqp" and "Measurements behind the
+code's choices").  Its QP data are numbers of the current parameters: it is set up at every call.
 """
 from __future__ import annotations
 
