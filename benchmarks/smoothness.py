@@ -23,7 +23,7 @@ from ocp.results.smoothness import CHATTER_TOL, RATE_TOL  # noqa: E402
 from ocp.spec import load  # noqa: E402
 from test_distribution import pan_limited_spec  # noqa: E402  (the benchmark's case, as the tests build it)
 
-SECTION = "## Smoothness of the nominals (issue 25)"
+SECTION = results_md.SMOOTHNESS
 CASES = [(name, method) for name in ("book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm",
                                      "two_panda_ur5") for method in ("book", "collocation")
          if (name, method) != ("two_panda_ur5", "collocation")]

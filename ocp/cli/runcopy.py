@@ -9,7 +9,7 @@ loading it: when it does not reproduce the spec's hash (the spec was changed aft
 e.g. by ``--solver-option``), the validated spec itself is written instead of the file.
 
 An arm given by robot name (``arm.robot``, docs/robots.md) names no file: its URDF and meshes
-(about 400 MB for the whole example-robot-data package) are not copied; the copy records the
+(a whole robot-description package, far larger than any spec) are not copied; the copy records the
 package's name and installed version instead (``"packages"``), so that the run says what it
 needs to load again with the same meaning.
 """
@@ -20,7 +20,7 @@ import os
 from pathlib import Path
 
 from ocp.errors import SpecError
-from ocp.core.files import read_bytes
+from ocp.core.input_files import read_bytes
 from ocp.spec.referenced import referenced_files, robot_names
 from ocp.core.yamlio import MAX_SPEC_BYTES
 
