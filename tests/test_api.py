@@ -14,13 +14,15 @@ MODELS = Path(__file__).resolve().parents[1] / "models"
 
 
 def test_the_package_exports_load_solve_the_result_the_errors_and_its_version():
-    assert set(ocp.__all__) == {"ModelError", "Nominal", "OcpError", "SolveError", "SpecError", "__version__",
-                                "load", "solve"}
+    assert set(ocp.__all__) == {"ModelError", "Nominal", "OcpError", "SolveError", "SpecError", "System",
+                                "__version__", "load", "solve", "system_of"}
     assert ocp.__version__ == metadata.version("ocp-nominals")
     assert issubclass(ocp.SpecError, ocp.OcpError) and issubclass(ocp.SolveError, ocp.OcpError)
     from ocp.results.nominal import Nominal
 
     assert ocp.Nominal is Nominal
+    system = ocp.system_of(MODELS / "book_linear.yaml")
+    assert isinstance(system, ocp.System) and system.names == ("arm1", "arm2", "object")
 
 
 def test_import_ocp_loads_no_method_no_casadi_and_no_figures():
