@@ -16,6 +16,7 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT / "tests" / "distribution"))
 
 import results_md  # noqa: E402  (benchmarks/, beside this script)
 from ocp.pipeline import solve  # noqa: E402

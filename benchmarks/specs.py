@@ -141,7 +141,7 @@ def planar_m(m: int) -> dict:
     return d
 
 
-# The planar example held by two planar 3R arms, as in tests/test_joint_space.py: arm1's base at the
+# The planar example held by two planar 3R arms, as in tests/methods/collocation/test_joint_space.py: arm1's base at the
 # origin, arm2's at x = 1 m turned half a turn about z (its tool offset too).
 PLANAR_ARMS = {
     "arm1": {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": [-1.9, 2.0, -0.1]},

@@ -1,8 +1,18 @@
-"""Shared problem factories: the shipped specs, loaded once or as editable data."""
+"""Shared problem factories: the shipped specs, loaded once or as editable data.
+
+The tests mirror the packages of ``ocp/`` (tests/core/, tests/methods/collocation/, ...); the
+helpers beside this file (closed forms, source scans, collocation set-ups) and the test modules
+that others reuse are importable by their names from every folder.
+"""
 from __future__ import annotations
 
 import copy
+import sys
 from pathlib import Path
+
+for _folder in sorted(p for p in Path(__file__).resolve().parent.rglob("*") if p.is_dir() and p.name != "__pycache__"):
+    if str(_folder) not in sys.path:
+        sys.path.append(str(_folder))
 
 import pytest
 import yaml

@@ -164,3 +164,13 @@ def test_the_layout_shows_the_layers():
     long = sorted(f"{f.relative_to(ROOT)} ({n} lines)" for f in ROOT.rglob("*.py")
                   if (n := len(f.read_text().splitlines())) > 400)
     assert not long, f"modules over 400 lines (split them by idea): {long}"
+
+
+def test_the_tests_mirror_the_packages():
+    """tests/<package>/ holds the tests of ocp/<package>/; the package-wide ones sit in tests/."""
+    tests = Path(__file__).resolve().parent
+    folders = {p.relative_to(tests).as_posix() for p in tests.rglob("*") if p.is_dir() and p.name != "__pycache__"
+               and any(p.glob("test_*.py"))}
+    assert {"core", "spec", "model", "methods/book", "methods/collocation", "outputs", "cli"} <= folders
+    assert all((ROOT / f / "__init__.py").is_file() for f in folders), sorted(f for f in folders
+                                                                            if not (ROOT / f / "__init__.py").is_file())

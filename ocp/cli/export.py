@@ -10,7 +10,7 @@ import time
 
 #: Largest ``--start``: stamps are signed 64-bit nanoseconds (about the year 2262).
 MAX_START_S = 9_000_000_000
-#: ``--format`` and ``--storage`` choices: those of :mod:`ocp.outputs.export` (tests/test_export.py checks
+#: ``--format`` and ``--storage`` choices: those of :mod:`ocp.outputs.export` (tests/outputs/test_export.py checks
 #: they agree), repeated so that parsing a command line imports no numerical library.
 FORMATS = ("rosbag2", "joint-trajectory")
 STORAGES = ("mcap", "sqlite3")

@@ -25,7 +25,7 @@ the torque rows of the joints within 20 % of their limit enter, the phase's firs
 torques are within their limits to ``tol`` relative.
 
 The iteration converges linearly, by a large factor per pass on the pan-limited showcase
-(``tests/test_distribution.py``; the passes it takes per grid: benchmarks/RESULTS.md,
+(``tests/distribution/test_distribution.py``; the passes it takes per grid: benchmarks/RESULTS.md,
 "Measurements behind the code's choices"), so ``passes`` only caps it.  Should an iteration not
 get there (the linear model misjudging the inertial torque that the forces' sample-to-sample
 curvature buys at 1/dt²), the stage stops once the excess has grown twice in a row, keeps its

@@ -5,7 +5,7 @@ subclass of :class:`~ocp.elements.base.Element` whose ``kind`` field is a litera
 registry finds the modules by listing the package (in alphabetical order), so adding an element
 is adding its module (docs/elements.md); :data:`Elastic` is the spec's ``elastic:`` union of
 them, discriminated by ``kind``.  Nothing outside this package compares a kind: the spec, the
-model and the outputs call the element's methods (``tests/test_elements.py`` scans for it).
+model and the outputs call the element's methods (``tests/elements/test_elements.py`` scans for it).
 """
 from __future__ import annotations
 

@@ -39,7 +39,7 @@ def _fd_worst(name: str, paths, method: str = "collocation", options=None, rel_h
     the truncation); a column passes when ``|∂c/∂p − fd_h| ≤ 1e-5 max|fd_h| + 2 |fd_h − fd_2h|``
     sample by sample, and the excess over that bound, relative to ``max|fd_h|``, is reported.
     ``joints=False``: re-solves without the arms, the node columns only (the joint chain is the
-    book's too, checked against re-solves in tests/test_sensitivity_book.py)."""
+    book's too, checked against re-solves in tests/methods/book/test_sensitivity_book.py)."""
     options = COLL if options is None and method == "collocation" else (options or {})
     data = load_file(MODELS / f"{name}.yaml")
     data["dt"] = dt

@@ -27,7 +27,7 @@ from ocp.model.task import Task
 from ocp.pipeline import system_of
 from ocp.spec.model import Spec
 
-ROOT = Path(__file__).resolve().parents[1] / "ocp"
+ROOT = Path(__file__).resolve().parents[2] / "ocp"
 PACKAGE = ROOT / "elements"
 # comparisons with a kind's name that are not an elastic kind, with the reason
 NOT_A_KIND = {ROOT / "outputs" / "animate" / "collada.py": "a COLLADA transform tag (<matrix>)"}

@@ -92,7 +92,7 @@ def test_known_answer_minimum_energy_double_integrator():
 @pytest.mark.parametrize("intervals", [pytest.param(8000, marks=pytest.mark.slow, id="N=8000"), pytest.param(800, id="N=800")])
 def test_book_undamped_closed_form(intervals):
     """N = 8000 intervals over 4 s (the book's 0.0005 s, one per output step: the fixed mesh's
-    default), and a coarse mesh (the default adaptive mesh: tests/test_mesh.py)."""
+    default), and a coarse mesh (the default adaptive mesh: tests/methods/collocation/test_mesh.py)."""
     nom = collocate(shipped_spec("book_linear"), intervals=intervals)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
     t = nom.t
@@ -117,7 +117,7 @@ def test_book_undamped_closed_form(intervals):
 def test_book_damped_against_scipy_radau(overrides):
     """The damped book problem at the book's own step, N = 8000 over 4 s, one interval per output
     step (where IPOPT's default MUMPS permuting/scaling fails); a coarse mesh; and the Legendre
-    (Gauss) scheme.  The default adaptive mesh: tests/test_mesh.py."""
+    (Gauss) scheme.  The default adaptive mesh: tests/methods/collocation/test_mesh.py."""
     nom = collocate(shipped_spec("book_linear_damped"), **overrides)
     assert nom.meta.status is Status.SOLVED and nom.t.size == 8001
 

@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from ocp.errors import SpecError
 from ocp.spec import COORDS, Spec, json_schema, load, parse
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
+MODELS = Path(__file__).resolve().parents[2] / "models"
 SHIPPED = ["book_linear", "book_linear_damped", "planar_two_arm", "spatial_three_arm"]
 
 CP, CK, DP, DK = 20e3, 10e3, 500.0, 1000.0  # the book example's springs and dampers (models/book_linear.yaml, section 5.4.5)
@@ -700,7 +700,7 @@ def test_spec_layer_imports_no_method_and_no_bridge_without_arms(tmp_path):
     path.write_text(yaml.safe_dump(data))
     code = ("import sys, ocp.spec; ocp.spec.load(sys.argv[1]); "
             "print(sorted(m for m in sys.modules if m.startswith(('ocp.methods.collocation', 'ocp.arms.bridge', 'ocp._pinbridge', 'ocp.methods.book'))))")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     p = subprocess.run([sys.executable, "-c", code, str(path)], capture_output=True, text=True, timeout=120,
                        env={**__import__("os").environ, "PYTHONPATH": str(root)})
     assert p.returncode == 0, p.stderr
@@ -712,7 +712,7 @@ def test_the_spec_package_modules_never_import_its_front():
     (models, checks, signals, the linear K) never import ``ocp.spec`` itself, nor a method."""
     import ast
 
-    root = Path(__file__).resolve().parents[1] / "ocp" / "spec"
+    root = Path(__file__).resolve().parents[2] / "ocp" / "spec"
     mods = sorted(f for f in root.glob("*.py") if f.name != "__init__.py")
     assert {"model.py", "checks.py", "trajectory.py", "linear.py"} <= {f.name for f in mods}
     for f in mods:

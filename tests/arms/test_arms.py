@@ -26,7 +26,7 @@ from ocp.arms import (
 from ocp.errors import ModelError, SpecError
 from ocp.spec import ArmSpec
 
-MODELS = Path(__file__).parents[1] / "models"
+MODELS = Path(__file__).parents[2] / "models"
 G = 9.81
 
 

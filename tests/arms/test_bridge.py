@@ -18,7 +18,7 @@ import pytest
 
 from ocp.arms import bridge
 
-MODELS = Path(__file__).parents[1] / "models"
+MODELS = Path(__file__).parents[2] / "models"
 SHIPPED = {"prismatic_1dof": "contact", "planar_3r": "contact", "ur5": "contact"}
 N_STATES = 200
 

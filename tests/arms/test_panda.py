@@ -17,7 +17,7 @@ from ocp.arms import load_arm
 from ocp.arms.bridge import build_functions
 from ocp.spec import ArmSpec
 
-MODELS = Path(__file__).parents[1] / "models"
+MODELS = Path(__file__).parents[2] / "models"
 URDF = MODELS / "urdf" / "panda.urdf"
 
 # Franka's modified-DH table: (a_{i-1} m, d_i m, alpha_{i-1} rad); the eighth row is the flange.

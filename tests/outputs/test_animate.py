@@ -488,7 +488,7 @@ def test_a_spec_name_with_markup_keeps_the_page_whole(tmp_path):
 
 # ------------------------------------------- the vendored viewer bundle (no meshcat package)
 
-VENDOR = Path(__file__).resolve().parents[1] / "ocp" / "outputs" / "animate" / "vendor"
+VENDOR = Path(__file__).resolve().parents[2] / "ocp" / "outputs" / "animate" / "vendor"
 
 
 def test_viewer_bundle_is_vendored_and_meshcat_is_not_a_dependency(results):
@@ -496,7 +496,7 @@ def test_viewer_bundle_is_vendored_and_meshcat_is_not_a_dependency(results):
     import hashlib
     import tomllib
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     deps = tomllib.loads((root / "pyproject.toml").read_text())["project"]["dependencies"]
     assert not [d for d in deps if d.lower().startswith("meshcat")]
     for f in (root / "ocp").rglob("*.py"):
@@ -523,7 +523,7 @@ def test_vendored_files_go_into_the_wheel():
     """scikit-build-core's own file selection for `wheel.packages = ["ocp"]` takes every file of
     the package (not only .py): viewer.js and the vendor folder reach the installed package."""
     pathutil = pytest.importorskip("scikit_build_core.build._pathutil")
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     cwd = os.getcwd()
     try:
         os.chdir(root)

@@ -28,7 +28,7 @@ from ocp.spec import load
 from ocp.spec.options import OBJECTIVE_TERMS, CollocationSpec, ObjectiveSpec, ObjectiveTerm, TermNeeds
 from source_scan import flag_choices, string_comparisons
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 OCP = ROOT / "ocp"
 # the registry: the only modules that may compare a solver's name
 REGISTRY = {OCP / "spec" / "solvers.py", *(OCP / "methods" / "collocation" / "solvers").glob("*.py")}

@@ -23,7 +23,7 @@ from ocp.errors import SpecError
 from ocp.spec import load
 from ocp.core.yamlio import load_file
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 MODELS = ROOT / "models"
 URDF = MODELS / "urdf" / "prismatic_1dof.urdf"
 

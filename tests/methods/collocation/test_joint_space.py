@@ -27,7 +27,7 @@ from ocp.errors import ModelError, SolveError, SpecError
 from ocp.results.nominal import Status
 from ocp.spec import parse
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
+MODELS = Path(__file__).resolve().parents[3] / "models"
 G, M_ARM = 9.81, 12.5
 
 

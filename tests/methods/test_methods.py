@@ -16,7 +16,7 @@ from ocp.errors import SpecError
 from ocp.results.nominal import Status
 from ocp.pipeline import solve
 
-ROOT = Path(__file__).resolve().parents[1] / "ocp"
+ROOT = Path(__file__).resolve().parents[2] / "ocp"
 
 
 def test_a_collocation_option_given_to_the_book_is_refused_naming_both():

@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from ocp.core.space import COORDS, POSITION_DIM, ROTATION_DIM, SPACES, Space
 
-MODELS = Path(__file__).parents[1] / "models"
+MODELS = Path(__file__).parents[2] / "models"
 RNG = np.random.default_rng(7)
 AXIS = np.array([0.3, -0.5, 0.8]) / np.linalg.norm([0.3, -0.5, 0.8])
 

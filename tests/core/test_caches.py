@@ -16,8 +16,8 @@ from ocp.arms.bridge import build_functions
 from ocp.core.profiles import Signal, Sine, Table
 from ocp.spec import ArmSpec
 
-ROOT = Path(__file__).resolve().parents[1] / "ocp"
-MODELS = Path(__file__).resolve().parents[1] / "models"
+ROOT = Path(__file__).resolve().parents[2] / "ocp"
+MODELS = Path(__file__).resolve().parents[2] / "models"
 
 # module-level state that is not a cache: registries (filled once, by name: the spaces, the
 # objective terms, the solver adapters, the caches themselves), the open progress bars, the

@@ -18,7 +18,7 @@ from ocp.outputs.report import solve_lines
 from ocp.pipeline import solve
 from ocp.spec import load
 
-BOOK = Path(__file__).resolve().parents[1] / "models" / "book_linear.yaml"
+BOOK = Path(__file__).resolve().parents[2] / "models" / "book_linear.yaml"
 
 
 def test_with_unit_formats_the_number_and_joins_mixed_units():
