@@ -127,23 +127,26 @@ def _phase_profiles(phase) -> list:
     return profiles
 
 
-def initial_intervals(spec: Spec) -> list[int]:
-    """Intervals per phase of the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
+def phase_intervals(t0: float, t1: float, dt: float, profiles) -> int:
+    """Intervals of one phase at the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
     period of any sine profile of the phase, ``INTERVALS_PER_SEGMENT`` per piece of a table's
     spline (no more than the phase's output steps: a table sampled on the output grid), and
-    ``MIN_INTERVALS_PER_PHASE``."""
-    out = []
-    for ph, (t0, t1) in zip(spec.phases, spec.phase_times()):
-        n = MIN_INTERVALS_PER_PHASE
-        steps = max(1, math.floor((t1 - t0) / spec.dt + 0.5))
-        for prof in _phase_profiles(ph):
-            if prof.kind == "sine":
-                n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
-            elif prof.kind == "table":
-                i0, i1 = prof._pieces(t0, t1)
-                n = max(n, min(INTERVALS_PER_SEGMENT * (i1 - i0), steps))
-        out.append(n)
-    return out
+    ``MIN_INTERVALS_PER_PHASE``.  The one rule, for a spec here and for a task in
+    :mod:`ocp.methods.collocation.mesh`."""
+    n = MIN_INTERVALS_PER_PHASE
+    steps = max(1, math.floor((t1 - t0) / dt + 0.5))
+    for prof in profiles:
+        if prof.kind == "sine":
+            n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
+        elif prof.kind == "table":
+            i0, i1 = prof._pieces(t0, t1)
+            n = max(n, min(INTERVALS_PER_SEGMENT * (i1 - i0), steps))
+    return n
+
+
+def initial_intervals(spec: Spec) -> list[int]:
+    """Intervals per phase of the adaptive mesh's start (:func:`phase_intervals`)."""
+    return [phase_intervals(t0, t1, spec.dt, _phase_profiles(ph)) for ph, (t0, t1) in zip(spec.phases, spec.phase_times())]
 
 
 # The default budget's floor on a coarse output grid (dt): this many starting meshes, up to
@@ -152,16 +155,19 @@ DEFAULT_BUDGET_STARTS = 64
 DEFAULT_BUDGET_FLOOR = 512
 
 
-def max_mesh_intervals(spec: Spec, opts=None) -> int:
-    """The adaptive mesh's budget of intervals: ``mesh_max_intervals`` of ``opts`` (default the
-    spec's collocation options); by default one per output step, and at least
-    ``DEFAULT_BUDGET_STARTS`` starting meshes up to ``DEFAULT_BUDGET_FLOOR`` intervals."""
-    opts = spec.collocation if opts is None else opts
+def mesh_budget(opts, steps: int, start: int) -> int:
+    """The adaptive mesh's budget of intervals: ``opts.mesh_max_intervals``; by default one per
+    output step (``steps``), and at least ``DEFAULT_BUDGET_STARTS`` starting meshes (``start``
+    intervals each) up to ``DEFAULT_BUDGET_FLOOR`` intervals."""
     if opts.mesh_max_intervals:
         return opts.mesh_max_intervals
-    steps = math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5)
-    start = sum(initial_intervals(spec))
     return max(1, steps, start, min(DEFAULT_BUDGET_STARTS * start, DEFAULT_BUDGET_FLOOR))
+
+
+def max_mesh_intervals(spec: Spec, opts=None) -> int:
+    """:func:`mesh_budget` of a spec, with ``opts`` (default: the spec's collocation options)."""
+    steps = math.floor((spec.t_end - spec.t_start) / spec.dt + 0.5)
+    return mesh_budget(spec.collocation if opts is None else opts, steps, sum(initial_intervals(spec)))
 
 
 def _mesh(spec: Spec) -> None:

@@ -18,13 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ocp.spec.checks_collocation import (
-    DEFAULT_BUDGET_FLOOR,
-    DEFAULT_BUDGET_STARTS,
-    INTERVALS_PER_SEGMENT,
-    MIN_INTERVALS_PER_PHASE,
-    POINTS_PER_PERIOD,
-)
+from ocp.spec.checks_collocation import mesh_budget, phase_intervals
 from ocp.methods.collocation.result import Trajectories
 
 __all__ = ["initial_edges", "initial_intervals", "max_mesh_intervals", "uniform_edges", "IntervalErrors",
@@ -64,23 +58,10 @@ def _profiles(phase) -> list:
 
 
 def initial_intervals(task) -> list[int]:
-    """Intervals per phase of the adaptive mesh's start: at least ``POINTS_PER_PERIOD`` per
-    period of any sine profile of the phase, ``INTERVALS_PER_SEGMENT`` per piece of a table's
-    spline (no more than the phase's output steps: a table sampled on the output grid), and
-    ``MIN_INTERVALS_PER_PHASE`` (:mod:`ocp.spec.checks_collocation` applies the same rule to a spec)."""
-    out = []
-    for ph in task.phases:
-        t0, t1 = ph.t0, ph.t1
-        n = MIN_INTERVALS_PER_PHASE
-        steps = max(1, math.floor((t1 - t0) / task.system.dt + 0.5))
-        for prof in _profiles(ph):
-            if prof.kind == "sine":
-                n = max(n, math.ceil(POINTS_PER_PERIOD * (t1 - t0) / prof.period - 1e-9))
-            elif prof.kind == "table":
-                i0, i1 = prof._pieces(t0, t1)
-                n = max(n, min(INTERVALS_PER_SEGMENT * (i1 - i0), steps))
-        out.append(n)
-    return out
+    """Intervals per phase of the adaptive mesh's start: the spec checks' rule
+    (:func:`ocp.spec.checks_collocation.phase_intervals`) on the task's phases, which also sees a
+    load-distribution schedule."""
+    return [phase_intervals(ph.t0, ph.t1, task.system.dt, _profiles(ph)) for ph in task.phases]
 
 
 def initial_edges(task) -> list[np.ndarray]:
@@ -89,15 +70,10 @@ def initial_edges(task) -> list[np.ndarray]:
 
 
 def max_mesh_intervals(task, opts) -> int:
-    """The adaptive mesh's budget of intervals: ``opts.mesh_max_intervals``; by default one per
-    output step, and at least ``DEFAULT_BUDGET_STARTS`` starting meshes up to
-    ``DEFAULT_BUDGET_FLOOR`` intervals."""
-    if opts.mesh_max_intervals:
-        return opts.mesh_max_intervals
+    """The adaptive mesh's budget of intervals (:func:`ocp.spec.checks_collocation.mesh_budget`)."""
     system = task.system
     steps = math.floor((system.t_end - system.t_start) / system.dt + 0.5)
-    start = sum(initial_intervals(task))
-    return max(1, steps, start, min(DEFAULT_BUDGET_STARTS * start, DEFAULT_BUDGET_FLOOR))
+    return mesh_budget(opts, steps, sum(initial_intervals(task)))
 
 
 def total_intervals(edges: list[np.ndarray]) -> int:
