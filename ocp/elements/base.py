@@ -210,6 +210,21 @@ ZERO_DAMPING = ("expected a nonzero damping entry: with damping: true a damping 
                 "whether a velocity enters Newton's law (the structure), so it cannot be a parameter")
 
 
+def vector_entry(path: str, raw: np.ndarray, rest: tuple, dim: int, where: str, one: str = "") -> np.ndarray:
+    """The unit vector of the entry a parameter path names in a per-coordinate leaf: the leaf
+    itself when it is one number in a one-entry space (``one`` says which), else ``where[r]`` of its
+    list (SpecError)."""
+    if len(rest) == 0 and raw.ndim == 0 and dim == 1:
+        r = 0
+    elif len(rest) == 1 and raw.ndim == 1 and rest[0] < dim:
+        r = rest[0]
+    else:
+        raise SpecError(path, f"expected {where} itself when one number{one}, or {where}[r] of its list")
+    E = np.zeros(dim)
+    E[r] = 1.0
+    return E
+
+
 def casadi_matrix(M):
     """A matrix for CasADi products: itself when symbolic, else a DM."""
     return M if isinstance(M, ca.SX) else ca.DM(M)

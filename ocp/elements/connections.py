@@ -20,7 +20,7 @@ from pydantic import Field
 from ocp.core.rotations import np_rotvec_to_matrix, rotvec_to_matrix, skew
 from ocp.core.schema import Matrixish, Name, Scalar, Strict
 from ocp.elements.base import (DAMPING_UNITS, STIFFNESS_UNITS, ZERO_DAMPING, Element, Leaf, Nodes, as_array,
-                               casadi_matrix, check_psd, matrix_leaf)
+                               casadi_matrix, check_psd, matrix_leaf, vector_entry)
 from ocp.errors import SpecError
 
 
@@ -242,17 +242,8 @@ class ConnectionsElastic(Element):
             dim = space.position_dim if what == "offset" else space.rotation_dim
             if dim == 0:
                 raise SpecError(path, "a line system has no orientation: the angle enters nothing")
-            raw = np.asarray(getattr(conn, what), dtype=float)
-            rest = tokens[4:]
-            if len(rest) == 0 and raw.ndim == 0 and dim == 1:
-                r = 0
-            elif len(rest) == 1 and raw.ndim == 1 and rest[0] < dim:
-                r = rest[0]
-            else:
-                raise SpecError(path, f"expected {where} itself when one number, or {where}[r] of its list")
-            E = np.zeros(dim)
-            E[r] = 1.0
-            return Leaf("m" if what == "offset" else "rad", (what, k), E, (what, k, r))
+            E = vector_entry(path, np.asarray(getattr(conn, what), dtype=float), tokens[4:], dim, where)
+            return Leaf("m" if what == "offset" else "rad", (what, k), E, (what, k, int(np.argmax(E))))
         return None
 
     # ---------------------------------------------------------------- outputs

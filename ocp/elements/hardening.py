@@ -21,7 +21,7 @@ import numpy as np
 from pydantic import Field
 
 from ocp.core.schema import Scalar
-from ocp.elements.base import Leaf, Nodes
+from ocp.elements.base import Leaf, Nodes, vector_entry
 from ocp.elements.connections import ConnectionsElastic, ConnectionSpec
 from ocp.errors import SpecError
 
@@ -73,13 +73,6 @@ class HardeningElastic(ConnectionsElastic):
         if not (tokens[1] == "connections" and len(tokens) >= 4 and tokens[3] == "cubic"):
             return super().leaf(path, tokens, value, nodes, damping)
         k, n, where = tokens[2], nodes.n, f"elastic.connections[{tokens[2]}].cubic"
-        raw, rest = np.asarray(self.connections[k].cubic, dtype=float), tokens[4:]
-        if len(rest) == 0 and raw.ndim == 0 and n == 1:
-            r = 0
-        elif len(rest) == 1 and raw.ndim == 1 and rest[0] < n:
-            r = rest[0]
-        else:
-            raise SpecError(path, f"expected {where} itself when one number (line), or {where}[r] of its list")
-        E = np.zeros(n)
-        E[r] = 1.0
+        E = vector_entry(path, np.asarray(self.connections[k].cubic, dtype=float), tokens[4:], n, where, " (line)")
+        r = int(np.argmax(E))
         return Leaf(_CUBIC_UNITS[nodes.space.rotational[r]], ("cubic", k), E, ("cubic", k, r))
