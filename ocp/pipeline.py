@@ -45,9 +45,9 @@ def system_of(spec: Spec, theta: Parameters | None = None) -> System:
         Spec leaves written as CasADi parameters too (:func:`ocp.spec.parameters.parameters_of`):
         the model and the signals are then also parametric (sensitivities).
     """
-    model = build(plant_of(spec, theta), theta)
-    unloaded = dict(zip(model.names, np.split(model.Yu, len(model.names))))
-    nodes = {nm: Node(nm, mass, inertia, unloaded[nm]) for nm, (mass, inertia) in _masses(spec).items()}
+    plant = plant_of(spec, theta)
+    model = build(plant, theta)
+    nodes = {nm: Node(nm, mass, inertia, plant.unloaded[nm]) for nm, (mass, inertia) in plant.masses.items()}
     poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
     phases = tuple(
         Phase(i, ph.name, ph.kind, t0, t1, ph.forces if isinstance(ph.forces, str) else "prescribed", poses[i],
