@@ -45,14 +45,21 @@ def check_collocation(spec: Spec) -> None:
     check_solver_options(opts.chosen_solver, opts.solver_options)
 
 
-def free_phases(spec: Spec) -> list[bool]:
-    """Per phase: are the follower forces free unknowns (optimal mode only)?"""
-    opts = spec.collocation
+def free_flags(phases, opts) -> list[bool]:
+    """Per phase (anything with ``name``, ``kind`` and ``forces``: a spec's or a System's): are the
+    follower forces free unknowns of the NLP?  Only in optimal mode: the phases
+    ``opts.free_phases`` names (default: every motion phase), and every ``coordinated`` phase (the
+    optimizer, not Stage 1, chooses its forces there)."""
     if opts.mode != "optimal":
-        return [False] * len(spec.phases)
+        return [False] * len(phases)
     if opts.free_phases is not None:
-        return [ph.name in opts.free_phases or ph.forces == "coordinated" for ph in spec.phases]
-    return [ph.kind == "motion" or ph.forces == "coordinated" for ph in spec.phases]
+        return [ph.name in opts.free_phases or ph.forces == "coordinated" for ph in phases]
+    return [ph.kind == "motion" or ph.forces == "coordinated" for ph in phases]
+
+
+def free_phases(spec: Spec) -> list[bool]:
+    """Per phase of a spec: are the follower forces free unknowns (:func:`free_flags`)?"""
+    return free_flags(spec.phases, spec.collocation)
 
 
 def _objective(spec: Spec) -> None:

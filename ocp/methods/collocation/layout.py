@@ -22,18 +22,14 @@ import numpy as np
 from ocp.model.system import System
 from ocp.model.task import Task
 from ocp.methods.collocation.joints import JointSpace
+from ocp.spec.checks_collocation import free_flags
 from ocp.spec.options import CollocationSpec
 
 
 def free_phases(system: System, opts: CollocationSpec) -> list[bool]:
-    """Per phase: are the follower forces free unknowns of the NLP?  Only in optimal mode: the
-    phases ``opts.free_phases`` names (default: every motion phase), and every ``coordinated``
-    phase (the optimizer, not Stage 1, chooses its forces there)."""
-    if opts.mode != "optimal":
-        return [False] * len(system.phases)
-    if opts.free_phases is not None:
-        return [ph.name in opts.free_phases or ph.forces == "coordinated" for ph in system.phases]
-    return [ph.kind == "motion" or ph.forces == "coordinated" for ph in system.phases]
+    """Per phase of the system: are the follower forces free unknowns of the NLP?  The spec
+    checks' rule (:func:`ocp.spec.checks_collocation.free_flags`) on the system's phases."""
+    return free_flags(system.phases, opts)
 
 
 @dataclass
