@@ -218,7 +218,7 @@ class Spec(Strict):
         h = hashlib.sha256(json.dumps(self.model_dump(mode="json", warnings=False), sort_keys=True).encode())
         for ph in self.phases:
             for prof in _phase_profiles(ph):
-                if isinstance(prof, Table) and not getattr(prof, "in_memory", False):
+                if isinstance(prof, Table):
                     h.update(read_bytes(self._base_dir / prof.file, f"phases.{ph.name}", "table file"))
         return h.hexdigest()
 

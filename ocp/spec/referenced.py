@@ -31,7 +31,7 @@ def referenced_files(spec: Spec) -> list[tuple[str, str]]:
             groups += [(f"forces.{name}", g) for name, g in ph.forces.items()]
         for where, group in groups:
             for coord, prof in group.given().items():
-                if isinstance(prof, Table) and not getattr(prof, "in_memory", False):
+                if isinstance(prof, Table):
                     out.setdefault(str(prof.file), f"phases.{ph.name}.{where}.{coord}.file")
     return [(path, name) for name, path in out.items()]
 
