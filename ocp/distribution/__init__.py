@@ -23,14 +23,8 @@ from ocp.distribution.qp import (
 from ocp.distribution.schedule import follower_forces
 from ocp.model.task import ForceSchedule, Task
 
-__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "distributed_forces", "distributed_phases",
-           "effort_limits", "follower_forces", "object_equation"]
-
-
-def distributed_phases(system) -> list[int]:
-    """Indices of the phases with ``forces: distributed`` of a System (or of a spec: the same
-    reading of its phases)."""
-    return [i for i, ph in enumerate(system.phases) if ph.forces == "distributed"]
+__all__ = ["Distribution", "PhaseQP", "SampleQP", "distribute", "distributed_forces", "effort_limits",
+           "follower_forces", "object_equation"]
 
 
 def distributed_forces(task: Task, solve_nominal) -> tuple[ForceSchedule, dict[int, Distribution]]:
@@ -61,7 +55,7 @@ def distributed_forces(task: Task, solve_nominal) -> tuple[ForceSchedule, dict[i
     system = task.system
     nominal = solve_nominal(task)
     schedule, dists = {}, {}
-    for i in distributed_phases(system):
+    for i in system.distributed:
         d = distribute(system, nominal, i)
         schedule[i] = follower_forces(system, i, d)
         if any(np.any(np.abs(tau) >= 0.99 * d.limits[c]) for c, tau in d.torques.items()):

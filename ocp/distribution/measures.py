@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ocp.distribution import Distribution, distribute, distributed_phases
+from ocp.distribution import Distribution, distribute
 from ocp.model.system import System
 
 __all__ = ["on_own_motion", "rate_consistency", "squeeze_deviation"]
@@ -31,7 +31,7 @@ def on_own_motion(system: System, nominal) -> dict[str, Distribution]:
     collocation's optimal mode with ``joint_space`` did with q algebraic; it now carries q̇ as a
     state, :mod:`ocp.methods.collocation.joints`).
     """
-    return {system.phases[i].name: distribute(system, nominal, i) for i in distributed_phases(system)}
+    return {system.phases[i].name: distribute(system, nominal, i) for i in system.distributed}
 
 
 def squeeze_deviation(system: System, nominal) -> dict[str, float]:
@@ -46,7 +46,7 @@ def squeeze_deviation(system: System, nominal) -> dict[str, float]:
     n = space.n
     W = np.diag(np.asarray(system.distribution.weights, float)[:n])
     out = {}
-    for i in distributed_phases(system):
+    for i in system.distributed:
         ph = system.phases[i]
         idx = np.flatnonzero((nominal.t >= ph.t0 - 1e-12) & (nominal.t <= ph.t1 + 1e-12))
         Yo = nominal.block("Y", system.object)

@@ -230,12 +230,11 @@ def _distribution_notes(system, a: Nominal, b: Nominal, labels) -> list[str]:
     """Per nominal, in N²·s: its squeeze deviation, and the per-sample QP's optimum on its own
     motion (one problem: a nominal within the limits cannot be below it); the arms' rate
     consistency says whether its torques are those of a motion the arms can make."""
-    from ocp.distribution import distributed_phases
-    from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation
+    if not system.distributed:
+        return []
+    from ocp.distribution.measures import on_own_motion, rate_consistency, squeeze_deviation  # SciPy: only here
     from ocp.errors import OcpError
 
-    if not distributed_phases(system):
-        return []
     out = []
     for label, nom in zip(labels, (a, b)):
         dev = squeeze_deviation(system, nom)
