@@ -22,13 +22,14 @@ def write_section(section: str, text: str, path: Path = RESULTS) -> None:
 
 
 
-#: Sections other scripts write (``sweep.py``, ``cli_overhead.py``, ``smoothness.py``) and the hand-kept one that
+#: Sections other scripts write (``sweep.py``, ``cli_overhead.py``, ``smoothness.py``, ``real_arms.py``) and the hand-kept one that
 #: no script measures again: ``benchmarks/run.py`` keeps them as they are.
 SWEEP = "## Sweeps: the problem built once per structure (issue 11)"
 CLI_OVERHEAD = "## Command-line overhead (issue 23)"
 MEASUREMENTS = "## Measurements behind the code's choices"
 SMOOTHNESS = "## Smoothness of the nominals (issue 25)"
-KEPT = (SWEEP, CLI_OVERHEAD, MEASUREMENTS, SMOOTHNESS)
+REAL_ARMS = "## Real arms against the Pinocchio floor (issue 22)"
+KEPT = (SWEEP, CLI_OVERHEAD, MEASUREMENTS, SMOOTHNESS, REAL_ARMS)
 
 _SECTION = re.compile(r"^## .*?(?=^## |\Z)", re.S | re.M)
 
