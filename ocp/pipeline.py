@@ -27,8 +27,8 @@ from ocp.spec.parameters import Parameters
 from ocp.spec.trajectory import force_signals, grid, pose_signals, unloaded_parametric
 
 # checked and add_joints live in ocp.results.acceptance
-__all__ = ["WorkerVariant", "add_joints", "checked", "method_options", "node_sensitivities", "plant_of", "solve",
-           "system_of"]
+__all__ = ["WorkerVariant", "add_joints", "checked", "loaded_reference", "method_options", "node_sensitivities",
+           "plant_of", "solve", "system_of"]
 
 # The spec layer's validation gate of each section that holds a method's options
 # (:attr:`ocp.methods.Method.options_section`): the section with overrides, validated with the spec.
@@ -45,7 +45,8 @@ def system_of(spec: Spec, theta: Parameters | None = None) -> System:
         Spec leaves written as CasADi parameters too (:func:`ocp.spec.parameters.parameters_of`):
         the model and the signals are then also parametric (sensitivities).
     """
-    plant = plant_of(spec, theta)
+    unloaded, reference = _reference(spec)
+    plant = _plant(unloaded, theta)
     model = build(plant, theta)
     nodes = {nm: Node(nm, mass, inertia, plant.unloaded[nm]) for nm, (mass, inertia) in plant.masses.items()}
     poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
@@ -65,7 +66,7 @@ def system_of(spec: Spec, theta: Parameters | None = None) -> System:
                   conditions=spec.conditions, damping=spec.damping, gravity=float(spec.gravity), nodes=nodes,
                   phases=phases, t=t, index=tuple(index), model=model, arms=arms, base_dir=spec.base_dir,
                   source=str(getattr(spec, "_source", "") or ""), dt=float(spec.dt), distribution=spec.distribution,
-                  element=spec.elastic)
+                  element=plant.element, reference=reference)
 
 
 def _masses(spec: Spec) -> dict:
@@ -85,7 +86,32 @@ def _masses(spec: Spec) -> dict:
 
 def plant_of(spec: Spec, theta: Parameters | None = None) -> Plant:
     """What the elastic model is written from (:class:`~ocp.model.elastic.Plant`): the spec's
-    element, nodes, masses, unloaded poses and hand-assembled K, D."""
+    element, nodes, masses, unloaded poses and hand-assembled K, D (with ``reference: loaded``,
+    of the unloaded state derived from the measured poses)."""
+    return _plant(_reference(spec)[0], theta)
+
+
+def _reference(spec: Spec):
+    """``(spec of the unloaded state, LoadedReference or None)``: the spec itself with
+    ``reference: unloaded``; with ``loaded``, the spec of the unloaded state derived from its
+    measured poses (:mod:`ocp.spec.reference`, :mod:`ocp.methods.book.loaded`)."""
+    if spec.reference != "loaded":
+        return spec, None
+    from ocp.methods.book.loaded import unloaded_of_loaded
+    from ocp.spec.reference import fixed_node, measured_poses, start_forces, unloaded_spec
+
+    derived = unloaded_of_loaded(lambda poses: build(_plant(unloaded_spec(spec, poses))), measured_poses(spec),
+                                 fixed_node(spec), spec.object.name, start_forces(spec))
+    return unloaded_spec(spec, derived.unloaded), derived
+
+
+def loaded_reference(spec: Spec):
+    """The measured and the derived unloaded state of a ``reference: loaded`` spec
+    (:class:`ocp.methods.book.loaded.LoadedReference`), None for an unloaded reference."""
+    return _reference(spec)[1]
+
+
+def _plant(spec: Spec, theta: Parameters | None = None) -> Plant:
     unloaded = unloaded_poses(spec)
     K, D = stiffness_damping(spec, unloaded)
     return Plant(element=spec.elastic, nodes=nodes_of(spec), masses=_masses(spec), unloaded=unloaded, K=K, D=D,
@@ -184,6 +210,9 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
         nominal = m.solve(task, opts)
     if over and nominal.meta.status is Status.SOLVED:
         nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
+    if system.reference is not None:  # the run reports the measured and the derived unloaded state
+        nominal = nominal.with_meta(reference=system.reference.record())
+        notes = [*notes, system.reference.describe()]
     return checked(task, nominal, m.name, notes, joints)
 
 

@@ -80,6 +80,10 @@ def _dispatch(args) -> int:
             check_start(system_of(spec))  # the IK of every arm at its start pose (SpecError naming the arm)
         print(f"{printable(args.spec)}: valid ({spec.space}, {len(spec.contacts)} contacts, "
               f"{len(spec.phases)} phases, hash {spec.hash[:12]})")
+        if spec.reference == "loaded":  # the poses are measured: say which unloaded state they give
+            from ocp.pipeline import loaded_reference
+
+            print(printable(f"  {loaded_reference(spec).describe()}"))
     else:
         return COMMANDS[args.command](args)
     return 0

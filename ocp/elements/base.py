@@ -106,6 +106,17 @@ class Element(Strict):
     def check(self, nodes: Nodes, poses: dict) -> None:
         """Sizes, symmetry and definiteness of its matrices (after :meth:`check_names`)."""
 
+    def with_unloaded(self, nodes: Nodes, poses: dict) -> "Element":
+        """This element with the unloaded state ``poses`` (name -> pose) wherever it holds that
+        state itself (a connection's offset and angle); itself when it reads the nodes' poses.
+        What ``reference: loaded`` builds the model from (:mod:`ocp.spec.reference`)."""
+        return self
+
+    def loaded_reference(self, nodes: Nodes) -> str:
+        """Why a measured, loaded state (``reference: loaded``) cannot define this element's
+        unloaded state; "" when it can."""
+        return ""
+
     def path(self, contact: str, key: str) -> str:
         """The YAML path to blame for a singular block of ``contact``'s ``stiffness`` / ``damping``."""
         raise NotImplementedError

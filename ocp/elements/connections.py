@@ -135,6 +135,21 @@ class ConnectionsElastic(Element):
             poses[name] = derived
         return poses
 
+    def with_unloaded(self, nodes: Nodes, poses: dict) -> "ConnectionsElastic":
+        # each connection's offset ρ and angle φ: its contact's pose in the object frame (the inverse
+        # of derived_pose), so that the deformation vanishes at ``poses``
+        space = nodes.space
+        pos, rot = space.position_dim, space.rotation_dim
+        obj = space.split(np.asarray(poses[nodes.object], dtype=float))
+        conns = []
+        for conn in self.connections:
+            node = space.split(np.asarray(poses[conn.contact], dtype=float))
+            rel = np.asarray(space.deformation(obj, node, np.zeros(pos), np.zeros(max(rot, 1))), dtype=float).ravel()
+            offset = float(rel[0]) if pos == 1 else rel[:pos].tolist()
+            angle = 0.0 if rot == 0 else (float(rel[pos]) if rot == 1 else rel[pos:].tolist())
+            conns.append(conn.model_copy(update={"offset": offset, "angle": angle}))
+        return self.model_copy(update={"connections": conns})
+
     def check(self, nodes: Nodes, poses: dict) -> None:
         for k in range(len(self.connections)):
             C, D = self.matrices(k, nodes.n)

@@ -58,6 +58,15 @@ class MatrixElastic(Element):
         if rank != size - n:
             raise SpecError("elastic.K", f"expected rank {size - n} (null space = the {n} rigid-body motions), got rank {rank}")
 
+    def loaded_reference(self, nodes: Nodes) -> str:
+        # K's null space is the rigid motions of the unloaded positions (checked at load); beyond
+        # the line those depend on the positions a loaded reference derives only when solving
+        if nodes.space.position_dim == 1:
+            return ""
+        return (f"kind: matrix takes a loaded reference only in space: line (in {nodes.space.name} K's null space, "
+                "checked at load, is that of the unloaded positions, which a loaded reference derives); give "
+                "the unloaded poses with reference: unloaded")
+
     def path(self, contact: str, key: str) -> str:
         return "elastic.D" if key == "damping" else "elastic.K"
 

@@ -96,6 +96,8 @@ class System:
     # the options of load distribution (ocp.spec.options.DistributionSpec: min_squeeze, weights)
     distribution: object = field(default=None, repr=False)
     element: object = field(default=None, repr=False)  # the elastic interconnection (ocp.elements.base.Element)
+    # reference: loaded: the measured and the derived unloaded state (ocp.methods.book.loaded.LoadedReference)
+    reference: object = field(default=None, repr=False)
 
     # ------------------------------------------------------------------ derived facts
     @property

@@ -13,6 +13,7 @@ from ocp.spec.budget import check_budget
 from ocp.spec.checks_collocation import check_collocation
 from ocp.errors import SpecError
 from ocp.spec.linear import block, nodes_of, stiffness_damping, unloaded_poses
+from ocp.spec.reference import check_element, check_reference
 from ocp.core.profiles import Signal, Table
 from ocp.core.space import Space
 from ocp.spec.model import COORDS, Spec, as_array
@@ -25,8 +26,10 @@ def check_spec(spec: Spec) -> None:
     _names(spec)
     _sizes_and_masses(spec)
     poses = unloaded_poses(spec)
+    check_element(spec)
     _elastic(spec, poses)
     _phases(spec)
+    check_reference(spec)
     _solvability(spec, poses)
     check_collocation(spec)
     _sensitivity(spec)

@@ -165,12 +165,24 @@ class Spec(Strict):
     damping: bool = Field(False, description="damping forces enter the nominal")
     dt: Scalar = Field(gt=0, description="output time step, s")
     t_start: Scalar = 0.0
+    reference: Literal["unloaded", "loaded"] = Field(
+        "unloaded", description="what the poses are: 'unloaded' (the unloaded state) or 'loaded' (measured at "
+                                "t_start under gravity and the start forces; the unloaded state is derived)")
     phases: list[PhaseSpec] = Field(min_length=1)
     collocation: CollocationSpec = CollocationSpec()
     distribution: DistributionSpec = DistributionSpec()
     sensitivity: SensitivitySpec = SensitivitySpec()
     _base_dir: Path = PrivateAttr(default=Path("."))
     _source: str = PrivateAttr(default="")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # the default reference is left out, so that the hash of every spec written before
+        # reference: existed stays what it was (docs/spec.md, "reference")
+        data = handler(self)
+        if data.get("reference") == "unloaded":
+            del data["reference"]
+        return data
 
     # ----------------------------------------------------------------- derived facts
     @property

@@ -144,6 +144,9 @@ def parameters_of(spec: Spec, paths: Sequence[str]) -> Parameters:
         Named the offending path: not a leaf of the spec, not a number, not a supported leaf
         (see the module docstring), a value that decides the structure, or a leaf given twice.
     """
+    if spec.reference == "loaded" and len(paths):
+        raise SpecError("reference", "expected reference: unloaded for parameters (sensitivities): with a loaded "
+                        "reference the unloaded state is derived by a solve, whose derivatives are not taken")
     data = spec.model_dump(mode="python", warnings=False)
     items, targets, seen = [], [], {}
     for path in paths:

@@ -162,6 +162,10 @@ class Meta:
         phase) and ``history``, one entry per solve with ``intervals`` (per phase),
         ``worst_residual`` (N or N·m, output grid and interval midpoints), ``output_residual``
         (N or N·m, output grid), ``force_scale`` (N) and ``seconds``.
+    reference : mapping
+        With ``reference: loaded`` (empty otherwise): every node's measured pose, the derived
+        unloaded pose, their displacement and elastic force, the fixed node and the statics
+        variant (:meth:`ocp.methods.book.loaded.LoadedReference.record`).
     versions : mapping of str to str
         Library versions, filled by :func:`library_versions` by default.
     """
@@ -178,6 +182,7 @@ class Meta:
     messages: tuple[str, ...] = ()
     versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
     mesh: Mapping = dataclasses.field(default_factory=dict)
+    reference: Mapping = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -193,6 +198,7 @@ class Meta:
         set_("messages", tuple(str(m) for m in self.messages))
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
         set_("mesh", MappingProxyType(_plain(dict(self.mesh), "meta.mesh")))
+        set_("reference", MappingProxyType(_plain(dict(self.reference), "meta.reference")))
 
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
@@ -200,7 +206,9 @@ class Meta:
                 "spec_file": self.spec_file, "status": self.status.value, "iterations": self.iterations,
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
                 "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions),
-                "mesh": _plain(dict(self.mesh), "meta.mesh")}
+                "mesh": _plain(dict(self.mesh), "meta.mesh"),
+                # reference: loaded only, so that every other summary stays as it was
+                **({"reference": _plain(dict(self.reference), "meta.reference")} if self.reference else {})}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":
