@@ -275,3 +275,19 @@ def test_loaded_sensitivities_are_refused():
     loaded = parse(_loaded_line(_short_book(), {"arm1": 0.16, "arm2": 0.246, "object": 0.2}), MODELS)
     with pytest.raises(SpecError, match=r"^reference: expected reference: unloaded for parameters"):
         parameters_of(loaded, ["object.mass"])
+
+
+def test_shipped_book_loaded_is_the_book_example_measured():
+    from ocp.spec.linear import unloaded_poses
+
+    loaded, plain = spec_data("book_loaded"), spec_data("book_linear")
+    for key in ("phases", "dt", "conditions", "object", "leader", "gravity"):
+        assert loaded[key] == plain[key], key
+    ref = loaded_reference(parse(loaded, MODELS))
+    for name, pose in unloaded_poses(parse(plain, MODELS)).items():
+        assert ref.unloaded[name] == pytest.approx(pose, abs=1e-15), name
+    short = _short_book()
+    loaded.update(dt=short["dt"], phases=short["phases"])
+    a = ocp.solve(parse(short, MODELS), method="book", joints=False)
+    b = ocp.solve(parse(loaded, MODELS), method="book", joints=False)
+    assert _max_diff(a, b, ("Y.",)) <= 1e-9
