@@ -213,6 +213,77 @@ def test_planar_object_conditions_are_exact_with_the_measured_K():
     assert ref.displacement["arm1"][2] != 0.0  # the leader's moment turns it
 
 
+def _planar_leader() -> dict:
+    """The planar example under leader conditions: the leader held at its unloaded pose for
+    0.2 s while arm2 squeezes, carrying less than half the weight and a moment, so that the
+    object hangs turned (the object, massive, is found by the methods)."""
+    data = _short_planar()
+    data.update(conditions="leader", name="planar_leader")
+    data["phases"] = [{"name": "gripping", "kind": "gripping", "t_end": 0.2,
+                       "forces": {"arm2": {"frame": "object", "x": {"kind": "smoothstep", "start": -10.0, "end": -60.0},
+                                           "z": 20.0, "ry": 1.5}}}]
+    return data
+
+
+def _planar_leader_loaded(data: dict) -> dict:
+    """Its equilibrium at t_start with the leader held (y_v = 0), by numpy: the leader's wrench
+    (f1, M1) balances the follower's and the object's weight; the leader's connection, deformed by
+    δ1 = C1⁻¹ (R0ᵀ f1, M1), places the object, p0 = p1 − R0 (ρ1 + δ1_p), θ0 = θ1 − φ1 − δ1_θ;
+    the follower sits at δ2 = C2⁻¹ (R0ᵀ f2, M2) from it.  A fixed point in (θ0, M1)."""
+    conns = {c["contact"]: c for c in data["elastic"]["connections"]}
+    C = {k: np.diag(np.asarray(c["stiffness"], dtype=float)) for k, c in conns.items()}
+    rho = {k: np.asarray(c["offset"], dtype=float) for k, c in conns.items()}
+    phi = {k: float(c["angle"]) for k, c in conns.items()}
+    obj = data["object"]
+    q0 = np.asarray(obj["pose"], dtype=float)
+    p1 = q0[:2] + _rot(q0[2]) @ rho["arm1"]
+    th1 = q0[2] + phi["arm1"]  # the leader's unloaded (= measured) pose
+    w2 = np.array([-10.0, 20.0])  # arm2's start force in the object frame, and its moment M2
+    M2 = 1.5
+    G0 = np.array([0.0, -obj["mass"] * G])
+
+    def moment(p, f):
+        return p[1] * f[0] - p[0] * f[1]
+
+    th0, M1 = q0[2], 0.0
+    for _ in range(200):
+        R0 = _rot(th0)
+        f2 = R0 @ w2
+        f1 = -f2 - G0
+        d1 = np.linalg.solve(C["arm1"], np.r_[R0.T @ f1, M1])
+        th0 = th1 - phi["arm1"] - d1[2]
+        R0 = _rot(th0)
+        p0 = p1 - R0 @ (rho["arm1"] + d1[:2])
+        d2 = np.linalg.solve(C["arm2"], np.r_[w2, M2])
+        p2 = p0 + R0 @ (rho["arm2"] + d2[:2])
+        M1 = -(moment(p1, f1) + M2 + moment(p2, f2) + moment(p0, G0))
+    th2 = th0 + phi["arm2"] + d2[2]
+    out = yaml.safe_load(yaml.safe_dump(data))
+    out["reference"] = "loaded"
+    out["object"]["pose"] = [float(p0[0]), float(p0[1]), float(th0)]
+    for c in out["contacts"]:
+        p, th = (p1, th1) if c["name"] == "arm1" else (p2, th2)
+        c["pose"] = [float(p[0]), float(p[1]), float(th)]
+        conn = next(k for k in out["elastic"]["connections"] if k["contact"] == c["name"])
+        conn["offset"] = (_rot(th0).T @ (p - p0)).tolist()
+        conn["angle"] = float(th - th0)
+    return out
+
+
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_loaded_planar_leader_conditions(method):
+    data = _planar_leader()
+    loaded = parse(_planar_leader_loaded(data), MODELS)
+    ref = loaded_reference(loaded)
+    assert ref.variant == "(229)-(230)" and ref.iterations >= 1  # the object turns: K at the measured state misses
+    assert ref.unloaded["object"] == pytest.approx([0.5, 0.4, 0.0], abs=1e-11)
+    assert ref.unloaded["arm2"] == pytest.approx([0.65, 0.4, 0.0], abs=1e-11)
+    a = ocp.solve(parse(data, MODELS), method=method, joints=False)
+    b = ocp.solve(loaded, method=method, joints=False)
+    assert _max_diff(a, b, ("Y.",)) <= 1e-9
+    assert _max_diff(a, b, ("F.",)) <= 1e-6
+
+
 # ------------------------------------------------------------------ what the run reports
 
 def test_solve_reports_the_measured_and_the_unloaded_state(tmp_path, capsys):
