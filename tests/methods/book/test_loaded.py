@@ -61,6 +61,17 @@ def _max_diff(a, b, prefix=("Y.", "F.")) -> float:
     return max(float(np.abs(a[c] - b[c]).max()) for c in a.columns if c.startswith(prefix))
 
 
+def _same_nominal(data: dict, loaded, method: str):
+    """The nominals of the unloaded spec ``data`` and of the loaded spec ``loaded`` agree: node
+    poses to 1e-9 m (rad), contact forces to 1e-6 N.  Returns the loaded one's."""
+    a = ocp.solve(parse(data, MODELS), method=method, joints=False)
+    b = ocp.solve(loaded, method=method, joints=False)
+    assert _max_diff(a, b, ("Y.",)) <= 1e-9, method
+    assert _max_diff(a, b, ("F.",)) <= 1e-6, method
+    assert not a.meta.reference  # an unloaded spec records none
+    return b
+
+
 def test_book_example_displacement_by_hand():
     # object conditions at t = 0: y_0 = 0, F_e0 = G_0 = −m g, F_e2 = F_c2(0) = 2·F0 = −40 N (268);
     # the leader's force balances: F_c1 = m g − F_c2 = 285.25 N, so y_1 = −F_c1/c_p... as a spring
@@ -91,14 +102,9 @@ def test_loaded_book_example_gives_the_unloaded_nominal(method):
     K = _book_K()
     y12 = np.linalg.solve(K[:2, :2], [M0 * G + 40.0, -40.0])
     Y = {"arm1": 0.15 + y12[0], "arm2": 0.25 + y12[1], "object": 0.2}
-    a = ocp.solve(parse(data, MODELS), method=method, joints=False)
-    b = ocp.solve(parse(_loaded_line(data, Y), MODELS), method=method, joints=False)
-    assert _max_diff(a, b, ("Y.",)) <= 1e-9
-    assert _max_diff(a, b, ("F.",)) <= 1e-6
-    rec = b.meta.reference
+    rec = _same_nominal(data, parse(_loaded_line(data, Y), MODELS), method).meta.reference
     assert rec["kind"] == "loaded" and rec["measured"]["arm1"] == pytest.approx([Y["arm1"]], abs=0)
     assert rec["unloaded"]["arm1"] == pytest.approx([0.15], abs=1e-14)
-    assert not a.meta.reference  # an unloaded spec records none
 
 
 def test_loaded_leader_conditions_fix_the_leader():
@@ -113,9 +119,7 @@ def test_loaded_leader_conditions_fix_the_leader():
     for name, u in (("arm1", 0.15), ("arm2", 0.25), ("object", 0.2)):
         assert ref.unloaded[name] == pytest.approx([u], abs=1e-14)
     for method in ("book", "collocation"):
-        a = ocp.solve(parse(data, MODELS), method=method, joints=False)
-        b = ocp.solve(loaded, method=method, joints=False)
-        assert _max_diff(a, b, ("Y.",)) <= 1e-9, method
+        _same_nominal(data, loaded, method)
 
 
 def test_loaded_hardening_is_newton_on_the_model():
@@ -172,13 +176,20 @@ def _planar_loaded(data: dict) -> dict:
         p1, th1 = place("arm1", f1, m1)
         m1 = -(moment(p1, f1) + m2 + moment(p2, f2) + moment(p0, G0))
     p1, th1 = place("arm1", f1, m1)
-    out = yaml.safe_load(yaml.safe_dump(data))
+    return _loaded_planar(data, (p0, th0), {"arm1": (p1, th1), "arm2": (p2, th2)})
+
+
+def _loaded_planar(data: dict, obj: tuple, contacts: dict) -> dict:
+    """``data`` with ``reference: loaded`` and the measured poses: the object's ``(p0, θ0)``, each
+    contact's ``(p, θ)`` and its placement in the object frame as its connection's offset and angle."""
+    (p0, th0), out = obj, yaml.safe_load(yaml.safe_dump(data))
     out["reference"] = "loaded"
+    out["object"]["pose"] = [float(p0[0]), float(p0[1]), float(th0)]
     for c in out["contacts"]:
-        p, th = (p1, th1) if c["name"] == "arm1" else (p2, th2)
+        p, th = contacts[c["name"]]
         c["pose"] = [float(p[0]), float(p[1]), float(th)]
         conn = next(k for k in out["elastic"]["connections"] if k["contact"] == c["name"])
-        conn["offset"] = (R0.T @ (p - p0)).tolist()
+        conn["offset"] = (_rot(th0).T @ (p - p0)).tolist()
         conn["angle"] = float(th - th0)
     return out
 
@@ -198,10 +209,7 @@ def test_loaded_planar_gives_the_unloaded_nominal(method):
     # the unloaded contacts of the spec: the connections' offsets from the object
     assert ref.unloaded["arm1"] == pytest.approx([0.35, 0.4, 0.0], abs=1e-12)
     assert ref.unloaded["arm2"] == pytest.approx([0.65, 0.4, 0.0], abs=1e-12)
-    a = ocp.solve(parse(data, MODELS), method=method, joints=False)
-    b = ocp.solve(loaded, method=method, joints=False)
-    assert _max_diff(a, b, ("Y.",)) <= 1e-9
-    assert _max_diff(a, b, ("F.",)) <= 1e-6
+    _same_nominal(data, loaded, method)
 
 
 def test_planar_object_conditions_are_exact_with_the_measured_K():
@@ -258,16 +266,7 @@ def _planar_leader_loaded(data: dict) -> dict:
         p2 = p0 + R0 @ (rho["arm2"] + d2[:2])
         M1 = -(moment(p1, f1) + M2 + moment(p2, f2) + moment(p0, G0))
     th2 = th0 + phi["arm2"] + d2[2]
-    out = yaml.safe_load(yaml.safe_dump(data))
-    out["reference"] = "loaded"
-    out["object"]["pose"] = [float(p0[0]), float(p0[1]), float(th0)]
-    for c in out["contacts"]:
-        p, th = (p1, th1) if c["name"] == "arm1" else (p2, th2)
-        c["pose"] = [float(p[0]), float(p[1]), float(th)]
-        conn = next(k for k in out["elastic"]["connections"] if k["contact"] == c["name"])
-        conn["offset"] = (_rot(th0).T @ (p - p0)).tolist()
-        conn["angle"] = float(th - th0)
-    return out
+    return _loaded_planar(data, (p0, th0), {"arm1": (p1, th1), "arm2": (p2, th2)})
 
 
 @pytest.mark.parametrize("method", ["book", "collocation"])
@@ -278,10 +277,109 @@ def test_loaded_planar_leader_conditions(method):
     assert ref.variant == "(229)-(230)" and ref.iterations >= 1  # the object turns: K at the measured state misses
     assert ref.unloaded["object"] == pytest.approx([0.5, 0.4, 0.0], abs=1e-11)
     assert ref.unloaded["arm2"] == pytest.approx([0.65, 0.4, 0.0], abs=1e-11)
-    a = ocp.solve(parse(data, MODELS), method=method, joints=False)
-    b = ocp.solve(loaded, method=method, joints=False)
-    assert _max_diff(a, b, ("Y.",)) <= 1e-9
-    assert _max_diff(a, b, ("F.",)) <= 1e-6
+    _same_nominal(data, loaded, method)
+
+
+# ------------------------------------------------------------------ spatial, exact equilibrium
+
+def _hat(a: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
+
+
+def _exp(a: np.ndarray) -> np.ndarray:
+    th, A = np.linalg.norm(a), _hat(a)
+    if th < 1e-12:
+        return np.eye(3) + A
+    return np.eye(3) + np.sin(th) / th * A + (1 - np.cos(th)) / th**2 * A @ A
+
+
+def _log(R: np.ndarray) -> np.ndarray:
+    th = np.arccos(np.clip((np.trace(R) - 1) / 2, -1.0, 1.0))
+    v = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2
+    return v if th < 1e-12 else th / np.sin(th) * v
+
+
+def _jr(a: np.ndarray) -> np.ndarray:
+    """The right Jacobian of SO(3): log(exp(a) exp(b)) = a + J_r(a)⁻¹ b + O(b²)."""
+    th, A = np.linalg.norm(a), _hat(a)
+    if th < 1e-12:
+        return np.eye(3) - 0.5 * A
+    return np.eye(3) - (1 - np.cos(th)) / th**2 * A + (th - np.sin(th)) / th**3 * A @ A
+
+
+def _spatial_loaded(data: dict) -> dict:
+    """The spatial example's equilibrium at t_start with the object held (y_0 = 0), by numpy: a
+    contact's deformation δ = (R0ᵀ(p − p0) − ρ, log(Φᵀ R0ᵀ R)) carries the world wrench
+    f = R0 (Cδ)_p, M = R J_r(δ_r)⁻ᵀ (Cδ)_r (a world rotation increment ω of the contact moves δ_r
+    by J_r⁻¹ Rᵀ ω), inverted by a fixed point; the leader's wrench balances the object:
+    Σ f = 0 and Σ (M + p × f) = 0 over the nodes, the object's weight included."""
+    obj = data["object"]
+    q0 = np.asarray(obj["pose"], dtype=float)
+    p0, R0 = q0[:3], _exp(q0[3:])
+    conns = {c["contact"]: c for c in data["elastic"]["connections"]}
+    G0 = np.array([0.0, 0.0, -obj["mass"] * G])
+
+    def place(name, f, M):
+        c = conns[name]
+        C = np.diag(np.asarray(c["stiffness"], dtype=float))
+        rho, Phi = np.asarray(c["offset"], dtype=float), _exp(np.asarray(c["angle"], dtype=float))
+        dr = np.zeros(3)
+        for _ in range(100):
+            R = R0 @ Phi @ _exp(dr)
+            d = np.linalg.solve(C, np.r_[R0.T @ f, _jr(dr).T @ R.T @ M])
+            dr = d[3:]
+        return p0 + R0 @ (rho + d[:3]), R0 @ Phi @ _exp(dr)
+
+    forces = {}
+    for name, fp in data["phases"][0]["forces"].items():
+        w = np.array([(fp.get(k, 0.0)["start"] if isinstance(fp.get(k, 0.0), dict) else fp.get(k, 0.0))
+                      for k in ("x", "y", "z", "rx", "ry", "rz")], dtype=float)
+        if fp.get("frame") == "object":
+            w = np.r_[R0 @ w[:3], R0 @ w[3:]]
+        forces[name] = w
+    poses = {name: place(name, w[:3], w[3:]) for name, w in forces.items()}
+    f1 = -sum(w[:3] for w in forces.values()) - G0
+    rest = sum(w[3:] + np.cross(poses[nm][0], w[:3]) for nm, w in forces.items()) + np.cross(p0, G0)
+    M1 = np.zeros(3)
+    for _ in range(100):
+        p1, R1 = place(data["leader"], f1, M1)
+        M1 = -(rest + np.cross(p1, f1))
+    poses[data["leader"]] = place(data["leader"], f1, M1)
+    out = yaml.safe_load(yaml.safe_dump(data))
+    out["reference"] = "loaded"
+    for c in out["contacts"]:
+        p, R = poses[c["name"]]
+        c["pose"] = [*map(float, p), *map(float, _log(R))]
+        conn = next(k for k in out["elastic"]["connections"] if k["contact"] == c["name"])
+        conn["offset"] = (R0.T @ (p - p0)).tolist()
+        conn["angle"] = _log(R0.T @ R).tolist()
+    return out
+
+
+def _short_spatial() -> dict:
+    """The spatial example on a short horizon, its followers carrying unequal shares of the
+    weight and arm2 a moment, so that every contact turns."""
+    data = spec_data("spatial_three_arm")
+    data["dt"] = 0.02
+    data["phases"][0]["t_end"], data["phases"][1]["t_end"] = 0.1, 0.3
+    forces = data["phases"][0]["forces"]
+    forces["arm2"].update(z=14.0, rx=0.8, ry=-0.5)
+    forces["arm3"].update(z=25.0, rz={"kind": "linear", "start": 0.3, "end": 0.6})
+    return data
+
+
+@pytest.mark.parametrize("method", ["book", pytest.param("collocation", marks=pytest.mark.heavy)])
+def test_loaded_spatial_gives_the_unloaded_nominal(method):
+    data = _short_spatial()
+    loaded = parse(_spatial_loaded(data), MODELS)
+    ref = loaded_reference(loaded)
+    for name in ("arm1", "arm2", "arm3"):
+        assert np.abs(ref.displacement[name][3:]).max() > 1e-3, name  # every contact turns
+    for k, c in enumerate(data["elastic"]["connections"]):
+        assert ref.unloaded[c["contact"]][:3] == pytest.approx(np.r_[0.5, 0.0, 0.5] + np.asarray(c["offset"], float),
+                                                               abs=1e-12)
+        assert ref.unloaded[c["contact"]][3:] == pytest.approx([0.0, 0.0, 0.0], abs=1e-12)
+    _same_nominal(data, loaded, method)
 
 
 # ------------------------------------------------------------------ what the run reports
