@@ -133,10 +133,29 @@ def test_loaded_hardening_is_newton_on_the_model():
         r = np.roots([4.0e7, 0.0, c, -F])
         d.append(float(r[np.abs(r.imag) < 1e-12].real[0]))
     Y = {"arm1": 0.15 + d[0], "arm2": 0.25 + d[1], "object": 0.2}
-    ref = loaded_reference(parse(_loaded_line(data, Y), MODELS))
+    loaded = parse(_loaded_line(data, Y), MODELS)
+    ref = loaded_reference(loaded)
     assert ref.iterations >= 1  # the linear statics alone miss the cubic term
     assert ref.unloaded["arm1"] == pytest.approx([0.15], abs=1e-12)
     assert ref.unloaded["arm2"] == pytest.approx([0.25], abs=1e-12)
+    _same_nominal(data, loaded, "book")
+
+
+def test_loaded_matrix_on_the_line():
+    # kind: matrix (docs/spec.md's K of the book example): the contacts' poses are the measured ones
+    data = _short_book()
+    data["elastic"] = {"kind": "matrix", "order": ["arm1", "object", "arm2"],
+                       "K": [[CP, -CP, 0.0], [-CP, CP + CK, -CK], [0.0, -CK, CK]]}
+    data["contacts"][0]["pose"], data["contacts"][1]["pose"] = [0.15], [0.25]
+    y12 = np.linalg.solve(_book_K()[:2, :2], [M0 * G + 40.0, -40.0])
+    loaded = yaml.safe_load(yaml.safe_dump(data))
+    loaded["reference"] = "loaded"
+    loaded["contacts"][0]["pose"], loaded["contacts"][1]["pose"] = [0.15 + float(y12[0])], [0.25 + float(y12[1])]
+    loaded = parse(loaded, MODELS)
+    ref = loaded_reference(loaded)
+    assert ref.unloaded["arm1"] == pytest.approx([0.15], abs=1e-15)
+    assert ref.unloaded["arm2"] == pytest.approx([0.25], abs=1e-15)
+    _same_nominal(data, loaded, "book")
 
 
 # ------------------------------------------------------------------ planar, exact equilibrium
