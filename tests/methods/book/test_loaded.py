@@ -20,6 +20,7 @@ import ocp
 from conftest import MODELS, book_leader_data, spec_data
 from ocp.errors import SpecError
 from ocp.pipeline import loaded_reference
+from ocp.results.nominal import read
 from ocp.spec import parse
 
 G = 9.81
@@ -422,6 +423,9 @@ def test_solve_reports_the_measured_and_the_unloaded_state(tmp_path, capsys):
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["reference"]["measured"]["arm1"] == pytest.approx([0.15 + y12[0]], abs=0)
     assert summary["reference"]["unloaded"]["arm2"] == pytest.approx([0.25], abs=1e-14)
+    assert summary["reference"]["displacement"]["arm1"] == pytest.approx([y12[0]], abs=1e-15)
+    back = read(tmp_path / "run")  # the nominal's metadata holds it too, through nominal.npz
+    assert back.meta.reference["measured"] == summary["reference"]["measured"]
 
 
 # ------------------------------------------------------------------ refused
