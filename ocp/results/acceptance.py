@@ -20,7 +20,7 @@ from ocp.model.task import Task
 from ocp.results.nominal import Nominal, Status
 from ocp.results.smoothness import measure, verdict
 
-__all__ = ["add_joints", "checked", "smooth"]
+__all__ = ["add_joints", "checked", "contained", "smooth"]
 
 
 def add_joints(system: System, nominal: Nominal) -> Nominal:
@@ -72,7 +72,26 @@ def checked(task: Task, nominal: Nominal, method: str, notes=(), joints: bool = 
             partial=nominal,
         )
     nominal = add_joints(task.system, nominal) if joints else nominal
-    return smooth(nominal)
+    return smooth(contained(task.system, nominal))
+
+
+def contained(system: System, nominal: Nominal) -> Nominal:
+    """Under leader conditions (the object's displacement free), the nominal with the object's
+    MC checked against the figure of the contact points at every sample
+    (:mod:`ocp.results.containment`): ``containment_outside`` (m) in its residuals, and a solved
+    nominal whose MC leaves the figure by more than the margin ``inaccurate``, with the message
+    naming the time and distance.  Other conditions prescribe the object: returned as it is."""
+    if system.conditions != "leader" or len(system.contacts) < 2:
+        return nominal
+    from ocp.results.containment import containment, message
+
+    pos = system.space.position_dim
+    found = containment(nominal.t, nominal.block("Y", system.object)[:, :pos],
+                        [nominal.block("Y", c)[:, :pos] for c in system.contacts])
+    note = message(found, system.object)
+    status = Status.INACCURATE if note and nominal.meta.status is Status.SOLVED else nominal.meta.status
+    return nominal.with_meta(status=status, messages=(*nominal.meta.messages, *([note] if note else [])),
+                             residuals={**nominal.meta.residuals, "containment_outside": found["outside"]})
 
 
 def smooth(nominal: Nominal) -> Nominal:
