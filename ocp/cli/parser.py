@@ -224,8 +224,13 @@ def _parser() -> argparse.ArgumentParser:
                     help="joint PD damping, N·m·s/rad (revolute) or N·s/m (prismatic)")
     si.add_argument("--torque-points", type=integer(2, what="an integer number of points per phase"),
                     default=None, metavar="K",
-                    help="apply torques joined linearly through K points per phase (2: the book's "
-                    "Step 6a) (default: the nominal torques at every sample)")
+                    help="the book's locally stabilized variant (Steps 4a-7a, 10a-12a): torques from the "
+                    "statics at rest (gripping) and the rigid transfer (motion) at K points per phase, a "
+                    "cubic spline through them (2: the book's straight line of Step 6a) (default: the "
+                    "nominal torques at every sample)")
+    si.add_argument("--out", metavar="DIR2", default=None,
+                    help="with --torque-points: also write the stabilized motion as a result folder of "
+                    "its own (method book-stabilized), replaced whole (default: none)")
     si.add_argument("--tolerance", type=number(0.0, lo_open=True, what="a finite positive number"), default=1e-3,
                     help="largest deviation from the nominal (m or rad) the verdict accepts")
     si.add_argument("--engine", choices=("pinocchio", "mujoco"), default="pinocchio",

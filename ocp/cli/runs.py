@@ -150,12 +150,18 @@ def _simulate(args) -> int:
     from ocp.pipeline import system_of
 
     _dir_and_spec(args)
+    if args.out is not None and (args.torque_points is None or args.engine != "pinocchio"):
+        raise SpecError("--out", "the stabilized motion's folder needs --torque-points K (and the pinocchio engine)")
     checked = _checked(args.dir)
     nom = read(args.dir, checked)
     spec = _spec_of(args, checked)
     print("\n".join(simulate_header(spec.name, nom, Path(args.dir), args.kp, args.kd, args.torque_points)))
     if args.engine == "mujoco":
         return _simulate_mujoco(args, spec, nom)
+    if args.torque_points is not None:
+        from ocp.cli.stabilize import simulate_stabilized
+
+        return simulate_stabilized(args, spec, nom, _simulated)
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("simulation"):
             sim = sim_mod.simulate(system_of(spec), nom, kp=args.kp, kd=args.kd, torque_points=args.torque_points)

@@ -63,7 +63,7 @@ def simulation_mode(kp: float, kd: float, torque_points: int | None) -> str:
     """One phrase for what is simulated, e.g. for a figure title."""
     how = "open loop" if not (kp or kd) else f"joint PD, kp = {kp:g}, kd = {kd:g}"
     torques = ("nominal torques" if torque_points is None
-               else f"torques joined linearly through {torque_points} points per phase")
+               else f"the book's torque points, {torque_points} per phase, and a cubic spline through them")
     return f"{how}, {torques}"
 
 
@@ -79,9 +79,10 @@ def simulate_header(spec_name: str, nom: Nominal, folder: Path, kp: float, kd: f
     if torque_points is None:
         lines.append("  torques: the nominal torques at every sample (linear in between)")
     else:
-        step = " (the book's Step 6a)" if torque_points == 2 else ""
-        lines.append(f"  torques: per phase, the nominal torques at {torque_points} equally spaced "
-                     f"instants joined linearly{step}")
+        step = " (the book's Step 6a: a straight line)" if torque_points == 2 else ""
+        lines.append(f"  torques: per phase, the book's torque points at {torque_points} equally spaced "
+                     f"instants (statics at rest in gripping, the rigid transfer in motion) and a cubic "
+                     f"spline through them{step}")
     return [printable(line) for line in lines]
 
 

@@ -14,7 +14,7 @@ is reproduced open loop up to integration and interpolation error; that is the p
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -36,6 +36,8 @@ class Simulation:
     Y: dict  # node -> (N, n) node poses
     deviation: dict  # name -> max |simulated − nominal| (m, rad)
     stabilized: bool
+    x: np.ndarray | None = field(default=None, repr=False)  # (N, nx) the state (:func:`dynamics`)
+    tau: np.ndarray | None = field(default=None, repr=False)  # (N, nq_all) joint torques applied
 
 
 def _check(system: System, nominal: Nominal) -> None:
@@ -109,47 +111,21 @@ def simulate(system: System, nominal: Nominal, kp: float = 0.0, kd: float = 0.0,
         stabilized system they simulate.
     """
     _check(system, nominal)
-    model = system.model
     damping = system.damping if damping is None else damping
-    space, n = system.space, system.n
+    model, space, n = system.model, system.space, system.n
     arms = {name: system.arms[name] for name in system.contacts}
     t = nominal.t
     N = t.size
-    qs = {a: ca.SX.sym(f"q_{a}", arm.nq) for a, arm in arms.items()}
-    dqs = {a: ca.SX.sym(f"dq_{a}", arm.nq) for a, arm in arms.items()}
-    Y0, V0 = ca.SX.sym("Y0", n), ca.SX.sym("V0", n)  # object pose; object twist (world)
-    Yn, nun = [], []
-    for name in model.names[:-1]:
-        arm = arms[name]
-        p, R = arm.fk(qs[name])
-        Yn.append(space.pose_of_frame(p, R))
-        nun.append(space.reduce6(arm.jacobian(qs[name]) @ dqs[name]))
-    Y = ca.vertcat(*Yn, Y0)
-    nu = ca.vertcat(*nun, V0)
-    F = network_forces(model, damping)(Y, nu)
-    # object: W ν̇ + b = −F_0 + G_0 (the inertial Function is linear in ν̇: read W and b off it)
-    sl0 = model.slice(system.object)
-    dnu = ca.SX.sym("dnu", model.size)
-    Fi = model.inertial(Y, nu, dnu)[sl0]
-    zero_acc = ca.DM.zeros(model.size)
-    W0 = ca.substitute(ca.jacobian(Fi, dnu)[:, sl0.start:sl0.stop], dnu, zero_acc)
-    b0 = ca.substitute(Fi, dnu, zero_acc)
-    dV0 = ca.solve(W0, -F[sl0] + model.G[sl0] - b0)
-    dY0 = space.rates(Y0, V0)
-    # one output interval [t_k, t_k+1] at a time: the nominal inputs vary linearly across it
+    dyn = dynamics(system, damping)
     nq_all = sum(arm.nq for arm in arms.values())
+    x = ca.SX.sym("x", dyn.size1_in(0))
+    q_x, dq_x = x[:nq_all], x[nq_all:2 * nq_all]
+    # one output interval [t_k, t_k+1] at a time: the nominal inputs vary linearly across it
     s_, h = ca.SX.sym("s"), ca.SX.sym("h")
     ends = {k: ca.SX.sym(k, nq_all, 2) for k in ("tau", "q", "dq")}
     lerp = {k: v[:, 0] + s_ * (v[:, 1] - v[:, 0]) for k, v in ends.items()}
-    rhs, k0 = [], 0
-    for name, arm in arms.items():
-        sl = slice(k0, k0 + arm.nq)
-        k0 += arm.nq
-        tau = lerp["tau"][sl] + kp * (lerp["q"][sl] - qs[name]) + kd * (lerp["dq"][sl] - dqs[name])
-        W = space.embed6(F[model.slice(name)])
-        rhs.append(arm.forward_dynamics(qs[name], dqs[name], tau, W))
-    x = ca.vertcat(*[qs[a] for a in arms], *[dqs[a] for a in arms], Y0, V0)
-    xdot = ca.vertcat(*[dqs[a] for a in arms], *rhs, dY0, dV0)
+    tau = lerp["tau"] + kp * (lerp["q"] - q_x) + kd * (lerp["dq"] - dq_x)
+    xdot = dyn(x, tau)[0]
     par = ca.vertcat(h, *[ca.vec(v) for v in ends.values()])
     opts = {"abstol": 1e-11, "reltol": 1e-11, "max_num_steps": 1_000_000}
     step = ca.integrator("simulation_step", "cvodes", {"t": s_, "x": x, "p": par, "ode": h * xdot}, 0.0, 1.0, opts)
@@ -179,6 +155,7 @@ def simulate(system: System, nominal: Nominal, kp: float = 0.0, kd: float = 0.0,
         out_dq[a] = X[:, k:k + arm.nq]
         k += arm.nq
     Yobj = X[:, k:k + n]
+    applied = series["tau"] + kp * (series["q"] - X[:, :nq_all]) + kd * (series["dq"] - X[:, nq_all:2 * nq_all])
     Ysim = {name: forward_kinematics(arms[name], space, out_q[name]) for name in model.names[:-1]}
     Ysim[system.object] = Yobj
     dev = {}
@@ -187,7 +164,52 @@ def simulate(system: System, nominal: Nominal, kp: float = 0.0, kd: float = 0.0,
         dev[f"q.{a}"] = float(np.abs(out_q[a] - qn).max())
     for name, Ys in Ysim.items():
         dev[f"Y.{name}"] = float(np.abs(Ys - nominal.block("Y", name)).max())
-    return Simulation(t=t, q=out_q, dq=out_dq, Y=Ysim, deviation=dev, stabilized=bool(kp or kd))
+    return Simulation(t=t, q=out_q, dq=out_dq, Y=Ysim, deviation=dev, stabilized=bool(kp or kd), x=X, tau=applied)
+
+
+def dynamics(system: System, damping: bool | None = None) -> ca.Function:
+    """``(x, tau) -> (xdot, Y, nu, dnu, F)``: the cooperative system's equations of motion.
+
+    ``x`` stacks the arms' joint positions, then their rates (arms in the spec's contact order),
+    then the object's pose and twist; ``tau`` the joint torques applied (all arms).  Outputs: the
+    state's rate, every node's pose, twist and twist rate (internal order; a contact's from its
+    arm's kinematics, the object's from Newton–Euler) and the world wrench each node exerts on
+    the network (:func:`network_forces`).  The one model of :func:`simulate`, and what reads a
+    simulated state back as a nominal (:mod:`ocp.outputs.stabilized`).
+    """
+    model, space, n = system.model, system.space, system.n
+    damping = system.damping if damping is None else damping
+    arms = {name: system.arms[name] for name in system.contacts}
+    qs = {a: ca.SX.sym(f"q_{a}", arm.nq) for a, arm in arms.items()}
+    dqs = {a: ca.SX.sym(f"dq_{a}", arm.nq) for a, arm in arms.items()}
+    taus = {a: ca.SX.sym(f"tau_{a}", arm.nq) for a, arm in arms.items()}
+    Y0, V0 = ca.SX.sym("Y0", n), ca.SX.sym("V0", n)  # object pose; object twist (world)
+    Yn, nun = [], []
+    for name in model.names[:-1]:
+        arm = arms[name]
+        p, R = arm.fk(qs[name])
+        Yn.append(space.pose_of_frame(p, R))
+        nun.append(space.reduce6(arm.jacobian(qs[name]) @ dqs[name]))
+    Y = ca.vertcat(*Yn, Y0)
+    nu = ca.vertcat(*nun, V0)
+    F = network_forces(model, damping)(Y, nu)
+    # object: W ν̇ + b = −F_0 + G_0 (the inertial Function is linear in ν̇: read W and b off it)
+    sl0 = model.slice(system.object)
+    dnu = ca.SX.sym("dnu", model.size)
+    Fi = model.inertial(Y, nu, dnu)[sl0]
+    zero_acc = ca.DM.zeros(model.size)
+    W0 = ca.substitute(ca.jacobian(Fi, dnu)[:, sl0.start:sl0.stop], dnu, zero_acc)
+    b0 = ca.substitute(Fi, dnu, zero_acc)
+    dV0 = ca.solve(W0, -F[sl0] + model.G[sl0] - b0)
+    ddqs = {name: arm.forward_dynamics(qs[name], dqs[name], taus[name], space.embed6(F[model.slice(name)]))
+            for name, arm in arms.items()}
+    # a contact's twist rate: ν = J(q) q̇ differentiated along the motion
+    dnus = [ca.jacobian(nun[j], qs[name]) @ dqs[name] + ca.jacobian(nun[j], dqs[name]) @ ddqs[name]
+            for j, name in enumerate(model.names[:-1])]
+    x = ca.vertcat(*qs.values(), *dqs.values(), Y0, V0)
+    xdot = ca.vertcat(*dqs.values(), *ddqs.values(), space.rates(Y0, V0), dV0)
+    return ca.Function("dynamics", [x, ca.vertcat(*taus.values())], [xdot, Y, nu, ca.vertcat(*dnus, dV0), F],
+                       ["x", "tau"], ["xdot", "Y", "nu", "dnu", "F"])
 
 
 def write(sim: Simulation, nominal: Nominal, out_dir, kp: float, kd: float,
