@@ -312,6 +312,10 @@ def _parser() -> argparse.ArgumentParser:
     add("schema", "print the JSON Schema of a spec")
     pl = add("plot", "(re)draw the figures of a result folder")
     pl.add_argument("dir", help="a result folder written by `ocp solve`")
+    pl.add_argument("--book", action="store_true",
+                    help="write the book's Figs. 27-31 (fig27.png ... fig31.png) instead, for a run of the "
+                    "book example's shape (a line, two contacts with arms, gripping then motion); Fig. 29 "
+                    "simulates the gripping open loop (default: the run's usual figures)")
     progress_args(pl)
     from ocp.cli.export import export_arguments
 

@@ -222,10 +222,27 @@ def _plot(args) -> int:
     from ocp.results.nominal import read
     from ocp.outputs.plots import write_figures
 
-    nom = read(args.dir, _checked(args.dir))  # names a failed run or a file that does not match
+    checked = _checked(args.dir)
+    nom = read(args.dir, checked)  # names a failed run or a file that does not match
+    system = None
+    if args.book:
+        from ocp.outputs.book_figures import check_shape
+        from ocp.pipeline import system_of
+
+        args.spec = None
+        system = system_of(_spec_of(args, checked))
+        try:
+            check_shape(system, nom)
+        except OcpError as err:  # an argument that does not fit the run: exit 2, nothing written
+            raise SpecError("--book", str(err).removeprefix("--book: ")) from None
     with runfolder.Run(args.dir, update=True, command=args.command_line) as run:
         with progress.stage("figures"):
-            names = [p.name for p in write_figures(nom, run.dir)]
+            if system is not None:
+                from ocp.outputs.book_figures import write_book_figures
+
+                names = [p.name for p in write_book_figures(system, nom, run.dir)]
+            else:
+                names = [p.name for p in write_figures(nom, run.dir)]
         out = run.commit("summary.json")
     for name in names:
         print(printable(out / name))
