@@ -131,7 +131,7 @@ def test_cli_writes_the_stabilized_motion_as_a_run_of_its_own(tmp_path):
     for c in data["contacts"]:
         c["arm"]["urdf"] = str(MODELS / c["arm"]["urdf"])
     (tmp_path / "grip.yaml").write_text(yaml.safe_dump(data))
-    run = lambda *a: subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True)
+    run = lambda *a: subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True, check=False)
     src, out = tmp_path / "src", tmp_path / "stab"
     assert run("solve", tmp_path / "grip.yaml", "--out", src, "--no-plots").returncode == 0
     r = run("simulate", src, "--torque-points", "2", "--out", src)
