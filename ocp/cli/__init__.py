@@ -2,7 +2,8 @@
 
 - ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
 - ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
-- ``simulate``: the arms and the object forward under a result folder's nominal torques;
+- ``simulate``: the arms and the object forward under a result folder's nominal torques (with
+  ``--torque-points K`` the book's stabilized variant, ``--out DIR2`` its motion as a run of its own);
 - ``animate``: a result folder in 3-D, an offline HTML page (optionally a GIF or MP4);
 - ``sensitivity``: a nominal and its derivatives in spec parameters (``sensitivity.csv``,
   band figures, which uncertainty moves the torques most);
@@ -12,7 +13,7 @@
 - ``reach``: the inverse kinematics of every arm along the task before solving (reachability,
   nearest joint limit, manipulability, a suggested ``q_guess``), a table on stdout;
 - ``schema``: the JSON Schema of a spec file;
-- ``plot``: redraw a result folder's figures from its files;
+- ``plot``: redraw a result folder's figures from its files (``--book``: the book's Figs. 27–31);
 - ``export``: a result folder's nominal for ROS 2, a rosbag2 (joint states, contact wrenches,
   TF) or one ``JointTrajectory`` YAML per arm (docs/ros2.md).
 
