@@ -3,6 +3,7 @@
 motion written as a result folder of its own (a nominal, method ``book-stabilized``)."""
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ocp.core import interrupts as signals
@@ -26,28 +27,38 @@ def _points_columns(result) -> tuple:
     return t, cols
 
 
-def _write_folder(out, spec, result, args, source: Path) -> Path:
+def _write_folder(out, spec, result, args, source: Path) -> tuple[Path, bool]:
     """The stabilized motion as one run in ``out``: nominal files, figures, the torque points,
-    the spec's copy; the head record says what it is and where it came from."""
+    the spec's copy; the head record says what it is and where it came from.  A motion that is
+    not ``solved`` (its Newton's law, smoothness or containment check failed) is a failed run:
+    ``FAILED.json`` and ``nominal.partial.csv``, as for ``ocp solve``.  Returns the folder and
+    whether the motion was solved."""
     from ocp.cli.common import _spec_record
     from ocp.cli.runcopy import copy_spec
+    from ocp.errors import SolveError
     from ocp.outputs.plots import write_figures
-    from ocp.results.nominal import write_csv, write_files
+    from ocp.results.nominal import write_csv, write_failure_files, write_files
 
+    nom = result.nominal
+    record = {"method": nom.meta.method, "torque_points": args.torque_points, "kp": args.kp, "kd": args.kd,
+              "source": str(source.resolve()), "source_method": result.source_method,
+              "fit": "per phase: a not-a-knot cubic spline through the torque points; the joint "
+                     "reference a cubic spline through their q, clamped to their dq at the phase's ends",
+              "max_deviation": result.simulation.deviation}
     with runfolder.Run(out, command=args.command_line) as run:
         about = _spec_record(spec, copy_spec(spec, run.dir))
-        write_files(result.nominal, run.dir)
         write_csv(run.dir / "torque_points.csv", *_points_columns(result))
+        if not nom.meta.status.ok:
+            err = SolveError(f"{nom.meta.method} ended {nom.meta.status.value!r}, not 'solved': "
+                             f"{'; '.join(nom.meta.messages[-2:])}", partial=nom, status=nom.meta.status)
+            write_failure_files(run.dir, err, nom, spec_info=about)
+            runfolder.seal(run.dir, "FAILED.json", extra={"stabilized": record})
+            return run.commit("FAILED.json"), False
+        write_files(nom, run.dir)
         with progress.stage("figures (stabilized)"):
-            write_figures(result.nominal, run.dir)
-        record = {"method": result.nominal.meta.method, "torque_points": args.torque_points,
-                  "kp": args.kp, "kd": args.kd, "source": str(source.resolve()),
-                  "source_method": result.source_method,
-                  "fit": "per phase: a not-a-knot cubic spline through the torque points; the joint "
-                         "reference a cubic Hermite spline through their q and dq",
-                  "max_deviation": result.simulation.deviation}
+            write_figures(nom, run.dir)
         runfolder.seal(run.dir, "summary.json", extra={"spec": about, "stabilized": record})
-        return run.commit("summary.json")
+        return run.commit("summary.json"), True
 
 
 def simulate_stabilized(args, spec, nom, report) -> int:
@@ -74,8 +85,15 @@ def simulate_stabilized(args, spec, nom, report) -> int:
         out = run.commit("summary.json")
     files = [out / p.name for p in (paths["csv"], paths["json"], png)]
     print("\n".join(simulate_lines(nom, sim.deviation, args.tolerance, files)))
+    solved = True
     if args.out is not None:
-        folder = _write_folder(args.out, spec, result, args, out)
+        folder, solved = _write_folder(args.out, spec, result, args, out)
+        files2 = "nominal.csv, summary.json, torque_points.csv" if solved else "FAILED.json, nominal.partial.csv, torque_points.csv"
         print(printable(f"wrote {folder}: the stabilized motion ({result.nominal.meta.method}, status "
-                        f"{result.nominal.meta.status.value}): nominal.csv, summary.json, torque_points.csv"))
-    return report(out, files, sim.deviation, args.tolerance, "simulation")
+                        f"{result.nominal.meta.status.value}): {files2}"))
+    code = report(out, files, sim.deviation, args.tolerance, "simulation")
+    if not solved:
+        print(printable(f"ocp: the stabilized motion ended {result.nominal.meta.status.value!r}, not 'solved'; "
+                        f"recorded in {folder / 'FAILED.json'}"), file=sys.stderr)
+        return 1
+    return code

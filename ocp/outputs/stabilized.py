@@ -17,7 +17,8 @@ stabilized cooperative system with torques known at a few points of each phase:
 - **fit** (Step 11a, Step 6a): per phase, a cubic spline through the torque points
   (:class:`scipy.interpolate.CubicSpline`, not-a-knot: C² within the phase; through 2 points it
   is the book's straight line of Step 6a, through 3 a parabola), and the joint reference of the
-  local feedback a cubic Hermite spline through the points' q and q̇;
+  local feedback a cubic spline through the points' q, its end slopes the points' q̇ there
+  (zero at both ends of gripping, Step 5a);
 - **simulate** (Steps 7a, 12a): :func:`ocp.outputs.simulate.simulate` with the joint PD feedback
   ``K_p (q_ref − q) + K_d (q̇_ref − q̇)`` driven by τ(t); the simulated motion read back as a
   nominal of its own (method ``book-stabilized``), checked like every nominal.
@@ -150,11 +151,12 @@ def torque_points(task: Task, K: int) -> list[PhasePoints]:
 
 def fitted(task: Task, points: list[PhasePoints], t: np.ndarray) -> dict:
     """τ(t), q_ref(t) and q̇_ref(t) of every arm on the times ``t``: per phase a C² cubic spline
-    through the torque points and a cubic Hermite spline through their q and q̇ (Step 11a).
+    through the torque points (Step 11a), and one through their q with the points' q̇ at the
+    phase's two ends (zero in gripping, Step 5a).
 
     Returns ``{"tau"|"q"|"dq": {arm: (len(t), nq)}}``; a time on a phase boundary belongs to the
     phase that ends there."""
-    from scipy.interpolate import CubicHermiteSpline, CubicSpline
+    from scipy.interpolate import CubicSpline
 
     phase = task.phase_of(t)
     out = {k: {a: np.zeros((t.size, task.system.arms[a].nq)) for a in task.system.armed} for k in ("tau", "q", "dq")}
@@ -162,7 +164,8 @@ def fitted(task: Task, points: list[PhasePoints], t: np.ndarray) -> dict:
         sel = phase == i
         for a in task.system.armed:
             spline = CubicSpline(pts.t, pts.tau[a], axis=0)
-            ref = CubicHermiteSpline(pts.t, pts.q[a], pts.dq[a], axis=0)
+            ends = ((1, pts.dq[a][0]), (1, pts.dq[a][-1]))  # the points' rates at the phase's ends
+            ref = CubicSpline(pts.t, pts.q[a], axis=0, bc_type=ends)
             out["tau"][a][sel], out["q"][a][sel], out["dq"][a][sel] = spline(t[sel]), ref(t[sel]), ref(t[sel], 1)
     return out
 

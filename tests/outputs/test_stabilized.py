@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 import yaml
-from conftest import MODELS, spec_data
+from conftest import MODELS, book_leader_data, spec_data
 from scipy.integrate import solve_ivp
 
 from ocp.model.task import Task
@@ -71,6 +71,27 @@ def test_motion_points_carry_the_nodes_rigidly_with_step9_forces(book_points):
     assert np.allclose(mot.tau["arm1"][:, 0], M1 * (ddY2 + G) + Fc1, atol=1e-8, rtol=0)
 
 
+@pytest.mark.parametrize("name", ["book_linear", pytest.param("planar_two_arm", marks=pytest.mark.heavy)])
+def test_step9_forces_and_loaded_poses_are_the_book_nominal_for_massless_connections(name):
+    """Massless, undamped connections: Newton's law at each point under the rigid motion's rates
+    is the book method's nominal there (an integration of the DAE), poses to 1e-9 m and forces to
+    1e-6 N; the rigid transfer the arms are put on differs from it by the deformation the motion
+    adds (planar: mm)."""
+    data = spec_data(name)
+    data["dt"] = 0.002
+    spec = parse(data, base_dir=MODELS)
+    nom, system = solve(spec), system_of(spec)
+    m = system.model
+    for pts in torque_points(Task(system), 5):
+        k = np.searchsorted(nom.t, pts.t - 1e-9)
+        Y = np.hstack([nom.block("Y", nm) for nm in m.names])[k]
+        F = np.hstack([nom.block("F", nm) for nm in m.names[:-1]])[k]
+        assert np.abs(pts.Y_loaded - Y).max() < 1e-9, pts.name
+        assert np.abs(pts.F - F).max() < 1e-6, pts.name
+        if name == "planar_two_arm" and pts.kind == "motion":
+            assert np.abs(pts.Y - Y).max() > 1e-3  # Step 10a's coordinates: the rigid transfer
+
+
 def test_fit_is_the_straight_line_of_step_6a_through_two_points_and_c2_through_more():
     task = Task(system_of(_book()))
     pts = torque_points(task, 2)
@@ -92,7 +113,7 @@ def test_fit_is_the_straight_line_of_step_6a_through_two_points_and_c2_through_m
 
 
 def test_stabilized_gripping_matches_an_independent_integration():
-    """Gripping only, K = 2: τ linear between the hand torques, q_ref the cubic Hermite between the
+    """Gripping only, K = 2: τ linear between the hand torques, q_ref the cubic between the
     hand statics (zero end rates); (262) and the object's law integrated by scipy."""
     spec = _book(dt=0.002, gripping_only=True)
     nom = solve(spec)
@@ -125,12 +146,57 @@ def test_stabilized_gripping_matches_an_independent_integration():
     assert dev == pytest.approx(np.abs(ref.y[4] - nom["Y.object.z"]).max(), abs=1e-8)
 
 
-def test_cli_writes_the_stabilized_motion_as_a_run_of_its_own(tmp_path):
-    data = spec_data("book_linear")
-    data.update(dt=0.002, phases=data["phases"][:1])
+def test_leader_conditions_gripping_points_by_hand():
+    """The leader held at 0.15 m, F_c2 to −100 N by a smoothstep: at rest the object hangs where
+    spring c_p carries its weight less F_c2, the follower where spring c_k carries F_c2."""
+    spec = parse(book_leader_data(dt=0.01), base_dir=MODELS)
+    grip = torque_points(Task(system_of(spec)), 3)[0]
+    for k, Fc2 in ((0, -20.0), (1, -60.0), (2, -100.0)):
+        F1 = M * G - Fc2
+        Y2 = 0.15 + 0.05 - F1 / CP
+        assert grip.Y_loaded[k, 2] == pytest.approx(Y2, abs=1e-12)  # internal order: arm1, arm2, object
+        assert grip.q["arm2"][k, 0] == pytest.approx(Y2 + 0.05 + Fc2 / CK, abs=1e-12)
+        assert grip.tau["arm1"][k, 0] == pytest.approx(M1 * G + F1, abs=1e-9)
+        assert grip.tau["arm2"][k, 0] == pytest.approx(M2 * G + Fc2, abs=1e-9)
+
+
+def _spec_file(tmp_path, data):
     for c in data["contacts"]:
         c["arm"]["urdf"] = str(MODELS / c["arm"]["urdf"])
     (tmp_path / "grip.yaml").write_text(yaml.safe_dump(data))
+    return tmp_path / "grip.yaml"
+
+
+def _run(*a):
+    return subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True, check=False)
+
+
+def test_a_stabilized_motion_that_is_not_solved_is_written_as_a_failed_run(tmp_path):
+    """A motion whose checks failed (here marked inaccurate) becomes FAILED.json and
+    nominal.partial.csv, never a summary.json that reads as a result."""
+    import argparse
+    import dataclasses
+
+    from ocp.cli.stabilize import _write_folder
+    from ocp.results.runfolder import verify
+
+    spec = _book(dt=0.01, gripping_only=True)
+    res = stabilized(Task(system_of(spec)), solve(spec), 2, 2e4, 500.0)
+    bad = res.nominal.with_meta(status="inaccurate", messages=("containment: made up for the test",))
+    args = argparse.Namespace(torque_points=2, kp=2e4, kd=500.0, command_line="ocp simulate")
+    folder, solved = _write_folder(tmp_path / "stab", spec, dataclasses.replace(res, nominal=bad), args, tmp_path)
+    assert not solved and not (folder / "summary.json").exists()
+    head = json.loads((folder / "FAILED.json").read_text())
+    assert head["status"] == "inaccurate" and "containment: made up" in head["message"]
+    assert head["stabilized"]["torque_points"] == 2 and head["spec"]["hash"] == spec.hash
+    assert {"nominal.partial.csv", "torque_points.csv"} <= set(verify(folder, "FAILED.json")["manifest"])
+
+
+@pytest.mark.heavy
+def test_cli_writes_the_stabilized_motion_as_a_run_of_its_own(tmp_path):
+    data = spec_data("book_linear")
+    data.update(dt=0.002, phases=data["phases"][:1])
+    _spec_file(tmp_path, data)
     run = lambda *a: subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True, check=False)
     src, out = tmp_path / "src", tmp_path / "stab"
     assert run("solve", tmp_path / "grip.yaml", "--out", src, "--no-plots").returncode == 0
