@@ -51,8 +51,8 @@ def check_shape(system: System, nominal: Nominal) -> None:
     """Refuse a run not of the book example's shape (ModelError saying what differs)."""
     kinds = [ph.kind for ph in system.phases]
     why = []
-    if nominal.space != "line":
-        why.append(f"its space is {nominal.space!r}, not 'line'")
+    if tuple(system.coords) != ("z",):  # the book example's one vertical coordinate
+        why.append(f"its space is {nominal.space!r} ({', '.join(system.coords)}), not the line's z")
     if len(nominal.contacts) != 2:
         why.append(f"it has {len(nominal.contacts)} contacts, not 2")
     if "gripping" not in kinds or "motion" not in kinds:

@@ -96,3 +96,26 @@ def test_files_are_written_and_other_shapes_refused(book, tmp_path):
     spec = parse(data, base_dir=MODELS)
     with pytest.raises(ModelError, match="needs a gripping phase and a motion phase"):
         check_shape(system_of(spec), solve(spec))
+
+
+@pytest.mark.heavy
+def test_cli_plot_book_refuses_another_shape_with_exit_2(tmp_path):
+    import subprocess
+    import sys
+
+    import yaml
+
+    data = spec_data("book_linear")
+    data.update(dt=0.01, phases=data["phases"][:1])
+    for c in data["contacts"]:
+        c["arm"]["urdf"] = str(MODELS / c["arm"]["urdf"])
+    (tmp_path / "grip.yaml").write_text(yaml.safe_dump(data))
+
+    def run(*a):
+        return subprocess.run([sys.executable, "-m", "ocp", *map(str, a)], capture_output=True, text=True, check=False)
+
+    assert run("solve", tmp_path / "grip.yaml", "--out", tmp_path / "g", "--no-plots").returncode == 0
+    before = sorted(p.name for p in (tmp_path / "g").iterdir())
+    r = run("plot", tmp_path / "g", "--book")
+    assert r.returncode == 2 and "--book" in r.stderr and "needs a gripping phase and a motion phase" in r.stderr
+    assert sorted(p.name for p in (tmp_path / "g").iterdir()) == before  # nothing written
