@@ -115,11 +115,7 @@ def torque_points(task: Task, K: int) -> list[PhasePoints]:
         raise ValueError(f"torque points: expected at least 2 per phase (the end points), got {K}")
     system, m, space = task.system, task.model, task.space
     zero = np.zeros(m.size)
-    first = task.phases[0]
-    P0 = first.pose.evaluate([first.t0])[0]
-    Y_end, _ = _solve_rest(task, 0, first.t0, P0, 0 * P0, 0 * P0, zero, zero, None, None, m.Yu) \
-        if first.kind == "gripping" else (m.Yu.copy(), None)
-    F_end_nodes = None
+    Y_end, F_end_nodes = np.asarray(m.Yu, float).ravel(), None  # before any gripping: the unloaded state
     out = []
     for ph in task.phases:
         t = np.linspace(ph.t0, ph.t1, K)
