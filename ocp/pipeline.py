@@ -21,6 +21,7 @@ from ocp.model.system import Node, Phase, System
 from ocp.model.task import Task
 from ocp.results.acceptance import add_joints, checked
 from ocp.results.nominal import Nominal, Status
+from ocp.results.stage1 import with_stage1
 from ocp.spec import Spec, as_array, load, with_collocation
 from ocp.spec.linear import nodes_of, stiffness_damping, unloaded_poses
 from ocp.spec.parameters import Parameters
@@ -184,7 +185,8 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
         nominal = m.solve(task, opts)
     if over and nominal.meta.status is Status.SOLVED:
         nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
-    return checked(task, nominal, m.name, notes, joints)
+    nominal = checked(task, nominal, m.name, notes, joints)
+    return with_stage1(task, nominal) if nominal.meta.status.ok else nominal
 
 
 def node_sensitivities(spec: Spec | str | Path, method: str, theta: Parameters, **options):

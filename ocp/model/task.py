@@ -20,8 +20,10 @@ import casadi as ca
 import numpy as np
 
 from ocp.errors import ModelError
+from ocp.core import caches
 from ocp.core.maps import evaluate
 from ocp.core.profiles import Signal
+from ocp.model.stage1 import jet_of, stage1_function
 from ocp.model.system import System
 
 # phase index -> follower -> FollowerForce (a signal and its frame): load distribution's choice
@@ -82,7 +84,7 @@ class Task:
     Notes
     -----
     When ``system.theta`` is set (the system built with parameters) the phase signals are
-    parametric too, and ``balance``, ``prescribed_forces`` and ``coordinated_force`` take a
+    parametric too, and ``balance``, ``prescribed_forces`` and ``coordinated_forces`` take a
     ``theta`` keyword (a symbol or value of ``theta``'s shape) that writes them in the
     parameters; without it they are the spec's numbers, as without parameters.
     """
@@ -297,50 +299,39 @@ class Task:
             out.append(w)
         return np.hstack(out)
 
-    def coordinated_force(self, i: int, t, name: str, Y_end, F_end, theta=None):
-        """Stage-1 force of follower ``name`` in phase ``i`` (5.4.3 Steps 4–9), world wrench.
+    def coordinated_forces(self, i: int, t, Y_end, F_end, theta=None):
+        """Stage-1 forces of the followers in phase ``i`` (5.4.3 / 5.4.4 Steps 4–9), stacked world wrenches.
 
-        The follower's end-of-gripping pose ``Y_end`` is carried rigidly with the prescribed
-        node (237), its elastic force ``F_end + G`` rotates with it (238), gravity keeps its
-        direction (the (I − A_rᵀ) G correction) and the inertial force of that rigid motion is
-        added (244).  ``t`` must be a pure symbol (the rigid motion is differentiated in it).
-        With ``theta``: in the parameters (``Y_end``, ``F_end`` then given in them too).
+        ``Y_end``: the stacked end-of-gripping poses of every node (internal order); ``F_end``:
+        the followers' stacked end-of-gripping contact wrenches.  The variant follows the pole:
+        the object with object conditions, the leader's contact with leader conditions
+        (:mod:`ocp.model.stage1`).  With ``theta``: in the parameters (``Y_end``, ``F_end`` then
+        given in them too).
         """
         ph = self.phases[i]
         if theta is None:
-            P, dP, ddP = (ph.pose.symbolic(t, r) for r in range(3))
-            return self.coordinated_force_at(i, name, Y_end, F_end, P, dP, ddP, ca.DM(ph.reference))
+            return self.coordinated_forces_at(i, Y_end, F_end, jet_of(ph.pose, t), ca.DM(ph.reference))
         theta = self._theta(theta)
-        P, dP, ddP = (ph.pose.parametric(t, r, theta) for r in range(3))
-        return self.coordinated_force_at(i, name, Y_end, F_end, P, dP, ddP, self._reference_fns[i](theta), theta)
+        return self.coordinated_forces_at(i, Y_end, F_end, jet_of(ph.pose, t, theta), self._reference_fns[i](theta), theta)
 
-    def coordinated_force_at(self, i: int, name: str, Y_end, F_end, P, dP, ddP, Ps, theta=None):
-        """:meth:`coordinated_force` from the prescribed pose ``P`` and its first two rates (numbers
-        or symbols) and the end-of-gripping pose ``Ps``: the rigid motion's rates by the chain rule.
-        With ``theta``: the follower's mass and gravity in the parameters."""
-        m, n = self.model, self.n
-        if theta is None:
-            G, inertial = ca.DM(m.G[m.slice(name)]), m.inertial
-        else:
-            theta = self._theta(theta)
-            G = self._gravity_fn(theta)[m.slice(name)]
+    def coordinated_forces_at(self, i: int, Y_end, F_end, jet, Ps, theta=None):
+        """:meth:`coordinated_forces` from the pole's jet ``jet`` (its pose and first four rates,
+        stacked; numbers or symbols) and its end-of-gripping pose ``Ps``."""
+        n, nf = self.n, len(self.system.followers)
+        return self.stage1(i, Y_end, F_end, jet, Ps, theta)["Fc"][n:n + n * nf]
 
-            def inertial(Y, nu, dnu):
-                return m.parametric["inertial"](Y, nu, dnu, theta)
-        Pv = ca.SX.sym("P", n)
-        ref = Ps
-        Ys_of = self.space.transport(Y_end, ref, Pv)
-        Jp = ca.jacobian(Ys_of, Pv)
-        dYs_of = ca.mtimes(Jp, dP)
-        ddYs_of = ca.mtimes(ca.jacobian(dYs_of, Pv), dP) + ca.mtimes(Jp, ddP)
-        Ys, dYs, ddYs = (ca.substitute(e, Pv, P) for e in (Ys_of, dYs_of, ddYs_of))
-        Rr = self.space.relative_rotation(ref, P)
-        # only the follower carries mass terms here; the other nodes are placeholders at rest
-        place = [(Ys, dYs, ddYs) if nm == name else (ca.DM(m.Yu[m.slice(nm)]), ca.DM.zeros(n), ca.DM.zeros(n))
-                 for nm in m.names]
-        Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
-        Fi = inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
-        return Fi + self.space.rotate_wrench(Rr, F_end + G) - G
+    def stage1_function(self, i: int, parametric: bool = False) -> ca.Function:
+        """Phase ``i``'s Stage-1 Function (:func:`ocp.model.stage1.stage1_function`), made once."""
+        return caches.kept_on(self, "stage1", (i, parametric), lambda: stage1_function(self, i, parametric))
+
+    def stage1(self, i: int, Y_end, F_end, jet, Ps, theta=None) -> dict:
+        """The quasi-static motion of Stage 1 in phase ``i``: every node's ``Y``, ``dY``, ``ddY``,
+        the contacts' wrenches ``Fc`` (leader first) and the elastic wrenches ``Fe``
+        (:func:`ocp.model.stage1.stage1_function`)."""
+        parametric = theta is not None
+        f = self.stage1_function(i, parametric)
+        args = [Y_end, F_end, jet, Ps] + ([self._theta(theta)] if parametric else [])
+        return dict(zip(f.name_out(), f(*args)))
 
     # ------------------------------------------------------------------ Newton's law
     def balance(self, Y, dY, ddY, Fs, P, Ps, dP, theta=None):

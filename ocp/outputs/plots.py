@@ -158,6 +158,9 @@ def _finish(axes) -> None:
         a.margins(x=0)
 
 
+STAGE1_LABEL = "Stage 1 (quasi-static)"
+
+
 def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
     names = list(nom.names(prefix))
     if not names:
@@ -176,6 +179,10 @@ def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
         for j, name in enumerate(cols):
             a.plot(*decimate(nom.t, nom[name], px), color=_COLORS[j % len(_COLORS)], lw=1.5,
                    label=_series_label(nom, kind, name))
+        stage1 = [n for n in cols if kind == "Y" and nom.stage1 is not None and n in nom.stage1.columns]
+        for j, name in enumerate(stage1):  # Stage 1 of the coordinated phases beside the nominal, dashed
+            a.plot(*decimate(nom.stage1.t, nom.stage1[name], px), color=_COLORS[cols.index(name) % len(_COLORS)],
+                   lw=1.0, ls="--", label=STAGE1_LABEL if j == 0 else "_nolegend_")
         a.set_ylabel(_ylabel(kind, group, unit))
         if i == legend_group or not same:
             legend_outside(a)

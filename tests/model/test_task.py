@@ -66,9 +66,13 @@ def test_coordinated_force_of_a_massless_follower_rotates_with_the_object():
     """Massless follower: F(t) = R_r (F_end + G) − G with G = 0 and R_r = R(P(t)) R(P_grip)ᵀ (238)."""
     task = Task(system_of(shipped_spec("spatial_three_arm")))
     t = ca.SX.sym("t")
-    Y_end = ca.DM([0.35, 0.13, 0.5, 0.0, 0.0, 0.0])
+    Y_end = ca.DM(task.model.Yu)  # every node's end-of-gripping pose (only arm2's force is read)
+    Y_end[task.model.slice("arm2")] = [0.35, 0.13, 0.5, 0.0, 0.0, 0.0]
     F_end = np.array([1.0, -2.0, 3.0, 0.1, 0.2, -0.3])
-    f = ca.Function("f", [t], [task.coordinated_force(1, t, "arm2", Y_end, ca.DM(F_end))])
+    j = task.system.followers.index("arm2")
+    F_all = np.zeros(6 * len(task.system.followers))
+    F_all[6 * j:6 * j + 6] = F_end
+    f = ca.Function("f", [t], [task.coordinated_forces(1, t, Y_end, ca.DM(F_all))[6 * j:6 * j + 6]])
     tk = 2.2
     s = septic((tk - 1.0) / 2.0)
     a = np.array([0.2 * s, 0.0, 0.5 * s])  # the prescribed rotation vector at tk

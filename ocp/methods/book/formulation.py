@@ -52,8 +52,8 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
     i : int
         Phase index.
     grip_end : (Y_end, F_end), optional
-        The end-of-gripping loaded state (node -> pose; contact -> world force, N) that Stage 1
-        carries: needed when the phase's forces are coordinated (numbers, or symbols in ``p``).
+        The end-of-gripping loaded state (every node -> pose; every follower -> world force, N)
+        that Stage 1 carries: needed when the phase's forces are coordinated (numbers, or symbols in ``p``).
     p : casadi.SX, optional
         With a task on a parametric model: the parameter column of the DAE (it holds
         ``theta`` and any symbols of ``grip_end``); every Function then takes it as a trailing
@@ -80,8 +80,8 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
         if grip_end is None:
             raise ValueError(f"phase {ph.name!r}: coordinated forces need the end-of-gripping state")
         Y_end, F_end = grip_end
-        Fs = ca.vertcat(*[task.coordinated_force(i, t, s, _column(Y_end[s]), _column(F_end[s]), theta=theta)
-                          for s in system.followers])
+        Fs = task.coordinated_forces(i, t, ca.vertcat(*[_column(Y_end[nm]) for nm in model.names]),
+                                     ca.vertcat(*[_column(F_end[s]) for s in system.followers]), theta=theta)
     else:
         Fs = task.prescribed_forces(i, t, R0, theta=theta)
     R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)

@@ -85,7 +85,8 @@ def book_sensitivities(task: Task, return_arrays: bool = False):
             d[key][rec["idx"][first:]] = out[key][first:]
         end = {nm: {"Y": out["Y"][-1][model.slice(nm)], "dY": out["dY"][-1][model.slice(nm)]} for nm in dae.unknown}
         if ph.kind == "gripping":
-            grip = {nm: (out["Y"][-1][model.slice(nm)], out["Fc"][-1][model.slice(nm)]) for nm in model.names[:-1]}
+            grip = {nm: (out["Y"][-1][model.slice(nm)], out["Fc"][-1][model.slice(nm)] if nm in model.names[:-1] else None)
+                    for nm in model.names}
     cols = [node_columns(task.system, d["Y"][..., j], d["nu"][..., j], d["dnu"][..., j], d["Fc"][..., j])[0]
             for j in range(nth)]
     out = {key: np.stack([c[key] for c in cols], axis=1) for key in cols[0]} if cols else {}
@@ -116,13 +117,13 @@ def _phase_parameters(task: Task, ph, theta, grip_end, grip):
     nth = len(theta)
     if ph.source != "coordinated":
         return theta.symbol, theta.values, np.eye(nth), None
-    n, followers = task.n, task.system.followers
-    Ys = {s: ca.SX.sym(f"Y_end_{s}", n) for s in followers}
+    n, names, followers = task.n, task.model.names, task.system.followers
+    Ys = {s: ca.SX.sym(f"Y_end_{s}", n) for s in names}  # Stage 1 carries every node (5.4.3/5.4.4)
     Fs = {s: ca.SX.sym(f"F_end_{s}", n) for s in followers}
-    p = ca.vertcat(theta.symbol, *[Ys[s] for s in followers], *[Fs[s] for s in followers])
+    p = ca.vertcat(theta.symbol, *[Ys[s] for s in names], *[Fs[s] for s in followers])
     Y_end, F_end = grip_end
-    p_val = np.concatenate([theta.values, *[Y_end[s] for s in followers], *[F_end[s] for s in followers]])
-    dp = np.vstack([np.eye(nth), *[grip[s][0] for s in followers], *[grip[s][1] for s in followers]])
+    p_val = np.concatenate([theta.values, *[Y_end[s] for s in names], *[F_end[s] for s in followers]])
+    dp = np.vstack([np.eye(nth), *[grip[s][0] for s in names], *[grip[s][1] for s in followers]])
     return p, p_val, dp, (Ys, Fs)
 
 

@@ -30,11 +30,11 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
         base = _nodes(dae, tc)
         ph_c = _phase_index(dae, tc)
         Yc = _stacked(dae, tc, base, ph_c)
-        n, nf = dae.model.n, len(dae.system.followers)
-        out[L.sC.start:L.sC.start + n * nf] = np.hstack([Yc[:, dae.model.slice(s)] for s in dae.system.followers]).T
+        ny = dae.model.size  # every node's pose, then the followers' forces
+        out[L.sC.start:L.sC.start + ny] = Yc.T
         for i in np.unique(ph_c):
             m = ph_c == i
-            out[L.sC.start + n * nf:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
+            out[L.sC.start + ny:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
     return out
 
 

@@ -95,7 +95,8 @@ class Layout:
 
     @property
     def n_c(self) -> int:
-        return 2 * self.model.n * len(self.system.followers) if any(self.coordinated) else 0
+        # every node's pose and the followers' forces: what Stage 1 carries (ocp.model.stage1)
+        return self.model.n * (len(self.model.names) + len(self.system.followers)) if any(self.coordinated) else 0
 
     @cached_property
     def joints(self) -> JointSpace | None:
@@ -161,12 +162,16 @@ class Layout:
         if self.n_dq:
             lab += ["d" + q for q in self.joints.labels]
         if self.n_c:
-            lab += [f"C.{k}.{nm}.{c}" for k in ("Y", "F") for nm in self.system.followers for c in self.system.coords]
+            lab += [f"C.{k}.{nm}.{c}" for k, nm in self.c_nodes for c in self.system.coords]
         return tuple(lab)
 
     def c_labels(self, family: str):
-        return [(family, f"node={nm}, coord={c}, of={k}") for k in ("Y", "F") for nm in self.system.followers
-                for c in self.system.coords]
+        return [(family, f"node={nm}, coord={c}, of={k}") for k, nm in self.c_nodes for c in self.system.coords]
+
+    @property
+    def c_nodes(self) -> list[tuple[str, str]]:
+        """The C block's pieces in order: ("Y", node) for every node, then ("F", follower)."""
+        return [("Y", nm) for nm in self.model.names] + [("F", nm) for nm in self.system.followers]
 
     def family(self, node: str) -> str:
         return "object_mc" if node == self.system.object else f"contact_{node}"

@@ -65,6 +65,8 @@ class ElasticDAE:
         n, ph = self.model.n, self.task.phases[i]
         parts = [("P", n), ("dP", n), ("ddP", n), ("Ps", n)]
         parts += [(f"W:{nm}", n) for nm in (ph.forces or {})]
+        if ph.source == "coordinated":  # Stage 1 differentiates the quasi-static motion twice more
+            parts += [("d3P", n), ("d4P", n)]
         return tuple(parts)
 
     def n_signals(self, i: int) -> int:
@@ -77,6 +79,7 @@ class ElasticDAE:
             rows = [ph.pose.parametric(t, r, th) for r in range(3)]
             rows.append(self.task.reference_parametric(i, t, th)[1])
             rows += [f.signal.parametric(t, 0, th) for f in (ph.forces or {}).values()]
+            rows += [ph.pose.parametric(t, r, th) for r in (3, 4)] if ph.source == "coordinated" else []
             s = ca.vertcat(*rows)
             return ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
 
@@ -109,6 +112,7 @@ class ElasticDAE:
         rows = [ph.pose.evaluate(t, r).T for r in range(3)]
         rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
         rows += [f.signal.evaluate(t).T for f in (ph.forces or {}).values()]
+        rows += [ph.pose.evaluate(t, r).T for r in (3, 4)] if ph.source == "coordinated" else []
         return np.vstack(rows)
 
     def _signals(self, i: int, s) -> dict:
@@ -158,18 +162,15 @@ class ElasticDAE:
 
     def coordinated_forces(self, i, s, p):
         """Stage-1 follower forces of phase ``i`` from the C block and the signals ``s``."""
-        n, nf, L = self.model.n, len(self.system.followers), self.L
+        ny, L = self.model.size, self.L
         sig = self._signals(i, s)
         c = p[L.sC]
-        cY, cF = c[:n * nf], c[n * nf:]
-        return ca.vertcat(*[self.task.coordinated_force_at(i, f, cY[j * n:(j + 1) * n], cF[j * n:(j + 1) * n],
-                                                           sig["P"], sig["dP"], sig["ddP"], sig["Ps"], **self._kw)
-                            for j, f in enumerate(self.system.followers)])
+        jet = ca.vertcat(*[sig[k] for k in ("P", "dP", "ddP", "d3P", "d4P")])
+        return self.task.coordinated_forces_at(i, c[:ny], c[ny:], jet, sig["Ps"], **self._kw)
 
     def grip_copy(self, i, s, Y, p):
-        """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases."""
-        Ys = ca.vertcat(*[Y[self.model.slice(f)] for f in self.system.followers])
-        return ca.vertcat(Ys, self.follower_forces(i, s, Y, p))
+        """(every node's pose; follower forces) of phase ``i``: what the C block copies in gripping phases."""
+        return ca.vertcat(Y, self.follower_forces(i, s, Y, p))
 
     def force_function(self, i: int) -> ca.Function:
         """``forces(s, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""

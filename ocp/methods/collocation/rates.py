@@ -43,7 +43,8 @@ def _jet_function(dae, i: int) -> ca.Function:
         else:
             ph = dae.task.phases[i]
             s = ca.vertcat(*[ph.pose.symbolic(t, r) for r in range(3)], ca.DM(np.asarray(ph.reference, float)),
-                           *[f.signal.symbolic(t, 0) for f in (ph.forces or {}).values()])
+                           *[f.signal.symbolic(t, 0) for f in (ph.forces or {}).values()],
+                           *([ph.pose.symbolic(t, r) for r in (3, 4)] if ph.source == "coordinated" else []))
         s1 = ca.jacobian(s, t)
         s2 = ca.jacobian(s1, t)
         jet = ca.vertcat(s, s1, s2)

@@ -26,6 +26,9 @@ from ocp.results.nominal.meta import Meta, Phase, Status, library_versions
 from ocp.results.nominal.result import _META_KEY, FORMAT_VERSION, Nominal
 
 
+STAGE1_CSV = "stage1.csv"  # the quasi-static motion of Stage 1 (ocp.results.stage1), when the run has one
+
+
 def csv_text(t: np.ndarray, columns: Mapping[str, np.ndarray]) -> str:
     """CSV of ``t`` and ``columns`` with a header line.
 
@@ -65,7 +68,8 @@ def write_files(nominal: Nominal, folder: str | os.PathLike) -> dict[str, Path]:
 
     The building block of :func:`write` and of the CLI's runs, which write into a private
     folder and seal the manifest when the run is complete.
-    Returns ``{"csv": ..., "npz": ..., "summary": ...}``.
+    With a Stage 1 (``nominal.stage1``) also ``stage1.csv``, listed as ``"stage1"``.
+    Returns ``{"csv": ..., "npz": ..., "summary": ...}`` (and ``"stage1"``).
     """
     out = Path(folder)
     out.mkdir(parents=True, exist_ok=True)
@@ -74,6 +78,8 @@ def write_files(nominal: Nominal, folder: str | os.PathLike) -> dict[str, Path]:
     with atomic_path(paths["npz"]) as tmp, open(tmp, "wb") as fh:
         np.savez(fh, t=nominal.t, **nominal.columns,
                  **{_META_KEY: np.array(json.dumps(nominal.header(), allow_nan=False))})
+    if nominal.stage1 is not None:  # the quasi-static motion of the coordinated phases (ocp.results.stage1)
+        paths["stage1"] = write_csv(out / STAGE1_CSV, nominal.stage1.t, nominal.stage1.columns)
     summary = {**nominal.meta.to_dict(), **_grid_summary(nominal.t),
                "space": nominal.space, "nodes": list(nominal.nodes),
                "contacts": list(nominal.contacts), "coords": list(nominal.coords),
@@ -274,7 +280,30 @@ def read(out_dir: str | os.PathLike, checked: Verified | None = None) -> Nominal
                                 f"summary.json describes ({type(err).__name__})") from None
     if head["columns"] != names:
         raise ManifestError(f"{out}: summary.json does not match nominal.npz (columns differ)")
-    return Nominal(t=t, columns=columns, units=head["units"],
-                   phases=tuple(Phase(**p) for p in head["phases"]), space=head["space"],
-                   nodes=tuple(head["nodes"]), contacts=tuple(head["contacts"]),
-                   meta=Meta.from_dict(head["meta"]))
+    nominal = Nominal(t=t, columns=columns, units=head["units"],
+                      phases=tuple(Phase(**p) for p in head["phases"]), space=head["space"],
+                      nodes=tuple(head["nodes"]), contacts=tuple(head["contacts"]),
+                      meta=Meta.from_dict(head["meta"]))
+    if checked.has(STAGE1_CSV):
+        nominal = dataclasses.replace(nominal, stage1=_read_stage1(checked, out, nominal))
+    return nominal
+
+
+def _read_stage1(checked: Verified, out: Path, nominal: Nominal) -> Nominal:
+    """``stage1.csv`` of a checked run as the nominal's Stage 1 (its phases: those its times span)."""
+    with checked.open(STAGE1_CSV, MAX_NPZ_BYTES) as fh:
+        text = fh.read().decode("utf-8")
+    lines = text.splitlines()
+    names = lines[0].split(",") if lines else []
+    try:
+        data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
+        if names[:1] != ["t"] or data.shape[1] != len(names) or any(k not in nominal.units for k in names[1:]):
+            raise ValueError("columns")
+        t = data[:, 0]
+        phases = tuple(p for p in nominal.phases if p.t_start >= t[0] - 1e-9 and p.t_end <= t[-1] + 1e-9)
+        return Nominal(t=t, columns={k: data[:, j + 1] for j, k in enumerate(names[1:])},
+                       units={k: nominal.units[k] for k in names[1:]}, phases=phases, space=nominal.space,
+                       nodes=nominal.nodes, contacts=nominal.contacts, meta=nominal.meta)
+    except (ValueError, IndexError) as err:
+        raise ManifestError(f"{out / STAGE1_CSV}: expected the Stage-1 table of the nominal's columns "
+                            f"({type(err).__name__}: {err})") from None

@@ -68,6 +68,8 @@ class Nominal:
         Contact names (the leading entries of ``nodes``).
     meta : Meta
         How the nominal was made.
+    stage1 : Nominal, optional
+        Stage 1 of the coordinated motion phases on their output grid (:mod:`ocp.results.stage1`).
 
     Raises
     ------
@@ -83,6 +85,7 @@ class Nominal:
     nodes: tuple[str, ...]
     contacts: tuple[str, ...]
     meta: Meta
+    stage1: "Nominal | None" = None  # the quasi-static motion of Stage 1 (ocp.results.stage1), if any
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
