@@ -143,15 +143,20 @@ def _functions(task, th):
         fn = {nm: getattr(m, nm) for nm in ("elastic", "inertial", "damping")}
         fn["G"], Yu = ca.DM(m.G), ca.DM(m.Yu)
     else:
-        fn = {nm: (lambda f: (lambda *a: f(*a, th)))(m.parametric[nm]) for nm in ("elastic", "inertial", "damping")}
+        fn = {nm: _with_theta(m.parametric[nm], th) for nm in ("elastic", "inertial", "damping")}
         fn["G"], Yu = task._gravity_fn(th), m.parametric_Yu
     fn["K"] = _stiffness(task, fn["elastic"], Yu)
     return fn
 
 
+def _with_theta(f: ca.Function, th):
+    """``f`` with its trailing ``theta`` input bound to ``th``."""
+    return lambda *args: f(*args, th)
+
+
 def _stiffness(task, elastic, Yu):
     """∂F_e/∂ε at the unloaded state (twist coordinates): the book's K (numbers, or SX in theta)."""
-    m, sp, n = task.model, task.space, task.n
+    m, sp = task.model, task.space
     eps = ca.SX.sym("eps", m.size)
     Y = ca.vertcat(*[Yu[m.slice(nm)] + sp.rates(Yu[m.slice(nm)], eps[m.slice(nm)]) for nm in m.names])
     Pu = Yu[m.slice(task.prescribed)]

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from closed_forms import CK, CP, MODELS, G, M, S1, S3, rot
+from closed_forms import CK, CP, MODELS, S1, S3, G, M, rot
 from conftest import spec_data
 
 from ocp.model.task import Task
@@ -100,7 +100,7 @@ def test_leader_pole_line_is_the_books_253_to_256():
     jet = (0.19, 0.3, 2.5, 4.0, -30.0)
     P = jet[0]
     Ps = np.array([Ys[0]])
-    Y, dY, ddY, Fc, Fe = _eval(task, 1, Ys, Fs, [np.array([v]) for v in jet], Ps)
+    Y, dY, ddY, Fc, _ = _eval(task, 1, Ys, Fs, [np.array([v]) for v in jet], Ps)
     shift = P - Ys[0]
     y0 = -M * jet[2] / (CP + CK)
     assert Y[0] == pytest.approx(P, abs=1e-14)
@@ -204,7 +204,7 @@ def test_leader_pole_planar_is_the_books_253_to_256(jet_rot):
     Ps = Ys[0:3]
     jet = [np.array([0.4, 0.47, jet_rot[0]]), np.array([0.1, -0.2, jet_rot[1]]), np.array([0.5, 1.5, jet_rot[2]]),
            np.array([2.0, 0.0, 1.0]), np.array([0.0, 3.0, -4.0])]
-    Y, dY, ddY, Fc, Fe = _eval(task, 1, Ys, f2, jet, Ps)
+    Y, _, _, Fc, Fe = _eval(task, 1, Ys, f2, jet, Ps)
     a = jet[0][2] - Ps[2]
     A = _wrench(a)
     Y0s = np.r_[jet[0], _transport(Ys[3:6], Ps, jet[0]), _transport(Ys[6:9], Ps, jet[0])]
@@ -234,7 +234,7 @@ def test_object_pole_massive_follower_gravity_term():
     Ps = P0
     P = np.array([0.55, 0.5, 0.5])
     jet = [P] + [np.zeros(3)] * 4
-    Y, dY, ddY, Fc, Fe = _eval(task, 1, Ys, f2, jet, Ps)
+    Y, _, _, Fc, _ = _eval(task, 1, Ys, f2, jet, Ps)
     a = P[2] - Ps[2]
     A = _wrench(a)
     Y0s = np.r_[_transport(Ys[0:3], Ps, P), _transport(Ys[3:6], Ps, P), P]

@@ -10,7 +10,7 @@ import json
 
 import numpy as np
 import pytest
-from closed_forms import CK, CP, MODELS, G, M, S1, S3, book_object
+from closed_forms import CK, CP, MODELS, S1, S3, G, M, book_object
 from conftest import spec_data
 
 from ocp import pipeline
