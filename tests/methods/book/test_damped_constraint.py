@@ -1,4 +1,4 @@
-"""The damped object-MC constraint (243) in planar space against an independent integration.
+"""The damped object-MC constraint (243) in planar and spatial space against independent integrations.
 
 With damping in the nominal and massless contacts, the object's row of Newton's law with its
 trajectory prescribed, F_e0(Y) + F_t0(Y, Ẏ) = G_0 − m Ÿ_0, is a non-holonomic constraint on the
@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from closed_forms import MODELS, P0, RHO, dseptic, planar_follower_force, planar_object, rot
+from closed_forms import MODELS, P0, RHO, d2septic, dseptic, planar_follower_force, planar_object, rot, septic
 from conftest import spec_data
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
@@ -45,18 +45,19 @@ def _jacobian(Yj, Y0):
     return J
 
 
-def _forces(Y, dY):
-    """Elastic and damping wrenches of every node (arm1, arm2, object), each (x, z, M)."""
-    Fe, Fd = np.zeros(9), np.zeros(9)
-    Y0, dY0 = Y[6:9], dY[6:9]
+def _forces(Y):
+    """Elastic wrenches of every node (arm1, arm2, object), each (x, z, M), and the damping
+    matrix B: the damping wrenches are B Ẏ (Jᵀ D J, summed over the connections)."""
+    Fe, B = np.zeros(9), np.zeros((9, 9))
+    Y0 = Y[6:9]
     for j, nm in enumerate(("arm1", "arm2")):
-        Yj, dYj = Y[3 * j:3 * j + 3], dY[3 * j:3 * j + 3]
+        Yj = Y[3 * j:3 * j + 3]
         d = np.r_[rot(Y0[2]).T @ (Yj[:2] - Y0[:2]) - RHO[nm], Yj[2] - Y0[2]]
         J = _jacobian(Yj, Y0)
         rows = np.r_[3 * j:3 * j + 3, 6:9]
         Fe[rows] += J.T @ (C[nm] * d)
-        Fd[rows] += J.T @ (D[nm] * (J @ np.r_[dYj, dY0]))
-    return Fe, Fd
+        B[np.ix_(rows, rows)] += J.T @ (D[nm][:, None] * J)
+    return Fe, B
 
 
 def _rhs(t, y):
@@ -65,12 +66,9 @@ def _rhs(t, y):
     F2 = np.r_[rot(P[2]) @ w2[:2], w2[2]]  # object-frame force, in the world
     G2, G0 = np.zeros(3), np.array([0.0, -PM * GV, 0.0])
     rhs = np.r_[G2 + F2, G0 - np.array([PM, PM, PI]) * ddP]  # rows of arm2 and of the object
-    Y, dY0 = np.r_[y, P], np.r_[np.zeros(6), dP]
-    Fe, Fd_P = _forces(Y, dY0)  # Fd_P: the damping of the object's own rate
-    # the damping is linear in the contacts' rates: its matrix by columns
-    A = np.column_stack([_forces(Y, np.r_[e, np.zeros(3)])[1] for e in np.eye(6)])
-    rows = np.r_[3:9]
-    return np.linalg.solve(A[rows], rhs - Fe[rows] - Fd_P[rows])
+    Fe, B = _forces(np.r_[y, P])
+    rows = np.r_[3:9]  # (243) with the follower's row: B[rows, contacts] ẏ = rhs − F_e − B[rows, object] Ẏ_0
+    return np.linalg.solve(B[rows][:, :6], rhs - Fe[rows] - B[rows][:, 6:] @ dP)
 
 
 def _reference(t_out):
@@ -89,7 +87,7 @@ def _reference(t_out):
 def _rhs_static(y):
     """The start at rest: elastic rows of arm2 and the object balance the loads."""
     w2 = planar_follower_force(np.array([0.0]))[0]
-    Fe, _ = _forces(np.r_[y, P0], np.zeros(9))
+    Fe, _ = _forces(np.r_[y, P0])
     return Fe[3:9] - np.r_[w2, 0.0, -PM * GV, 0.0]
 
 
@@ -107,3 +105,76 @@ def test_planar_damped_object_constraint_243_matches_an_independent_integration(
 
     und = planar(nom.t)
     assert np.abs(nom["Y.arm1.x"] - und["arm1"][0][:, 0]).max() > 1e-6
+
+
+# ---------------------------------------------------------------------- spatial
+
+
+def _spatial_data():
+    """The spatial example without gravity and vertical forces, moved along x only: every
+    follower force points through the object's centre along its offset and the leader's too, so
+    no moment arises, the orientations stay at zero and each contact's deformation obeys
+    C_j δ_j + D_j δ̇_j = f_j(t) with δ_j = p_j − p_0 − ρ_j (R_0 = I)."""
+    data = spec_data("spatial_three_arm")
+    data.update(gravity=0.0, damping=True, dt=0.05)
+    grip, move = data["phases"]
+    for nm in ("arm2", "arm3"):
+        grip["forces"][nm].pop("z")
+    move["trajectory"] = {"x": {"kind": "smoothstep", "start": 0.5, "end": 0.6}, "y": 0.0, "z": 0.5,
+                          "rx": 0.0, "ry": 0.0, "rz": 0.0}
+    move["forces"] = {nm: {"frame": "object", "x": grip["forces"][nm]["x"]["end"], "y": grip["forces"][nm]["y"]["end"]}
+                      for nm in ("arm2", "arm3")}
+    return data
+
+
+@pytest.mark.heavy
+def test_spatial_damped_object_constraint_243_matches_an_independent_integration():
+    data = _spatial_data()
+    nom = book.solve_book(Task(system_of(parse(data, MODELS))))
+    conn = {c["contact"]: c for c in data["elastic"]["connections"]}
+    grip = data["phases"][0]["forces"]
+    m = data["object"]["mass"]
+
+    def follower_force(nm, t):
+        f = grip[nm]
+        s = septic(min(max(t, 0.0), 1.0))
+        return np.array([f["x"]["start"] + (f["x"]["end"] - f["x"]["start"]) * s,
+                         f["y"]["start"] + (f["y"]["end"] - f["y"]["start"]) * s, 0.0])
+
+    def obj_acc(t):
+        tau = min(max((t - 1.0) / 2.0, 0.0), 1.0)
+        return np.array([0.1 * d2septic(tau) / 4.0, 0.0, 0.0])
+
+    def forces(t):
+        f = {nm: follower_force(nm, t) for nm in ("arm2", "arm3")}
+        f["arm1"] = m * obj_acc(t) - f["arm2"] - f["arm3"]  # the object's row: Σ (C δ + D δ̇) = m a_0
+        return f
+
+    names = ("arm1", "arm2", "arm3")
+    Cs = np.concatenate([np.asarray(conn[nm]["stiffness"][:3], float) for nm in names])
+    Ds = np.concatenate([np.asarray(conn[nm]["damping"][:3], float) for nm in names])
+
+    def rhs(t, d):
+        f = forces(t)
+        return (np.concatenate([f[nm] for nm in names]) - Cs * d) / Ds
+
+    d = np.concatenate([forces(0.0)[nm] for nm in names]) / Cs
+    out = [d]
+    for a, b in ((0.0, 1.0), (1.0, 3.0)):
+        tt = nom.t[(nom.t > a + 1e-12) & (nom.t <= b + 1e-12)]
+        sol = solve_ivp(rhs, (a, b), d, method="Radau", t_eval=tt, rtol=1e-11, atol=1e-14)
+        assert sol.success, sol.message
+        out += list(sol.y.T)
+        d = sol.y[:, -1]
+    delta = np.array(out)
+    x0 = np.array([0.5 + 0.1 * septic(min(max((t - 1.0) / 2.0, 0.0), 1.0)) for t in nom.t])
+    for j, nm in enumerate(names):
+        rho = np.asarray(conn[nm]["offset"], float)
+        ref = np.c_[x0, np.zeros_like(x0), np.full_like(x0, 0.5)] + rho + delta[:, 3 * j:3 * j + 3]
+        for k, c in enumerate(("x", "y", "z")):
+            np.testing.assert_allclose(nom[f"Y.{nm}.{c}"], ref[:, k], atol=1e-9, rtol=0, err_msg=f"{nm}.{c}")
+        for c in ("rx", "ry", "rz"):
+            np.testing.assert_allclose(nom[f"Y.{nm}.{c}"], 0.0, atol=1e-12, err_msg=f"{nm}.{c}")
+    # the damping shows: the deformations lag their static values f/C by far more than the tolerance
+    static = np.array([np.concatenate([forces(t)[nm] for nm in names]) / Cs for t in nom.t])
+    assert np.abs(delta - static).max() > 1e-6
