@@ -10,7 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from closed_forms import MODELS, P0, RHO, d2septic, dseptic, planar_follower_force, planar_object, rot, septic
+from closed_forms import (
+    MODELS,
+    P0,
+    RHO,
+    d2septic,
+    dseptic,
+    planar_follower_force,
+    planar_object,
+    rot,
+    septic,
+)
 from conftest import spec_data
 from scipy.integrate import solve_ivp
 from scipy.optimize import fsolve
