@@ -114,7 +114,7 @@ def stage1_function(task, i: int, parametric: bool = False) -> ca.Function:
 
 def _inverse(Kku, th, task):
     """``Kku⁻¹``: numbers, or in the parameters two Newton–Schulz steps ``X ← X (2I − K X)`` from
-    the inverse at the spec's numbers — exact there with its first two derivatives (what the
+    the inverse at the spec's numbers — exact there with its first three derivatives (what the
     sensitivities take), an error of ``(I − K X₀)⁴`` elsewhere, and no symbolic factorization of
     a matrix as large as the contacts' coordinates."""
     if not isinstance(Kku, ca.SX):

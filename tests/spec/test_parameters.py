@@ -248,7 +248,7 @@ def test_task_with_parameters_equals_the_numeric_task_and_differentiates():
     rng = np.random.default_rng(3)
     m = task.model
     Y_end = m.Yu + 0.01 * rng.standard_normal(m.size)
-    F_end = 5 * rng.standard_normal(spec.n)
+    F_end = 5 * rng.standard_normal(spec.n * 2)  # both followers' end-of-gripping forces
     t = ca.SX.sym("t")
     Y, dY, ddY = (ca.DM(m.Yu + 0.01 * rng.standard_normal(m.size)) for _ in range(3))
     Fs = ca.DM(np.linspace(-3.0, 3.0, spec.n * 2))
@@ -258,11 +258,11 @@ def test_task_with_parameters_equals_the_numeric_task_and_differentiates():
         if theta is None:
             P, Ps, dP = task.reference(i, tk)
             R = task.balance(Y, dY, ddY, Fs, P, Ps, dP)
-            Fco = task.coordinated_force(i, t, "arm3", Y_end[m.slice("arm3")], F_end)
+            Fco = task.coordinated_forces(i, t, Y_end, F_end)
         else:
             P, Ps, dP = task.reference_parametric(i, tk, theta)
             R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)
-            Fco = task.coordinated_force(i, t, "arm3", Y_end[m.slice("arm3")], F_end, theta=theta)
+            Fco = task.coordinated_forces(i, t, Y_end, F_end, theta=theta)
         Fco = ca.substitute(Fco, t, ca.DM(tk))
         return ca.vertcat(ca.vec(P), ca.vec(Ps), ca.vec(dP), R, Fco)
 
