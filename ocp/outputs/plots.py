@@ -169,8 +169,8 @@ def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
     groups = _groups(names, nom.units)
     same = _same_series(groups)
     title = _title(nom, _TITLES[kind] + ("" if kind in JOINT_KINDS else " (world frame)"))
-    axes, fig, own, tops = _grid(len(groups), 1, ax, title,
-                                 legend_width(_series_label(nom, kind, n) for n in names), not same)
+    labels = [_series_label(nom, kind, n) for n in names] + ([STAGE1_LABEL] if kind == "Y" and nom.stage1 is not None else [])
+    axes, fig, own, tops = _grid(len(groups), 1, ax, title, legend_width(labels), not same)
     legend_group = max(tops)  # one legend, right of the last column's head, when all are alike
     for i, ((group, unit), cols) in enumerate(groups.items()):
         a = axes[i, 0]
@@ -182,7 +182,7 @@ def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
         stage1 = [n for n in cols if kind == "Y" and nom.stage1 is not None and n in nom.stage1.columns]
         for j, name in enumerate(stage1):  # Stage 1 of the coordinated phases beside the nominal, dashed
             a.plot(*decimate(nom.stage1.t, nom.stage1[name], px), color=_COLORS[cols.index(name) % len(_COLORS)],
-                   lw=1.0, ls="--", label=STAGE1_LABEL if j == 0 else "_nolegend_")
+                   lw=1.0, ls="--", label=STAGE1_LABEL if j == 0 else "_nolegend_")  # one legend entry
         a.set_ylabel(_ylabel(kind, group, unit))
         if i == legend_group or not same:
             legend_outside(a)
