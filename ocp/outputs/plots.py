@@ -169,7 +169,8 @@ def _plot_groups(nom: Nominal, kind: str, prefix: str, ax, what: str):
     groups = _groups(names, nom.units)
     same = _same_series(groups)
     title = _title(nom, _TITLES[kind] + ("" if kind in JOINT_KINDS else " (world frame)"))
-    labels = [_series_label(nom, kind, n) for n in names] + ([STAGE1_LABEL] if kind == "Y" and nom.stage1 is not None else [])
+    labels = [_series_label(nom, kind, n) for n in names]
+    labels += [STAGE1_LABEL] if kind == "Y" and nom.stage1 is not None else []
     axes, fig, own, tops = _grid(len(groups), 1, ax, title, legend_width(labels), not same)
     legend_group = max(tops)  # one legend, right of the last column's head, when all are alike
     for i, ((group, unit), cols) in enumerate(groups.items()):
