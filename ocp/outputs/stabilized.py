@@ -35,6 +35,7 @@ from ocp.arms import joint_columns
 from ocp.arms.pipeline import limited_inverse_kinematics
 from ocp.arms.torques import joint_torques, wrench_from_coords
 from ocp.errors import ModelError, SolveError
+from ocp.model.stage1 import JET
 from ocp.model.task import Task
 from ocp.outputs.simulate import Simulation, dynamics, simulate
 from ocp.results.columns import node_columns
@@ -76,9 +77,8 @@ def _solve_rest(task: Task, i: int, t: float, P, dP, ddP, dY, ddY, Y_end, F_end,
         R0 = m.object_rotation(Y[m.slice(sysm.object)])
         Fs = task.prescribed_forces_from(i, values, R0)
     elif ph.source == "coordinated":
-        Fs = ca.vertcat(*[task.coordinated_force_at(i, nm, ca.DM(Y_end[m.slice(nm)]), ca.DM(F_end[m.slice(nm)]),
-                                                    ca.DM(P), ca.DM(dP), ca.DM(ddP), ca.DM(ph.reference))
-                          for nm in sysm.followers])
+        jet = np.concatenate([ph.pose.evaluate([t], r)[0] for r in range(JET)])  # the pole's pose and 4 rates
+        Fs = task.coordinated_forces_at(i, ca.DM(Y_end), ca.DM(F_end[n:]), ca.DM(jet), ca.DM(ph.reference))
     else:
         raise ModelError(f"stabilized: phase {ph.name!r} has free follower forces; the torque points need them "
                          "prescribed or coordinated")
