@@ -46,7 +46,7 @@ message(STATUS "ocp: pinocchio ${pinocchio_VERSION} from ${CMEEL_PREFIX}")
 # in parallel.  -O1 is the measured sweet spot: the SX code only runs once per model to record
 # the expression graph, and -O2 costs compile time for nothing.
 set(OCP_SX_SOURCES src/model.cpp src/kinematics.cpp src/rnea.cpp src/dynamics.cpp)
-nanobind_add_module(_pinbridge NB_STATIC src/module.cpp ${OCP_SX_SOURCES})
+nanobind_add_module(_pinbridge NB_STATIC src/module.cpp ${OCP_SX_SOURCES} src/ik_kernel.cpp)
 # pinocchio_parsers brings pinocchio_default and the headers; the umbrella pinocchio::pinocchio
 # would add OpenMP (-fopenmp, libgomp) for the parallel algorithms, which are not used here.
 target_link_libraries(_pinbridge PRIVATE casadi::casadi pinocchio::pinocchio_parsers)
@@ -54,6 +54,14 @@ target_link_libraries(_pinbridge PRIVATE casadi::casadi pinocchio::pinocchio_par
 # bridge's joint collection (no mimic joint) that question must compile and answer "no".
 target_compile_definitions(_pinbridge PRIVATE BOOST_VARIANT_USE_RELAXED_GET_BY_DEFAULT)
 set_source_files_properties(${OCP_SX_SOURCES} src/module.cpp PROPERTIES COMPILE_OPTIONS "-O1")
+# The arm kernel (src/ik_kernel.cpp) runs per sample: -O2.  It uses proxsuite's header-only
+# dense QP from the `proxsuite` wheel, which installs its headers in the same cmeel prefix; its
+# CMake config is not used because it asks for cereal (serialization only), which no wheel ships.
+find_path(PROXSUITE_INCLUDE_DIR proxsuite/proxqp/dense/dense.hpp
+  HINTS "${CMEEL_PREFIX}/include" NO_DEFAULT_PATH REQUIRED)
+message(STATUS "ocp: proxsuite headers from ${PROXSUITE_INCLUDE_DIR}")
+target_include_directories(_pinbridge PRIVATE "${PROXSUITE_INCLUDE_DIR}")
+set_source_files_properties(src/ik_kernel.cpp PROPERTIES COMPILE_OPTIONS "-O2")
 
 # Find libcasadi and libpinocchio_* next to the installed extension (site-packages/ocp/), so the
 # module loads without importing casadi or pinocchio first.

@@ -14,6 +14,12 @@
 
 namespace nb = nanobind;
 
+namespace pinbridge
+{
+  // ocp._pinbridge.IKKernel, defined in ik_kernel.cpp.
+  void bind_ik_kernel(nb::module_ & m);
+} // namespace pinbridge
+
 namespace
 {
   pinocchio::Model parse_urdf(const std::string & urdf_xml)
@@ -97,7 +103,8 @@ namespace
 
 NB_MODULE(_pinbridge, m)
 {
-  m.doc() = "Pinocchio algorithms on casadi::SX, returned as serialized casadi.Function";
+  m.doc() = "Pinocchio algorithms on casadi::SX, returned as serialized casadi.Function; the\n"
+            "compiled kernel of the joint-limited inverse kinematics (IKKernel)";
   m.attr("casadi_version") = CASADI_VERSION_STRING;
   m.attr("pinocchio_version") = PINOCCHIO_VERSION;
   m.def(
@@ -108,4 +115,5 @@ NB_MODULE(_pinbridge, m)
     "serialized casadi.Function objects frame_placement, frame_jacobian, rnea, rnea_wrench,\n"
     "aba and crba for the frame named `frame`.  Raises ValueError on a bad URDF, an unknown\n"
     "frame or joints with nq != nv.");
+  pinbridge::bind_ik_kernel(m);
 }

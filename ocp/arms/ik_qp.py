@@ -44,10 +44,11 @@ import numpy as np
 from proxsuite import proxqp
 
 from ocp.core import caches
-from ocp.errors import ModelError
 from ocp.core.space import Space
 from ocp.arms.barrier import BIG as _BIG, MARGIN, _Margin, within_margins  # noqa: F401 (MARGIN, within_margins: public here too)
 from ocp.arms.ik import IKResult, ik_kit, _pose_residual, _task_rates, as_space, task_samples
+from ocp.arms.ik_failures import check_pose_errors, position_failure, singular, too_fast
+from ocp.arms.ik_kernel import kernel_inverse_kinematics
 from ocp.arms.model import Arm
 
 __all__ = ["MARGIN", "inverse_kinematics_qp", "within_margins"]
@@ -212,28 +213,6 @@ class _Solver:
         return q, z
 
 
-def _blocked(arm: Arm, t: float, err: float, q, lo, hi, z) -> ModelError:
-    """The error of a sample the bounds keep from its target, naming the binding limit."""
-    at_lo, at_hi = q <= lo + 1e-9, q >= hi - 1e-9
-    held = np.flatnonzero(at_lo | at_hi)
-    if held.size == 0:
-        return ModelError(
-            f"arm {arm.name!r}: inverse kinematics failed at t = {t:.6g} s: pose error "
-            f"{err:.3g} (m/rad) with no joint limit active: the target is out of reach or the "
-            f"arm is at a singularity")
-    j = int(held[np.argmax(np.abs(z[held]))])
-    side = "lower" if at_lo[j] else "upper"
-    bound = lo[j] if at_lo[j] else hi[j]
-    limit = arm.position_lower[j] if side == "lower" else arm.position_upper[j]
-    unit = "m" if arm.prismatic[j] else "rad"
-    kind = f"position {side} limit {limit:.6g}" if np.isclose(bound, limit, atol=1e-12) else \
-        f"velocity limit {arm.velocity_limit[j]:.6g} {unit}/s"
-    return ModelError(
-        f"arm {arm.name!r}: inverse kinematics blocked at t = {t:.6g} s: joint "
-        f"{arm.joint_names[j]!r} is held at its {kind} (q = {q[j]:.6g} {unit}); pose error "
-        f"{err:.3g} (m/rad) remains")
-
-
 def _kkt_solve(G, J, free, top, bottom):
     """Solve [[G_ff, J_f^T], [J_f, 0]] [x_f; mu] = [top_f; bottom] with x = 0 off ``free``."""
     nf, s = int(free.sum()), J.shape[0]
@@ -272,7 +251,7 @@ def _rates(arm, task, margin, q, lam, J, Hc, H, at_lo, at_hi, v_r, a_r, qp_v):
 
 def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: float = 1e-9,
                           sigma_tol: float = 1e-6, polish_tol: float = 1e-12,
-                          q_reference=None, margin: float = MARGIN) -> IKResult:
+                          q_reference=None, margin: float = MARGIN, kernel: bool = True) -> IKResult:
     """Joint trajectories on a node trajectory (eq. 258) within the joint limits.
 
     Parameters
@@ -296,6 +275,9 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     margin : float, optional
         Width of the zone inside each finite position limit where the barrier acts, as a
         fraction of the joint's range (0.05: 0.29 rad on a Panda's wrist).
+    kernel : bool, optional
+        Run the per-sample loop in the compiled kernel (:mod:`ocp.arms.ik_kernel`, the default;
+        the same joints to round-off); False runs the reference path in Python.
 
     Returns
     -------
@@ -327,10 +309,14 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
     lower = np.where(np.isfinite(arm.position_lower), arm.position_lower, -_BIG)
     upper = np.where(np.isfinite(arm.position_upper), arm.position_upper, _BIG)
     vmax = np.where(np.isfinite(arm.velocity_limit), arm.velocity_limit, _BIG)
+    v_r, a_r = _task_rates(space, dY) @ task.U, _task_rates(space, ddY) @ task.U
+    q = np.clip(arm.q_guess if arm.q_guess is not None else q_ref, lower, upper)
+    if kernel:
+        return kernel_inverse_kinematics(arm, space, task, solver.margin, q_ref, q, (lower, upper, vmax), t, Y,
+                                         v_r, a_r, tol=tol, sigma_tol=sigma_tol, polish_tol=polish_tol)
     N, s = len(t), task.U.shape[1]
     q_all, lam_all = np.empty((N, nq)), np.empty((N, s))
     at_lo, at_hi = np.zeros((N, nq), bool), np.zeros((N, nq), bool)
-    q = np.clip(arm.q_guess if arm.q_guess is not None else q_ref, lower, upper)
     lam = np.zeros(s)
     for k in range(N):
         lo, hi = lower, upper
@@ -343,30 +329,19 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
             out = solver.polish(q_lm, np.zeros(s), Y[k], lo, hi)
             if out is None:
                 err = _residual(space, solver.evaluate(q_lm, Y[k])[0])
-                if err <= tol:
-                    raise ModelError(
-                        f"arm {arm.name!r}: inverse kinematics at t = {t[k]:.6g} s: the target "
-                        f"is reached (pose error {err:.3g} m/rad) but the posture iterations "
-                        f"did not converge to {polish_tol:g}")
-                raise _blocked(arm, t[k], err, q_lm, lo, hi, z)
+                raise position_failure(arm, t[k], err, tol, polish_tol, q_lm, lo, hi, z)
         q, lam, _ = out
         q_all[k], lam_all[k] = q, lam
         at_lo[k], at_hi[k] = q <= lower + 1e-12, q >= upper - 1e-12
 
     residuals = np.array([_residual(space, solver.evaluate(qk, yk)[0])
                           for qk, yk in zip(q_all, Y)])
-    bad = np.flatnonzero(~(residuals <= tol))
-    if bad.size:
-        k = int(bad[0])
-        raise ModelError(f"arm {arm.name!r}: inverse kinematics failed at t = {t[k]:.6g} s: pose "
-                         f"error {residuals[k]:.3g} (m/rad) in rows the arm cannot move")
+    check_pose_errors(arm, t, residuals, tol)
     for k, qk in enumerate(q_all):
         sigma = np.linalg.svd(solver.evaluate(qk, Y[k])[2], compute_uv=False).min()
         if sigma < sigma_tol:
-            raise ModelError(f"arm {arm.name!r}: singular task Jacobian at t = {t[k]:.6g} s "
-                             f"(smallest singular value {sigma:.3g} < {sigma_tol:g})")
+            raise singular(arm, t[k], sigma, sigma_tol)
 
-    v_r, a_r = _task_rates(space, dY) @ task.U, _task_rates(space, ddY) @ task.U
     dq_all, ddq_all = np.empty((N, nq)), np.empty((N, nq))
     qp_v = _QP(nq, s, 1e-14)
     for k in range(N):
@@ -377,10 +352,6 @@ def inverse_kinematics_qp(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: f
                      qp_v)
         if out is None or np.any(np.abs(out[0]) > vmax * (1 + 1e-9)):
             wanted = out[0] if out is not None else np.linalg.lstsq(J, v_r[k], rcond=None)[0]
-            j = int(np.argmax(np.abs(wanted) / vmax))
-            raise ModelError(
-                f"arm {arm.name!r}: joint velocities blocked at t = {t[k]:.6g} s: joint "
-                f"{arm.joint_names[j]!r} would exceed its velocity limit {vmax[j]:.6g} "
-                f"{'m' if arm.prismatic[j] else 'rad'}/s")
+            raise too_fast(arm, t[k], wanted, vmax)
         dq_all[k], ddq_all[k] = out
     return IKResult(q=q_all, dq=dq_all, ddq=ddq_all, residual=float(residuals.max()))
