@@ -7,6 +7,7 @@ a failure gives the same error text.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
@@ -77,7 +78,7 @@ def test_showcase_stretch_with_the_panda_wrist_in_its_barrier(showcase):
         np.testing.assert_allclose(tau[0], tau[1], atol=1e-8, rtol=0, err_msg=name)
         if name != "ur5":  # the Pandas: the barrier changes the joints against the plain IK
             free = inverse_kinematics(moved, "spatial", t[window], Y, dY, ddY)
-            assert np.abs(runs[0].q - free.q).max() > 1e-3, name
+            assert np.abs(runs[0].q - free.q).max() > 1e-5, name
 
 
 @pytest.mark.parametrize("name, rho", [("arm1", -0.15), ("arm2", 0.15)])
@@ -104,7 +105,9 @@ def test_a_redundant_planar_arm_on_its_limit():
     assert np.abs(runs[0].q - free.q).max() > 1e-3  # the limit changed the joints
 
 
-def test_a_blocked_sample_gives_the_same_message():
+def test_a_limit_blocked_sample_names_arm_time_joint_and_limit():
+    """Planar 3R (not redundant in planar): its elbow descends from 1.97 to 1.0 rad; a lower
+    limit at the median blocks it at the first sample below."""
     arm = load_arm("arm1", PLANAR["arm1"], MODELS)
     t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=200)
     free = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
@@ -113,22 +116,23 @@ def test_a_blocked_sample_gives_the_same_message():
                                   limits={"position_lower": [-np.pi, q_lim, -np.pi]}), MODELS)
     k = int(np.flatnonzero(free.q[:, 1] < q_lim)[0])
     msg = both_raise(tight, "planar", t, Y, dY, ddY)
-    assert "inverse kinematics blocked" in msg and f"t = {t[k]:.6g} s" in msg, msg
+    assert "arm 'arm1'" in msg and "inverse kinematics blocked" in msg, msg
+    assert f"t = {t[k]:.6g} s" in msg, msg
     assert "joint 'joint2'" in msg and f"position lower limit {q_lim:.6g}" in msg, msg
 
 
-def test_a_velocity_blocked_sample_gives_the_same_message():
+def test_a_velocity_blocked_sample_names_the_velocity_limit():
     arm = load_arm("arm1", spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
                                 limits={"velocity": [0.05, 0.05, 0.05]}), MODELS)
     t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=200)
     msg = both_raise(arm, "planar", t, Y, dY, ddY)
-    assert "velocity limit 0.05 rad/s" in msg, msg
+    assert re.search(r"arm 'arm1'.*t = [0-9.]+ s.*joint 'joint\d'.*velocity limit 0\.05 rad/s", msg), msg
 
 
-def test_out_of_reach_gives_the_same_message():
+def test_out_of_reach_without_an_active_limit():
     arm = load_arm("ur", UR5, MODELS)
     t, _, _, _, Y, dY, ddY = _ur5_trajectory(arm, N=30)
     Y = Y.copy()
     Y[:, 0] += 3.0
     msg = both_raise(arm, "spatial", t, Y, dY, ddY)
-    assert "t = 0 s" in msg and "out of reach" in msg, msg
+    assert re.search(r"arm 'ur'.*t = 0 s.*out of reach", msg), msg

@@ -19,7 +19,6 @@ from ocp.arms import (
     load_arm,
     wrench_from_coords,
 )
-from ocp.errors import ModelError
 from ocp.arms import limit_violation, limited_inverse_kinematics
 from ocp.arms.barrier import MARGIN, _Margin, within_margins
 from ocp.arms.ik_qp import inverse_kinematics_qp
@@ -273,39 +272,8 @@ def test_limit_violation_measures_position_and_velocity_excess():
 
 # --------------------------------------------------------------------------------- errors
 
-def test_a_limit_blocked_sample_names_arm_time_joint_and_limit():
-    """Planar 3R (not redundant in planar): its elbow descends from 1.97 to 1.0 rad; a lower
-    limit at the median blocks it at the first sample below."""
-    arm = load_arm("arm1", PLANAR["arm1"], MODELS)
-    t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
-    free = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
-    q_lim = float(np.median(free.q[:, 1]))
-    k = int(np.flatnonzero(free.q[:, 1] < q_lim)[0])
-    tight = spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
-                 limits={"position_lower": [-np.pi, q_lim, -np.pi]})
-    with pytest.raises(ModelError) as info:
-        inverse_kinematics_qp(load_arm("arm1", tight, MODELS), "planar", t, Y, dY, ddY)
-    msg = str(info.value)
-    assert "arm 'arm1'" in msg and f"t = {t[k]:.6g} s" in msg, msg
-    assert "joint 'joint2'" in msg and f"position lower limit {q_lim:.6g}" in msg, msg
-
-
-def test_a_velocity_blocked_sample_names_the_velocity_limit():
-    arm = load_arm("arm1", spec("planar_3r", q_guess=[-1.9, 2.0, -0.1],
-                                limits={"velocity": [0.05, 0.05, 0.05]}), MODELS)
-    t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=400)
-    with pytest.raises(ModelError, match=r"arm 'arm1'.*t = [0-9.]+ s.*joint 'joint\d'.*"
-                                         r"velocity limit 0\.05 rad/s"):
-        inverse_kinematics_qp(arm, "planar", t, Y, dY, ddY)
-
-
-def test_out_of_reach_without_an_active_limit():
-    arm = load_arm("ur", UR5, MODELS)
-    t, _, _, _, Y, dY, ddY = _ur5_trajectory(arm, N=100)
-    Y = Y.copy()
-    Y[:, 0] += 3.0
-    with pytest.raises(ModelError, match=r"arm 'ur'.*t = 0 s.*out of reach"):
-        inverse_kinematics_qp(arm, "spatial", t, Y, dY, ddY)
+# The failures (a limit-blocked, a velocity-blocked and an out-of-reach sample) are tested on
+# both paths in test_ik_kernel.py.
 
 
 def test_shape_errors_are_value_errors():
