@@ -256,7 +256,9 @@ namespace
     RATES_TOO_FAST = 3
   };
 
-  // The kernel of one arm's pose task in one space (ik_qp._PoseRows).
+  // The kernel of one arm's pose task in one space (ik_qp._PoseRows).  solve() keeps its state
+  // (the QPs, the CasADi work vectors) in the object, which ocp.arms.ik_kernel caches per task;
+  // it therefore runs under the GIL, so that two Python threads never share one kernel's state.
   class IKKernel
   {
   public:

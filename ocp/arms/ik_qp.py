@@ -34,6 +34,10 @@ conditions differentiated once and twice (``J_r ddq = a_r - dJ_r dq`` in the tas
 linear solve because the stationarity's Jacobian I + d(J_r^T lam)/dq is not symmetric.  Every
 QP is a ``proxsuite.proxqp.dense.QP`` kept per problem and warm-started from the previous
 sample's primal and dual solution (``WARM_START_WITH_PREVIOUS_RESULT``).
+
+The per-sample loop runs by default in the compiled kernel (:mod:`ocp.arms.ik_kernel`), which
+repeats this module's steps with the same functions and QPs; ``kernel=False`` runs it here, the
+reference that the kernel is tested against.
 """
 from __future__ import annotations
 
