@@ -247,6 +247,24 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
     """
     space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
     kit = ik_kit(arm, space)
+    X = _newton_positions(arm, space, kit, t, Y, tol)
+    return _newton_rates(arm, space, kit, t, Y, dY, ddY, X, sigma_tol)
+
+
+def inverse_kinematics_if(arm: Arm, space: str | Space, t, Y, dY, ddY, accept, *,
+                          tol: float = 1e-9, sigma_tol: float = 1e-6) -> IKResult | None:
+    """:func:`inverse_kinematics`, or None as soon as its positions q (N, nq) fail ``accept(q)``
+    (before the singular values and the rates, which are then not computed)."""
+    space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
+    kit = ik_kit(arm, space)
+    X = _newton_positions(arm, space, kit, t, Y, tol)
+    if not accept(X[:, :arm.nq]):
+        return None
+    return _newton_rates(arm, space, kit, t, Y, dY, ddY, X, sigma_tol)
+
+
+def _newton_positions(arm: Arm, space: Space, kit: _Kit, t, Y, tol: float) -> np.ndarray:
+    """The positions of :func:`inverse_kinematics` (with the multipliers of a redundant arm), (N, nq [+ s])."""
     N, nq = len(t), arm.nq
     q_ref = arm.q_reference
     q_start = arm.q_guess if arm.q_guess is not None else q_ref
@@ -286,6 +304,12 @@ def inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, *, tol: floa
             raise _out_of_reach(arm, t[k_bad], sigma, err)
         X[k_bad], x_prev, k = x_retry, x_retry, k_bad + 1
 
+    return X
+
+
+def _newton_rates(arm: Arm, space: Space, kit: _Kit, t, Y, dY, ddY, X, sigma_tol: float) -> IKResult:
+    """:func:`inverse_kinematics`'s result from its positions X: the singular values checked, the rates."""
+    N, nq = len(t), arm.nq
     q = X[:, :nq]
     sigma = _sigma_min(kit, q)
     low = np.flatnonzero(sigma < sigma_tol)

@@ -8,7 +8,7 @@ import numpy as np
 from ocp.core import progress
 from ocp.errors import ModelError
 from ocp.core.space import Space
-from ocp.arms.ik import IKResult, inverse_kinematics
+from ocp.arms.ik import IKResult, inverse_kinematics_if
 from ocp.arms.barrier import MARGIN, within_margins
 from ocp.arms.ik_qp import inverse_kinematics_qp
 from ocp.arms.model import Arm
@@ -58,8 +58,9 @@ def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw
     margin of a position limit (``margin``, a fraction of the range, where the QP IK's barrier
     acts) or leave a velocity limit, or it fails (a redundant arm whose posture-nearest branch
     is out of reach), :func:`~ocp.arms.ik_qp.inverse_kinematics_qp`
-    solves the trajectory again.  Outside the margins the two give the same solution (to
-    1e-10), so the result does not depend on which one ran.
+    solves the trajectory again (the margins are checked on the Newton positions, so that their
+    rates are computed only when they are kept).  Outside the margins the two give the same
+    solution (to 1e-10), so the result does not depend on which one ran.
 
     Returns
     -------
@@ -69,8 +70,9 @@ def limited_inverse_kinematics(arm: Arm, space: str | Space, t, Y, dY, ddY, **kw
     """
     margin = kw.pop("margin", MARGIN)
     try:
-        ik = inverse_kinematics(arm, space, t, Y, dY, ddY, **kw)
-        if limit_violation(arm, ik.q, ik.dq) <= 1e-12 and within_margins(arm, ik.q, margin):
+        # the margins are checked on the Newton positions before their rates are computed
+        ik = inverse_kinematics_if(arm, space, t, Y, dY, ddY, lambda q: within_margins(arm, q, margin), **kw)
+        if ik is not None and limit_violation(arm, ik.q, ik.dq) <= 1e-12:
             return ik, "newton"
     except ModelError:
         pass  # the QP IK reports its own, more specific, failure
