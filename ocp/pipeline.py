@@ -24,7 +24,8 @@ from ocp.results.nominal import Nominal, Status
 from ocp.spec import Spec, as_array, load, with_collocation
 from ocp.spec.linear import nodes_of, stiffness_damping, unloaded_poses
 from ocp.spec.parameters import Parameters
-from ocp.spec.trajectory import force_signals, grid, pose_signals, unloaded_parametric
+from ocp.spec.checks_positions import supported
+from ocp.spec.trajectory import force_signals, grid, pose_signals, position_signals, unloaded_parametric
 
 # checked and add_joints live in ocp.results.acceptance
 __all__ = ["WorkerVariant", "add_joints", "checked", "method_options", "node_sensitivities", "plant_of", "solve",
@@ -48,10 +49,10 @@ def system_of(spec: Spec, theta: Parameters | None = None) -> System:
     plant = plant_of(spec, theta)
     model = build(plant, theta)
     nodes = {nm: Node(nm, mass, inertia, plant.unloaded[nm]) for nm, (mass, inertia) in plant.masses.items()}
-    poses, forces = pose_signals(spec, theta), force_signals(spec, theta)
+    poses, forces, positions = pose_signals(spec, theta), force_signals(spec, theta), position_signals(spec, theta)
     phases = tuple(
         Phase(i, ph.name, ph.kind, t0, t1, ph.forces if isinstance(ph.forces, str) else "prescribed", poses[i],
-              forces[i] if isinstance(forces[i], dict) else {})
+              forces[i] if isinstance(forces[i], dict) else {}, positions[i], supported(spec, i))
         for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)))
     t, index = grid(spec)
     arms = {}

@@ -57,6 +57,12 @@ class Phase:
         The prescribed node's pose (m, rad).
     signals : dict follower -> FollowerForce
         The follower-force signals of a ``prescribed`` phase (empty otherwise).
+    positions : dict contact -> ContactPosition
+        The contacts' coordinates prescribed in the world frame (``phases[i].positions``): their
+        forces on those coordinates are unknowns given by their Newton rows.
+    supported : bool
+        The object rests on its support (``object.support``, gripping phases): its row gives the
+        support's force instead of being an equation.
     """
 
     index: int
@@ -67,6 +73,8 @@ class Phase:
     forces: str
     pose: Signal
     signals: dict = field(default_factory=dict, repr=False)
+    positions: dict = field(default_factory=dict, repr=False)
+    supported: bool = False
 
 
 @dataclass(frozen=True)

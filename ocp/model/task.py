@@ -22,6 +22,7 @@ import numpy as np
 from ocp.errors import ModelError
 from ocp.core.maps import evaluate
 from ocp.core.profiles import Signal
+from ocp.model.pins import PhaseRows, phase_rows
 from ocp.model.system import System
 
 # phase index -> follower -> FollowerForce (a signal and its frame): load distribution's choice
@@ -107,6 +108,11 @@ class Task:
             phases.append(TaskPhase(i, ph.name, ph.kind, ph.t0, ph.t1, ph.pose, f, source, ref.copy(),
                                     ph.kind == "motion", ref_theta))
         self.phases: tuple[TaskPhase, ...] = tuple(phases)
+        for ph in system.phases:
+            if free[ph.index] and (ph.positions or ph.supported):
+                raise ModelError(f"phase {ph.name!r}: positions or a support in a phase whose follower forces are "
+                                 "free (the collocation's optimal mode) are not supported")
+        self.rows_of: tuple[PhaseRows, ...] = tuple(phase_rows(self, ph) for ph in system.phases)
 
     def with_forces(self, forces: ForceSchedule) -> Task:
         """This task with the distributed phases' follower forces taken from ``forces``."""
@@ -341,6 +347,34 @@ class Task:
         Yf, dYf, ddYf = (ca.vertcat(*[x[k] for x in place]) for k in range(3))
         Fi = inertial(Yf, m.twist(Yf, dYf), m.twist_dot(Yf, dYf, ddYf))[m.slice(name)]
         return Fi + self.space.rotate_wrench(Rr, F_end + G) - G
+
+    # ------------------------------------------------------------------ positions (ocp.model.pins)
+    def targets(self, i: int, t, k: int = 0, theta=None):
+        """Stacked pin targets of phase ``i`` (their ``k``-th time derivative) at time ``t`` (symbolic);
+        with ``theta``: in the parameters."""
+        pos = self.system.phases[i].positions
+        if theta is None:
+            values = {nm: p.signal.symbolic(t, k) for nm, p in pos.items()}
+        else:
+            values = {nm: p.signal.parametric(t, k, self._theta(theta)) for nm, p in pos.items()}
+        return self.targets_from(i, values, k)
+
+    def targets_from(self, i: int, values: dict, k: int = 0):
+        """Stacked pin targets from the positioned contacts' values (contact -> n components)."""
+        return self.rows_of[i].targets(self.model.slice, values, k, self.model.size)
+
+    def contact_forces(self, i: int, R, Fs):
+        """Stacked world wrenches of every contact (leader first) from the balance ``R`` (:meth:`balance`
+        with ``Fs``): the leader's row, the followers' ``Fs`` with their pinned coordinates' rows."""
+        return ca.vertcat(R[self.model.slice(self.system.leader)], self.rows_of[i].completed(R, Fs, self.n))
+
+    def forced_on(self, phase: np.ndarray) -> np.ndarray:
+        """(len(phase), n·followers) mask: per sample (its phase index), the followers' coordinates whose
+        force is their Newton row."""
+        out = np.zeros((len(phase), self.n * len(self.system.followers)), bool)
+        for i, rows in enumerate(self.rows_of):
+            out[np.ix_(np.asarray(phase) == i, np.asarray(rows.forced, int) - self.n)] = True
+        return out
 
     # ------------------------------------------------------------------ Newton's law
     def balance(self, Y, dY, ddY, Fs, P, Ps, dP, theta=None):

@@ -180,6 +180,7 @@ def _bind_tables(spec: Spec) -> None:
     """Give table profiles the spec's folder (they read CSV files relative to it)."""
     for ph in spec.phases:
         groups = [ph.trajectory] + (list(ph.forces.values()) if isinstance(ph.forces, dict) else [])
+        groups += list((ph.positions or {}).values())
         for g in groups:
             for k, prof in g.given().items():
                 if isinstance(prof, Table):

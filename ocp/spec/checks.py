@@ -11,6 +11,7 @@ import numpy as np
 
 from ocp.spec.budget import check_budget
 from ocp.spec.checks_collocation import check_collocation
+from ocp.spec.checks_positions import check_positions, positioned
 from ocp.errors import SpecError
 from ocp.spec.linear import block, nodes_of, stiffness_damping, unloaded_poses
 from ocp.core.profiles import Signal, Table
@@ -124,8 +125,11 @@ def _phases(spec: Spec) -> None:
                     raise SpecError(f"{path}.forces.{name}", f"not a follower: {what}")
             for name in spec.followers:
                 if name not in ph.forces:
+                    if positioned(ph, name):
+                        continue  # its unforced coordinates are positioned or free of force
                     raise SpecError(f"{path}.forces", f"expected a force profile for every follower, {name!r} is missing")
                 _profiles(ph.forces[name], coords, f"{path}.forces.{name}", t0, ph.t_end)
+        check_positions(spec, i, lambda group, where: _profiles(group, coords, where, t0, ph.t_end))
         t0 = ph.t_end
     _continuity(spec)
 

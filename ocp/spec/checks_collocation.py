@@ -131,6 +131,8 @@ def _phase_profiles(phase) -> list:
     if not isinstance(phase.forces, str):
         for fp in phase.forces.values():
             profiles += list(fp.given().values())
+    for cp in (phase.positions or {}).values():
+        profiles += list(cp.given().values())
     return profiles
 
 

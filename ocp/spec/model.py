@@ -46,6 +46,17 @@ class ObjectSpec(Strict):
         None, description="planar: I_yy (kg·m²); spatial: [Ixx, Iyy, Izz] or 3×3, body frame at the MC"
     )
     pose: list[Scalar] = Field(description="unloaded pose Y^u_0, one value per coordinate (m, rad)")
+    support: Optional[bool] = Field(
+        None, description="the object rests on a support through the gripping phases (released at the end of "
+                          "gripping): the support carries F_e0 - G_0 (docs/method.md, 'Prescribed positions and a support')")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # an unset support is left out, so that every spec written before it existed keeps its hash
+        data = handler(self)
+        if data.get("support", 0) is None:
+            del data["support"]
+        return data
 
 
 class Placement(Strict):
@@ -146,6 +157,17 @@ class PhaseSpec(Strict):
         description="follower forces (world-frame force/moment the contact applies to the network), 'coordinated', "
                     "or 'distributed' (motion phases, m >= 3 contacts: one QP per output sample, see 'distribution')"
     )
+    positions: Optional[dict[Name, CoordProfiles]] = Field(
+        None, description="contact coordinates prescribed in the world frame instead of their forces (a follower; "
+                          "the leader only in a supported phase under conditions: object)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # unset positions are left out, so that every spec written before they existed keeps its hash
+        data = handler(self)
+        if data.get("positions", 0) is None:
+            del data["positions"]
+        return data
 
 
 # ---------------------------------------------------------------- the spec
@@ -228,3 +250,5 @@ def _phase_profiles(ph: PhaseSpec):
     if isinstance(ph.forces, dict):
         for fp in ph.forces.values():
             yield from fp.given().values()
+    for cp in (ph.positions or {}).values():
+        yield from cp.given().values()

@@ -26,7 +26,8 @@ Supported leaves (anything else is a :class:`~ocp.errors.SpecError` naming the p
   ``.angle[r]`` (spatial) — a contact pose given next to the offset follows it; for
   ``kind: matrix`` ``elastic.K[r][c]``, ``elastic.D[r][c]``;
 - every number of a phase's profile: ``phases[i].trajectory.<coord>.<field>`` and
-  ``phases[i].forces.<follower>.<coord>.<field>`` with field one of value, start, end, base,
+  ``phases[i].forces.<follower>.<coord>.<field>`` and ``phases[i].positions.<contact>.<coord>.<field>``
+  with field one of value, start, end, base,
   offset, amplitude, period, phase (a bare number is a ``hold``: its path is the coordinate's).
 
 With ``damping: true`` a damping entry of exactly 0 is refused (whether a coordinate's velocity
@@ -56,7 +57,7 @@ PROFILE_FIELDS = {
 # the elements' leaves come from the registry, so a new element's reach this message too
 _SUPPORTED = ("gravity, object.mass, contacts[i].mass, .inertia entries, "
               + ", ".join(cls.leaves for cls in KINDS.values() if cls.leaves)
-              + ", or a number of a phase's trajectory/forces profile")
+              + ", or a number of a phase's trajectory/forces/positions profile")
 
 
 @dataclass(frozen=True)
@@ -223,21 +224,24 @@ def _elastic(spec, path, tokens, value, space):
 def _profile(spec, data, path, tokens, value, space):
     """A number of a phase's pose (``trajectory``) or follower-force profile."""
     i = tokens[1] if len(tokens) > 1 and isinstance(tokens[1], int) else None
-    if i is None or len(tokens) < 4 or tokens[2] not in ("trajectory", "forces"):
+    if i is None or len(tokens) < 4 or tokens[2] not in ("trajectory", "forces", "positions"):
         raise SpecError(path, f"expected a differentiable leaf: {_SUPPORTED} "
                         "(a phase's name, kind, t_end or dt is structure)")
     if tokens[2] == "trajectory":
         owner, rest = "trajectory", tokens[3:]
+        given = data["phases"][i]["trajectory"]
     else:
-        if len(tokens) < 5 or not isinstance(data["phases"][i]["forces"], dict):
-            raise SpecError(path, "expected phases[i].forces.<follower>.<coord>[.<field>] of explicit forces")
-        owner, rest = tokens[3], tokens[4:]
+        group = data["phases"][i].get(tokens[2])
+        if len(tokens) < 5 or not isinstance(group, dict):
+            raise SpecError(path, f"expected phases[i].{tokens[2]}.<contact>.<coord>[.<field>] of explicit {tokens[2]}")
+        given = group.get(tokens[3])
+        if given is None:
+            raise SpecError(path, f"phases[{i}].{tokens[2]} has no contact {tokens[3]!r}")
+        owner = tokens[3] if tokens[2] == "forces" else f"positions:{tokens[3]}"
+        rest = tokens[4:]
     coord = rest[0]
     if coord not in spec.coords:
         raise SpecError(path, f"expected a coordinate of the {spec.space} space, one of {list(spec.coords)}")
-    given = data["phases"][i][tokens[2]] if owner == "trajectory" else data["phases"][i]["forces"].get(owner)
-    if given is None:
-        raise SpecError(path, f"phases[{i}].forces has no follower {owner!r}")
     prof = given.get(coord)
     if prof is None:
         raise SpecError(path, "expected a given profile: an omitted coordinate holds a value of another "
@@ -255,7 +259,7 @@ def _profile(spec, data, path, tokens, value, space):
                         + (" (a table has none: its samples are a file)" if not fields else ""))
     value = float(prof[field])
     k = spec.coords.index(coord)
-    kind = "F" if owner != "trajectory" else "Y"
+    kind = "Y" if owner == "trajectory" or tokens[2] == "positions" else "F"
     unit = "rad" if field == "phase" else ("s" if field == "period" else space.units(kind)[k])
     key = ("profile", i, owner, coord, field)
     return Parameter(path, value, unit, "signal"), key, np.ones(1), key

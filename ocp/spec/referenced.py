@@ -29,6 +29,7 @@ def referenced_files(spec: Spec) -> list[tuple[str, str]]:
         groups = [("trajectory", ph.trajectory)]
         if isinstance(ph.forces, dict):
             groups += [(f"forces.{name}", g) for name, g in ph.forces.items()]
+        groups += [(f"positions.{name}", g) for name, g in (ph.positions or {}).items()]
         for where, group in groups:
             for coord, prof in group.given().items():
                 if isinstance(prof, Table):

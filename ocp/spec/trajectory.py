@@ -1,4 +1,5 @@
-"""Per-phase signals of a spec: the prescribed pose (object or leader) and the follower forces.
+"""Per-phase signals of a spec: the prescribed pose (object or leader), the follower forces and
+the contacts' prescribed positions.
 
 Omitted pose coordinates hold the value the previous phase ended with (the unloaded pose in
 the first phase).  Omitted force coordinates are zero.
@@ -114,6 +115,35 @@ def force_signals(spec: Spec, theta: Parameters | None = None) -> list[dict[str,
                 fields = [_fields(theta, i, name, c, given[c]) if c in given else {} for c in spec.coords]
                 sig = Signal(profs, t0, t1, theta.symbol, fields)
             phase[name] = FollowerForce(sig, fp.frame)
+        out.append(phase)
+    return out
+
+
+@dataclass(frozen=True)
+class ContactPosition:
+    """A contact's prescribed world coordinates in one phase (``phases[i].positions``)."""
+
+    signal: Signal  # n components; a coordinate not in ``coords`` reads 0 and enters nothing
+    coords: tuple[int, ...]  # the positioned coordinates' indices
+
+
+def position_signals(spec: Spec, theta: Parameters | None = None) -> list[dict[str, ContactPosition]]:
+    """Per phase: contact name -> its prescribed coordinates (empty where the phase gives none).
+
+    With ``theta``, each signal is also parametric (its numbers' owner is ``positions:<contact>``).
+    """
+    out = []
+    for i, ((t0, t1), ph) in enumerate(zip(spec.phase_times(), spec.phases)):
+        phase = {}
+        for name, cp in (ph.positions or {}).items():
+            given = cp.given()
+            profs = [given.get(c, Hold(value=0.0)) for c in spec.coords]
+            if theta is None:
+                sig = Signal(profs, t0, t1)
+            else:
+                fields = [_fields(theta, i, f"positions:{name}", c, given[c]) if c in given else {} for c in spec.coords]
+                sig = Signal(profs, t0, t1, theta.symbol, fields)
+            phase[name] = ContactPosition(sig, tuple(k for k, c in enumerate(spec.coords) if c in given))
         out.append(phase)
     return out
 

@@ -36,6 +36,7 @@ class PhaseEquations:
     x_parts: list  # [(node, "Y"|"dY", 2|1)]
     z_parts: list  # [(node, "Y"|"dY"|"ddY", order)]
     g: ca.Function  # (t, x, z) -> g
+    static: ca.Function  # (t, x, z) -> g with the pins on the positions themselves (the start statics)
     ode: ca.Function  # (t, x, z) -> xdot
     full: ca.Function  # (t, x, z) -> (Y, dY, ddY, Fc) of all nodes, Fc of the contacts
     nx: int
@@ -84,10 +85,13 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
                           for s in system.followers])
     else:
         Fs = task.prescribed_forces(i, t, R0, theta=theta)
+    rows = task.rows_of[i]
+    Fs = rows.unforced(Fs, n)
     R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)
-    g = R[task.eq_rows.tolist()]  # followers' rows and the object's
-    F_leader = R[model.slice(system.leader)]  # with the leader's force left out, its row is that force
-    Fc_full = ca.vertcat(F_leader, Fs)
+    # followers' rows and the object's (or pins, ocp.model.pins), and the contacts' forces: with the
+    # leader's force (a pinned coordinate's) left out, its row is that force
+    g, g_static = _equations(task, i, t, R, (Y, dY, ddY), theta)
+    Fc_full = task.contact_forces(i, R, Fs)
 
     x_parts = [(nm, "Y", 2) for nm in unknown if orders[nm] == 2] + [(nm, "dY", 2) for nm in unknown if orders[nm] == 2] \
         + [(nm, "Y", 1) for nm in unknown if orders[nm] == 1]
@@ -120,10 +124,28 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
     return PhaseEquations(
         order=orders, unknown=unknown, x_parts=x_parts, z_parts=z_parts,
         g=ca.Function("phase_equations", [t, x, z, *extra], [g], ["t", "x", "z", *extra_names], ["g"]),
+        static=ca.Function("phase_statics", [t, x, z, *extra], [g_static], ["t", "x", "z", *extra_names], ["g"]),
         ode=ca.Function("phase_ode", [t, x, z, *extra], [xdot], ["t", "x", "z", *extra_names], ["xdot"]),
         full=ca.Function("phase_nodes", ins, outs, names_in, ["Y", "dY", "ddY", "Fc"]),
         nx=x.shape[0], nz=z.shape[0],
     )
+
+
+def _equations(task: Task, i: int, t, R, levels, theta):
+    """(g, g at rest): the phase's equation rows, a pinned coordinate's pin at the level of its
+    differential order (``Y``, ``dY`` or ``ddY`` minus the target's rate: the row the DAE can
+    solve for its algebraic unknown) and, for the start statics, on the positions themselves."""
+    rows = task.rows_of[i]
+    if rows.plain:
+        g = R[task.eq_rows.tolist()]
+        return g, g
+    order = dict(zip(task.y_index.tolist(), task.order.tolist()))
+    X = [task.targets(i, t, k, theta) for k in range(3)]
+    E = ca.SX.zeros(task.model.size)
+    for gi in rows.pinned:
+        k = order[gi]
+        E[gi] = levels[k][gi] - X[k][gi]
+    return rows.equations(R, E), rows.equations(R, levels[0] - X[0])
 
 
 def _column(v):

@@ -133,7 +133,7 @@ def _start_derivative(model, dae, t0: float, Y0: np.ndarray, p, p_val, dp) -> di
     vals = {nm: {"Y": Ysym[n * k:n * k + n], "dY": ca.DM.zeros(n), "ddY": ca.DM.zeros(n)} for k, nm in enumerate(names)}
     x = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.x_parts]) if dae.x_parts else ca.DM(0, 1)
     z = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.z_parts])
-    eq = dae.g(t0, x, z, p)
+    eq = dae.static(t0, x, z, p)
     jac = ca.Function("start_jac", [Ysym, p], [ca.jacobian(eq, Ysym), ca.jacobian(eq, p)])
     Yv = np.concatenate([Y0[model.slice(nm)] for nm in names])
     gY, gp = (np.asarray(a) for a in jac(Yv, p_val))

@@ -49,23 +49,54 @@ def statics_at_start(task: Task, t0: float):
 
     Object conditions: y_0 and the hovering object force F_e0 = G_0, with the followers' forces
     F_es = G_s + F_s known — variant (222).  Leader conditions: y_v, F_e0 = G_0 and F_es known —
-    variant (229)–(230).  Returns the :class:`~ocp.methods.book.statics.Statics` in twist coordinates.
+    variant (229)–(230).  A positioned coordinate (``positions``) gives its displacement instead of
+    its force: (219)/(221) for object conditions, (227)/(228) for leader conditions; on a support
+    the object's force is unknown, and the leader's displacement (object conditions: (217) with
+    every follower positioned) or the object's, y_0 = 0 (leader conditions: (223) with every
+    follower positioned), is known instead (:func:`start_knowns`).  Returns the
+    :class:`~ocp.methods.book.statics.Statics` in twist coordinates.
     """
+    model = task.model
+    known_y, known_F = start_knowns(task, t0)
+    partial = any(np.isnan(v).any() for v in (*known_y.values(), *known_F.values()))
+    if not model.linear and not partial:  # a nonlinear element: (217)-(230) no longer hold, Newton on the model
+        return newton_statics(model, known_y, known_F)
+    # (per coordinate knowns on a nonlinear element: the linear statics is the start's guess)
+    return solve_statics(model.K, model.names, model.n, known_y, known_F)
+
+
+def start_knowns(task: Task, t0: float) -> tuple[dict, dict]:
+    """The knowns of the statics at ``t0`` (the first phase): node -> displacement (twist increment
+    from the unloaded pose) and node -> elastic force, NaN where a coordinate's is not known."""
     model, system, ph = task.model, task.system, task.phases[0]
-    n, forces, obj = model.n, ph.forces, system.object
+    n, forces, obj = model.n, ph.forces or {}, system.object
+    sph = system.phases[0]
     pres = task.prescribed
     Yp = ph.pose.evaluate([t0])[0]
-    y_pres = model.space.increment(model.Yu[model.slice(pres)], Yp)
+    known_y = {pres: model.space.increment(model.Yu[model.slice(pres)], Yp)}
     R0 = np.asarray(model.object_rotation(Yp if pres == obj else model.Yu[model.slice(obj)]))
-    known_F = {obj: model.G[model.slice(obj)]}
+    known_F = {}
+    if not sph.supported:
+        known_F[obj] = model.G[model.slice(obj)]  # hovering: F_e0 = G_0
+    elif pres != obj:
+        known_y[obj] = np.zeros(n)  # the support holds the object at its unloaded pose
+    for nm, pos in sph.positions.items():
+        Yu = model.Yu[model.slice(nm)]
+        target = Yu.copy()
+        target[list(pos.coords)] = pos.signal.evaluate([t0])[0][list(pos.coords)]
+        y = np.asarray(model.space.increment(Yu, target), float).ravel()
+        mask = np.zeros(n, bool)
+        mask[list(pos.coords)] = True
+        known_y[nm] = np.where(mask, y, np.nan)
     for s in system.followers:
-        w = forces[s].signal.evaluate([t0])[0]
-        if forces[s].frame == "object":
+        w = forces[s].signal.evaluate([t0])[0] if s in forces else np.zeros(n)
+        if s in forces and forces[s].frame == "object":
             w = np.asarray(model.space.rotate_wrench(ca.DM(R0), ca.DM(w))).ravel()
-        known_F[s] = model.G[model.slice(s)] + w
-    if not model.linear:  # a nonlinear element: (217)-(230) no longer hold, Newton on the model
-        return newton_statics(model, {pres: y_pres}, known_F)
-    return solve_statics(model.K, model.names, n, {pres: y_pres}, known_F)
+        F = model.G[model.slice(s)] + w
+        if s in sph.positions:
+            F[list(sph.positions[s].coords)] = np.nan
+        known_F[s] = F
+    return known_y, known_F
 
 
 def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> dict:
@@ -79,7 +110,7 @@ def _initial_state(model: ElasticModel, dae, t0: float, guess_statics=None) -> d
     vals = {nm: {"Y": Ysym[n * i:n * i + n], "dY": ca.DM.zeros(n), "ddY": ca.DM.zeros(n)} for i, nm in enumerate(names)}
     x = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.x_parts]) if dae.x_parts else ca.DM(0, 1)
     z = ca.vertcat(*[vals[nm][k] for nm, k, _ in dae.z_parts])
-    eq = ca.Function("eq", [Ysym, t], [dae.g(t, x, z)])
+    eq = ca.Function("eq", [Ysym, t], [dae.static(t, x, z)])
     rf = ca.rootfinder("initial_statics", "newton", eq, {"abstol": 1e-13, "max_iter": 100, "error_on_fail": False})
     if guess_statics is None:
         guess = np.concatenate([model.Yu[model.slice(nm)] for nm in names])

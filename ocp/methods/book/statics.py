@@ -57,7 +57,9 @@ def solve_statics(K: np.ndarray, names, n: int, known_y: dict, known_F: dict, rc
     n : int
         Coordinates per node.
     known_y, known_F : dict name -> array (n,)
-        Given displacements (m, rad) and elastic forces (N, N·m).
+        Given displacements (m, rad) and elastic forces (N, N·m); a NaN entry is not given (a
+        node with some coordinates' displacements and the others' forces known, as a contact
+        with positions on some coordinates has).
 
     Raises
     ------
@@ -70,26 +72,24 @@ def solve_statics(K: np.ndarray, names, n: int, known_y: dict, known_F: dict, rc
     for name in (*known_y, *known_F):
         if name not in names:
             raise ModelError(f"statics: unknown node {name!r}; nodes are {list(names)}")
-    given = len(known_y) + len(known_F)
-    if given != len(names):
-        kind = "under" if given < len(names) else "over"
-        raise ModelError(
-            f"statics: {kind}-determined choice of knowns: K y = F_e has {len(names)} node equations, "
-            f"{len(names)} nodes × 2 quantities, so exactly {len(names)} node quantities must be given; got {given} "
-            f"(displacements of {sorted(known_y)}, forces of {sorted(known_F)})"
-        )
     y, F = np.zeros(size), np.zeros(size)
     y_unknown, F_unknown = [], []
     for j, name in enumerate(names):
         sl = np.arange(n * j, n * j + n)
-        if name in known_y:
-            y[sl] = np.asarray(known_y[name], dtype=float).reshape(n)
-        else:
-            y_unknown.extend(sl)
-        if name in known_F:
-            F[sl] = np.asarray(known_F[name], dtype=float).reshape(n)
-        else:
-            F_unknown.extend(sl)
+        vy = np.asarray(known_y[name], dtype=float).reshape(n) if name in known_y else np.full(n, np.nan)
+        vF = np.asarray(known_F[name], dtype=float).reshape(n) if name in known_F else np.full(n, np.nan)
+        y[sl], F[sl] = np.nan_to_num(vy), np.nan_to_num(vF)
+        y_unknown.extend(sl[np.isnan(vy)])
+        F_unknown.extend(sl[np.isnan(vF)])
+    given = 2 * size - len(y_unknown) - len(F_unknown)
+    if given != size:
+        kind = "under" if given < size else "over"
+        raise ModelError(
+            f"statics: {kind}-determined choice of knowns: K y = F_e has {len(names)} node equations, "
+            f"{len(names)} nodes × 2 quantities, so exactly {len(names)} node quantities must be given "
+            f"(per coordinate: one of y, F_e); got {given / n:g} "
+            f"(displacements of {sorted(known_y)}, forces of {sorted(known_F)})"
+        )
     # unknowns u = (y_U, F_U):  K[:, U] y_U − I[:, F_U] F_U = F_known − K[:, known] y_known
     A = np.hstack([K[:, y_unknown], -np.eye(size)[:, F_unknown]])
     b = F - K @ y

@@ -65,6 +65,7 @@ class ElasticDAE:
         n, ph = self.model.n, self.task.phases[i]
         parts = [("P", n), ("dP", n), ("ddP", n), ("Ps", n)]
         parts += [(f"W:{nm}", n) for nm in (ph.forces or {})]
+        parts += [(f"X:{nm}", n) for nm in self.system.phases[i].positions]  # the contacts' positions
         return tuple(parts)
 
     def n_signals(self, i: int) -> int:
@@ -77,6 +78,7 @@ class ElasticDAE:
             rows = [ph.pose.parametric(t, r, th) for r in range(3)]
             rows.append(self.task.reference_parametric(i, t, th)[1])
             rows += [f.signal.parametric(t, 0, th) for f in (ph.forces or {}).values()]
+            rows += [x.signal.parametric(t, 0, th) for x in self.system.phases[i].positions.values()]
             s = ca.vertcat(*rows)
             return ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
 
@@ -109,6 +111,7 @@ class ElasticDAE:
         rows = [ph.pose.evaluate(t, r).T for r in range(3)]
         rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
         rows += [f.signal.evaluate(t).T for f in (ph.forces or {}).values()]
+        rows += [x.signal.evaluate(t).T for x in self.system.phases[i].positions.values()]
         return np.vstack(rows)
 
     def _signals(self, i: int, s) -> dict:
@@ -166,10 +169,29 @@ class ElasticDAE:
                                                            sig["P"], sig["dP"], sig["ddP"], sig["Ps"], **self._kw)
                             for j, f in enumerate(self.system.followers)])
 
-    def grip_copy(self, i, s, Y, p):
-        """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases."""
+    def grip_copy(self, i, s, Y, p, Fs=None):
+        """(follower poses; follower forces) of phase ``i``: what the C block copies in gripping phases
+        (``Fs``: the forces with the pinned coordinates' rows, :meth:`newton_rows`)."""
         Ys = ca.vertcat(*[Y[self.model.slice(f)] for f in self.system.followers])
-        return ca.vertcat(Ys, self.follower_forces(i, s, Y, p))
+        return ca.vertcat(Ys, self.follower_forces(i, s, Y, p) if Fs is None else Fs)
+
+    def newton_rows(self, i, s, Y, dY, ddY, Fs, E=None):
+        """(R, equations, Fs) of phase ``i``: Newton's balance with the pinned coordinates' forces left
+        out, the phase's equation rows (:class:`ocp.model.pins.PhaseRows`; the pins ``E``, default
+        ``Y − X`` on the positions) and the followers' forces with the pinned ones from their rows."""
+        rows, n = self.task.rows_of[i], self.model.n
+        Fs = rows.unforced(Fs, n)
+        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
+        if rows.plain:
+            return R, R[self.L.eq_rows.tolist()], Fs
+        if E is None:
+            E = Y - self.targets(i, s, 0)
+        return R, rows.equations(R, E), rows.completed(R, Fs, n)
+
+    def targets(self, i, s, k: int = 0):
+        """Phase ``i``'s stacked pin targets (their ``k``-th rate, ``s`` the signals' ``k``-th rate)."""
+        sig = self._signals(i, s)
+        return self.task.targets_from(i, {nm[2:]: v for nm, v in sig.items() if nm.startswith("X:")}, k)
 
     def force_function(self, i: int) -> ca.Function:
         """``forces(s, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
@@ -216,14 +238,14 @@ class ElasticDAE:
         s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", L.n_p)
         Y, dY, ddY = self.stacked(i, s, p, None, None, rest=True)
         Fs = self.follower_forces(i, s, Y, p)  # free phase: p's F (then fixed by the objective)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
-        eq = [R[L.eq_rows.tolist()], p[L.sV]]
+        R, rows, Fs_all = self.newton_rows(i, s, Y, dY, ddY, Fs)
+        eq = [rows, p[L.sV]]
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
         if L.n_q:
             eq += [L.joints.closure(lambda nm: Y[self.model.slice(nm)], p[L.sQ]), p[L.sDQ]]  # at rest
         if L.n_c:
-            eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
+            eq.append(p[L.sC] - self.grip_copy(i, s, Y, p, Fs_all))
         return ca.Function(f"statics_{i}", [s, p, self.th], [ca.vertcat(*eq)], ["s", "p", "theta"], ["eq"])
 
     def initial_function(self) -> ca.Function:
@@ -299,10 +321,9 @@ class ElasticDAE:
         p, dp, ddp, dddp = (ca.SX.sym(nm, L.n_p) for nm in ("p", "dp", "ddp", "dddp"))
         s, theta = ca.SX.sym("s", self.n_signals(i)), self.th
         Y, dY, ddY = self.stacked(i, s, p, dp, ddp)
-        Fs = self.follower_forces(i, s, Y, p)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
+        R, rows, Fs = self.newton_rows(i, s, Y, dY, ddY, self.follower_forces(i, s, Y, p))
         o2 = L.y_index[L.order == 2]
-        eq = [R[L.eq_rows.tolist()], dp[L.sY][np.flatnonzero(L.order == 2).tolist()] - p[L.sV]]
+        eq = [rows, dp[L.sY][np.flatnonzero(L.order == 2).tolist()] - p[L.sV]]
         eq_lab = [(L.family(nm), f"coord={c}") for nm, c in map(L.coord_label, L.eq_rows)]
         eq_lab += [("kinematics", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, o2)]
         if L.n_f and not L.free[i]:
@@ -311,7 +332,7 @@ class ElasticDAE:
                        for c in self.system.coords]
         if L.n_c:
             if ph.kind == "gripping":
-                eq.append(p[L.sC] - self.grip_copy(i, s, Y, p))
+                eq.append(p[L.sC] - self.grip_copy(i, s, Y, p, Fs))
                 eq_lab += L.c_labels("grip_state")
             else:
                 eq.append(dp[L.sC])

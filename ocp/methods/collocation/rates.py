@@ -43,7 +43,8 @@ def _jet_function(dae, i: int) -> ca.Function:
         else:
             ph = dae.task.phases[i]
             s = ca.vertcat(*[ph.pose.symbolic(t, r) for r in range(3)], ca.DM(np.asarray(ph.reference, float)),
-                           *[f.signal.symbolic(t, 0) for f in (ph.forces or {}).values()])
+                           *[f.signal.symbolic(t, 0) for f in (ph.forces or {}).values()],
+                           *[x.signal.symbolic(t, 0) for x in dae.system.phases[i].positions.values()])
         s1 = ca.jacobian(s, t)
         s2 = ca.jacobian(s1, t)
         jet = ca.vertcat(s, s1, s2)
@@ -110,11 +111,18 @@ def _make_rates(dae, i: int) -> ca.Function:
         Y[pres], dY[pres], ddY[pres] = sig["P"], sig["dP"], sig["ddP"]
         return Y, dY, ddY
 
+    pins = task.rows_of[i]
+    level = dict(zip(yi.tolist(), order.tolist()))
+
     def rows(zz):
         Y, dY, ddY = nodes(zz)
-        Fs = dae.follower_forces(i, s, Y, p)
-        R = task.balance(Y, dY, ddY, Fs, *dae.reference(i, s), **dae._kw)
-        return R[L.eq_rows.tolist()]
+        E = None
+        if pins.pinned:  # a pin at its coordinate's differential order: the row the rates solve for
+            X = [dae.targets(i, v, k) for k, v in enumerate((s, ds, dds))]
+            E = ca.SX.zeros(m.size)
+            for gi in pins.pinned:
+                E[gi] = (Y, dY, ddY)[level[gi]][gi] - X[level[gi]][gi]
+        return dae.newton_rows(i, s, Y, dY, ddY, dae.follower_forces(i, s, Y, p), E)[1]
 
     g = rows(z)
     # the states' rates: Y₂ -> V₂, V₂ -> ddY₂, Y₁ -> dY₁; the other polynomials (free forces, the C
@@ -152,8 +160,7 @@ def _make_rates(dae, i: int) -> ca.Function:
         ddY[yi[i0].tolist()] = zdds[:n0]
     if n1:
         ddY[yi[i1].tolist()] = zds[n0:n0 + n1]
-    Fs = dae.follower_forces(i, s, Y, p)
-    R = task.balance(Y, dY, ddY, Fs, *dae.reference(i, s), **dae._kw)
+    R, _, Fs = dae.newton_rows(i, s, Y, dY, ddY, dae.follower_forces(i, s, Y, p))
     Fc = ca.vertcat(R[m.slice(dae.system.leader)], Fs)
     return ca.Function(f"rates_{i}", args, [Y, dY, ddY, Fs, m.twist(Y, dY), m.twist_dot(Y, dY, ddY), Fc],
                        ["p", "dp", "ddp", "s", "ds", "dds", "theta"], ["Y", "dY", "ddY", "Fs", "nu", "dnu", "Fc"])

@@ -81,8 +81,11 @@ class Trajectories:
         M = Y.shape[0]
         self.nu = evaluate(m.twist, M, Y.T, dY.T)[0].T
         self.dnu = evaluate(m.twist_dot, M, Y.T, dY.T, ddY.T)[0].T
+        forced = task.forced_on(self.phase)  # pinned followers' coordinates: their rows give their forces
+        Fs = np.where(forced, 0.0, Fs)
         Fc = np.hstack([np.zeros((M, m.n)), Fs])
         R = task.residual_on(Y, self.nu, self.dnu, Fc, *self._reference)  # the leader's row: its force
+        self.Fs = Fs = np.where(forced, R[:, m.n:m.n + Fs.shape[1]], Fs)
         self.Fc = np.hstack([R[:, m.slice(system.leader)], Fs])
         self.R = R - np.hstack([self.Fc - Fc, np.zeros((M, m.n))])  # Newton's law of every node
 
