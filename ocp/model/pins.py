@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import casadi as ca
-import numpy as np
 
 
 @dataclass(frozen=True)

@@ -13,12 +13,13 @@ import time
 from pathlib import Path
 
 from ocp.core import progress
-from ocp.results.columns import SCALES, equilibrium_residual
+from ocp.results.columns import SCALES, equilibrium_residual, newton_rows
 from ocp.errors import SolveError
 from ocp.model.system import System
 from ocp.model.task import Task
 from ocp.results.nominal import Nominal, Status
 from ocp.results.smoothness import measure, verdict
+from ocp.results.support import support_force, with_support
 
 __all__ = ["add_joints", "checked", "smooth"]
 
@@ -57,6 +58,8 @@ def checked(task: Task, nominal: Nominal, method: str, notes=(), joints: bool = 
         nominal = nominal.with_meta(messages=(*nominal.meta.messages, *notes))
     with progress.stage("Newton's law check"):
         res = equilibrium_residual(task, nominal)
+    if any(ph.supported for ph in task.system.phases):
+        nominal = with_support(task, nominal, support_force(task, nominal, newton_rows(task, nominal)), res["force_scale"])
     nominal = nominal.with_meta(
         residuals={**nominal.meta.residuals,
                    **{k: v for k, v in res.items() if isinstance(v, float) and k not in SCALES}},

@@ -47,6 +47,13 @@ def stacked(system: System, nominal, kind: str) -> np.ndarray:
 SCALES = ("force_scale",)
 
 
+def newton_rows(task: Task, nominal) -> np.ndarray:
+    """(N, size) Newton residual of every node from the nominal's columns and the task's reference."""
+    Y, nu, dnu = (stacked(task.system, nominal, k) for k in ("Y", "dY", "ddY"))
+    Fc = np.hstack([nominal.block("F", nm) for nm in task.model.names[:-1]])
+    return task.residual_on(Y, nu, dnu, Fc, *task.reference_on(nominal.t))
+
+
 def equilibrium_residual(task: Task, nominal) -> dict:
     """Newton's law of every node recomputed from the nominal's columns and the task's reference.
 
@@ -55,9 +62,12 @@ def equilibrium_residual(task: Task, nominal) -> dict:
     their ratio ``equilibrium_relative``.
     """
     model, n = task.model, task.n
-    Y, nu, dnu = (stacked(task.system, nominal, k) for k in ("Y", "dY", "ddY"))
+    R = newton_rows(task, nominal)
+    # on a support the object's row is the support's force (ocp.results.support), not an equation
+    supported = np.isin(task.phase_of(nominal.t), [ph.index for ph in task.system.phases if ph.supported])
+    obj = model.slice(task.system.object)
+    R[np.ix_(supported, np.arange(obj.start, obj.stop))] = 0.0
     Fc = np.hstack([nominal.block("F", nm) for nm in model.names[:-1]])
-    R = task.residual_on(Y, nu, dnu, Fc, *task.reference_on(nominal.t))
     scale = max(np.abs(Fc).max(), np.abs(model.G).max(), 1e-300)
     worst = int(np.unravel_index(np.argmax(np.abs(R)), R.shape)[1])
     return {

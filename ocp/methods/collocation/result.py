@@ -88,6 +88,9 @@ class Trajectories:
         self.Fs = Fs = np.where(forced, R[:, m.n:m.n + Fs.shape[1]], Fs)
         self.Fc = np.hstack([R[:, m.slice(system.leader)], Fs])
         self.R = R - np.hstack([self.Fc - Fc, np.zeros((M, m.n))])  # Newton's law of every node
+        # on a support the object's row is the support's force (ocp.results.support), not an equation
+        on = np.isin(self.phase, [ph.index for ph in system.phases if ph.supported])
+        self.R[np.ix_(on, np.arange(m.slice(system.object).start, m.slice(system.object).stop))] = 0.0
 
 
 def residual_report(dae: ElasticDAE, tr: Transcription, traj: Trajectories, where: str,
