@@ -106,6 +106,7 @@ def _phases(spec: Spec) -> None:
         if any(p.name == ph.name for p in spec.phases[:i]):
             raise SpecError(f"{path}.name", f"expected unique phase names, {ph.name!r} repeats")
         _profiles(ph.trajectory, coords, f"{path}.trajectory", t0, ph.t_end)
+        check_positions(spec, i, lambda group, where: _profiles(group, coords, where, t0, ph.t_end))
         if ph.forces == "distributed":
             if ph.kind != "motion" or len(spec.contacts) < 3 or spec.conditions != "object":
                 raise SpecError(f"{path}.forces", "'distributed' follower forces share the object's load among m >= 3 "
@@ -129,7 +130,6 @@ def _phases(spec: Spec) -> None:
                         continue  # its unforced coordinates are positioned or free of force
                     raise SpecError(f"{path}.forces", f"expected a force profile for every follower, {name!r} is missing")
                 _profiles(ph.forces[name], coords, f"{path}.forces.{name}", t0, ph.t_end)
-        check_positions(spec, i, lambda group, where: _profiles(group, coords, where, t0, ph.t_end))
         t0 = ph.t_end
     _continuity(spec)
 

@@ -69,3 +69,84 @@ def test_position_from_a_force_nominal_gives_the_force_back(tmp_path, name, meth
     assert np.abs(pos.columns[f"F.{LEADER}.z"] - forced.columns[f"F.{LEADER}.z"]).max() < max(f_tol, 1e-6) * 10
     # the positioned follower moves as prescribed
     assert np.abs(pos.columns[f"Y.{FOLLOWER}.z"] - forced.columns[f"Y.{FOLLOWER}.z"]).max() < y_tol
+
+
+# ---------------------------------------------------------------- the support (models/book_positions.yaml)
+
+C_P, C_K, G0 = 20.0e3, 10.0e3, 25.0 * 9.81  # the book example's c_p, c_k (N/m) and the object's weight (N)
+
+
+def _septic(a, b, t, t0=0.0, t1=1.0):
+    s = (np.asarray(t) - t0) / (t1 - t0)
+    return a + (b - a) * s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3)
+
+
+def _supported(dt: float = 0.01, leader_end: float = 0.1672625) -> dict:
+    d = spec_data("book_positions")
+    for c in d["contacts"]:
+        c.pop("arm", None)
+    d["dt"] = dt
+    d["phases"][0]["positions"]["arm1"]["z"]["end"] = leader_end
+    return d
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_supported_gripping_by_positions_against_the_springs(method, tmp_path):
+    """Object on its support, both contacts positioned (statics (217)): each contact's force is its
+    spring's, F_v = c_p (Y_v − Y_v^u), F_s = −c_k (Y_s^u − Y_s), and the support carries the rest of
+    the weight, S = G_0 − F_v − F_s; at the end of gripping the example's numbers make S = 0."""
+    nom = solve(parse(_supported(), tmp_path), method=method)
+    t = nom.t
+    grip = t <= 1.0 + 1e-12
+    Yv, Ys = _septic(0.15, 0.1672625, t[grip]), _septic(0.25, 0.24, t[grip])
+    Fv, Fs = C_P * (Yv - 0.15), -C_K * (0.25 - Ys)
+    assert np.abs(nom.columns["Y.arm1.z"][grip] - Yv).max() < 1e-12
+    assert np.abs(nom.columns["F.arm1.z"][grip] - Fv).max() < 1e-7
+    assert np.abs(nom.columns["F.arm2.z"][grip] - Fs).max() < 1e-7
+    assert np.abs(nom.columns["F_support.z"][grip] - (G0 - Fv - Fs)).max() < 1e-7
+    assert abs(nom.columns["F_support.z"][grip][-1]) < 1e-7 and np.all(nom.columns["F_support.z"][~grip] == 0)
+    assert nom.meta.status.value == "solved"
+
+
+def test_a_support_that_would_pull_makes_the_nominal_inaccurate(tmp_path):
+    """The leader rising past c_p⁻¹(G_0 − F_s) lifts the object off: the support would pull."""
+    d = _supported(leader_end=0.18)
+    d["phases"] = d["phases"][:1]
+    nom = solve(parse(d, tmp_path), method="book")
+    S_end = G0 - C_P * 0.03 + C_K * 0.01  # −254.75 N at t = 1 s
+    assert nom.columns["F_support.z"][-1] == pytest.approx(S_end, abs=1e-7)
+    assert nom.meta.status.value == "inaccurate"
+    assert any("support pulls" in m and "254.75 N" in m for m in nom.meta.messages)
+
+
+def test_a_supported_leader_conditions_phase_holds_the_object_at_its_unloaded_pose(tmp_path):
+    """Leader conditions on a support with the follower positioned (statics (223)): every displacement
+    is known, the object stays at its unloaded pose, F_e = K y."""
+    from conftest import book_leader_data
+
+    d = book_leader_data(dt=0.01)
+    for c in d["contacts"]:
+        c.pop("arm", None)
+    d["object"]["support"] = True
+    d["phases"][0]["trajectory"] = {"z": {"kind": "smoothstep", "start": 0.15, "end": 0.16}}
+    d["phases"][0]["forces"] = {}
+    d["phases"][0]["positions"] = {"arm2": {"z": {"kind": "smoothstep", "start": 0.25, "end": 0.245}}}
+    for method in ("book", "collocation"):
+        nom = solve(parse(copy.deepcopy(d), tmp_path), method=method)
+        t = nom.t
+        Fv, Fs = C_P * (_septic(0.15, 0.16, t) - 0.15), -C_K * (0.25 - _septic(0.25, 0.245, t))
+        assert np.abs(nom.columns["Y.object.z"] - 0.2).max() < 1e-12
+        assert np.abs(nom.columns["F.arm1.z"] - Fv).max() < 1e-7
+        assert np.abs(nom.columns["F.arm2.z"] - Fs).max() < 1e-7
+        assert np.abs(nom.columns["F_support.z"] - (G0 - Fv - Fs)).max() < 1e-7
+
+
+@pytest.mark.heavy
+def test_book_sensitivities_in_the_positions_leaves():
+    """The book's derivatives in a position profile's numbers equal differences of re-solves."""
+    from test_sensitivity_book import _check_against_differences
+
+    d = spec_data("book_positions")
+    d["dt"] = 0.02
+    _check_against_differences(d, ["phases[0].positions.arm2.z.end", "phases[0].positions.arm1.z.end"])
