@@ -12,7 +12,8 @@ needs the row in the coordinate's rate: :meth:`PhaseRows.equations`).
 With the object on its support (``object.support``, gripping phases) the object's row is not an
 equation either (it gives the support's force, :meth:`PhaseRows.support`); its place is taken by
 the leader's pins (``conditions: object``: the leader's position is given, checked at load) or by
-the object's own pins at its unloaded pose (``conditions: leader``: the support holds it there).
+the object's own pins at its unloaded pose (``conditions: leader``: the support holds it there), or,
+under ``conditions: object``, by the leader's own row with its force given (``forces:`` of the leader).
 """
 from __future__ import annotations
 
@@ -27,9 +28,10 @@ class PhaseRows:
 
     Attributes
     ----------
-    slots : tuple of ("R" | "E", int)
-        Per equation, in the order of ``Task.eq_rows``: Newton's row ``("R", gi)`` or the pin
-        ``("E", gi)`` of stacked coordinate ``gi``.
+    slots : tuple of ("R" | "E" | "L", int)
+        Per equation, in the order of ``Task.eq_rows``: Newton's row ``("R", gi)``, the pin
+        ``("E", gi)`` of stacked coordinate ``gi``, or the leader's row with its prescribed force
+        ``("L", gi)`` (a supported phase that gives the leader's force).
     pinned : tuple of int
         The stacked coordinates pinned in this phase (contacts' positions, the held object).
     forced : tuple of int
@@ -47,16 +49,19 @@ class PhaseRows:
     positions: dict
     held: dict
     supported: bool
+    leader_forced: bool = False
 
     @property
     def plain(self) -> bool:
         """Nothing pinned and no support: the equations are the Newton rows."""
         return not self.pinned and not self.supported
 
-    def equations(self, R, E):
-        """The phase's equation rows from the Newton residual ``R`` and the pins' residual ``E``
-        (both stacked over the nodes; ``E`` is ``Y − X`` or its rate at the row's level)."""
-        return ca.vertcat(*[(R if kind == "R" else E)[gi] for kind, gi in self.slots])
+    def equations(self, R, E, FL=None):
+        """The phase's equation rows from the Newton residual ``R``, the pins' residual ``E`` (both
+        stacked over the nodes; ``E`` is ``Y − X`` or its rate at the row's level) and the leader's
+        prescribed world wrench ``FL`` (the leader is the first node: its row ``gi`` is ``FL[gi]``'s)."""
+        return ca.vertcat(*[R[gi] if kind == "R" else (E[gi] if kind == "E" else R[gi] - FL[gi])
+                            for kind, gi in self.slots])
 
     def targets(self, names_slices, values: dict, k: int, size: int):
         """The stacked target ``X`` (its ``k``-th time derivative): each positioned contact's value
@@ -103,16 +108,27 @@ def phase_rows(task, ph) -> PhaseRows:
             if nm != system.leader:
                 forced.append(gi)
                 slots[slots.index(("R", gi))] = ("E", gi)
-    held = {}
+    held, kind = {}, "E"
+    leader_forced = bool(ph.supported and system.leader in ph.signals)
     if ph.supported:
         obj = model.slice(system.object)
-        if system.conditions == "object":  # the leader's pins take the object's rows
+        if system.conditions == "object":  # the leader's pins (or its row with its force) take the object's rows
             new = [model.slice(system.leader).start + c for c in range(n)]
+            kind = "L" if leader_forced else "E"
         else:  # the support holds the object at its unloaded pose
             new = list(range(obj.start, obj.stop))
             held = {gi: float(model.Yu[gi]) for gi in new}
             pinned += new
         for c, gi in enumerate(range(obj.start, obj.stop)):
-            slots[slots.index(("R", gi))] = ("E", new[c])
+            slots[slots.index(("R", gi))] = (kind, new[c])
     return PhaseRows(tuple(slots), tuple(sorted(pinned)), tuple(sorted(forced)), dict(ph.positions), held,
-                     bool(ph.supported))
+                     bool(ph.supported), leader_forced)
+
+
+def leader_wrench(task, i: int, w, R0):
+    """The leader's prescribed force of phase ``i`` in the world frame from its signal's value ``w``
+    (object-frame forces rotate with the object, rotation ``R0``), or None when it has none."""
+    if not task.rows_of[i].leader_forced:
+        return None
+    f = task.phases[i].forces[task.system.leader]
+    return task.space.rotate_wrench(R0, w) if f.frame == "object" else w

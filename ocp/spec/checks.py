@@ -11,7 +11,7 @@ import numpy as np
 
 from ocp.spec.budget import check_budget
 from ocp.spec.checks_collocation import check_collocation
-from ocp.spec.checks_positions import check_positions, positioned
+from ocp.spec.checks_positions import check_positions, positioned, supported
 from ocp.errors import SpecError
 from ocp.spec.linear import block, nodes_of, stiffness_damping, unloaded_poses
 from ocp.core.profiles import Signal, Table
@@ -121,6 +121,9 @@ def _phases(spec: Spec) -> None:
                                                   "expected a gripping phase before this one")
         else:
             for name in ph.forces:
+                if name == spec.leader and supported(spec, i) and spec.conditions == "object":
+                    _profiles(ph.forces[name], coords, f"{path}.forces.{name}", t0, ph.t_end)
+                    continue  # on a support the leader's force may be given instead of its position
                 if name not in spec.followers:
                     what = "the leader's force follows from the conditions" if name == spec.leader else f"expected one of the followers {list(spec.followers)}"
                     raise SpecError(f"{path}.forces.{name}", f"not a follower: {what}")

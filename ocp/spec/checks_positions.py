@@ -1,9 +1,9 @@
 """Load-time checks of ``phases[i].positions`` and ``object.support`` (each a SpecError naming the YAML path).
 
-Per coordinate a follower has either a force or a position.  The leader's position may be given
-only in a supported gripping phase under ``conditions: object`` (there the object's row gives
-the support's force, so the leader's row can no longer fix the leader: its pose must be given,
-every coordinate of it).  The object's own pose is the trajectory (``conditions: object``) or
+Per coordinate a follower has either a force or a position.  The leader's position or its force
+(one of the two) must be given in a supported gripping phase under ``conditions: object``, and
+only there (the object's row gives the support's force, so it can no longer fix the leader: its
+pose, every coordinate of it, or its force must be given).  The object's own pose is the trajectory (``conditions: object``) or
 the support's (``conditions: leader``), never a position.
 """
 from __future__ import annotations
@@ -32,10 +32,15 @@ def check_positions(spec: Spec, i: int, check_profiles) -> None:
     if supported(spec, i) and spec.conditions == "object":
         given = (ph.positions or {}).get(spec.leader)
         missing = [c for c in spec.coords if given is None or c not in given.given()]
-        if missing:
+        leader_forced = isinstance(ph.forces, dict) and spec.leader in ph.forces
+        if leader_forced and given is not None:
+            raise SpecError(f"{path}.positions.{spec.leader}", f"expected the leader {spec.leader!r}'s position or its "
+                            f"force in a supported phase, not both (its force is given in {path}.forces)")
+        if missing and not leader_forced:
             raise SpecError(f"{path}.positions", f"expected the leader {spec.leader!r}'s position in every coordinate "
-                            f"{list(spec.coords)} (missing {missing}): in a supported phase under conditions: object "
-                            "the object's row gives the support's force, so the leader's pose must be given")
+                            f"{list(spec.coords)} (missing {missing}), or its force: in a supported phase under "
+                            "conditions: object the object's row gives the support's force, so the leader's pose "
+                            "or its force must be given")
     if not ph.positions:
         return
     if ph.forces == "distributed":

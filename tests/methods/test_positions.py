@@ -109,6 +109,23 @@ def test_supported_gripping_by_positions_against_the_springs(method, tmp_path):
     assert nom.meta.status.value == "solved"
 
 
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_supported_gripping_by_the_leaders_force(method, tmp_path):
+    """On the support with the leader's force given instead of its position (statics (218)): the
+    leader's spring carries its force, Y_v = Y_v^u + F_v / c_p, and the support the rest."""
+    d = _supported()
+    d["phases"] = d["phases"][:1]
+    d["phases"][0]["positions"] = {"arm2": d["phases"][0]["positions"]["arm2"]}
+    d["phases"][0]["forces"] = {"arm1": {"z": {"kind": "smoothstep", "start": 0.0, "end": 345.25}}}
+    nom = solve(parse(d, tmp_path), method=method)
+    t = nom.t
+    Fv, Fs = _septic(0.0, 345.25, t), -C_K * (0.25 - _septic(0.25, 0.24, t))
+    assert np.abs(nom.columns["F.arm1.z"] - Fv).max() < 1e-7
+    assert np.abs(nom.columns["Y.arm1.z"] - (0.15 + Fv / C_P)).max() < 1e-12
+    assert np.abs(nom.columns["F.arm2.z"] - Fs).max() < 1e-7
+    assert np.abs(nom.columns["F_support.z"] - (G0 - Fv - Fs)).max() < 1e-7
+
+
 def test_a_support_that_would_pull_makes_the_nominal_inaccurate(tmp_path):
     """The leader rising past c_p⁻¹(G_0 − F_s) lifts the object off: the support would pull."""
     d = _supported(leader_end=0.18)

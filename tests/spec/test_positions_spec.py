@@ -72,3 +72,14 @@ def test_the_positions_numbers_are_parameters_with_their_units():
     assert theta.values.tolist() == [0.245] and theta.units == ("m",) and theta.items[0].kind == "signal"
     with pytest.raises(SpecError, match="positions.arm1 is not in the spec"):
         parameters_of(spec, ["phases[0].positions.arm1.z.end"])
+
+
+def test_the_leaders_force_only_on_a_support_and_not_with_its_position():
+    leader_force = {"arm1": {"z": 100.0}, "arm2": {"z": -50.0}}
+    _refused(_grip(forces=leader_force), "phases[0].forces.arm1", "not a follower")
+    d = _grip(forces=leader_force, positions={"arm1": {"z": 0.15}})
+    d["object"]["support"] = True
+    _refused(d, "phases[0].positions.arm1", "not both")
+    d = _grip(forces=leader_force)
+    d["object"]["support"] = True
+    parse(d, MODELS)  # the leader's force alone: (218)

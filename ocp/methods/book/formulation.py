@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ocp.model.pins import leader_wrench
 from ocp.model.task import Task
 
 
@@ -90,7 +91,7 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
     R = task.balance(Y, dY, ddY, Fs, P, Ps, dP, theta=theta)
     # followers' rows and the object's (or pins, ocp.model.pins), and the contacts' forces: with the
     # leader's force (a pinned coordinate's) left out, its row is that force
-    g, g_static = _equations(task, i, t, R, (Y, dY, ddY), theta)
+    g, g_static = _equations(task, i, t, R, (Y, dY, ddY), theta, R0)
     Fc_full = task.contact_forces(i, R, Fs)
 
     x_parts = [(nm, "Y", 2) for nm in unknown if orders[nm] == 2] + [(nm, "dY", 2) for nm in unknown if orders[nm] == 2] \
@@ -131,7 +132,7 @@ def build_phase(task: Task, i: int, grip_end: tuple[dict, dict] | None = None,
     )
 
 
-def _equations(task: Task, i: int, t, R, levels, theta):
+def _equations(task: Task, i: int, t, R, levels, theta, R0):
     """(g, g at rest): the phase's equation rows, a pinned coordinate's pin at the level of its
     differential order (``Y``, ``dY`` or ``ddY`` minus the target's rate: the row the DAE can
     solve for its algebraic unknown) and, for the start statics, on the positions themselves."""
@@ -145,7 +146,11 @@ def _equations(task: Task, i: int, t, R, levels, theta):
     for gi in rows.pinned:
         k = order[gi]
         E[gi] = levels[k][gi] - X[k][gi]
-    return rows.equations(R, E), rows.equations(R, levels[0] - X[0])
+    FL = None
+    if rows.leader_forced:
+        sig = task.phases[i].forces[task.system.leader].signal
+        FL = leader_wrench(task, i, sig.symbolic(t, 0) if theta is None else sig.parametric(t, 0, theta), R0)
+    return rows.equations(R, E, FL), rows.equations(R, levels[0] - X[0], FL)
 
 
 def _column(v):

@@ -80,6 +80,11 @@ def start_knowns(task: Task, t0: float) -> tuple[dict, dict]:
         known_F[obj] = model.G[model.slice(obj)]  # hovering: F_e0 = G_0
     elif pres != obj:
         known_y[obj] = np.zeros(n)  # the support holds the object at its unloaded pose
+    if system.leader in forces:  # on a support, the leader's force given instead of its position: (218)
+        w = forces[system.leader].signal.evaluate([t0])[0]
+        if forces[system.leader].frame == "object":
+            w = np.asarray(model.space.rotate_wrench(ca.DM(R0), ca.DM(w))).ravel()
+        known_F[system.leader] = model.G[model.slice(system.leader)] + w
     for nm, pos in sph.positions.items():
         Yu = model.Yu[model.slice(nm)]
         target = Yu.copy()

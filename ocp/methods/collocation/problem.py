@@ -22,6 +22,7 @@ import numpy as np
 
 from ocp.core import caches
 from ocp.core.maps import evaluate
+from ocp.model.pins import leader_wrench
 from ocp.model.task import Task
 from ocp.methods.collocation import guess as initial_guess
 from ocp.methods.collocation.layout import Layout, free_phases
@@ -186,7 +187,8 @@ class ElasticDAE:
             return R, R[self.L.eq_rows.tolist()], Fs
         if E is None:
             E = Y - self.targets(i, s, 0)
-        return R, rows.equations(R, E), rows.completed(R, Fs, n)
+        FL = leader_wrench(self.task, i, self._signals(i, s).get(f"W:{self.system.leader}"), self.object_R(Y))
+        return R, rows.equations(R, E, FL), rows.completed(R, Fs, n)
 
     def targets(self, i, s, k: int = 0):
         """Phase ``i``'s stacked pin targets (their ``k``-th rate, ``s`` the signals' ``k``-th rate)."""

@@ -7,11 +7,14 @@ Which variant a spec selects (docs/method.md, "Prescribed positions and a suppor
 - conditions: object, follower forces (today's default) ........................ (222)
 - conditions: object, follower positioned ..................................... (219)/(221)
 - conditions: object, on a support, leader and follower positioned ............ (217)
+- conditions: object, on a support, the leader's and the follower's forces .... (218)
 - conditions: leader, follower forces (today's default) ........................ (229)/(230)
 - conditions: leader, follower positioned ..................................... (227)/(228)
 - conditions: leader, on a support, follower positioned ....................... (223)
 
-(218) and (224)/(225) (all contact forces known) are checked on the partitioned solve itself.
+(224)/(225) (leader conditions, every contact force known, the object free on its support) is not a
+phase a method can integrate (the leader's row holds no acceleration of the massive object: an
+index-2 DAE), so it is checked on the partitioned solve itself, with (218).
 """
 import numpy as np
 import pytest
@@ -85,6 +88,17 @@ def test_217_object_conditions_on_a_support_with_both_contacts_positioned():
     assert np.allclose(y, [Y_V, Y_S, 0.0], atol=1e-15)
     # (217): F_ec = A y_c, F_e0 = c y_c with y_0 = 0; the support carries F_e0 − G_0
     assert np.allclose(F[:2], K[:2, :2] @ y_c, atol=1e-9) and F[2] == pytest.approx(K[2, :2] @ y_c, abs=1e-9)
+
+
+def test_218_object_conditions_on_a_support_with_every_contact_force():
+    d = _object(forces={"arm1": {"z": {"kind": "linear", "start": 150.0, "end": 345.25}},
+                        "arm2": {"z": {"kind": "linear", "start": -60.0, "end": -100.0}}})
+    d["object"]["support"] = True
+    y, F = _statics(d)
+    F_ec = np.array([150.0, -60.0])
+    y_c = np.linalg.solve(K[:2, :2], F_ec)  # (218): y_c = A⁻¹ F_ec with y_0 = 0, F_e0 = c y_c
+    assert np.allclose(y, [*y_c, 0.0], atol=1e-15)
+    assert np.allclose(F, [*F_ec, K[2, :2] @ y_c], atol=1e-9)
 
 
 def test_229_230_leader_conditions_with_the_follower_force():
