@@ -58,6 +58,9 @@ def check_positions(spec: Spec, i: int, check_profiles) -> None:
                             "(conditions: leader) or follows from the object's row (conditions: object); it is given "
                             "only in a supported gripping phase under conditions: object")
         check_profiles(group, where)
+        if isinstance(ph.forces, dict) and name in ph.forces and ph.forces[name].frame == "object":
+            raise SpecError(f"{path}.forces.{name}.frame", "expected frame: world for a contact with positions: its "
+                            "positioned coordinates are world coordinates, and its other coordinates' forces too")
         for c in sorted(set(group.given()) & forced(ph, name)):
             raise SpecError(f"{where}.{c}", f"expected either a force or a position per coordinate: {name!r}'s {c} is "
                             f"also given in {path}.forces.{name}")

@@ -71,6 +71,31 @@ def test_position_from_a_force_nominal_gives_the_force_back(tmp_path, name, meth
     assert np.abs(pos.columns[f"Y.{FOLLOWER}.z"] - forced.columns[f"Y.{FOLLOWER}.z"]).max() < y_tol
 
 
+@pytest.mark.heavy
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_planar_follower_positioned_in_x_and_z_with_its_moment_forced(method, tmp_path):
+    """Planar: arm2's x and z from its own Y columns, its moment still a force (mixed per coordinate)."""
+    d = spec_data("planar_two_arm")
+    for c in d["contacts"]:
+        c.pop("arm", None)
+    d.update(dt=0.01)
+    d["phases"] = d["phases"][:1]
+    d["phases"][0]["forces"]["arm2"]["frame"] = "world"  # the object does not turn while gripping
+    forced = solve(parse(copy.deepcopy(d), tmp_path), method=method)
+    t = forced.t
+    np.savetxt(tmp_path / "y2.csv", np.column_stack([t, forced.columns["Y.arm2.x"], forced.columns["Y.arm2.z"]]),
+               delimiter=",", header="t,x,z", comments="")
+    d["phases"][0]["forces"] = {"arm2": {"ry": 0.0}}
+    d["phases"][0]["positions"] = {"arm2": {c: {"kind": "table", "file": "y2.csv", "column": c} for c in ("x", "z")}}
+    pos = solve(parse(d, tmp_path), method=method)
+    Fx = _septic(-10.0, -60.0, t)  # the prescribed squeeze and half the weight
+    assert np.abs(pos.columns["F.arm2.x"] - Fx).max() < 1e-6
+    assert np.abs(pos.columns["F.arm2.z"] - 49.05).max() < 1e-6
+    assert np.abs(pos.columns["F.arm2.ry"]).max() < 1e-9
+    for c in ("x", "z", "ry"):
+        assert np.abs(pos.columns[f"Y.arm1.{c}"] - forced.columns[f"Y.arm1.{c}"]).max() < 1e-9
+
+
 # ---------------------------------------------------------------- the support (models/book_positions.yaml)
 
 C_P, C_K, G0 = 20.0e3, 10.0e3, 25.0 * 9.81  # the book example's c_p, c_k (N/m) and the object's weight (N)

@@ -83,3 +83,10 @@ def test_the_leaders_force_only_on_a_support_and_not_with_its_position():
     d = _grip(forces=leader_force)
     d["object"]["support"] = True
     parse(d, MODELS)  # the leader's force alone: (218)
+
+
+def test_an_object_frame_force_beside_positions_is_refused():
+    d = spec_data("planar_two_arm")
+    d["phases"][0]["forces"] = {"arm2": {"frame": "object", "ry": 0.0}}
+    d["phases"][0]["positions"] = {"arm2": {"x": 0.65}}
+    _refused(d, "phases[0].forces.arm2.frame", "frame: world")
