@@ -22,9 +22,9 @@ import numpy as np
 
 from ocp.core import caches
 from ocp.core.maps import evaluate
-from ocp.model.pins import leader_wrench
 from ocp.model.task import Task
 from ocp.methods.collocation import guess as initial_guess
+from ocp.methods.collocation import pinned
 from ocp.methods.collocation.layout import Layout, free_phases
 from ocp.methods.collocation.objectives import PathPoint, objective_for
 from ocp.spec.options import CollocationSpec
@@ -177,23 +177,12 @@ class ElasticDAE:
         return ca.vertcat(Ys, self.follower_forces(i, s, Y, p) if Fs is None else Fs)
 
     def newton_rows(self, i, s, Y, dY, ddY, Fs, E=None):
-        """(R, equations, Fs) of phase ``i``: Newton's balance with the pinned coordinates' forces left
-        out, the phase's equation rows (:class:`ocp.model.pins.PhaseRows`; the pins ``E``, default
-        ``Y − X`` on the positions) and the followers' forces with the pinned ones from their rows."""
-        rows, n = self.task.rows_of[i], self.model.n
-        Fs = rows.unforced(Fs, n)
-        R = self.task.balance(Y, dY, ddY, Fs, *self.reference(i, s), **self._kw)
-        if rows.plain:
-            return R, R[self.L.eq_rows.tolist()], Fs
-        if E is None:
-            E = Y - self.targets(i, s, 0)
-        FL = leader_wrench(self.task, i, self._signals(i, s).get(f"W:{self.system.leader}"), self.object_R(Y))
-        return R, rows.equations(R, E, FL), rows.completed(R, Fs, n)
+        """(R, equations, Fs) of phase ``i``: :func:`ocp.methods.collocation.pinned.newton_rows`."""
+        return pinned.newton_rows(self, i, s, Y, dY, ddY, Fs, E)
 
     def targets(self, i, s, k: int = 0):
-        """Phase ``i``'s stacked pin targets (their ``k``-th rate, ``s`` the signals' ``k``-th rate)."""
-        sig = self._signals(i, s)
-        return self.task.targets_from(i, {nm[2:]: v for nm, v in sig.items() if nm.startswith("X:")}, k)
+        """Phase ``i``'s stacked pin targets: :func:`ocp.methods.collocation.pinned.targets`."""
+        return pinned.targets(self, i, s, k)
 
     def force_function(self, i: int) -> ca.Function:
         """``forces(s, p) -> Fs``: the followers' world wrenches of a phase whose forces are not free."""
