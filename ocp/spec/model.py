@@ -37,6 +37,14 @@ from ocp.elements.connections import ConnectionsElastic, ConnectionSpec  # noqa:
 from ocp.elements.matrix import MatrixElastic  # noqa: F401 (re-exported)
 
 
+def _unset_left_out(data: dict, *keys: str) -> dict:
+    """``data`` without the optional ``keys`` that are unset (None): what keeps old specs' hashes."""
+    for key in keys:
+        if data.get(key, 0) is None:
+            del data[key]
+    return data
+
+
 class ObjectSpec(Strict):
     """The manipulated object: its mass centre is node 0."""
 
@@ -53,10 +61,7 @@ class ObjectSpec(Strict):
     @model_serializer(mode="wrap")
     def _dump(self, handler):
         # an unset support is left out, so that every spec written before it existed keeps its hash
-        data = handler(self)
-        if data.get("support", 0) is None:
-            del data["support"]
-        return data
+        return _unset_left_out(handler(self), "support")
 
 
 class Placement(Strict):
@@ -93,11 +98,7 @@ class ArmSpec(Strict):
     def _dump(self, handler):
         # an unset urdf/robot is left out, so that the hash of every spec written before robot:
         # existed stays what it was
-        data = handler(self)
-        for key in ("urdf", "robot"):
-            if data.get(key, 0) is None:
-                del data[key]
-        return data
+        return _unset_left_out(handler(self), "urdf", "robot")
 
 
 class ContactSpec(Strict):
@@ -164,10 +165,7 @@ class PhaseSpec(Strict):
     @model_serializer(mode="wrap")
     def _dump(self, handler):
         # unset positions are left out, so that every spec written before they existed keeps its hash
-        data = handler(self)
-        if data.get("positions", 0) is None:
-            del data["positions"]
-        return data
+        return _unset_left_out(handler(self), "positions")
 
 
 # ---------------------------------------------------------------- the spec
