@@ -192,3 +192,19 @@ def test_book_sensitivities_in_the_positions_leaves():
     d = spec_data("book_positions")
     d["dt"] = 0.02
     _check_against_differences(d, ["phases[0].positions.arm2.z.end", "phases[0].positions.arm1.z.end"])
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_the_shipped_positions_example_solves_with_both_methods(method):
+    """models/book_positions.yaml as shipped (arms, 1 ms): solved, the support free at the release
+    and the lifting's follower force the carried −100 N (238)."""
+    from closed_forms import MODELS
+    from ocp import load
+
+    nom = solve(load(MODELS / "book_positions.yaml"), method=method)
+    assert nom.meta.status.value == "solved"
+    t = nom.t
+    assert abs(nom.columns["F_support.z"][np.searchsorted(t, 1.0)]) < 1e-6
+    assert np.abs(nom.columns["F.arm2.z"][t > 1.0] + 100.0).max() < 1e-6
+    assert any(k.startswith("tau.arm1.") for k in nom.columns)  # the joints (258), (259) from the contacts
