@@ -77,3 +77,30 @@ def test_optimal_mode_kkt_sensitivity_equals_central_differences_of_ipopt_solves
     fd = (rp.w - rm.w) / (2 * da)
     assert np.abs(fd).max() > 1e-3
     assert _rel(dw[:, 0], fd) < 1e-6
+
+
+def _position_end(data, e):
+    data["phases"][0]["positions"]["arm2"]["z"]["end"] = e
+
+
+@pytest.mark.heavy
+def test_sensitivity_in_a_position_leaf_equals_central_differences():
+    """models/book_positions.yaml: the follower's prescribed end position moves its force by its
+    spring, ∂F_c2/∂Y_end = c_k σ(t) through gripping (σ the septic smoothstep), against re-solves."""
+    e0, de = 0.240, 1e-5
+    runs = {e: collocation_run(_variant("book_positions", _position_end, e), intervals=64) for e in (e0 - de, e0, e0 + de)}
+    r, rp, rm = runs[e0], runs[e0 + de], runs[e0 - de]
+    dpar = (rp.tr.parameter_values() - rm.tr.parameter_values()) / (2 * de)
+    assert np.count_nonzero(dpar) > 0
+    dw = solution_sensitivity(r, dpar[:, None])
+    assert _rel(dw[:, 0], (rp.w - rm.w) / (2 * de)) < 1e-6
+    t = r.system.t
+
+    def ds_of(i, tm):
+        return ((signal_jet(rp.dae, i, tm) - signal_jet(rm.dae, i, tm)) / (2 * de))[..., None]
+
+    ns = node_sensitivities(r, t, dw, ds_of)
+    grip = t <= 1.0 + 1e-12
+    s = t[grip]
+    sigma = s**4 * (35 - 84 * s + 70 * s**2 - 20 * s**3)
+    assert np.allclose(ns["Fc"][0][grip, 1], 10.0e3 * sigma, atol=1e-6)
