@@ -208,3 +208,23 @@ def test_the_shipped_positions_example_solves_with_both_methods(method):
     assert abs(nom.columns["F_support.z"][np.searchsorted(t, 1.0)]) < 1e-6
     assert np.abs(nom.columns["F.arm2.z"][t > 1.0] + 100.0).max() < 1e-6
     assert any(k.startswith("tau.arm1.") for k in nom.columns)  # the joints (258), (259) from the contacts
+
+
+@pytest.mark.heavy
+@pytest.mark.parametrize("method", ["book", "collocation"])
+def test_positions_beside_coordinated_forces_in_a_motion_phase(method, tmp_path):
+    """Lifting by Stage 1 (forces: coordinated): the follower positioned along its own Stage-1 motion
+    gives back its Stage-1 force, −100 N carried rigidly (238), and the same leader motion."""
+    d = _supported(dt=0.01)
+    d["phases"][1]["t_end"] = 1.5
+    d["phases"][1]["trajectory"] = {"z": {"kind": "smoothstep", "start": 0.2, "end": 0.21}}
+    first = solve(parse(copy.deepcopy(d), tmp_path), method=method)
+    t = first.t
+    lift = t >= 1.0 - 1e-12
+    np.savetxt(tmp_path / "lift.csv", np.column_stack([t[lift], first.columns["Y.arm2.z"][lift]]),
+               delimiter=",", header="t,y2", comments="")
+    d["phases"][1]["positions"] = {"arm2": {"z": {"kind": "table", "file": "lift.csv", "column": "y2"}}}
+    nom = solve(parse(d, tmp_path), method=method)
+    assert np.abs(nom.columns["F.arm2.z"][t > 1.0] + 100.0).max() < 1e-6
+    assert np.abs(nom.columns["Y.arm1.z"] - first.columns["Y.arm1.z"]).max() < 1e-9
+    assert np.abs(nom.columns["F.arm1.z"] - first.columns["F.arm1.z"]).max() < 1e-6
