@@ -5,7 +5,8 @@ signal, the follower-force source (prescribed in its frame, coordinated Stage 1,
 the reference of the fictitious unloaded state (the prescribed pose at the end of gripping,
 carried rigidly in motion phases, (237)).  Once for the whole problem it classifies the unknown
 coordinates by their differential order and assembles Newton's law of the nodes through the
-model's one ``residual`` Function.
+model's one ``residual`` Function; per phase, :attr:`Task.rows_of` says which rows are equations
+where contacts are positioned or the object rests on its support (:mod:`ocp.model.pins`).
 
 The book (:mod:`ocp.methods.book`) integrates this task; the collocation (:mod:`ocp.methods.collocation`) lays
 it out as an NLP; :mod:`ocp.pipeline` and :mod:`ocp.results.columns` check a nominal against it.
