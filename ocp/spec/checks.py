@@ -106,7 +106,7 @@ def _phases(spec: Spec) -> None:
         if any(p.name == ph.name for p in spec.phases[:i]):
             raise SpecError(f"{path}.name", f"expected unique phase names, {ph.name!r} repeats")
         _profiles(ph.trajectory, coords, f"{path}.trajectory", t0, ph.t_end)
-        check_positions(spec, i, lambda group, where: _profiles(group, coords, where, t0, ph.t_end))
+        check_positions(spec, i, lambda group, where, t0=t0, t1=ph.t_end: _profiles(group, coords, where, t0, t1))
         if ph.forces == "distributed":
             if ph.kind != "motion" or len(spec.contacts) < 3 or spec.conditions != "object":
                 raise SpecError(f"{path}.forces", "'distributed' follower forces share the object's load among m >= 3 "

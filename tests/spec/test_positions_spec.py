@@ -54,7 +54,7 @@ def test_a_supported_phase_under_object_conditions_needs_the_leaders_position():
 def test_a_support_needs_a_gripping_phase():
     d = spec_data("book_linear")
     d["object"]["support"] = True
-    d["phases"] = [dict(d["phases"][0], kind="motion")]
+    d["phases"] = [{**d["phases"][0], "kind": "motion"}]
     _refused(d, "object.support", "gripping")
 
 

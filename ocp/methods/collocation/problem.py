@@ -229,7 +229,7 @@ class ElasticDAE:
         s, p = ca.SX.sym("s", self.n_signals(i)), ca.SX.sym("p", L.n_p)
         Y, dY, ddY = self.stacked(i, s, p, None, None, rest=True)
         Fs = self.follower_forces(i, s, Y, p)  # free phase: p's F (then fixed by the objective)
-        R, rows, Fs_all = self.newton_rows(i, s, Y, dY, ddY, Fs)
+        _, rows, Fs_all = self.newton_rows(i, s, Y, dY, ddY, Fs)
         eq = [rows, p[L.sV]]
         if L.n_f and not L.free[i]:
             eq.append(p[L.sF] - self.follower_forces(i, s, Y, p, prescribed_only=True))
