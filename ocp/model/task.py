@@ -5,7 +5,8 @@ signal, the follower-force source (prescribed in its frame, coordinated Stage 1,
 the reference of the fictitious unloaded state (the prescribed pose at the end of gripping,
 carried rigidly in motion phases, (237)).  Once for the whole problem it classifies the unknown
 coordinates by their differential order and assembles Newton's law of the nodes through the
-model's one ``residual`` Function.
+model's one ``residual`` Function; per phase, :attr:`Task.rows_of` says which rows are equations
+where contacts are positioned or the object rests on its support (:mod:`ocp.model.pins`).
 
 The book (:mod:`ocp.methods.book`) integrates this task; the collocation (:mod:`ocp.methods.collocation`) lays
 it out as an NLP; :mod:`ocp.pipeline` and :mod:`ocp.results.columns` check a nominal against it.
@@ -24,6 +25,7 @@ from ocp.core import caches
 from ocp.core.maps import evaluate
 from ocp.core.profiles import Signal
 from ocp.model.stage1 import jet_of, stage1_function
+from ocp.model.pins import PhaseRows, phase_rows
 from ocp.model.system import System
 
 # phase index -> follower -> FollowerForce (a signal and its frame): load distribution's choice
@@ -109,6 +111,11 @@ class Task:
             phases.append(TaskPhase(i, ph.name, ph.kind, ph.t0, ph.t1, ph.pose, f, source, ref.copy(),
                                     ph.kind == "motion", ref_theta))
         self.phases: tuple[TaskPhase, ...] = tuple(phases)
+        for ph in system.phases:
+            if free[ph.index] and (ph.positions or ph.supported):
+                raise ModelError(f"phase {ph.name!r}: positions or a support in a phase whose follower forces are "
+                                 "free (the collocation's optimal mode) are not supported")
+        self.rows_of: tuple[PhaseRows, ...] = tuple(phase_rows(self, ph) for ph in system.phases)
 
     def with_forces(self, forces: ForceSchedule) -> Task:
         """This task with the distributed phases' follower forces taken from ``forces``."""
@@ -332,6 +339,34 @@ class Task:
         f = self.stage1_function(i, parametric)
         args = [Y_end, F_end, jet, Ps] + ([self._theta(theta)] if parametric else [])
         return dict(zip(f.name_out(), f(*args)))
+
+    # ------------------------------------------------------------------ positions (ocp.model.pins)
+    def targets(self, i: int, t, k: int = 0, theta=None):
+        """Stacked pin targets of phase ``i`` (their ``k``-th time derivative) at time ``t`` (symbolic);
+        with ``theta``: in the parameters."""
+        pos = self.system.phases[i].positions
+        if theta is None:
+            values = {nm: p.signal.symbolic(t, k) for nm, p in pos.items()}
+        else:
+            values = {nm: p.signal.parametric(t, k, self._theta(theta)) for nm, p in pos.items()}
+        return self.targets_from(i, values, k)
+
+    def targets_from(self, i: int, values: dict, k: int = 0):
+        """Stacked pin targets from the positioned contacts' values (contact -> n components)."""
+        return self.rows_of[i].targets(self.model.slice, values, k, self.model.size)
+
+    def contact_forces(self, i: int, R, Fs):
+        """Stacked world wrenches of every contact (leader first) from the balance ``R`` (:meth:`balance`
+        with ``Fs``): the leader's row, the followers' ``Fs`` with their pinned coordinates' rows."""
+        return ca.vertcat(R[self.model.slice(self.system.leader)], self.rows_of[i].completed(R, Fs, self.n))
+
+    def forced_on(self, phase: np.ndarray) -> np.ndarray:
+        """(len(phase), n·followers) mask: per sample (its phase index), the followers' coordinates whose
+        force is their Newton row."""
+        out = np.zeros((len(phase), self.n * len(self.system.followers)), bool)
+        for i, rows in enumerate(self.rows_of):
+            out[np.ix_(np.asarray(phase) == i, np.asarray(rows.forced, int) - self.n)] = True
+        return out
 
     # ------------------------------------------------------------------ Newton's law
     def balance(self, Y, dY, ddY, Fs, P, Ps, dP, theta=None):

@@ -11,6 +11,7 @@ import numpy as np
 
 from ocp.spec.budget import check_budget
 from ocp.spec.checks_collocation import check_collocation
+from ocp.spec.checks_positions import check_positions, positioned, supported
 from ocp.errors import SpecError
 from ocp.spec.linear import block, nodes_of, stiffness_damping, unloaded_poses
 from ocp.spec.reference import check_element, check_reference
@@ -108,6 +109,7 @@ def _phases(spec: Spec) -> None:
         if any(p.name == ph.name for p in spec.phases[:i]):
             raise SpecError(f"{path}.name", f"expected unique phase names, {ph.name!r} repeats")
         _profiles(ph.trajectory, coords, f"{path}.trajectory", t0, ph.t_end)
+        check_positions(spec, i, lambda group, where, t0=t0, t1=ph.t_end: _profiles(group, coords, where, t0, t1))
         if ph.forces == "distributed":
             if ph.kind != "motion" or len(spec.contacts) < 3 or spec.conditions != "object":
                 raise SpecError(f"{path}.forces", "'distributed' follower forces share the object's load among m >= 3 "
@@ -122,11 +124,16 @@ def _phases(spec: Spec) -> None:
                                                   "expected a gripping phase before this one")
         else:
             for name in ph.forces:
+                if name == spec.leader and supported(spec, i) and spec.conditions == "object":
+                    _profiles(ph.forces[name], coords, f"{path}.forces.{name}", t0, ph.t_end)
+                    continue  # on a support the leader's force may be given instead of its position
                 if name not in spec.followers:
                     what = "the leader's force follows from the conditions" if name == spec.leader else f"expected one of the followers {list(spec.followers)}"
                     raise SpecError(f"{path}.forces.{name}", f"not a follower: {what}")
             for name in spec.followers:
                 if name not in ph.forces:
+                    if positioned(ph, name):
+                        continue  # its unforced coordinates are positioned or free of force
                     raise SpecError(f"{path}.forces", f"expected a force profile for every follower, {name!r} is missing")
                 _profiles(ph.forces[name], coords, f"{path}.forces.{name}", t0, ph.t_end)
         t0 = ph.t_end

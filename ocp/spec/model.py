@@ -37,6 +37,14 @@ from ocp.elements.connections import ConnectionsElastic, ConnectionSpec  # noqa:
 from ocp.elements.matrix import MatrixElastic  # noqa: F401 (re-exported)
 
 
+def _unset_left_out(data: dict, *keys: str) -> dict:
+    """``data`` without the optional ``keys`` that are unset (None): what keeps old specs' hashes."""
+    for key in keys:
+        if data.get(key, 0) is None:
+            del data[key]
+    return data
+
+
 class ObjectSpec(Strict):
     """The manipulated object: its mass centre is node 0."""
 
@@ -46,6 +54,14 @@ class ObjectSpec(Strict):
         None, description="planar: I_yy (kg·m²); spatial: [Ixx, Iyy, Izz] or 3×3, body frame at the MC"
     )
     pose: list[Scalar] = Field(description="unloaded pose Y^u_0, one value per coordinate (m, rad)")
+    support: Optional[bool] = Field(
+        None, description="the object rests on a support through the gripping phases (released at the end of "
+                          "gripping): the support carries F_e0 - G_0 (docs/method.md, 'Prescribed positions and a support')")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # an unset support is left out, so that every spec written before it existed keeps its hash
+        return _unset_left_out(handler(self), "support")
 
 
 class Placement(Strict):
@@ -82,11 +98,7 @@ class ArmSpec(Strict):
     def _dump(self, handler):
         # an unset urdf/robot is left out, so that the hash of every spec written before robot:
         # existed stays what it was
-        data = handler(self)
-        for key in ("urdf", "robot"):
-            if data.get(key, 0) is None:
-                del data[key]
-        return data
+        return _unset_left_out(handler(self), "urdf", "robot")
 
 
 class ContactSpec(Strict):
@@ -146,6 +158,14 @@ class PhaseSpec(Strict):
         description="follower forces (world-frame force/moment the contact applies to the network), 'coordinated', "
                     "or 'distributed' (motion phases, m >= 3 contacts: one QP per output sample, see 'distribution')"
     )
+    positions: Optional[dict[Name, CoordProfiles]] = Field(
+        None, description="contact coordinates prescribed in the world frame instead of their forces (a follower; "
+                          "the leader only in a supported phase under conditions: object)")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # unset positions are left out, so that every spec written before they existed keeps its hash
+        return _unset_left_out(handler(self), "positions")
 
 
 # ---------------------------------------------------------------- the spec
@@ -240,3 +260,5 @@ def _phase_profiles(ph: PhaseSpec):
     if isinstance(ph.forces, dict):
         for fp in ph.forces.values():
             yield from fp.given().values()
+    for cp in (ph.positions or {}).values():
+        yield from cp.given().values()
