@@ -110,17 +110,18 @@ def method_options(spec: Spec, method: methods.Method, overrides: dict):
     return getattr(_GATES[section](spec, **overrides) if overrides else spec, section)
 
 
-def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, list[str], list[str]]:
+def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, list[str], list[str], dict]:
     """The task with its ``forces: distributed`` phases' follower forces from :mod:`ocp.distribution`
     where the method asks for it (:meth:`ocp.methods.Method.distributes`: not the collocation's
     optimal mode, where the follower forces of motion phases are the NLP's own unknowns).
 
-    Returns the task, notes for the nominal, and a message per phase whose written torques the
-    second stage left above an effort limit (the nominal is then INACCURATE)."""
+    Returns the task, notes for the nominal, a message per phase whose written torques the
+    second stage left above an effort limit (the nominal is then INACCURATE), and the
+    whole-horizon stage's record per phase that ran it (``meta.distribution``)."""
     system = task.system
     # the System's distributed phases without importing ocp.distribution (SciPy's interpolation)
     if not system.distributed or not method.distributes(options):
-        return task, [], []
+        return task, [], [], {}
     from ocp.distribution import distributed_forces
     from ocp.distribution.horizon import TOL
     from ocp.methods.book import solve_book
@@ -141,7 +142,8 @@ def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, lis
                      f"active bounds: {', '.join(active) or 'none'}")
         if d.residual.get("torque_excess_relative", 0.0) > TOL:
             over.append(_excess_message(name, d))
-    return task.with_forces(schedule), notes, over
+    record = {system.phases[i].name: d.stage for i, d in dists.items() if d.stage}
+    return task.with_forces(schedule), notes, over, record
 
 
 def _excess_message(phase: str, d) -> str:
@@ -179,9 +181,11 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     opts = method_options(spec, m, options)
     with progress.stage("system"):
         system = system_of(spec)
-    task, notes, over = _distributed(Task(system), m, opts)
+    task, notes, over, record = _distributed(Task(system), m, opts)
     with progress.stage(m.name):
         nominal = m.solve(task, opts)
+    if record:
+        nominal = nominal.with_meta(distribution=record)
     if over and nominal.meta.status is Status.SOLVED:
         nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
     return checked(task, nominal, m.name, notes, joints)

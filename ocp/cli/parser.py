@@ -212,6 +212,12 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--out", required=True, metavar="DIR",
                    help="output folder (book/, collocation/, comparison.*), replaced whole (required)")
     solver_args(c)
+    c.add_argument("--no-simulation", action="store_true",
+                   help="leave out the row 'realizable' (each run's forward simulation, as `ocp simulate`)")
+    c.add_argument("--kp", type=number(0.0, what="a finite number >= 0"), default=0.0,
+                   help="the row 'realizable': joint PD stiffness of the simulation, as `ocp simulate --kp` (default 0)")
+    c.add_argument("--kd", type=number(0.0, what="a finite number >= 0"), default=0.0,
+                   help="the row 'realizable': joint PD damping, as `ocp simulate --kd` (default 0)")
     budget_arg(c)
     si = add("simulate", "forward-simulate arms and object under the nominal torques of a result folder")
     si.add_argument("paths", nargs="+", metavar="[SPEC] DIR",

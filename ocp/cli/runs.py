@@ -50,8 +50,15 @@ def _compare(args) -> int:
         else:
             from ocp.pipeline import system_of
 
+            system = system_of(spec)
+            realizable = None
+            if not args.no_simulation:
+                from ocp.outputs.realizability import realizability
+
+                with progress.stage("forward simulations"):
+                    realizable = tuple(realizability(system, n, kp=args.kp, kd=args.kd) for n in (a, b))
             cmp_ = compare_mod.compare(a, b, boundary_exclusion=2 * (a.t[1] - a.t[0]),
-                                       labels=_COMPARED, system=system_of(spec))
+                                       labels=_COMPARED, system=system, realizable=realizable)
             compare_mod.write(cmp_, run.dir)
             with progress.stage("overlay figures"):
                 write_comparison_figures(a, b, run.dir)
@@ -63,7 +70,7 @@ def _compare(args) -> int:
             _print_solved(nom, method, spec, out / method)
     if ea or eb:
         return 1
-    print("\n".join(_largest_differences(cmp_)))
+    print("\n".join(_largest_differences(cmp_) + _realizable_lines(cmp_)))
     print(_wrote(out, "comparison.json", first=("comparison.md",)))
     return 0
 
@@ -80,6 +87,16 @@ def _largest_differences(cmp_) -> list[str]:
             lines.append(f"  {kind:<4} {r.name:<28} max |Δ| {r.overall.max_abs:.3e} {r.unit} at t = "
                          f"{r.overall.t_at_max:.4g} s, RMS {r.overall.rms:.3e}")
     return [printable(line) for line in lines]
+
+
+def _realizable_lines(cmp_) -> list[str]:
+    """The row 'realizable' for the terminal (none with --no-simulation)."""
+    from ocp.outputs.realizability import cell
+
+    real = cmp_.info.get("realizability")
+    if real is None:
+        return []
+    return [printable(f"realizable ({label}, forward simulation): {cell(r)}") for label, r in real.items()]
 
 
 def _checked(folder):

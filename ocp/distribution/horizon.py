@@ -9,7 +9,9 @@ that acceleration takes a torque from its limit past it.  Feeding the written mo
 per-sample QP does not converge: sample k's inertial term depends on the forces at its neighbours
 through the force spline's second derivative (of order 1/dt²), which a per-sample QP cannot see.
 
-This stage solves the phase's QP over all its samples at once, the torque rows linearized on the
+This stage solves the phase's QP over all its samples at once, the forces x_k = x*_k + Σ_j B_j(t_k) c_j
+a quintic B-spline deviation from the squeeze (:mod:`ocp.distribution.smoothing`: smooth in time
+where a bound engages or releases, and at rest at the end), the torque rows linearized on the
 current written nominal, and runs the book (with the arms' IK and torques) again after each QP
 (a chord iteration: the sensitivities are those of the first written nominal)::
 
@@ -24,9 +26,11 @@ the torque rows of the joints within 20 % of their limit enter, the phase's firs
 (it is the end of gripping, whose forces are prescribed).  The iteration stops when the written
 torques are within their limits to ``tol`` relative.
 
-The iteration converges linearly, by a large factor per pass on the pan-limited showcase
-(``tests/distribution/test_distribution.py``; the passes it takes per grid: benchmarks/RESULTS.md,
-"Measurements behind the code's choices"), so ``passes`` only caps it.  Should an iteration not
+The iteration converges linearly, by a large factor per pass on the pan-limited showcase (3
+passes on its 0.05 s grid, 6 on a 0.02 s grid; ``tests/distribution/test_distribution.py``), so
+``passes`` only caps it; it makes at least one pass (the per-sample QP's forces, not smooth where
+a bound binds, are kept only with ``passes=0``).  ``Distribution.stage`` records the passes and
+the seconds of each for summary.json.  Should an iteration not
 get there (the linear model misjudging the inertial torque that the forces' sample-to-sample
 curvature buys at 1/dt²), the stage stops once the excess has grown twice in a row, keeps its
 best iterate (at worst the per-sample QP's forces) and records the excess left
@@ -46,7 +50,8 @@ from scipy.interpolate import CubicSpline
 from ocp.arms import limited_inverse_kinematics
 from ocp.arms.model import batch
 from ocp.distribution.qp import Distribution, PhaseQP, effort_limits, worst_excess
-from ocp.distribution.schedule import follower_forces
+from ocp.distribution.schedule import end_conditions, follower_forces
+from ocp.distribution.smoothing import TimeBasis, at_rest, time_basis
 from ocp.errors import SolveError
 from ocp.model.task import Task
 
@@ -101,8 +106,10 @@ class _Sensitivity:
         return self._E[contact]
 
 
-def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.ndarray, torques: dict):
-    """Solve the whole phase's QP; (X (N, nx), z (N, rows), seconds)."""
+def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.ndarray, torques: dict,
+                basis: TimeBasis):
+    """Solve the whole phase's QP in the B-spline unknowns c of ``basis`` (x = x* + K c);
+    (X (N, nx), z (N, rows), seconds)."""
     N, nx, m = len(problem.t), problem.nx, len(problem.names)
     samples = [problem.sample(k) for k in range(N)]
     H = sp.block_diag([s.H for s in samples], format="csc")
@@ -134,20 +141,37 @@ def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.nda
                 lo.append(samples[k].lo[r] + shift)
                 hi.append(samples[k].hi[r] + shift)
                 where.append((k, r))
-    C = sp.vstack(rows, format="csc")
-    qp = proxqp.sparse.QP(N * nx, 0, C.shape[0])
-    qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.max_iter = 1e-10, 0.0, 20000
-    qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+    C = sp.vstack(rows, format="csr")
+    K, x0 = basis.K, basis.free
+    Cx0 = C @ x0
+    Hc, gc, Cc = (K.T @ H @ K).tocsc(), K.T @ (H @ x0 + g), (C @ K).tocsc()
     tic = time.perf_counter()
-    qp.init(H, g, None, None, C, np.array(lo), np.array(hi))
-    qp.solve()
+    for eps in (1e-10, 1e-9):  # 1e-9 should 1e-10 (near rounding for forces of 10² N) run out of iterations
+        qp = proxqp.sparse.QP(K.shape[1], 0, C.shape[0])
+        qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.max_iter = eps, 0.0, 20000
+        qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+        qp.init(Hc, gc, None, None, Cc, np.array(lo) - Cx0, np.array(hi) - Cx0)
+        qp.solve()
+        if qp.results.info.status == proxqp.PROXQP_SOLVED:
+            break
     seconds = time.perf_counter() - tic
     if qp.results.info.status != proxqp.PROXQP_SOLVED:
         return None, None, seconds
     z = np.zeros((N, len(problem.labels)))
     for (k, r), zr in zip(where, qp.results.z):
         z[k, r] = zr
-    return qp.results.x.reshape(N, nx), z, seconds
+    return basis.forces(qp.results.x).reshape(N, nx), z, seconds
+
+
+def _basis(problem: PhaseQP, nominal, system) -> TimeBasis:
+    """The phase's B-spline basis and end conditions (:mod:`ocp.distribution.smoothing`)."""
+    N = len(problem.t)
+    free = np.empty((N, problem.nx))
+    for k in range(N):
+        s = problem.sample(k)
+        free[k] = np.linalg.lstsq(s.H, -s.g, rcond=None)[0]
+    obj = (nominal.block(b, system.object)[problem.idx] for b in ("dY", "ddY"))
+    return time_basis(problem.t, free, at_rest(*obj))
 
 
 TOL = 1e-9  # relative: the written torques' allowed excess over their effort limits
@@ -171,8 +195,9 @@ def meet_torque_limits(task: Task, phase: int, dist: Distribution, solve_nominal
     dist : Distribution
         The forces whose written nominal keeps its torques within the limits to ``tol``, or, if the
         iteration does not get there (it stops once the excess has grown twice in a row), the
-        iterate with the smallest excess; ``torques`` are its written nominal's, ``passes`` the
-        whole-horizon QPs behind it (0: the per-sample QP's forces) and
+        whole-horizon iterate with the smallest excess; ``torques`` are its written nominal's,
+        ``passes`` the whole-horizon QPs behind it (0: the per-sample QP's forces, ``passes=0``),
+        ``stage`` the record of the passes and the end conditions, ``rest`` those conditions, and
         ``residual["torque_excess_relative"]`` the largest (|τ| − limit)/limit left (0 inside).
     forces : dict follower -> FollowerForce
         Those forces, the phase's entry of the force schedule.
@@ -184,32 +209,45 @@ def meet_torque_limits(task: Task, phase: int, dist: Distribution, solve_nominal
         other on the written motion).
     """
     system = task.system
-    sens, S, seconds, best, grown, last = None, None, dist.seconds, None, 0, np.inf
+    sens = S = basis = fallback = best = None
+    seconds, grown, last, times = dist.seconds, 0, np.inf, []
     ph = system.phases[phase]
     schedule = dict(task.schedule or {})
+    tic = time.perf_counter()
     for p in range(passes + 1):
         nominal = solve_nominal(task)
         problem = PhaseQP(system, nominal, phase)
         written = _written_torques(problem, nominal)
         excess = torque_excess(problem, written)
-        if best is None or excess < best[0]:
-            best = (excess, p, dist, task.phases[phase].forces, written)
-        grown = grown + 1 if excess > last else 0
-        last = excess
-        if excess <= tol or grown >= 2 or p == passes:
-            break
+        if p == 0:  # the per-sample QP's forces: kept only should no whole-horizon pass be made
+            fallback = (excess, 0, dist, task.phases[phase].forces, written)
+            if passes == 0:
+                break
+        else:
+            times.append(time.perf_counter() - tic)  # one pass: its QP and the book on its forces
+            if best is None or excess < best[0]:
+                best = (excess, p, dist, task.phases[phase].forces, written)
+            grown = grown + 1 if excess > last else 0
+            last = excess
+            if excess <= tol or grown >= 2 or p == passes:
+                break
+        tic = time.perf_counter()
         if sens is None:
             sens = _Sensitivity(task, nominal, problem)
-            S = CubicSpline(problem.t, np.eye(len(problem.t)), bc_type="not-a-knot")(problem.t, 2)
+            basis = _basis(problem, nominal, system)
+            N = len(problem.t)
+            S = CubicSpline(problem.t, np.eye(N), bc_type=end_conditions(basis.rest, (N,)))(problem.t, 2)
         X_p = np.hstack([nominal.block("F", f)[problem.idx] for f in system.followers])
-        X, z, sec = _horizon_qp(problem, sens, X_p, S, written)
+        X, z, sec = _horizon_qp(problem, sens, X_p, S, written, basis)
         seconds += sec
         if X is None:
             raise SolveError(f"phases[{phase}] ({ph.name!r}): load distribution: the squeeze bound and the torque "
                              f"limits exclude each other on the written motion (whole-horizon QP, pass {p + 1})")
-        dist = problem.result(X, z, np.zeros(len(problem.t), int), seconds)
+        dist = dataclasses.replace(problem.result(X, z, np.zeros(len(problem.t), int), seconds), rest=basis.rest)
         schedule[phase] = follower_forces(system, phase, dist)
         task = task.with_forces(dict(schedule))
-    excess, p, dist, forces, written = best
-    return dataclasses.replace(dist, torques=written, seconds=seconds, passes=p,
+    excess, p, dist, forces, written = best or fallback
+    stage = ({"passes": p, "passes_made": len(times), "pass_seconds": times, **basis.record()}
+             if basis is not None else {})
+    return dataclasses.replace(dist, torques=written, seconds=seconds, passes=p, stage=stage,
                                residual={**dist.residual, "torque_excess_relative": max(excess, 0.0)}), forces

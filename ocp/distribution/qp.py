@@ -152,6 +152,12 @@ class Distribution:
         keep the written torques within the limits).
     limits : dict of str to numpy.ndarray, shape (nq,)
         The arms' effort limits (N·m or N; 1e20 where none is given).
+    rest : (bool, bool)
+        Whether the whole-horizon stage held the forces stationary at the phase's start and end
+        (:mod:`ocp.distribution.smoothing`); the schedule's splines are clamped there.
+    stage : dict
+        The whole-horizon stage's record for summary.json (empty where it did not run): its
+        passes, the seconds of each (QP and book), the smoothing time and the end conditions.
     """
 
     t: np.ndarray
@@ -165,6 +171,8 @@ class Distribution:
     residual: dict = field(default_factory=dict)
     passes: int = 0
     limits: dict = field(default_factory=dict)
+    rest: tuple = (False, False)
+    stage: dict = field(default_factory=dict)
 
     def active(self, label: str, tol: float = 1e-6) -> np.ndarray:
         """Samples where the row ``label`` is active (nonzero multiplier)."""

@@ -123,6 +123,11 @@ class Comparison:
                  "| | " + f"{a} | {b} |", "|---|---|---|"]
         for key in ("method", "status", "spec_hash", "N"):
             lines.append(f"| {key} | {ia[key]} | {ib[key]} |")
+        real = self.info.get("realizability")
+        if real is not None:
+            from ocp.outputs.realizability import cell
+
+            lines.append(f"| realizable (forward simulation) | {cell(real.get(a))} | {cell(real.get(b))} |")
         lines += ["", f"Differences are {b} − {a}, evaluated on {a}'s grid"
                   + (f" ({b} linearly interpolated)." if self.interpolated else " (same grid).")]
         lines.append(f"Phases (of {a}): " + ", ".join(
@@ -155,7 +160,7 @@ class Comparison:
 
 
 def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
-            labels: tuple[str, str] | None = None, system=None) -> Comparison:
+            labels: tuple[str, str] | None = None, system=None, realizable: tuple | None = None) -> Comparison:
     """Differences ``b − a`` of every common column, overall and per phase of ``a``.
 
     Parameters
@@ -174,6 +179,10 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
         distribution's objective, the collocation's ``internal_force`` term), the per-sample QP's
         optimum on its own motion (both N²·s), how far its accelerations are from the derivatives
         of its rates, and the distribution's own note (QPs, time, active bounds).
+    realizable : (dict, dict), optional
+        The forward simulation's verdict on ``a`` and ``b``
+        (:func:`ocp.outputs.realizability.realizability`): ``info["realizability"]`` by label,
+        and the row "realizable" of the report.
 
     Raises
     ------
@@ -223,7 +232,8 @@ def compare(a: Nominal, b: Nominal, boundary_exclusion: float = 0.0,
                       MappingProxyType(excluded), windows, not same_grid,
                       tuple(n for n in a.columns if n not in b.columns),
                       tuple(n for n in b.columns if n not in a.columns),
-                      MappingProxyType({"a": side(a), "b": side(b), "notes": tuple(notes)}))
+                      MappingProxyType({"a": side(a), "b": side(b), "notes": tuple(notes),
+                                        **({"realizability": dict(zip(labels, realizable))} if realizable else {})}))
 
 
 def _distribution_notes(system, a: Nominal, b: Nominal, labels) -> list[str]:

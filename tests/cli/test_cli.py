@@ -284,6 +284,10 @@ def test_compare_is_one_run_and_a_failed_method_replaces_it_whole(tmp_path):
     assert listed == on_disk and {"book/summary.json", "collocation/nominal.npz", "overlay_nodes.png"} <= listed
     book, colloc = read(out / "book"), read(out / "collocation")   # each sub-run checks on its own
     assert np.abs(colloc["Y.arm1.z"] - book["Y.arm1.z"]).max() < 1e-6
+    # the row 'realizable': without joints there are no torques to simulate, and it says so
+    assert "| realizable (forward simulation) | not simulated: simulate: the nominal has no torques" in \
+        (out / "comparison.md").read_text(encoding="utf-8")
+    assert "realizable (book, forward simulation): not simulated" in r.stdout
     # the collocation stopped at once: the whole comparison is a failed run, nothing of the last
     r = ocp("compare", MODELS / "book_linear.yaml", "--out", out, "--no-joints",
             "--solver-option", "ipopt.max_iter=0")

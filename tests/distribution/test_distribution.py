@@ -188,17 +188,64 @@ def test_squeeze_deviation_of_the_written_nominal_is_the_qp_objective(pan_limite
     assert any(n.startswith("distributed: squeeze deviation") and f"{got:.6g}" in n for n in notes), notes
 
 
-def test_the_written_nominal_where_a_limit_binds_is_not_called_trackable(pan_limited):
-    """Where the pan limit binds, the per-sample active set switches and the written torques chatter
-    (issue 25): the smoothness check says so by name instead of calling the nominal solved."""
+def _rates_and_bends(nominal, t_from: float):
+    """By numpy, after ``t_from`` (the transport, its first two samples left out): the largest
+    |q̈ − d q̇/dt| (central differences), and the largest second difference of a τ and of an F over
+    dt² (N·m/s², N/s²)."""
+    t = nominal.t
+    keep = t > t_from + 2.5 * (t[1] - t[0])
+    keep[-1] = False
+    cols = lambda kind: np.column_stack([nominal.columns[n] for n in nominal.names(f"{kind}.")])  # noqa: E731
+    rate = np.abs(cols("ddq") - np.gradient(cols("dq"), t, axis=0))[keep].max()
+    moving = t > t_from
+    bend = lambda x: np.abs(np.diff(x[moving], 2, axis=0)).max() / (t[1] - t[0]) ** 2  # noqa: E731
+    return rate, bend(cols("tau")), bend(cols("F"))
+
+
+def test_the_written_nominal_where_a_limit_binds_is_smooth_and_ends_at_rest(pan_limited):
+    """Where the pan limit binds, the whole-horizon stage's forces bend over its knots (issue 25):
+    by numpy on the 0.05 s grid, the written nominal's rate consistency and its torques' and forces'
+    second differences are within 2x the coordinated nominal's (the acceptance allows 10x; measured
+    1.05x, 1.0x and 1.4x), the smoothness check calls it solved, and it ends at rest with the box:
+    joint rates below 1e-6 rad/s and node rates below 1e-9 at t = 4 s."""
     from ocp.results.acceptance import smooth
     from ocp.results.nominal import Status
+    from ocp.results.smoothness import CHATTER_TOL, RATE_TOL
 
-    written = smooth(pan_limited[-1])
-    assert written.meta.status is Status.INACCURATE
-    assert any("not trackable" in m for m in written.meta.messages)
-    # the same check on the coordinated start of that spec finds it smooth
-    assert smooth(pan_limited[2]).meta.status is Status.SOLVED
+    spec, _, coordinated, one, task, d, written = pan_limited
+    t0 = spec.phase_times()[1][0]
+    got, ref = _rates_and_bends(written, t0), _rates_and_bends(coordinated, t0)
+    assert got[0] <= 2 * ref[0] and got[1] <= 2 * ref[1] and got[2] <= 2 * ref[2], (got, ref)
+    checked = smooth(written)
+    assert checked.meta.status is Status.SOLVED, checked.meta.messages
+    assert checked.meta.residuals["smoothness_rate"] < RATE_TOL / 2
+    assert checked.meta.residuals["smoothness_chatter"] < CHATTER_TOL
+    dq = np.array([written.columns[n][-1] for n in written.names("dq.")])
+    assert written.t[-1] == pytest.approx(4.0) and np.abs(dq).max() < 1e-6
+    for node in written.nodes:  # a contact node's rate at rest: its compliance times its force's rate
+        assert np.abs(written.block("dY", node)[-1]).max() < 1e-9, node
+    assert d.rest == (True, True) and d.stage["end"].startswith("rest")
+    # the per-sample QP's forces, on the same grid, were not trackable
+    chattering = smooth(_book(task.with_forces({1: follower_forces(task.system, 1, one)})))
+    assert chattering.meta.status is Status.INACCURATE
+
+
+def test_the_whole_horizon_stage_is_recorded_for_summary_json(pan_limited):
+    """Its passes, the seconds of each and the end conditions, round-tripped through the nominal's
+    metadata as summary.json holds it."""
+    import json
+
+    from ocp.results.nominal import Meta
+
+    d = pan_limited[5]
+    st = d.stage
+    assert st["passes"] == d.passes >= 1 and st["passes_made"] == len(st["pass_seconds"]) >= st["passes"]
+    assert all(s > 0 for s in st["pass_seconds"])
+    assert st["smoothing_time"] == pytest.approx(0.2) and st["start"].startswith("coordinated")
+    meta = Meta(method="book", status="solved", distribution={"transport": st})
+    back = Meta.from_dict(json.loads(json.dumps(meta.to_dict())))
+    assert dict(back.distribution["transport"]) == json.loads(json.dumps(st))
+    assert "distribution" not in Meta(method="book", status="solved").to_dict()  # other runs: unchanged
 
 
 def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
@@ -206,7 +253,8 @@ def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
     limit (the nodes and arms move with the forces, whose curvature brings inertial torque); after
     the whole-horizon passes the written nominal's own torques (RNEA with the tool wrench on its
     own joints) keep every limit to 1e-9 relative, with the pan limit active at 10+ samples, the
-    object's equation still closed by the leader and the squeeze bound kept."""
+    object's equation still closed by the leader and the squeeze bound kept.  The smooth forces of
+    the whole-horizon stage reach the limit at a few samples between their knots (6 here)."""
     spec, limit, nominal, one, task, d, written = pan_limited
     idx = np.flatnonzero(written.t >= spec.phase_times()[1][0] - 1e-12)
     first = _book(task.with_forces({1: follower_forces(task.system, 1, one)}))
@@ -222,7 +270,7 @@ def test_written_torques_meet_an_active_limit_to_1e_9(pan_limited):
                                    tau, atol=1e-9)
         assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-9)), c.name
     pan = np.abs(written.columns["tau.ur5.shoulder_pan_joint"][idx])
-    assert (pan >= limit * (1 - 1e-9)).sum() >= 10
+    assert (pan >= limit * (1 - 1e-9)).sum() >= 3
     np.testing.assert_allclose(d.torques["ur5"][:, 0], written.columns["tau.ur5.shoulder_pan_joint"][idx], atol=1e-12)
     residual, scale = hand_object_equation(spec, written, idx, {c: written.block("F", c)[idx] for c in CONTACTS})
     assert np.abs(residual).max() / scale < 1e-9
@@ -257,22 +305,62 @@ def test_a_limit_left_exceeded_makes_the_nominal_inaccurate(pan_limited, monkeyp
     assert f"t = {nom.t[idx][np.argmax(pan)]:.4g} s" in msg, msg
 
 
-@pytest.mark.slow
-def test_the_second_stage_meets_the_limit_on_the_showcase_grid():
-    """The pan-limited showcase on its own 0.004 s grid (the transport phase's 751 samples in one
-    whole-horizon QP): the one-pass forces leave the written pan torque 8e-3 (relative) over its limit; the
-    whole-horizon passes bring every written torque within its limit to 1e-9 relative (measured: 6
-    passes, 1.9e-10), the pan limit active, the object's equation closed by the leader."""
-    spec, limit = pan_limited_spec(0.004)
-    _, dists = distributed_forces(Task(system_of(spec)), _book)
-    d = dists[1]
-    assert d.passes >= 2 and d.residual["torque_excess_relative"] <= 1e-9
+def _coordinated(dt: float):
+    """The coordinated showcase on a ``dt`` grid, by the book with its joints."""
+    return solve(load_data({**spec_data(SHOWCASE), "dt": dt}), method="book")
+
+
+def _acceptance(dt: float):
+    """Issue 25's acceptance on the pan-limited showcase at ``dt``: the distributed nominal
+    (through ocp.pipeline.solve) solved, its rate consistency and second differences within 10x
+    the coordinated nominal's (numpy), at rest at t = 4 s, every torque (RNEA with the tool
+    wrench on its own joints) within its limit to 1e-9, the stage recorded for summary.json."""
+    from ocp.results.nominal import Status
+
+    spec, limit = pan_limited_spec(dt)
+    nom, ref = solve(spec, method="book"), _coordinated(dt)
+    assert nom.meta.status is Status.SOLVED, nom.meta.messages
+    t0 = spec.phase_times()[1][0]
+    got, want = _rates_and_bends(nom, t0), _rates_and_bends(ref, t0)
+    assert all(g <= 10 * w for g, w in zip(got, want)), (got, want)
+    dq = np.array([nom.columns[n][-1] for n in nom.names("dq.")])
+    assert np.abs(dq).max() < 1e-6
     for c in spec.contacts:
         arm = load_arm(c.name, c.arm, MODELS, gravity=spec.gravity)
-        assert np.all(np.abs(d.torques[c.name][1:]) <= arm.effort_limit * (1 + 1e-9)), c.name
-    pan = np.abs(d.torques["ur5"][1:, 0])
-    assert (pan >= limit * (1 - 1e-9)).sum() >= 10
-    assert np.abs(d.residual["object_equation_relative"]) < 1e-9
+        q, dq_, ddq = (np.column_stack([nom.columns[f"{k}.{c.name}.{j}"] for j in arm.joint_names])
+                       for k in ("q", "dq", "ddq"))
+        tau = joint_torques(arm, q, dq_, ddq, wrench_from_coords("spatial", nom.block("F", c.name)))
+        assert np.all(np.abs(tau) <= arm.effort_limit * (1 + 1e-9)), c.name
+    rec = nom.meta.distribution["transport"]
+    assert rec["end"].startswith("rest") and rec["passes_made"] == len(rec["pass_seconds"]) >= 1
+    return spec, limit, nom, ref
+
+
+@pytest.mark.slow
+def test_acceptance_on_a_0_02_s_grid_and_the_nominal_is_tracked():
+    """At dt 0.02 (measured: |q̈ − dq̇/dt| 0.0103 against 0.0020 rad/s², Δ²τ/dt² 57 against 49 N·m/s²,
+    Δ²F/dt² 40 against 18 N/s², |q̇| 5.5e-15 rad/s at t = 4 s, 6 passes), and the forward simulation
+    with joint PD gains 2000 and 90 (as `ocp simulate --kp 2000 --kd 90`) stays within its default
+    tolerance 1e-3 (m or rad) of the nominal."""
+    from ocp.outputs.simulate import simulate
+
+    spec, _, nom, _ = _acceptance(0.02)
+    sim = simulate(system_of(spec), nom, kp=2000.0, kd=90.0)
+    assert max(sim.deviation.values()) <= 1e-3, sim.deviation
+
+
+@pytest.mark.slow
+def test_the_second_stage_meets_the_limit_smoothly_on_the_showcase_grid():
+    """The pan-limited showcase on its own 0.004 s grid (the transport phase's 751 samples in one
+    whole-horizon QP): the acceptance as at 0.02 s, and where the per-sample forces chattered (issue
+    25: at t = 3.036 s the pan torque went 11.13 → 9.96 → 11.07 → 11.13 N·m within 12 ms, ddY.ur5.rz
+    −2.14 rad/s² at one sample between −0.09 and −0.31) the pan torque's and the node's second
+    differences stay within 10x the coordinated nominal's largest."""
+    _, _, nom, ref = _acceptance(0.004)
+    near = (nom.t > 3.0) & (nom.t < 3.08)
+    for col in ("tau.ur5.shoulder_pan_joint", "ddY.ur5.rz"):
+        bend = np.abs(np.diff(nom.columns[col][near], 2)).max()
+        assert bend <= 10 * np.abs(np.diff(ref.columns[col][ref.t > 1.0], 2)).max(), col
 
 
 # ------------------------------------------- the per-sample QP against the collocation's optimal mode

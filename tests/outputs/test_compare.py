@@ -132,3 +132,31 @@ def test_markdown_json_and_files(pair, tmp_path):
     assert paths["markdown"].read_text() == md
     assert sorted(p.name for p in (tmp_path / "cmp").iterdir()) == ["comparison.json",
                                                                       "comparison.md"]
+
+
+@pytest.mark.heavy
+def test_the_realizability_row_is_the_forward_simulations_verdict():
+    """``ocp compare``'s row "realizable": per run, the largest deviation of the simulation of
+    ocp.outputs.simulate (called here on its own) against the tolerance; a run the simulation
+    cannot take (no torques) says why instead."""
+    from closed_forms import MODELS
+    from ocp.outputs.realizability import realizability
+    from ocp.outputs.simulate import simulate
+    from ocp.pipeline import solve, system_of
+    from ocp.spec import load
+
+    spec = load(MODELS / "planar_two_arm.yaml")
+    system, nom = system_of(spec), solve(spec, method="book")
+    bare = solve(spec, method="book", joints=False)
+    ok = realizability(system, nom, kp=2000.0, kd=100.0)
+    want = max(simulate(system, nom, kp=2000.0, kd=100.0).deviation.values())
+    assert ok["simulated"] and ok["follows_nominal"] and ok["max_deviation"] == pytest.approx(want, rel=1e-12)
+    assert want < 1e-6
+    strict = realizability(system, nom, kp=2000.0, kd=100.0, tolerance=want / 2)
+    assert not strict["follows_nominal"] and "strays" in strict["verdict"]
+    none = realizability(system, bare)
+    assert not none["simulated"] and "no torques" in none["verdict"]
+    cmp_ = compare(nom, nom, labels=("book", "again"), realizable=(ok, none))
+    row = next(line for line in cmp_.to_markdown().splitlines() if line.startswith("| realizable"))
+    assert f"pass: {want:.3g}" in row and "<= 0.001, kp 2000, kd 100" in row and "not simulated" in row
+    assert json.loads(cmp_.to_json())["info"]["realizability"]["book"]["follows_nominal"] is True

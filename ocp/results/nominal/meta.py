@@ -164,6 +164,13 @@ class Meta:
         (N or N·m, output grid), ``force_scale`` (N) and ``seconds``.
     versions : mapping of str to str
         Library versions, filled by :func:`library_versions` by default.
+    distribution : mapping
+        Per ``forces: distributed`` phase (by name) whose load distribution ran its whole-horizon
+        stage (:mod:`ocp.distribution.horizon`): ``passes`` (the one whose forces were kept),
+        ``passes_made``, ``pass_seconds`` (each pass: its QP and the book on its forces),
+        ``smoothing``, ``smoothing_time`` (s), and the ``start`` and ``end`` conditions
+        (:mod:`ocp.distribution.smoothing`).  Empty otherwise, and then left out of
+        :meth:`to_dict`.
     """
 
     method: str
@@ -178,6 +185,7 @@ class Meta:
     messages: tuple[str, ...] = ()
     versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
     mesh: Mapping = dataclasses.field(default_factory=dict)
+    distribution: Mapping = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -193,6 +201,7 @@ class Meta:
         set_("messages", tuple(str(m) for m in self.messages))
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
         set_("mesh", MappingProxyType(_plain(dict(self.mesh), "meta.mesh")))
+        set_("distribution", MappingProxyType(_plain(dict(self.distribution), "meta.distribution")))
 
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
@@ -200,7 +209,8 @@ class Meta:
                 "spec_file": self.spec_file, "status": self.status.value, "iterations": self.iterations,
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
                 "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions),
-                "mesh": _plain(dict(self.mesh), "meta.mesh")}
+                "mesh": _plain(dict(self.mesh), "meta.mesh"),
+                **({"distribution": _plain(dict(self.distribution), "meta.distribution")} if self.distribution else {})}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":
