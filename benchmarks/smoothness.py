@@ -1,7 +1,9 @@
 """How smooth the nominals are (issue 25, item 3): the rate consistency and the chatter of
 :mod:`ocp.results.smoothness` on the shipped examples by both methods and on the distributed
 showcase where a torque limit binds.  They calibrate the tolerances (``RATE_TOL``,
-``CHATTER_TOL``): a smooth nominal stays well below, a chattering one well above.  Writes the
+``CHATTER_TOL``): a smooth nominal stays well below, a chattering one well above (the distributed
+showcase measured 0.33–0.69 while its load distribution chose each sample's forces alone; its
+whole-horizon stage now chooses them smooth in time, docs/method.md, "Load distribution").  Writes the
 section "Smoothness of the nominals" of benchmarks/RESULTS.md.  Not a timed benchmark.
 """
 from __future__ import annotations
