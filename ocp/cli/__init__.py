@@ -1,7 +1,8 @@
 """``ocp solve / compare / simulate / animate / sensitivity / sweep / validate / reach / schema / plot / export``.
 
 - ``solve``: the nominal of a spec (book or collocation) → CSV, NPZ, ``summary.json``, figures;
-- ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays);
+- ``compare``: both methods and their differences (``comparison.md``/``.json``, overlays), and
+  whether each run is realizable (its forward simulation; ``--no-simulation`` skips it);
 - ``simulate``: the arms and the object forward under a result folder's nominal torques;
 - ``animate``: a result folder in 3-D, an offline HTML page (optionally a GIF or MP4);
 - ``sensitivity``: a nominal and its derivatives in spec parameters (``sensitivity.csv``,

@@ -33,7 +33,7 @@ a bound binds, are kept only with ``passes=0``).  ``Distribution.stage`` records
 the seconds of each for summary.json.  Should an iteration not
 get there (the linear model misjudging the inertial torque that the forces' sample-to-sample
 curvature buys at 1/dt²), the stage stops once the excess has grown twice in a row, keeps its
-best iterate (at worst the per-sample QP's forces) and records the excess left
+best whole-horizon iterate and records the excess left
 (``Distribution.residual``).
 """
 from __future__ import annotations
