@@ -150,6 +150,9 @@ def _horizon_qp(problem: PhaseQP, sens: _Sensitivity, X_p: np.ndarray, S: np.nda
         qp = proxqp.sparse.QP(K.shape[1], 0, C.shape[0])
         qp.settings.eps_abs, qp.settings.eps_rel, qp.settings.max_iter = eps, 0.0, 20000
         qp.settings.initial_guess = proxqp.InitialGuess.NO_INITIAL_GUESS
+        # proxsuite's default certificate (1e-4) called the 0.004 s showcase's first pass infeasible
+        # where HiGHS finds it feasible with margin and proxsuite solves it with a stricter one
+        qp.settings.eps_primal_inf = qp.settings.eps_dual_inf = 1e-9
         qp.init(Hc, gc, None, None, Cc, np.array(lo) - Cx0, np.array(hi) - Cx0)
         qp.solve()
         if qp.results.info.status == proxqp.PROXQP_SOLVED:
