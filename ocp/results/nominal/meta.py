@@ -168,6 +168,13 @@ class Meta:
         variant (:meth:`ocp.methods.book.loaded.LoadedReference.record`).
     versions : mapping of str to str
         Library versions, filled by :func:`library_versions` by default.
+    distribution : mapping
+        Per ``forces: distributed`` phase (by name) whose load distribution ran its whole-horizon
+        stage (:mod:`ocp.distribution.horizon`): ``passes`` (the one whose forces were kept),
+        ``passes_made``, ``pass_seconds`` (each pass: its QP and the book on its forces),
+        ``smoothing``, ``smoothing_time`` (s), and the ``start`` and ``end`` conditions
+        (:mod:`ocp.distribution.smoothing`).  Empty otherwise, and then left out of
+        :meth:`to_dict`.
     """
 
     method: str
@@ -183,6 +190,7 @@ class Meta:
     versions: Mapping[str, str] = dataclasses.field(default_factory=library_versions)
     mesh: Mapping = dataclasses.field(default_factory=dict)
     reference: Mapping = dataclasses.field(default_factory=dict)
+    distribution: Mapping = dataclasses.field(default_factory=dict)
 
     def __post_init__(self):
         set_ = lambda k, v: object.__setattr__(self, k, v)  # noqa: E731 (frozen dataclass)
@@ -199,6 +207,7 @@ class Meta:
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
         set_("mesh", MappingProxyType(_plain(dict(self.mesh), "meta.mesh")))
         set_("reference", MappingProxyType(_plain(dict(self.reference), "meta.reference")))
+        set_("distribution", MappingProxyType(_plain(dict(self.distribution), "meta.distribution")))
 
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
@@ -208,7 +217,8 @@ class Meta:
                 "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions),
                 "mesh": _plain(dict(self.mesh), "meta.mesh"),
                 # reference: loaded only, so that every other summary stays as it was
-                **({"reference": _plain(dict(self.reference), "meta.reference")} if self.reference else {})}
+                **({"reference": _plain(dict(self.reference), "meta.reference")} if self.reference else {}),
+                **({"distribution": _plain(dict(self.distribution), "meta.distribution")} if self.distribution else {})}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":
