@@ -144,6 +144,32 @@ def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, lis
     return task.with_forces(schedule), notes, over
 
 
+def _book_guess(task: Task, method: methods.Method, options) -> tuple[Nominal | None, list[str]]:
+    """The book nominal of ``task`` with joints, where the method starts from it
+    (:meth:`ocp.methods.Method.starts_from_book`: the collocation's optimal mode in joint space);
+    for ``forces: distributed`` phases with the load distribution's forces (the optimal mode itself
+    does not distribute).  None, and a note, where the book method cannot solve the task: the method
+    then starts from its own guess."""
+    if not method.starts_from_book(options):
+        return None, []
+    from ocp.errors import ModelError, SolveError
+    from ocp.methods.book import solve_book
+
+    with progress.stage("initial guess"):
+        try:
+            t = task
+            if task.system.distributed:
+                from ocp.distribution import distributed_forces
+
+                schedule, _ = distributed_forces(task, lambda x: add_joints(x.system, solve_book(x)))
+                t = task.with_forces(schedule)
+            return add_joints(t.system, solve_book(t)), []
+        except (ModelError, SolveError) as err:
+            note = (f"initial guess: the book nominal failed ({str(err).splitlines()[0]}); the collocation "
+                    "started from the start equilibrium")
+            return None, [note]
+
+
 def _excess_message(phase: str, d) -> str:
     """The joint, time and size of the largest written torque past its limit in a distributed phase."""
     rel, joint, lim, t = d.worst_excess()
@@ -180,8 +206,10 @@ def solve(spec: Spec | str | Path, method: str = "book", joints: bool = True, **
     with progress.stage("system"):
         system = system_of(spec)
     task, notes, over = _distributed(Task(system), m, opts)
+    guess, guess_notes = _book_guess(task, m, opts)
     with progress.stage(m.name):
-        nominal = m.solve(task, opts)
+        nominal = m.solve(task, opts, guess=guess) if guess is not None else m.solve(task, opts)
+    notes = [*notes, *guess_notes]
     if over and nominal.meta.status is Status.SOLVED:
         nominal = nominal.with_meta(status=Status.INACCURATE, messages=(*nominal.meta.messages, *over))
     return checked(task, nominal, m.name, notes, joints)

@@ -54,6 +54,8 @@ class Method(Protocol):
 
     def distributes(self, options) -> bool: ...
 
+    def starts_from_book(self, options) -> bool: ...
+
     def solve(self, task, options): ...
 
     def sensitivities(self, task, options): ...
@@ -97,6 +99,11 @@ class _Base:
         (a force schedule in the task) before the method runs."""
         return True
 
+    def starts_from_book(self, options) -> bool:
+        """Whether :meth:`solve` takes the book nominal of the same task (with joints) as its
+        ``guess`` (the pipeline computes it, the methods importing nothing of each other)."""
+        return False
+
 
 class Book(_Base):
     """The textbook's stepwise algorithms (:mod:`ocp.methods.book`): no options, no NLP."""
@@ -135,11 +142,17 @@ class Collocation(_Base):
         """Not in optimal mode: the follower forces of motion phases are the NLP's own unknowns there."""
         return options.mode != "optimal"
 
-    def solve(self, task, options):
-        """The collocation nominal (:func:`ocp.methods.collocation.solve_collocation`), without joints."""
+    def starts_from_book(self, options) -> bool:
+        """In optimal mode with joint_space unless ``guess: equilibrium``: the NLP starts from the
+        book nominal (:func:`ocp.methods.collocation.guess.from_nominal`)."""
+        return options.mode == "optimal" and options.joint_space and options.guess != "equilibrium"
+
+    def solve(self, task, options, guess=None):
+        """The collocation nominal (:func:`ocp.methods.collocation.solve_collocation`), without joints;
+        ``guess``: a nominal of the task to start from (:meth:`starts_from_book`)."""
         from ocp.methods.collocation import solve_collocation
 
-        return solve_collocation(task, options)
+        return solve_collocation(task, options, guess)
 
     def sensitivities(self, task, options):
         """(nominal, ∂columns/∂θ, units): the implicit-function theorem on the solved NLP

@@ -34,7 +34,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal, Optional, Union
 
-from pydantic import Field, model_validator
+from pydantic import Field, model_serializer, model_validator
 
 from ocp.spec.solvers import SOLVERS, auto_solver, solver_names
 from ocp.core.schema import INT32_MAX, Name, Scalar, Strict
@@ -170,6 +170,26 @@ class CollocationSpec(Strict):
     solver_options: dict[str, Union[bool, int, float, str]] = Field(
         default_factory=dict, description="'<solver>.<option>': value, from the allow-list of ocp.spec.solvers "
         "(e.g. {'ipopt.hessian_approximation': 'limited-memory'}); options that touch files or load code are refused")
+    guess: Optional[Literal["book", "equilibrium"]] = Field(
+        None, description="the NLP's initial guess: 'book' (the default in optimal mode with joint_space) the book "
+        "nominal of the same spec (its load distribution's forces for 'forces: distributed'), joints, node poses and "
+        "free follower forces interpolated onto the mesh; 'equilibrium' (the default otherwise) the start "
+        "equilibrium carried rigidly with the prescribed node")
+    regularization: Optional[Scalar] = Field(
+        None, ge=0, description="optimal mode with joint_space: the weight of ∫ |q̈|² (rad²/s⁴·s) added to every "
+        "objective so that the optimum is unique and smooth (default 1e-6; 0 switches it off)")
+    end_at_rest: Optional[bool] = Field(
+        None, description="optimal mode with joint_space: when the prescribed motion ends at rest, the joint and "
+        "node rates are zero at the end (terminal rows); default true")
+
+    @model_serializer(mode="wrap")
+    def _dump(self, handler):
+        # unset keys are left out, so that the hash of every spec written before they existed stays what it was
+        data = handler(self)
+        for key in ("guess", "regularization", "end_at_rest"):
+            if data.get(key, 0) is None:
+                del data[key]
+        return data
 
     @property
     def mesh_kind(self) -> str:

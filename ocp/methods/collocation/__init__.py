@@ -25,18 +25,18 @@ The package imports its heavy parts lazily.
 from __future__ import annotations
 
 
-def solve_collocation(task, options):
+def solve_collocation(task, options, guess=None):
     """See :func:`ocp.methods.collocation.method.solve_collocation`."""
     from ocp.methods.collocation.method import solve_collocation as _solve
 
-    return _solve(task, options)
+    return _solve(task, options, guess)
 
 
-def run(task, options):
+def run(task, options, guess=None):
     """See :func:`ocp.methods.collocation.method.run`."""
     from ocp.methods.collocation.method import run as _run
 
-    return _run(task, options)
+    return _run(task, options, guess)
 
 
 __all__ = ["solve_collocation", "run"]

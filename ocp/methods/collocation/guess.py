@@ -1,8 +1,18 @@
-"""The collocation's initial guess: the start equilibrium carried rigidly with the prescribed node.
+"""The collocation's initial guess.
 
-V = 0; prescribed forces as given (free ones held from the previous phase); q by the arms'
-inverse kinematics of the guessed nodes, dq (optimal mode) its differences in time; C the followers' guessed state at the end of the
-latest gripping phase (the current one while gripping).
+:func:`guess` (``guess: equilibrium``): the start equilibrium carried rigidly with the prescribed
+node.  V = 0; prescribed forces as given (free ones held from the previous phase); q by the arms'
+inverse kinematics of the guessed nodes, dq (optimal mode) its differences in time; C the
+followers' guessed state at the end of the latest gripping phase (the current one while gripping).
+
+:func:`from_nominal` (``guess: book``, the default of the optimal mode in joint space): another
+nominal of the same system, the book's (with the load distribution's forces where the spec
+distributes them), interpolated onto the collocation's times: the unknown nodes' poses Y, their
+velocities V (the rates of the interpolated Y: V is the coordinates' rate, the nominal's dY a
+twist), the free follower forces F, the joints q and q̇.  Those are feasible motions of the same
+equations (Newton's law, the closure (258)), and the optimum of the optimal mode is near them (the
+book's forces are prescribed or distributed by the QP, the optimizer moves them), so IPOPT starts
+near the optimum instead of from a motionless system.
 """
 from __future__ import annotations
 
@@ -35,6 +45,34 @@ def guess(dae, t: np.ndarray) -> np.ndarray:
         for i in np.unique(ph_c):
             m = ph_c == i
             out[L.sC.start + n * nf:L.sC.stop, m] = dae.forces_on(int(i), tc[m], base[:, m])
+    return out
+
+
+def from_nominal(dae, nominal, t: np.ndarray) -> np.ndarray:
+    """Guessed polynomial values ``(n_p, len(t))`` at times ``t`` (s) from ``nominal`` (a
+    :class:`~ocp.results.nominal.Nominal` of the same system with joint columns), each column by
+    piecewise-linear interpolation in time; what the nominal lacks (the C block) as :func:`guess`."""
+    t = np.asarray(t, dtype=float)
+    L = dae.L
+    labels = L.p_labels
+    src = {}
+    for k, lab in enumerate(labels):
+        kind, rest = lab.split(".", 1)
+        name = {"Y": "Y.", "F": "F.", "q": "q.", "dq": "dq."}.get(kind)
+        if name is not None and name + rest in nominal.columns:
+            src[k] = name + rest
+    need = set(range(L.sY.stop)) | set(range(L.sF.start, L.sF.stop)) | set(range(L.sQ.start, L.sDQ.stop))
+    need -= set(range(L.sV.start, L.sV.stop))
+    missing = sorted(labels[k] for k in need if k not in src)
+    if missing:
+        raise ValueError(f"guess: the nominal has no column for {', '.join(missing[:4])}")
+    tn = np.asarray(nominal.t, float)
+    out = guess(dae, t) if L.n_c else np.zeros((L.n_p, t.size))
+    for k, col in src.items():
+        out[k] = np.interp(t, tn, np.asarray(nominal.columns[col], float))
+    if L.n2:
+        o2 = np.flatnonzero(L.order == 2)
+        out[L.sV] = _rate(t, out[L.sY][o2])
     return out
 
 

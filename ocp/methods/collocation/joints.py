@@ -23,7 +23,10 @@ zero only at the target, derivative the angular Jacobian there).  Rows: line z; 
 the rotation about y (plus the rotations about x and z for an arm that can leave the plane);
 spatial all six.  The torques (259) ``τ = RNEA(q, q̇, q̈) + Jᵀ F_c`` are the :class:`~ocp.arms.Arm`'s
 symbolic ``torque`` Function, so the limits (URDF, overridden by the spec's ``limits:``) are
-path inequalities and the ``effort`` objective is ``∫ |τ|²``.
+path inequalities and the ``effort`` objective is ``∫ |τ|²``.  In optimal mode, where q and q̇ are
+both unknowns, their position and velocity limits are bounds of those unknowns (at the mesh and
+collocation points, the points the rows were checked at without extra output samples): IPOPT keeps
+its iterates inside them and needs no Jacobian or Hessian row for them; only the torques are rows.
 
 A limit of 0 or infinity is read as "not given" (URDF's default for a missing attribute).
 """
@@ -142,30 +145,44 @@ class JointSpace:
         return ca.vertcat(*[s.arm.torque(self.q_of(s, q), self.q_of(s, dq), self.q_of(s, ddq),
                                          self.space.embed6(F_of(s.contact))) for s in self.slots])
 
-    def inequalities(self, q, dq, tau):
-        """(rows, labels, lower, upper) of the active limits."""
+    def _limit(self, slot: ArmSlot, j: int, kind: str) -> tuple[float, float] | None:
+        """(lower, upper) of joint ``j``'s ``kind`` limit (position, velocity, torque), None when the
+        options leave it out or the arm does not give it."""
+        if not getattr(self.limits, kind):
+            return None
+        a = slot.arm
+        if kind == "position":
+            lo, hi = a.position_lower[j], a.position_upper[j]
+            return (float(lo), float(hi)) if np.isfinite(lo) or np.isfinite(hi) else None
+        lim = a.velocity_limit[j] if kind == "velocity" else a.effort_limit[j]
+        return (-float(lim), float(lim)) if _given(lim) else None
+
+    def bounds(self, kind: str) -> tuple[np.ndarray, np.ndarray]:
+        """(lower, upper) per joint of the block (n_q,) of the ``kind`` limit (position or velocity),
+        ±inf where none is given: the bounds of the q or q̇ unknowns in optimal mode."""
+        lo, hi = np.full(self.n_q, -np.inf), np.full(self.n_q, np.inf)
+        for s in self.slots:
+            for j in range(s.nq):
+                lim = self._limit(s, j, kind)
+                if lim is not None:
+                    lo[s.offset + j], hi[s.offset + j] = lim
+        return lo, hi
+
+    def inequalities(self, q, dq, tau, kinds=("position", "velocity", "torque")):
+        """(rows, labels, lower, upper) of the active limits of ``kinds`` (optimal mode: torque only,
+        the position and velocity limits being bounds of the unknowns, :meth:`bounds`)."""
         rows, lab, lo, hi = [], [], [], []
-        kinds = (("position", q), ("velocity", dq), ("torque", tau))
-        for kind, v in kinds:
-            if not getattr(self.limits, kind):
-                continue
+        values = {"position": q, "velocity": dq, "torque": tau}
+        for kind in kinds:
             for s in self.slots:
-                a = s.arm
-                for j, joint in enumerate(a.joint_names):
-                    k = s.offset + j
-                    if kind == "position":
-                        l, u = a.position_lower[j], a.position_upper[j]
-                        if not (np.isfinite(l) or np.isfinite(u)):
-                            continue
-                    else:
-                        lim = a.velocity_limit[j] if kind == "velocity" else a.effort_limit[j]
-                        if not _given(lim):
-                            continue
-                        l, u = -lim, lim
-                    rows.append(v[k])
+                for j, joint in enumerate(s.arm.joint_names):
+                    lim = self._limit(s, j, kind)
+                    if lim is None:
+                        continue
+                    rows.append(values[kind][s.offset + j])
                     lab.append((f"{kind}_limit", f"arm={s.contact}, joint={joint}"))
-                    lo.append(l)
-                    hi.append(u)
+                    lo.append(lim[0])
+                    hi.append(lim[1])
         return rows, lab, lo, hi
 
     # ------------------------------------------------------------------ numeric

@@ -16,6 +16,7 @@ from ocp.results.nominal import Meta, Nominal, Phase, Status
 from ocp.spec.solvers import SOLVERS, auto_solver
 from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation import mesh
+from ocp.methods.collocation.objectives import JointAcceleration
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.rates import output_trajectories
 from ocp.methods.collocation.result import Trajectories, residual_report
@@ -129,23 +130,25 @@ def _warm_start(tr: Transcription, w: np.ndarray):
     return lambda t: tr.sample(w, t)
 
 
-def run(task: Task, options: CollocationSpec) -> CollocationRun:
+def run(task: Task, options: CollocationSpec, guess: Nominal | None = None) -> CollocationRun:
     """Transcribe and solve; never raises on a solver failure (see :func:`solve_collocation`).
 
     With ``mesh: adaptive`` the mesh starts from the phases and is refined until Newton's law
     on the output grid is within ``mesh_tol`` or the budget (``mesh_max_iterations``,
     ``mesh_max_intervals``) is spent: :attr:`CollocationRun.mesh` holds the history and ``accurate``.
     When ``task.system`` was built with parameters (``task.system.theta``), the NLP takes them
-    as its ``theta`` instead of numbers, for sensitivities and re-solves.
+    as its ``theta`` instead of numbers, for sensitivities and re-solves.  ``guess``: a nominal of
+    the same system (with joints) the first solve starts from (``guess: book``,
+    :func:`ocp.methods.collocation.guess.from_nominal`); None: the start equilibrium carried rigidly.
     """
     opts = options
     tic = time.perf_counter()
-    dae = ElasticDAE(task, opts)
+    dae = ElasticDAE(task, opts, guess)
     system = dae.system
     if opts.solver_is_auto and SOLVERS[opts.chosen_solver].square_only and _redundant(dae):
         # redundant arms: the feasibility problem minimizes their posture (not square): ipopt
         opts = opts.model_copy(update={"solver": auto_solver(opts.mode, opts.solver_options, square=False)})
-        dae = ElasticDAE(dae.task, opts)
+        dae = ElasticDAE(dae.task, opts, guess)
     adaptive = opts.mesh_kind == "adaptive"
     edges = mesh.initial_edges(dae.task) if adaptive else mesh.uniform_edges(system, mesh_intervals(system, opts))
     problem = dae.problem([e.size - 1 for e in edges], edges)
@@ -166,6 +169,9 @@ def run(task: Task, options: CollocationSpec) -> CollocationRun:
                         opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)
         timings["solver_setup"] += res.timings.get("setup", 0.0)
         timings["solve"] += res.timings.get("solve", 0.0)
+        for k, v in res.timings.items():  # the solver's split of its solve (solvers.common.time_split)
+            if k.startswith("solve_"):
+                timings[k] = timings.get(k, 0.0) + v
         if not np.all(np.isfinite(res.x)):
             stop = "solver"
             break
@@ -197,6 +203,8 @@ def run(task: Task, options: CollocationSpec) -> CollocationRun:
             "accurate": (stop == "tolerance") if adaptive else not coarse,
             "intervals": dict(zip((ph.name for ph in system.phases), (e.size - 1 for e in edges))),
             "edges": tr.t_mesh, "history": history}
+    if opts.mode == "optimal":
+        info["nlp"] = nlp_choices(dae)
     if coarse:
         name, worst, where = mesh.worst_phase(tr, errs)
         info["message"] = (f"mesh: the fixed mesh is too coarse: between the collocation points Newton's law is off by "
@@ -227,6 +235,17 @@ def _has_states(dae, opts) -> bool:
     optimizer chose (a coarser mesh resolves them more coarsely, the joints' closure is checked
     apart), not an error of the nominal's equations."""
     return bool(np.any(dae.L.order >= 1))
+
+
+def nlp_choices(dae: ElasticDAE) -> dict:
+    """What the optimal mode chose beyond the spec's objective (``meta.mesh["nlp"]`` in summary.json):
+    ``guess`` ('book': the book nominal interpolated, 'equilibrium': the start equilibrium carried),
+    ``regularization`` (the weight of ∫ |q̈|², :class:`~.objectives.JointAcceleration`; 0: none),
+    ``end`` ('rest': terminal rows q̇ = 0 and V = 0, :meth:`ElasticDAE.final_function`; 'free': none)."""
+    term = dae.objective.terms.get(JointAcceleration.name)
+    return {"guess": "book" if dae.start_nominal is not None else "equilibrium",
+            "regularization": term.weight if term is not None else 0.0,
+            "end": "rest" if dae.rests_at_end else "free"}
 
 
 def mesh_summary(r: CollocationRun) -> str:
@@ -306,7 +325,7 @@ def _worst_inequalities(r: CollocationRun, viol: np.ndarray, count: int = 3) -> 
     return [(n + " (at the equations' solution)", x) for n, x in C.worst(v, count) if x > r.opts.tol]
 
 
-def solve_collocation(task: Task, options: CollocationSpec) -> Nominal:
+def solve_collocation(task: Task, options: CollocationSpec, guess: Nominal | None = None) -> Nominal:
     """The collocation nominal of ``task`` on its system's output grid.
 
     Parameters
@@ -317,6 +336,9 @@ def solve_collocation(task: Task, options: CollocationSpec) -> Nominal:
     options : CollocationSpec
         The validated options (the spec's ``collocation:`` with any overrides applied by
         :func:`ocp.spec.with_collocation`, as the pipeline resolves them).
+    guess : Nominal, optional
+        A nominal of the same system with joint columns that the NLP starts from (the pipeline
+        hands the book's in optimal mode with joint_space, ``guess: book``; :func:`run`).
 
     Returns
     -------
@@ -333,7 +355,7 @@ def solve_collocation(task: Task, options: CollocationSpec) -> Nominal:
         Infeasible, iteration limit, NaN or failure; ``partial`` is the sampled nominal when it
         is finite, ``status`` the Status, and the message names the worst constraints.
     """
-    return nominal_of(run(task, options))
+    return nominal_of(run(task, options, guess))
 
 
 def nominal_of(r: CollocationRun) -> Nominal:
@@ -372,6 +394,9 @@ def nominal_of(r: CollocationRun) -> Nominal:
             status = Status.NAN
     if r.opts.mode == "optimal":
         messages.append(f"objective = {r.objective():.12g}")
+        c = r.mesh.get("nlp", {})
+        messages.append(f"optimal mode: initial guess {c.get('guess')}, regularization ∫|q̈|² weight "
+                        f"{c.get('regularization', 0.0):g}, end {c.get('end')}")
     r.timings["residuals"] = time.perf_counter() - tic
     nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
     if status not in (Status.SOLVED, Status.ACCEPTABLE, Status.INACCURATE):

@@ -7,7 +7,8 @@ order of the density's sum) under the name of its :data:`~ocp.spec.options.OBJEC
 declaration, which gives its unit and what it needs (the load-time checks read it there); a new
 term is that declaration, its weight field in :class:`~ocp.spec.options.ObjectiveSpec`, and one
 class here.  In feasibility mode the only term is :class:`Posture`, and only for redundant arms
-in joint space (their redundancy rule).
+in joint space (their redundancy rule).  In optimal mode with joint_space the regularization
+:class:`JointAcceleration` is added to whatever the spec asks for.
 """
 from __future__ import annotations
 
@@ -211,6 +212,38 @@ class Posture(Term):
         return ca.sumsqr(ca.vertcat(*[self.joints.q_of(s, x.q) - ca.DM(s.arm.q_reference) for s in self.slots]))
 
 
+#: The default weight (rad⁻²·s⁴ per s, in the objective's units) of :class:`JointAcceleration` in optimal
+#: mode with joint_space: small against the shipped objectives' optima (the showcase's internal-force
+#: optimum is 0.35 N²·s; ∫ |q̈|² of its motion is of order 10 rad²/s³, so about 1e-5 of it), large enough
+#: that the redundant joints' motion is no longer picked by round-off.
+REGULARIZATION = 1e-6
+
+
+class JointAcceleration(Term):
+    """Squared joint accelerations ((rad/s²)², (m/s²)²) of every arm: the regularization the optimal
+    mode with joint_space adds to any objective (``collocation.regularization``, default
+    :data:`REGULARIZATION`).  The posture term keeps the redundant joints near q_ref, but under its
+    small weight the cost is nearly flat along their self-motion, so round-off chose between motions
+    with the same objective; with ∫ |q̈|² the optimum is unique and q̈ smooth.  Not a term of the
+    spec's ``objective:`` (no weight there switches it off by accident)."""
+
+    name = "regularization"
+
+    def __init__(self, layout):
+        self.L = layout
+
+    def value(self, x: PathPoint):
+        return ca.sumsqr(x.dp[self.L.sDQ])
+
+
+def regularization_weight(opts) -> float:
+    """The weight of :class:`JointAcceleration` the options give: 0 outside optimal mode with
+    joint_space, else ``collocation.regularization`` or :data:`REGULARIZATION`."""
+    if opts.mode != "optimal" or not opts.joint_space:
+        return 0.0
+    return REGULARIZATION if opts.regularization is None else float(opts.regularization)
+
+
 @dataclass(frozen=True)
 class WeightedTerm:
     name: str
@@ -250,4 +283,7 @@ def objective_for(dae) -> Objective:
         # The redundancy rule of feasibility mode: the posture term alone, weight 1 (rad²·s), makes the
         # underdetermined equations an equality-constrained least-squares NLP.
         obj.add("posture", Posture(L.joints), 1.0)
+    reg = regularization_weight(dae.opts)
+    if reg and L.n_dq:
+        obj.add(JointAcceleration.name, JointAcceleration(L), reg)
     return obj

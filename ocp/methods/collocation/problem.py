@@ -30,6 +30,10 @@ from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE
 
 
+# The prescribed motion counts as at rest at the end below this rate and acceleration (m/s, rad/s, m/s², rad/s²).
+REST = 1e-9
+
+
 class ElasticDAE:
     """Builds the :class:`DAEProblem` of a task (plus the pieces the output needs).
 
@@ -41,10 +45,15 @@ class ElasticDAE:
         same system with those phases free).
     opts : CollocationSpec
         The validated options the NLP is built with.
+    start_nominal : Nominal, optional
+        A nominal of the same system with joint columns (the book's): the initial guess
+        interpolates it (:func:`~ocp.methods.collocation.guess.from_nominal`) instead of carrying
+        the start equilibrium (:func:`~ocp.methods.collocation.guess.guess`).
     """
 
-    def __init__(self, task: Task, opts: CollocationSpec):
+    def __init__(self, task: Task, opts: CollocationSpec, start_nominal=None):
         system = task.system
+        self.start_nominal = start_nominal  # a nominal of the same system the guess interpolates (guess: book)
         self.system, self.model, self.opts = system, task.model, opts
         free = free_phases(system, opts)
         if [ph.source == "free" for ph in task.phases] != free:
@@ -325,7 +334,8 @@ class ElasticDAE:
             tau = J.torques(q, dq, ddq, lambda nm: self.contact_force(R, Fs, nm))
         ineq, lab, lo, hi = self._force_bounds(i, R, Fs, Y)
         if L.n_q:
-            rows, jlab, jlo, jhi = L.joints.inequalities(q, dq, tau)
+            rows, jlab, jlo, jhi = L.joints.inequalities(q, dq, tau, ("torque",) if L.n_dq else
+                                                         ("position", "velocity", "torque"))
             ineq += rows
             lab += jlab
             lo += jlo
@@ -358,7 +368,10 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ problem
     def guess(self, t: np.ndarray) -> np.ndarray:
-        """See :func:`ocp.methods.collocation.guess.guess`."""
+        """:func:`ocp.methods.collocation.guess.from_nominal` of :attr:`start_nominal` when there is one, else
+        :func:`ocp.methods.collocation.guess.guess`."""
+        if self.start_nominal is not None:
+            return initial_guess.from_nominal(self, self.start_nominal, t)
         return initial_guess.guess(self, t)
 
     def problem(self, intervals: list[int], edges: list[np.ndarray] | None = None) -> DAEProblem:
@@ -372,9 +385,48 @@ class ElasticDAE:
                                    signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True),
                                    edges=None if edges is None else edges[i]))
         theta = self.theta_values
+        lb, ub = self.variable_bounds()
+        final, final_labels = self.final_function() if self.rests_at_end else (None, ())
         return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
-                          guess=self.guess, initial_signals=self._signal_source(0),
+                          final=final, final_labels=final_labels,
+                          guess=self.guess, p_lb=lb, p_ub=ub, initial_signals=self._signal_source(0),
                           initial_signal_jacobian=self._signal_source(0, True), theta=theta)
+
+    @cached_property
+    def rests_at_end(self) -> bool:
+        """Terminal rows of rest (:meth:`final_function`): optimal mode with joint_space (q̇ a state),
+        ``end_at_rest`` not false, the last phase's follower forces free (they bring the nodes to rest)
+        and the prescribed motion at rest at the end (its rate and acceleration zero)."""
+        L = self.L
+        if not L.n_dq or self.opts.end_at_rest is False or not L.free[-1]:
+            return False
+        ph, t1 = self.task.phases[-1], self.system.t_end
+        moving = max(float(np.abs(ph.pose.evaluate([t1], r)).max()) for r in (1, 2))
+        return moving <= REST
+
+    def final_function(self) -> tuple[ca.Function, tuple]:
+        """``final(t, p) -> eq``: at the end the joint velocities q̇ and the second-order unknown nodes'
+        velocities V are zero (the nominal ends at rest where the prescribed motion does), with labels."""
+        L = self.L
+        t, p = ca.SX.sym("t"), ca.SX.sym("p", L.n_p)
+        eq = ca.vertcat(p[L.sV], p[L.sDQ])
+        labels = [("final_velocity", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, L.y_index[L.order == 2])]
+        labels += L.joints.rate_labels("final_joint_velocity")
+        return ca.Function("final", [t, p], [eq], ["t", "p"], ["eq"]), tuple(labels)
+
+    def variable_bounds(self) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """(lower, upper) of every polynomial of ``p`` (n_p,): in optimal mode the joint position
+        limits on q and the velocity limits on q̇ (:meth:`.joints.JointSpace.bounds`), ±inf
+        elsewhere; (None, None) when nothing is bounded."""
+        L = self.L
+        if not L.n_dq:
+            return None, None
+        lb, ub = np.full(L.n_p, -np.inf), np.full(L.n_p, np.inf)
+        lb[L.sQ], ub[L.sQ] = L.joints.bounds("position")
+        lb[L.sDQ], ub[L.sDQ] = L.joints.bounds("velocity")
+        if not (np.any(np.isfinite(lb)) or np.any(np.isfinite(ub))):
+            return None, None
+        return lb, ub
 
     def _signal_source(self, i: int, jacobian: bool = False):
         def signals(t, theta=None):

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import casadi as ca
 import numpy as np
-from scipy.sparse import bmat, csc_matrix
+from scipy.sparse import bmat, csc_matrix, vstack
 from scipy.sparse.linalg import splu
 
 from ocp.core import caches
@@ -72,12 +72,15 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
     lam = res.lam_g
     scale = max(1.0, float(np.max(np.abs(lam)))) if lam.size else 1.0
     active = np.flatnonzero((C.lb == C.ub) | (np.abs(lam) > ACTIVE * scale))
-    lbx, ubx = tr.variables.lb, tr.variables.ub
-    if np.any(np.isfinite(lbx)) or np.any(np.isfinite(ubx)):
-        raise ModelError("sensitivities: bounds on the collocation unknowns are not handled (none of the models has them)")
+    # active bounds of the unknowns (optimal mode: joint limits on q, q̇): rows of the identity,
+    # the bound's value a number, so their right-hand side is zero
+    lam_x = res.lam_x if res.lam_x is not None else np.zeros(x.size)
+    bounded = np.isfinite(tr.variables.lb) | np.isfinite(tr.variables.ub)
+    at_bound = np.flatnonzero(bounded & (np.abs(lam_x) > ACTIVE * max(1.0, float(np.max(np.abs(lam_x), initial=0.0)))))
+    Ib = csc_matrix((np.ones(at_bound.size), (np.arange(at_bound.size), at_bound)), shape=(at_bound.size, x.size))
     Hu = _csc(D.hess_lag(x, par, 1.0, lam))
     H = Hu + Hu.T - csc_matrix((Hu.diagonal(), (np.arange(Hu.shape[0]), np.arange(Hu.shape[0]))), shape=Hu.shape)
-    A = J[active]
+    A = vstack([J[active], Ib], format="csc")
     K = bmat([[H, A.T], [A, None]], format="csc")
     # ∂²L/∂w∂par · dpar: CasADi's forward derivative of the Lagrangian's gradient along each direction
     w, p, lg = tr.w, tr.par, ca.MX.sym("lam_g", C.size)
@@ -86,7 +89,7 @@ def solution_sensitivity(run, dpar: np.ndarray) -> np.ndarray:
     mixed = ca.Function("mixed", [w, p, lg, dp], [ca.jtimes(gradL, p, dp)])
     Mw = np.column_stack([np.asarray(mixed(x, par, lam, dpar[:, j])).ravel() for j in range(dpar.shape[1])]) \
         if dpar.shape[1] else np.zeros((x.size, 0))
-    rhs = np.vstack([-Mw, rhs_g[active]])
+    rhs = np.vstack([-Mw, rhs_g[active], np.zeros((at_bound.size, rhs_g.shape[1]))])
     try:
         sol = splu(K).solve(rhs)
     except RuntimeError as err:

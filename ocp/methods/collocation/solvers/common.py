@@ -109,6 +109,24 @@ def _settings(*values) -> tuple:
     return tuple(json.dumps(v, sort_keys=True, default=str) if isinstance(v, dict) else v for v in values)
 
 
+#: The solver's function evaluations in CasADi's ``nlpsol`` stats (``t_wall_<name>``): the objective,
+#: the constraints, the objective's gradient, the constraint Jacobian and the Lagrangian Hessian.
+EVALUATIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+
+
+def time_split(stats: dict) -> dict:
+    """The solve's wall time split (s) from the plugin's stats: ``solve_<evaluation>`` per function of
+    :data:`EVALUATIONS` the solver called, ``solve_evaluations`` their sum and ``solve_solver`` the
+    rest of ``t_wall_total`` (the solver's own work: IPOPT's linear algebra, MUMPS); empty when
+    the plugin reports no total."""
+    total = stats.get("t_wall_total")
+    if total is None:
+        return {}
+    parts = {f"solve_{k}": float(stats[f"t_wall_{k}"]) for k in EVALUATIONS if f"t_wall_{k}" in stats}
+    evals = float(sum(parts.values()))
+    return {**parts, "solve_evaluations": evals, "solve_solver": max(float(total) - evals, 0.0)}
+
+
 def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, setup: float = 0.0,
             key: tuple = ()) -> SolverResult:
     """Set up (once per ``key``: the settings ``opts`` came from) and call ``nlpsol(plugin)``, timing
@@ -125,8 +143,8 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, s
         return SolverResult(np.full(tr.variables.size, np.nan), error_status(str(err)), None,
                             {"setup": setup, "solve": time.perf_counter() - tic}, error_prefix + str(err).splitlines()[-1])
     st = S.stats()
-    res = _finish(r["x"], status_of(st), st.get("iter_count"), {"setup": setup, "solve": time.perf_counter() - tic},
-                  describe(st))
+    timings = {"setup": setup, "solve": time.perf_counter() - tic, **time_split(st)}
+    res = _finish(r["x"], status_of(st), st.get("iter_count"), timings, describe(st))
     res.lam_g, res.lam_x = (np.asarray(r[k], float).ravel() for k in ("lam_g", "lam_x"))
     return res
 
