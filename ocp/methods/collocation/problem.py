@@ -395,23 +395,35 @@ class ElasticDAE:
     @cached_property
     def rests_at_end(self) -> bool:
         """Terminal rows of rest (:meth:`final_function`): optimal mode with joint_space (q̇ a state),
-        ``end_at_rest`` not false, the last phase's follower forces free (they bring the nodes to rest)
-        and the prescribed motion at rest at the end (its rate and acceleration zero)."""
+        ``end_at_rest`` not false, the last phase's follower forces free (they bring the nodes to rest),
+        the prescribed motion at rest at the end (its rate and acceleration zero) and some follower
+        with an arm or a second-order node (something to hold)."""
         L = self.L
         if not L.n_dq or self.opts.end_at_rest is False or not L.free[-1]:
             return False
         ph, t1 = self.task.phases[-1], self.system.t_end
         moving = max(float(np.abs(ph.pose.evaluate([t1], r)).max()) for r in (1, 2))
-        return moving <= REST
+        return moving <= REST and self.final_function()[0].size1_out(0) > 0
 
     def final_function(self) -> tuple[ca.Function, tuple]:
-        """``final(t, p) -> eq``: at the end the joint velocities q̇ and the second-order unknown nodes'
-        velocities V are zero (the nominal ends at rest where the prescribed motion does), with labels."""
+        """``final(t, p) -> eq``: at the end the followers' joint velocities q̇ and the velocities V of
+        their second-order contact nodes are zero, with labels.  Their forces are the free ones, so
+        the rows ask the forces to be stationary at the end.  The leader's are left to follow: its
+        force is the object's balance, so its rates at the end are the prescribed motion's (zero in
+        the continuous problem); rows on them too would ask the polynomials to interpolate the
+        prescribed acceleration with a zero slope at the end, which the mesh's interpolation error
+        forbids, and the free forces were bent out of shape to meet them (docs/method.md)."""
         L = self.L
+        followers = set(self.system.followers)
         t, p = ca.SX.sym("t"), ca.SX.sym("p", L.n_p)
-        eq = ca.vertcat(p[L.sV], p[L.sDQ])
-        labels = [("final_velocity", f"node={nm}, coord={c}") for nm, c in map(L.coord_label, L.y_index[L.order == 2])]
-        labels += L.joints.rate_labels("final_joint_velocity")
+        o2 = [(k, nm, c) for k, (nm, c) in enumerate(map(L.coord_label, L.y_index[L.order == 2])) if nm in followers]
+        rows = [p[L.sV][k] for k, _, _ in o2]
+        labels = [("final_velocity", f"node={nm}, coord={c}") for _, nm, c in o2]
+        for s in L.joints.slots:
+            if s.contact in followers:
+                rows.append(L.joints.q_of(s, p[L.sDQ]))
+                labels += [("final_joint_velocity", f"arm={s.contact}, joint={j}") for j in s.arm.joint_names]
+        eq = ca.vertcat(*rows) if rows else ca.SX(0, 1)
         return ca.Function("final", [t, p], [eq], ["t", "p"], ["eq"]), tuple(labels)
 
     def variable_bounds(self) -> tuple[np.ndarray | None, np.ndarray | None]:
