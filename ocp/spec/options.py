@@ -177,7 +177,7 @@ class CollocationSpec(Strict):
         "equilibrium carried rigidly with the prescribed node")
     regularization: Optional[Scalar] = Field(
         None, ge=0, description="optimal mode with joint_space: the weight of ∫ |q̈|² (rad²/s⁴·s) added to every "
-        "objective so that the optimum is unique and smooth (default 1e-6; 0 switches it off)")
+        "objective so that the optimum is unique and smooth (default 1e-4; 0 switches it off)")
     end_at_rest: Optional[bool] = Field(
         None, description="optimal mode with joint_space: when the prescribed motion ends at rest, the joint and "
         "node rates are zero at the end (terminal rows); default true")

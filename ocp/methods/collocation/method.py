@@ -16,7 +16,7 @@ from ocp.results.nominal import Meta, Nominal, Phase, Status
 from ocp.spec.solvers import SOLVERS, auto_solver
 from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation import mesh
-from ocp.methods.collocation.objectives import JointAcceleration
+from ocp.methods.collocation.optimal import nlp_choices
 from ocp.methods.collocation.problem import ElasticDAE
 from ocp.methods.collocation.rates import output_trajectories
 from ocp.methods.collocation.result import Trajectories, residual_report
@@ -138,8 +138,7 @@ def run(task: Task, options: CollocationSpec, guess: Nominal | None = None) -> C
     ``mesh_max_intervals``) is spent: :attr:`CollocationRun.mesh` holds the history and ``accurate``.
     When ``task.system`` was built with parameters (``task.system.theta``), the NLP takes them
     as its ``theta`` instead of numbers, for sensitivities and re-solves.  ``guess``: a nominal of
-    the same system (with joints) the first solve starts from (``guess: book``,
-    :func:`ocp.methods.collocation.guess.from_nominal`); None: the start equilibrium carried rigidly.
+    the system with joints to start from (:func:`ocp.methods.collocation.guess.from_nominal`).
     """
     opts = options
     tic = time.perf_counter()
@@ -169,9 +168,8 @@ def run(task: Task, options: CollocationSpec, guess: Nominal | None = None) -> C
                         opts.solver_options, opts.optimality_tol, opts.derivatives, opts.hessian)
         timings["solver_setup"] += res.timings.get("setup", 0.0)
         timings["solve"] += res.timings.get("solve", 0.0)
-        for k, v in res.timings.items():  # the solver's split of its solve (solvers.common.time_split)
-            if k.startswith("solve_"):
-                timings[k] = timings.get(k, 0.0) + v
+        for k in [k for k in res.timings if k.startswith("solve_")]:  # its split (solvers.common.time_split)
+            timings[k] = timings.get(k, 0.0) + res.timings[k]
         if not np.all(np.isfinite(res.x)):
             stop = "solver"
             break
@@ -235,17 +233,6 @@ def _has_states(dae, opts) -> bool:
     optimizer chose (a coarser mesh resolves them more coarsely, the joints' closure is checked
     apart), not an error of the nominal's equations."""
     return bool(np.any(dae.L.order >= 1))
-
-
-def nlp_choices(dae: ElasticDAE) -> dict:
-    """What the optimal mode chose beyond the spec's objective (``meta.mesh["nlp"]`` in summary.json):
-    ``guess`` ('book': the book nominal interpolated, 'equilibrium': the start equilibrium carried),
-    ``regularization`` (the weight of ∫ |q̈|², :class:`~.objectives.JointAcceleration`; 0: none),
-    ``end`` ('rest': terminal rows q̇ = 0 and V = 0, :meth:`ElasticDAE.final_function`; 'free': none)."""
-    term = dae.objective.terms.get(JointAcceleration.name)
-    return {"guess": "book" if dae.start_nominal is not None else "equilibrium",
-            "regularization": term.weight if term is not None else 0.0,
-            "end": "rest" if dae.rests_at_end else "free"}
 
 
 def mesh_summary(r: CollocationRun) -> str:
@@ -337,8 +324,7 @@ def solve_collocation(task: Task, options: CollocationSpec, guess: Nominal | Non
         The validated options (the spec's ``collocation:`` with any overrides applied by
         :func:`ocp.spec.with_collocation`, as the pipeline resolves them).
     guess : Nominal, optional
-        A nominal of the same system with joint columns that the NLP starts from (the pipeline
-        hands the book's in optimal mode with joint_space, ``guess: book``; :func:`run`).
+        A nominal of the system with joints to start from (the book's, ``guess: book``; :func:`run`).
 
     Returns
     -------
@@ -394,9 +380,8 @@ def nominal_of(r: CollocationRun) -> Nominal:
             status = Status.NAN
     if r.opts.mode == "optimal":
         messages.append(f"objective = {r.objective():.12g}")
-        c = r.mesh.get("nlp", {})
-        messages.append(f"optimal mode: initial guess {c.get('guess')}, regularization ∫|q̈|² weight "
-                        f"{c.get('regularization', 0.0):g}, end {c.get('end')}")
+        c = r.mesh.get("nlp", {})  # optimal.nlp_choices
+        messages.append(f"optimal mode: guess {c['guess']}, regularization {c['regularization']:g}, end {c['end']}")
     r.timings["residuals"] = time.perf_counter() - tic
     nominal = _nominal(r, status, residuals, messages) if np.all(np.isfinite(r.w)) else None
     if status not in (Status.SOLVED, Status.ACCEPTABLE, Status.INACCURATE):

@@ -212,11 +212,12 @@ class Posture(Term):
         return ca.sumsqr(ca.vertcat(*[self.joints.q_of(s, x.q) - ca.DM(s.arm.q_reference) for s in self.slots]))
 
 
-#: The default weight (rad⁻²·s⁴ per s, in the objective's units) of :class:`JointAcceleration` in optimal
-#: mode with joint_space: small against the shipped objectives' optima (the showcase's internal-force
-#: optimum is 0.35 N²·s; ∫ |q̈|² of its motion is of order 10 rad²/s³, so about 1e-5 of it), large enough
-#: that the redundant joints' motion is no longer picked by round-off.
-REGULARIZATION = 1e-6
+#: The default weight ((rad/s²)⁻² per s, in the objective's units) of :class:`JointAcceleration` in optimal
+#: mode with joint_space.  Measured on the line example held by planar 3R arms (two redundant joints
+#: each), internal_force 1 and posture 1e-3, 50 intervals: without it the largest |q̈| was 211 rad/s²
+#: and the end rates 2.7 rad/s; with 1e-6, 44 rad/s²; with 1e-4 (and 1e-3), 10 rad/s² and 0.24 rad/s,
+#: the objective 2.4e-6 relative above the unregularized one (benchmarks/optimal_mode.py).
+REGULARIZATION = 1e-4
 
 
 class JointAcceleration(Term):
@@ -283,7 +284,7 @@ def objective_for(dae) -> Objective:
         # The redundancy rule of feasibility mode: the posture term alone, weight 1 (rad²·s), makes the
         # underdetermined equations an equality-constrained least-squares NLP.
         obj.add("posture", Posture(L.joints), 1.0)
-    reg = regularization_weight(dae.opts)
-    if reg and L.n_dq:
+    reg = regularization_weight(dae.opts) if L.n_q and L.n_dq else 0.0
+    if reg:
         obj.add(JointAcceleration.name, JointAcceleration(L), reg)
     return obj

@@ -24,14 +24,11 @@ from ocp.core import caches
 from ocp.core.maps import evaluate
 from ocp.model.task import Task
 from ocp.methods.collocation import guess as initial_guess
+from ocp.methods.collocation import optimal
 from ocp.methods.collocation.layout import Layout, free_phases
 from ocp.methods.collocation.objectives import PathPoint, objective_for
 from ocp.spec.options import CollocationSpec
 from ocp.methods.collocation.transcription import DAEProblem, PhaseDAE
-
-
-# The prescribed motion counts as at rest at the end below this rate and acceleration (m/s, rad/s, m/s², rad/s²).
-REST = 1e-9
 
 
 class ElasticDAE:
@@ -385,60 +382,12 @@ class ElasticDAE:
                                    signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True),
                                    edges=None if edges is None else edges[i]))
         theta = self.theta_values
-        lb, ub = self.variable_bounds()
-        final, final_labels = self.final_function() if self.rests_at_end else (None, ())
+        lb, ub = optimal.variable_bounds(self)
+        final, final_labels = optimal.final_function(self) if optimal.rests_at_end(self) else (None, ())
         return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
                           final=final, final_labels=final_labels,
                           guess=self.guess, p_lb=lb, p_ub=ub, initial_signals=self._signal_source(0),
                           initial_signal_jacobian=self._signal_source(0, True), theta=theta)
-
-    @cached_property
-    def rests_at_end(self) -> bool:
-        """Terminal rows of rest (:meth:`final_function`): optimal mode with joint_space (q̇ a state),
-        ``end_at_rest`` not false, the last phase's follower forces free (they bring the nodes to rest),
-        the prescribed motion at rest at the end (its rate and acceleration zero) and some follower
-        with an arm or a second-order node (something to hold)."""
-        L = self.L
-        if not L.n_dq or self.opts.end_at_rest is False or not L.free[-1]:
-            return False
-        ph, t1 = self.task.phases[-1], self.system.t_end
-        moving = max(float(np.abs(ph.pose.evaluate([t1], r)).max()) for r in (1, 2))
-        return moving <= REST and self.final_function()[0].size1_out(0) > 0
-
-    def final_function(self) -> tuple[ca.Function, tuple]:
-        """``final(t, p) -> eq``: at the end the followers' joint velocities q̇ and the velocities V of
-        their second-order contact nodes are zero, with labels.  Their forces are the free ones, so
-        the rows ask the forces to be stationary at the end.  The leader's are left to follow: its
-        force is the object's balance, so its rates at the end are the prescribed motion's (zero in
-        the continuous problem); rows on them too would ask the polynomials to interpolate the
-        prescribed acceleration with a zero slope at the end, which the mesh's interpolation error
-        forbids, and the free forces were bent out of shape to meet them (docs/method.md)."""
-        L = self.L
-        followers = set(self.system.followers)
-        t, p = ca.SX.sym("t"), ca.SX.sym("p", L.n_p)
-        o2 = [(k, nm, c) for k, (nm, c) in enumerate(map(L.coord_label, L.y_index[L.order == 2])) if nm in followers]
-        rows = [p[L.sV][k] for k, _, _ in o2]
-        labels = [("final_velocity", f"node={nm}, coord={c}") for _, nm, c in o2]
-        for s in L.joints.slots:
-            if s.contact in followers:
-                rows.append(L.joints.q_of(s, p[L.sDQ]))
-                labels += [("final_joint_velocity", f"arm={s.contact}, joint={j}") for j in s.arm.joint_names]
-        eq = ca.vertcat(*rows) if rows else ca.SX(0, 1)
-        return ca.Function("final", [t, p], [eq], ["t", "p"], ["eq"]), tuple(labels)
-
-    def variable_bounds(self) -> tuple[np.ndarray | None, np.ndarray | None]:
-        """(lower, upper) of every polynomial of ``p`` (n_p,): in optimal mode the joint position
-        limits on q and the velocity limits on q̇ (:meth:`.joints.JointSpace.bounds`), ±inf
-        elsewhere; (None, None) when nothing is bounded."""
-        L = self.L
-        if not L.n_dq:
-            return None, None
-        lb, ub = np.full(L.n_p, -np.inf), np.full(L.n_p, np.inf)
-        lb[L.sQ], ub[L.sQ] = L.joints.bounds("position")
-        lb[L.sDQ], ub[L.sDQ] = L.joints.bounds("velocity")
-        if not (np.any(np.isfinite(lb)) or np.any(np.isfinite(ub))):
-            return None, None
-        return lb, ub
 
     def _signal_source(self, i: int, jacobian: bool = False):
         def signals(t, theta=None):

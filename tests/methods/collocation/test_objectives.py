@@ -130,7 +130,7 @@ def test_posture_is_the_squared_distance_of_the_redundant_joints_from_q_ref():
     # in optimal mode it is switched on by its weight, next to the others
     opt = ElasticDAE(task_of(spec), options_of(spec, joint_space=True, mode="optimal", intervals=40,
                                                     objective={"posture": 2.0, "effort": 1e-3}))
-    assert list(opt.objective.terms) == ["effort", "posture"]
+    assert list(opt.objective.terms) == ["effort", "posture", "regularization"]
     assert opt.objective.terms["posture"].weight == 2.0
 
 

@@ -105,18 +105,17 @@ def test_book_guess_reaches_the_old_guess_optimum_in_fewer_iterations(runs):
 
 
 @pytest.mark.heavy
-def test_the_nominal_ends_at_rest_and_is_smooth(runs):
-    """The prescribed motion ends at rest (septic smoothstep): q̇(t_end) = 0 by the terminal rows;
-    the nominal's rates are the derivatives of its positions (ocp.results.smoothness)."""
-    spec, r = runs
+def test_the_followers_end_at_rest(runs):
+    """The prescribed motion ends at rest (septic smoothstep): the follower's joint rates are zero at
+    t_end by the terminal rows (its forces stationary), the leader's small; the choices recorded."""
+    _, r = runs
     nom = nominal_of(r["book"])
     assert r["book"].mesh["nlp"]["end"] == "rest"
-    assert r["book"].mesh["nlp"]["regularization"] == pytest.approx(1e-6)
-    dq_end = np.array([nom[c][-1] for c in nom.names("dq.")])
-    assert np.abs(dq_end).max() < 1e-6
-    checked = pipeline.checked(task_of(spec), nom, "collocation", [], True)
-    res = checked.meta.residuals
-    assert res["smoothness_rate"] < 0.02 and res["smoothness_chatter"] < 0.05
+    assert r["book"].mesh["nlp"]["regularization"] == pytest.approx(1e-4)
+    assert {lab[0] for lab in r["book"].tr.problem.final_labels} == {"final_joint_velocity"}
+    assert np.abs([nom[c][-1] for c in nom.names("dq.arm2.")]).max() < 1e-6
+    leader = np.abs([nom[c][-1] for c in nom.names("dq.arm1.")]).max()
+    assert leader < 0.02 * max(np.abs(nom[c]).max() for c in nom.names("dq.arm1."))
 
 
 @pytest.mark.heavy
@@ -140,3 +139,37 @@ def test_a_binding_position_limit_is_met_at_the_bound():
     assert x.max() <= cap + 1e-8
     assert x.max() == pytest.approx(cap, abs=1e-6)
     assert np.abs(r.result.lam_x[idx]).max() > 1e-6
+
+
+def redundant_line():
+    """The line example held by planar 3R arms: three joints on one closure row, two of them free."""
+    data = spec_data("book_linear")
+    data["dt"] = 0.04
+    for c in data["contacts"]:
+        c["arm"] = {"urdf": "urdf/planar_3r.urdf", "frame": "contact", "q_guess": [0.3, 0.6, -0.4]}
+    return parse(data, MODELS)
+
+
+@pytest.mark.heavy
+def test_the_regularization_makes_the_redundant_optimum_smooth_and_one():
+    """Under a small posture weight the redundant joints' motion is nearly free and, unregularized,
+    q̈ spikes (211 rad/s² measured) where its accelerations are not the rates of its velocities
+    (1.05 of the largest |q̈| by central differences, ocp.results.smoothness).  With the default
+    regularization (1e-4) q̈ stays below a fifth of that (10 rad/s²), the mismatch below a fifth
+    (0.10), the objective within 1e-5 relative, and both starts (the book nominal, the start
+    equilibrium) give the same joint motion."""
+    spec = redundant_line()
+    opts = {"mode": "optimal", "joint_space": True, "intervals": 50, "solver": "ipopt",
+            "objective": {"internal_force": 1.0, "posture": 1e-3}}
+    noms = {(reg, g): pipeline.solve(spec, method="collocation", regularization=reg, guess=g, **opts)
+            for reg, g in ((0.0, "book"), (None, "book"), (None, "equilibrium"))}
+    q = {k: np.column_stack([n[c] for c in n.names("q.")]) for k, n in noms.items()}
+    ddq = {k: max(np.abs(n[c]).max() for c in n.names("ddq.")) for k, n in noms.items()}
+    rate = {k: n.meta.residuals["smoothness_rate"] for k, n in noms.items()}
+    objective = {k: float(next(m for m in n.meta.messages if m.startswith("objective = ")).split("=")[1])
+                 for k, n in noms.items()}
+    assert noms[None, "book"].meta.mesh["nlp"]["regularization"] == pytest.approx(1e-4)
+    assert np.abs(q[None, "book"] - q[None, "equilibrium"]).max() < 1e-6
+    assert ddq[None, "book"] < 0.2 * ddq[0.0, "book"]
+    assert rate[None, "book"] < 0.2 * rate[0.0, "book"]
+    assert objective[None, "book"] == pytest.approx(objective[0.0, "book"], rel=1e-5)

@@ -114,14 +114,14 @@ def _settings(*values) -> tuple:
 EVALUATIONS = ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
 
 
-def time_split(stats: dict) -> dict:
+def time_split(stats: dict, solve: float) -> dict:
     """The solve's wall time split (s) from the plugin's stats: ``solve_<evaluation>`` per function of
-    :data:`EVALUATIONS` the solver called, ``solve_evaluations`` their sum and ``solve_solver`` the
-    rest of ``t_wall_total`` (the solver's own work: IPOPT's linear algebra, MUMPS); empty when
-    the plugin reports no total."""
-    total = stats.get("t_wall_total")
-    if total is None:
+    :data:`EVALUATIONS` the solver called (``t_wall_<evaluation>``), ``solve_evaluations`` their
+    sum and ``solve_solver`` the rest of the solve's wall time ``solve`` (the solver's own work:
+    IPOPT's iterations and linear algebra, MUMPS); empty when the plugin times no evaluation."""
+    if not any(f"t_wall_{k}" in stats for k in EVALUATIONS):
         return {}
+    total = float(stats.get("t_wall_total", solve))
     parts = {f"solve_{k}": float(stats[f"t_wall_{k}"]) for k in EVALUATIONS if f"t_wall_{k}" in stats}
     evals = float(sum(parts.values()))
     return {**parts, "solve_evaluations": evals, "solve_solver": max(float(total) - evals, 0.0)}
@@ -143,7 +143,8 @@ def _nlpsol(tr, plugin, opts, status_of, describe, error_status, error_prefix, s
         return SolverResult(np.full(tr.variables.size, np.nan), error_status(str(err)), None,
                             {"setup": setup, "solve": time.perf_counter() - tic}, error_prefix + str(err).splitlines()[-1])
     st = S.stats()
-    timings = {"setup": setup, "solve": time.perf_counter() - tic, **time_split(st)}
+    solve = time.perf_counter() - tic
+    timings = {"setup": setup, "solve": solve, **time_split(st, solve)}
     res = _finish(r["x"], status_of(st), st.get("iter_count"), timings, describe(st))
     res.lam_g, res.lam_x = (np.asarray(r[k], float).ravel() for k in ("lam_g", "lam_x"))
     return res
