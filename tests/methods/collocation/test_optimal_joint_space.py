@@ -8,6 +8,7 @@ of :mod:`ocp.results.smoothness` (central differences of the output columns).
 """
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -26,11 +27,11 @@ MODELS = Path(__file__).resolve().parents[3] / "models"
 OBJECTIVE = {"internal_force": 1.0, "effort": 1e-4}
 
 
-def planar(dt: float = 0.05, **arm2_limits):
+def planar(dt: float = 0.05, arm: int = 1, **limits):
     data = spec_data("planar_two_arm")
     data["dt"] = dt
-    if arm2_limits:
-        data["contacts"][1]["arm"]["limits"] = arm2_limits
+    if limits:
+        data["contacts"][arm]["arm"]["limits"] = limits
     return parse(data, MODELS)
 
 
@@ -119,26 +120,35 @@ def test_the_followers_end_at_rest(runs):
 
 
 @pytest.mark.heavy
-def test_a_binding_position_limit_is_met_at_the_bound():
-    """arm2's third joint limited just below the range it sweeps without the limit: the optimum holds
-    it at the bound (IPOPT's iterates stay inside: at the bound to its tolerance, its multiplier
-    nonzero) and IPOPT counts the bounded variables in its own log."""
+def test_a_binding_position_limit_is_met_at_the_bound(capfd):
+    """arm1's third joint limited just below the largest value it reaches without the limit (0.93
+    rad near the end of the transport, far from its gripping values): the optimum holds it at the
+    bound (IPOPT's iterates stay inside: at the bound to its tolerance, its multiplier nonzero) and
+    IPOPT's own log counts the bounded variables."""
     spec = planar()
     free = run(task_of(spec), options_of(spec, **optimal(intervals=12, guess="equilibrium")))
     L = free.dae.L
-    k = L.sQ.start + L.joints.labels.index("q.arm2.joint3")
-    q3 = free.tr.sample(free.w, free.tr.t_colloc.ravel())[k]
-    cap = float(q3.max()) - 2e-3
+    k = L.sQ.start + L.joints.labels.index("q.arm1.joint3")
+
+    def values(r):
+        V = r.tr.variables
+        idx = np.concatenate([V.blocks[b].index[[i for i in range(V.blocks[b].rows) if i % L.n_p == k]].ravel()
+                              for b in ("mesh", "colloc")])
+        return idx, r.w[idx]
+
+    cap = float(values(free)[1].max()) - 1e-3
+    assert cap > 0.5
     lim = urdf_limits()["joint3"]
-    bound = planar(position_upper=[lim[1], lim[1], cap], position_lower=[lim[0]] * 3)
-    r = run(task_of(bound), options_of(bound, **optimal(intervals=12, guess="equilibrium")))
+    bound = planar(arm=0, position_upper=[lim[1], lim[1], cap], position_lower=[lim[0]] * 3)
+    r = run(task_of(bound), options_of(bound, **optimal(intervals=12, guess="equilibrium", verbose=True)))
     assert r.result.status is Status.SOLVED
-    idx = np.concatenate([r.tr.variables.blocks[b].index[[i for i in range(r.tr.variables.blocks[b].rows)
-                                                          if i % L.n_p == k]].ravel() for b in ("mesh", "colloc")])
-    x = r.w[idx]
+    idx, x = values(r)
     assert x.max() <= cap + 1e-8
     assert x.max() == pytest.approx(cap, abs=1e-6)
     assert np.abs(r.result.lam_x[idx]).max() > 1e-6
+    # IPOPT's count: q and q̇ of both 3R arms (12 unknowns) at the 13 mesh and 36 collocation points
+    log = capfd.readouterr().out
+    assert int(re.search(r"variables with lower and upper bounds:\s*(\d+)", log).group(1)) == 12 * (13 + 12 * 3)
 
 
 def redundant_line():
