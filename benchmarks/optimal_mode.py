@@ -10,7 +10,7 @@ once with ``guess: equilibrium`` (the start equilibrium carried rigidly).  Recor
 - the wall time of ``solve`` from the spec, IPOPT's time and its split (``meta.timings``:
   ``solve_evaluations``, the function evaluations of ``solve_nlp_*``, and ``solve_solver``,
   IPOPT's own work), the book guess's time (``wall`` − build − set-up − IPOPT);
-- *peak RSS* (MB), *end |dq|* (the largest joint rate at the end, rad/s), the smoothness
+- *peak RSS* (MB), *end |dq|* (the largest joint rate at the end, rad/s; per arm too), the smoothness
   residuals of :mod:`ocp.results.smoothness` (``smoothness_rate``, ``smoothness_chatter``);
 - the load average before and after (the machine may be shared).
 
@@ -53,6 +53,8 @@ def one(N: int, guess: str) -> dict:
             "objective": obj[0] if obj else None, "timings": dict(m.timings),
             "peak_rss_MB": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
             "end_dq": float(max(abs(nom.columns[c][-1]) for c in nom.names("dq."))),
+            "end_dq_by_arm": {a: float(max(abs(nom.columns[c][-1]) for c in nom.names(f"dq.{a}.")))
+                              for a in sorted({c.split(".")[1] for c in nom.names("dq.")})},
             "smoothness": {k: v for k, v in m.residuals.items() if k.startswith("smoothness")},
             "nlp": dict(m.mesh.get("nlp", {})), "load_before": load_before, "load_after": os.getloadavg()}
 

@@ -17,8 +17,9 @@ Public API
   nominal and its columns' derivatives in the system's parameters (``task.system.theta``).
 - Building blocks: :mod:`.coefficients`, :mod:`.blocks`, :mod:`.transcription` (model-free),
   :mod:`.layout` (where the task's unknowns sit in ``p``), :mod:`.problem` (the task's path
-  rows), :mod:`.objectives` (the named objective terms), :mod:`.guess`, :mod:`.joints` (the arms
-  in joint space), :mod:`.solvers`, :mod:`.result`, :mod:`.mesh`, :mod:`.rates`, :mod:`.method`.
+  rows), :mod:`.objectives` (the named objective terms), :mod:`.guess`, :mod:`.optimal` (the
+  optimal mode's bounds, terminal rows and record), :mod:`.joints` (the arms in joint space),
+  :mod:`.solvers`, :mod:`.result`, :mod:`.mesh`, :mod:`.rates`, :mod:`.method`.
 
 The package imports its heavy parts lazily.
 """
