@@ -17,26 +17,27 @@ Public API
   nominal and its columns' derivatives in the system's parameters (``task.system.theta``).
 - Building blocks: :mod:`.coefficients`, :mod:`.blocks`, :mod:`.transcription` (model-free),
   :mod:`.layout` (where the task's unknowns sit in ``p``), :mod:`.problem` (the task's path
-  rows), :mod:`.objectives` (the named objective terms), :mod:`.guess`, :mod:`.joints` (the arms
-  in joint space), :mod:`.solvers`, :mod:`.result`, :mod:`.mesh`, :mod:`.rates`, :mod:`.method`.
+  rows), :mod:`.objectives` (the named objective terms), :mod:`.guess`, :mod:`.optimal` (the
+  optimal mode's bounds, terminal rows and record), :mod:`.joints` (the arms in joint space),
+  :mod:`.solvers`, :mod:`.result`, :mod:`.mesh`, :mod:`.rates`, :mod:`.method`.
 
 The package imports its heavy parts lazily.
 """
 from __future__ import annotations
 
 
-def solve_collocation(task, options):
+def solve_collocation(task, options, guess=None):
     """See :func:`ocp.methods.collocation.method.solve_collocation`."""
     from ocp.methods.collocation.method import solve_collocation as _solve
 
-    return _solve(task, options)
+    return _solve(task, options, guess)
 
 
-def run(task, options):
+def run(task, options, guess=None):
     """See :func:`ocp.methods.collocation.method.run`."""
     from ocp.methods.collocation.method import run as _run
 
-    return _run(task, options)
+    return _run(task, options, guess)
 
 
 __all__ = ["solve_collocation", "run"]

@@ -7,7 +7,8 @@ order of the density's sum) under the name of its :data:`~ocp.spec.options.OBJEC
 declaration, which gives its unit and what it needs (the load-time checks read it there); a new
 term is that declaration, its weight field in :class:`~ocp.spec.options.ObjectiveSpec`, and one
 class here.  In feasibility mode the only term is :class:`Posture`, and only for redundant arms
-in joint space (their redundancy rule).
+in joint space (their redundancy rule).  In optimal mode with joint_space the regularization
+:class:`JointAcceleration` is added to whatever the spec asks for.
 """
 from __future__ import annotations
 
@@ -211,6 +212,39 @@ class Posture(Term):
         return ca.sumsqr(ca.vertcat(*[self.joints.q_of(s, x.q) - ca.DM(s.arm.q_reference) for s in self.slots]))
 
 
+#: The default weight ((rad/s²)⁻² per s, in the objective's units) of :class:`JointAcceleration` in optimal
+#: mode with joint_space.  Measured on the line example held by planar 3R arms (two redundant joints
+#: each), internal_force 1 and posture 1e-3, 50 intervals: without it the largest |q̈| was 211 rad/s²
+#: and the end rates 2.7 rad/s; with 1e-6, 44 rad/s²; with 1e-4 (and 1e-3), 10 rad/s² and 0.24 rad/s,
+#: the objective 2.4e-6 relative above the unregularized one (benchmarks/optimal_mode.py).
+REGULARIZATION = 1e-4
+
+
+class JointAcceleration(Term):
+    """Squared joint accelerations ((rad/s²)², (m/s²)²) of every arm: the regularization the optimal
+    mode with joint_space adds to any objective (``collocation.regularization``, default
+    :data:`REGULARIZATION`).  The posture term keeps the redundant joints near q_ref, but under its
+    small weight the cost is nearly flat along their self-motion, so round-off chose between motions
+    with the same objective; with ∫ |q̈|² the optimum is unique and q̈ smooth.  Not a term of the
+    spec's ``objective:`` (no weight there switches it off by accident)."""
+
+    name = "regularization"
+
+    def __init__(self, layout):
+        self.L = layout
+
+    def value(self, x: PathPoint):
+        return ca.sumsqr(x.dp[self.L.sDQ])
+
+
+def regularization_weight(opts) -> float:
+    """The weight of :class:`JointAcceleration` the options give: 0 outside optimal mode with
+    joint_space, else ``collocation.regularization`` or :data:`REGULARIZATION`."""
+    if opts.mode != "optimal" or not opts.joint_space:
+        return 0.0
+    return REGULARIZATION if opts.regularization is None else float(opts.regularization)
+
+
 @dataclass(frozen=True)
 class WeightedTerm:
     name: str
@@ -250,4 +284,7 @@ def objective_for(dae) -> Objective:
         # The redundancy rule of feasibility mode: the posture term alone, weight 1 (rad²·s), makes the
         # underdetermined equations an equality-constrained least-squares NLP.
         obj.add("posture", Posture(L.joints), 1.0)
+    reg = regularization_weight(dae.opts) if L.n_q and L.n_dq else 0.0
+    if reg:
+        obj.add(JointAcceleration.name, JointAcceleration(L), reg)
     return obj

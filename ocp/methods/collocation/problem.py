@@ -24,7 +24,7 @@ from ocp.core import caches
 from ocp.core.maps import evaluate
 from ocp.model.task import Task
 from ocp.methods.collocation import guess as initial_guess
-from ocp.methods.collocation import pinned
+from ocp.methods.collocation import optimal, pinned, signals
 from ocp.methods.collocation.layout import Layout, free_phases
 from ocp.methods.collocation.objectives import PathPoint, objective_for
 from ocp.spec.options import CollocationSpec
@@ -42,10 +42,15 @@ class ElasticDAE:
         same system with those phases free).
     opts : CollocationSpec
         The validated options the NLP is built with.
+    start_nominal : Nominal, optional
+        A nominal of the same system with joint columns (the book's): the initial guess
+        interpolates it (:func:`~ocp.methods.collocation.guess.from_nominal`) instead of carrying
+        the start equilibrium (:func:`~ocp.methods.collocation.guess.guess`).
     """
 
-    def __init__(self, task: Task, opts: CollocationSpec):
+    def __init__(self, task: Task, opts: CollocationSpec, start_nominal=None):
         system = task.system
+        self.start_nominal = start_nominal  # a nominal of the same system the guess interpolates (guess: book)
         self.system, self.model, self.opts = system, task.model, opts
         free = free_phases(system, opts)
         if [ph.source == "free" for ph in task.phases] != free:
@@ -59,17 +64,10 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ prescribed signals
     def signal_parts(self, i: int) -> tuple[tuple[str, int], ...]:
-        """(name, size) of the pieces of phase ``i``'s signal vector ``s``: the prescribed pose and
-        its first two rates, the end-of-gripping pose ``Ps`` (237) and the followers' force signals
-        (in their own frames).  These are known functions of time, so the NLP gets them as numbers
-        at its collocation points (:meth:`signals_on`), not as expressions of ``t``."""
-        n, ph = self.model.n, self.task.phases[i]
-        parts = [("P", n), ("dP", n), ("ddP", n), ("Ps", n)]
-        parts += [(f"W:{nm}", n) for nm in (ph.forces or {})]
-        parts += [(f"X:{nm}", n) for nm in self.system.phases[i].positions]  # the contacts' positions
-        if ph.source == "coordinated":  # Stage 1 differentiates the quasi-static motion twice more
-            parts += [("d3P", n), ("d4P", n)]
-        return tuple(parts)
+        """(name, size) of the pieces of phase ``i``'s signal vector ``s`` (:mod:`ocp.methods.collocation.signals`):
+        known functions of time, so the NLP gets them as numbers at its collocation points
+        (:meth:`signals_on`), not as expressions of ``t``."""
+        return signals.parts(self, i)
 
     def n_signals(self, i: int) -> int:
         return sum(k for _, k in self.signal_parts(i))
@@ -77,13 +75,9 @@ class ElasticDAE:
     def signal_function(self, i: int) -> ca.Function:
         """``signals(t, theta) -> s`` of phase ``i`` in the model's parameters (one time)."""
         def make():
-            t, th, ph = ca.SX.sym("t"), self.th, self.task.phases[i]
-            rows = [ph.pose.parametric(t, r, th) for r in range(3)]
-            rows.append(self.task.reference_parametric(i, t, th)[1])
-            rows += [f.signal.parametric(t, 0, th) for f in (ph.forces or {}).values()]
-            rows += [x.signal.parametric(t, 0, th) for x in self.system.phases[i].positions.values()]
-            rows += [ph.pose.parametric(t, r, th) for r in (3, 4)] if ph.source == "coordinated" else []
-            s = ca.vertcat(*rows)
+            t, th = ca.SX.sym("t"), self.th
+            s = ca.vertcat(*signals.rows(self, i, lambda sig, r: sig.parametric(t, r, th),
+                                         self.task.reference_parametric(i, t, th)[1]))
             return ca.Function(f"signals_{i}", [t, th], [s, ca.jacobian(s, th)], ["t", "theta"], ["s", "ds"])
 
         return caches.kept_on(self, "signal_functions", i, make)
@@ -111,13 +105,8 @@ class ElasticDAE:
         t = np.atleast_1d(np.asarray(t, float))
         if self._moves_signals(theta):
             return evaluate(self.signal_function(i), t.size, t[None, :], np.asarray(theta, float))[0]
-        ph = self.task.phases[i]
-        rows = [ph.pose.evaluate(t, r).T for r in range(3)]
-        rows.append(np.repeat(np.asarray(ph.reference, float)[:, None], t.size, axis=1))
-        rows += [f.signal.evaluate(t).T for f in (ph.forces or {}).values()]
-        rows += [x.signal.evaluate(t).T for x in self.system.phases[i].positions.values()]
-        rows += [ph.pose.evaluate(t, r).T for r in (3, 4)] if ph.source == "coordinated" else []
-        return np.vstack(rows)
+        Ps = np.repeat(np.asarray(self.task.phases[i].reference, float)[:, None], t.size, axis=1)
+        return np.vstack(signals.rows(self, i, lambda sig, r: sig.evaluate(t, r).T, Ps))
 
     def _signals(self, i: int, s) -> dict:
         out, k = {}, 0
@@ -338,7 +327,8 @@ class ElasticDAE:
             tau = J.torques(q, dq, ddq, lambda nm: self.contact_force(R, Fs, nm))
         ineq, lab, lo, hi = self._force_bounds(i, R, Fs, Y)
         if L.n_q:
-            rows, jlab, jlo, jhi = L.joints.inequalities(q, dq, tau)
+            rows, jlab, jlo, jhi = L.joints.inequalities(q, dq, tau, ("torque",) if L.n_dq else
+                                                         ("position", "velocity", "torque"))
             ineq += rows
             lab += jlab
             lo += jlo
@@ -371,7 +361,10 @@ class ElasticDAE:
 
     # ------------------------------------------------------------------ problem
     def guess(self, t: np.ndarray) -> np.ndarray:
-        """See :func:`ocp.methods.collocation.guess.guess`."""
+        """:func:`ocp.methods.collocation.guess.from_nominal` of :attr:`start_nominal` when there is one, else
+        :func:`ocp.methods.collocation.guess.guess`."""
+        if self.start_nominal is not None:
+            return initial_guess.from_nominal(self, self.start_nominal, t)
         return initial_guess.guess(self, t)
 
     def problem(self, intervals: list[int], edges: list[np.ndarray] | None = None) -> DAEProblem:
@@ -385,8 +378,11 @@ class ElasticDAE:
                                    signals=self._signal_source(i), signal_jacobian=self._signal_source(i, True),
                                    edges=None if edges is None else edges[i]))
         theta = self.theta_values
+        lb, ub = optimal.variable_bounds(self)
+        final, final_labels = optimal.final_function(self) if optimal.rests_at_end(self) else (None, ())
         return DAEProblem(self.L.p_labels, tuple(phases), self.initial_function(), self.statics_labels(0),
-                          guess=self.guess, initial_signals=self._signal_source(0),
+                          final=final, final_labels=final_labels,
+                          guess=self.guess, p_lb=lb, p_ub=ub, initial_signals=self._signal_source(0),
                           initial_signal_jacobian=self._signal_source(0, True), theta=theta)
 
     def _signal_source(self, i: int, jacobian: bool = False):

@@ -29,6 +29,7 @@ import numpy as np
 
 from ocp.core import caches
 from ocp.core.maps import evaluate
+from ocp.methods.collocation import signals
 from ocp.methods.collocation.result import Trajectories
 
 __all__ = ["rates_function", "signal_jet", "signal_jet_jacobian", "output_trajectories", "phase_samples"]
@@ -41,11 +42,8 @@ def _jet_function(dae, i: int) -> ca.Function:
         if dae.theta is not None:
             s = dae.signal_function(i)(t, th)[0]
         else:
-            ph = dae.task.phases[i]
-            s = ca.vertcat(*[ph.pose.symbolic(t, r) for r in range(3)], ca.DM(np.asarray(ph.reference, float)),
-                           *[f.signal.symbolic(t, 0) for f in (ph.forces or {}).values()],
-                           *[x.signal.symbolic(t, 0) for x in dae.system.phases[i].positions.values()],
-                           *([ph.pose.symbolic(t, r) for r in (3, 4)] if ph.source == "coordinated" else []))
+            Ps = ca.DM(np.asarray(dae.task.phases[i].reference, float))
+            s = ca.vertcat(*signals.rows(dae, i, lambda sig, r: sig.symbolic(t, r), Ps))
         s1 = ca.jacobian(s, t)
         s2 = ca.jacobian(s1, t)
         jet = ca.vertcat(s, s1, s2)
