@@ -134,7 +134,7 @@ def test_markdown_json_and_files(pair, tmp_path):
                                                                       "comparison.md"]
 
 
-@pytest.mark.heavy
+@pytest.mark.slow  # its fast twin: tests/cli/test_cli.py asserts the row in every compare
 def test_the_realizability_row_is_the_forward_simulations_verdict():
     """``ocp compare``'s row "realizable": per run, the largest deviation of the simulation of
     ocp.outputs.simulate (called here on its own) against the tolerance; a run the simulation

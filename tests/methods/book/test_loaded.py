@@ -388,7 +388,7 @@ def _short_spatial() -> dict:
     return data
 
 
-@pytest.mark.parametrize("method", ["book", pytest.param("collocation", marks=pytest.mark.heavy)])
+@pytest.mark.parametrize("method", ["book", pytest.param("collocation", marks=pytest.mark.slow)])
 def test_loaded_spatial_gives_the_unloaded_nominal(method):
     data = _short_spatial()
     loaded = parse(_spatial_loaded(data), MODELS)
