@@ -16,9 +16,8 @@ from ocp.arms import inverse_kinematics, joint_torques, load_arm, wrench_from_co
 from ocp.arms.barrier import MARGIN
 from ocp.arms.ik_qp import inverse_kinematics_qp
 from ocp.errors import ModelError
-from ocp.pipeline import solve
-from ocp.spec import load
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
+from test_ik_qp import showcase_motion
 
 SHOWCASE = MODELS / "two_panda_ur5.yaml"
 
@@ -43,11 +42,7 @@ def both_raise(*args, **kw) -> str:
 @pytest.fixture(scope="module")
 def showcase():
     """The showcase's book nominal (node motion and forces) and its three arms."""
-    spec_ = load(SHOWCASE)
-    nominal = solve(spec_, method="book", joints=False)
-    arms = {c.name: load_arm(c.name, c.arm, spec_.base_dir, gravity=spec_.gravity)
-            for c in spec_.contacts}
-    return nominal, arms
+    return showcase_motion()
 
 
 @pytest.mark.heavy

@@ -114,12 +114,16 @@ def test_reproduces_the_redundancy_rule_of_a_panda():
 
 # -------------------------------------------------------------------------- the showcase
 
-@pytest.fixture(scope="module")
-def showcase():
+def showcase_motion():
+    """The showcase's book nominal (node motion and forces, no joints) and its three arms."""
     spec_ = load(SHOWCASE)
     nominal = solve(spec_, method="book", joints=False)
-    arms = {c.name: load_arm(c.name, c.arm, spec_.base_dir, gravity=spec_.gravity)
-            for c in spec_.contacts}
+    return nominal, {c.name: load_arm(c.name, c.arm, spec_.base_dir, gravity=spec_.gravity) for c in spec_.contacts}
+
+
+@pytest.fixture(scope="module")
+def showcase():
+    nominal, arms = showcase_motion()
     out = {}
     for name, arm in arms.items():
         args = (arm, "spatial", nominal.t, nominal.block("Y", name), nominal.block("dY", name),
