@@ -19,7 +19,6 @@ from ocp.errors import ModelError
 from test_arms import MODELS, PLANAR, UR5, _ur5_trajectory, planar_contact_trajectory, spec
 from test_ik_qp import showcase_motion
 
-SHOWCASE = MODELS / "two_panda_ur5.yaml"
 
 
 def assert_same_joints(a, b, atol=1e-10):
