@@ -44,7 +44,9 @@ CASES = [
     ("planar-joint-feasibility", lambda: _coarse("planar_two_arm", 2, 12), {"intervals": 12, "joint_space": True}),
     ("planar-joint-optimal", lambda: _coarse("planar_two_arm", 2, 12), {"intervals": 12, "joint_space": True, **EFFORT}),
     ("spatial-feasibility", lambda: shipped_spec("spatial_three_arm"), {"intervals": 12}),
-    ("spatial-joint-feasibility", lambda: _coarse("spatial_three_arm", 2, 6), {"intervals": 6, "joint_space": True}),
+    # its fast twin: planar-joint-feasibility (the spatial arms' case takes 23 s on an idle machine)
+    pytest.param("spatial-joint-feasibility", lambda: _coarse("spatial_three_arm", 2, 6),
+                 {"intervals": 6, "joint_space": True}, marks=pytest.mark.slow),
     pytest.param("panda-joint-optimal", lambda: _coarse("two_panda_ur5", 2, 4),
                  {"intervals": 4, "joint_space": True, **EFFORT}, marks=pytest.mark.slow),
 ]
