@@ -65,14 +65,19 @@ def _run(argv: list[str], cwd: Path) -> dict:
     err = proc.stderr.read().decode(errors="replace")
     _pid, status, usage = os.wait4(proc.pid, 0)
     proc.returncode = os.waitstatus_to_exitcode(status)
-    return {"wall": time.perf_counter() - tic, "code": proc.returncode, "peak_rss_mb": usage.ru_maxrss / 1024.0,
-            "stderr_tail": err.strip().splitlines()[-3:]}
+    if proc.returncode not in (0, 1):  # 1: a run that ended, not solved (its FAILED.json says why)
+        print(f"ocp {' '.join(argv[:2])}: exit {proc.returncode}: {err.strip().splitlines()[-1:]}", file=sys.stderr)
+    return {"wall": time.perf_counter() - tic, "code": proc.returncode, "peak_rss_mb": usage.ru_maxrss / 1024.0}
 
 
 def _summary(folder: Path) -> dict:
-    for name in ("summary.json", "FAILED.json"):
-        if (folder / name).is_file():
-            return json.loads((folder / name).read_text())
+    """The run's summary.json, or for a run that did not end solved its FAILED.json's partial
+    metadata with the status and message."""
+    if (folder / "summary.json").is_file():
+        return json.loads((folder / "summary.json").read_text())
+    if (folder / "FAILED.json").is_file():
+        record = json.loads((folder / "FAILED.json").read_text())
+        return {**record.get("partial_meta", {}), "status": record.get("status"), "message": record.get("message")}
     return {}
 
 
@@ -161,9 +166,9 @@ def optimal(tmp: Path, intervals: int) -> dict:
     s = _summary(out)
     row = {**run, "intervals": intervals, "status": s.get("status"), "iterations": s.get("iterations"),
            "timings": s.get("timings", {})}
-    for key in ("solver_stats", "ipopt"):
-        if key in s:
-            row[key] = s[key]
+    why = [m for m in s.get("messages", []) if m.startswith(("not trackable", "containment", "support"))]
+    if s.get("status") != "solved" and (why or s.get("message")):
+        row["message"] = (why or [s["message"]])[0]
     return row
 
 
@@ -198,11 +203,18 @@ def report(res: dict) -> str:
         lines.append(f"| optimal joint-space mode, {row['intervals']} intervals, wall ({row['iterations']} iterations) "
                      f"| {row['wall']:.1f} | {_ratio(row['wall'], base)} | {target} | {row['status']} "
                      f"| {row['peak_rss_mb']:.0f} MB |")
-    splits = [r for r in res.get("optimal", []) if "solver_stats" in r or "ipopt" in r]
+    splits = [r for r in res.get("optimal", []) if "solve_evaluations" in r.get("timings", {})]
     if splits:
-        lines += ["", "IPOPT's time, from summary.json:", ""]
+        lines += ["", ("IPOPT's time (summary.json `timings`: `solve_evaluations`, the NLP's functions and "
+                  "derivatives, against `solve_solver`, IPOPT's own linear algebra and logic):"), ""]
         for r in splits:
-            lines.append(f"- {r['intervals']} intervals: `{json.dumps(r.get('solver_stats', r.get('ipopt')))}`")
+            t = r["timings"]
+            parts = ", ".join(f"{k[10:]} {t[k]:.1f} s" for k in sorted(t) if k.startswith("solve_nlp_"))
+            lines.append(f"- {r['intervals']} intervals: evaluations {t['solve_evaluations']:.1f} s ({parts}), "
+                         f"IPOPT's own {t['solve_solver']:.1f} s")
+    for r in res.get("optimal", []):
+        if r.get("message"):
+            lines.append(f"- {r['intervals']} intervals, why `{r['status']}`: {r['message'][:400]}")
     lines += ["", ("A status other than `solved` is reported as the run gave it (`inaccurate`: the smoothness or "
               "acceptance checks of docs/method.md flagged it; `failed`: its FAILED.json). Targets are issue 22's."), ""]
     return "\n".join(lines)
