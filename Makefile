@@ -70,6 +70,7 @@ bench: $(STAMP)
 	$(VPY) benchmarks/sensitivity.py
 	$(VPY) benchmarks/run.py
 	$(VPY) benchmarks/sweep.py
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 MKL_NUM_THREADS=1 $(VPY) benchmarks/real_arms.py
 
 clean:
 	rm -rf build $(VENV) out
