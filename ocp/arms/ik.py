@@ -257,14 +257,21 @@ def inverse_kinematics_if(arm: Arm, space: str | Space, t, Y, dY, ddY, accept, *
     (before the singular values and the rates, which are then not computed)."""
     space, t, Y, dY, ddY = task_samples(space, t, Y, dY, ddY)
     kit = ik_kit(arm, space)
-    X = _newton_positions(arm, space, kit, t, Y, tol)
-    if not accept(X[:, :arm.nq]):
+    X = _newton_positions(arm, space, kit, t, Y, tol, accept)
+    if X is None:
         return None
     return _newton_rates(arm, space, kit, t, Y, dY, ddY, X, sigma_tol)
 
 
-def _newton_positions(arm: Arm, space: Space, kit: _Kit, t, Y, tol: float) -> np.ndarray:
-    """The positions of :func:`inverse_kinematics` (with the multipliers of a redundant arm), (N, nq [+ s])."""
+_CHUNK = 128  # samples per step of a position pass that can stop early (the same solves, in order)
+
+
+def _newton_positions(arm: Arm, space: Space, kit: _Kit, t, Y, tol: float, accept=None) -> np.ndarray | None:
+    """The positions of :func:`inverse_kinematics` (with the multipliers of a redundant arm), (N, nq [+ s]).
+
+    With ``accept`` (a property every sample must have, of q rows (k, nq)): None as soon as the
+    samples solved so far fail it.  The pass then runs in steps of ``_CHUNK`` samples, each
+    started from its predecessor's last solution, so that its numbers are those of one pass."""
     N, nq = len(t), arm.nq
     q_ref = arm.q_reference
     q_start = arm.q_guess if arm.q_guess is not None else q_ref
@@ -281,15 +288,22 @@ def _newton_positions(arm: Arm, space: Space, kit: _Kit, t, Y, tol: float) -> np
         return np.concatenate([q, lam])
 
     X = np.empty((N, nq + (kit.U.shape[1] if kit.redundant else 0)))
-    k = 0
+    k = checked = 0
+    step = N if accept is None else _CHUNK
     x_prev = initial(_first_sample(arm, kit, Y[0], q_start, tol))
     while k < N:
-        acc = kit.solve.mapaccum(N - k)
-        X[k:] = np.asarray(acc(x_prev, params(k, N).T)).T
-        (e,) = batch(kit.error, X[k:, :nq], Y[k:])
+        if accept is not None and k > checked:  # the rows solved since the last check are final
+            if not accept(X[checked:k, :nq]):
+                return None
+            checked = k
+        k1 = min(N, k + step)
+        acc = kit.solve.mapaccum(k1 - k)
+        X[k:k1] = np.asarray(acc(x_prev, params(k, k1).T)).T
+        (e,) = batch(kit.error, X[k:k1, :nq], Y[k:k1])
         bad = np.flatnonzero(~(_pose_residual(space, e) <= tol))
         if bad.size == 0:
-            break
+            x_prev, k = X[k1 - 1], k1
+            continue
         # A sample that Newton did not reach from its predecessor: restart there by LM.
         k_bad = k + int(bad[0])
         q_seed = X[k_bad - 1, :nq] if k_bad > 0 else q_start
@@ -304,6 +318,8 @@ def _newton_positions(arm: Arm, space: Space, kit: _Kit, t, Y, tol: float) -> np
             raise _out_of_reach(arm, t[k_bad], sigma, err)
         X[k_bad], x_prev, k = x_retry, x_retry, k_bad + 1
 
+    if accept is not None and checked < N and not accept(X[checked:, :nq]):
+        return None
     return X
 
 

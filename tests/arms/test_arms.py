@@ -169,6 +169,30 @@ def test_planar_example_contacts_are_reached(name, rho):
     assert np.all(np.abs(tau) < arm.effort_limit)
 
 
+def test_a_position_pass_that_can_stop_early_gives_the_one_pass_numbers():
+    """``inverse_kinematics_if`` solves the positions in steps of samples so that it can stop at the
+    first step whose samples fail ``accept``: accepted, its joints are those of
+    :func:`inverse_kinematics`, bit for bit (the same Newton solves, each from its predecessor);
+    refused at a sample past the first step, it returns None, and ``accept`` saw each solved
+    sample once, in order, up to that step."""
+    from ocp.arms.ik import _CHUNK, inverse_kinematics_if
+
+    arm = load_arm("arm1", PLANAR["arm1"], MODELS)
+    t, Y, dY, ddY = planar_contact_trajectory(-0.15, N=3 * _CHUNK + 17)
+    ref = inverse_kinematics(arm, "planar", t, Y, dY, ddY)
+    seen = []
+    got = inverse_kinematics_if(arm, "planar", t, Y, dY, ddY, lambda q: seen.append(q.copy()) or True)
+    for a, b in zip(got, ref):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(np.vstack(seen), ref.q)
+    stop = _CHUNK + 5  # a sample in the second step
+    seen.clear()
+    out = inverse_kinematics_if(arm, "planar", t, Y, dY, ddY,
+                                lambda q: seen.append(q.copy()) or len(np.vstack(seen)) <= stop)
+    assert out is None
+    np.testing.assert_array_equal(np.vstack(seen), ref.q[:2 * _CHUNK])
+
+
 def test_planar_ik_reproduces_random_configurations():
     arm = load_arm("arm1", PLANAR["arm1"], MODELS)
     rng = np.random.default_rng(5)
