@@ -75,6 +75,21 @@ def data_of():
     return spec_data
 
 
+def matrix_data(name: str) -> dict:
+    """The data of ``models/<name>.yaml`` with K, D given as matrices (``kind: matrix``: the
+    connection model's linearization) and the contacts' unloaded poses written out."""
+    from ocp.spec.linear import stiffness_damping, unloaded_poses
+
+    spec = shipped_spec(name)
+    K, D = stiffness_damping(spec)
+    poses = unloaded_poses(spec)
+    data = spec.model_dump(mode="json", warnings=False)
+    data["elastic"] = {"kind": "matrix", "order": list(spec.node_names), "K": K.tolist(), "D": D.tolist()}
+    for c in data["contacts"]:
+        c["pose"] = poses[c["name"]].tolist()
+    return data
+
+
 def model_of(spec, theta=None):
     """The elastic model of a spec, as the pipeline builds it (:func:`ocp.pipeline.system_of`)."""
     from ocp.pipeline import system_of

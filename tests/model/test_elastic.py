@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from closed_forms import CK, CP, MODELS
-from conftest import shipped_spec, spec_data
+from conftest import matrix_data, shipped_spec
 from conftest import model_of
 from ocp.spec.linear import rigid_basis, stiffness_damping, unloaded_poses
 from ocp.core.rotations import np_matrix_to_rotvec, np_planar_matrix, np_rotvec_to_matrix
@@ -139,14 +139,7 @@ def test_frame_invariance_of_a_loaded_state(name, angle, shift):
 
 def _matrix_spec(name):
     """The same system with K given as a matrix (the connection model's linearization)."""
-    spec = shipped_spec(name)
-    K, D = stiffness_damping(spec)
-    poses = unloaded_poses(spec)
-    data = spec_data(name)
-    data["elastic"] = {"kind": "matrix", "order": list(spec.node_names), "K": K.tolist(), "D": D.tolist()}
-    for c in data["contacts"]:
-        c["pose"] = poses[c["name"]].tolist()
-    return parse(data, base_dir=MODELS)
+    return parse(matrix_data(name), base_dir=MODELS)
 
 
 @pytest.mark.parametrize("name, angle", [("planar_two_arm", 1.2), ("spatial_three_arm", np.array([0.4, -0.9, 1.3]))])

@@ -11,11 +11,10 @@ import numpy as np
 import pytest
 
 from closed_forms import MODELS
-from conftest import shipped_spec
+from conftest import matrix_data, shipped_spec
 from conftest import model_of
 from ocp.pipeline import system_of
 from ocp.errors import SpecError
-from ocp.spec.linear import stiffness_damping, unloaded_poses
 from ocp.spec.parameters import parameters_of
 from ocp.spec import parse
 from ocp.outputs.sweep.paths import get_leaf, set_leaf
@@ -27,18 +26,6 @@ FUNCTIONS = ("potential", "elastic", "damping", "inertial", "residual")
 
 def _data(spec) -> dict:
     return spec.model_dump(mode="json", warnings=False)
-
-
-def _matrix_data(name: str) -> dict:
-    """The shipped system with K, D given as matrices (the connection model's linearization)."""
-    spec = shipped_spec(name)
-    K, D = stiffness_damping(spec)
-    poses = unloaded_poses(spec)
-    data = _data(spec)
-    data["elastic"] = {"kind": "matrix", "order": list(spec.node_names), "K": K.tolist(), "D": D.tolist()}
-    for c in data["contacts"]:
-        c["pose"] = poses[c["name"]].tolist()
-    return data
 
 
 def _massive_planar_data() -> dict:
@@ -96,7 +83,7 @@ CASES = {
                  "elastic.connections[1].stiffness[3]", "elastic.connections[0].damping[4]",
                  "elastic.connections[2].offset[0]", "elastic.connections[0].angle[2]",
                  "elastic.connections[1].angle[0]"]),
-    "matrix": (lambda: _matrix_data("planar_two_arm"), ["elastic.K[0][0]", "elastic.K[1][5]", "elastic.D[2][2]",
+    "matrix": (lambda: matrix_data("planar_two_arm"), ["elastic.K[0][0]", "elastic.K[1][5]", "elastic.D[2][2]",
                                                         "elastic.D[0][6]", "object.mass"]),
 }
 
@@ -323,10 +310,10 @@ def test_more_refusals():
             {**c, "damping": 0.0} for c in _data(planar)["elastic"]["connections"]]}}, MODELS),
             ["elastic.connections[0].damping"])
     with pytest.raises(SpecError, match="once"):
-        parameters_of(parse(_matrix_data("planar_two_arm"), MODELS), ["elastic.K[1][5]", "elastic.K[5][1]"])
+        parameters_of(parse(matrix_data("planar_two_arm"), MODELS), ["elastic.K[1][5]", "elastic.K[5][1]"])
     with pytest.raises(SpecError, match="once"):
         parameters_of(shipped_spec("book_linear"), ["phases[0].trajectory.z", "phases[0].trajectory.z.value"])
-    data = _matrix_data("planar_two_arm")
+    data = matrix_data("planar_two_arm")
     data["damping"] = True
     assert data["elastic"]["D"][0][1] == 0.0
     with pytest.raises(SpecError, match="nonzero damping"):

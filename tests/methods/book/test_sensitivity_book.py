@@ -17,7 +17,8 @@ from ocp.model.task import Task
 from ocp.pipeline import system_of
 from ocp.spec.parameters import parameters_of
 from ocp.spec import parse
-from test_parameters import _massive_planar_data, _matrix_data, _variant
+from conftest import matrix_data
+from test_parameters import _massive_planar_data, _variant
 
 
 def solve_book(spec):
@@ -122,7 +123,7 @@ CASES = {
     "spatial_massive": (lambda dt: _massive(_rotated_spatial(dt), dt, 2, mass=3.0,
                                             inertia=[[0.2, 0.01, 0.0], [0.01, 0.3, 0.0], [0.0, 0.0, 0.4]]), 0.02,
                         ["contacts[2].mass", "contacts[2].inertia[2][2]", "contacts[2].inertia[0][1]"]),
-    "matrix": (lambda dt: {**_matrix_data("planar_two_arm"), "dt": dt}, 0.02,
+    "matrix": (lambda dt: {**matrix_data("planar_two_arm"), "dt": dt}, 0.02,
                ["elastic.K[2][2]", "elastic.K[0][3]", "object.mass"]),
     "spatial": (lambda dt: _coarse("spatial_three_arm", dt), 0.02,
                 ["object.mass", "object.inertia[2]", "elastic.connections[1].stiffness[3]",
