@@ -138,6 +138,14 @@ def method_options(spec: Spec, method: methods.Method, overrides: dict):
     return getattr(_GATES[section](spec, **overrides) if overrides else spec, section)
 
 
+def _book_with_joints(task: Task) -> Nominal:
+    """The book nominal of ``task`` with its arms' joints: what load distribution and the optimal
+    mode's initial guess start from."""
+    from ocp.methods.book import solve_book
+
+    return add_joints(task.system, solve_book(task))
+
+
 def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, list[str], list[str], dict]:
     """The task with its ``forces: distributed`` phases' follower forces from :mod:`ocp.distribution`
     where the method asks for it (:meth:`ocp.methods.Method.distributes`: not the collocation's
@@ -152,13 +160,9 @@ def _distributed(task: Task, method: methods.Method, options) -> tuple[Task, lis
         return task, [], [], {}
     from ocp.distribution import distributed_forces
     from ocp.distribution.horizon import TOL
-    from ocp.methods.book import solve_book
-
-    def book_with_joints(t: Task) -> Nominal:
-        return add_joints(t.system, solve_book(t))
 
     with progress.stage("load distribution"):
-        schedule, dists = distributed_forces(task, book_with_joints)
+        schedule, dists = distributed_forces(task, _book_with_joints)
     notes, over = [], []
     for i, d in dists.items():
         name = system.phases[i].name
@@ -183,7 +187,6 @@ def _book_guess(task: Task, method: methods.Method, options) -> tuple[Nominal | 
     if not method.starts_from_book(options):
         return None, []
     from ocp.errors import ModelError, SolveError
-    from ocp.methods.book import solve_book
 
     with progress.stage("initial guess"):
         try:
@@ -191,9 +194,9 @@ def _book_guess(task: Task, method: methods.Method, options) -> tuple[Nominal | 
             if task.system.distributed:
                 from ocp.distribution import distributed_forces
 
-                schedule, _ = distributed_forces(task, lambda x: add_joints(x.system, solve_book(x)))
+                schedule, _ = distributed_forces(task, _book_with_joints)
                 t = task.with_forces(schedule)
-            return add_joints(t.system, solve_book(t)), []
+            return _book_with_joints(t), []
         except (ModelError, SolveError) as err:
             note = (f"initial guess: the book nominal failed ({str(err).splitlines()[0]}); the collocation "
                     "started from the start equilibrium")
