@@ -129,6 +129,11 @@ def _plain(value, where: str):
     return value
 
 
+#: The mappings written to summary.json only when set (``reference: loaded`` runs, distributed phases
+#: with a whole-horizon stage), so that every other summary stays as it was.
+_WHEN_SET = ("reference", "distribution")
+
+
 @dataclasses.dataclass(frozen=True)
 class Meta:
     """How a nominal was made.
@@ -205,9 +210,8 @@ class Meta:
         set_("scales", _frozen_floats("scales", self.scales, nonnegative=True))
         set_("messages", tuple(str(m) for m in self.messages))
         set_("versions", MappingProxyType({str(k): str(v) for k, v in dict(self.versions).items()}))
-        set_("mesh", MappingProxyType(_plain(dict(self.mesh), "meta.mesh")))
-        set_("reference", MappingProxyType(_plain(dict(self.reference), "meta.reference")))
-        set_("distribution", MappingProxyType(_plain(dict(self.distribution), "meta.distribution")))
+        for key in ("mesh", *_WHEN_SET):
+            set_(key, MappingProxyType(_plain(dict(getattr(self, key)), f"meta.{key}")))
 
     def to_dict(self) -> dict:
         """JSON-ready plain dict (floats keep their exact ``repr``)."""
@@ -216,9 +220,7 @@ class Meta:
                 "timings": dict(self.timings), "residuals": dict(self.residuals),
                 "scales": dict(self.scales), "messages": list(self.messages), "versions": dict(self.versions),
                 "mesh": _plain(dict(self.mesh), "meta.mesh"),
-                # reference: loaded only, so that every other summary stays as it was
-                **({"reference": _plain(dict(self.reference), "meta.reference")} if self.reference else {}),
-                **({"distribution": _plain(dict(self.distribution), "meta.distribution")} if self.distribution else {})}
+                **{key: _plain(dict(getattr(self, key)), f"meta.{key}") for key in _WHEN_SET if getattr(self, key)}}
 
     @classmethod
     def from_dict(cls, data: Mapping) -> "Meta":
